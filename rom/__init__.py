@@ -1,0 +1,1 @@
+"""flapper-rom: reduced-order FSI model of reed valves."""
