@@ -1,0 +1,370 @@
+"""Compiled transient core: right-hand side and an adaptive Dormand-Prince 5(4) integrator.
+
+Why this integrator: after modal truncation the stiffest parts are the contact
+penalty (tens of kHz while in contact) and the highest kept mode; an explicit
+embedded RK pair with error control takes large steps in flight and small ones
+through impacts, never factorises a Jacobian, and its embedded estimate is the
+error the integrator reports. Why numba: the loop runs ~1e4-1e5 steps of small
+dense algebra, where interpreter overhead would dominate by two orders.
+
+Everything here is a pure function of arrays; :mod:`rom.transient` packs them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .gas import flux_signed, pressure_from_density
+
+# Scalar parameter slots in ``par``.
+P_NR, P_NT, P_NC, P_SRC, P_P1, P_PTEST, P_VLINE, P_VCH = 0, 1, 2, 3, 4, 5, 6, 7
+P_ADEC, P_ASOL, P_TOPEN, P_TDUR, P_TRAMP, P_HCLAM, P_HSQ, P_MFORM = 8, 9, 10, 11, 12, 13, 14, 15
+P_ABORE, P_DBORE, P_NPAR = 16, 17, 18
+
+SRC_FREE, SRC_TABLE, SRC_RIG = 0, 1, 2
+
+# Auxiliary outputs (one row per sample).
+A_LIFT, A_TIP, A_RETB, A_P0, A_DP, A_MDOT, A_FSEAT, A_FRET = 0, 1, 2, 3, 4, 5, 6, 7
+A_PENSEAT, A_PENRET, A_NRET, A_PLINE, A_OOR, A_FFLUID, A_NSEAT, N_AUX = (
+    8, 9, 10, 11, 12, 13, 14, 15)
+
+
+@njit(cache=True)
+def _interp1(x, xp, fp):
+    n = xp.shape[0]
+    if x <= xp[0]:
+        return fp[0]
+    if x >= xp[n - 1]:
+        return fp[n - 1]
+    i = np.searchsorted(xp, x) - 1
+    w = (x - xp[i]) / (xp[i + 1] - xp[i])
+    return fp[i] * (1.0 - w) + fp[i + 1] * w
+
+
+@njit(cache=True)
+def _cell(x, grid):
+    """Index and weight for linear interpolation, clamped at the ends."""
+    n = grid.shape[0]
+    if x <= grid[0]:
+        return 0, 0.0, x < grid[0]
+    if x >= grid[n - 1]:
+        return n - 2, 1.0, x > grid[n - 1]
+    i = np.searchsorted(grid, x) - 1
+    return i, (x - grid[i]) / (grid[i + 1] - grid[i]), False
+
+
+@njit(cache=True)
+def _solenoid(t, t_open, t_dur, t_ramp):
+    """Opening fraction of the solenoid: sin^2 ramps so the forcing stays smooth."""
+    if t <= t_open or t >= t_open + t_dur + t_ramp:
+        return 0.0
+    if t < t_open + t_ramp:
+        return np.sin(0.5 * np.pi * (t - t_open) / t_ramp) ** 2
+    if t <= t_open + t_dur:
+        return 1.0
+    return np.cos(0.5 * np.pi * (t - t_open - t_dur) / t_ramp) ** 2
+
+
+@njit(cache=True)
+def rhs(t, y, par, st, fl, gs, src, dy, aux):
+    """Time derivative of the state and the auxiliary outputs at (t, y).
+
+    State layout: ``[q (nr), qdot (nr), r (nt), rdot (nt), m_line, m_chamber, m_out]``.
+    """
+    omega_r, zeta_r, omega_t, zeta_t, phi_c, phi_b, phi_tip, psi_c, psi_b = (
+        st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7], st[8])
+    k_seat, k_ret, gap0, c_seat, c_ret = st[9], st[10], st[11], st[12], st[13]
+    lift_grid, dp_grid, gm, cd_tab, alpha_tab, force_tab = fl[0], fl[1], fl[2], fl[3], fl[4], fl[5]
+    log_p, pr_grid, g_noz, g_pub, rho_grid, p_of_rho = gs[0], gs[1], gs[2], gs[3], gs[4], gs[5]
+    t_src, p_src = src[0], src[1]
+    nr = int(par[P_NR])
+    nt = int(par[P_NT])
+    nc = int(par[P_NC])
+    lam = par[P_HCLAM]
+    hmin3 = par[P_HSQ] ** 3
+    p1 = par[P_P1]
+    q = y[0:nr]
+    qd = y[nr:2 * nr]
+    r = y[2 * nr:2 * nr + nt]
+    rd = y[2 * nr + nt:2 * nr + 2 * nt]
+    ib = 2 * nr + 2 * nt
+
+    # --- pressure source -------------------------------------------------
+    kind = int(par[P_SRC])
+    p_line = 0.0
+    if kind == SRC_RIG:
+        p_line = pressure_from_density(rho_grid, p_of_rho, y[ib] / par[P_VLINE])
+        p0 = pressure_from_density(rho_grid, p_of_rho, y[ib + 1] / par[P_VCH])
+    elif kind == SRC_TABLE:
+        p0 = _interp1(t, t_src, p_src)
+    else:
+        p0 = p1
+    dp = p0 - p1
+
+    # --- kinematics at contact points -------------------------------------
+    lift = 0.0
+    for j in range(nr):
+        lift += phi_b[j] * q[j]
+    ret_b = 0.0
+    for j in range(nt):
+        ret_b += psi_b[j] * r[j]
+    fq = np.zeros(nr)
+    fr = np.zeros(nt)
+    f_seat_tot = 0.0
+    f_ret_tot = 0.0
+    pen_seat = 0.0
+    pen_ret = 0.0
+    n_ret = 0
+    n_seat = 0
+    for i in range(nc):
+        w = 0.0
+        wd = 0.0
+        for j in range(nr):
+            w += phi_c[i, j] * q[j]
+            wd += phi_c[i, j] * qd[j]
+        v = 0.0
+        vd = 0.0
+        for j in range(nt):
+            v += psi_c[i, j] * r[j]
+            vd += psi_c[i, j] * rd[j]
+        f_reed = 0.0
+        f_on_ret = 0.0
+        # Seat: Hunt-Crossley, force only while pressing (no adhesion).
+        if w < 0.0 and k_seat[i] > 0.0:
+            d = -w
+            fc = k_seat[i] * d * np.sqrt(d) * (1.0 - lam * wd)
+            if fc > 0.0:
+                f_reed += fc
+                f_seat_tot += fc
+            if d > pen_seat:
+                pen_seat = d
+            n_seat += 1
+        # Retainer contact: the gap closes when the reed rises above the deflected retainer.
+        if k_ret[i] > 0.0:
+            g = gap0[i] + v - w
+            if g < 0.0:
+                d = -g
+                fc = k_ret[i] * d * np.sqrt(d) * (1.0 + lam * (wd - vd))
+                if fc > 0.0:
+                    f_reed -= fc
+                    f_on_ret += fc
+                    f_ret_tot += fc
+                if d > pen_ret:
+                    pen_ret = d
+                n_ret += 1
+            if c_ret[i] > 0.0:
+                h = g if g > par[P_HSQ] else par[P_HSQ]
+                fsq = c_ret[i] * (vd - wd) / (h * h * h if g > par[P_HSQ] else hmin3)
+                f_reed += fsq
+                f_on_ret -= fsq
+        if c_seat[i] > 0.0:
+            h3 = w * w * w if w > par[P_HSQ] else hmin3
+            f_reed -= c_seat[i] * wd / h3
+        for j in range(nr):
+            fq[j] += phi_c[i, j] * f_reed
+        for j in range(nt):
+            fr[j] += psi_c[i, j] * f_on_ret
+
+    # --- quasi-steady fluid load and mass flow from the tables ------------
+    adp = abs(dp)
+    ix, wx, oor_x = _cell(lift, lift_grid)
+    idp, wdp, oor_d = _cell(adp, dp_grid)
+    if adp < dp_grid[0]:
+        oor_d = False  # below the lowest level the coefficients are dp-independent
+    w00 = (1 - wx) * (1 - wdp)
+    w10 = wx * (1 - wdp)
+    w01 = (1 - wx) * wdp
+    w11 = wx * wdp
+    for j in range(nr):
+        fq[j] += dp * (w00 * gm[ix, idp, j] + w10 * gm[ix + 1, idp, j]
+                       + w01 * gm[ix, idp + 1, j] + w11 * gm[ix + 1, idp + 1, j])
+    f_fluid = dp * (w00 * force_tab[ix, idp] + w10 * force_tab[ix + 1, idp]
+                    + w01 * force_tab[ix, idp + 1] + w11 * force_tab[ix + 1, idp + 1])
+    a_flow = 0.0
+    if lift > 0.0:
+        a_flow = min(np.pi * par[P_DBORE] * lift, par[P_ABORE])
+    mdot = 0.0
+    if a_flow > 0.0 and dp != 0.0:
+        if par[P_MFORM] == 0.0:
+            c = (w00 * cd_tab[ix, idp] + w10 * cd_tab[ix + 1, idp]
+                 + w01 * cd_tab[ix, idp + 1] + w11 * cd_tab[ix + 1, idp + 1])
+            mdot = c * a_flow * flux_signed(log_p, pr_grid, g_noz, p0, p1)
+        else:
+            c = (w00 * alpha_tab[ix, idp] + w10 * alpha_tab[ix + 1, idp]
+                 + w01 * alpha_tab[ix, idp + 1] + w11 * alpha_tab[ix + 1, idp + 1])
+            mdot = c * a_flow * flux_signed(log_p, pr_grid, g_pub, p0, p1)
+
+    # --- equations of motion ----------------------------------------------
+    for j in range(nr):
+        dy[j] = qd[j]
+        dy[nr + j] = fq[j] - 2.0 * zeta_r[j] * omega_r[j] * qd[j] - omega_r[j] ** 2 * q[j]
+    for j in range(nt):
+        dy[2 * nr + j] = rd[j]
+        dy[2 * nr + nt + j] = (fr[j] - 2.0 * zeta_t[j] * omega_t[j] * rd[j]
+                               - omega_t[j] ** 2 * r[j])
+    if kind == SRC_RIG:
+        m_dec = par[P_ADEC] * flux_signed(log_p, pr_grid, g_noz, par[P_PTEST], p_line)
+        m_sol = (par[P_ASOL] * _solenoid(t, par[P_TOPEN], par[P_TDUR], par[P_TRAMP])
+                 * flux_signed(log_p, pr_grid, g_noz, p_line, p0))
+        dy[ib] = m_dec - m_sol
+        dy[ib + 1] = m_sol - mdot
+    else:
+        dy[ib] = 0.0
+        dy[ib + 1] = 0.0
+    dy[ib + 2] = mdot
+
+    tip = 0.0
+    for j in range(nr):
+        tip += phi_tip[j] * q[j]
+    aux[A_LIFT] = lift
+    aux[A_TIP] = tip
+    aux[A_RETB] = ret_b
+    aux[A_P0] = p0
+    aux[A_DP] = dp
+    aux[A_MDOT] = mdot
+    aux[A_FSEAT] = f_seat_tot
+    aux[A_FRET] = f_ret_tot
+    aux[A_PENSEAT] = pen_seat
+    aux[A_PENRET] = pen_ret
+    aux[A_NRET] = n_ret
+    aux[A_PLINE] = p_line
+    aux[A_OOR] = 1.0 if (oor_x or oor_d) else 0.0
+    aux[A_FFLUID] = f_fluid
+    aux[A_NSEAT] = n_seat
+
+
+# Dormand-Prince 5(4) tableau.
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+_A = np.array([
+    [0, 0, 0, 0, 0, 0],
+    [1 / 5, 0, 0, 0, 0, 0],
+    [3 / 40, 9 / 40, 0, 0, 0, 0],
+    [44 / 45, -56 / 15, 32 / 9, 0, 0, 0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0, 0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0],
+    [35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
+])
+_B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0])
+_E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+
+# Stats slots.
+S_NACC, S_NREJ, S_NRHS, S_ERRLIFT, S_MAXPEN_SEAT, S_MAXPEN_RET, S_IMP_SEAT, S_IMP_RET = (
+    0, 1, 2, 3, 4, 5, 6, 7)
+S_OOR, S_HMIN, S_FAIL, N_STATS = 8, 9, 10, 11
+
+
+@njit(cache=True)
+def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
+              par, st, fl, gs, src):
+    """Integrate from t0 to t1 and sample every ``dt_out``.
+
+    ``fixed_step > 0`` disables error control (used by the convergence-order
+    test); otherwise steps adapt so that the RMS of the embedded error,
+    weighted by ``atol + rtol*|y|``, stays below one.
+
+    Returns
+    -------
+    t_out, y_out, aux_out, stats
+        Samples, and the counters in the ``S_*`` slots. ``S_ERRLIFT`` is the
+        sum over steps of the embedded local-error estimate of the bore-axis
+        lift: an estimate of the global error in lift (m).
+    """
+    ny = y0.shape[0]
+    nr = int(par[P_NR])
+    phi_b = st[5]
+    n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
+    t_out = t0 + dt_out * np.arange(n_out)
+    y_out = np.zeros((n_out, ny))
+    aux_out = np.zeros((n_out, N_AUX))
+    stats = np.zeros(N_STATS)
+    stats[S_HMIN] = 1e300
+    k = np.zeros((7, ny))
+    aux = np.zeros(N_AUX)
+    ytmp = np.zeros(ny)
+    y = y0.copy()
+    t = t0
+    rhs(t, y, par, st, fl, gs, src, k[0], aux)
+    stats[S_NRHS] += 1
+    y_out[0] = y
+    aux_out[0] = aux
+    i_out = 1
+    h = fixed_step if fixed_step > 0 else min(h_max, 1e-6)
+    in_seat = aux[A_NSEAT] > 0
+    in_ret = aux[A_NRET] > 0
+    ynew = np.zeros(ny)
+    while t < t1 - 1e-15 * abs(t1) and i_out < n_out + 1:
+        if t + h > t1:
+            h = t1 - t
+        for s in range(1, 7):
+            for m in range(ny):
+                acc = 0.0
+                for jj in range(s):
+                    acc += _A[s, jj] * k[jj, m]
+                ytmp[m] = y[m] + h * acc
+            rhs(t + _C[s] * h, ytmp, par, st, fl, gs, src, k[s], aux)
+        stats[S_NRHS] += 6
+        for m in range(ny):
+            ynew[m] = ytmp[m]  # stage 7 point is the 5th-order solution (FSAL)
+        err = 0.0
+        errlift = 0.0
+        for m in range(ny):
+            e = 0.0
+            for s in range(7):
+                e += _E[s] * k[s, m]
+            e *= h
+            sc = atol[m] + rtol * max(abs(y[m]), abs(ynew[m]))
+            err += (e / sc) ** 2
+            if m < nr:
+                errlift += phi_b[m] * e
+        err = np.sqrt(err / ny)
+        if fixed_step > 0 or err <= 1.0:
+            # Hermite sampling of every output time inside the accepted step.
+            while i_out < n_out and t_out[i_out] <= t + h + 1e-15:
+                th = (t_out[i_out] - t) / h
+                h00 = 2 * th**3 - 3 * th**2 + 1
+                h10 = th**3 - 2 * th**2 + th
+                h01 = -2 * th**3 + 3 * th**2
+                h11 = th**3 - th**2
+                for m in range(ny):
+                    y_out[i_out, m] = (h00 * y[m] + h10 * h * k[0, m] + h01 * ynew[m]
+                                       + h11 * h * k[6, m])
+                i_out += 1
+            t += h
+            for m in range(ny):
+                y[m] = ynew[m]
+                k[0, m] = k[6, m]
+            stats[S_NACC] += 1
+            stats[S_ERRLIFT] += abs(errlift)
+            if h < stats[S_HMIN]:
+                stats[S_HMIN] = h
+            # aux now holds the outputs at the accepted end point (last stage).
+            if aux[A_PENSEAT] > stats[S_MAXPEN_SEAT]:
+                stats[S_MAXPEN_SEAT] = aux[A_PENSEAT]
+            if aux[A_PENRET] > stats[S_MAXPEN_RET]:
+                stats[S_MAXPEN_RET] = aux[A_PENRET]
+            now_seat = aux[A_NSEAT] > 0
+            now_ret = aux[A_NRET] > 0
+            if now_seat and not in_seat:
+                stats[S_IMP_SEAT] += 1
+            if now_ret and not in_ret:
+                stats[S_IMP_RET] += 1
+            in_seat = now_seat
+            in_ret = now_ret
+            if aux[A_OOR] > 0:
+                stats[S_OOR] += 1
+            if fixed_step <= 0:
+                fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
+                h = min(h * fac, h_max)
+        else:
+            stats[S_NREJ] += 1
+            h = h * max(0.2, 0.9 * err ** -0.2)
+            if h < 1e-14:
+                stats[S_FAIL] = 1
+                break
+    # Auxiliary outputs at the samples (one more RHS evaluation each).
+    dtmp = np.zeros(ny)
+    for i in range(1, n_out):
+        rhs(t_out[i], y_out[i], par, st, fl, gs, src, dtmp, aux)
+        aux_out[i] = aux
+    return t_out, y_out, aux_out, stats
