@@ -113,6 +113,9 @@ class SourceSection:
                                       "decompression valve", lo=0.0, lo_open=True)
     solenoid_area_m2: float = _f(4.0e-6, "test-rig: effective flow area of the open solenoid",
                                  lo=0.0, lo_open=True)
+    throttle_exponent: float = _f(0.0, "test-rig: solenoid effective area scales as "
+                                  "(test_pressure / 60 bar)^exponent (empirical throttling of "
+                                  "the hand-set decompression valve)", lo=-3.0, hi=3.0)
     solenoid_open_s: float = _f(0.006, "test-rig: time the solenoid opens", lo=0.0)
     solenoid_duration_s: float = _f(0.1, "test-rig: time the solenoid stays open",
                                     lo=0.0, lo_open=True)

@@ -1,0 +1,207 @@
+"""The published one-degree-of-freedom valve model (the baseline).
+
+    m(x) x'' + b(x) x' + F_s(x) = c_pv(x) (pi/4) d_v^2 dp
+    mdot = A_flow(x) * coefficient * flux(p0, p1)
+    x_tot = x_v + x_ret,  x_ret = c_pv (pi/4) d_v^2 dp / k_ret   (retainer superposition)
+
+m(x), F_s(x) and b(x) are derived from the *same* reed and retainer as the
+modal ROM, by static contact solutions under a bore-axis load
+(:mod:`rom.statics`): F_s is the load that holds the reed at bore lift x
+(linear until the reed touches the retainer at x/x_max = 2/3, then stiffening),
+m = k_t / omega_1^2 with the tangent stiffness and first frequency of the reed
+held where it lies on the retainer, b = 2 zeta sqrt(k_t m) plus the squeeze
+film of the contact strips on the static shape (local maxima near seat and
+retainer). The retainer superposition adds x_ret while the reed rests on the
+retainer (x_v at x_max). Integrated, as published, with an implicit
+Runge-Kutta method for stiff systems (scipy's Radau IIA).
+
+The source, gas tables, mass-flow law and lookup tables are those of the ROM.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .forcing import build_fluid_grids
+from .results import Result
+from .scene import Scene
+from .sources import source_arrays, test_pressure_abs_pa
+from .statics import solve_static, tangent_modes
+from .structure import build_structure
+from .transient import load_scene_table, scene_gas_tables
+
+
+@dataclass(frozen=True)
+class OneDofParameters:
+    """Lift-dependent parameters of the 1D model on a lift grid."""
+
+    lift_m: np.ndarray
+    spring_force_n: np.ndarray
+    mass_kg: np.ndarray
+    damping_n_s_m: np.ndarray
+    seat_stiffness: float      # Hunt-Crossley stiffness of the whole seat, N/m^1.5
+    x_max_m: float
+    end_stiffness: float       # Hunt-Crossley stiffness beyond x_max, N/m^1.5
+
+
+def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
+    rigid = scene.with_changes({"fidelity.retainer": "rigid"})
+    st = build_structure(rigid)
+    x_max = scene.retainer.lift_at_bore_m if scene.retainer.present else np.inf
+    loads = np.concatenate([[0.0], np.geomspace(1e-2, 1e3, n_lift)])
+    lifts, forces, masses, damps = [], [], [], []
+    zeta = scene.reed.damping_ratio
+    gas_mu = scene_gas_tables(scene).mu_pa_s if scene.contact.squeeze_film else 0.0
+    hmin = scene.contact.squeeze_min_gap_m
+    c = scene.contact
+    for p in loads:
+        s = solve_static(st, max(p, 1e-6))
+        w, kt = tangent_modes(st, s)
+        m = kt / w[0] ** 2
+        shape = st.reed.rows(st.contact_s_m) @ s.u
+        shape = shape / s.lift_m
+        x = p / kt if p == 0 else s.lift_m
+        h_seat = np.maximum(shape * x, hmin)
+        b_sq = np.sum(gas_mu * (st.plate_fraction * st.contact_width_m) ** 3
+                      * st.contact_ds_m * shape**2 / h_seat**3)
+        if np.isfinite(st.retainer_gap_m).all():
+            h_ret = np.maximum(st.retainer_gap_m - shape * x, hmin)
+            b_sq += np.sum(gas_mu * np.minimum(st.contact_width_m, st.retainer_width_m) ** 3
+                           * st.contact_ds_m * shape**2 / h_ret**3)
+        lifts.append(x)
+        forces.append(p)
+        masses.append(m)
+        damps.append(2 * zeta * np.sqrt(kt * m) + b_sq)
+        if s.lift_m > 0.9995 * x_max:
+            break
+    lifts = np.array(lifts)
+    order = np.argsort(lifts)
+    k_seat = c.stiffness_n_m25 * float(np.sum(st.contact_ds_m * st.plate_fraction))
+    head = np.abs(st.contact_s_m - st.planform.bore_axis_s_m) <= 0.5 * st.seat.bore_diameter_m
+    k_end = c.stiffness_n_m25 * float(np.sum(st.contact_ds_m[head]))
+    return OneDofParameters(lifts[order], np.array(forces)[order], np.array(masses)[order],
+                            np.array(damps)[order], k_seat, float(x_max), k_end)
+
+
+def _bilinear(x: float, y: float, gx: np.ndarray, gy: np.ndarray, v: np.ndarray) -> float:
+    x = min(max(x, gx[0]), gx[-1])
+    y = min(max(y, gy[0]), gy[-1])
+    i = min(max(int(np.searchsorted(gx, x)) - 1, 0), len(gx) - 2)
+    j = min(max(int(np.searchsorted(gy, y)) - 1, 0), len(gy) - 2)
+    tx = (x - gx[i]) / (gx[i + 1] - gx[i])
+    ty = (y - gy[j]) / (gy[j + 1] - gy[j])
+    return float((1 - tx) * (1 - ty) * v[i, j] + tx * (1 - ty) * v[i + 1, j]
+                 + (1 - tx) * ty * v[i, j + 1] + tx * ty * v[i + 1, j + 1])
+
+
+def simulate_1d(scene: Scene) -> Result:
+    """Run the published 1D model on the scene (same source, gas and tables)."""
+    t_setup = time.perf_counter()
+    st = build_structure(scene)
+    table = load_scene_table(scene)
+    gas = scene_gas_tables(scene, table)
+    fluid = build_fluid_grids(st, table, gas)
+    prm = one_dof_parameters(scene)
+    src = source_arrays(scene)
+    s = scene.source
+    p1 = scene.gas.ambient_pressure_pa
+    p_test = test_pressure_abs_pa(scene)
+    a_sol = s.solenoid_area_m2 * (s.test_pressure_bar / 60.0) ** s.throttle_exponent
+    d_bore, a_bore = st.seat.bore_diameter_m, st.seat.bore_area_m2
+    lam_hc = 1.5 * (1.0 - scene.contact.restitution) / scene.contact.reference_velocity_m_s
+    k_ret = scene.retainer.stiffness_n_m
+    superpose = scene.fidelity.retainer_superposition and scene.retainer.present
+    form = scene.fidelity.mass_flow
+    coef_tab = fluid.cd_nozzle if form == "nozzle" else fluid.alpha
+    lg, dg = fluid.lift_grid_m, fluid.dp_grid_pa
+
+    def pressures(t: float, y: np.ndarray) -> tuple[float, float]:
+        if src.kind_code == 2:
+            return float(gas.pressure(y[2] / s.line_volume_m3)), float(
+                gas.pressure(y[3] / s.chamber_volume_m3))
+        if src.kind_code == 1:
+            return 0.0, float(np.interp(t, src.t_s, src.p0_pa))
+        return 0.0, p1
+
+    def evaluate(t: float, y: np.ndarray) -> dict[str, float]:
+        x, v = y[0], y[1]
+        p_line, p0 = pressures(t, y)
+        dp = p0 - p1
+        xq = min(max(x, 0.0), prm.lift_m[-1])
+        fs = float(np.interp(xq, prm.lift_m, prm.spring_force_n))
+        if x > prm.x_max_m:
+            d = x - prm.x_max_m
+            fs += prm.end_stiffness * d**1.5 * max(1.0 + lam_hc * v, 0.0)
+        elif x < 0.0:
+            fs = -prm.seat_stiffness * (-x) ** 1.5 * max(1.0 - lam_hc * v, 0.0) + \
+                float(np.interp(0.0, prm.lift_m, prm.spring_force_n))
+        m = float(np.interp(xq, prm.lift_m, prm.mass_kg))
+        b = float(np.interp(xq, prm.lift_m, prm.damping_n_s_m))
+        f_fluid = dp * _bilinear(xq, abs(dp), lg, dg, fluid.force_per_pa)
+        x_ret = f_fluid / k_ret if (superpose and x >= prm.x_max_m and f_fluid > 0) else 0.0
+        x_tot = x + x_ret
+        a_flow = min(np.pi * d_bore * max(x_tot, 0.0), a_bore)
+        mdot = 0.0
+        if a_flow > 0 and dp != 0:
+            mdot = (_bilinear(xq, abs(dp), lg, dg, coef_tab) * a_flow
+                    * float(gas.flux(p0, p1, form=form)))
+        return {"x": x, "v": v, "acc": (f_fluid - b * v - fs) / m, "p0": p0, "dp": dp,
+                "p_line": p_line, "mdot": mdot, "x_ret": x_ret, "x_tot": x_tot,
+                "f_fluid": f_fluid, "f_seat": prm.seat_stiffness * (-x) ** 1.5 if x < 0 else 0.0,
+                "f_ret": max(f_fluid, 0.0) if x >= prm.x_max_m else 0.0}
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        e = evaluate(t, y)
+        dm_line = dm_ch = 0.0
+        if src.kind_code == 2:
+            from .kernel import _solenoid
+
+            m_dec = s.decompression_area_m2 * float(gas.flux(p_test, e["p_line"]))
+            m_sol = a_sol * _solenoid(t, s.solenoid_open_s, s.solenoid_duration_s,
+                                      s.solenoid_ramp_s) * float(gas.flux(e["p_line"], e["p0"]))
+            dm_line, dm_ch = m_dec - m_sol, m_sol - e["mdot"]
+        return np.array([e["v"], e["acc"], dm_line, dm_ch, e["mdot"]])
+
+    x0 = scene.initial.bore_lift_m
+    y0 = np.array([x0, scene.initial.bore_velocity_m_s,
+                   float(gas.density(p_test)) * s.line_volume_m3,
+                   float(gas.density(p1)) * s.chamber_volume_m3, 0.0])
+    t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,
+                       scene.run.output_interval_s)
+    t_eval = t_eval[t_eval <= scene.run.duration_s]
+    setup = time.perf_counter() - t_setup
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, scene.run.duration_s), y0, method="Radau", t_eval=t_eval,
+                    rtol=scene.run.rtol, atol=[scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12],
+                    max_step=scene.run.max_step_s * 10)
+    wall = time.perf_counter() - t0
+    ev = [evaluate(t, sol.y[:, i]) for i, t in enumerate(sol.t)]
+
+    def col(k: str) -> np.ndarray:
+        return np.array([e[k] for e in ev])
+
+    n = len(sol.t)
+    x_tot = col("x_tot")
+    impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1))
+    impacts_r = int(np.sum(np.diff((col("x") >= prm.x_max_m).astype(int)) == 1))
+    return Result(
+        scene=scene, model="1d", t_s=sol.t, lift_m=x_tot, tip_lift_m=np.full(n, np.nan),
+        retainer_deflection_m=col("x_ret"), p0_pa=col("p0"), dp_pa=col("dp"),
+        mdot_kg_s=col("mdot"), mass_kg=sol.y[4], seat_force_n=col("f_seat"),
+        retainer_force_n=col("f_ret"), fluid_force_n=col("f_fluid"),
+        line_pressure_pa=col("p_line"), modal_reed=np.zeros((n, 0)),
+        modal_reed_velocity=np.zeros((n, 0)), modal_retainer=np.zeros((n, 0)),
+        modal_retainer_velocity=np.zeros((n, 0)), reed_omega_rad_s=np.zeros(0),
+        retainer_omega_rad_s=np.zeros(0),
+        stats={"n_steps": int(sol.t.size and sol.nfev), "n_rhs": int(sol.nfev),
+               "n_jacobian": int(sol.njev), "solver": "scipy Radau", "success": bool(sol.success),
+               "impacts_seat": impacts, "impacts_retainer": impacts_r,
+               "setup_time_s": setup,
+               "max_seat_penetration_m": float(max(0.0, -col("x").min())),
+               "max_retainer_penetration_m": float(max(0.0, col("x").max() - prm.x_max_m))},
+        table_sha256=table.file_sha256 or "", wall_time_s=wall,
+    )

@@ -1,0 +1,92 @@
+"""Static deflection of the reed against a rigid retainer (unilateral contact).
+
+Used to derive the published 1D model's lift-dependent spring F_s(x), mass m(x)
+and damping b(x) from the same reed and retainer as the modal ROM, and to test
+wrapping: with a bore-axis load the reed first touches the constant-curvature
+retainer at the land edge when x = 2/3 x_max and then wraps outwards.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .structure import Structure
+
+
+@dataclass(frozen=True)
+class StaticState:
+    """Equilibrium under a bore-axis load ``load_n`` with the contacts that close."""
+
+    load_n: float
+    u: np.ndarray           # all reed DOFs
+    lift_m: float           # at the bore axis
+    active: np.ndarray      # (nc,) bool: contact point lies on the retainer
+    reaction_n: np.ndarray  # (nc,) contact reactions on the reed (>= 0, downwards)
+
+
+def solve_static(structure: Structure, load_n: float, max_iter: int = 200) -> StaticState:
+    """Active-set solution of ``K u = P e_b - R^T lam``, ``R u <= gap``, ``lam >= 0``.
+
+    Exact for rigid contact (no penalty): each iteration solves the KKT system
+    with the active points held on the retainer, then adds the most violated
+    point or drops a point whose reaction would pull.
+    """
+    body = structure.reed
+    free = np.setdiff1d(np.arange(body.k.shape[0]), body.fixed)
+    k = body.k[np.ix_(free, free)]
+    rows = body.rows(structure.contact_s_m)[:, free]
+    gap = structure.retainer_gap_m
+    eb = body.rows(np.array([structure.planform.bore_axis_s_m]))[0, free]
+    f = load_n * eb
+    nc = len(gap)
+    has = np.isfinite(gap)
+    active = np.zeros(nc, bool)
+    kf = scipy.linalg.cho_factor(k)
+    u = scipy.linalg.cho_solve(kf, f)
+    lam = np.zeros(nc)
+    for _ in range(max_iter):
+        idx = np.flatnonzero(active)
+        if idx.size:
+            r = rows[idx]
+            kinv_rt = scipy.linalg.cho_solve(kf, r.T)
+            s = r @ kinv_rt
+            lam_a = np.linalg.solve(s, r @ u - gap[idx])
+            u_c = u - kinv_rt @ lam_a
+        else:
+            lam_a = np.zeros(0)
+            u_c = u
+        viol = np.where(has, rows @ u_c - gap, -np.inf)
+        viol[active] = -np.inf
+        if idx.size and lam_a.min() < -1e-12 * max(1.0, abs(load_n)):
+            active[idx[np.argmin(lam_a)]] = False
+            continue
+        if viol.max() > 1e-12:
+            active[int(np.argmax(viol))] = True
+            continue
+        lam = np.zeros(nc)
+        lam[idx] = lam_a
+        u_full = np.zeros(body.k.shape[0])
+        u_full[free] = u_c
+        return StaticState(load_n, u_full, float(eb @ u_c), active, lam)
+    raise RuntimeError(f"static contact did not converge for load {load_n} N")
+
+
+def tangent_modes(structure: Structure, state: StaticState, n: int = 1
+                  ) -> tuple[np.ndarray, float]:
+    """First angular frequencies and bore stiffness with the active points held."""
+    body = structure.reed
+    free = np.setdiff1d(np.arange(body.k.shape[0]), body.fixed)
+    k = body.k[np.ix_(free, free)]
+    m = body.m[np.ix_(free, free)]
+    r = body.rows(structure.contact_s_m)[:, free][state.active]
+    eb = body.rows(np.array([structure.planform.bore_axis_s_m]))[0, free]
+    if r.shape[0]:
+        # Held points: project onto the null space of the constraint rows.
+        ns = scipy.linalg.null_space(r)
+        k, m, eb = ns.T @ k @ ns, ns.T @ m @ ns, ns.T @ eb
+    lam = scipy.linalg.eigh(k, m, eigvals_only=True, subset_by_index=[0, n - 1])
+    compliance = float(eb @ np.linalg.solve(k, eb))
+    return np.sqrt(lam), 1.0 / compliance
