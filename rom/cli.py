@@ -1,0 +1,140 @@
+"""``flapper`` command line: a thin layer over the Python API.
+
+    flapper run [SCENE] [--set K=V ...] [--out DIR] [--summary-json FILE]
+    flapper modes [SCENE] [--set K=V ...] [--json FILE]
+    flapper scenes
+    flapper bench [SCENE] [--set K=V ...] [--repeat N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .scene import SceneError, list_scenes, load_scene, resolve_scene_path
+from .tables import TableError
+
+
+def _scene_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", nargs="?", default=None,
+                   help="shipped scene name or TOML file (default: discharge-60bar)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene key, e.g. --set reed.thickness_m=0.3e-3 (repeatable)")
+
+
+def _print_summary(s: dict) -> None:
+    f = s["interval_frequencies_hz"]
+    fr = f"{min(f):.0f}-{max(f):.0f} Hz over {len(f)} intervals" if f else "none"
+    print(f"scene {s['scene']} ({s['model']} model)")
+    print(f"  max lift at bore axis   {s['max_lift_m'] * 1e3:8.4f} mm at {s['time_of_max_lift_s'] * 1e3:.2f} ms")
+    print(f"  max retainer deflection {s['max_retainer_deflection_m'] * 1e3:8.4f} mm")
+    print(f"  max dp                  {s['max_dp_pa'] / 1e5:8.3f} bar")
+    print(f"  open duration           {s['open_duration_s'] * 1e3:8.2f} ms")
+    print(f"  impacts                 {s['impacts']:8d} (seat {s['impacts_seat']}, retainer {s['impacts_retainer']})")
+    print(f"  oscillation frequencies {fr}")
+    print(f"  peak mass flow          {s['peak_mdot_kg_s'] * 1e3:8.3f} g/s, total mass {s['mass_kg'] * 1e3:.4f} g")
+    print(f"  integrator              {s['n_steps']} steps, error estimate {s['integrator_error_estimate_m'] * 1e6:.3g} um, "
+          f"max penetration {s['max_penetration_m'] * 1e6:.2f} um")
+    print(f"  wall time               {s['wall_time_s']:8.3f} s (transient core)")
+    if s["table_out_of_range_steps"]:
+        print(f"  WARNING: {s['table_out_of_range_steps']} steps outside the table's lift/dp range "
+              "(coefficients held at the table edge)")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .plots import plot_result
+    from .results import summary, write_json, write_result
+    from .transient import simulate
+
+    scene = load_scene(args.scene, args.overrides)
+    print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} ms) ...",
+          flush=True)
+    res = simulate(scene)
+    out = Path(args.out) if args.out else Path("out") / scene.name
+    out.mkdir(parents=True, exist_ok=True)
+    write_result(out / "result.h5", res)
+    s = summary(res)
+    write_json(out / "summary.json", s)
+    if args.summary_json:
+        write_json(args.summary_json, s)
+    _print_summary(s)
+    if scene.outputs.plots:
+        paths = plot_result(res, out)
+        print("  plots: " + ", ".join(str(p) for p in paths))
+    print(f"  result: {out / 'result.h5'}")
+    limit = scene.contact.penetration_tolerance_m
+    if s["max_penetration_m"] > limit:
+        print(f"WARNING: contact penetration {s['max_penetration_m']:.3g} m exceeds "
+              f"contact.penetration_tolerance_m = {limit:g}: raise contact.stiffness_n_m25")
+    return 0
+
+
+def cmd_modes(args: argparse.Namespace) -> int:
+    from .results import write_json
+    from .structure import modes_summary
+
+    scene = load_scene(args.scene, args.overrides)
+    m = modes_summary(scene, args.n)
+    print(f"scene {scene.name}")
+    for name in ("reed_free_hz", "reed_mounted_hz", "retainer_hz"):
+        print(f"  {name:16s} " + "  ".join(f"{f:9.1f}" for f in getattr(m, name)))
+    print(f"  retainer stiffness at bore axis {m.retainer_stiffness_n_m:.4g} N/m "
+          f"(thickness {m.retainer_thickness_m * 1e3:.3f} mm), reed mass {m.reed_mass_kg * 1e3:.4f} g")
+    if args.json:
+        write_json(args.json, dataclasses.asdict(m))
+    return 0
+
+
+def cmd_scenes(args: argparse.Namespace) -> int:
+    import tomllib
+
+    for name in list_scenes():
+        desc = tomllib.loads(resolve_scene_path(name).read_text()).get("description", "")
+        print(f"{name:24s} {desc}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import run_bench
+
+    run_bench(load_scene(args.scene, args.overrides), repeat=args.repeat,
+              reference_modes=args.reference_modes)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="flapper", description="Reduced-order reed-valve FSI model")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    p = sub.add_parser("run", help="run a transient scene")
+    _scene_args(p)
+    p.add_argument("--out", help="output folder (default out/SCENE)")
+    p.add_argument("--summary-json", help="also write the summary JSON here")
+    p.set_defaults(func=cmd_run)
+    p = sub.add_parser("modes", help="natural frequencies of reed and retainer")
+    _scene_args(p)
+    p.add_argument("--json", help="write the frequencies as JSON")
+    p.add_argument("-n", type=int, default=5, help="modes per body (default 5)")
+    p.set_defaults(func=cmd_modes)
+    p = sub.add_parser("scenes", help="list the shipped scenes")
+    p.set_defaults(func=cmd_scenes)
+    p = sub.add_parser("bench", help="time and error of the ROM against the 1D Radau baseline")
+    _scene_args(p)
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--reference-modes", type=int, default=None,
+                   help="reed modes of the reference run (default 3x the scene's; 0 = all)")
+    p.set_defaults(func=cmd_bench)
+    args = ap.parse_args(argv)
+    try:
+        return args.func(args)
+    except (SceneError, TableError) as exc:
+        print(f"flapper: error: {exc}", file=sys.stderr)
+        return 2
+
+
+_ = np
+if __name__ == "__main__":
+    raise SystemExit(main())
