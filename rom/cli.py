@@ -29,17 +29,24 @@ def _scene_args(p: argparse.ArgumentParser) -> None:
 def _print_summary(s: dict) -> None:
     f = s["interval_frequencies_hz"]
     fr = f"{min(f):.0f}-{max(f):.0f} Hz over {len(f)} intervals" if f else "none"
-    print(f"scene {s['scene']} ({s['model']} model)")
-    print(f"  max lift at bore axis   {s['max_lift_m'] * 1e3:8.4f} mm at {s['time_of_max_lift_s'] * 1e3:.2f} ms")
-    print(f"  max retainer deflection {s['max_retainer_deflection_m'] * 1e3:8.4f} mm")
-    print(f"  max dp                  {s['max_dp_pa'] / 1e5:8.3f} bar")
-    print(f"  open duration           {s['open_duration_s'] * 1e3:8.2f} ms")
-    print(f"  impacts                 {s['impacts']:8d} (seat {s['impacts_seat']}, retainer {s['impacts_retainer']})")
-    print(f"  oscillation frequencies {fr}")
-    print(f"  peak mass flow          {s['peak_mdot_kg_s'] * 1e3:8.3f} g/s, total mass {s['mass_kg'] * 1e3:.4f} g")
-    print(f"  integrator              {s['n_steps']} steps, error estimate {s['integrator_error_estimate_m'] * 1e6:.3g} um, "
-          f"max penetration {s['max_penetration_m'] * 1e6:.2f} um")
-    print(f"  wall time               {s['wall_time_s']:8.3f} s (transient core)")
+    lines = [
+        f"scene {s['scene']} ({s['model']} model)",
+        f"  max lift at bore axis   {s['max_lift_m'] * 1e3:8.4f} mm"
+        f" at {s['time_of_max_lift_s'] * 1e3:.2f} ms",
+        f"  max retainer deflection {s['max_retainer_deflection_m'] * 1e3:8.4f} mm",
+        f"  max dp                  {s['max_dp_pa'] / 1e5:8.3f} bar",
+        f"  open duration           {s['open_duration_s'] * 1e3:8.2f} ms",
+        f"  impacts                 {s['impacts']:8d}"
+        f" (seat {s['impacts_seat']}, retainer {s['impacts_retainer']})",
+        f"  oscillation frequencies {fr}",
+        f"  peak mass flow          {s['peak_mdot_kg_s'] * 1e3:8.3f} g/s,"
+        f" total mass {s['mass_kg'] * 1e3:.4f} g",
+        f"  integrator              {s['n_steps']} steps, error estimate"
+        f" {s['integrator_error_estimate_m'] * 1e6:.3g} um,"
+        f" max penetration {s['max_penetration_m'] * 1e6:.2f} um",
+        f"  wall time               {s['wall_time_s']:8.3f} s (transient core)",
+    ]
+    print("\n".join(lines))
     if s["table_out_of_range_steps"]:
         print(f"  WARNING: {s['table_out_of_range_steps']} steps outside the table's lift/dp range "
               "(coefficients held at the table edge)")
@@ -83,7 +90,8 @@ def cmd_modes(args: argparse.Namespace) -> int:
     for name in ("reed_free_hz", "reed_mounted_hz", "retainer_hz"):
         print(f"  {name:16s} " + "  ".join(f"{f:9.1f}" for f in getattr(m, name)))
     print(f"  retainer stiffness at bore axis {m.retainer_stiffness_n_m:.4g} N/m "
-          f"(thickness {m.retainer_thickness_m * 1e3:.3f} mm), reed mass {m.reed_mass_kg * 1e3:.4f} g")
+          f"(thickness {m.retainer_thickness_m * 1e3:.3f} mm),"
+          f" reed mass {m.reed_mass_kg * 1e3:.4f} g")
     if args.json:
         write_json(args.json, dataclasses.asdict(m))
     return 0
