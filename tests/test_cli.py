@@ -1,0 +1,63 @@
+"""The flapper CLI end to end on short runs (same code path as the API)."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from rom.cli import main
+from rom.results import read_result_series
+
+SUMMARY_KEYS = {"max_lift_m", "time_of_max_lift_s", "max_retainer_deflection_m",
+                "open_duration_s", "impacts", "interval_frequencies_hz", "interval_times_s",
+                "peak_mdot_kg_s", "mass_kg", "wall_time_s", "n_steps"}
+MODES_KEYS = {"reed_free_hz", "reed_mounted_hz", "retainer_hz"}
+
+
+def test_run_writes_result_summary_and_plots(tmp_path, capsys):
+    out = tmp_path / "run"
+    sj = tmp_path / "s.json"
+    rc = main(["run", "--set", "run.duration_s=0.02", "--out", str(out), "--summary-json",
+               str(sj)])
+    assert rc == 0
+    s = json.loads(sj.read_text())
+    assert SUMMARY_KEYS <= set(s)
+    assert json.loads((out / "summary.json").read_text()) == s
+    for png in ("lift_pressure.png", "mass_flow.png", "frequency.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    series = read_result_series(out / "result.h5")
+    assert np.isclose(series["lift_m"].max(), s["max_lift_m"], rtol=0, atol=0)
+    with h5py.File(out / "result.h5") as f:
+        scene = json.loads(f.attrs["scene_json"])
+        assert scene["run"]["duration_s"] == 0.02
+        assert len(f.attrs["table_sha256"]) == 64
+    assert "max lift at bore axis" in capsys.readouterr().out
+
+
+def test_modes_json(tmp_path):
+    js = tmp_path / "m.json"
+    assert main(["modes", "--json", str(js)]) == 0
+    m = json.loads(js.read_text())
+    assert MODES_KEYS <= set(m)
+    # Calibration targets of the reference valve (valve_facts.md), 0.5 % as the issue asks.
+    assert m["reed_free_hz"][0] == pytest.approx(400.0, rel=5e-3)
+    assert m["reed_mounted_hz"][0] == pytest.approx(829.0, rel=5e-3)
+
+
+def test_scenes_lists_default(capsys):
+    assert main(["scenes"]) == 0
+    assert "discharge-60bar" in capsys.readouterr().out
+
+
+def test_bad_set_is_a_clear_error(capsys):
+    assert main(["run", "--set", "reed.thickness_m=-1"]) == 2
+    err = capsys.readouterr().err
+    assert "reed.thickness_m" in err and "-1" in err and "allowed" in err
+
+
+def test_unknown_scene_lists_shipped(capsys):
+    assert main(["modes", "no-such-scene"]) == 2
+    assert "discharge-60bar" in capsys.readouterr().err

@@ -1,0 +1,37 @@
+"""The test-rig source reproduces the published maximum pressure differences."""
+
+from __future__ import annotations
+
+import pytest
+
+from rom import load_scene, simulate
+
+# valve_facts.md: test pressure -> max dp. The rig has three fitted parameters for
+# four targets (tools/calibrate_rig.py); the least-squares fit leaves residuals of
+# -6.4/+8.3/+0.2/-6.5 %, so 10 % is the honest tolerance of this model.
+PUBLISHED = [(10, 0.47), (30, 1.4), (60, 3.4), (120, 7.6)]
+
+
+@pytest.mark.parametrize(("test_bar", "dp_bar"), PUBLISHED)
+def test_max_dp_matches_published(test_bar, dp_bar):
+    sc = load_scene(f"discharge-{test_bar}bar", {"run.duration_s": 0.04,
+                                                 "run.output_interval_s": 5e-5})
+    res = simulate(sc)
+    assert res.dp_pa.max() / 1e5 == pytest.approx(dp_bar, rel=0.10)
+
+
+def test_surge_starts_at_solenoid_opening():
+    res = simulate(load_scene(None, {"run.duration_s": 0.02}))
+    t_first = res.t_s[res.dp_pa > 1e3][0]
+    # The solenoid opens at 6 ms with a 1 ms sin^2 ramp: dp reaches 1 kPa within it.
+    assert 0.006 < t_first < 0.0075
+
+
+def test_open_period_grows_with_test_pressure():
+    # Published: more gas mass to expand at higher test pressure -> longer open period.
+    from rom.results import summary
+
+    d = [summary(simulate(load_scene(f"discharge-{p}bar", {"run.output_interval_s": 5e-5})))
+         for p in (10, 60)]
+    assert d[1]["open_duration_s"] > d[0]["open_duration_s"]
+    assert d[1]["mass_kg"] > d[0]["mass_kg"]
