@@ -70,7 +70,15 @@ def interval_frequencies(t_s: np.ndarray, lift_m: np.ndarray, threshold_m: float
     peaks = peaks[lift_m[peaks] > threshold_m]
     if len(peaks) < 2:
         return np.zeros(0), np.zeros(0)
-    tp = t_s[peaks]
+    # Parabolic refinement of each maximum: removes the output-interval quantisation.
+    inner = (peaks > 0) & (peaks < len(lift_m) - 1)
+    pk = peaks[inner]
+    ym, y0, yp = lift_m[pk - 1], lift_m[pk], lift_m[pk + 1]
+    den = ym - 2 * y0 + yp
+    off = np.where(den < 0, 0.5 * (ym - yp) / np.where(den == 0, 1, den), 0.0)
+    tp = t_s[pk] + np.clip(off, -0.5, 0.5) * (t_s[1] - t_s[0])
+    if len(tp) < 2:
+        return np.zeros(0), np.zeros(0)
     return 0.5 * (tp[1:] + tp[:-1]), 1.0 / np.diff(tp)
 
 
