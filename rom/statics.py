@@ -76,12 +76,20 @@ def solve_static(structure: Structure, load_n: float, max_iter: int = 200) -> St
 
 def tangent_modes(structure: Structure, state: StaticState, n: int = 1
                   ) -> tuple[np.ndarray, float]:
-    """First angular frequencies and bore stiffness with the active points held."""
+    """First angular frequencies and bore stiffness with the reed held where it lies on the retainer."""
     body = structure.reed
     free = np.setdiff1d(np.arange(body.k.shape[0]), body.fixed)
     k = body.k[np.ix_(free, free)]
     m = body.m[np.ix_(free, free)]
-    r = body.rows(structure.contact_s_m)[:, free][state.active]
+    # The reed counts as lying on the retainer from the land up to the outermost
+    # contact (wrapped). Holding only the active stations would alternate between a
+    # pin (one station) and a near-clamp (two neighbours) as the contact front moves
+    # between stations, making the tangent frequency jump down with rising load.
+    held = np.zeros_like(state.active)
+    if state.active.any():
+        held[: int(np.flatnonzero(state.active).max()) + 1] = True
+        held &= np.isfinite(structure.retainer_gap_m)
+    r = body.rows(structure.contact_s_m)[:, free][held]
     eb = body.rows(np.array([structure.planform.bore_axis_s_m]))[0, free]
     if r.shape[0]:
         # Held points: project onto the null space of the constraint rows.

@@ -134,16 +134,20 @@ def assemble(scene: Scene) -> Assembled:
     m_line0 = float(gas.density(par[kn.P_PTEST])) * s.line_volume_m3
     m_ch0 = float(gas.density(p1)) * s.chamber_volume_m3
     y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), [m_line0, m_ch0, 0.0]])
-    # Absolute tolerances per state: deflection tolerance mapped through the largest
-    # modal amplitude, velocities through each mode's frequency.
+    # Absolute tolerances in an energy norm: the deflection tolerance is mapped through
+    # each mode's largest amplitude and scaled by omega_1/omega_j, velocities by omega_1.
+    # Equal tolerances on all modes let a near-zero high mode sit where DP5's stability
+    # function exceeds 1 on the imaginary axis (omega h > ~1) and grow unnoticed in an
+    # undamped run; weighting by the modal energy closes that hole.
     a_lift = scene.run.atol_lift_m
     amp_r = np.maximum(np.abs(st_.phi_contact).max(axis=0), np.abs(st_.phi_bore))
-    atol_q = a_lift / amp_r
-    atol_qd = atol_q * np.maximum(omega_r, omega_r[0])
+    w1 = omega_r[0]
+    atol_q = a_lift / amp_r * (w1 / omega_r)
+    atol_qd = a_lift / amp_r * w1
     if nt:
         amp_t = np.abs(st_.psi_contact).max(axis=0)
-        atol_r = a_lift / amp_t
-        atol_rd = atol_r * omega_t
+        atol_r = a_lift / amp_t * (w1 / omega_t)
+        atol_rd = a_lift / amp_t * w1
     else:
         atol_r = atol_rd = np.zeros(0)
     m_scale = 1e-6 * max(m_line0 + m_ch0, 1e-12)

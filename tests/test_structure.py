@@ -1,0 +1,230 @@
+"""Physics tests for rom.structure and rom.statics on the shipped reference valve.
+
+Calibration targets are the published figures (free reed 400 Hz FEA / 366 Hz
+measured, mounted reed 829 Hz FEA, retainer 3.2e5 N/m at the bore axis); the
+static tests compare the real planform against independent integration and the
+rigid-retainer contact against beam theory.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.integrate
+
+from rom.beam import static_solve
+from rom.geometry import ReedPlanform
+from rom.scene import load_scene
+from rom.statics import solve_static, tangent_modes
+from rom.structure import build_structure, modes_summary, reed_body
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return load_scene()
+
+
+@pytest.fixture(scope="module")
+def rigid(scene):
+    """Default valve with a rigid retainer (the statics of the published 1D model)."""
+    sc = scene.with_changes({"fidelity.retainer": "rigid"})
+    return sc, build_structure(sc)
+
+
+def test_modes_summary_matches_published_calibration(scene) -> None:
+    ms = modes_summary(scene)
+    f_free = ms.reed_free_hz[0]
+    # Published: 366 Hz measured (with fluid added mass), 400 Hz FEA; the model is
+    # in vacuo, so it must lie in that band and hit the FEA value. 0.5 % is the
+    # calibration accuracy quoted in the scene file (computed 400.0 Hz).
+    assert 366.0 <= f_free <= 400.0 * 1.005
+    assert f_free == pytest.approx(400.0, rel=5e-3)
+    assert ms.reed_mounted_hz[0] == pytest.approx(829.0, rel=5e-3)
+    # Retainer thickness is calibrated by the closed form P a^3/(3EI), which
+    # Hermite elements reproduce exactly: only round-off of the 24-element solve
+    # (~1e-11 measured) separates them, 1e-6 is generous.
+    assert ms.retainer_stiffness_n_m == pytest.approx(3.2e5, rel=1e-6)
+    # Mounting shortens the free length: every mounted mode is stiffer.
+    assert np.all(np.array(ms.reed_mounted_hz) > np.array(ms.reed_free_hz))
+    assert np.all(np.diff(ms.reed_free_hz) > 0) and np.all(np.diff(ms.retainer_hz) > 0)
+    # Mass: rho t (1 + coating) * planform area, the area by independent quadrature.
+    r = scene.reed
+    pf = ReedPlanform(r.free_length_m, r.neck_width_m, r.head_diameter_m)
+    area = _quad_planform(lambda s: pf.width_m(s), pf, 0.0)
+    # Consistent mass with 4-point Gauss per element integrates the width exactly
+    # except near the tip (sqrt edge of the disk) and the neck/head kink: measured
+    # 4.8e-5 with 40 elements; 2e-4 allows it with margin.
+    assert ms.reed_mass_kg == pytest.approx(r.density_kg_m3 * r.thickness_m * area, rel=2e-4)
+
+
+def _quad_planform(fn, pf: ReedPlanform, start: float) -> float:
+    """Integral of fn(s) over [start, L] split at the planform's kinks."""
+    r = 0.5 * pf.head_diameter_m
+    kink = pf.bore_axis_s_m - np.sqrt(r * r - (0.5 * pf.neck_width_m) ** 2)
+    pts = sorted(p for p in (kink, pf.bore_axis_s_m) if start < p < pf.free_length_m)
+    edges = [start, *pts, pf.free_length_m]
+    return sum(scipy.integrate.quad(lambda s: float(fn(s)), a, b, limit=200, epsabs=0)[0]
+               for a, b in zip(edges[:-1], edges[1:], strict=True))
+
+
+@pytest.mark.parametrize("mounted", [False, True], ids=["free", "mounted"])
+def test_tip_compliance_matches_unit_load_integral(scene, mounted: bool) -> None:
+    r = scene.reed
+    pf = ReedPlanform(r.free_length_m, r.neck_width_m, r.head_diameter_m)
+    body = reed_body(scene, 3, mounted=mounted)
+    clamp = scene.retainer.land_length_m if mounted else 0.0
+    tip = body.rows(np.array([r.free_length_m]))[0]
+    u = static_solve(body.k, tip.copy(), body.fixed)
+    w_fe = float(tip @ u)
+    # Unit-load theorem: tip deflection under a unit tip load is the integral of
+    # m(s)^2 / EI(s) with m = (L - s), EI = E t^3/12 * width(s).
+    ei0 = r.youngs_modulus_pa * r.thickness_m**3 / 12.0
+    length = r.free_length_m
+    w_ref = _quad_planform(lambda s: (length - s) ** 2 / (ei0 * pf.width_m(s)), pf, clamp)
+    # The FE model integrates EI(s) with 4 Gauss points per element across the
+    # neck/head kink and the sqrt-shaped tip, and Galerkin FE is slightly stiff:
+    # measured -1.7e-5 (free) and -5.2e-5 (mounted); 1e-4 allows it.
+    assert w_fe == pytest.approx(w_ref, rel=1e-4)
+
+
+def _unit_bore_response(structure):
+    body = structure.reed
+    rows = body.rows(structure.contact_s_m)
+    eb = body.rows(np.array([structure.planform.bore_axis_s_m]))[0]
+    u = static_solve(body.k, eb.copy(), body.fixed)
+    return rows @ u, float(eb @ u)
+
+
+def test_first_retainer_contact_at_land_edge(rigid) -> None:
+    sc, st = rigid
+    x_max = sc.retainer.lift_at_bore_m
+    w_c, w_b = _unit_bore_response(st)
+    # Linear until the first contact: the load at which point i touches is gap/w.
+    p_touch = st.retainer_gap_m / w_c
+    i_first = int(np.argmin(p_touch))
+    p_c = float(p_touch[i_first])
+    assert i_first == 0  # the point next to the land edge touches first
+    ratio = p_c * w_b / x_max
+    # Constant-curvature retainer theory: 2/3 for a tip-loaded uniform beam; the
+    # published 1D model switches at ~0.68. The planform (head wider than neck)
+    # shifts it a little (measured 0.665 at 24 contact points), hence 0.60..0.72.
+    assert 0.60 < ratio < 0.72, ratio
+    below = solve_static(st, 0.999 * p_c)
+    assert not below.active.any()
+    assert below.lift_m == pytest.approx(0.999 * p_c * w_b, rel=1e-9)  # linear regime
+    above = solve_static(st, 1.01 * p_c)
+    assert above.active.any() and np.flatnonzero(above.active).min() == 0
+
+
+def test_small_load_is_linear_without_contact(rigid) -> None:
+    _, st = rigid
+    _, w_b = _unit_bore_response(st)
+    s = solve_static(st, 0.05)
+    assert not s.active.any()
+    assert np.all(s.reaction_n == 0.0)
+    assert s.lift_m == pytest.approx(0.05 * w_b, rel=1e-12)
+
+
+def test_wrapping_moves_outward_and_respects_retainer(rigid) -> None:
+    sc, st = rigid
+    x_max = sc.retainer.lift_at_bore_m
+    rows = st.reed.rows(st.contact_s_m)
+    eb = st.reed.rows(np.array([st.planform.bore_axis_s_m]))[0]
+    free = np.setdiff1d(np.arange(st.reed.mesh.n_dof), st.reed.fixed)
+    # 1 N (no contact) .. 100 N (~5x the peak fluid force, c_pv A_bore 7.6 bar).
+    loads = np.geomspace(1.0, 100.0, 40)
+    outer, lifts = [], []
+    for p in loads:
+        s = solve_static(st, float(p))
+        # Unilateral rigid contact: reactions push only (the solver accepts
+        # -1e-12 * load as zero), the reed never passes the retainer at any contact
+        # point (the solver's violation threshold is 1e-12 m).
+        assert np.all(s.reaction_n >= -1e-12 * p)
+        assert np.all(rows @ s.u - st.retainer_gap_m <= 1e-12)
+        # Equilibrium on the free DOFs: K u = P e_b - R^T lambda (the clamp carries
+        # the rest). Residual relative to the load vector, round-off of a solve
+        # with cond(K) ~1e9: 1e-6 is loose.
+        res = (st.reed.k @ s.u - p * eb + rows.T @ s.reaction_n)[free]
+        assert np.abs(res).max() <= 1e-6 * p * np.abs(eb).max()
+        outer.append(np.flatnonzero(s.active).max() if s.active.any() else -1)
+        lifts.append(s.lift_m)
+    lifts = np.array(lifts)
+    # Bore lift never exceeds the retainer's lift at the bore axis (1e-9 m is
+    # round-off-level slack on a 0.64 mm lift).
+    assert np.all(lifts <= x_max + 1e-9), lifts.max() - x_max
+    assert np.all(np.diff(lifts) > 0)  # stiffening, but the reed still rises
+    outer = np.array(outer)
+    assert outer[0] == -1 and outer[-1] > 10
+    assert np.all(np.diff(outer) >= 0)  # the contact front only moves outward
+    # Stiffening: the secant stiffness P / x rises once in contact.
+    k_sec = loads / lifts
+    in_c = outer >= 0
+    assert np.all(np.diff(k_sec[in_c]) > 0)
+
+
+def test_tangent_frequency_rises_with_load_once_in_contact(rigid) -> None:
+    sc, st = rigid
+    f_mounted = modes_summary(sc, 1).reed_mounted_hz[0]
+    loads = np.geomspace(1.0, 30.0, 40)
+    f1, kt = [], []
+    for p in loads:
+        s = solve_static(st, float(p))
+        w, k = tangent_modes(st, s)
+        if not s.active.any():
+            # No contact: the tangent problem is the mounted reed itself.
+            assert w[0] / (2 * np.pi) == pytest.approx(f_mounted, rel=1e-9)
+            continue
+        f1.append(w[0] / (2 * np.pi))
+        kt.append(k)
+    f1 = np.array(f1)
+    assert len(f1) > 20 and f1[0] > f_mounted
+    # As the contact front moves outward the free bending length beyond it only
+    # shrinks, so the first frequency must not fall. Identical active sets give
+    # identical tangent problems, so only round-off (1e-9 relative) is allowed.
+    drops = f1[1:] < f1[:-1] * (1 - 1e-9)
+    assert not drops.any(), (
+        f"tangent first frequency falls with load at {np.flatnonzero(drops).size} of "
+        f"{len(f1) - 1} load steps, e.g. {f1[:-1][drops][:3]} Hz -> {f1[1:][drops][:3]} Hz"
+    )
+
+
+def test_unreduced_model_keeps_every_free_dof(scene) -> None:
+    sc = scene.with_changes({"fidelity.reed_modes": 0, "fidelity.retainer_modes": 0})
+    st = build_structure(sc)
+    n_free = st.reed.mesh.n_dof - len(st.reed.fixed)
+    assert st.n_reed_modes == n_free
+    assert st.n_retainer_modes == st.retainer.mesh.n_dof - len(st.retainer.fixed)
+    # Complete basis: the modal transform is invertible on the free DOFs, so the
+    # bore-point static shape is reproduced exactly by its modal projection.
+    body = st.reed
+    eb = body.rows(np.array([st.planform.bore_axis_s_m]))[0]
+    u = static_solve(body.k, eb.copy(), body.fixed)
+    a = body.modes.phi.T @ (body.m @ u)
+    # Round-off of a 70-mode mass-orthonormal basis: ~1e-12 relative.
+    np.testing.assert_allclose(body.modes.phi @ a, u, rtol=0, atol=1e-9 * np.abs(u).max())
+    # Reduced default basis (8 modes) is a subset of it: same lowest frequencies.
+    # Both eigensolves err by ~eps * ||K|| in omega^2, i.e. relative to the largest
+    # eigenvalue of the full set (measured 7.6e-9 relative on omega_1).
+    red = build_structure(scene)
+    w2_full = body.modes.omega_rad_s**2
+    np.testing.assert_allclose(red.reed.modes.omega_rad_s**2, w2_full[: red.n_reed_modes],
+                               rtol=0, atol=1e-12 * w2_full[-1])
+
+
+def test_contact_geometry_consistent(scene) -> None:
+    st = build_structure(scene)
+    # Contact points tile the moving reed: from the land edge to the tip.
+    assert st.contact_s_m[0] - 0.5 * st.contact_ds_m[0] == pytest.approx(st.clamp_end_s_m)
+    assert st.contact_s_m[-1] + 0.5 * st.contact_ds_m[-1] == pytest.approx(
+        scene.reed.free_length_m)
+    # Over the bore axis the strip is entirely bore (plate fraction 0); on the neck,
+    # far from the seat, entirely plate (fraction 1).
+    axis = np.argmin(np.abs(st.contact_s_m - st.planform.bore_axis_s_m))
+    assert st.plate_fraction[axis] < 0.4
+    assert st.plate_fraction[0] == 1.0
+    # The retainer gap at the point nearest the bore axis is close to lift_at_bore
+    # (quadratic profile, point offset by < ds/2 from the axis).
+    ds = st.contact_ds_m[0]
+    a = st.planform.bore_axis_s_m - st.clamp_end_s_m
+    assert st.retainer_gap_m[axis] == pytest.approx(
+        scene.retainer.lift_at_bore_m, rel=2 * (0.5 * ds) / a + 1e-12)
