@@ -76,7 +76,7 @@ def solve_static(structure: Structure, load_n: float, max_iter: int = 200) -> St
 
 def tangent_modes(structure: Structure, state: StaticState, n: int = 1
                   ) -> tuple[np.ndarray, float]:
-    """First angular frequencies and bore stiffness with the reed held where it lies on the retainer."""
+    """First angular frequencies and bore stiffness, reed held where it lies on the retainer."""
     body = structure.reed
     free = np.setdiff1d(np.arange(body.k.shape[0]), body.fixed)
     k = body.k[np.ix_(free, free)]
