@@ -13,8 +13,6 @@ import dataclasses
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from .scene import SceneError, list_scenes, load_scene, resolve_scene_path
 from .tables import TableError
 
@@ -143,6 +141,5 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
-_ = np
 if __name__ == "__main__":
     raise SystemExit(main())

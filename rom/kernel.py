@@ -154,8 +154,8 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
                     pen_ret = d
                 n_ret += 1
             if c_ret[i] > 0.0:
-                h = g if g > par[P_HSQ] else par[P_HSQ]
-                fsq = c_ret[i] * (vd - wd) / (h * h * h if g > par[P_HSQ] else hmin3)
+                h3 = g * g * g if g > par[P_HSQ] else hmin3
+                fsq = c_ret[i] * (vd - wd) / h3
                 f_reed += fsq
                 f_on_ret -= fsq
         if c_seat[i] > 0.0:

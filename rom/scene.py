@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import tomllib
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -330,8 +329,6 @@ def _check_consistency(sc: Scene) -> None:
     if sc.source.kind == "prescribed" and not sc.source.csv:
         raise SceneError("source.csv = '': source.kind = 'prescribed' needs a CSV file "
                          "with columns t_s,p0_pa")
-    if sc.fidelity.model == "modal" and sc.fidelity.retainer == "flexible" and not ret.present:
-        pass  # no retainer: nothing to flex; accepted, the retainer is simply absent
     if abs(sc.initial.bore_lift_m) > 2 * ret.lift_at_bore_m:
         raise SceneError(
             f"initial.bore_lift_m = {sc.initial.bore_lift_m!r}: allowed within +-2 x "
@@ -401,5 +398,3 @@ def load_scene(scene: str | Path | None = None,
     except SceneError as exc:
         raise SceneError(f"{path.name}: {exc}") from None
 
-
-_ = typing  # keep the import for annotations evaluated by dataclasses
