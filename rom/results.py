@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -14,6 +13,7 @@ import numpy as np
 from scipy.signal import find_peaks
 
 from . import __version__
+from .atomic import atomic_path
 from .scene import Scene
 
 # Lift maxima closer than this (in lift) to their neighbouring minima are ripple,
@@ -114,26 +114,11 @@ def summary(res: Result) -> dict[str, Any]:
     }
 
 
-def _atomic_target(path: Path) -> tuple[int, str]:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-
-
 def write_json(path: str | os.PathLike[str], data: dict[str, Any]) -> Path:
     """Write JSON atomically (temp file + rename)."""
-    path = Path(path)
-    fd, tmp = _atomic_target(path)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=2) + "\n")
+    return Path(path)
 
 
 SERIES = ("t_s", "lift_m", "tip_lift_m", "retainer_deflection_m", "p0_pa", "dp_pa",
@@ -143,35 +128,25 @@ SERIES = ("t_s", "lift_m", "tip_lift_m", "retainer_deflection_m", "p0_pa", "dp_p
 
 def write_result(path: str | os.PathLike[str], res: Result) -> Path:
     """Write the result HDF5 atomically: series, modal coordinates, scene, provenance."""
-    path = Path(path)
-    fd, tmp = _atomic_target(path)
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as f:
-            g = f.create_group("series")
-            for name in SERIES:
-                g.create_dataset(name, data=getattr(res, name), compression="gzip")
-            if res.scene.outputs.modal_coordinates:
-                m = f.create_group("modal")
-                for name in ("modal_reed", "modal_reed_velocity", "modal_retainer",
-                             "modal_retainer_velocity"):
-                    m.create_dataset(name, data=getattr(res, name), compression="gzip")
-                m.create_dataset("reed_omega_rad_s", data=res.reed_omega_rad_s)
-                m.create_dataset("retainer_omega_rad_s", data=res.retainer_omega_rad_s)
-            f.attrs["scene_json"] = json.dumps(res.scene.to_dict())
-            f.attrs["summary_json"] = json.dumps(summary(res))
-            f.attrs["stats_json"] = json.dumps(res.stats)
-            f.attrs["model"] = res.model
-            f.attrs["table_file"] = str(res.scene.tables_path())
-            f.attrs["table_sha256"] = res.table_sha256
-            f.attrs["project_version"] = __version__
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        g = f.create_group("series")
+        for name in SERIES:
+            g.create_dataset(name, data=getattr(res, name), compression="gzip")
+        if res.scene.outputs.modal_coordinates:
+            m = f.create_group("modal")
+            for name in ("modal_reed", "modal_reed_velocity", "modal_retainer",
+                         "modal_retainer_velocity"):
+                m.create_dataset(name, data=getattr(res, name), compression="gzip")
+            m.create_dataset("reed_omega_rad_s", data=res.reed_omega_rad_s)
+            m.create_dataset("retainer_omega_rad_s", data=res.retainer_omega_rad_s)
+        f.attrs["scene_json"] = json.dumps(res.scene.to_dict())
+        f.attrs["summary_json"] = json.dumps(summary(res))
+        f.attrs["stats_json"] = json.dumps(res.stats)
+        f.attrs["model"] = res.model
+        f.attrs["table_file"] = str(res.scene.tables_path())
+        f.attrs["table_sha256"] = res.table_sha256
+        f.attrs["project_version"] = __version__
+    return Path(path)
 
 
 def read_result_series(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
