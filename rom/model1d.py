@@ -8,8 +8,8 @@ m(x), F_s(x) and b(x) are derived from the *same* reed and retainer as the
 modal ROM, by static contact solutions under a bore-axis load
 (:mod:`rom.statics`): F_s is the load that holds the reed at bore lift x
 (linear until the reed touches the retainer at x/x_max = 2/3, then stiffening),
-m = k_t / omega_1^2 with the tangent stiffness and first frequency of the reed
-held where it lies on the retainer, b = 2 zeta sqrt(k_t m) plus the squeeze
+m the Rayleigh mass of the tangent static shape of the reed held where it lies
+on the retainer (k_t its bore stiffness), b = 2 zeta sqrt(k_t m) plus the squeeze
 film of the contact strips on the static shape (local maxima near seat and
 retainer). The retainer superposition adds x_ret while the reed rests on the
 retainer (x_v at x_max). Integrated, as published, with an implicit
@@ -30,7 +30,7 @@ from .forcing import build_fluid_grids
 from .results import Result
 from .scene import Scene
 from .sources import source_arrays, test_pressure_abs_pa
-from .statics import solve_static, tangent_modes
+from .statics import rayleigh_mass, solve_static, tangent_modes
 from .structure import build_structure
 from .transient import load_scene_table, scene_gas_tables
 
@@ -60,8 +60,8 @@ def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
     c = scene.contact
     for p in loads:
         s = solve_static(st, max(p, 1e-6))
-        w, kt = tangent_modes(st, s)
-        m = kt / w[0] ** 2
+        _, kt = tangent_modes(st, s)
+        m = rayleigh_mass(st, s)
         shape = st.reed.rows(st.contact_s_m) @ s.u
         shape = shape / s.lift_m
         x = p / kt if p == 0 else s.lift_m

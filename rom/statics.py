@@ -74,9 +74,9 @@ def solve_static(structure: Structure, load_n: float, max_iter: int = 200) -> St
     raise RuntimeError(f"static contact did not converge for load {load_n} N")
 
 
-def tangent_modes(structure: Structure, state: StaticState, n: int = 1
-                  ) -> tuple[np.ndarray, float]:
-    """First angular frequencies and bore stiffness, reed held where it lies on the retainer."""
+def _held_system(structure: Structure, state: StaticState
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stiffness, mass and bore row of the reed held where it lies on the retainer."""
     body = structure.reed
     free = np.setdiff1d(np.arange(body.k.shape[0]), body.fixed)
     k = body.k[np.ix_(free, free)]
@@ -95,6 +95,27 @@ def tangent_modes(structure: Structure, state: StaticState, n: int = 1
         # Held points: project onto the null space of the constraint rows.
         ns = scipy.linalg.null_space(r)
         k, m, eb = ns.T @ k @ ns, ns.T @ m @ ns, ns.T @ eb
+    return k, m, eb
+
+
+def tangent_modes(structure: Structure, state: StaticState, n: int = 1
+                  ) -> tuple[np.ndarray, float]:
+    """First angular frequencies and bore stiffness, reed held where it lies on the retainer."""
+    k, m, eb = _held_system(structure, state)
     lam = scipy.linalg.eigh(k, m, eigvals_only=True, subset_by_index=[0, n - 1])
     compliance = float(eb @ np.linalg.solve(k, eb))
     return np.sqrt(lam), 1.0 / compliance
+
+
+def rayleigh_mass(structure: Structure, state: StaticState) -> float:
+    """Mass at the bore axis of the tangent static shape (Rayleigh-Ritz, one DOF).
+
+    The shape is the held reed's deflection under a bore load, scaled to unit bore
+    lift, so ``psi^T M psi`` is the mass that moves with the bore lift. It stays
+    finite as the reed wraps (the shape localises near the bore), unlike
+    ``k_t / omega_1^2``, whose stiffness grows without bound there.
+    """
+    k, m, eb = _held_system(structure, state)
+    psi = np.linalg.solve(k, eb)
+    psi /= eb @ psi
+    return float(psi @ m @ psi)
