@@ -8,7 +8,7 @@ from rom import load_scene, simulate
 
 # valve_facts.md: test pressure -> max dp. The rig has three fitted parameters for
 # four targets (tools/calibrate_rig.py); the least-squares fit leaves residuals of
-# -6.4/+8.3/+0.2/-6.5 %, so 10 % is the honest tolerance of this model.
+# -5.7/+9.3/+0.7/-5.9 %, so 10 % is the honest tolerance of this model.
 PUBLISHED = [(10, 0.47), (30, 1.4), (60, 3.4), (120, 7.6)]
 
 
