@@ -112,6 +112,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_tables_show(args: argparse.Namespace) -> int:
+    from .table_report import plot_table, table_summary
+    from .tables import read_table
+
+    table = read_table(args.file, allow_unconverged=True)
+    print(table_summary(table))
+    png = Path(args.png) if args.png else Path(args.file).with_suffix(".png")
+    print(f"  plot: {plot_table(table, png)}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="flapper", description="Reduced-order reed-valve FSI model")
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -133,6 +144,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reference-modes", type=int, default=None,
                    help="reed modes of the reference run (default 3x the scene's; 0 = all)")
     p.set_defaults(func=cmd_bench)
+    p = sub.add_parser("tables", help="lookup tables: show (build: see issue 2)")
+    tsub = p.add_subparsers(dest="tables_cmd", required=True)
+    t = tsub.add_parser("show", help="print a summary of a table and write a PNG")
+    t.add_argument("file", help="table file (HDF5)")
+    t.add_argument("--png", help="plot file (default: the table's name with .png)")
+    t.set_defaults(func=cmd_tables_show)
     args = ap.parse_args(argv)
     try:
         return args.func(args)

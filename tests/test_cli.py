@@ -61,3 +61,21 @@ def test_bad_set_is_a_clear_error(capsys):
 def test_unknown_scene_lists_shipped(capsys):
     assert main(["modes", "no-such-scene"]) == 2
     assert "discharge-60bar" in capsys.readouterr().err
+
+
+def test_tables_show_prints_summary_and_png(tmp_path, capsys):
+    from rom.scene import PROJECT_TABLES_DIR
+
+    png = tmp_path / "t.png"
+    assert main(["tables", "show", str(PROJECT_TABLES_DIR / "reference_discharge.h5"),
+                 "--png", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "PROVISIONAL" in out and "converged points: 75 of 75" in out
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_tables_show_refuses_malformed(tmp_path, capsys):
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"not hdf5")
+    assert main(["tables", "show", str(bad)]) == 2
+    assert "bad.h5" in capsys.readouterr().err

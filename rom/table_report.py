@@ -1,0 +1,76 @@
+"""Human-readable summary and PNG of a lookup table (``flapper tables show``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from .atomic import atomic_path  # noqa: E402
+from .tables import LookupTable  # noqa: E402
+
+
+def table_summary(table: LookupTable) -> str:
+    """Text summary: provenance, grids, convergence, coefficients at small/mid/full lift."""
+    a = table.attrs
+    n, m = table.lift_m.size, table.dp_pa.size
+    lines = [
+        f"table {table.path}",
+        f"  provenance: {a.get('provenance', '?')}",
+        f"  solver: {a.get('solver', '?')}, OpenFOAM {a.get('openfoam_version', '?')}, "
+        f"mesh cells {a.get('mesh_cells', '?')}",
+        f"  gas {table.gas} at T0 = {table.T0_K:g} K, p1 = {table.p1_pa:g} Pa; "
+        f"created {a.get('created_utc', '?')}, revision {a.get('project_revision', '?')}",
+        f"  {n} lifts {table.lift_m[0] * 1e3:.3f}..{table.lift_m[-1] * 1e3:.3f} mm, "
+        f"{m} dp levels {table.dp_pa[0] / 1e5:.2f}..{table.dp_pa[-1] / 1e5:.2f} bar, "
+        f"pressure on {table.s_m.size} points ({table.pressure_axis})",
+        f"  converged points: {int(table.converged.sum())} of {table.converged.size}",
+    ]
+    picks = sorted({0, n // 2, n - 1})
+    header = "  dp/bar " + "".join(f"  x={table.lift_m[i] * 1e3:6.3f} mm alpha c_pv" for i in picks)
+    lines.append(header)
+    for j in range(m):
+        row = f"  {table.dp_pa[j] / 1e5:6.2f} "
+        for i in picks:
+            row += f"  {'':13s}{table.alpha[i, j]:5.3f} {table.c_pv[i, j]:5.3f}"
+        lines.append(row)
+    return "\n".join(lines)
+
+
+def plot_table(table: LookupTable, path: str | Path) -> Path:
+    """PNG with alpha(x), c_pv(x) per dp level and p*(r) at small, middle and full lift."""
+    path = Path(path)
+    fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(15, 4.5))
+    x_mm = table.lift_m * 1e3
+    for j, dp in enumerate(table.dp_pa):
+        ok = table.converged[:, j]
+        lab = f"dp = {dp / 1e5:.2f} bar"
+        a1.plot(x_mm, table.alpha[:, j], "o-", ms=3, label=lab)
+        a2.plot(x_mm, table.c_pv[:, j], "o-", ms=3, label=lab)
+        if not ok.all():
+            a1.plot(x_mm[~ok], table.alpha[~ok, j], "rx", ms=8)
+            a2.plot(x_mm[~ok], table.c_pv[~ok, j], "rx", ms=8)
+    a1.set(xlabel="lift x / mm", ylabel="alpha", title="flow coefficient")
+    a2.set(xlabel="lift x / mm", ylabel="c_pv", title="force coefficient")
+    a1.legend(fontsize=7)
+    n = table.lift_m.size
+    j = table.dp_pa.size // 2
+    for i in sorted({0, n // 2, n - 1}):
+        p = table.pressure_star[i, j]
+        if p.ndim > 1:
+            p = p[:, 0]
+        a3.plot(table.s_m * 1e3, p, label=f"x = {x_mm[i]:.3f} mm")
+    a3.set(xlabel=f"{'radius' if table.pressure_axis == 'radius' else 's'} / mm",
+           ylabel="p* = (p - p1) / (p0 - p1)",
+           title=f"pressure on the reed, dp = {table.dp_pa[j] / 1e5:.2f} bar")
+    a3.legend(fontsize=7)
+    prov = str(table.attrs.get("provenance", ""))
+    fig.suptitle(f"{path.stem}: {prov[:110]}", fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return path
