@@ -1,0 +1,206 @@
+"""CFD batch: one steady case per (lift, dp), run concurrently, resumable, into a table.
+
+Layout of a batch work folder (default ``runs/<table name>/``)::
+
+    L00_dp00/            one OpenFOAM case (rendered from cfd_cases/<kind>/template)
+    L00_dp00/result.json the post-processed outcome, written atomically when it ends
+
+A case with a ``result.json`` is finished and never rerun, so a killed batch
+loses nothing that finished. Each lift is a chain over increasing dp, every
+level started from the converged lower one (continuation in dp, the route to
+the choked levels); chains of different lifts run concurrently (``jobs``).
+Unconverged or crashed cases are kept, recorded as such and marked
+``converged = false`` in the table, never silently used.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .atomic import atomic_path
+from .tables import LookupTable, write_table
+
+S_GRID_M = np.linspace(0.0, 5.0e-3, 51)  # radius grid of the table's pressure_star
+
+
+class BatchError(ValueError):
+    """A batch request is malformed (lift or dp list, case kind, options)."""
+
+
+def parse_levels(text: str, name: str) -> np.ndarray:
+    """Parse ``a,b,c`` or ``geom:START:STOP:N`` / ``lin:START:STOP:N`` (SI units)."""
+    try:
+        if text.startswith(("geom:", "lin:")):
+            kind, a, b, n = text.split(":")
+            fn = np.geomspace if kind == "geom" else np.linspace
+            vals = fn(float(a), float(b), int(n))
+        else:
+            vals = np.array([float(v) for v in text.split(",") if v.strip()])
+    except ValueError:
+        raise BatchError(f"--{name} {text!r}: expected comma-separated numbers in SI units "
+                         f"or geom:START:STOP:N") from None
+    if vals.size == 0:
+        raise BatchError(f"--{name} {text!r}: no values")
+    if not np.all(np.isfinite(vals)) or np.any(vals <= 0):
+        raise BatchError(f"--{name} {text!r}: every value must be finite and > 0")
+    if np.any(np.diff(vals) <= 0):
+        i = int(np.flatnonzero(np.diff(vals) <= 0)[0])
+        raise BatchError(f"--{name} {text!r}: values must increase strictly "
+                         f"({vals[i]:g} is followed by {vals[i + 1]:g})")
+    return vals
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """What a finished case leaves in its ``result.json``."""
+
+    lift_m: float
+    dp_pa: float
+    converged: bool
+    reason: str
+    mdot_kg_s: float
+    mdot_in_kg_s: float
+    mdot_out_kg_s: float
+    force_n: float
+    pressure_star: list[float]
+    n_cells: int
+    wall_time_s: float
+    log_tail: str = ""
+
+
+def case_name(i: int, j: int) -> str:
+    return f"L{i:02d}_dp{j:02d}"
+
+
+def read_result(case_dir: Path) -> CaseResult | None:
+    f = case_dir / "result.json"
+    if not f.exists():
+        return None
+    return CaseResult(**json.loads(f.read_text()))
+
+
+def _log_tail(case_dir: Path, n: int = 15) -> str:
+    logs = sorted(case_dir.glob("log.*"), key=lambda p: p.stat().st_mtime)
+    if not logs:
+        return ""
+    lines = logs[-1].read_text(errors="replace").splitlines()
+    return f"{logs[-1].name}:\n" + "\n".join(lines[-n:])
+
+
+def run_one(case: Any, case_dir: Path, initial_from: Path | None, timeout_s: float
+            ) -> CaseResult:
+    """Render, run and post-process one case; write ``result.json`` atomically."""
+    from .cfd_case import render_case, run_case
+    from .cfd_post import post_process
+
+    render_case(case, case_dir)
+    run = run_case(case_dir, initial_from=initial_from, timeout_s=timeout_s)
+    if run.ok:
+        post = post_process(case_dir, case)
+        res = CaseResult(
+            lift_m=case.lift_m, dp_pa=case.dp_pa, converged=bool(post.converged),
+            reason=post.reason, mdot_kg_s=0.5 * (post.mdot_in_kg_s + post.mdot_out_kg_s),
+            mdot_in_kg_s=post.mdot_in_kg_s, mdot_out_kg_s=post.mdot_out_kg_s,
+            force_n=post.force_n,
+            pressure_star=[float(v) for v in np.asarray(post.pressure_star).ravel()],
+            n_cells=int(run.n_cells or 0), wall_time_s=run.wall_time_s,
+            log_tail="" if post.converged else _log_tail(case_dir))
+    else:
+        why = "timed out" if run.timed_out else f"solver exit code {run.solver_returncode}"
+        res = CaseResult(
+            lift_m=case.lift_m, dp_pa=case.dp_pa, converged=False, reason=f"crashed: {why}",
+            mdot_kg_s=math.nan, mdot_in_kg_s=math.nan, mdot_out_kg_s=math.nan,
+            force_n=math.nan, pressure_star=[math.nan] * S_GRID_M.size,
+            n_cells=int(run.n_cells or 0), wall_time_s=run.wall_time_s,
+            log_tail=_log_tail(case_dir))
+    with atomic_path(case_dir / "result.json") as tmp:
+        tmp.write_text(json.dumps(asdict(res), indent=1))
+    return res
+
+
+def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float],
+              dps_pa: Sequence[float], work_dir: Path, *, jobs: int = 1,
+              timeout_s: float = 1800.0, progress: bool = True
+              ) -> list[list[CaseResult]]:
+    """Run (or resume) every (lift, dp) case; returns results indexed [lift][dp]."""
+    from tqdm import tqdm
+
+    if jobs < 1:
+        raise BatchError(f"--jobs {jobs}: allowed >= 1")
+    work_dir.mkdir(parents=True, exist_ok=True)
+    n, m = len(lifts_m), len(dps_pa)
+    results: list[list[CaseResult | None]] = [[None] * m for _ in range(n)]
+    bar = tqdm(total=n * m, desc="CFD cases", unit="case", disable=not progress)
+    lock = threading.Lock()
+
+    def chain(i: int) -> None:
+        prev: Path | None = None
+        for j in range(m):
+            d = work_dir / case_name(i, j)
+            res = read_result(d)
+            if res is None:
+                res = run_one(make_case(lifts_m[i], dps_pa[j]), d, prev, timeout_s)
+            with lock:
+                results[i][j] = res
+                bar.update(1)
+                if not res.converged:
+                    bar.write(f"  {case_name(i, j)} (lift {lifts_m[i] * 1e3:.3f} mm, dp "
+                              f"{dps_pa[j] / 1e5:.2f} bar) not converged: {res.reason}\n"
+                              f"{res.log_tail}")
+            # Continue from the last converged level only.
+            if res.converged:
+                prev = d
+
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        for f in [pool.submit(chain, i) for i in range(n)]:
+            f.result()
+    bar.close()
+    return [[r for r in row if r is not None] for row in results]
+
+
+def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any], gas: str,
+                   T0_K: float, p1_pa: float, solver: str, openfoam_version: str,
+                   provenance: str) -> LookupTable:
+    """Coefficients from raw mdot and force (definitions in rom.tables.DEFINITIONS)."""
+    from CoolProp.CoolProp import PropsSI
+
+    lifts = np.array([row[0].lift_m for row in results])
+    dps = np.array([r.dp_pa for r in results[0]])
+    mdot = np.array([[r.mdot_kg_s for r in row] for row in results])
+    force = np.array([[r.force_n for r in row] for row in results])
+    conv = np.array([[r.converged for r in row] for row in results])
+    pstar = np.array([[r.pressure_star for r in row] for row in results])
+    d_b = float(geometry["bore_diameter_m"])
+    a_b = math.pi / 4 * d_b**2
+    a_flow = np.minimum(math.pi * d_b * lifts, a_b)[:, None]
+    rho0 = np.array([PropsSI("D", "P", p1_pa + dp, "T", T0_K, gas) for dp in dps])[None, :]
+    alpha = mdot / (a_flow * np.sqrt(2 * dps[None, :] * rho0))
+    c_pv = force / (a_b * dps[None, :])
+    # Unconverged points keep finite placeholders (the reader refuses them unless asked)
+    # so the file stays valid; their raw values are in the case folders.
+    bad = ~conv | ~np.isfinite(alpha) | ~np.isfinite(c_pv)
+    conv = conv & ~bad
+    for arr in (alpha, c_pv, mdot, force):
+        arr[bad] = 0.0
+    pstar[bad] = 0.0
+    cells = sorted({r.n_cells for row in results for r in row})
+    return LookupTable(
+        lift_m=lifts, dp_pa=dps, alpha=alpha, c_pv=c_pv, mdot_kg_s=mdot, force_n=force,
+        converged=conv, pressure_star=pstar, s_m=S_GRID_M, y_m=None, pressure_axis="radius",
+        geometry=geometry, gas=gas, T0_K=T0_K, p1_pa=p1_pa,
+        attrs={"solver": solver, "openfoam_version": openfoam_version,
+               "mesh_cells": json.dumps({"per_case": cells}), "provenance": provenance})
+
+
+def build_table(path: Path, table: LookupTable) -> Path:
+    """Write the assembled table atomically (see :func:`rom.tables.write_table`)."""
+    return write_table(path, table)

@@ -1,0 +1,730 @@
+"""Parametric axisymmetric radial-diffuser CFD case of the reference discharge valve.
+
+First step of the CFD-to-table pipeline: one steady compressible nitrogen case at one
+valve lift and one pressure difference, rendered from the OpenFOAM v1912 template in
+``cfd_cases/axisymmetric/template`` and run with ``rhoPimpleFoam`` in local-time-stepping
+(LTS, ``ddtSchemes default localEuler``) pseudo-steady mode.
+
+Geometry (SI; x = radius r, y = axial coordinate z, valve-plate face at z = 0)::
+
+      z
+      ^            outlet (ambient total pressure p1, T0)
+      |  +-----------------------------------------------+  z = plenum_height
+      |  |                                               |
+      |  |   above the reed                              | outlet
+      |  +=============== reed head disk ====+           |  z = lift + thickness
+      |  +=============== (wall) ============+           |  z = lift
+      |  |   gap: n_gap cells across         |           |
+      |  +------+#####seat land#####+        |           |  z = 0
+      |  | bore |                   | recess |           |  z = -recess_depth
+      |  |      |                   +--------+-----------+
+      |  | inlet (total pressure p0 = p1 + dp, T0)
+      +--+------+-------------------+--------+-----------+--> r
+         0     r_b                 r_s      R_h       plenum_radius
+
+* bore radius r_b = bore_diameter_m / 2, bore (inlet) length ``bore_length_m``;
+* seat land r_b..r_s (r_s = seat_outer_diameter_m / 2) at the valve-plate face z = 0;
+  beyond r_s the plate is recessed by ``recess_depth_m`` so that the seat land, not the
+  whole plate, forms the narrow gap (without a recess the seat diameter would not matter);
+* reed head disk radius R_h = head_diameter_m / 2, wall on all faces, lower face at
+  z = lift, thickness ``reed_thickness_m``; the retainer is not in the domain;
+* outlet plenum to r = ``plenum_radius_m`` and z = ``plenum_height_m``.
+
+The mesh is a blockMesh 2D slab extruded by ``extrudeMesh`` (``extrudeModel wedge``) into
+a wedge of ``wedge_deg`` about the y axis.  The gap rows have a fixed number of cells
+``n_gap = gap_cells * resolution`` at every lift; other counts scale with ``resolution``.
+
+Gas: nitrogen as a calorically perfect gas (hePsiThermo, const transport) with constants
+matching CoolProp at 293.15 K.  Turbulence: kOmegaSST with wall functions.
+
+Use :func:`render_case` to write a case directory and :func:`run_case` to mesh and solve
+it; :mod:`rom.cfd_post` evaluates the result.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import string
+import subprocess
+import time
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+__all__ = [
+    "TEMPLATE_DIR",
+    "AxisymmetricCase",
+    "CaseRun",
+    "MeshLayout",
+    "OpenFoamMissing",
+    "SAMPLE_S_M",
+    "mesh_layout",
+    "openfoam_env",
+    "render_case",
+    "run_case",
+    "template_values",
+]
+
+TEMPLATE_DIR: Path = Path(__file__).resolve().parents[1] / "cfd_cases" / "axisymmetric" / "template"
+"""Template case (string.Template ``$name`` placeholders) rendered by :func:`render_case`."""
+
+OPENFOAM_PROJECT_DIR: str = "/usr/share/openfoam"
+"""``WM_PROJECT_DIR`` of the Debian OpenFOAM v1912 package."""
+
+SAMPLE_S_M: tuple[float, ...] = tuple(i * 1.0e-4 for i in range(51))
+"""Radial pressure stations [m] of the lookup table (0..5 mm, 51 points)."""
+
+# Nitrogen, CoolProp HEOS at 293.15 K: Cp 1041.3 (1 atm) - 1054 (8.6 bar) J/(kg K),
+# mu 1.757e-5 - 1.768e-5 Pa s, Pr 0.718 - 0.724.
+N2_MOL_WEIGHT: float = 28.0134
+N2_CP: float = 1041.0
+N2_MU: float = 1.76e-5
+N2_PR: float = 0.72
+R_UNIVERSAL: float = 8314.462618  # J/(kmol K), the value OpenFOAM uses (RR)
+
+_SLAB_DEPTH_M: float = 1.0e-3
+
+
+class OpenFoamMissing(RuntimeError):
+    """The OpenFOAM binaries (blockMesh, extrudeMesh, solver) are not usable here."""
+
+
+def _check_finite(name: str, value: float, *, positive: bool = True) -> None:
+    """Raise ValueError unless ``value`` is a finite real (and > 0 when ``positive``)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if positive and value <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class AxisymmetricCase:
+    """One steady axisymmetric case: geometry, operating point, mesh and solver settings.
+
+    Parameters
+    ----------
+    lift_m : float
+        Valve lift (reed lower face above the valve-plate face) [m], 1e-6 .. 2e-3.
+    dp_pa : float
+        Pressure difference p0 - p1 [Pa], > 0 (inlet total pressure p0 = p1 + dp).
+    bore_diameter_m, seat_outer_diameter_m, head_diameter_m : float
+        Bore, seat-land outer and reed-head diameters [m]; must increase strictly.
+    reed_thickness_m : float
+        Reed head disk thickness [m].
+    bore_length_m : float
+        Length of the bore (inlet channel) upstream of the valve-plate face [m].
+    recess_depth_m : float
+        Depth of the valve-plate recess outside the seat land [m].
+    plenum_radius_m, plenum_height_m : float
+        Outer radius and top height (above the plate face) of the outlet plenum [m].
+    p1_pa : float
+        Downstream (ambient) pressure [Pa].
+    T0_K : float
+        Upstream total temperature and ambient temperature [K].
+    resolution : int
+        Mesh resolution factor, 1 = coarse (about 2k cells); cell counts scale linearly
+        in each direction.
+    gap_cells : int
+        Cells across the seat-disk gap at resolution 1 (``n_gap = gap_cells * resolution``),
+        >= 4, the same at every lift.
+    wedge_deg : float
+        Wedge angle [deg], 0 < wedge_deg <= 5.
+    max_iter : int
+        Maximum number of LTS pseudo-time iterations.
+    max_co : float
+        Maximum local Courant number of the LTS time step.
+    transonic : bool or None
+        ``PIMPLE transonic``; None chooses it from the pressure ratio (p0/p1 > 1.6).
+    n_correctors : int
+        PIMPLE pressure correctors per iteration.
+    rdt_smoothing : float
+        ``rDeltaTSmoothingCoeff`` of the LTS time step, in (0, 1].  0.3 converged at
+        0.3 bar; 0.05 left a slowly decaying bulk pressure oscillation of the bore
+        (upstream cells then step 40x slower than their flow time scale), 1.0 oscillated.
+    second_order : bool
+        linearUpwind for U and h (True) or first-order upwind (False).
+    """
+
+    lift_m: float
+    dp_pa: float
+    bore_diameter_m: float = 6.0e-3
+    seat_outer_diameter_m: float = 8.0e-3
+    head_diameter_m: float = 9.0e-3
+    reed_thickness_m: float = 0.25e-3
+    bore_length_m: float = 6.0e-3
+    recess_depth_m: float = 1.0e-3
+    plenum_radius_m: float = 15.0e-3
+    plenum_height_m: float = 8.0e-3
+    p1_pa: float = 101325.0
+    T0_K: float = 293.15
+    resolution: int = 1
+    gap_cells: int = 8
+    wedge_deg: float = 5.0
+    max_iter: int = 3000
+    max_co: float = 0.5
+    transonic: bool | None = None
+    n_correctors: int = 2
+    rdt_smoothing: float = 0.3
+    second_order: bool = True
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in ("resolution", "gap_cells", "max_iter", "n_correctors"):
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise ValueError(f"{f.name} must be an int, got {value!r}")
+            elif f.name == "second_order":
+                if not isinstance(value, bool):
+                    raise ValueError(f"second_order must be a bool, got {value!r}")
+            elif f.name == "transonic":
+                if value is not None and not isinstance(value, bool):
+                    raise ValueError(f"transonic must be True, False or None, got {value!r}")
+            else:
+                _check_finite(f.name, value)
+        if not 1.0e-6 <= self.lift_m <= 2.0e-3:
+            raise ValueError(f"lift_m must be in [1e-6, 2e-3] m, got {self.lift_m!r}")
+        if not 1 <= self.resolution <= 8:
+            raise ValueError(f"resolution must be in 1..8, got {self.resolution!r}")
+        if not 4 <= self.gap_cells <= 100:
+            raise ValueError(f"gap_cells must be in 4..100, got {self.gap_cells!r}")
+        if not 0.0 < self.wedge_deg <= 5.0:
+            raise ValueError(f"wedge_deg must be in (0, 5] deg, got {self.wedge_deg!r}")
+        if not 0.0 < self.rdt_smoothing <= 1.0:
+            raise ValueError(f"rdt_smoothing must be in (0, 1], got {self.rdt_smoothing!r}")
+        if self.max_iter < 10:
+            raise ValueError(f"max_iter must be >= 10, got {self.max_iter!r}")
+        if not 1 <= self.n_correctors <= 10:
+            raise ValueError(f"n_correctors must be in 1..10, got {self.n_correctors!r}")
+        if not self.bore_diameter_m < self.seat_outer_diameter_m < self.head_diameter_m:
+            raise ValueError(
+                "need bore_diameter_m < seat_outer_diameter_m < head_diameter_m, got "
+                f"{self.bore_diameter_m!r}, {self.seat_outer_diameter_m!r}, "
+                f"{self.head_diameter_m!r}"
+            )
+        if self.plenum_radius_m <= 1.2 * self.head_diameter_m / 2.0:
+            raise ValueError(
+                f"plenum_radius_m must exceed 1.2 * head radius "
+                f"({0.6 * self.head_diameter_m!r} m), got {self.plenum_radius_m!r}"
+            )
+        top = self.lift_m + self.reed_thickness_m
+        if self.plenum_height_m <= top + 1.0e-3:
+            raise ValueError(
+                f"plenum_height_m must exceed lift + thickness + 1 mm ({top + 1e-3!r} m), "
+                f"got {self.plenum_height_m!r}"
+            )
+
+    @property
+    def p0_pa(self) -> float:
+        """Upstream total pressure p1 + dp [Pa]."""
+        return self.p1_pa + self.dp_pa
+
+    @property
+    def is_transonic(self) -> bool:
+        """Whether the PIMPLE transonic formulation is used."""
+        if self.transonic is not None:
+            return self.transonic
+        return self.p0_pa / self.p1_pa > 1.6
+
+    def geometry(self) -> dict[str, float | str]:
+        """Geometry dictionary in the lookup-table convention (``geometry`` attribute)."""
+        return {
+            "name": "reference_discharge",
+            "bore_diameter_m": self.bore_diameter_m,
+            "seat_outer_diameter_m": self.seat_outer_diameter_m,
+            "reed_head_diameter_m": self.head_diameter_m,
+            "reed_thickness_m": self.reed_thickness_m,
+        }
+
+
+@dataclass(frozen=True)
+class MeshLayout:
+    """Block structure of the 2D slab (see :func:`mesh_layout`).
+
+    Attributes
+    ----------
+    r_m : tuple of float
+        Radial breakpoints (0, r_b, r_s, R_h, plenum radius) [m].
+    z_m : tuple of float
+        Axial breakpoints (-bore length, -recess, 0, lift, lift + thickness, top) [m].
+    n_r : tuple of int
+        Cells in the four radial columns.
+    n_z : dict
+        Cells in the rows ``bore``, ``recess``, ``gap``, ``thick``, ``top``.
+    grading_r : tuple of float
+        blockMesh expansion ratios (last/first cell) of the radial columns.
+    grading_z : dict
+        blockMesh expansion ratios of the rows.
+    n_cells : int
+        Cells of the slab (= cells of the wedge).
+    """
+
+    r_m: tuple[float, ...]
+    z_m: tuple[float, ...]
+    n_r: tuple[int, ...]
+    n_z: dict[str, int]
+    grading_r: tuple[float, ...]
+    grading_z: dict[str, float]
+    n_cells: int = field(default=0)
+
+    @property
+    def n_gap(self) -> int:
+        """Cells across the seat-disk gap."""
+        return self.n_z["gap"]
+
+
+def _expansion(first: float, length: float, n: int) -> float:
+    """blockMesh expansion ratio (last/first) for ``n`` geometric cells of size ``first``.
+
+    Parameters
+    ----------
+    first : float
+        Wanted size of the first cell [m].
+    length : float
+        Edge length [m].
+    n : int
+        Number of cells.
+
+    Returns
+    -------
+    float
+        Ratio of last to first cell size; 1 if ``first * n >= length``.
+    """
+    if n <= 1 or first * n >= length:
+        return 1.0
+    lo, hi = 1.0, 10.0
+    while first * (hi**n - 1.0) / (hi - 1.0) < length:
+        hi *= 2.0
+    for _ in range(200):
+        q = 0.5 * (lo + hi)
+        total = first * (q**n - 1.0) / (q - 1.0) if q > 1.0 else first * n
+        lo, hi = (q, hi) if total < length else (lo, q)
+    q = 0.5 * (lo + hi)
+    return q ** (n - 1)
+
+
+def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
+    """Breakpoints, cell counts and gradings of the slab mesh (pure function).
+
+    Parameters
+    ----------
+    case : AxisymmetricCase
+        The case.
+
+    Returns
+    -------
+    MeshLayout
+        Block layout; the near-gap cell size is ``(r_s - r_b) / (10 * resolution)``.
+    """
+    res = case.resolution
+    r_b = case.bore_diameter_m / 2.0
+    r_s = case.seat_outer_diameter_m / 2.0
+    r_h = case.head_diameter_m / 2.0
+    top = case.lift_m + case.reed_thickness_m
+    r_m = (0.0, r_b, r_s, r_h, case.plenum_radius_m)
+    z_m = (-case.bore_length_m, -case.recess_depth_m, 0.0, case.lift_m, top, case.plenum_height_m)
+    n_land = 10 * res
+    dx = (r_s - r_b) / n_land
+    n_bore_r = 12 * res
+    n_over = max(2, round((r_h - r_s) / dx))
+    n_out = 20 * res
+    n_r = (n_bore_r, n_land, n_over, n_out)
+    n_z = {
+        "bore": 15 * res,
+        "recess": 8 * res,
+        "gap": case.gap_cells * res,
+        "thick": 4 * res,
+        "top": 20 * res,
+    }
+    # fine cells (about dx) next to the gap entry/exit, coarse far away
+    grading_r = (
+        1.0 / _expansion(dx, r_b, n_bore_r),
+        1.0,
+        1.0,
+        _expansion(dx, case.plenum_radius_m - r_h, n_out),
+    )
+    grading_z = {
+        "bore": 1.0 / _expansion(dx, case.bore_length_m, n_z["bore"]),
+        "recess": 1.0 / _expansion(0.5 * dx, case.recess_depth_m, n_z["recess"]),
+        "gap": 1.0,
+        "thick": 1.0,
+        "top": _expansion(dx, case.plenum_height_m - top, n_z["top"]),
+    }
+    n_cells = (
+        n_bore_r * n_z["bore"]
+        + (n_over + n_out) * n_z["recess"]
+        + sum(n_r) * n_z["gap"]
+        + n_out * n_z["thick"]
+        + sum(n_r) * n_z["top"]
+    )
+    return MeshLayout(r_m, z_m, n_r, n_z, grading_r, grading_z, n_cells)
+
+
+def _vid(i: int, j: int, front: int) -> int:
+    """Vertex index of lattice point (radial i, axial j) on the back (0) or front (1) plane."""
+    return front * 30 + j * 5 + i
+
+
+def _block_mesh_text(layout: MeshLayout) -> dict[str, str]:
+    """Vertices, blocks and boundary text of the slab blockMeshDict."""
+    verts = []
+    for front, zc in ((0, -_SLAB_DEPTH_M), (1, 0.0)):
+        for j, y in enumerate(layout.z_m):
+            for i, x in enumerate(layout.r_m):
+                verts.append(f"    ({x:.9e} {y:.9e} {zc:.3e})  // {_vid(i, j, front)}")
+    rows = {"bore": (0, 2), "recess": (1, 2), "gap": (2, 3), "thick": (3, 4), "top": (4, 5)}
+    cols_in_row = {
+        "bore": (0,),
+        "recess": (2, 3),
+        "gap": (0, 1, 2, 3),
+        "thick": (3,),
+        "top": (0, 1, 2, 3),
+    }
+    blocks = []
+    for row, (j0, j1) in rows.items():
+        for i in cols_in_row[row]:
+            v = [
+                _vid(i, j0, 0), _vid(i + 1, j0, 0), _vid(i + 1, j1, 0), _vid(i, j1, 0),
+                _vid(i, j0, 1), _vid(i + 1, j0, 1), _vid(i + 1, j1, 1), _vid(i, j1, 1),
+            ]
+            blocks.append(
+                f"    hex ({' '.join(map(str, v))}) ({layout.n_r[i]} {layout.n_z[row]} 1) "
+                f"simpleGrading ({layout.grading_r[i]:.6g} {layout.grading_z[row]:.6g} 1)"
+                f"  // {row} column {i}"
+            )
+
+    def side(edges: list[tuple[tuple[int, int], tuple[int, int]]]) -> str:
+        out = []
+        for (ia, ja), (ib, jb) in edges:
+            out.append(
+                f"            ({_vid(ia, ja, 0)} {_vid(ib, jb, 0)} "
+                f"{_vid(ib, jb, 1)} {_vid(ia, ja, 1)})"
+            )
+        return "\n".join(out)
+
+    def planes(front: int) -> str:
+        out = []
+        for row, (j0, j1) in rows.items():
+            for i in cols_in_row[row]:
+                out.append(
+                    f"            ({_vid(i, j0, front)} {_vid(i + 1, j0, front)} "
+                    f"{_vid(i + 1, j1, front)} {_vid(i, j1, front)})"
+                )
+        return "\n".join(out)
+
+    patches: list[tuple[str, str, str]] = [
+        ("inlet", "patch", side([((0, 0), (1, 0))])),
+        (
+            "outlet",
+            "patch",
+            side(
+                [((4, 1), (4, 2)), ((4, 2), (4, 3)), ((4, 3), (4, 4)), ((4, 4), (4, 5))]
+                + [((i, 5), (i + 1, 5)) for i in range(4)]
+            ),
+        ),
+        ("boreWall", "wall", side([((1, 0), (1, 2))])),
+        ("seat", "wall", side([((1, 2), (2, 2))])),
+        ("plate", "wall", side([((2, 1), (2, 2)), ((2, 1), (3, 1)), ((3, 1), (4, 1))])),
+        ("reedLower", "wall", side([((i, 3), (i + 1, 3)) for i in range(3)])),
+        ("reedRim", "wall", side([((3, 3), (3, 4))])),
+        ("reedUpper", "wall", side([((i, 4), (i + 1, 4)) for i in range(3)])),
+        ("axis", "empty", side([((0, 0), (0, 2)), ((0, 2), (0, 3)), ((0, 4), (0, 5))])),
+        ("front", "patch", planes(1)),
+        ("back", "patch", planes(0)),
+    ]
+    boundary = "\n".join(
+        f"    {name}\n    {{\n        type {kind};\n        faces\n        (\n{faces}\n"
+        "        );\n    }"
+        for name, kind, faces in patches
+    )
+    return {"vertices": "\n".join(verts), "blocks": "\n".join(blocks), "boundary": boundary}
+
+
+def _fmt(x: float) -> str:
+    """Float in OpenFOAM-friendly round-trip notation."""
+    return repr(float(x))
+
+
+def template_values(case: AxisymmetricCase) -> dict[str, str]:
+    """Values of every ``$name`` placeholder in the template (pure function).
+
+    Parameters
+    ----------
+    case : AxisymmetricCase
+        The case.
+
+    Returns
+    -------
+    dict of str to str
+        Placeholder name -> text.
+    """
+    layout = mesh_layout(case)
+    r_gas = R_UNIVERSAL / N2_MOL_WEIGHT
+    gamma = N2_CP / (N2_CP - r_gas)
+    # inlet turbulence: 5 % intensity, mixing length 10 % of the bore radius
+    u_ref = math.sqrt(2.0 * case.dp_pa / (case.p0_pa / (r_gas * case.T0_K)))
+    u_ref = min(u_ref, 300.0)
+    k_init = max(1.5 * (0.05 * 0.1 * u_ref) ** 2, 1e-4)
+    length = 0.1 * case.bore_diameter_m / 2.0
+    omega_init = math.sqrt(k_init) / (0.09**0.25 * length)
+    k_amb = 1e-4
+    omega_amb = math.sqrt(k_amb) / (0.09**0.25 * 1e-3)
+    y_sample = case.lift_m * (1.0 - 1e-3)
+    points = "\n".join(
+        f"                    ({max(s, 1e-7):.9e} {y_sample:.9e} 0)" for s in SAMPLE_S_M
+    )
+    values = {
+        "lift_m": _fmt(case.lift_m),
+        "n_gap": str(layout.n_gap),
+        "wedge_deg": _fmt(case.wedge_deg),
+        "mol_weight": _fmt(N2_MOL_WEIGHT),
+        "cp": _fmt(N2_CP),
+        "mu": _fmt(N2_MU),
+        "pr": _fmt(N2_PR),
+        "gamma": f"{gamma:.6f}",
+        "p0": _fmt(case.p0_pa),
+        "p1": _fmt(case.p1_pa),
+        "p_init": _fmt(case.p1_pa),
+        "T0": _fmt(case.T0_K),
+        "k_init": f"{k_init:.6g}",
+        "k_amb": f"{k_amb:.6g}",
+        "omega_init": f"{omega_init:.6g}",
+        "omega_amb": f"{omega_amb:.6g}",
+        "turb_intensity": "0.05",
+        "mixing_length": _fmt(length),
+        "end_time": str(case.max_iter),
+        "write_interval": str(case.max_iter),
+        "transonic": "yes" if case.is_transonic else "no",
+        "n_correctors": str(case.n_correctors),
+        "p_min_factor": "0.05",
+        "p_max_factor": "1.5",
+        "max_co": _fmt(case.max_co),
+        "rdt_smoothing": _fmt(case.rdt_smoothing),
+        "rdt_damping": "0.5",
+        "div_u": "Gauss linearUpwind grad(U)" if case.second_order else "Gauss upwind",
+        "div_h": "Gauss linearUpwind grad(h)" if case.second_order else "Gauss upwind",
+        "sample_points": points,
+    }
+    values.update(_block_mesh_text(layout))
+    return values
+
+
+def render_case(case: AxisymmetricCase, dest: Path) -> Path:
+    """Write the OpenFOAM case for ``case`` into ``dest`` (created; must not hold a case).
+
+    Parameters
+    ----------
+    case : AxisymmetricCase
+        The case.
+    dest : Path
+        Case directory to create.
+
+    Returns
+    -------
+    Path
+        ``dest``.
+
+    Raises
+    ------
+    FileExistsError
+        If ``dest`` already contains a ``system`` directory.
+    KeyError
+        If a template placeholder has no value (template and code out of step).
+    """
+    dest = Path(dest)
+    if (dest / "system").exists():
+        raise FileExistsError(f"{dest} already contains an OpenFOAM case")
+    values = template_values(case)
+    for src in sorted(TEMPLATE_DIR.rglob("*")):
+        if not src.is_file():
+            continue
+        target = dest / src.relative_to(TEMPLATE_DIR)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        text = string.Template(src.read_text()).substitute(values)
+        target.write_text(text)
+    (dest / "case.json").write_text(_case_json(case))
+    return dest
+
+
+def _case_json(case: AxisymmetricCase) -> str:
+    """JSON record of the case parameters and mesh layout."""
+    import json
+
+    layout = mesh_layout(case)
+    record = {f.name: getattr(case, f.name) for f in fields(case)}
+    record["n_cells"] = layout.n_cells
+    record["n_gap"] = layout.n_gap
+    record["transonic_used"] = case.is_transonic
+    return json.dumps(record, indent=2) + "\n"
+
+
+@dataclass(frozen=True)
+class CaseRun:
+    """Outcome of :func:`run_case`.
+
+    Attributes
+    ----------
+    case_dir : Path
+        Case directory.
+    ok : bool
+        All steps returned 0 and the solver did not time out.
+    solver_returncode : int or None
+        Solver return code (None if it timed out).
+    timed_out : bool
+        The solver was stopped at ``timeout_s``.
+    wall_time_s : float
+        Solver wall time [s].
+    mesh_time_s : float
+        Meshing (and mapping) wall time [s].
+    n_cells : int or None
+        Cells reported by checkMesh.
+    logs : dict
+        Step name -> log file.
+    """
+
+    case_dir: Path
+    ok: bool
+    solver_returncode: int | None
+    timed_out: bool
+    wall_time_s: float
+    mesh_time_s: float
+    n_cells: int | None
+    logs: dict[str, Path]
+
+
+def openfoam_env() -> dict[str, str]:
+    """Environment for OpenFOAM commands (``WM_PROJECT_DIR`` set).
+
+    Returns
+    -------
+    dict of str to str
+        A copy of ``os.environ`` with ``WM_PROJECT_DIR`` set if it was missing.
+
+    Raises
+    ------
+    OpenFoamMissing
+        If blockMesh, extrudeMesh or rhoPimpleFoam is not on PATH, or no OpenFOAM
+        ``etc/controlDict`` can be found for ``WM_PROJECT_DIR``.
+    """
+    env = dict(os.environ)
+    env.setdefault("WM_PROJECT_DIR", OPENFOAM_PROJECT_DIR)
+    missing = [c for c in ("blockMesh", "extrudeMesh", "rhoPimpleFoam") if not shutil.which(c)]
+    if missing:
+        raise OpenFoamMissing(
+            f"OpenFOAM commands not on PATH: {', '.join(missing)}; install OpenFOAM v1912 "
+            "(Debian: apt-get install openfoam) or put its binaries on PATH"
+        )
+    etc = Path(env["WM_PROJECT_DIR"]) / "etc" / "controlDict"
+    if not etc.is_file():
+        raise OpenFoamMissing(
+            f"WM_PROJECT_DIR={env['WM_PROJECT_DIR']!r} has no etc/controlDict; set "
+            "WM_PROJECT_DIR to the OpenFOAM installation (Debian: /usr/share/openfoam)"
+        )
+    return env
+
+
+def _run(cmd: list[str], case_dir: Path, log: Path, env: dict[str, str], timeout: float) -> int:
+    """Run one OpenFOAM command in ``case_dir`` with output to ``log``; return its code."""
+    with log.open("w") as fh:
+        proc = subprocess.run(
+            cmd, cwd=case_dir, env=env, stdout=fh, stderr=subprocess.STDOUT,
+            timeout=timeout, check=False,
+        )
+    return proc.returncode
+
+
+def _latest_time(case_dir: Path) -> str | None:
+    """Name of the latest numeric time directory in ``case_dir`` (None if none)."""
+    best: tuple[float, str] | None = None
+    for d in case_dir.iterdir():
+        if d.is_dir():
+            try:
+                t = float(d.name)
+            except ValueError:
+                continue
+            if best is None or t > best[0]:
+                best = (t, d.name)
+    return None if best is None else best[1]
+
+
+def run_case(case_dir: Path, *, initial_from: Path | None = None, timeout_s: float) -> CaseRun:
+    """Mesh and solve a rendered case (serial).
+
+    Steps (logs ``log.<step>`` in ``case_dir``): blockMesh, extrudeMesh, checkMesh,
+    optionally mapFields from ``initial_from`` (continuation: the latest time of a converged
+    case on the same mesh, boundary conditions stay those of ``case_dir``), rhoPimpleFoam.
+
+    Parameters
+    ----------
+    case_dir : Path
+        Directory written by :func:`render_case`.
+    initial_from : Path or None
+        Solved case to initialise the fields from (same geometry, lower dp).
+    timeout_s : float
+        Wall-time limit of the solver [s]; the solver is killed when it is exceeded.
+
+    Returns
+    -------
+    CaseRun
+        Return codes, wall times, cell count and log paths.
+
+    Raises
+    ------
+    OpenFoamMissing
+        If OpenFOAM is not installed or not usable.
+    RuntimeError
+        If meshing or mapping fails (see the named log).
+    """
+    case_dir = Path(case_dir).resolve()
+    env = openfoam_env()
+    logs: dict[str, Path] = {}
+    t_mesh = time.perf_counter()
+    steps: list[tuple[str, list[str]]] = [
+        ("blockMesh", ["blockMesh"]),
+        ("extrudeMesh", ["extrudeMesh"]),
+        ("checkMesh", ["checkMesh", "-constant"]),
+    ]
+    if initial_from is not None:
+        src = Path(initial_from).resolve()
+        if _latest_time(src) is None:
+            raise RuntimeError(f"initial_from={src} has no time directory")
+        steps.append(
+            ("mapFields", ["mapFields", str(src), "-consistent", "-sourceTime", "latestTime"])
+        )
+    for name, cmd in steps:
+        logs[name] = case_dir / f"log.{name}"
+        try:
+            code = _run(cmd, case_dir, logs[name], env, timeout=max(60.0, timeout_s))
+        except FileNotFoundError as exc:
+            raise OpenFoamMissing(f"{cmd[0]} not found: {exc}") from exc
+        if code != 0:
+            tail = logs[name].read_text(errors="replace")[-2000:]
+            raise RuntimeError(f"{name} failed (code {code}), see {logs[name]}:\n{tail}")
+    n_cells = None
+    for line in logs["checkMesh"].read_text(errors="replace").splitlines():
+        if line.strip().startswith("cells:"):
+            n_cells = int(line.split()[-1])
+            break
+    mesh_time = time.perf_counter() - t_mesh
+
+    logs["solver"] = case_dir / "log.rhoPimpleFoam"
+    t0 = time.perf_counter()
+    timed_out = False
+    code: int | None
+    try:
+        code = _run(["rhoPimpleFoam"], case_dir, logs["solver"], env, timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        timed_out, code = True, None
+    wall = time.perf_counter() - t0
+    return CaseRun(
+        case_dir=case_dir,
+        ok=(code == 0 and not timed_out),
+        solver_returncode=code,
+        timed_out=timed_out,
+        wall_time_s=wall,
+        mesh_time_s=mesh_time,
+        n_cells=n_cells,
+        logs=logs,
+    )

@@ -1,0 +1,314 @@
+"""Post-processing of one axisymmetric valve case run by :mod:`rom.cfd_case`.
+
+Reads the function-object outputs of the rendered ``controlDict`` and the solver log:
+
+* ``postProcessing/mdotIn/0/surfaceFieldValue.dat``, ``.../mdotOut/...``: sum(phi) on the
+  inlet and outlet patches per iteration (mass flow of the wedge sector, inlet negative);
+* ``postProcessing/reedForces/0/force.dat``: force on the reed disk (lower, rim and upper
+  faces) with ``pRef = p1``, i.e. the net gas force; ``reedLowerForces`` the lower face;
+* ``postProcessing/reedPressure/<t>/reedLower_p.xy``: p at the table's radial stations
+  ``s_m`` (0..5 mm) on the plane of the disk's lower face (``cellPoint`` interpolation,
+  0.1 % of the lift below the face; beyond the disk rim R_h = 4.5 mm the same plane in
+  the plenum);
+* ``log.rhoPimpleFoam``: initial residuals and execution time.
+
+Wedge quantities are scaled by ``360 / wedge_deg`` to the full valve.
+
+Convergence criteria (all must hold, see :data:`RESIDUAL_TARGETS`): the largest first
+initial residual of p, Ux, Uy, h, k, omega over the last 10 iterations below its target
+(Uz is excluded: on a wedge it is a round-off field normalised by ~0); inlet mass flow,
+outlet mass flow and reed force each flat over the last 10 % of the iterations,
+(max - min) / |mean| < ``FLAT_TOL`` = 0.1 %; inlet and outlet mass flow agree within
+``BALANCE_TOL`` = 0.5 %; the solver ended normally with at least 100 iterations.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rom.cfd_case import SAMPLE_S_M, AxisymmetricCase
+
+__all__ = [
+    "BALANCE_TOL",
+    "FLAT_TOL",
+    "RESIDUAL_TARGETS",
+    "CasePost",
+    "post_process",
+    "read_force_history",
+    "read_residuals",
+    "read_series",
+]
+
+RESIDUAL_TARGETS: dict[str, float] = {
+    "p": 1e-4,
+    "Ux": 1e-4,
+    "Uy": 1e-4,
+    "h": 1e-4,
+    "k": 1e-4,
+    "omega": 1e-4,
+}
+"""Targets for the first initial residual of each equation per iteration."""
+
+FLAT_TOL: float = 1e-3
+"""Allowed relative spread of mdot and force over the last 10 % of iterations."""
+
+BALANCE_TOL: float = 5e-3
+"""Allowed relative difference of inlet and outlet mass flow."""
+
+_SOLVING = re.compile(r"Solving for (\w+), Initial residual = ([-+0-9.eE]+)")
+
+
+@dataclass(frozen=True)
+class CasePost:
+    """Evaluated result of one case (full 360 deg valve, SI).
+
+    Attributes
+    ----------
+    converged : bool
+        All convergence criteria hold.
+    reason : str
+        ``"converged"`` or the failed criteria, ``"; "``-separated.
+    mdot_in_kg_s, mdot_out_kg_s : float
+        Mass flow through inlet and outlet at the last iteration [kg/s].
+    force_n : float
+        Net axial gas force on the reed disk (gauge to p1, opening positive) [N].
+    force_lower_n : float
+        Part of ``force_n`` on the disk's lower face [N].
+    s_m : np.ndarray
+        Radial stations [m].
+    pressure_star : np.ndarray
+        (p - p1) / (p0 - p1) at ``s_m`` (NaN where no sample was written).
+    residuals : dict
+        Field -> largest first initial residual over the last 10 iterations.
+    iterations : int
+        Iterations run.
+    wall_time_s : float
+        Solver execution time from the log [s].
+    spreads : dict
+        ``mdot_in``, ``mdot_out``, ``force`` -> relative spread over the last 10 %.
+    """
+
+    converged: bool
+    reason: str
+    mdot_in_kg_s: float
+    mdot_out_kg_s: float
+    force_n: float
+    force_lower_n: float
+    s_m: np.ndarray
+    pressure_star: np.ndarray
+    residuals: dict[str, float]
+    iterations: int
+    wall_time_s: float
+    spreads: dict[str, float] = field(default_factory=dict)
+
+
+def read_series(path: Path) -> np.ndarray:
+    """Two-column (time, value) function-object file, ``#`` comments skipped.
+
+    Parameters
+    ----------
+    path : Path
+        ``surfaceFieldValue.dat``.
+
+    Returns
+    -------
+    np.ndarray
+        (n, 2) array; if a run was restarted, later rows replace earlier ones.
+    """
+    rows: dict[float, float] = {}
+    for line in Path(path).read_text().splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        parts = line.split()
+        rows[float(parts[0])] = float(parts[1])
+    if not rows:
+        return np.empty((0, 2))
+    t = np.array(sorted(rows))
+    return np.column_stack([t, [rows[x] for x in t]])
+
+
+def read_force_history(path: Path, component: int = 1) -> np.ndarray:
+    """(time, total force component) from a v1912 ``forces`` ``force.dat``.
+
+    Parameters
+    ----------
+    path : Path
+        ``force.dat`` (columns time, (total), (pressure), (viscous)).
+    component : int
+        0, 1, 2 for x, y, z (y is the valve axis).
+
+    Returns
+    -------
+    np.ndarray
+        (n, 2) array.
+    """
+    rows: dict[float, float] = {}
+    for line in Path(path).read_text().splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        parts = line.replace("(", " ").replace(")", " ").split()
+        rows[float(parts[0])] = float(parts[1 + component])
+    t = np.array(sorted(rows))
+    return np.column_stack([t, [rows[x] for x in t]]) if rows else np.empty((0, 2))
+
+
+def read_residuals(log: Path) -> tuple[dict[str, list[float]], float]:
+    """First initial residual of every equation per iteration, and the execution time.
+
+    Parameters
+    ----------
+    log : Path
+        Solver log.
+
+    Returns
+    -------
+    tuple of (dict, float)
+        Field -> list of residuals (one per iteration), and the last ``ExecutionTime`` [s]
+        (NaN if absent).
+    """
+    history: dict[str, list[float]] = {}
+    seen: set[str] = set()
+    exec_time = math.nan
+    for line in Path(log).read_text(errors="replace").splitlines():
+        if line.startswith("Time = "):
+            seen = set()
+        elif line.startswith("ExecutionTime"):
+            exec_time = float(line.split()[2])
+        else:
+            m = _SOLVING.search(line)
+            if m and m.group(1) not in seen:
+                seen.add(m.group(1))
+                history.setdefault(m.group(1), []).append(float(m.group(2)))
+    return history, exec_time
+
+
+def _latest_dir(parent: Path) -> Path | None:
+    """Subdirectory of ``parent`` with the largest numeric name."""
+    best: tuple[float, Path] | None = None
+    if not parent.is_dir():
+        return None
+    for d in parent.iterdir():
+        try:
+            t = float(d.name)
+        except ValueError:
+            continue
+        if best is None or t > best[0]:
+            best = (t, d)
+    return None if best is None else best[1]
+
+
+def _pressure_star(case_dir: Path, case: AxisymmetricCase, s_m: np.ndarray) -> np.ndarray:
+    """p* on ``s_m`` from the ``reedPressure`` set (linear interpolation in r)."""
+    out = np.full(s_m.shape, np.nan)
+    d = _latest_dir(case_dir / "postProcessing" / "reedPressure")
+    if d is None or not (d / "reedLower_p.xy").is_file():
+        return out
+    data = np.loadtxt(d / "reedLower_p.xy", ndmin=2)
+    if data.size == 0:
+        return out
+    r, p = data[:, 0], data[:, 1]
+    order = np.argsort(r)
+    r, p = r[order], p[order]
+    p_star = (p - case.p1_pa) / case.dp_pa
+    inside = (s_m >= r[0] - 1e-6) & (s_m <= r[-1] + 1e-9)
+    out[inside] = np.interp(s_m[inside], r, p_star)
+    return out
+
+
+def _spread(values: np.ndarray) -> float:
+    """(max - min) / |mean| of ``values`` (inf for an empty or zero-mean series)."""
+    if values.size == 0:
+        return math.inf
+    mean = abs(float(np.mean(values)))
+    return math.inf if mean == 0.0 else float(np.ptp(values)) / mean
+
+
+def post_process(
+    case_dir: Path,
+    case: AxisymmetricCase,
+    s_m: Sequence[float] | np.ndarray = SAMPLE_S_M,
+) -> CasePost:
+    """Evaluate a solved case: mass flows, force, pressure profile and convergence.
+
+    Parameters
+    ----------
+    case_dir : Path
+        Case directory after :func:`rom.cfd_case.run_case`.
+    case : AxisymmetricCase
+        The case it was rendered from.
+    s_m : sequence of float
+        Radial stations [m] for ``pressure_star`` (default: the table's 0..5 mm grid).
+
+    Returns
+    -------
+    CasePost
+        The evaluation; ``converged`` False with a ``reason`` if any criterion fails
+        (including missing output).
+    """
+    case_dir = Path(case_dir)
+    s = np.asarray(s_m, dtype=float)
+    scale = 360.0 / case.wedge_deg
+    pp = case_dir / "postProcessing"
+    reasons: list[str] = []
+    try:
+        m_in = read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")
+        m_out = read_series(pp / "mdotOut" / "0" / "surfaceFieldValue.dat")
+        f_tot = read_force_history(pp / "reedForces" / "0" / "force.dat")
+        f_low = read_force_history(pp / "reedLowerForces" / "0" / "force.dat")
+    except (FileNotFoundError, ValueError, IndexError) as exc:
+        nan = math.nan
+        return CasePost(False, f"missing function-object output: {exc}", nan, nan, nan, nan,
+                        s, np.full(s.shape, np.nan), {}, 0, nan)
+    history, exec_time = read_residuals(case_dir / "log.rhoPimpleFoam")
+    n_iter = int(m_in.shape[0])
+    mdot_in = -float(m_in[-1, 1]) * scale if n_iter else math.nan
+    mdot_out = float(m_out[-1, 1]) * scale if m_out.shape[0] else math.nan
+    force = float(f_tot[-1, 1]) * scale if f_tot.shape[0] else math.nan
+    force_low = float(f_low[-1, 1]) * scale if f_low.shape[0] else math.nan
+
+    tail = max(2, n_iter // 10)
+    spreads = {
+        "mdot_in": _spread(m_in[-tail:, 1]),
+        "mdot_out": _spread(m_out[-tail:, 1]),
+        "force": _spread(f_tot[-tail:, 1]),
+    }
+    residuals: dict[str, float] = {}
+    for name, target in RESIDUAL_TARGETS.items():
+        hist = history.get(name, [])
+        residuals[name] = max(hist[-10:]) if hist else math.nan
+        if not hist:
+            reasons.append(f"no residuals for {name}")
+        elif not residuals[name] < target:
+            reasons.append(f"residual {name} {residuals[name]:.2e} >= {target:.0e}")
+    if n_iter < 100:
+        reasons.append(f"only {n_iter} iterations")
+    if not (case_dir / "log.rhoPimpleFoam").read_text(errors="replace").rstrip().endswith("End"):
+        reasons.append("solver did not end normally")
+    for key, value in spreads.items():
+        if not value < FLAT_TOL:
+            reasons.append(f"{key} not flat over last 10 % ({value:.2e} >= {FLAT_TOL:.0e})")
+    balance = abs(mdot_in - mdot_out) / abs(mdot_in) if mdot_in else math.inf
+    if not balance < BALANCE_TOL:
+        reasons.append(f"inlet/outlet mdot differ by {balance:.2e} >= {BALANCE_TOL:.0e}")
+    if not all(math.isfinite(v) for v in (mdot_in, mdot_out, force)):
+        reasons.append("non-finite mdot or force")
+    return CasePost(
+        converged=not reasons,
+        reason="converged" if not reasons else "; ".join(reasons),
+        mdot_in_kg_s=mdot_in,
+        mdot_out_kg_s=mdot_out,
+        force_n=force,
+        force_lower_n=force_low,
+        s_m=s,
+        pressure_star=_pressure_star(case_dir, case, s),
+        residuals=residuals,
+        iterations=n_iter,
+        wall_time_s=exec_time,
+        spreads=spreads,
+    )

@@ -1,0 +1,98 @@
+"""CFD batch logic: level parsing, resume, failure recording, table assembly.
+
+The OpenFOAM steps are replaced by a stand-in here so the resume logic is
+tested in isolation; the real solver path is tested in test_cfd_case.py
+(marked openfoam).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from rom.cfd_batch import BatchError, assemble_table, parse_levels, run_batch
+from rom.tables import read_table, write_table
+
+
+def test_parse_levels():
+    np.testing.assert_allclose(parse_levels("1e-4,2e-4", "lifts"), [1e-4, 2e-4])
+    assert parse_levels("geom:2e-5:7e-4:12", "lifts").size == 12
+    for bad, msg in (("", "no values"), ("1e-4,1e-4", "increase"), ("-1", "> 0"),
+                     ("a,b", "SI units"), ("nan", "finite")):
+        with pytest.raises(BatchError, match=msg):
+            parse_levels(bad, "lifts")
+
+
+class FakeFoam:
+    """Stands in for render/run/post: records calls, fails where told to."""
+
+    def __init__(self, fail: set[tuple[float, float]] = frozenset()):
+        self.calls: list[tuple[float, float, Path | None]] = []
+        self.fail = fail
+
+    def install(self, monkeypatch):
+        import rom.cfd_case as cc
+        import rom.cfd_post as cp
+
+        monkeypatch.setattr(cc, "render_case", lambda case, d: d.mkdir(parents=True,
+                                                                          exist_ok=True))
+
+        def run_case(d, *, initial_from, timeout_s):
+            self.calls.append((d.name, initial_from))
+            (d / "log.rhoPimpleFoam").write_text("iteration 1\nFOAM FATAL ERROR\n")
+            return SimpleNamespace(ok=self._ok(d), timed_out=False, solver_returncode=1,
+                                   wall_time_s=0.1, n_cells=1776)
+
+        def post(d, case):
+            return SimpleNamespace(converged=True, reason="ok", mdot_in_kg_s=1e-3,
+                                   mdot_out_kg_s=1e-3, force_n=case.dp_pa * 3e-5,
+                                   pressure_star=np.linspace(1, 0, 51))
+
+        monkeypatch.setattr(cc, "run_case", run_case)
+        monkeypatch.setattr(cp, "post_process", post)
+
+    def _ok(self, d: Path) -> bool:
+        return d.name not in self.fail
+
+
+def _case(lift, dp):
+    return SimpleNamespace(lift_m=lift, dp_pa=dp)
+
+
+def test_resume_never_reruns_finished_and_continues_in_dp(tmp_path, monkeypatch):
+    fake = FakeFoam(fail={"L01_dp01"})
+    fake.install(monkeypatch)
+    lifts, dps = [1e-4, 2e-4], [3e4, 6e4, 1e5]
+    res = run_batch(_case, lifts, dps, tmp_path, jobs=2, progress=False)
+    assert len(fake.calls) == 6
+    # dp continuation: level j starts from the converged level j-1 of the same lift;
+    # after the failed L01_dp01, L01_dp02 starts from L01_dp00.
+    starts = {name: (p.name if p else None) for name, p in fake.calls}
+    assert starts["L00_dp00"] is None and starts["L00_dp01"] == "L00_dp00"
+    assert starts["L01_dp02"] == "L01_dp00"
+    assert not res[1][1].converged and "crashed" in res[1][1].reason
+    assert "FOAM FATAL ERROR" in res[1][1].log_tail
+    # A killed batch: one case lost its result (it never finished); rerun does only it.
+    (tmp_path / "L00_dp02" / "result.json").unlink()
+    fake.calls.clear()
+    run_batch(_case, lifts, dps, tmp_path, jobs=1, progress=False)
+    assert [c[0] for c in fake.calls] == ["L00_dp02"]
+
+
+def test_assembled_table_marks_failed_points(tmp_path, monkeypatch):
+    fake = FakeFoam(fail={"L00_dp01"})
+    fake.install(monkeypatch)
+    res = run_batch(_case, [1e-4, 2e-4], [3e4, 6e4], tmp_path, progress=False)
+    geom = {"bore_diameter_m": 6e-3, "seat_outer_diameter_m": 8e-3}
+    table = assemble_table(res, geometry=geom, gas="Nitrogen", T0_K=293.15, p1_pa=101325.0,
+                           solver="fake", openfoam_version="none", provenance="test")
+    assert table.converged.tolist() == [[True, False], [True, True]]
+    np.testing.assert_allclose(table.c_pv[1], 3e-5 / (np.pi / 4 * 6e-3**2))
+    path = write_table(tmp_path / "t.h5", table)
+    with pytest.raises(ValueError, match="unconverged"):
+        read_table(path)
+    assert read_table(path, allow_unconverged=True).converged.sum() == 3
+

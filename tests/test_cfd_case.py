@@ -1,0 +1,155 @@
+"""Tests for rom.cfd_case / rom.cfd_post: validation, rendering, and one OpenFOAM run.
+
+The ``openfoam``-marked test needs OpenFOAM v1912 (Debian package ``openfoam``); without
+it the test FAILS with a clear message (it is not skipped): ``.ci/run`` installs it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+from CoolProp.CoolProp import PropsSI
+
+from rom.cfd_case import (
+    AxisymmetricCase,
+    OpenFoamMissing,
+    mesh_layout,
+    openfoam_env,
+    render_case,
+    run_case,
+)
+from rom.cfd_post import post_process
+
+
+def _case(**kw: object) -> AxisymmetricCase:
+    args: dict[str, object] = {"lift_m": 0.2e-3, "dp_pa": 0.3e5}
+    args.update(kw)
+    return AxisymmetricCase(**args)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("lift_m", 0.0),
+        ("lift_m", -1e-4),
+        ("lift_m", math.nan),
+        ("lift_m", 5e-3),
+        ("dp_pa", 0.0),
+        ("dp_pa", math.inf),
+        ("p1_pa", -1.0),
+        ("T0_K", math.nan),
+        ("wedge_deg", 10.0),
+        ("resolution", 0),
+        ("resolution", 1.5),
+        ("gap_cells", 2),
+        ("reed_thickness_m", 0.0),
+        ("rdt_smoothing", 0.0),
+        ("transonic", "yes"),
+    ],
+)
+def test_validation_names_field_and_value(field: str, value: object) -> None:
+    with pytest.raises(ValueError, match=field) as info:
+        _case(**{field: value})
+    assert repr(value) in str(info.value) or str(value) in str(info.value)
+
+
+def test_validation_geometry_order() -> None:
+    with pytest.raises(ValueError, match="seat_outer_diameter_m"):
+        _case(seat_outer_diameter_m=5e-3)
+
+
+def test_gap_cells_fixed_at_every_lift() -> None:
+    for lift in (0.02e-3, 0.1e-3, 0.7e-3):
+        for res in (1, 2):
+            layout = mesh_layout(_case(lift_m=lift, resolution=res))
+            assert layout.n_gap == 8 * res
+            assert layout.z_m[3] == pytest.approx(lift)
+    coarse = mesh_layout(_case()).n_cells
+    assert 1000 < coarse < 5000
+    assert mesh_layout(_case(resolution=2)).n_cells == pytest.approx(4 * coarse, rel=0.1)
+
+
+def test_geometry_matches_provisional_table() -> None:
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "tools" / "make_provisional_table.py"
+    spec = importlib.util.spec_from_file_location("make_provisional_table", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    geo = _case().geometry()
+    for key in ("bore_diameter_m", "seat_outer_diameter_m", "reed_head_diameter_m"):
+        assert geo[key] == pytest.approx(float(module.GEOMETRY[key]))
+
+
+def test_render_substitutes_everything(tmp_path: Path) -> None:
+    case = _case(lift_m=0.0371e-3)
+    dest = render_case(case, tmp_path / "case")
+    for rel in (
+        "system/blockMeshDict", "system/extrudeMeshDict", "system/controlDict",
+        "system/fvSchemes", "system/fvSolution", "constant/thermophysicalProperties",
+        "constant/turbulenceProperties", "0/p", "0/U", "0/T", "0/k", "0/omega", "0/nut",
+        "0/alphat", "case.json",
+    ):
+        assert (dest / rel).is_file(), rel
+    for f in dest.rglob("*"):
+        if f.is_file():
+            assert not re.search(r"\$\{?[A-Za-z_]", f.read_text()), f"placeholder left in {f}"
+    bmd = (dest / "system" / "blockMeshDict").read_text()
+    assert "3.710000000e-05" in bmd
+    assert "101325.0" in (dest / "0" / "p").read_text()
+    assert str(case.p0_pa) in (dest / "0" / "p").read_text()
+    thermo = (dest / "constant" / "thermophysicalProperties").read_text()
+    assert "28.0134" in thermo
+    with pytest.raises(FileExistsError):
+        render_case(case, dest)
+
+
+def test_openfoam_missing_is_clear(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("PATH", "/nonexistent")
+    with pytest.raises(OpenFoamMissing, match="blockMesh"):
+        openfoam_env()
+
+
+def _isentropic_mass_flux(p0: float, p1: float, t0: float) -> float:
+    """Isentropic nozzle mass flux from (p0, t0) to max(p1, critical) (CoolProp)."""
+    s0 = PropsSI("S", "P", p0, "T", t0, "Nitrogen")
+    h0 = PropsSI("H", "P", p0, "T", t0, "Nitrogen")
+    best = 0.0
+    for i in range(201):
+        pt = p1 + (p0 - p1) * i / 200
+        h = PropsSI("H", "P", pt, "S", s0, "Nitrogen")
+        rho = PropsSI("D", "P", pt, "S", s0, "Nitrogen")
+        best = max(best, rho * math.sqrt(max(2.0 * (h0 - h), 0.0)))
+    return best
+
+
+@pytest.mark.openfoam
+@pytest.mark.slow
+def test_coarse_case_end_to_end(tmp_path: Path) -> None:
+    if shutil.which("blockMesh") is None:
+        pytest.fail(
+            "OpenFOAM v1912 is not installed (blockMesh not on PATH): install the Debian "
+            "package 'openfoam' (.ci/run does) to run the openfoam-marked tests"
+        )
+    case = _case(lift_m=0.2e-3, dp_pa=0.3e5, max_iter=1000)
+    run = run_case(render_case(case, tmp_path / "case"), timeout_s=600)
+    assert run.ok, f"solver failed, see {run.logs['solver']}"
+    assert run.n_cells == mesh_layout(case).n_cells
+    post = post_process(run.case_dir, case)
+    assert post.converged, post.reason
+    assert post.mdot_out_kg_s == pytest.approx(post.mdot_in_kg_s, rel=5e-3)
+    a_curtain = math.pi * case.bore_diameter_m * case.lift_m
+    g = _isentropic_mass_flux(case.p0_pa, case.p1_pa, case.T0_K)
+    assert 0.4 <= post.mdot_in_kg_s / (a_curtain * g) <= 1.0
+    c_pv = post.force_n / (math.pi / 4.0 * case.bore_diameter_m**2 * case.dp_pa)
+    assert 0.8 <= c_pv <= 2.0
+    p_star = post.pressure_star
+    assert p_star.shape == (51,)
+    assert p_star[0] == pytest.approx(1.0, abs=0.05)  # stagnation on the axis
+    assert abs(p_star[-1]) < 0.05  # ambient beyond the disk rim
+    assert post.iterations == 1000
