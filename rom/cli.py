@@ -123,6 +123,62 @@ def cmd_tables_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_tables_build(args: argparse.Namespace) -> int:
+    import subprocess
+
+    from .cfd_batch import BatchError, assemble_table, parse_levels, run_batch
+    from .cfd_case import AxisymmetricCase, OpenFoamMissing, openfoam_env
+
+    if args.case != "axisymmetric":
+        raise BatchError(f"--case {args.case}: only 'axisymmetric' is implemented so far "
+                         "(flapper3d is planned)")
+    if args.slurm:
+        raise BatchError("--slurm: cluster runs are not implemented yet; run locally")
+    if args.np != 1:
+        raise BatchError(f"--np {args.np}: MPI decomposition is not implemented yet; "
+                         "allowed: 1")
+    scene = load_scene(args.scene, args.overrides)
+    lifts = parse_levels(args.lifts, "lifts")
+    dps = parse_levels(args.dp, "dp")
+    try:
+        env = openfoam_env()
+    except OpenFoamMissing as exc:
+        print(f"flapper: error: {exc}", file=sys.stderr)
+        return 2
+    v, r, g = scene.valve, scene.reed, scene.gas
+
+    def make_case(lift_m: float, dp_pa: float) -> AxisymmetricCase:
+        return AxisymmetricCase(
+            lift_m=float(lift_m), dp_pa=float(dp_pa), bore_diameter_m=v.bore_diameter_m,
+            seat_outer_diameter_m=v.seat_outer_diameter_m, head_diameter_m=r.head_diameter_m,
+            reed_thickness_m=r.thickness_m, p1_pa=g.ambient_pressure_pa,
+            T0_K=g.temperature_k, resolution=args.resolution)
+
+    name = args.name or f"{scene.name}-{args.case}"
+    out = Path(args.out) if args.out else Path("tables") / f"{name}.h5"
+    work = Path(args.work) if args.work else Path("runs") / name
+    make_case(float(lifts[0]), float(dps[0]))  # validate before starting anything
+    print(f"CFD batch {name}: {lifts.size} lifts x {dps.size} dp levels, jobs {args.jobs}, "
+          f"work folder {work}", flush=True)
+    res = run_batch(make_case, lifts, dps, work, jobs=args.jobs, timeout_s=args.timeout)
+    geometry = {"bore_diameter_m": v.bore_diameter_m,
+                "seat_outer_diameter_m": v.seat_outer_diameter_m,
+                "reed_head_diameter_m": r.head_diameter_m, "reed_thickness_m": r.thickness_m,
+                "case": args.case, "resolution": args.resolution}
+    ver = subprocess.run(["dpkg-query", "-W", "-f=${Version}", "openfoam"], env=env,
+                         capture_output=True, text=True).stdout.strip() or "unknown"
+    table = assemble_table(res, geometry=geometry, gas=g.fluid, T0_K=g.temperature_k,
+                           p1_pa=g.ambient_pressure_pa, solver="rhoPimpleFoam (LTS), kOmegaSST",
+                           openfoam_version=f"v1912 (Debian {ver})",
+                           provenance=f"CFD batch '{args.case}' ({work})")
+    from .tables import write_table
+
+    write_table(out, table)
+    n_ok = int(table.converged.sum())
+    print(f"wrote {out}: {n_ok} of {table.converged.size} points converged")
+    return 0 if n_ok == table.converged.size else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="flapper", description="Reduced-order reed-valve FSI model")
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -144,16 +200,31 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reference-modes", type=int, default=None,
                    help="reed modes of the reference run (default 3x the scene's; 0 = all)")
     p.set_defaults(func=cmd_bench)
-    p = sub.add_parser("tables", help="lookup tables: show (build: see issue 2)")
+    p = sub.add_parser("tables", help="lookup tables: build from a CFD batch, show")
     tsub = p.add_subparsers(dest="tables_cmd", required=True)
     t = tsub.add_parser("show", help="print a summary of a table and write a PNG")
     t.add_argument("file", help="table file (HDF5)")
     t.add_argument("--png", help="plot file (default: the table's name with .png)")
     t.set_defaults(func=cmd_tables_show)
+    t = tsub.add_parser("build", help="run a steady CFD batch and write a lookup table")
+    _scene_args(t)
+    t.add_argument("--case", default="axisymmetric", choices=["axisymmetric", "flapper3d"])
+    t.add_argument("--lifts", required=True,
+                   help="lifts in m: a,b,c or geom:START:STOP:N (e.g. geom:2e-5:7e-4:12)")
+    t.add_argument("--dp", required=True, help="dp levels in Pa: a,b,c or geom:START:STOP:N")
+    t.add_argument("--jobs", type=int, default=1, help="cases run at once (default 1)")
+    t.add_argument("--np", type=int, default=1, help="MPI ranks per case (only 1 so far)")
+    t.add_argument("--slurm", action="store_true", help="submit to Slurm (not yet)")
+    t.add_argument("--resolution", type=int, default=1, help="mesh resolution factor")
+    t.add_argument("--timeout", type=float, default=1800.0, help="seconds per case")
+    t.add_argument("--name", help="table name (default SCENE-CASE)")
+    t.add_argument("--out", help="table file (default tables/NAME.h5)")
+    t.add_argument("--work", help="batch work folder (default runs/NAME); reruns resume")
+    t.set_defaults(func=cmd_tables_build)
     args = ap.parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, TableError) as exc:
+    except (SceneError, TableError, ValueError) as exc:
         print(f"flapper: error: {exc}", file=sys.stderr)
         return 2
 

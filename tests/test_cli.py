@@ -79,3 +79,23 @@ def test_tables_show_refuses_malformed(tmp_path, capsys):
     bad.write_bytes(b"not hdf5")
     assert main(["tables", "show", str(bad)]) == 2
     assert "bad.h5" in capsys.readouterr().err
+
+
+def test_tables_build_without_openfoam_is_a_clear_error(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("PATH", str(tmp_path))  # no blockMesh anywhere
+    rc = main(["tables", "build", "--lifts", "1e-4", "--dp", "3e4", "--work",
+               str(tmp_path / "w"), "--out", str(tmp_path / "t.h5")])
+    assert rc == 2
+    assert "blockMesh" in capsys.readouterr().err
+    assert not (tmp_path / "t.h5").exists()
+
+
+@pytest.mark.parametrize(("args", "msg"), [
+    (["--lifts", "2e-4,1e-4", "--dp", "3e4"], "increase strictly"),
+    (["--lifts", "0,1e-4", "--dp", "3e4"], "> 0"),
+    (["--lifts", "1e-4", "--dp", "3e4", "--np", "4"], "--np 4"),
+    (["--lifts", "1e-4", "--dp", "3e4", "--case", "flapper3d"], "flapper3d"),
+])
+def test_tables_build_bad_requests(args, msg, capsys):
+    assert main(["tables", "build", *args]) == 2
+    assert msg in capsys.readouterr().err
