@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shutil
 import string
 import subprocess
@@ -84,6 +85,13 @@ N2_PR: float = 0.72
 R_UNIVERSAL: float = 8314.462618  # J/(kmol K), the value OpenFOAM uses (RR)
 
 _SLAB_DEPTH_M: float = 1.0e-3
+
+TRANSONIC_RATIO: float = 1.9
+"""p0/p1 above which ``transonic`` is chosen automatically (critical ratio 1.89 for N2)."""
+
+_P_SOLVER_SYM = "        solver          GAMG;\n        smoother        GaussSeidel;"
+# the transonic p equation has a convection term (div(phid,p)): asymmetric matrix
+_P_SOLVER_ASYM = "        solver          PBiCGStab;\n        preconditioner  DILU;"
 
 
 class OpenFoamMissing(RuntimeError):
@@ -137,7 +145,8 @@ class AxisymmetricCase:
     max_co : float
         Maximum local Courant number of the LTS time step.
     transonic : bool or None
-        ``PIMPLE transonic``; None chooses it from the pressure ratio (p0/p1 > 1.6).
+        ``PIMPLE transonic``; None chooses it from the pressure ratio
+        (p0/p1 > :data:`TRANSONIC_RATIO`).
     n_correctors : int
         PIMPLE pressure correctors per iteration.
     rdt_smoothing : float
@@ -226,7 +235,7 @@ class AxisymmetricCase:
         """Whether the PIMPLE transonic formulation is used."""
         if self.transonic is not None:
             return self.transonic
-        return self.p0_pa / self.p1_pa > 1.6
+        return self.p0_pa / self.p1_pa > TRANSONIC_RATIO
 
     def geometry(self) -> dict[str, float | str]:
         """Geometry dictionary in the lookup-table convention (``geometry`` attribute)."""
@@ -498,8 +507,9 @@ def template_values(case: AxisymmetricCase) -> dict[str, str]:
         "write_interval": str(case.max_iter),
         "transonic": "yes" if case.is_transonic else "no",
         "n_correctors": str(case.n_correctors),
-        "p_min_factor": "0.05",
-        "p_max_factor": "1.5",
+        "p_min": _fmt(0.05 * case.p1_pa),
+        "p_max": _fmt(2.0 * case.p0_pa),
+        "p_solver": _P_SOLVER_ASYM if case.is_transonic else _P_SOLVER_SYM,
         "max_co": _fmt(case.max_co),
         "rdt_smoothing": _fmt(case.rdt_smoothing),
         "rdt_damping": "0.5",
@@ -582,6 +592,8 @@ class CaseRun:
         Cells reported by checkMesh.
     logs : dict
         Step name -> log file.
+    stopped_early : bool
+        The run met the convergence criteria before ``max_iter`` and was stopped.
     """
 
     case_dir: Path
@@ -592,6 +604,7 @@ class CaseRun:
     mesh_time_s: float
     n_cells: int | None
     logs: dict[str, Path]
+    stopped_early: bool = False
 
 
 def openfoam_env() -> dict[str, str]:
@@ -649,7 +662,14 @@ def _latest_time(case_dir: Path) -> str | None:
     return None if best is None else best[1]
 
 
-def run_case(case_dir: Path, *, initial_from: Path | None = None, timeout_s: float) -> CaseRun:
+def run_case(
+    case_dir: Path,
+    *,
+    initial_from: Path | None = None,
+    timeout_s: float,
+    stop_when_converged: bool = True,
+    min_iterations: int = 200,
+) -> CaseRun:
     """Mesh and solve a rendered case (serial).
 
     Steps (logs ``log.<step>`` in ``case_dir``): blockMesh, extrudeMesh, checkMesh,
@@ -664,6 +684,12 @@ def run_case(case_dir: Path, *, initial_from: Path | None = None, timeout_s: flo
         Solved case to initialise the fields from (same geometry, lower dp).
     timeout_s : float
         Wall-time limit of the solver [s]; the solver is killed when it is exceeded.
+    stop_when_converged : bool
+        Poll the run and stop it (``stopAt writeNow``, ``runTimeModifiable``) as soon as
+        :func:`rom.cfd_post.live_converged` holds (criteria of ``post_process`` with a
+        flatness window of at least 100 iterations); otherwise run ``max_iter``.
+    min_iterations : int
+        Iterations before an early stop is allowed.
 
     Returns
     -------
@@ -711,12 +737,10 @@ def run_case(case_dir: Path, *, initial_from: Path | None = None, timeout_s: flo
 
     logs["solver"] = case_dir / "log.rhoPimpleFoam"
     t0 = time.perf_counter()
-    timed_out = False
-    code: int | None
-    try:
-        code = _run(["rhoPimpleFoam"], case_dir, logs["solver"], env, timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        timed_out, code = True, None
+    code, timed_out, stopped = _run_solver(
+        case_dir, logs["solver"], env, timeout_s=timeout_s,
+        stop_when_converged=stop_when_converged, min_iterations=min_iterations,
+    )
     wall = time.perf_counter() - t0
     return CaseRun(
         case_dir=case_dir,
@@ -727,4 +751,56 @@ def run_case(case_dir: Path, *, initial_from: Path | None = None, timeout_s: flo
         mesh_time_s=mesh_time,
         n_cells=n_cells,
         logs=logs,
+        stopped_early=stopped,
     )
+
+
+_POLL_S: float = 2.0
+
+
+def _run_solver(
+    case_dir: Path,
+    log: Path,
+    env: dict[str, str],
+    *,
+    timeout_s: float,
+    stop_when_converged: bool,
+    min_iterations: int,
+) -> tuple[int | None, bool, bool]:
+    """Run rhoPimpleFoam; stop it (``stopAt writeNow``) once :func:`live_converged` holds.
+
+    Returns
+    -------
+    tuple
+        (return code or None on timeout, timed out, stopped early).
+    """
+    from rom.cfd_post import live_converged
+
+    control = case_dir / "system" / "controlDict"
+    stopped = False
+    t_end = time.perf_counter() + timeout_s
+    with log.open("w") as fh:
+        try:
+            proc = subprocess.Popen(
+                ["rhoPimpleFoam"], cwd=case_dir, env=env, stdout=fh, stderr=subprocess.STDOUT
+            )
+        except FileNotFoundError as exc:
+            raise OpenFoamMissing(f"rhoPimpleFoam not found: {exc}") from exc
+        while True:
+            remaining = t_end - time.perf_counter()
+            if remaining <= 0.0:
+                proc.kill()
+                proc.wait()
+                return None, True, stopped
+            try:
+                return proc.wait(timeout=min(_POLL_S, remaining)), False, stopped
+            except subprocess.TimeoutExpired:
+                pass
+            if stop_when_converged and not stopped and live_converged(
+                case_dir, min_iterations=min_iterations
+            ):
+                text = control.read_text()
+                control.write_text(
+                    re.sub(r"^stopAt\s+\w+;", "stopAt          writeNow;", text, flags=re.M)
+                )
+                stopped = True

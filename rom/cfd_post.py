@@ -37,6 +37,7 @@ from rom.cfd_case import SAMPLE_S_M, AxisymmetricCase
 __all__ = [
     "BALANCE_TOL",
     "FLAT_TOL",
+    "live_converged",
     "RESIDUAL_TARGETS",
     "CasePost",
     "post_process",
@@ -229,6 +230,82 @@ def _spread(values: np.ndarray) -> float:
     return math.inf if mean == 0.0 else float(np.ptp(values)) / mean
 
 
+def _criteria(
+    m_in: np.ndarray,
+    m_out: np.ndarray,
+    f_tot: np.ndarray,
+    history: dict[str, list[float]],
+    *,
+    min_tail: int,
+) -> tuple[dict[str, float], dict[str, float], list[str]]:
+    """Spreads, residuals and failed criteria (residual, flatness, balance) of a run.
+
+    The flatness window is the last ``max(min_tail, n // 10)`` iterations.
+    """
+    reasons: list[str] = []
+    n_iter = int(m_in.shape[0])
+    tail = max(min_tail, n_iter // 10)
+    spreads = {
+        "mdot_in": _spread(m_in[-tail:, 1]),
+        "mdot_out": _spread(m_out[-tail:, 1]),
+        "force": _spread(f_tot[-tail:, 1]),
+    }
+    residuals: dict[str, float] = {}
+    for name, target in RESIDUAL_TARGETS.items():
+        hist = history.get(name, [])
+        residuals[name] = max(hist[-10:]) if hist else math.nan
+        if not hist:
+            reasons.append(f"no residuals for {name}")
+        elif not residuals[name] < target:
+            reasons.append(f"residual {name} {residuals[name]:.2e} >= {target:.0e}")
+    for key, value in spreads.items():
+        if not value < FLAT_TOL:
+            reasons.append(f"{key} not flat over last 10 % ({value:.2e} >= {FLAT_TOL:.0e})")
+    mdot_in = -float(m_in[-1, 1]) if n_iter else math.nan
+    mdot_out = float(m_out[-1, 1]) if m_out.shape[0] else math.nan
+    balance = abs(mdot_in - mdot_out) / abs(mdot_in) if mdot_in else math.inf
+    if not balance < BALANCE_TOL:
+        reasons.append(f"inlet/outlet mdot differ by {balance:.2e} >= {BALANCE_TOL:.0e}")
+    return spreads, residuals, reasons
+
+
+def live_converged(case_dir: Path, *, min_iterations: int = 200, window: int = 100) -> bool:
+    """Whether a running case already meets the convergence criteria (early stop).
+
+    Same criteria as :func:`post_process` (residuals, flatness, balance), but the flatness
+    window is at least ``window`` iterations and at least ``min_iterations`` must have run,
+    so that a stop here is followed by ``converged`` in :func:`post_process`.
+
+    Parameters
+    ----------
+    case_dir : Path
+        Case directory of a running (or finished) rhoPimpleFoam case.
+    min_iterations : int
+        Iterations required before a stop.
+    window : int
+        Minimum flatness window [iterations].
+
+    Returns
+    -------
+    bool
+        True if the run may be stopped now.
+    """
+    pp = Path(case_dir) / "postProcessing"
+    try:
+        m_in = read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")
+        m_out = read_series(pp / "mdotOut" / "0" / "surfaceFieldValue.dat")
+        f_tot = read_force_history(pp / "reedForces" / "0" / "force.dat")
+        history, _ = read_residuals(Path(case_dir) / "log.rhoPimpleFoam")
+    except (FileNotFoundError, ValueError, IndexError):
+        return False
+    n = min(m_in.shape[0], m_out.shape[0], f_tot.shape[0])
+    if n < max(min_iterations, 100, window):
+        return False
+    m_in, m_out, f_tot = m_in[:n], m_out[:n], f_tot[:n]
+    _, _, reasons = _criteria(m_in, m_out, f_tot, history, min_tail=window)
+    return not reasons
+
+
 def post_process(
     case_dir: Path,
     case: AxisymmetricCase,
@@ -272,30 +349,12 @@ def post_process(
     force = float(f_tot[-1, 1]) * scale if f_tot.shape[0] else math.nan
     force_low = float(f_low[-1, 1]) * scale if f_low.shape[0] else math.nan
 
-    tail = max(2, n_iter // 10)
-    spreads = {
-        "mdot_in": _spread(m_in[-tail:, 1]),
-        "mdot_out": _spread(m_out[-tail:, 1]),
-        "force": _spread(f_tot[-tail:, 1]),
-    }
-    residuals: dict[str, float] = {}
-    for name, target in RESIDUAL_TARGETS.items():
-        hist = history.get(name, [])
-        residuals[name] = max(hist[-10:]) if hist else math.nan
-        if not hist:
-            reasons.append(f"no residuals for {name}")
-        elif not residuals[name] < target:
-            reasons.append(f"residual {name} {residuals[name]:.2e} >= {target:.0e}")
+    spreads, residuals, crit = _criteria(m_in, m_out, f_tot, history, min_tail=2)
+    reasons.extend(crit)
     if n_iter < 100:
         reasons.append(f"only {n_iter} iterations")
     if not (case_dir / "log.rhoPimpleFoam").read_text(errors="replace").rstrip().endswith("End"):
         reasons.append("solver did not end normally")
-    for key, value in spreads.items():
-        if not value < FLAT_TOL:
-            reasons.append(f"{key} not flat over last 10 % ({value:.2e} >= {FLAT_TOL:.0e})")
-    balance = abs(mdot_in - mdot_out) / abs(mdot_in) if mdot_in else math.inf
-    if not balance < BALANCE_TOL:
-        reasons.append(f"inlet/outlet mdot differ by {balance:.2e} >= {BALANCE_TOL:.0e}")
     if not all(math.isfinite(v) for v in (mdot_in, mdot_out, force)):
         reasons.append("non-finite mdot or force")
     return CasePost(
