@@ -86,8 +86,11 @@ R_UNIVERSAL: float = 8314.462618  # J/(kmol K), the value OpenFOAM uses (RR)
 
 _SLAB_DEPTH_M: float = 1.0e-3
 
-TRANSONIC_RATIO: float = 1.9
-"""p0/p1 above which ``transonic`` is chosen automatically (critical ratio 1.89 for N2)."""
+TRANSONIC_RATIO: float = 1.5
+"""p0/p1 above which ``transonic`` is chosen automatically.
+
+The gap vena contracta is near-sonic already at p0/p1 = 1.6 (critical ratio 1.89): at
+0.2 mm, 0.6 bar the non-transonic run oscillated by 1-2 % in the gap, transonic converged."""
 
 _P_SOLVER_SYM = "        solver          GAMG;\n        smoother        GaussSeidel;"
 # the transonic p equation has a convection term (div(phid,p)): asymmetric matrix

@@ -18,8 +18,9 @@ Convergence criteria (all must hold, see :data:`RESIDUAL_TARGETS`): the largest 
 initial residual of p, Ux, Uy, h, k, omega over the last 10 iterations below its target
 (Uz is excluded: on a wedge it is a round-off field normalised by ~0); inlet mass flow,
 outlet mass flow and reed force each flat over the last 10 % of the iterations,
-(max - min) / |mean| < ``FLAT_TOL`` = 0.1 %; inlet and outlet mass flow agree within
-``BALANCE_TOL`` = 0.5 %; the solver ended normally with at least 100 iterations.
+(max - min) / |mean| < ``FLAT_TOL`` = 0.1 % (outlet mass flow ``FLAT_TOL_OUTLET`` = 1 %);
+inlet mass flow and the window-mean outlet mass flow agree within ``BALANCE_TOL`` = 0.5 %;
+the solver ended normally with at least 100 iterations.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from rom.cfd_case import SAMPLE_S_M, AxisymmetricCase
 __all__ = [
     "BALANCE_TOL",
     "FLAT_TOL",
+    "FLAT_TOL_OUTLET",
     "live_converged",
     "RESIDUAL_TARGETS",
     "CasePost",
@@ -58,6 +60,14 @@ RESIDUAL_TARGETS: dict[str, float] = {
 
 FLAT_TOL: float = 1e-3
 """Allowed relative spread of mdot and force over the last 10 % of iterations."""
+
+FLAT_TOL_OUTLET: float = 1e-2
+"""Allowed relative spread of the outlet mass flow over the last 10 % of iterations.
+
+Looser than :data:`FLAT_TOL`: above ~0.8 bar the outlet flux keeps a slow oscillation of
+a few 0.1 % (mass stored and released by the large plenum cells in LTS pseudo-time) while
+inlet mdot and force are flat to < 0.05 %.  The balance test uses the window mean.
+"""
 
 BALANCE_TOL: float = 5e-3
 """Allowed relative difference of inlet and outlet mass flow."""
@@ -259,10 +269,12 @@ def _criteria(
         elif not residuals[name] < target:
             reasons.append(f"residual {name} {residuals[name]:.2e} >= {target:.0e}")
     for key, value in spreads.items():
-        if not value < FLAT_TOL:
-            reasons.append(f"{key} not flat over last 10 % ({value:.2e} >= {FLAT_TOL:.0e})")
+        tol = FLAT_TOL_OUTLET if key == "mdot_out" else FLAT_TOL
+        if not value < tol:
+            reasons.append(f"{key} not flat over last 10 % ({value:.2e} >= {tol:.0e})")
     mdot_in = -float(m_in[-1, 1]) if n_iter else math.nan
-    mdot_out = float(m_out[-1, 1]) if m_out.shape[0] else math.nan
+    # window mean: the outlet flux carries a slow plenum "breathing" of a few 0.1 %
+    mdot_out = float(np.mean(m_out[-tail:, 1])) if m_out.shape[0] else math.nan
     balance = abs(mdot_in - mdot_out) / abs(mdot_in) if mdot_in else math.inf
     if not balance < BALANCE_TOL:
         reasons.append(f"inlet/outlet mdot differ by {balance:.2e} >= {BALANCE_TOL:.0e}")

@@ -102,11 +102,23 @@ def test_render_substitutes_everything(tmp_path: Path) -> None:
     bmd = (dest / "system" / "blockMeshDict").read_text()
     assert "3.710000000e-05" in bmd
     assert "101325.0" in (dest / "0" / "p").read_text()
+    fv = (dest / "system" / "fvSolution").read_text()
+    assert f"pMax              {2.0 * case.p0_pa!r};" in fv  # absolute, not pMaxFactor
+    assert not re.search(r"^\s*pMaxFactor", fv, flags=re.M) and "GAMG" in fv  # 0.3 bar
+    assert "runTimeModifiable true;" in (dest / "system" / "controlDict").read_text()
     assert str(case.p0_pa) in (dest / "0" / "p").read_text()
     thermo = (dest / "constant" / "thermophysicalProperties").read_text()
     assert "28.0134" in thermo
     with pytest.raises(FileExistsError):
         render_case(case, dest)
+
+
+def test_transonic_uses_asymmetric_p_solver(tmp_path: Path) -> None:
+    case = _case(dp_pa=2.0e5)
+    assert case.is_transonic
+    fv = (render_case(case, tmp_path / "case") / "system" / "fvSolution").read_text()
+    assert "transonic         yes;" in fv
+    assert "PBiCGStab" in fv.split("pFinal")[1].split("}")[0]
 
 
 def test_openfoam_missing_is_clear(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -152,4 +164,6 @@ def test_coarse_case_end_to_end(tmp_path: Path) -> None:
     assert p_star.shape == (51,)
     assert p_star[0] == pytest.approx(1.0, abs=0.05)  # stagnation on the axis
     assert abs(p_star[-1]) < 0.05  # ambient beyond the disk rim
-    assert post.iterations == 1000
+    # stopped early (runTimeModifiable, stopAt writeNow) once the criteria held
+    assert run.stopped_early
+    assert 200 <= post.iterations < 1000
