@@ -80,7 +80,8 @@ def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
             break
     lifts = np.array(lifts)
     order = np.argsort(lifts)
-    k_seat = c.stiffness_n_m25 * float(np.sum(st.contact_ds_m * st.plate_fraction))
+    k_seat = (c.stiffness_n_m25 * float(np.sum(st.contact_ds_m * st.plate_fraction))
+              if c.seat else 0.0)
     head = np.abs(st.contact_s_m - st.planform.bore_axis_s_m) <= 0.5 * st.seat.bore_diameter_m
     k_end = c.stiffness_n_m25 * float(np.sum(st.contact_ds_m[head]))
     return OneDofParameters(lifts[order], np.array(forces)[order], np.array(masses)[order],

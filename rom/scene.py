@@ -79,6 +79,8 @@ class ContactSection:
                                        lo=0.0, lo_open=True)
     penetration_tolerance_m: float = _f(10e-6, "largest penetration accepted; "
                                         "a run exceeding it is flagged", lo=0.0, lo_open=True)
+    seat: bool = _f(True, "false: no valve plate under the reed (free swing through the seat "
+                    "plane, as in a manual excitation test of the bare reed)")
     squeeze_film: bool = _f(True, "viscous squeeze-film damping near seat and retainer")
     squeeze_min_gap_m: float = _f(50e-6, "gap below which the squeeze film stops growing",
                                   lo=0.0, lo_open=True)

@@ -85,13 +85,14 @@ def assemble(scene: Scene) -> Assembled:
     c = scene.contact
     nr, nt, nc = st_.n_reed_modes, st_.n_retainer_modes, len(st_.contact_s_m)
     ds = st_.contact_ds_m
-    k_seat = c.stiffness_n_m25 * ds * st_.plate_fraction
+    plate = st_.plate_fraction if c.seat else np.zeros_like(st_.plate_fraction)
+    k_seat = c.stiffness_n_m25 * ds * plate
     has_ret = np.isfinite(st_.retainer_gap_m)
     k_ret = np.where(has_ret, c.stiffness_n_m25 * ds, 0.0)
     gap = np.where(has_ret, st_.retainer_gap_m, 1.0)
     mu = gas.mu_pa_s if c.squeeze_film else 0.0
     # Squeeze film of a long strip of width b: force/length = mu b^3 v / h^3.
-    c_seat = mu * (st_.plate_fraction * st_.contact_width_m) ** 3 * ds
+    c_seat = mu * (plate * st_.contact_width_m) ** 3 * ds
     c_ret = np.where(has_ret,
                      mu * np.minimum(st_.contact_width_m, st_.retainer_width_m) ** 3 * ds, 0.0)
     reed_modes = st_.reed.modes

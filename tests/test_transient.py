@@ -426,3 +426,19 @@ def test_1d_model_returns_same_fields(scene, default_run) -> None:
             assert v.shape[0] == n, f.name
     assert set(summary(res)) == set(summary(default_run))
     assert np.all(np.isfinite(res.lift_m)) and res.lift_m.max() > 0.0
+
+
+def test_free_oscillation_scene_rings_at_the_free_reed_frequency():
+    """Manual excitation test (valve_facts: FEA 400 Hz): reed without retainer or plate.
+
+    The lift-maxima intervals of the released reed give its damped first frequency;
+    with 2 % damping that is 0.02 % below the undamped one, and the higher modes
+    excited by the static release shape are small, so 0.5 % is ample.
+    """
+    from rom import load_scene, modes_summary, simulate, summary
+
+    sc = load_scene("free-oscillation", {"run.duration_s": 0.02})
+    f = summary(simulate(sc))["interval_frequencies_hz"]
+    assert len(f) >= 5
+    f_free = modes_summary(sc, 1).reed_free_hz[0]
+    assert np.median(f) == pytest.approx(f_free, rel=5e-3)
