@@ -39,6 +39,18 @@ matching CoolProp at 293.15 K.  Turbulence: kOmegaSST with wall functions.
 
 Use :func:`render_case` to write a case directory and :func:`run_case` to mesh and solve
 it; :mod:`rom.cfd_post` evaluates the result.
+
+Convergence recipe found so far (coarse mesh, resolution 1; every level started with
+``initial_from`` the converged lower level, never an unconverged one):
+
+* lift 0.2 mm: ``scheme="upwind"`` converges at every level 0.8 -> 1.0 -> 1.4 -> 2.0 ->
+  3.4 -> 7.6 bar in 460-700 iterations (6-12 s each); ``"linearUpwind"`` converges to
+  0.6 bar and above that stalls with residuals 1e-4 .. 1e-2 (smaller ``max_co`` is worse);
+  first and second order differ by about 5 % in mdot at 0.8 bar on this mesh.
+* lift 0.7 mm, 0.3 bar: only ``scheme="upwind"`` converges.
+* lift 0.02 mm: ``land_cells=40`` is needed (land_cells 10 under-resolves the land:
+  mdot 30 % low); the gap flow then converges (inlet mdot flat) but the plenum does not.
+The scheme is part of the case (``case.json``, :meth:`AxisymmetricCase.provenance`).
 """
 
 from __future__ import annotations
@@ -95,6 +107,20 @@ The gap vena contracta is near-sonic already at p0/p1 = 1.6 (critical ratio 1.89
 _P_SOLVER_SYM = "        solver          GAMG;\n        smoother        GaussSeidel;"
 # the transonic p equation has a convection term (div(phid,p)): asymmetric matrix
 _P_SOLVER_ASYM = "        solver          PBiCGStab;\n        preconditioner  DILU;"
+
+
+SCHEMES: dict[str, str] = {
+    "linearUpwind": "Gauss linearUpwind grad({f})",
+    "upwind": "Gauss upwind",
+}
+"""Allowed ``AxisymmetricCase.scheme`` values -> divSchemes entry of U and h."""
+
+TURBULENCE_MODELS: tuple[str, ...] = ("kOmegaSST", "laminar")
+"""Allowed ``AxisymmetricCase.turbulence`` values."""
+
+_INT_FIELDS = (
+    "resolution", "gap_cells", "max_iter", "n_correctors", "n_outer_correctors", "land_cells",
+)
 
 
 class OpenFoamMissing(RuntimeError):
@@ -156,8 +182,19 @@ class AxisymmetricCase:
         ``rDeltaTSmoothingCoeff`` of the LTS time step, in (0, 1].  0.3 converged at
         0.3 bar; 0.05 left a slowly decaying bulk pressure oscillation of the bore
         (upstream cells then step 40x slower than their flow time scale), 1.0 oscillated.
-    second_order : bool
-        linearUpwind for U and h (True) or first-order upwind (False).
+    scheme : str
+        Convection scheme of U and h: ``"linearUpwind"`` (second order, default) or
+        ``"upwind"`` (first order).  An explicit, recorded case setting (``case.json``,
+        :meth:`AxisymmetricCase.provenance`): where only first order converges, the case
+        says so instead of the runner switching silently.
+    n_outer_correctors : int
+        PIMPLE outer correctors per LTS iteration (1 = PISO-like).
+    land_cells : int
+        Radial cells over the seat land at resolution 1 (``land_cells * resolution``); the
+        near-gap cell size ``(r_s - r_b) / (land_cells * resolution)`` also sets the
+        grading of the bore and plenum columns.  Default 10.
+    turbulence : str
+        ``"kOmegaSST"`` (default) or ``"laminar"``.
     """
 
     lift_m: float
@@ -180,17 +217,25 @@ class AxisymmetricCase:
     transonic: bool | None = None
     n_correctors: int = 2
     rdt_smoothing: float = 0.3
-    second_order: bool = True
+    scheme: str = "linearUpwind"
+    n_outer_correctors: int = 1
+    land_cells: int = 10
+    turbulence: str = "kOmegaSST"
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("resolution", "gap_cells", "max_iter", "n_correctors"):
+            if f.name in _INT_FIELDS:
                 if isinstance(value, bool) or not isinstance(value, int):
                     raise ValueError(f"{f.name} must be an int, got {value!r}")
-            elif f.name == "second_order":
-                if not isinstance(value, bool):
-                    raise ValueError(f"second_order must be a bool, got {value!r}")
+            elif f.name == "scheme":
+                if value not in SCHEMES:
+                    raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {value!r}")
+            elif f.name == "turbulence":
+                if value not in TURBULENCE_MODELS:
+                    raise ValueError(
+                        f"turbulence must be one of {sorted(TURBULENCE_MODELS)}, got {value!r}"
+                    )
             elif f.name == "transonic":
                 if value is not None and not isinstance(value, bool):
                     raise ValueError(f"transonic must be True, False or None, got {value!r}")
@@ -210,6 +255,12 @@ class AxisymmetricCase:
             raise ValueError(f"max_iter must be >= 10, got {self.max_iter!r}")
         if not 1 <= self.n_correctors <= 10:
             raise ValueError(f"n_correctors must be in 1..10, got {self.n_correctors!r}")
+        if not 1 <= self.n_outer_correctors <= 20:
+            raise ValueError(
+                f"n_outer_correctors must be in 1..20, got {self.n_outer_correctors!r}"
+            )
+        if not 4 <= self.land_cells <= 200:
+            raise ValueError(f"land_cells must be in 4..200, got {self.land_cells!r}")
         if not self.bore_diameter_m < self.seat_outer_diameter_m < self.head_diameter_m:
             raise ValueError(
                 "need bore_diameter_m < seat_outer_diameter_m < head_diameter_m, got "
@@ -232,6 +283,22 @@ class AxisymmetricCase:
     def p0_pa(self) -> float:
         """Upstream total pressure p1 + dp [Pa]."""
         return self.p1_pa + self.dp_pa
+
+    @property
+    def second_order(self) -> bool:
+        """Whether U and h use a second-order convection scheme."""
+        return self.scheme != "upwind"
+
+    def provenance(self) -> str:
+        """One-line record of the numerical settings (for a table's ``provenance``)."""
+        return (
+            f"rhoPimpleFoam LTS {self.turbulence} scheme={self.scheme} "
+            f"transonic={'yes' if self.is_transonic else 'no'} maxCo={self.max_co:g} "
+            f"nOuter={self.n_outer_correctors} nCorr={self.n_correctors} "
+            f"rDeltaTSmoothing={self.rdt_smoothing:g} resolution={self.resolution} "
+            f"gap_cells={self.gap_cells} land_cells={self.land_cells} "
+            f"max_iter={self.max_iter}"
+        )
 
     @property
     def is_transonic(self) -> bool:
@@ -328,7 +395,8 @@ def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
     Returns
     -------
     MeshLayout
-        Block layout; the near-gap cell size is ``(r_s - r_b) / (10 * resolution)``.
+        Block layout; the near-gap cell size is
+        ``(r_s - r_b) / (land_cells * resolution)``.
     """
     res = case.resolution
     r_b = case.bore_diameter_m / 2.0
@@ -337,7 +405,7 @@ def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
     top = case.lift_m + case.reed_thickness_m
     r_m = (0.0, r_b, r_s, r_h, case.plenum_radius_m)
     z_m = (-case.bore_length_m, -case.recess_depth_m, 0.0, case.lift_m, top, case.plenum_height_m)
-    n_land = 10 * res
+    n_land = case.land_cells * res
     dx = (r_s - r_b) / n_land
     n_bore_r = 12 * res
     n_over = max(2, round((r_h - r_s) / dx))
@@ -516,8 +584,11 @@ def template_values(case: AxisymmetricCase) -> dict[str, str]:
         "max_co": _fmt(case.max_co),
         "rdt_smoothing": _fmt(case.rdt_smoothing),
         "rdt_damping": "0.5",
-        "div_u": "Gauss linearUpwind grad(U)" if case.second_order else "Gauss upwind",
-        "div_h": "Gauss linearUpwind grad(h)" if case.second_order else "Gauss upwind",
+        "div_u": SCHEMES[case.scheme].format(f="U"),
+        "div_h": SCHEMES[case.scheme].format(f="h"),
+        "n_outer_correctors": str(case.n_outer_correctors),
+        "simulation_type": "laminar" if case.turbulence == "laminar" else "RAS",
+        "provenance": case.provenance(),
         "sample_points": points,
     }
     values.update(_block_mesh_text(layout))
@@ -570,6 +641,7 @@ def _case_json(case: AxisymmetricCase) -> str:
     record["n_cells"] = layout.n_cells
     record["n_gap"] = layout.n_gap
     record["transonic_used"] = case.is_transonic
+    record["provenance"] = case.provenance()
     return json.dumps(record, indent=2) + "\n"
 
 

@@ -72,6 +72,8 @@ inlet mdot and force are flat to < 0.05 %.  The balance test uses the window mea
 BALANCE_TOL: float = 5e-3
 """Allowed relative difference of inlet and outlet mass flow."""
 
+_TURBULENCE_FIELDS = ("k", "omega")
+
 _SOLVING = re.compile(r"Solving for (\w+), Initial residual = ([-+0-9.eE]+)")
 
 
@@ -247,10 +249,12 @@ def _criteria(
     history: dict[str, list[float]],
     *,
     min_tail: int,
+    laminar: bool = False,
 ) -> tuple[dict[str, float], dict[str, float], list[str]]:
     """Spreads, residuals and failed criteria (residual, flatness, balance) of a run.
 
-    The flatness window is the last ``max(min_tail, n // 10)`` iterations.
+    The flatness window is the last ``max(min_tail, n // 10)`` iterations; a ``laminar``
+    case has no k and omega equations.
     """
     reasons: list[str] = []
     n_iter = int(m_in.shape[0])
@@ -262,6 +266,8 @@ def _criteria(
     }
     residuals: dict[str, float] = {}
     for name, target in RESIDUAL_TARGETS.items():
+        if laminar and name in _TURBULENCE_FIELDS:
+            continue
         hist = history.get(name, [])
         residuals[name] = max(hist[-10:]) if hist else math.nan
         if not hist:
@@ -279,6 +285,17 @@ def _criteria(
     if not balance < BALANCE_TOL:
         reasons.append(f"inlet/outlet mdot differ by {balance:.2e} >= {BALANCE_TOL:.0e}")
     return spreads, residuals, reasons
+
+
+def _is_laminar(case_dir: Path) -> bool:
+    """Whether the rendered case (``case.json``) is laminar."""
+    import json
+
+    try:
+        record = json.loads((case_dir / "case.json").read_text())
+    except (FileNotFoundError, ValueError):
+        return False
+    return record.get("turbulence") == "laminar"
 
 
 def live_converged(case_dir: Path, *, min_iterations: int = 200, window: int = 100) -> bool:
@@ -314,7 +331,9 @@ def live_converged(case_dir: Path, *, min_iterations: int = 200, window: int = 1
     if n < max(min_iterations, 100, window):
         return False
     m_in, m_out, f_tot = m_in[:n], m_out[:n], f_tot[:n]
-    _, _, reasons = _criteria(m_in, m_out, f_tot, history, min_tail=window)
+    _, _, reasons = _criteria(
+        m_in, m_out, f_tot, history, min_tail=window, laminar=_is_laminar(Path(case_dir))
+    )
     return not reasons
 
 
@@ -361,7 +380,9 @@ def post_process(
     force = float(f_tot[-1, 1]) * scale if f_tot.shape[0] else math.nan
     force_low = float(f_low[-1, 1]) * scale if f_low.shape[0] else math.nan
 
-    spreads, residuals, crit = _criteria(m_in, m_out, f_tot, history, min_tail=2)
+    spreads, residuals, crit = _criteria(
+        m_in, m_out, f_tot, history, min_tail=2, laminar=case.turbulence == "laminar"
+    )
     reasons.extend(crit)
     if n_iter < 100:
         reasons.append(f"only {n_iter} iterations")

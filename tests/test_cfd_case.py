@@ -49,6 +49,10 @@ def _case(**kw: object) -> AxisymmetricCase:
         ("reed_thickness_m", 0.0),
         ("rdt_smoothing", 0.0),
         ("transonic", "yes"),
+        ("scheme", "QUICK"),
+        ("turbulence", "kEpsilon"),
+        ("land_cells", 2),
+        ("n_outer_correctors", 0),
     ],
 )
 def test_validation_names_field_and_value(field: str, value: object) -> None:
@@ -119,6 +123,27 @@ def test_transonic_uses_asymmetric_p_solver(tmp_path: Path) -> None:
     fv = (render_case(case, tmp_path / "case") / "system" / "fvSolution").read_text()
     assert "transonic         yes;" in fv
     assert "PBiCGStab" in fv.split("pFinal")[1].split("}")[0]
+
+
+def test_scheme_and_turbulence_are_rendered_and_recorded(tmp_path: Path) -> None:
+    import json
+
+    case = _case(scheme="upwind", turbulence="laminar", n_outer_correctors=3, land_cells=40)
+    assert not case.second_order
+    dest = render_case(case, tmp_path / "case")
+    schemes = (dest / "system" / "fvSchemes").read_text()
+    assert re.search(r"div\(phi,U\)\s+Gauss upwind;", schemes)
+    assert re.search(r"div\(phi,h\)\s+Gauss upwind;", schemes)
+    assert "nOuterCorrectors  3;" in (dest / "system" / "fvSolution").read_text()
+    turb = (dest / "constant" / "turbulenceProperties").read_text()
+    assert re.search(r"^simulationType\s+laminar;", turb, flags=re.M)
+    record = json.loads((dest / "case.json").read_text())
+    assert record["scheme"] == "upwind" and record["turbulence"] == "laminar"
+    assert "scheme=upwind" in record["provenance"]
+    assert mesh_layout(case).n_r[1] == 40
+    default = _case()
+    assert default.second_order and "linearUpwind" in default.provenance()
+    assert mesh_layout(default).n_r[1] == 10
 
 
 def test_openfoam_missing_is_clear(monkeypatch: pytest.MonkeyPatch) -> None:
