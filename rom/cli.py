@@ -152,7 +152,8 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
             lift_m=float(lift_m), dp_pa=float(dp_pa), bore_diameter_m=v.bore_diameter_m,
             seat_outer_diameter_m=v.seat_outer_diameter_m, head_diameter_m=r.head_diameter_m,
             reed_thickness_m=r.thickness_m, p1_pa=g.ambient_pressure_pa,
-            T0_K=g.temperature_k, resolution=args.resolution)
+            T0_K=g.temperature_k, resolution=args.resolution, scheme=args.scheme,
+            land_cells=args.land_cells)
 
     name = args.name or f"{scene.name}-{args.case}"
     out = Path(args.out) if args.out else Path("tables") / f"{name}.h5"
@@ -170,7 +171,9 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
     table = assemble_table(res, geometry=geometry, gas=g.fluid, T0_K=g.temperature_k,
                            p1_pa=g.ambient_pressure_pa, solver="rhoPimpleFoam (LTS), kOmegaSST",
                            openfoam_version=f"v1912 (Debian {ver})",
-                           provenance=f"CFD batch '{args.case}' ({work})")
+                           provenance=f"CFD batch '{args.case}' ({work}): "
+                                      f"{make_case(float(lifts[0]), float(dps[0])).provenance()}"
+                                      "; transonic where p0/p1 > 1.5")
     from .tables import write_table
 
     write_table(out, table)
@@ -216,6 +219,10 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--np", type=int, default=1, help="MPI ranks per case (only 1 so far)")
     t.add_argument("--slurm", action="store_true", help="submit to Slurm (not yet)")
     t.add_argument("--resolution", type=int, default=1, help="mesh resolution factor")
+    t.add_argument("--scheme", default="upwind", choices=["upwind", "linearUpwind"],
+                   help="convection scheme (default upwind: the one that converges in the "
+                        "choked range; recorded in the table's provenance)")
+    t.add_argument("--land-cells", type=int, default=10, help="radial cells over the seat land")
     t.add_argument("--timeout", type=float, default=1800.0, help="seconds per case")
     t.add_argument("--name", help="table name (default SCENE-CASE)")
     t.add_argument("--out", help="table file (default tables/NAME.h5)")
