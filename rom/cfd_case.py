@@ -715,6 +715,9 @@ def openfoam_env() -> dict[str, str]:
 
 def _run(cmd: list[str], case_dir: Path, log: Path, env: dict[str, str], timeout: float) -> int:
     """Run one OpenFOAM command in ``case_dir`` with output to ``log``; return its code."""
+    # OpenFOAM compares $PWD with the real cwd and floods the log with warnings
+    # (burying the real error in a crash's last lines) when they differ.
+    env = {**env, "PWD": str(Path(case_dir).resolve())}
     with log.open("w") as fh:
         proc = subprocess.run(
             cmd, cwd=case_dir, env=env, stdout=fh, stderr=subprocess.STDOUT,
@@ -857,7 +860,8 @@ def _run_solver(
     with log.open("w") as fh:
         try:
             proc = subprocess.Popen(
-                ["rhoPimpleFoam"], cwd=case_dir, env=env, stdout=fh, stderr=subprocess.STDOUT
+                ["rhoPimpleFoam"], cwd=case_dir, env={**env, "PWD": str(case_dir.resolve())},
+                stdout=fh, stderr=subprocess.STDOUT,
             )
         except FileNotFoundError as exc:
             raise OpenFoamMissing(f"rhoPimpleFoam not found: {exc}") from exc
