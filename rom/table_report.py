@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 from .atomic import atomic_path  # noqa: E402
 from .tables import LookupTable  # noqa: E402
@@ -35,7 +36,10 @@ def table_summary(table: LookupTable) -> str:
     for j in range(m):
         row = f"  {table.dp_pa[j] / 1e5:6.2f} "
         for i in picks:
-            row += f"  {'':13s}{table.alpha[i, j]:5.3f} {table.c_pv[i, j]:5.3f}"
+            if table.converged[i, j]:
+                row += f"  {'':13s}{table.alpha[i, j]:5.3f} {table.c_pv[i, j]:5.3f}"
+            else:
+                row += f"  {'':13s}{'not converged':>11s}"
         lines.append(row)
     return "\n".join(lines)
 
@@ -48,17 +52,18 @@ def plot_table(table: LookupTable, path: str | Path) -> Path:
     for j, dp in enumerate(table.dp_pa):
         ok = table.converged[:, j]
         lab = f"dp = {dp / 1e5:.2f} bar"
-        a1.plot(x_mm, table.alpha[:, j], "o-", ms=3, label=lab)
-        a2.plot(x_mm, table.c_pv[:, j], "o-", ms=3, label=lab)
-        if not ok.all():
-            a1.plot(x_mm[~ok], table.alpha[~ok, j], "rx", ms=8)
-            a2.plot(x_mm[~ok], table.c_pv[~ok, j], "rx", ms=8)
-    a1.set(xlabel="lift x / mm", ylabel="alpha", title="flow coefficient")
+        # Unconverged points carry no usable value: leave gaps, not zeros.
+        a1.plot(x_mm, np.where(ok, table.alpha[:, j], np.nan), "o-", ms=3, label=lab)
+        a2.plot(x_mm, np.where(ok, table.c_pv[:, j], np.nan), "o-", ms=3, label=lab)
+    n_bad = int((~table.converged).sum())
+    a1.set(xlabel="lift x / mm", ylabel="alpha",
+           title="flow coefficient" + (f" ({n_bad} unconverged points omitted)" if n_bad else ""))
     a2.set(xlabel="lift x / mm", ylabel="c_pv", title="force coefficient")
     a1.legend(fontsize=7)
     n = table.lift_m.size
     j = table.dp_pa.size // 2
-    for i in sorted({0, n // 2, n - 1}):
+    conv_rows = [i for i in range(n) if table.converged[i, j]] or [0]
+    for i in sorted({conv_rows[0], conv_rows[len(conv_rows) // 2], conv_rows[-1]}):
         p = table.pressure_star[i, j]
         if p.ndim > 1:
             p = p[:, 0]

@@ -96,3 +96,26 @@ def test_assembled_table_marks_failed_points(tmp_path, monkeypatch):
         read_table(path)
     assert read_table(path, allow_unconverged=True).converged.sum() == 3
 
+
+
+def test_shipped_partial_cfd_table_is_physical():
+    """tables/reference_discharge_axisymmetric.h5: the first real CFD batch (partial).
+
+    Its converged points must be physical: a flow coefficient of a choked or
+    subsonic radial gap between 0.4 and 1.0, force coefficient 0.7..2, p* = 1 on
+    the axis (stagnation under the bore), and the ROM must refuse it as long as
+    points are unconverged.
+    """
+    from rom.scene import PROJECT_TABLES_DIR
+    from rom.tables import TableError
+
+    path = PROJECT_TABLES_DIR / "reference_discharge_axisymmetric.h5"
+    with pytest.raises(TableError, match="unconverged"):
+        read_table(path)
+    t = read_table(path, allow_unconverged=True)
+    assert t.attrs["provenance"].startswith("CFD batch 'axisymmetric'")
+    ok = t.converged
+    assert ok.sum() >= 31
+    assert np.all((t.alpha[ok] > 0.4) & (t.alpha[ok] < 1.0))
+    assert np.all((t.c_pv[ok] > 0.7) & (t.c_pv[ok] < 2.0))
+    np.testing.assert_allclose(t.pressure_star[ok][:, 0], 1.0, atol=0.02)
