@@ -30,6 +30,14 @@ Geometry (SI; x = radius r, y = axial coordinate z, valve-plate face at z = 0)::
   z = lift, thickness ``reed_thickness_m``; the retainer is not in the domain;
 * outlet plenum to r = ``plenum_radius_m`` and z = ``plenum_height_m``.
 
+In the plenum column (R_h .. plenum radius) the rows at the rim (recess, gap, disk
+thickness) fan out linearly to coarse rows at the outlet radius (``MeshLayout.z_out_m``):
+the gap row is lift/n_gap tall at the rim and about 70 um at the outlet.  With the gap row
+running flat through the plenum (2.5 um x 1 mm cells at small lift) lifts <= 0.14 mm never
+converged; with the fan 0.028-0.7 mm converge at 0.3 bar (``scheme="upwind"``, 0.053 mm
+along the whole dp chain 0.3 -> 7.6 bar) and alpha/c_pv at lift >= 0.265 mm changed by
+< 0.4 %.
+
 The mesh is a blockMesh 2D slab extruded by ``extrudeMesh`` (``extrudeModel wedge``) into
 a wedge of ``wedge_deg`` about the y axis.  The gap rows have a fixed number of cells
 ``n_gap = gap_cells * resolution`` at every lift; other counts scale with ``resolution``.
@@ -49,7 +57,9 @@ Convergence recipe found so far (coarse mesh, resolution 1; every level started 
   first and second order differ by about 5 % in mdot at 0.8 bar on this mesh.
 * lift 0.7 mm, 0.3 bar: only ``scheme="upwind"`` converges.
 * lift 0.02 mm: ``land_cells=40`` is needed (land_cells 10 under-resolves the land:
-  mdot 30 % low); the gap flow then converges (inlet mdot flat) but the plenum does not.
+  mdot 30 % low); before the plenum fan (above) the gap flow converged but the plenum
+  did not; with the fan it still misses at 0.3 bar (land_cells 10: inlet mdot spread
+  9e-3; land_cells 40: inlet 1.5e-2, outlet 5e-2 after 3000 iterations).
 The scheme is part of the case (``case.json``, :meth:`AxisymmetricCase.provenance`).
 """
 
@@ -338,6 +348,10 @@ class MeshLayout:
         blockMesh expansion ratios of the rows.
     n_cells : int
         Cells of the slab (= cells of the wedge).
+    z_out_m : tuple of float
+        Axial breakpoints at the plenum radius (outlet); empty = ``z_m``.  The rows of the
+        plenum column fan out from ``z_m`` at the reed rim to ``z_out_m`` at the outlet, so
+        the thin gap row does not run through the plenum at small lift.
     """
 
     r_m: tuple[float, ...]
@@ -347,6 +361,7 @@ class MeshLayout:
     grading_r: tuple[float, ...]
     grading_z: dict[str, float]
     n_cells: int = field(default=0)
+    z_out_m: tuple[float, ...] = field(default=())
 
     @property
     def n_gap(self) -> int:
@@ -439,7 +454,15 @@ def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
         + n_out * n_z["thick"]
         + sum(n_r) * n_z["top"]
     )
-    return MeshLayout(r_m, z_m, n_r, n_z, grading_r, grading_z, n_cells)
+    # plenum column: the gap and disk-thickness rows fan out from the rim (z_m) to
+    # coarse rows at the outlet radius, so the jet's thin gap row spreads with it instead
+    # of running 2.5 um tall through the whole plenum (unsteady at lift <= 0.14 mm)
+    t = case.reed_thickness_m
+    z_out = (
+        z_m[0], z_m[1], -0.4 * case.recess_depth_m, case.lift_m + 0.5 * t,
+        top + min(t, 0.25 * (case.plenum_height_m - top)), z_m[5],
+    )
+    return MeshLayout(r_m, z_m, n_r, n_z, grading_r, grading_z, n_cells, z_out)
 
 
 def _vid(i: int, j: int, front: int) -> int:
@@ -451,8 +474,10 @@ def _block_mesh_text(layout: MeshLayout) -> dict[str, str]:
     """Vertices, blocks and boundary text of the slab blockMeshDict."""
     verts = []
     for front, zc in ((0, -_SLAB_DEPTH_M), (1, 0.0)):
-        for j, y in enumerate(layout.z_m):
+        for j, z in enumerate(layout.z_m):
             for i, x in enumerate(layout.r_m):
+                last = i == len(layout.r_m) - 1
+                y = layout.z_out_m[j] if last and layout.z_out_m else z
                 verts.append(f"    ({x:.9e} {y:.9e} {zc:.3e})  // {_vid(i, j, front)}")
     rows = {"bore": (0, 2), "recess": (1, 2), "gap": (2, 3), "thick": (3, 4), "top": (4, 5)}
     cols_in_row = {

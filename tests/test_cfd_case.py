@@ -77,6 +77,19 @@ def test_gap_cells_fixed_at_every_lift() -> None:
     assert mesh_layout(_case(resolution=2)).n_cells == pytest.approx(4 * coarse, rel=0.1)
 
 
+def test_gap_row_fans_out_in_the_plenum(tmp_path: Path) -> None:
+    case = _case(lift_m=0.02e-3)
+    layout = mesh_layout(case)
+    z_rim, z_out = layout.z_m, layout.z_out_m
+    assert len(z_out) == len(z_rim) and z_out[1] == z_rim[1] and z_out[5] == z_rim[5]
+    assert all(a < b for a, b in zip(z_out, z_out[1:], strict=False))
+    # the thin gap row at the rim is coarse at the outlet radius
+    assert (z_out[3] - z_out[2]) > 20.0 * (z_rim[3] - z_rim[2])
+    assert z_out[2] > z_rim[1] and z_out[4] < z_rim[5]
+    bmd = (render_case(case, tmp_path / "case") / "system" / "blockMeshDict").read_text()
+    assert f"{case.plenum_radius_m:.9e} {z_out[3]:.9e}" in bmd
+
+
 def test_geometry_matches_provisional_table() -> None:
     import importlib.util
 
