@@ -115,7 +115,12 @@ def test_shipped_partial_cfd_table_is_physical():
     t = read_table(path, allow_unconverged=True)
     assert t.attrs["provenance"].startswith("CFD batch 'axisymmetric'")
     ok = t.converged
-    assert ok.sum() >= 31
-    assert np.all((t.alpha[ok] > 0.4) & (t.alpha[ok] < 1.0))
+    assert ok.sum() >= 69
+    # Above 0.1 mm the gap behaves as an orifice (alpha 0.4..1). Below it, the flow over
+    # the 1 mm seat land is friction-dominated (gap Reynolds number ~60; a Poiseuille
+    # estimate bounds alpha near 0.3 at 0.02 mm), so only 0.2..1 is required there.
+    big = ok & (t.lift_m[:, None] >= 1e-4)
+    assert np.all((t.alpha[big] > 0.4) & (t.alpha[big] < 1.0))
+    assert np.all((t.alpha[ok] > 0.2) & (t.alpha[ok] < 1.0))
     assert np.all((t.c_pv[ok] > 0.7) & (t.c_pv[ok] < 2.0))
     np.testing.assert_allclose(t.pressure_star[ok][:, 0], 1.0, atol=0.02)
