@@ -486,6 +486,47 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
     raise BatchError(f"--case {kind!r}: allowed {', '.join(CASE_KINDS)}")
 
 
+def load_case(case_dir: Path) -> Any:
+    """Rebuild the case object a rendered case directory was written from (``case.json``).
+
+    Parameters
+    ----------
+    case_dir : Path
+        A case rendered by :meth:`AxisymmetricCase.render` or :meth:`Flapper3DCase.render`.
+
+    Returns
+    -------
+    AxisymmetricCase or Flapper3DCase
+
+    Raises
+    ------
+    BatchError
+        If ``case.json`` is missing, unreadable or of an unknown kind.
+    """
+    from dataclasses import fields
+
+    path = Path(case_dir) / "case.json"
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise BatchError(f"{path}: cannot read the case record ({exc})") from exc
+    # records written before flapper3d existed carry no kind: they are axisymmetric
+    kind = record.get("kind", "axisymmetric")
+    if kind == "axisymmetric":
+        from .cfd_case import AxisymmetricCase as cls
+    elif kind == "flapper3d":
+        from .cfd_flapper3d import Flapper3DCase as cls
+        from .cfd_flapper3d_mesh import Flapper3DGeometry
+
+        record["geometry"] = Flapper3DGeometry(**record["geometry"])
+        for key in ("shape_s_m", "shape_w_m"):
+            record[key] = tuple(record[key])
+    else:
+        raise BatchError(f"{path}: case kind {kind!r} is not one of {CASE_KINDS}")
+    names = {f.name for f in fields(cls)}
+    return cls(**{k: v for k, v in record.items() if k in names})
+
+
 def table_metadata(case: Any, scene: Any, work_dir: Path, openfoam_version: str
                    ) -> dict[str, Any]:
     """Keyword arguments of :func:`assemble_table` for a batch of cases like ``case``."""

@@ -620,16 +620,11 @@ def template_values(case: AxisymmetricCase) -> dict[str, str]:
         Placeholder name -> text.
     """
     layout = mesh_layout(case)
-    y_sample = case.lift_m * (1.0 - 1e-3)
-    points = "\n".join(
-        f"                    ({max(s, 1e-7):.9e} {y_sample:.9e} 0)" for s in SAMPLE_S_M
-    )
     values = solver_values(case)
     values.update({
         "lift_m": _fmt(case.lift_m),
         "n_gap": str(layout.n_gap),
         "wedge_deg": _fmt(case.wedge_deg),
-        "sample_points": points,
     })
     values.update(_block_mesh_text(layout))
     return values

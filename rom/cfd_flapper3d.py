@@ -56,9 +56,10 @@ def sample_grid(geometry: Flapper3DGeometry) -> tuple[np.ndarray, np.ndarray]:
     """Stations (s_m, y_m) of the table's pressure grid for ``geometry`` [m].
 
     s from the box's upstream end (x_b - upstream extent) to the reed tip, y from the
-    symmetry plane to the head radius; points outside the reed outline sample the fluid
-    at the same height and are ignored by the ROM's load projection (it integrates over
-    the planform only).
+    symmetry plane to the head radius.  p* is interpolated there from the reed's face
+    values (:func:`rom.cfd_post.read_reed_faces`); stations off the reed outline are
+    filled from the nearest faces and ignored by the ROM's load projection (it
+    integrates over the planform only).
     """
     x_b = geometry.bore_axis_s_m
     r_h = 0.5 * geometry.head_diameter_m
@@ -171,15 +172,6 @@ class Flapper3DCase:
     def n_pressure_samples(self) -> int:
         return N_SAMPLE_S * N_SAMPLE_Y
 
-    def sample_points(self) -> np.ndarray:
-        """(N_SAMPLE_S * N_SAMPLE_Y, 3) points just below the reed's lower face [m]."""
-        s, y = sample_grid(self.geometry)
-        ss, yy = np.meshgrid(s, y, indexing="ij")
-        w = reed_lower_z(ss, self.geometry, np.asarray(self.shape_s_m),
-                         np.asarray(self.shape_w_m))
-        z = w * (1.0 - 1e-3)
-        return np.column_stack([ss.ravel(), yy.ravel(), z.ravel()])
-
     def provenance(self) -> str:
         return (
             f"rhoPimpleFoam LTS {self.turbulence} scheme={self.scheme} "
@@ -206,10 +198,6 @@ def render_case(case: Flapper3DCase, dest: Path) -> Path:
     if (dest / "system").exists():
         raise FileExistsError(f"{dest} already contains an OpenFOAM case")
     values = solver_values(case)
-    pts = case.sample_points()
-    values["sample_points"] = "\n".join(
-        f"                    ({x:.9e} {y:.9e} {z:.9e})" for x, y, z in pts
-    )
     for src in sorted(TEMPLATE_DIR.rglob("*")):
         if not src.is_file():
             continue

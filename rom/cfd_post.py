@@ -6,10 +6,12 @@ Reads the function-object outputs of the rendered ``controlDict`` and the solver
   inlet and outlet patches per iteration (mass flow of the wedge sector, inlet negative);
 * ``postProcessing/reedForces/0/force.dat``: force on the reed disk (lower, rim and upper
   faces) with ``pRef = p1``, i.e. the net gas force; ``reedLowerForces`` the lower face;
-* ``postProcessing/reedPressure/<t>/reedLower_p.xy``: p at the table's radial stations
-  ``s_m`` (0..5 mm) on the plane of the disk's lower face (``cellPoint`` interpolation,
-  0.1 % of the lift below the face; beyond the disk rim R_h = 4.5 mm the same plane in
-  the plenum);
+* ``postProcessing/reedFaces/<t>/reedLower/{faceCentres,scalarField/p}``: p on every
+  face of the disk's lower face at the latest time, written after the solve by
+  :func:`rom.cfd_run.sample_reed_faces` in OpenFOAM's list format and read back with
+  foamlib (:func:`read_reed_faces`); ``pressure_star`` on the table's radial stations
+  ``s_m`` (0..5 mm) is interpolated linearly in r between face centres (beyond the disk
+  rim R_h = 4.5 mm the rim face's value holds; the ROM integrates over the disk only);
 * ``log.rhoPimpleFoam``: initial residuals and execution time.
 
 Wedge quantities are scaled by ``360 / wedge_deg`` to the full valve.  The 3D half model
@@ -240,49 +242,107 @@ def _latest_dir(parent: Path) -> Path | None:
     return None if best is None else best[1]
 
 
-def _reed_samples(case_dir: Path) -> np.ndarray | None:
-    """Rows of the latest ``reedPressure`` set output (None if missing or empty)."""
-    d = _latest_dir(case_dir / "postProcessing" / "reedPressure")
-    if d is None or not (d / "reedLower_p.xy").is_file():
+def read_reed_faces(case_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """Face centres and pressure on the reed's lower face, read back with foamlib.
+
+    Reads the latest ``postProcessing/reedFaces/<time>/reedLower`` written by
+    :func:`rom.cfd_run.sample_reed_faces` (OpenFOAM's ``foam`` surface format: the
+    ``faceCentres`` and ``scalarField/p`` lists).
+
+    Parameters
+    ----------
+    case_dir : Path
+        A solved case.
+
+    Returns
+    -------
+    (centres, p) or None
+        ``centres`` (n, 3) [m] and ``p`` (n,) [Pa] of the modelled sector's faces; None if
+        the sampling output is missing or empty.
+    """
+    from foamlib import FoamFile
+
+    d = _latest_dir(Path(case_dir) / "postProcessing" / "reedFaces")
+    if d is None:
         return None
-    data = np.loadtxt(d / "reedLower_p.xy", ndmin=2)
-    return data if data.size else None
+    surf = d / "reedLower"
+    if not (surf / "faceCentres").is_file() or not (surf / "scalarField" / "p").is_file():
+        return None
+    centres = np.asarray(FoamFile(surf / "faceCentres")[None], dtype=float).reshape(-1, 3)
+    p = np.asarray(FoamFile(surf / "scalarField" / "p")[None], dtype=float).ravel()
+    if p.size == 0 or centres.shape[0] != p.size:
+        return None
+    return centres, p
 
 
 def _pressure_star(case_dir: Path, case: AxisymmetricCase, s_m: np.ndarray) -> np.ndarray:
-    """p* on ``s_m`` from the ``reedPressure`` set (linear interpolation in r)."""
-    out = np.full(s_m.shape, np.nan)
-    data = _reed_samples(case_dir)
-    if data is None:
-        return out
-    r, p = data[:, 0], data[:, 1]
+    """p* on the radial stations ``s_m`` from the reed faces (linear in r between centres).
+
+    Between the axis and the first face centre the first value holds (dp/dr = 0 on the
+    axis); beyond the last centre (the rim, and stations outside the disk, which the ROM's
+    planform integral does not use) the last one holds.
+    """
+    faces = read_reed_faces(case_dir)
+    if faces is None:
+        return np.full(s_m.shape, np.nan)
+    r, p = faces[0][:, 0], faces[1]
     order = np.argsort(r)
-    r, p = r[order], p[order]
-    p_star = (p - case.p1_pa) / case.dp_pa
-    inside = (s_m >= r[0] - 1e-6) & (s_m <= r[-1] + 1e-9)
-    out[inside] = np.interp(s_m[inside], r, p_star)
-    return out
+    return np.interp(s_m, r[order], (p[order] - case.p1_pa) / case.dp_pa)
 
 
 def _pressure_star_3d(case_dir: Path, case: object) -> np.ndarray:
-    """p* on the case's (s, y) grid, flattened s-major (NaN where no sample was written).
+    """p* on the case's (s, y) grid, flattened s-major, from the reed faces.
 
-    The cloud set writes ``x y z p`` for the points inside the mesh, in input order;
-    each written point is matched back to its grid station by position.
+    Linear interpolation on a Delaunay triangulation of the face centres in plan (x = s,
+    y), mirrored at the symmetry plane y = 0 so that stations on it are interior.
+    Stations off the reed (the ROM's planform integral does not use them) get the
+    triangulation's value where they lie inside the convex hull of the face centres
+    (beside the neck) and the nearest face's value outside it.
     """
-    pts = case.sample_points()  # type: ignore[attr-defined]
-    out = np.full(pts.shape[0], np.nan)
-    data = _reed_samples(case_dir)
-    if data is None:
-        return out
-    for row in data:
-        d2 = np.sum((pts - row[:3]) ** 2, axis=1)
-        k = int(np.argmin(d2))
-        # written with 10 significant digits: a match is far below 1e-7 m; anything else
-        # is not one of our points and must not be assigned to a station
-        if d2[k] < 1e-14:
-            out[k] = (row[3] - case.p1_pa) / case.dp_pa  # type: ignore[attr-defined]
+    from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
+
+    from rom.cfd_flapper3d import sample_grid
+
+    s, y = sample_grid(case.geometry)  # type: ignore[attr-defined]
+    ss, yy = np.meshgrid(s, y, indexing="ij")
+    stations = np.column_stack([ss.ravel(), yy.ravel()])
+    faces = read_reed_faces(case_dir)
+    if faces is None:
+        return np.full(stations.shape[0], np.nan)
+    xy = faces[0][:, :2]
+    p_star = (faces[1] - case.p1_pa) / case.dp_pa  # type: ignore[attr-defined]
+    both = np.vstack([xy, xy * np.array([1.0, -1.0])])
+    values = np.concatenate([p_star, p_star])
+    out = LinearNDInterpolator(both, values)(stations)
+    outside = ~np.isfinite(out)
+    if outside.any():
+        out[outside] = NearestNDInterpolator(both, values)(stations[outside])
     return out
+
+
+def reed_pressure_star(case_dir: Path, case: object,
+                       s_m: Sequence[float] | np.ndarray = SAMPLE_S_M) -> np.ndarray:
+    """The table's ``pressure_star`` of a solved case, from :func:`read_reed_faces`.
+
+    Parameters
+    ----------
+    case_dir : Path
+        Solved case (reed faces sampled).
+    case : AxisymmetricCase or Flapper3DCase
+        The case it was rendered from.
+    s_m : sequence of float
+        Radial stations of an axisymmetric case [m] (flapper3d uses its own (s, y) grid,
+        :func:`rom.cfd_flapper3d.sample_grid`).
+
+    Returns
+    -------
+    np.ndarray
+        (k,) radial, or (n_s * n_y,) s-major for flapper3d; all NaN if no faces were
+        sampled.
+    """
+    if getattr(case, "kind", "") == "flapper3d":
+        return _pressure_star_3d(Path(case_dir), case)
+    return _pressure_star(Path(case_dir), case, np.asarray(s_m, dtype=float))
 
 
 def _spread(values: np.ndarray) -> float:
@@ -471,8 +531,7 @@ def post_process(
         force_n=force,
         force_lower_n=force_low,
         s_m=s,
-        pressure_star=(_pressure_star_3d(case_dir, case) if case.kind == "flapper3d"
-                       else _pressure_star(case_dir, case, s)),
+        pressure_star=reed_pressure_star(case_dir, case, s),
         residuals=residuals,
         iterations=n_iter,
         wall_time_s=exec_time,

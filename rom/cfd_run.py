@@ -245,6 +245,65 @@ async def _run_step(foam, cmd: list[str], *, slurm: bool, **kw) -> int:  # noqa:
     return 0
 
 
+REED_FACES_DICT = "system/reedFaces"
+"""Function-object dictionary that samples p on the reed's lower face after the solve."""
+
+
+async def _sample_reed_faces(foam, case_dir: Path, app: str, *, slurm: bool  # noqa: ANN001
+                             ) -> int:
+    log = case_dir / "log.reedFaces"
+    log.unlink(missing_ok=True)
+    # foamlib names the log after the command: log.<app>; keep the solver's log intact
+    solver_log = case_dir / f"log.{app}"
+    kept = solver_log.with_name(f".{solver_log.name}.kept")
+    if solver_log.is_file():
+        solver_log.rename(kept)
+    try:
+        code = await _run_step(foam, [app, "-postProcess", "-latestTime", "-dict",
+                                      REED_FACES_DICT], slurm=slurm, cpus=1)
+        if solver_log.is_file():
+            solver_log.rename(log)
+    finally:
+        if kept.is_file():
+            kept.rename(solver_log)
+    return code
+
+
+def sample_reed_faces(case_dir: Path, *, slurm: bool = False) -> Path:
+    """Sample p on the reed's lower face of a solved case (latest time), as the runner does.
+
+    Runs ``<application> -postProcess -latestTime -dict system/reedFaces`` through foamlib
+    (log ``log.reedFaces``); :func:`rom.cfd_post.read_reed_faces` reads the result.  Used
+    by :func:`run_case` after every successful solve, and on its own to re-sample cases
+    solved before this step existed.
+
+    Returns
+    -------
+    Path
+        ``postProcessing/reedFaces/<time>/reedLower`` of ``case_dir``.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``case_dir`` has no ``system/reedFaces`` or no solved time directory.
+    RuntimeError
+        If the sampling command fails (see ``log.reedFaces``).
+    """
+    case_dir = Path(case_dir).resolve()
+    if not (case_dir / REED_FACES_DICT).is_file():
+        raise FileNotFoundError(f"{case_dir / REED_FACES_DICT} is missing")
+    t = latest_time(case_dir)
+    if t is None or float(t) == 0.0:
+        raise FileNotFoundError(f"{case_dir} has no solved time directory")
+    _use_openfoam_env()
+    foam = _foam_case(case_dir, slurm)
+    code = asyncio.run(_sample_reed_faces(foam, case_dir, str(foam.application), slurm=slurm))
+    if code != 0:
+        raise RuntimeError(f"reed-face sampling failed (code {code}), see "
+                           f"{case_dir / 'log.reedFaces'}")
+    return case_dir / "postProcessing" / "reedFaces" / t / "reedLower"
+
+
 async def run_case_async(
     case_dir: Path,
     *,
@@ -349,6 +408,10 @@ async def run_case_async(
         else:
             for d in case_dir.glob("processor*"):
                 shutil.rmtree(d, ignore_errors=True)
+    if code == 0 and not timed_out and (case_dir / REED_FACES_DICT).is_file():
+        logs["reedFaces"] = case_dir / "log.reedFaces"
+        if await _sample_reed_faces(foam, case_dir, app, slurm=slurm) != 0:
+            raise RuntimeError(f"reed-face sampling failed, see {logs['reedFaces']}")
     return CaseRun(
         case_dir=case_dir,
         ok=(code == 0 and not timed_out),
@@ -378,7 +441,8 @@ def run_case(
     Steps (logs ``log.<step>`` in ``case_dir``): the mesh commands of ``case.json``,
     checkMesh, optionally mapFields from ``initial_from`` (continuation: the latest time of a
     converged case on the same mesh, boundary conditions stay those of ``case_dir``),
-    decomposePar when ``n_procs > 1``, the controlDict's application, reconstructPar.
+    decomposePar when ``n_procs > 1``, the controlDict's application, reconstructPar, and
+    the reed-face pressure sampling (:func:`sample_reed_faces`).
 
     Parameters
     ----------

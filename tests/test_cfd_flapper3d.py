@@ -51,10 +51,8 @@ def test_render_writes_mesh_and_record(tmp_path: Path, make_case) -> None:
     record = json.loads((d / "case.json").read_text())
     assert record["kind"] == "flapper3d" and record["mesh_commands"] == []
     assert (d / "constant" / "polyMesh" / "owner").is_file()
-    text = (d / "system" / "reedPressure").read_text()
-    points = [ln for ln in text.splitlines()
-              if ln.strip().startswith("(") and len(ln.split()) == 3]
-    assert len(points) == N_SAMPLE_S * N_SAMPLE_Y
+    faces = (d / "system" / "reedFaces").read_text()
+    assert "patches     (reedLower)" in faces and "surfaceFormat   foam" in faces
     s, y = sample_grid(case.geometry)
     assert s.size == N_SAMPLE_S and y.size == N_SAMPLE_Y
     assert "symmetryPlane" in (d / "0" / "p").read_text()

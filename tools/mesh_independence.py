@@ -3,6 +3,7 @@
     python tools/mesh_independence.py [--case axisymmetric|flapper3d] [--lift 2e-4]
                                       [--dp 3e4] [--resolutions 1,2,3] [--scheme upwind]
                                       [--max-iter 3000] [--land-cells 10] [--np 1]
+                                      [--time-average-s 6e-4 --discard-s 2e-4]
                                       [--work runs/mesh-independence]
 
 Runs the same (lift, dp) case of the default scene's valve at each resolution (cell
@@ -13,6 +14,12 @@ the last third of the iterations (at most 1000) of the inlet mass flow and the r
 force, with their standard deviation, so that a run whose plenum stays unsteady (not
 converged by the table's criteria) still shows what it gives.  The issue's criterion:
 the two finest converged meshes differ by less than 2 %.  Reruns reuse finished cases.
+
+With ``--time-average-s T`` every resolution's steady result is continued in physical
+time for T seconds (``rom.cfd_time_average``: Euler, adjustTimeStep at maxCo 1) and
+alpha and c_pv are also given as means over ``[discard, T]``: on fine meshes the plenum
+jet stays unsteady, the LTS run never settles and only a time average is physical.
+The change between resolutions is then judged on the time averages.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ from CoolProp.CoolProp import PropsSI
 
 from rom.cfd_batch import case_factory, read_result, run_one
 from rom.cfd_post import read_force_history, read_series
+from rom.cfd_time_average import run_time_averaged
 from rom.scene import load_scene
 
 
@@ -55,10 +63,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--land-cells", type=int, default=10)
     ap.add_argument("--np", type=int, default=1, help="MPI ranks per case")
     ap.add_argument("--timeout", type=float, default=3600.0)
+    ap.add_argument("--time-average-s", type=float, default=0.0,
+                    help="continue each case in physical time for this long and average "
+                    "(0 = no)")
+    ap.add_argument("--discard-s", type=float, default=None,
+                    help="start-up time left out of the time average (default 1/3 of it)")
+    ap.add_argument("--max-co", type=float, default=1.0, help="Courant number of the "
+                    "time-accurate continuation")
     ap.add_argument("--work", default="runs/mesh-independence")
     args = ap.parse_args(argv)
     scene = load_scene(args.scene)
     rows = []
+    averaged = []
     for res_factor in [int(r) for r in args.resolutions.split(",")]:
         make = case_factory(args.case, scene, resolution=res_factor, scheme=args.scheme,
                             land_cells=args.land_cells)
@@ -77,6 +93,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f"resolution {res_factor}: {r.n_cells} cells, converged {r.converged} "
               f"({r.reason[:90]}), alpha {alpha:.4f}, c_pv {rows[-1][5]:.4f}, "
               f"{r.wall_time_s:.0f} s", flush=True)
+        if args.time_average_s > 0:
+            discard = (args.time_average_s / 3 if args.discard_s is None else args.discard_s)
+            ta = run_time_averaged(
+                d, d.with_name(d.name + f"_ta{args.time_average_s:g}"),
+                duration_s=args.time_average_s, discard_s=discard,
+                force_component=case.force_component, force_scale=case.force_scale,
+                max_co=args.max_co, timeout_s=args.timeout)
+            t_alpha = ta.mdot_in_kg_s / (a_flow * math.sqrt(2 * case.dp_pa * rho0))
+            t_cpv = ta.force_n / (a_b * case.dp_pa)
+            averaged.append((res_factor, t_alpha, ta.mdot_in_rel_sd, ta.mdot_in_rel_drift,
+                             t_cpv, ta.force_rel_sd, ta.force_rel_drift, ta.balance,
+                             ta.completed, ta.wall_time_s))
+            print(f"  time average over {discard * 1e3:.3f}-{args.time_average_s * 1e3:.3f} ms "
+                  f"({ta.n_steps} steps, dt {ta.mean_dt_s:.2e} s, completed {ta.completed}): "
+                  f"alpha {t_alpha:.4f}, c_pv {t_cpv:.4f}, in/out {ta.balance * 100:.2f} %, "
+                  f"{ta.wall_time_s:.0f} s", flush=True)
     print(f"{args.case}: lift {args.lift * 1e3:.3f} mm, dp {args.dp / 1e5:.2f} bar, "
           f"scheme {args.scheme}")
     print(f"{'res':>4s} {'cells':>7s} {'conv':>5s} {'alpha':>8s} {'(sd)':>7s} {'d_alpha':>8s} "
@@ -86,6 +118,19 @@ def main(argv: list[str] | None = None) -> int:
         dc = f"{(cp / rows[k - 1][5] - 1) * 100:+.2f}%" if k else ""
         print(f"{rf:4d} {nc:7d} {conv!s:>5s} {al:8.4f} {asd * 100:6.2f}% {da:>8s} {cp:8.4f} "
               f"{csd * 100:6.2f}% {dc:>8s} {wt:7.0f}")
+    if averaged:
+        print(f"time averages (physical time, max Co {args.max_co:g}); sd and drift (second "
+              "half over first half of the window) relative")
+        print(f"{'res':>4s} {'alpha':>8s} {'(sd)':>7s} {'(drift)':>8s} {'d_alpha':>8s} "
+              f"{'c_pv':>8s} {'(sd)':>7s} {'(drift)':>8s} {'d_c_pv':>8s} {'in/out':>7s} "
+              f"{'done':>5s} {'wall/s':>7s}")
+        for k, (rf, al, asd, adr, cp, csd, cdr, bal, done, wt) in enumerate(averaged):
+            da = f"{(al / averaged[k - 1][1] - 1) * 100:+.2f}%" if k else ""
+            dc = f"{(cp / averaged[k - 1][4] - 1) * 100:+.2f}%" if k else ""
+            print(f"{rf:4d} {al:8.4f} {asd * 100:6.2f}% {adr * 100:+7.2f}% {da:>8s} {cp:8.4f} "
+                  f"{csd * 100:6.2f}% {cdr * 100:+7.2f}% {dc:>8s} {bal * 100:6.2f}% "
+                  f"{done!s:>5s} {wt:7.0f}")
+        return 0 if all(a[8] for a in averaged) else 1
     return 0 if np.all([r[2] for r in rows]) else 1
 
 

@@ -1,0 +1,249 @@
+"""Time-accurate continuation of a steady (LTS) case, averaged over physical time.
+
+Where the plenum jet of a fine mesh stays unsteady, the local-time-stepping solver
+never settles and its pseudo-time "window means" are not averages of anything
+physical.  A CFD engineer then continues the run in true time (URANS) and averages
+mass flow and reed force over a window of physical time after the start-up transient
+has passed.  This module does that for a finished case directory of either kind:
+
+1. copy the mesh, the set-up and the latest (LTS) fields into a new case, restarted at
+   t = 0 (``0/uniform`` dropped);
+2. switch it to physical time with foamlib: ``ddtSchemes Euler``, ``adjustTimeStep``
+   at ``maxCo`` (flow Courant number; the pressure-based solver treats acoustics
+   implicitly);
+3. run rhoPimpleFoam through foamlib and average the function-object series over
+   ``[discard_s, duration_s]`` with trapezoid weights (the time step varies).
+
+The result is written atomically to ``average.json`` in the new case; a rerun returns
+it without solving again.  It is used by ``tools/mesh_independence.py``; the tables'
+convergence criteria (steady state) are not relaxed by it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import shutil
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rom.atomic import atomic_path
+from rom.cfd_post import read_force_history, read_series
+from rom.cfd_run import _foam_case, _run_step, _set_stop_now, _use_openfoam_env, latest_time
+
+AVERAGE_FILE = "average.json"
+_POLL_S = 2.0
+
+
+@dataclass(frozen=True)
+class TimeAverage:
+    """Physical-time means of a time-accurate continuation.
+
+    Attributes
+    ----------
+    case_dir : str
+        The time-accurate case.
+    steady_from : str
+        The steady case (and its time directory) the run started from.
+    duration_s, discard_s : float
+        Simulated physical time, and the start-up part left out of the means [s].
+    n_steps : int
+        Time steps in the averaging window.
+    mean_dt_s : float
+        Mean time step in the window [s].
+    mdot_in_kg_s, mdot_out_kg_s : float
+        Mean mass flow through inlet and outlet (positive, for the modelled sector).
+    force_n : float
+        Mean reed force component (the case's ``force_component``, sector value).
+    mdot_in_rel_sd, force_rel_sd : float
+        Time-weighted standard deviation in the window over the mean.
+    mdot_in_rel_drift, force_rel_drift : float
+        Mean of the second half of the window over the mean of the first half, minus 1:
+        a window that still drifts is not a statistically steady average.
+    wall_time_s : float
+        Solver wall time [s].
+    completed : bool
+        The solver reached ``duration_s`` (False: timed out or failed; the means then
+        cover what was simulated).
+    """
+
+    case_dir: str
+    steady_from: str
+    duration_s: float
+    discard_s: float
+    n_steps: int
+    mean_dt_s: float
+    mdot_in_kg_s: float
+    mdot_out_kg_s: float
+    force_n: float
+    mdot_in_rel_sd: float
+    force_rel_sd: float
+    mdot_in_rel_drift: float
+    force_rel_drift: float
+    wall_time_s: float
+    completed: bool
+
+    @property
+    def balance(self) -> float:
+        """|mean inlet - mean outlet| / mean inlet."""
+        return abs(self.mdot_in_kg_s - self.mdot_out_kg_s) / self.mdot_in_kg_s
+
+
+def _window_mean(series: np.ndarray, t_a: float) -> tuple[float, float, float, int]:
+    """Trapezoid mean, relative sd and half-window drift of ``series`` for t >= t_a."""
+    t, v = series[:, 0], series[:, 1]
+    keep = t >= t_a
+    t, v = t[keep], v[keep]
+    if t.size < 3:
+        raise RuntimeError(f"only {t.size} samples after t = {t_a:g} s: nothing to average")
+    span = t[-1] - t[0]
+    mean = float(np.trapezoid(v, t) / span)
+    sd = float(np.sqrt(np.trapezoid((v - mean) ** 2, t) / span))
+    mid = 0.5 * (t[0] + t[-1])
+    first, second = t <= mid, t >= mid
+    m1 = np.trapezoid(v[first], t[first]) / (t[first][-1] - t[first][0])
+    m2 = np.trapezoid(v[second], t[second]) / (t[second][-1] - t[second][0])
+    return mean, sd / abs(mean), float(m2 / m1 - 1.0), int(t.size)
+
+
+def read_average(case_dir: Path) -> TimeAverage | None:
+    """The :class:`TimeAverage` stored in ``case_dir``, or None."""
+    path = Path(case_dir) / AVERAGE_FILE
+    if not path.is_file():
+        return None
+    return TimeAverage(**json.loads(path.read_text()))
+
+
+def prepare_time_accurate(steady_dir: Path, dest: Path, *, duration_s: float,
+                          max_co: float = 0.5) -> str:
+    """Copy a finished steady case to ``dest`` and switch it to physical time.
+
+    Returns the steady case's time directory that became ``dest/0``.
+    """
+    from foamlib import FoamCase
+
+    steady_dir, dest = Path(steady_dir), Path(dest)
+    t_last = latest_time(steady_dir)
+    if t_last is None or float(t_last) == 0.0:
+        raise RuntimeError(f"{steady_dir} has no solved time directory to continue from")
+    if dest.exists():
+        shutil.rmtree(dest)
+    dest.mkdir(parents=True)
+    for sub in ("constant", "system"):
+        shutil.copytree(steady_dir / sub, dest / sub)
+    shutil.copytree(steady_dir / t_last, dest / "0",
+                    ignore=shutil.ignore_patterns("uniform", "rDeltaT*"))
+    for name in ("case.json",):
+        if (steady_dir / name).is_file():
+            shutil.copy2(steady_dir / name, dest / name)
+    foam = FoamCase(dest)
+    with foam.fv_schemes as schemes:
+        schemes["ddtSchemes"] = {"default": "Euler"}
+    with foam.control_dict as cd:
+        cd["startFrom"] = "startTime"
+        cd["startTime"] = 0
+        cd["stopAt"] = "endTime"
+        cd["endTime"] = float(duration_s)
+        # a start step far below the Courant limit: adjustTimeStep grows it by at
+        # most 20 % per step, the first steps after the LTS field are not violent
+        cd["deltaT"] = 1.0e-10
+        cd["adjustTimeStep"] = True
+        cd["maxCo"] = float(max_co)
+        cd["maxDeltaT"] = float(duration_s) / 100.0
+        cd["writeControl"] = "adjustableRunTime"
+        cd["writeInterval"] = float(duration_s) / 4.0
+        cd["purgeWrite"] = 1
+        cd["timePrecision"] = 12
+    return t_last
+
+
+async def _solve(dest: Path, duration_s: float, timeout_s: float) -> tuple[bool, float]:
+    foam = _foam_case(dest, slurm=False)
+    log = dest / "log.rhoPimpleFoam"
+    log.unlink(missing_ok=True)
+    t0 = time.perf_counter()
+    task = asyncio.ensure_future(_run_step(foam, ["rhoPimpleFoam"], slurm=False, cpus=1))
+    stopped = False
+    while not task.done():
+        await asyncio.wait({task}, timeout=_POLL_S)
+        if not stopped and time.perf_counter() - t0 > timeout_s:
+            _set_stop_now(foam)  # write what was simulated; the means cover it
+            stopped = True
+    code = await task
+    t_end = latest_time(dest)
+    done = code == 0 and not stopped and t_end is not None and (
+        float(t_end) >= duration_s * (1 - 1e-9))
+    return done, time.perf_counter() - t0
+
+
+def run_time_averaged(steady_dir: Path, dest: Path, *, duration_s: float, discard_s: float,
+                      force_component: int, force_scale: float = 1.0, max_co: float = 0.5,
+                      timeout_s: float = 7200.0) -> TimeAverage:
+    """Continue ``steady_dir`` in physical time and average mdot and reed force.
+
+    Parameters
+    ----------
+    steady_dir : Path
+        A finished case of the batch runner (LTS fields in its latest time directory).
+    dest : Path
+        Directory of the time-accurate case (replaced unless it already holds a result).
+    duration_s : float
+        Physical time to simulate [s] (> 0).
+    discard_s : float
+        Start-up time left out of the means [s], 0 <= discard_s < duration_s.
+    force_component : int
+        0, 1, 2: force component along the valve axis (the case's ``force_component``).
+    force_scale : float
+        Factor from the modelled sector to the full valve, applied to mdot and force
+        (the case's ``force_scale``; 1 keeps sector values).
+    max_co : float
+        Flow Courant number for ``adjustTimeStep`` (0 < max_co <= 1).
+    timeout_s : float
+        Solver wall-time limit [s]; a timed-out run averages what it simulated and is
+        marked ``completed = False``.
+
+    Returns
+    -------
+    TimeAverage
+        Also written to ``dest/average.json``.
+    """
+    if not duration_s > 0:
+        raise ValueError(f"duration_s must be > 0 s, got {duration_s!r}")
+    if not 0 <= discard_s < duration_s:
+        raise ValueError(f"discard_s must be in [0, duration_s={duration_s!r}), got "
+                         f"{discard_s!r}")
+    if not 0 < max_co <= 1:
+        raise ValueError(f"max_co must be in (0, 1], got {max_co!r}")
+    if force_component not in (0, 1, 2):
+        raise ValueError(f"force_component must be 0, 1 or 2, got {force_component!r}")
+    dest = Path(dest)
+    done = read_average(dest)
+    if done is not None:
+        return done
+    _use_openfoam_env()
+    t_last = prepare_time_accurate(steady_dir, dest, duration_s=duration_s, max_co=max_co)
+    completed, wall = asyncio.run(_solve(dest.resolve(), duration_s, timeout_s))
+    pp = dest / "postProcessing"
+    m_in = read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")
+    m_out = read_series(pp / "mdotOut" / "0" / "surfaceFieldValue.dat")
+    force = read_force_history(pp / "reedForces" / "0" / "force.dat", force_component)
+    m_in[:, 1] *= -force_scale
+    m_out[:, 1] *= force_scale
+    force[:, 1] *= force_scale
+    mi, mi_sd, mi_drift, n = _window_mean(m_in, discard_s)
+    mo, _, _, _ = _window_mean(m_out, discard_s)
+    fo, fo_sd, fo_drift, _ = _window_mean(force, discard_s)
+    t_win = m_in[m_in[:, 0] >= discard_s, 0]
+    avg = TimeAverage(
+        case_dir=str(dest), steady_from=f"{steady_dir}/{t_last}", duration_s=duration_s,
+        discard_s=discard_s, n_steps=n, mean_dt_s=float((t_win[-1] - t_win[0]) / (n - 1)),
+        mdot_in_kg_s=mi, mdot_out_kg_s=mo, force_n=fo, mdot_in_rel_sd=mi_sd,
+        force_rel_sd=fo_sd, mdot_in_rel_drift=mi_drift, force_rel_drift=fo_drift,
+        wall_time_s=wall, completed=completed,
+    )
+    with atomic_path(dest / AVERAGE_FILE) as tmp:
+        tmp.write_text(json.dumps(asdict(avg), indent=1))
+    return avg
