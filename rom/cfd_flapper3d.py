@@ -43,10 +43,14 @@ __all__ = [
 TEMPLATE_DIR: Path = Path(__file__).resolve().parents[1] / "cfd_cases" / "flapper3d" / "template"
 """Template case (string.Template ``$name`` placeholders) rendered by :func:`render_case`."""
 
-N_SAMPLE_S: int = 41
-"""Stations along the reed of the table's pressure grid (from the box's upstream end)."""
+N_SAMPLE_S: int = 81
+"""Stations along the reed of the table's pressure grid (from the box's upstream end).
 
-N_SAMPLE_Y: int = 10
+81 x 19 stations (0.16 x 0.25 mm): the bilinear grid integrates to the reed force within
+0.7 % on the 3D table (p* falls from 1 to the land value within 1 mm at the bore edge);
+41 x 10 gave up to 1.4 %."""
+
+N_SAMPLE_Y: int = 19
 """Stations across the half width of the table's pressure grid (0 .. head radius)."""
 
 _INT_FIELDS = ("resolution", "gap_cells", "max_iter", "n_correctors", "n_outer_correctors")

@@ -11,7 +11,7 @@ Reads the function-object outputs of the rendered ``controlDict`` and the solver
   :func:`rom.cfd_run.sample_reed_faces` in OpenFOAM's list format and read back with
   foamlib (:func:`read_reed_faces`); ``pressure_star`` on the table's radial stations
   ``s_m`` (0..5 mm) is interpolated linearly in r between face centres (beyond the disk
-  rim R_h = 4.5 mm the rim face's value holds; the ROM integrates over the disk only);
+  rim R_h = 4.5 mm, where the real reed's neck still lies, the plenum's p* = 0);
 * ``log.rhoPimpleFoam``: initial residuals and execution time.
 
 Wedge quantities are scaled by ``360 / wedge_deg`` to the full valve.  The 3D half model
@@ -279,15 +279,19 @@ def _pressure_star(case_dir: Path, case: AxisymmetricCase, s_m: np.ndarray) -> n
     """p* on the radial stations ``s_m`` from the reed faces (linear in r between centres).
 
     Between the axis and the first face centre the first value holds (dp/dr = 0 on the
-    axis); beyond the last centre (the rim, and stations outside the disk, which the ROM's
-    planform integral does not use) the last one holds.
+    axis), and from the last centre to the rim R_h the last one.  Beyond the rim there is
+    no disk: the ROM lays the radial p* over the real reed planform, whose neck reaches
+    past R_h, so those stations get the plenum's pressure, p* = 0 (the outlet condition;
+    the former point sampling at the disk's height measured |p*| <= 0.004 at 4.7-5 mm).
     """
     faces = read_reed_faces(case_dir)
     if faces is None:
         return np.full(s_m.shape, np.nan)
     r, p = faces[0][:, 0], faces[1]
     order = np.argsort(r)
-    return np.interp(s_m, r[order], (p[order] - case.p1_pa) / case.dp_pa)
+    out = np.interp(s_m, r[order], (p[order] - case.p1_pa) / case.dp_pa)
+    out[s_m > 0.5 * case.head_diameter_m * (1 + 1e-9)] = 0.0
+    return out
 
 
 def _pressure_star_3d(case_dir: Path, case: object) -> np.ndarray:

@@ -264,8 +264,9 @@ def test_3d_pressure_distribution_integrates_to_the_cfd_force():
     """Force consistency of the 3D table: p*(s, y) under the reed, interpolated bilinearly
     and integrated over the reed outline (both halves), gives the CFD force on the reed
     (forces function object on all reed faces) within 1 % at every converged point.
-    Measured -0.3 .. +0.5 % on the first converged cases: the rest is the rim and upper
-    faces and the 41 x 10 sampling.
+    Measured -0.7 .. -0.1 % (p* from the reed faces, 81 x 19 stations): the rim and upper
+    faces carry about 0.03 %, the rest is the linear interpolation between face centres
+    and the bilinear grid.
     """
     from scipy.interpolate import RegularGridInterpolator
 

@@ -46,7 +46,7 @@ def test_read_reed_faces_missing_is_none(tmp_path: Path) -> None:
     assert read_reed_faces(tmp_path) is None
 
 
-def test_axisymmetric_p_star_interpolates_faces_and_holds_at_axis_and_rim(
+def test_axisymmetric_p_star_interpolates_faces_holds_at_axis_and_rim_zero_beyond(
         tmp_path: Path) -> None:
     case = AxisymmetricCase(lift_m=2e-4, dp_pa=3e4)
     r_f = np.linspace(0.05e-3, 4.45e-3, 45)  # centres of 0.1 mm faces up to R_h = 4.5 mm
@@ -58,7 +58,10 @@ def test_axisymmetric_p_star_interpolates_faces_and_holds_at_axis_and_rim(
     inner = (s >= r_f[0]) & (s <= r_f[-1])
     np.testing.assert_allclose(out[inner], 1.0 - 0.2 * s[inner] / 1e-3, atol=1e-9)
     assert out[0] == pytest.approx(p_star[0], abs=1e-9)  # axis: first face value
-    assert np.all(np.abs(out[s > r_f[-1]] - p_star[-1]) < 1e-9)  # rim value holds
+    rim = 0.5 * case.head_diameter_m * (1 + 1e-9)  # the station at 4.5 mm is on the rim
+    beyond_faces = (s > r_f[-1]) & (s <= rim)
+    assert beyond_faces.any() and np.all(np.abs(out[beyond_faces] - p_star[-1]) < 1e-9)
+    assert np.all(out[s > rim] == 0.0)  # off the disk: the plenum, p* = 0
 
 
 def test_flapper3d_p_star_uses_symmetry_plane(tmp_path: Path) -> None:

@@ -202,9 +202,11 @@ def test_force_table_and_projection_scale(unreduced) -> None:
     # The resultant is rescaled to the table's measured force by construction.
     np.testing.assert_allclose(fl.force_per_pa[1:], table.c_pv * a_bore, rtol=1e-12)
     # The table's force and its own pressure distribution integrated over the
-    # reed planform are two CFD outputs of the same flow: they must agree to a
-    # few per cent (measured 0.980..1.010), or the table is inconsistent.
-    assert 0.95 < fl.projection_scale.min() and fl.projection_scale.max() < 1.05
+    # reed planform are two CFD outputs of the same flow: they must agree to 2 %
+    # (measured 1.0006..1.0042 with p* from the reed faces; the rest is the rim and
+    # upper faces and the planform's neck beyond the disk at p* = 0), or the table is
+    # inconsistent.
+    assert 0.98 < fl.projection_scale.min() and fl.projection_scale.max() < 1.02
     # Closed row (lift 0): p* = 1 on the bore, linear to 0 across the land; the
     # seat disk lies entirely under the head, so the force per Pa is the ring
     # integral pi rb^2 + 2 pi/(rs - rb) int_rb^rs (rs - r) r dr.

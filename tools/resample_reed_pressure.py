@@ -47,8 +47,10 @@ def resample(case_dir: Path) -> str:
         sample_reed_faces(case_dir)
     new = reed_pressure_star(case_dir, case)
     old = np.asarray(res.pressure_star, dtype=float)
-    change = float(np.nanmax(np.abs(new - old))) if np.isfinite(old).any() else math.nan
     _write_result(case_dir, replace(res, pressure_star=[float(v) for v in new]))
+    if old.shape != new.shape:
+        return f"t={t}, {old.size} -> {new.size} stations, converged {res.converged}"
+    change = float(np.nanmax(np.abs(new - old))) if np.isfinite(old).any() else math.nan
     return f"t={t}, max |dp*| {change:.4f}, converged {res.converged}"
 
 

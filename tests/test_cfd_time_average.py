@@ -1,0 +1,75 @@
+"""Time-accurate continuation of a steady case (rom.cfd_time_average).
+
+A converged steady state is a solution of the unsteady equations too: continued in
+physical time, inlet mass flow and reed force must stay where they were.  The run is
+short (40 us, about 170 steps of 0.23 us on the coarse wedge), so only the valve-side
+quantities are compared; the plenum's stored mass makes the outlet flow lag for about
+a flow-through time (see the mesh study), so the in/out balance is not asserted here.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rom.cfd_case import AxisymmetricCase, render_case
+from rom.cfd_post import post_process
+from rom.cfd_run import run_case
+from rom.cfd_time_average import _window_mean, read_average, run_time_averaged
+
+
+def test_window_mean_is_time_weighted() -> None:
+    # dense steps early, coarse later: a sample-count mean would be far below the time
+    # mean of 1 + t over [0, 2], which is 2 (trapezoid is exact for a ramp)
+    t = np.concatenate([np.linspace(0.0, 0.2, 201), np.linspace(0.2, 2.0, 37)[1:]])
+    v = 1.0 + t
+    mean, rel_sd, drift, n = _window_mean(np.column_stack([t, v]), 0.0)
+    assert np.mean(v) < 1.7
+    assert mean == pytest.approx(2.0, rel=1e-12)
+    assert n == t.size
+    # sd of a ramp of span 2 is 2 / sqrt(12); trapezoid on (v - mean)^2 with 0.05 steps
+    # is within (0.05)^2 / 6 of the exact variance
+    assert rel_sd == pytest.approx(2.0 / np.sqrt(12.0) / 2.0, rel=2e-3)
+    assert drift == pytest.approx(2.5 / 1.5 - 1.0, rel=1e-12)  # halves [0, 1] and [1, 2]
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    ({"duration_s": 0.0}, "duration_s must be > 0"),
+    ({"discard_s": 1e-3}, r"discard_s must be in \[0, duration_s"),
+    ({"max_co": 2.0}, r"max_co must be in \(0, 1\]"),
+    ({"force_component": 3}, "force_component must be 0, 1 or 2"),
+])
+def test_bad_arguments_name_the_field(tmp_path: Path, kw: dict, match: str) -> None:
+    args = {"duration_s": 1e-4, "discard_s": 0.0, "force_component": 1, **kw}
+    with pytest.raises(ValueError, match=match):
+        run_time_averaged(tmp_path / "steady", tmp_path / "ta", **args)
+
+
+@pytest.mark.openfoam
+@pytest.mark.slow
+def test_converged_case_stays_put_in_physical_time(tmp_path: Path) -> None:
+    if shutil.which("rhoPimpleFoam") is None:
+        pytest.fail("OpenFOAM v1912 is not installed (rhoPimpleFoam not on PATH): install "
+                    "the Debian package 'openfoam' (.ci/run does)")
+    case = AxisymmetricCase(lift_m=0.2e-3, dp_pa=0.3e5, max_iter=1000)
+    run = run_case(render_case(case, tmp_path / "steady"), timeout_s=600)
+    steady = post_process(run.case_dir, case)
+    assert steady.converged, steady.reason
+    ta = run_time_averaged(run.case_dir, tmp_path / "ta", duration_s=4e-5, discard_s=1e-5,
+                           force_component=case.force_component,
+                           force_scale=case.force_scale, timeout_s=600)
+    assert ta.completed and ta.n_steps > 50
+    # a steady solution continued in time: valve-side means within 0.5 % (the start from
+    # the LTS field is not an exact time-accurate state; measured 0.1-0.3 % here)
+    assert ta.mdot_in_kg_s == pytest.approx(steady.mdot_in_kg_s, rel=5e-3)
+    assert ta.force_n == pytest.approx(steady.force_n, rel=5e-3)
+    # the result is stored: a rerun returns it without solving
+    assert read_average(tmp_path / "ta") == ta
+    (tmp_path / "ta" / "log.rhoPimpleFoam").unlink()
+    again = run_time_averaged(run.case_dir, tmp_path / "ta", duration_s=4e-5, discard_s=1e-5,
+                              force_component=case.force_component,
+                              force_scale=case.force_scale)
+    assert again == ta and not (tmp_path / "ta" / "log.rhoPimpleFoam").exists()
