@@ -4,6 +4,7 @@
                                       [--dp 3e4] [--resolutions 1,2,3] [--scheme upwind]
                                       [--max-iter 3000] [--land-cells 10] [--np 1]
                                       [--time-average-s 6e-4 --discard-s 2e-4]
+                                      [--via-dp 3e4,1e5]
                                       [--work runs/mesh-independence]
 
 Runs the same (lift, dp) case of the default scene's valve at each resolution (cell
@@ -70,8 +71,13 @@ def main(argv: list[str] | None = None) -> int:
                     help="start-up time left out of the time average (default 1/3 of it)")
     ap.add_argument("--max-co", type=float, default=1.0, help="Courant number of the "
                     "time-accurate continuation")
+    ap.add_argument("--via-dp", default="",
+                    help="comma-separated lower dp levels [Pa] run first, each started from "
+                    "the previous (continuation, as the batch does; a cold start at high "
+                    "dp crashes)")
     ap.add_argument("--work", default="runs/mesh-independence")
     args = ap.parse_args(argv)
+    via = [float(v) for v in args.via_dp.split(",") if v.strip()]
     scene = load_scene(args.scene)
     rows = []
     averaged = []
@@ -81,7 +87,20 @@ def main(argv: list[str] | None = None) -> int:
         case = replace(make(args.lift, args.dp), max_iter=args.max_iter * res_factor)
         tag = f"land{args.land_cells}_" if args.case == "axisymmetric" else "3d_"
         d = Path(args.work) / f"{args.scheme}_{tag}res{res_factor}"
-        r = read_result(d) or run_one(case, d, None, args.timeout, n_procs=args.np)
+        start = None
+        for dp_lower in via:
+            d_low = d.with_name(d.name + f"_dp{dp_lower:g}")
+            low = replace(make(args.lift, dp_lower), max_iter=args.max_iter * res_factor)
+            r_low = read_result(d_low) or run_one(low, d_low, start, args.timeout,
+                                                  n_procs=args.np)
+            print(f"resolution {res_factor}, dp {dp_lower / 1e5:.2f} bar: converged "
+                  f"{r_low.converged} ({r_low.reason[:60]})", flush=True)
+            start = d_low
+        r = read_result(d) or run_one(case, d, start, args.timeout, n_procs=args.np)
+        if r.reason.startswith(("crashed", "failed")):
+            print(f"resolution {res_factor}: {r.reason[:200]}; log tail:\n{r.log_tail}",
+                  flush=True)
+            return 2
         d_b = case.bore_diameter_m
         a_b = math.pi / 4 * d_b**2
         rho0 = PropsSI("D", "P", case.p1_pa + case.dp_pa, "T", case.T0_K, "Nitrogen")
