@@ -475,7 +475,8 @@ def run_case(
     SlurmMissing
         If ``slurm`` is asked for without Slurm.
     RuntimeError
-        If meshing, mapping or decomposing fails (see the named log).
+        If meshing, mapping, decomposing or the reed-face sampling fails (see the
+        named log).
     """
     return asyncio.run(
         run_case_async(
