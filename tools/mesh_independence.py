@@ -4,7 +4,7 @@
                                       [--dp 3e4] [--resolutions 1,2,3] [--scheme upwind]
                                       [--max-iter 3000] [--land-cells 10] [--np 1]
                                       [--time-average-s 6e-4 --discard-s 2e-4]
-                                      [--via-dp 3e4,1e5]
+                                      [--via-dp 3e4,1e5] [--png study.png]
                                       [--work runs/mesh-independence]
 
 Runs the same (lift, dp) case of the default scene's valve at each resolution (cell
@@ -50,6 +50,44 @@ def window_stats(case_dir: Path, scale: float, component: int) -> tuple[float, f
             float(f[-n:].mean()), float(f[-n:].std() / abs(f[-n:].mean())))
 
 
+def plot_study(path: Path, rows: list[tuple], averaged: list[tuple], title: str) -> None:
+    """alpha and c_pv against cells: LTS values (open = not converged), time averages,
+    and a +-2 % band around the finest mesh's value."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rom.atomic import atomic_path
+
+    cells = np.array([r[1] for r in rows], dtype=float)
+    conv = np.array([bool(r[2]) for r in rows])
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    for ax, k_lts, k_ta, name in ((axes[0], 3, 1, "alpha"), (axes[1], 5, 4, "c_pv")):
+        lts = np.array([r[k_lts] for r in rows])
+        ax.plot(cells, lts, "-", color="C0", lw=1)
+        ax.plot(cells[conv], lts[conv], "o", color="C0", label="steady (LTS), converged")
+        ax.plot(cells[~conv], lts[~conv], "o", mfc="none", color="C0",
+                label="LTS window mean, not converged")
+        ref = lts[-1]
+        if averaged:
+            ta = np.array([a[k_ta] for a in averaged])
+            ax.plot(cells[: ta.size], ta, "s-", color="C1", label="time average (URANS)")
+            ref = ta[-1]
+        ax.axhspan(0.98 * ref, 1.02 * ref, color="0.85", label="finest +-2 %")
+        ax.set_xscale("log")
+        ax.set_xlabel("cells")
+        ax.set_ylabel(name)
+        for c, r in zip(cells, rows, strict=True):
+            ax.annotate(f"res {r[0]}", (c, lts[list(cells).index(c)]), fontsize=7,
+                        textcoords="offset points", xytext=(4, -10))
+    axes[0].legend(fontsize=7)
+    fig.suptitle(title)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default="axisymmetric", choices=["axisymmetric", "flapper3d"])
@@ -75,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="comma-separated lower dp levels [Pa] run first, each started from "
                     "the previous (continuation, as the batch does; a cold start at high "
                     "dp crashes)")
+    ap.add_argument("--png", default="", help="also plot alpha and c_pv against the cell "
+                    "count into this PNG")
     ap.add_argument("--work", default="runs/mesh-independence")
     args = ap.parse_args(argv)
     via = [float(v) for v in args.via_dp.split(",") if v.strip()]
@@ -137,6 +177,11 @@ def main(argv: list[str] | None = None) -> int:
         dc = f"{(cp / rows[k - 1][5] - 1) * 100:+.2f}%" if k else ""
         print(f"{rf:4d} {nc:7d} {conv!s:>5s} {al:8.4f} {asd * 100:6.2f}% {da:>8s} {cp:8.4f} "
               f"{csd * 100:6.2f}% {dc:>8s} {wt:7.0f}")
+    if args.png:
+        plot_study(Path(args.png), rows, averaged,
+                   f"{args.case}, lift {args.lift * 1e3:.3f} mm, dp {args.dp / 1e5:.2f} bar, "
+                   f"{args.scheme}")
+        print(f"plot: {args.png}")
     if averaged:
         print(f"time averages (physical time, max Co {args.max_co:g}); sd and drift (second "
               "half over first half of the window) relative")
