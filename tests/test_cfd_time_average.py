@@ -2,7 +2,7 @@
 
 A converged steady state is a solution of the unsteady equations too: continued in
 physical time, inlet mass flow and reed force must stay where they were.  The run is
-short (40 us, about 170 steps of 0.23 us on the coarse wedge), so only the valve-side
+short (40 us, about 260 steps at Courant 0.5 on the coarse wedge), so only the valve-side
 quantities are compared; the plenum's stored mass makes the outlet flow lag for about
 a flow-through time (see the mesh study), so the in/out balance is not asserted here.
 """
@@ -63,7 +63,8 @@ def test_converged_case_stays_put_in_physical_time(tmp_path: Path) -> None:
                            force_scale=case.force_scale, timeout_s=600)
     assert ta.completed and ta.n_steps > 50
     # a steady solution continued in time: valve-side means within 0.5 % (the start from
-    # the LTS field is not an exact time-accurate state; measured 0.1-0.3 % here)
+    # the LTS field is not an exact time-accurate state; measured -0.35 % in mdot and
+    # -0.20 % in force)
     assert ta.mdot_in_kg_s == pytest.approx(steady.mdot_in_kg_s, rel=5e-3)
     assert ta.force_n == pytest.approx(steady.force_n, rel=5e-3)
     # the result is stored: a rerun returns it without solving
