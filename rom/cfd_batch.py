@@ -110,6 +110,27 @@ def _log_tail(case_dir: Path, n: int = 15) -> str:
     return f"{logs[-1].name}:\n" + "\n".join(lines[-n:])
 
 
+def _post_fields(post: Any) -> dict[str, Any]:
+    """The :class:`CaseResult` fields that come from a :class:`rom.cfd_post.CasePost`."""
+    return {
+        "converged": bool(post.converged),
+        "mdot_kg_s": 0.5 * (post.mdot_in_kg_s + post.mdot_out_kg_s),
+        "mdot_in_kg_s": post.mdot_in_kg_s, "mdot_out_kg_s": post.mdot_out_kg_s,
+        "force_n": post.force_n,
+        "pressure_star": [float(v) for v in np.asarray(post.pressure_star).ravel()],
+    }
+
+
+def _no_result(case: Any, reason: str, **kw: Any) -> CaseResult:
+    """An unconverged :class:`CaseResult` without values (failed, crashed or not run)."""
+    kw.setdefault("n_cells", 0)
+    kw.setdefault("wall_time_s", 0.0)
+    return CaseResult(
+        lift_m=case.lift_m, dp_pa=case.dp_pa, converged=False, reason=reason,
+        mdot_kg_s=math.nan, mdot_in_kg_s=math.nan, mdot_out_kg_s=math.nan, force_n=math.nan,
+        pressure_star=[math.nan] * case.n_pressure_samples, **kw)
+
+
 async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
                         timeout_s: float, *, n_procs: int = 1, slurm: bool = False
                         ) -> CaseResult:
@@ -122,7 +143,8 @@ async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
     if case_dir.exists():
         shutil.rmtree(case_dir)
     record = {"kind": getattr(case, "kind", ""), "provenance": _provenance(case),
-              "initial_from": initial_from.name if initial_from is not None else ""}
+              "initial_from": initial_from.name if initial_from is not None else "",
+              "n_procs": n_procs}
     try:
         case.render(case_dir)
         run = await cfd_run.run_case_async(case_dir, initial_from=initial_from,
@@ -131,33 +153,19 @@ async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
     except (cfd_run.OpenFoamMissing, cfd_run.SlurmMissing):
         raise  # the machine, not the case: stop the batch
     except Exception as exc:  # noqa: BLE001 - a failing case must not end the batch
-        res = CaseResult(
-            lift_m=case.lift_m, dp_pa=case.dp_pa, converged=False,
-            reason=f"failed: {type(exc).__name__}: {str(exc)[:300]}",
-            mdot_kg_s=math.nan, mdot_in_kg_s=math.nan, mdot_out_kg_s=math.nan,
-            force_n=math.nan, pressure_star=[math.nan] * case.n_pressure_samples,
-            n_cells=0, wall_time_s=0.0, log_tail=_log_tail(case_dir) if case_dir.exists()
-            else "", n_procs=n_procs, **record)
+        res = _no_result(case, f"failed: {type(exc).__name__}: {str(exc)[:300]}",
+                         log_tail=_log_tail(case_dir) if case_dir.exists() else "", **record)
         _write_result(case_dir, res)
         return res
     if post is not None:
         res = CaseResult(
-            lift_m=case.lift_m, dp_pa=case.dp_pa, converged=bool(post.converged),
-            reason=post.reason, mdot_kg_s=0.5 * (post.mdot_in_kg_s + post.mdot_out_kg_s),
-            mdot_in_kg_s=post.mdot_in_kg_s, mdot_out_kg_s=post.mdot_out_kg_s,
-            force_n=post.force_n,
-            pressure_star=[float(v) for v in np.asarray(post.pressure_star).ravel()],
+            lift_m=case.lift_m, dp_pa=case.dp_pa, reason=post.reason, **_post_fields(post),
             n_cells=int(run.n_cells or 0), wall_time_s=run.wall_time_s,
-            log_tail="" if post.converged else _log_tail(case_dir), n_procs=n_procs,
-            **record)
+            log_tail="" if post.converged else _log_tail(case_dir), **record)
     else:
         why = "timed out" if run.timed_out else f"solver exit code {run.solver_returncode}"
-        res = CaseResult(
-            lift_m=case.lift_m, dp_pa=case.dp_pa, converged=False, reason=f"crashed: {why}",
-            mdot_kg_s=math.nan, mdot_in_kg_s=math.nan, mdot_out_kg_s=math.nan,
-            force_n=math.nan, pressure_star=[math.nan] * case.n_pressure_samples,
-            n_cells=int(run.n_cells or 0), wall_time_s=run.wall_time_s,
-            log_tail=_log_tail(case_dir), n_procs=n_procs, **record)
+        res = _no_result(case, f"crashed: {why}", n_cells=int(run.n_cells or 0),
+                         wall_time_s=run.wall_time_s, log_tail=_log_tail(case_dir), **record)
     _write_result(case_dir, res)
     return res
 
@@ -170,12 +178,8 @@ def _reevaluate(res: CaseResult, case: Any, case_dir: Path) -> CaseResult:
 
     post = cfd_post.post_process(case_dir, case)
     new = replace(
-        res, converged=bool(post.converged),
-        reason=f"re-evaluated: {post.reason} (was: {res.reason.removeprefix('re-evaluated: ')})",
-        mdot_kg_s=0.5 * (post.mdot_in_kg_s + post.mdot_out_kg_s),
-        mdot_in_kg_s=post.mdot_in_kg_s, mdot_out_kg_s=post.mdot_out_kg_s,
-        force_n=post.force_n,
-        pressure_star=[float(v) for v in np.asarray(post.pressure_star).ravel()])
+        res, **_post_fields(post),
+        reason=f"re-evaluated: {post.reason} (was: {res.reason.removeprefix('re-evaluated: ')})")
     _write_result(case_dir, new)
     return new
 
@@ -304,11 +308,7 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
                         ("residual", "mdot", "force", "inlet", "re-evaluated")):
                     res = _reevaluate(res, case, d)
             elif assemble_only:
-                res = CaseResult(
-                    lift_m=case.lift_m, dp_pa=case.dp_pa, converged=False, reason="not run",
-                    mdot_kg_s=math.nan, mdot_in_kg_s=math.nan, mdot_out_kg_s=math.nan,
-                    force_n=math.nan, pressure_star=[math.nan] * case.n_pressure_samples,
-                    n_cells=0, wall_time_s=0.0)
+                res = _no_result(case, "not run")
             else:
                 async with slots:
                     res = await run_one_async(case, d, prev, timeout_s, n_procs=n_procs,
@@ -365,6 +365,32 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
     return [[r for r in row if r is not None] for row in results]
 
 
+def flow_coefficients(mdot_kg_s: np.ndarray | float, force_n: np.ndarray | float,
+                      lift_m: np.ndarray | float, dp_pa: np.ndarray | float, *,
+                      bore_diameter_m: float, p1_pa: float, T0_K: float, gas: str
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """alpha and c_pv from raw mass flow and reed force (``rom.tables.DEFINITIONS``).
+
+    ``alpha = mdot / (A_flow sqrt(2 dp rho0))`` with ``A_flow = min(pi d x, pi d^2/4)`` and
+    rho0 the upstream density at (p1 + dp, T0) from CoolProp; ``c_pv = F / (A_bore dp)``.
+    For tables, ``mdot_kg_s`` and ``force_n`` are (n, m) over ``lift_m`` (n,) x
+    ``dp_pa`` (m,); scalars give one point.
+    """
+    from CoolProp.CoolProp import PropsSI
+
+    lifts = np.asarray(lift_m, dtype=float)
+    dps = np.asarray(dp_pa, dtype=float)
+    a_b = math.pi / 4 * bore_diameter_m**2
+    a_flow = np.minimum(math.pi * bore_diameter_m * lifts, a_b)
+    rho0 = np.array([PropsSI("D", "P", p1_pa + dp, "T", T0_K, gas) for dp in dps.ravel()])
+    rho0 = rho0.reshape(dps.shape)
+    if lifts.ndim == 1 and dps.ndim == 1:  # table: lifts down, dp across
+        a_flow, dps, rho0 = a_flow[:, None], dps[None, :], rho0[None, :]
+    alpha = np.asarray(mdot_kg_s) / (a_flow * np.sqrt(2 * dps * rho0))
+    c_pv = np.asarray(force_n) / (a_b * dps)
+    return alpha, c_pv
+
+
 def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any], gas: str,
                    T0_K: float, p1_pa: float, solver: str, openfoam_version: str,
                    provenance: str, s_m: np.ndarray = S_GRID_M, y_m: np.ndarray | None = None,
@@ -375,8 +401,6 @@ def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any],
     ``CaseResult.pressure_star``): the radius grid of the axisymmetric case, or stations
     along the reed and across its half width (``pressure_axis="reed_s"``) for flapper3d.
     """
-    from CoolProp.CoolProp import PropsSI
-
     lifts = np.array([row[0].lift_m for row in results])
     dps = np.array([r.dp_pa for r in results[0]])
     mdot = np.array([[r.mdot_kg_s for r in row] for row in results])
@@ -384,12 +408,9 @@ def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any],
     conv = np.array([[r.converged for r in row] for row in results])
     p_shape = (s_m.size,) if y_m is None else (s_m.size, y_m.size)
     pstar = np.array([[np.reshape(r.pressure_star, p_shape) for r in row] for row in results])
-    d_b = float(geometry["bore_diameter_m"])
-    a_b = math.pi / 4 * d_b**2
-    a_flow = np.minimum(math.pi * d_b * lifts, a_b)[:, None]
-    rho0 = np.array([PropsSI("D", "P", p1_pa + dp, "T", T0_K, gas) for dp in dps])[None, :]
-    alpha = mdot / (a_flow * np.sqrt(2 * dps[None, :] * rho0))
-    c_pv = force / (a_b * dps[None, :])
+    alpha, c_pv = flow_coefficients(mdot, force, lifts, dps,
+                                    bore_diameter_m=float(geometry["bore_diameter_m"]),
+                                    p1_pa=p1_pa, T0_K=T0_K, gas=gas)
     # Unconverged points keep finite placeholders (the reader refuses them unless asked)
     # so the file stays valid; their raw values are in the case folders.
     # a converged point whose pressure samples were not all written is not usable either

@@ -26,14 +26,12 @@ The change between resolutions is then judged on the time averages.
 from __future__ import annotations
 
 import argparse
-import math
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from CoolProp.CoolProp import PropsSI
 
-from rom.cfd_batch import case_factory, read_result, run_one
+from rom.cfd_batch import case_factory, flow_coefficients, read_result, run_one
 from rom.cfd_post import read_force_history, read_series
 from rom.cfd_time_average import run_time_averaged
 from rom.scene import load_scene
@@ -125,6 +123,12 @@ def main(argv: list[str] | None = None) -> int:
         make = case_factory(args.case, scene, resolution=res_factor, scheme=args.scheme,
                             land_cells=args.land_cells)
         case = replace(make(args.lift, args.dp), max_iter=args.max_iter * res_factor)
+
+        def coefficients(mdot: float, force: float, case=case) -> tuple[float, float]:  # noqa: ANN001
+            a, c = flow_coefficients(mdot, force, case.lift_m, case.dp_pa,
+                                     bore_diameter_m=case.bore_diameter_m, p1_pa=case.p1_pa,
+                                     T0_K=case.T0_K, gas=scene.gas.fluid)
+            return float(a), float(c)
         tag = f"land{args.land_cells}_" if args.case == "axisymmetric" else "3d_"
         d = Path(args.work) / f"{args.scheme}_{tag}res{res_factor}"
         start = None
@@ -141,14 +145,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"resolution {res_factor}: {r.reason[:200]}; log tail:\n{r.log_tail}",
                   flush=True)
             return 2
-        d_b = case.bore_diameter_m
-        a_b = math.pi / 4 * d_b**2
-        rho0 = PropsSI("D", "P", case.p1_pa + case.dp_pa, "T", case.T0_K, "Nitrogen")
-        a_flow = min(math.pi * d_b * case.lift_m, a_b)
         mdot, m_sd, force, f_sd = window_stats(d, case.force_scale, case.force_component)
-        alpha = mdot / (a_flow * math.sqrt(2 * case.dp_pa * rho0))
-        rows.append((res_factor, r.n_cells, r.converged, alpha, m_sd, force / (a_b * case.dp_pa),
-                     f_sd, r.wall_time_s))
+        alpha, c_pv = coefficients(mdot, force)
+        rows.append((res_factor, r.n_cells, r.converged, alpha, m_sd, c_pv, f_sd,
+                     r.wall_time_s))
         print(f"resolution {res_factor}: {r.n_cells} cells, converged {r.converged} "
               f"({r.reason[:90]}), alpha {alpha:.4f}, c_pv {rows[-1][5]:.4f}, "
               f"{r.wall_time_s:.0f} s", flush=True)
@@ -159,8 +159,7 @@ def main(argv: list[str] | None = None) -> int:
                 duration_s=args.time_average_s, discard_s=discard,
                 force_component=case.force_component, force_scale=case.force_scale,
                 max_co=args.max_co, timeout_s=args.timeout)
-            t_alpha = ta.mdot_in_kg_s / (a_flow * math.sqrt(2 * case.dp_pa * rho0))
-            t_cpv = ta.force_n / (a_b * case.dp_pa)
+            t_alpha, t_cpv = coefficients(ta.mdot_in_kg_s, ta.force_n)
             averaged.append((res_factor, t_alpha, ta.mdot_in_rel_sd, ta.mdot_in_rel_drift,
                              t_cpv, ta.force_rel_sd, ta.force_rel_drift, ta.balance,
                              ta.completed, ta.wall_time_s))
