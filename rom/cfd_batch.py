@@ -436,7 +436,8 @@ CASE_KINDS: tuple[str, ...] = ("axisymmetric", "flapper3d")
 
 def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "upwind",
                  land_cells: int = 10, gap_cells: int | None = None,
-                 turbulence: str = "kOmegaSST", max_iter: int | None = None
+                 turbulence: str = "kOmegaSST", max_iter: int | None = None,
+                 corner_cell_ratio: float | None = None
                  ) -> Callable[[float, float], Any]:
     """``(lift_m, dp_pa) -> case`` of ``kind`` built from the scene's valve geometry.
 
@@ -448,9 +449,9 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
         model's static shape at each lift, :func:`rom.statics.shape_at_lift`).
     scene : rom.scene.Scene
         Bore, seat, reed planform and thickness, gas and ambient state come from here.
-    resolution, scheme, land_cells, gap_cells, turbulence, max_iter
-        Mesh and solver settings (``land_cells`` is axisymmetric only; ``gap_cells`` and
-        ``max_iter`` None = the case kind's default).
+    resolution, scheme, land_cells, gap_cells, turbulence, max_iter, corner_cell_ratio
+        Mesh and solver settings (``land_cells`` and ``corner_cell_ratio`` are axisymmetric
+        only; ``gap_cells`` and ``max_iter`` None = the case kind's default).
 
     Raises
     ------
@@ -461,9 +462,11 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
     if kind == "axisymmetric":
         from .cfd_case import AxisymmetricCase
 
-        extra: dict[str, int] = {} if gap_cells is None else {"gap_cells": gap_cells}
+        extra: dict[str, Any] = {} if gap_cells is None else {"gap_cells": gap_cells}
         if max_iter is not None:
             extra["max_iter"] = max_iter
+        if corner_cell_ratio is not None:
+            extra["corner_cell_ratio"] = corner_cell_ratio
 
         def make_axi(lift_m: float, dp_pa: float) -> AxisymmetricCase:
             return AxisymmetricCase(

@@ -190,6 +190,15 @@ class AxisymmetricCase:
         grading of the bore and plenum columns.  Default 10.
     turbulence : str
         ``"kOmegaSST"`` (default) or ``"laminar"``.
+    corner_cell_ratio : float or None
+        Lift-scaled corner refinement: the cells at the bore edge (gap entry) and the seat
+        edge (gap exit) are ``corner_cell_ratio * lift_m / resolution`` in size, in both
+        directions, growing geometrically (at most :data:`CORNER_GROWTH` per cell at
+        resolution 1) to the uniform land size; cell counts follow from that.  None
+        (default) = no refinement, the land is uniform at every lift.  Capped at the land
+        cell size, so a large lift gives the unrefined mesh.  In (0.05, 4].  At 0.038 mm
+        the uniform land (10 cells over 1 mm, 2.6 lifts long) under-resolves the entry
+        and exit corners: alpha rose 15.6 % and 8.3 % more on two land halvings.
     """
 
     lift_m: float
@@ -216,6 +225,7 @@ class AxisymmetricCase:
     n_outer_correctors: int = 1
     land_cells: int = 10
     turbulence: str = "kOmegaSST"
+    corner_cell_ratio: float | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -231,6 +241,13 @@ class AxisymmetricCase:
                     raise ValueError(
                         f"turbulence must be one of {sorted(TURBULENCE_MODELS)}, got {value!r}"
                     )
+            elif f.name == "corner_cell_ratio":
+                if value is not None:
+                    _check_finite(f.name, value)
+                    if not 0.05 <= value <= 4.0:
+                        raise ValueError(
+                            f"corner_cell_ratio must be None or in [0.05, 4], got {value!r}"
+                        )
             elif f.name == "transonic":
                 if value is not None and not isinstance(value, bool):
                     raise ValueError(f"transonic must be True, False or None, got {value!r}")
@@ -293,6 +310,9 @@ class AxisymmetricCase:
             f"rDeltaTSmoothing={self.rdt_smoothing:g} resolution={self.resolution} "
             f"gap_cells={self.gap_cells} land_cells={self.land_cells} "
             f"max_iter={self.max_iter}"
+            # only when set, so that provenance of unrefined cases (resume checks) stays
+            + ("" if self.corner_cell_ratio is None
+               else f" corner_cell_ratio={self.corner_cell_ratio:g}")
         )
 
     kind: ClassVar[str] = "axisymmetric"
@@ -344,8 +364,9 @@ class MeshLayout:
         Cells in the four radial columns.
     n_z : dict
         Cells in the rows ``bore``, ``recess``, ``gap``, ``thick``, ``top``.
-    grading_r : tuple of float
-        blockMesh expansion ratios (last/first cell) of the radial columns.
+    grading_r : tuple
+        blockMesh expansion ratios (last/first cell) of the radial columns; an entry may be
+        multi-grading sections ``((length fraction, cell fraction, ratio), ...)``.
     grading_z : dict
         blockMesh expansion ratios of the rows.
     n_cells : int
@@ -360,7 +381,7 @@ class MeshLayout:
     z_m: tuple[float, ...]
     n_r: tuple[int, ...]
     n_z: dict[str, int]
-    grading_r: tuple[float, ...]
+    grading_r: tuple[float | tuple[tuple[float, float, float], ...], ...]
     grading_z: dict[str, float]
     n_cells: int = field(default=0)
     z_out_m: tuple[float, ...] = field(default=())
@@ -401,6 +422,27 @@ def _expansion(first: float, length: float, n: int) -> float:
     return q ** (n - 1)
 
 
+CORNER_GROWTH: float = 1.15
+"""Largest cell-to-cell growth of the corner refinement at resolution 1 (``1.15**(1/res)``
+at resolution ``res``, so that refining halves every cell)."""
+
+
+def _graded_count(first: float, length: float, growth: float) -> int:
+    """Fewest cells of geometric growth <= ``growth`` from ``first`` that span ``length``."""
+    if first >= length:
+        return 1
+    return math.ceil(math.log1p(length * (growth - 1.0) / first) / math.log(growth))
+
+
+def _mesh_graded(first1: float, length: float, base: int, res: int) -> tuple[int, float]:
+    """(cells, expansion ratio) of an edge with first cell ``first1 / res``.
+
+    The count is found at resolution 1 (at least ``base``, growth <= CORNER_GROWTH) and
+    multiplied by ``res``, so a resolution series refines the same distribution."""
+    n = max(base, _graded_count(first1, length, CORNER_GROWTH)) * res
+    return n, _expansion(first1 / res, length, n)
+
+
 def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
     """Breakpoints, cell counts and gradings of the slab mesh (pure function).
 
@@ -413,7 +455,8 @@ def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
     -------
     MeshLayout
         Block layout; the near-gap cell size is
-        ``(r_s - r_b) / (land_cells * resolution)``.
+        ``(r_s - r_b) / (land_cells * resolution)``, or with ``corner_cell_ratio`` set,
+        ``corner_cell_ratio * lift / resolution`` at the bore and seat edges.
     """
     res = case.resolution
     r_b = case.bore_diameter_m / 2.0
@@ -424,27 +467,46 @@ def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
     z_m = (-case.bore_length_m, -case.recess_depth_m, 0.0, case.lift_m, top, case.plenum_height_m)
     n_land = case.land_cells * res
     dx = (r_s - r_b) / n_land
-    n_bore_r = 12 * res
-    n_over = max(2, round((r_h - r_s) / dx))
     n_out = 20 * res
+    dx1 = (r_s - r_b) / case.land_cells  # uniform land cell at resolution 1
+    corner1 = dx1 if case.corner_cell_ratio is None else min(
+        dx1, case.corner_cell_ratio * case.lift_m)
+    grading_land: float | tuple[tuple[float, float, float], ...] = 1.0
+    if corner1 < dx1:
+        # entry and exit corners at corner size, both ends of the land graded towards them
+        # (blockMesh multi-grading: two halves of equal length and cell count)
+        half, q_half = _mesh_graded(corner1, 0.5 * (r_s - r_b), case.land_cells // 2, res)
+        n_land = 2 * half
+        grading_land = ((0.5, 0.5, q_half), (0.5, 0.5, 1.0 / q_half))
+        n_bore_r, q_bore_r = _mesh_graded(corner1, r_b, 12, res)
+        n_over, q_over = _mesh_graded(corner1, r_h - r_s, max(2, round((r_h - r_s) / dx1)),
+                                      res)
+        n_bore_z, q_bore_z = _mesh_graded(corner1, case.bore_length_m, 15, res)
+        n_recess, q_recess = _mesh_graded(0.5 * corner1, case.recess_depth_m, 8, res)
+    else:
+        n_bore_r, q_bore_r = 12 * res, _expansion(dx, r_b, 12 * res)
+        n_over, q_over = max(2, round((r_h - r_s) / dx)), 1.0
+        n_bore_z, q_bore_z = 15 * res, _expansion(dx, case.bore_length_m, 15 * res)
+        n_recess = 8 * res
+        q_recess = _expansion(0.5 * dx, case.recess_depth_m, n_recess)
     n_r = (n_bore_r, n_land, n_over, n_out)
     n_z = {
-        "bore": 15 * res,
-        "recess": 8 * res,
+        "bore": n_bore_z,
+        "recess": n_recess,
         "gap": case.gap_cells * res,
         "thick": 4 * res,
         "top": 20 * res,
     }
     # fine cells (about dx) next to the gap entry/exit, coarse far away
     grading_r = (
-        1.0 / _expansion(dx, r_b, n_bore_r),
-        1.0,
-        1.0,
+        1.0 / q_bore_r,
+        grading_land,
+        q_over,
         _expansion(dx, case.plenum_radius_m - r_h, n_out),
     )
     grading_z = {
-        "bore": 1.0 / _expansion(dx, case.bore_length_m, n_z["bore"]),
-        "recess": 1.0 / _expansion(0.5 * dx, case.recess_depth_m, n_z["recess"]),
+        "bore": 1.0 / q_bore_z,
+        "recess": 1.0 / q_recess,
         "gap": 1.0,
         "thick": 1.0,
         "top": _expansion(dx, case.plenum_height_m - top, n_z["top"]),
@@ -465,6 +527,14 @@ def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
         top + min(t, 0.25 * (case.plenum_height_m - top)), z_m[5],
     )
     return MeshLayout(r_m, z_m, n_r, n_z, grading_r, grading_z, n_cells, z_out)
+
+
+def _grading_text(g: float | tuple[tuple[float, float, float], ...]) -> str:
+    """blockMesh grading of one direction: a ratio, or multi-grading sections
+    ``((length fraction, cell fraction, ratio) ...)``."""
+    if isinstance(g, tuple):
+        return "(" + " ".join(f"({a:.6g} {b:.6g} {q:.6g})" for a, b, q in g) + ")"
+    return f"{g:.6g}"
 
 
 def _vid(i: int, j: int, front: int) -> int:
@@ -498,7 +568,8 @@ def _block_mesh_text(layout: MeshLayout) -> dict[str, str]:
             ]
             blocks.append(
                 f"    hex ({' '.join(map(str, v))}) ({layout.n_r[i]} {layout.n_z[row]} 1) "
-                f"simpleGrading ({layout.grading_r[i]:.6g} {layout.grading_z[row]:.6g} 1)"
+                f"simpleGrading ({_grading_text(layout.grading_r[i])} "
+                f"{_grading_text(layout.grading_z[row])} 1)"
                 f"  // {row} column {i}"
             )
 

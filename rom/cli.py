@@ -168,7 +168,8 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
         return 2
     make_case = case_factory(args.case, scene, resolution=args.resolution, scheme=args.scheme,
                              land_cells=args.land_cells, gap_cells=args.gap_cells,
-                             turbulence=args.turbulence, max_iter=args.max_iter)
+                             turbulence=args.turbulence, max_iter=args.max_iter,
+                             corner_cell_ratio=args.corner_cell_ratio)
     name = args.name or f"{scene.name}-{args.case}"
     out = Path(args.out) if args.out else Path("tables") / f"{name}.h5"
     work = Path(args.work) if args.work else Path("runs") / name
@@ -243,6 +244,10 @@ def main(argv: list[str] | None = None) -> int:
                         "choked range; recorded in the table's provenance)")
     t.add_argument("--land-cells", type=int, default=10,
                    help="radial cells over the seat land (axisymmetric)")
+    t.add_argument("--corner-cell-ratio", type=float, default=None,
+                   help="axisymmetric: cells at the gap's entry and exit corners this "
+                        "fraction of the lift in size, graded to the land size (default: "
+                        "none, uniform land; the shipped table uses 0.5)")
     t.add_argument("--gap-cells", type=int, default=None,
                    help="cells across the seat-reed gap (default: 8 axisymmetric, 6 flapper3d)")
     t.add_argument("--turbulence", default="kOmegaSST", choices=["kOmegaSST", "laminar"])

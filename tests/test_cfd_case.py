@@ -47,6 +47,9 @@ def _case(**kw: object) -> AxisymmetricCase:
         ("turbulence", "kEpsilon"),
         ("land_cells", 2),
         ("n_outer_correctors", 0),
+        ("corner_cell_ratio", 0.0),
+        ("corner_cell_ratio", 10.0),
+        ("corner_cell_ratio", math.nan),
     ],
 )
 def test_validation_names_field_and_value(field: str, value: object) -> None:
@@ -69,6 +72,58 @@ def test_gap_cells_fixed_at_every_lift() -> None:
     coarse = mesh_layout(_case()).n_cells
     assert 1000 < coarse < 5000
     assert mesh_layout(_case(resolution=2)).n_cells == pytest.approx(4 * coarse, rel=0.1)
+
+
+def _corner_cells_m(layout) -> tuple[float, float, float]:  # noqa: ANN001
+    """Sizes of the bore column's last radial cell, the land's first and last cells."""
+    def first_last(length: float, n: int, grading: float) -> tuple[float, float]:
+        q = grading ** (1.0 / (n - 1)) if n > 1 else 1.0
+        first = length * (q - 1.0) / (q**n - 1.0) if q != 1.0 else length / n
+        return first, first * q ** (n - 1)
+
+    r = layout.r_m
+    _, bore_last = first_last(r[1] - r[0], layout.n_r[0], layout.grading_r[0])
+    land = layout.grading_r[1]
+    half = layout.n_r[1] // 2
+    land_first, _ = first_last(0.5 * (r[2] - r[1]), half, land[0][2])
+    _, land_last = first_last(0.5 * (r[2] - r[1]), half, land[1][2])
+    return bore_last, land_first, land_last
+
+
+@pytest.mark.parametrize("ratio", [0.5, 0.25])
+def test_corner_cells_scale_with_lift_and_resolution(ratio: float) -> None:
+    # rel 1e-6: the expansion ratio is found by bisection to ~1e-12 of the edge length
+    for lift in (0.02e-3, 0.038e-3, 0.1e-3):
+        for res in (1, 2, 3):
+            layout = mesh_layout(_case(lift_m=lift, resolution=res, corner_cell_ratio=ratio))
+            want = ratio * lift / res
+            for size in _corner_cells_m(layout):
+                assert size == pytest.approx(want, rel=1e-6)
+            assert layout.n_gap == 8 * res
+    # a resolution series refines the same distribution: counts scale with the factor
+    one = mesh_layout(_case(lift_m=0.038e-3, corner_cell_ratio=ratio))
+    two = mesh_layout(_case(lift_m=0.038e-3, corner_cell_ratio=ratio, resolution=2))
+    assert two.n_r == tuple(2 * n for n in one.n_r)
+    assert two.n_z == {k: 2 * n for k, n in one.n_z.items()}
+    # the growth from the corner stays within CORNER_GROWTH (1.15 per cell)
+    land_q = one.grading_r[1][0][2] ** (1.0 / (one.n_r[1] // 2 - 1))
+    assert 1.0 < land_q <= 1.15 + 1e-9
+
+
+def test_corner_refinement_capped_at_the_land_cell() -> None:
+    # 0.5 * 0.7 mm > 0.1 mm land cell: the unrefined mesh, cell for cell
+    for lift in (0.2e-3, 0.7e-3):
+        assert mesh_layout(_case(lift_m=lift, corner_cell_ratio=0.5)) == mesh_layout(
+            _case(lift_m=lift))
+    # provenance only names the ratio when set (resume checks compare provenance)
+    assert "corner" not in _case().provenance()
+    assert "corner_cell_ratio=0.5" in _case(corner_cell_ratio=0.5).provenance()
+
+
+def test_corner_refinement_renders_multigrading(tmp_path: Path) -> None:
+    dest = render_case(_case(lift_m=0.038e-3, corner_cell_ratio=0.5), tmp_path / "case")
+    text = (dest / "system" / "blockMeshDict").read_text()
+    assert re.search(r"simpleGrading \(\(\(0\.5 0\.5 [0-9.]+\) \(0\.5 0\.5 [0-9.]+\)\)", text)
 
 
 def test_gap_row_fans_out_in_the_plenum(tmp_path: Path) -> None:

@@ -98,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-iter", type=int, default=3000, help="LTS iterations at resolution 1; "
                     "scaled with the resolution (pseudo-time information crosses more cells)")
     ap.add_argument("--land-cells", type=int, default=10)
+    ap.add_argument("--corner-cell-ratio", type=float, default=None,
+                    help="lift-scaled corner refinement (AxisymmetricCase.corner_cell_ratio)")
     ap.add_argument("--np", type=int, default=1, help="MPI ranks per case")
     ap.add_argument("--timeout", type=float, default=3600.0)
     ap.add_argument("--time-average-s", type=float, default=0.0,
@@ -121,7 +123,8 @@ def main(argv: list[str] | None = None) -> int:
     averaged = []
     for res_factor in [int(r) for r in args.resolutions.split(",")]:
         make = case_factory(args.case, scene, resolution=res_factor, scheme=args.scheme,
-                            land_cells=args.land_cells)
+                            land_cells=args.land_cells,
+                            corner_cell_ratio=args.corner_cell_ratio)
         case = replace(make(args.lift, args.dp), max_iter=args.max_iter * res_factor)
 
         def coefficients(mdot: float, force: float, case=case) -> tuple[float, float]:  # noqa: ANN001
@@ -130,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
                                      T0_K=case.T0_K, gas=scene.gas.fluid)
             return float(a), float(c)
         tag = f"land{args.land_cells}_" if args.case == "axisymmetric" else "3d_"
+        if args.corner_cell_ratio is not None:
+            tag += f"corner{args.corner_cell_ratio:g}_"
         d = Path(args.work) / f"{args.scheme}_{tag}res{res_factor}"
         start = None
         for dp_lower in via:
