@@ -437,7 +437,8 @@ CASE_KINDS: tuple[str, ...] = ("axisymmetric", "flapper3d")
 def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "upwind",
                  land_cells: int = 10, gap_cells: int | None = None,
                  turbulence: str = "kOmegaSST", max_iter: int | None = None,
-                 corner_cell_ratio: float | None = None
+                 corner_cell_ratio: float | None = None, max_co: float | None = None,
+                 n_outer_correctors: int | None = None
                  ) -> Callable[[float, float], Any]:
     """``(lift_m, dp_pa) -> case`` of ``kind`` built from the scene's valve geometry.
 
@@ -452,6 +453,8 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
     resolution, scheme, land_cells, gap_cells, turbulence, max_iter, corner_cell_ratio
         Mesh and solver settings (``land_cells`` and ``corner_cell_ratio`` are axisymmetric
         only; ``gap_cells`` and ``max_iter`` None = the case kind's default).
+    max_co, n_outer_correctors
+        LTS Courant number and PIMPLE outer correctors (None = the case kind's default).
 
     Raises
     ------
@@ -467,6 +470,10 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
             extra["max_iter"] = max_iter
         if corner_cell_ratio is not None:
             extra["corner_cell_ratio"] = corner_cell_ratio
+        if max_co is not None:
+            extra["max_co"] = max_co
+        if n_outer_correctors is not None:
+            extra["n_outer_correctors"] = n_outer_correctors
 
         def make_axi(lift_m: float, dp_pa: float) -> AxisymmetricCase:
             return AxisymmetricCase(
@@ -493,6 +500,10 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
         extra = {} if gap_cells is None else {"gap_cells": gap_cells}
         if max_iter is not None:
             extra["max_iter"] = max_iter
+        if max_co is not None:
+            extra["max_co"] = max_co
+        if n_outer_correctors is not None:
+            extra["n_outer_correctors"] = n_outer_correctors
 
         shapes: dict[float, np.ndarray] = {}  # the bisection per lift runs once
 

@@ -169,7 +169,8 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
     make_case = case_factory(args.case, scene, resolution=args.resolution, scheme=args.scheme,
                              land_cells=args.land_cells, gap_cells=args.gap_cells,
                              turbulence=args.turbulence, max_iter=args.max_iter,
-                             corner_cell_ratio=args.corner_cell_ratio)
+                             corner_cell_ratio=args.corner_cell_ratio, max_co=args.max_co,
+                             n_outer_correctors=args.n_outer_correctors)
     name = args.name or f"{scene.name}-{args.case}"
     out = Path(args.out) if args.out else Path("tables") / f"{name}.h5"
     work = Path(args.work) if args.work else Path("runs") / name
@@ -254,6 +255,11 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--max-iter", type=int, default=None,
                    help="LTS iterations per case at most (default 3000); runs stop earlier "
                         "once converged")
+    t.add_argument("--max-co", type=float, default=None,
+                   help="LTS Courant number (default 0.5 axisymmetric; the corner-refined "
+                        "table needs 0.2 with --n-outer-correctors 2)")
+    t.add_argument("--n-outer-correctors", type=int, default=None,
+                   help="PIMPLE outer correctors per LTS iteration (default 1)")
     t.add_argument("--timeout", type=float, default=1800.0, help="seconds per case")
     t.add_argument("--assemble-only", action="store_true",
                    help="run nothing: write the table from the finished cases, the others "

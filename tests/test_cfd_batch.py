@@ -287,3 +287,20 @@ def test_3d_pressure_distribution_integrates_to_the_cfd_force():
         p = f(np.column_stack([xx.ravel(), yy.ravel()])).reshape(xx.shape)
         force = 2.0 * float(np.sum(p * inside)) * d_area * t.dp_pa[j]
         assert force == pytest.approx(t.force_n[i, j], rel=0.01), (i, j)
+
+
+def test_case_factory_passes_mesh_and_solver_settings():
+    from rom.cfd_batch import case_factory
+    from rom.scene import load_scene
+
+    scene = load_scene("discharge-60bar")
+    case = case_factory("axisymmetric", scene, corner_cell_ratio=0.5, max_co=0.2,
+                        n_outer_correctors=2, max_iter=8000)(3.8e-5, 3e4)
+    assert (case.corner_cell_ratio, case.max_co, case.n_outer_correctors, case.max_iter) == (
+        0.5, 0.2, 2, 8000)
+    assert "maxCo=0.2 nOuter=2" in case.provenance()
+    assert "corner_cell_ratio=0.5" in case.provenance()
+    # None keeps the case kind's defaults (and so the provenance of earlier batches)
+    default = case_factory("axisymmetric", scene)(3.8e-5, 3e4)
+    assert (default.corner_cell_ratio, default.max_co, default.n_outer_correctors) == (
+        None, 0.5, 1)
