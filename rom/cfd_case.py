@@ -60,6 +60,12 @@ Convergence recipe found so far (coarse mesh, resolution 1; every level started 
   mdot 30 % low); before the plenum fan (above) the gap flow converged but the plenum
   did not; with the fan it still misses at 0.3 bar (land_cells 10: inlet mdot spread
   9e-3; land_cells 40: inlet 1.5e-2, outlet 5e-2 after 3000 iterations).
+* lift-scaled corner refinement (``corner_cell_ratio``), 0.038 mm, 0.3 bar: with
+  ``corner_cell_ratio=0.5`` (3608 cells) the gap flow flips between two states every
+  few iterations at maxCo 0.5 with 1 outer corrector (and at 0.3/1, 0.2/1); at maxCo 0.2
+  with ``n_outer_correctors=2`` the inlet mass flow is flat to 1e-5 after 4000
+  iterations and the plenum (outlet mdot, h residual) settles after about 7200: alpha
+  0.4668, c_pv 1.1341, converged (land_cells 10 unrefined: 0.3622 / 1.1119).
 The scheme is part of the case (``case.json``, :meth:`AxisymmetricCase.provenance`).
 """
 

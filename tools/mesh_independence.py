@@ -3,6 +3,8 @@
     python tools/mesh_independence.py [--case axisymmetric|flapper3d] [--lift 2e-4]
                                       [--dp 3e4] [--resolutions 1,2,3] [--scheme upwind]
                                       [--max-iter 3000] [--land-cells 10] [--np 1]
+                                      [--corner-cell-ratio 0.5 --lts-max-co 0.2
+                                       --n-outer-correctors 2]
                                       [--time-average-s 6e-4 --discard-s 2e-4]
                                       [--via-dp 3e4,1e5] [--png study.png]
                                       [--work runs/mesh-independence]
@@ -100,6 +102,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--land-cells", type=int, default=10)
     ap.add_argument("--corner-cell-ratio", type=float, default=None,
                     help="lift-scaled corner refinement (AxisymmetricCase.corner_cell_ratio)")
+    ap.add_argument("--lts-max-co", type=float, default=None,
+                    help="Courant number of the steady LTS run (default: the case's 0.5; "
+                    "the corner-refined mesh needs 0.2 with --n-outer-correctors 2)")
+    ap.add_argument("--n-outer-correctors", type=int, default=None,
+                    help="PIMPLE outer correctors of the steady LTS run (default 1)")
     ap.add_argument("--np", type=int, default=1, help="MPI ranks per case")
     ap.add_argument("--timeout", type=float, default=3600.0)
     ap.add_argument("--time-average-s", type=float, default=0.0,
@@ -124,7 +131,9 @@ def main(argv: list[str] | None = None) -> int:
     for res_factor in [int(r) for r in args.resolutions.split(",")]:
         make = case_factory(args.case, scene, resolution=res_factor, scheme=args.scheme,
                             land_cells=args.land_cells,
-                            corner_cell_ratio=args.corner_cell_ratio)
+                            corner_cell_ratio=args.corner_cell_ratio,
+                            max_co=args.lts_max_co,
+                            n_outer_correctors=args.n_outer_correctors)
         case = replace(make(args.lift, args.dp), max_iter=args.max_iter * res_factor)
 
         def coefficients(mdot: float, force: float, case=case) -> tuple[float, float]:  # noqa: ANN001
@@ -135,6 +144,8 @@ def main(argv: list[str] | None = None) -> int:
         tag = f"land{args.land_cells}_" if args.case == "axisymmetric" else "3d_"
         if args.corner_cell_ratio is not None:
             tag += f"corner{args.corner_cell_ratio:g}_"
+        if args.lts_max_co is not None or args.n_outer_correctors is not None:
+            tag += f"co{args.lts_max_co or 0.5:g}_n{args.n_outer_correctors or 1}_"
         d = Path(args.work) / f"{args.scheme}_{tag}res{res_factor}"
         start = None
         for dp_lower in via:
