@@ -33,10 +33,37 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.cfd_batch import case_factory, flow_coefficients, read_result, run_one
+from rom.cfd_batch import (
+    CaseResult,
+    case_factory,
+    flow_coefficients,
+    load_case,
+    read_result,
+    run_one,
+)
 from rom.cfd_post import read_force_history, read_series
 from rom.cfd_time_average import run_time_averaged
 from rom.scene import load_scene
+
+
+def finished(case_dir: Path, case: object) -> CaseResult | None:
+    """The finished result in ``case_dir``, if it was run for ``case``.
+
+    Raises
+    ------
+    SystemExit
+        If ``case_dir`` holds a different case (another lift, dp or setting): reusing it
+        would report its mass flow under this case's lift."""
+    result = read_result(case_dir)
+    if result is None:
+        return None
+    stored = load_case(case_dir)
+    if stored != case:
+        raise SystemExit(
+            f"mesh_independence: {case_dir} holds a different case (lift {stored.lift_m!r} m, "
+            f"dp {stored.dp_pa!r} Pa, {stored.provenance()}); wanted lift {case.lift_m!r} m, "
+            f"dp {case.dp_pa!r} Pa, {case.provenance()}: use another --work")
+    return result
 
 
 def window_stats(case_dir: Path, scale: float, component: int) -> tuple[float, float, float,
@@ -151,12 +178,12 @@ def main(argv: list[str] | None = None) -> int:
         for dp_lower in via:
             d_low = d.with_name(d.name + f"_dp{dp_lower:g}")
             low = replace(make(args.lift, dp_lower), max_iter=args.max_iter * res_factor)
-            r_low = read_result(d_low) or run_one(low, d_low, start, args.timeout,
-                                                  n_procs=args.np)
+            r_low = finished(d_low, low) or run_one(low, d_low, start, args.timeout,
+                                                    n_procs=args.np)
             print(f"resolution {res_factor}, dp {dp_lower / 1e5:.2f} bar: converged "
                   f"{r_low.converged} ({r_low.reason[:60]})", flush=True)
             start = d_low
-        r = read_result(d) or run_one(case, d, start, args.timeout, n_procs=args.np)
+        r = finished(d, case) or run_one(case, d, start, args.timeout, n_procs=args.np)
         if r.reason.startswith(("crashed", "failed")):
             print(f"resolution {res_factor}: {r.reason[:200]}; log tail:\n{r.log_tail}",
                   flush=True)
