@@ -462,18 +462,15 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
         If ``kind`` is not one of :data:`CASE_KINDS`.
     """
     v, r, g = scene.valve, scene.reed, scene.gas
+    # settings left None keep the case kind's defaults (and so earlier batches' provenance)
+    given = {"gap_cells": gap_cells, "max_iter": max_iter, "max_co": max_co,
+             "n_outer_correctors": n_outer_correctors}
+    extra: dict[str, Any] = {k: val for k, val in given.items() if val is not None}
     if kind == "axisymmetric":
         from .cfd_case import AxisymmetricCase
 
-        extra: dict[str, Any] = {} if gap_cells is None else {"gap_cells": gap_cells}
-        if max_iter is not None:
-            extra["max_iter"] = max_iter
         if corner_cell_ratio is not None:
             extra["corner_cell_ratio"] = corner_cell_ratio
-        if max_co is not None:
-            extra["max_co"] = max_co
-        if n_outer_correctors is not None:
-            extra["n_outer_correctors"] = n_outer_correctors
 
         def make_axi(lift_m: float, dp_pa: float) -> AxisymmetricCase:
             return AxisymmetricCase(
@@ -497,14 +494,6 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
             reed_thickness_m=r.thickness_m)
         structure = build_structure(scene)
         s_shape = np.linspace(0.0, r.free_length_m, 85)
-        extra = {} if gap_cells is None else {"gap_cells": gap_cells}
-        if max_iter is not None:
-            extra["max_iter"] = max_iter
-        if max_co is not None:
-            extra["max_co"] = max_co
-        if n_outer_correctors is not None:
-            extra["n_outer_correctors"] = n_outer_correctors
-
         shapes: dict[float, np.ndarray] = {}  # the bisection per lift runs once
 
         def make_3d(lift_m: float, dp_pa: float) -> Flapper3DCase:

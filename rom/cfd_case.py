@@ -377,6 +377,9 @@ class MeshLayout:
         blockMesh expansion ratios of the rows.
     n_cells : int
         Cells of the slab (= cells of the wedge).
+    corner_cell_m : float
+        Size of the cells at the bore and seat edges [m] (the uniform land cell unless
+        ``corner_cell_ratio`` refines them).
     z_out_m : tuple of float
         Axial breakpoints at the plenum radius (outlet); empty = ``z_m``.  The rows of the
         plenum column fan out from ``z_m`` at the reed rim to ``z_out_m`` at the outlet, so
@@ -391,6 +394,7 @@ class MeshLayout:
     grading_z: dict[str, float]
     n_cells: int = field(default=0)
     z_out_m: tuple[float, ...] = field(default=())
+    corner_cell_m: float = field(default=0.0)
 
     @property
     def n_gap(self) -> int:
@@ -532,7 +536,8 @@ def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
         z_m[0], z_m[1], -0.4 * case.recess_depth_m, case.lift_m + 0.5 * t,
         top + min(t, 0.25 * (case.plenum_height_m - top)), z_m[5],
     )
-    return MeshLayout(r_m, z_m, n_r, n_z, grading_r, grading_z, n_cells, z_out)
+    return MeshLayout(r_m, z_m, n_r, n_z, grading_r, grading_z, n_cells, z_out,
+                      corner1 / res)
 
 
 def _grading_text(g: float | tuple[tuple[float, float, float], ...]) -> str:

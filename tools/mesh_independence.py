@@ -66,13 +66,14 @@ def finished(case_dir: Path, case: object) -> CaseResult | None:
     return result
 
 
-def window_stats(case_dir: Path, scale: float, component: int) -> tuple[float, float, float,
-                                                                         float]:
-    """(mdot mean, mdot rel. std, force mean, force rel. std) over the final window."""
+def window_stats(case_dir: Path, scale: float, component: int, max_window: int = 1000
+                 ) -> tuple[float, float, float, float]:
+    """(mdot mean, mdot rel. std, force mean, force rel. std) over the final window: the
+    last third of the iterations, at least 10 and at most ``max_window``."""
     pp = case_dir / "postProcessing"
     m = -read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")[:, 1] * scale
     f = read_force_history(pp / "reedForces" / "0" / "force.dat", component)[:, 1] * scale
-    n = max(10, min(1000, m.size // 3))
+    n = max(10, min(max_window, m.size // 3))
     return (float(m[-n:].mean()), float(m[-n:].std() / abs(m[-n:].mean())),
             float(f[-n:].mean()), float(f[-n:].std() / abs(f[-n:].mean())))
 

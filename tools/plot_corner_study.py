@@ -4,7 +4,7 @@
 
 Every CASE_DIR is one run of the same (lift, dp) with a different mesh (``land_cells``,
 ``corner_cell_ratio``, ``resolution``, ``gap_cells``).  The corner cell size is the radial
-size of the cells at the bore edge and seat edge (:func:`rom.cfd_case.mesh_layout`), given
+size of the cells at the bore edge and seat edge (``MeshLayout.corner_cell_m``), given
 relative to the lift.  alpha and c_pv are means over the last third of the iterations (at
 most 500) of the inlet mass flow and the reed force, so that a run whose plenum did not
 settle still shows what its gap flow gives; open markers are runs that did not meet the
@@ -16,40 +16,31 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from mesh_independence import window_stats  # tools/ is on sys.path when run as a script
+
 from rom.cfd_batch import flow_coefficients, load_case, read_result
 from rom.cfd_case import mesh_layout
-from rom.cfd_post import read_force_history, read_series
+from rom.cfd_post import read_series
+from rom.scene import load_scene
 
 
-def corner_cell_m(case) -> float:  # noqa: ANN001 - AxisymmetricCase
-    """Radial size of the land's cell at the bore edge [m]."""
-    layout = mesh_layout(case)
-    land = (layout.r_m[2] - layout.r_m[1])
-    grading = layout.grading_r[1]
-    if not isinstance(grading, tuple):
-        return land / layout.n_r[1]
-    half = layout.n_r[1] // 2
-    q = grading[0][2] ** (1.0 / (half - 1))
-    return 0.5 * land * (q - 1.0) / (q**half - 1.0)
-
-
-def case_values(case_dir: Path) -> dict:
+def case_values(case_dir: Path, gas: str) -> dict:
     """Mesh description, window-mean alpha and c_pv, and convergence of one case."""
     case = load_case(case_dir)
     result = read_result(case_dir)
-    pp = case_dir / "postProcessing"
-    m = -read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")[:, 1] * case.force_scale
-    f = read_force_history(pp / "reedForces" / "0" / "force.dat",
-                           case.force_component)[:, 1] * case.force_scale
-    n = max(10, min(500, m.size // 3))
-    alpha, c_pv = flow_coefficients(float(m[-n:].mean()), float(f[-n:].mean()), case.lift_m,
-                                    case.dp_pa, bore_diameter_m=case.bore_diameter_m,
-                                    p1_pa=case.p1_pa, T0_K=case.T0_K, gas="Nitrogen")
+    layout = mesh_layout(case)
+    mdot, sd, force, _ = window_stats(case_dir, case.force_scale, case.force_component,
+                                      max_window=500)
+    alpha, c_pv = flow_coefficients(mdot, force, case.lift_m, case.dp_pa,
+                                    bore_diameter_m=case.bore_diameter_m,
+                                    p1_pa=case.p1_pa, T0_K=case.T0_K, gas=gas)
+    n_iter = read_series(case_dir / "postProcessing" / "mdotIn" / "0"
+                         / "surfaceFieldValue.dat").shape[0]
     return {
-        "dir": case_dir.name, "case": case, "cells": mesh_layout(case).n_cells,
-        "corner_rel": corner_cell_m(case) / case.lift_m, "alpha": float(alpha),
-        "c_pv": float(c_pv), "sd": float(m[-n:].std() / abs(m[-n:].mean())),
-        "converged": bool(result and result.converged), "iterations": int(m.size),
+        "dir": case_dir.name, "case": case, "cells": layout.n_cells,
+        "corner_rel": layout.corner_cell_m / case.lift_m, "alpha": float(alpha),
+        "c_pv": float(c_pv), "sd": sd,
+        "converged": bool(result and result.converged), "iterations": int(n_iter),
     }
 
 
@@ -57,8 +48,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("case_dirs", nargs="+", type=Path)
     ap.add_argument("--png", required=True)
+    ap.add_argument("--scene", default="discharge-60bar", help="scene whose gas the cases use")
     args = ap.parse_args(argv)
-    rows = sorted((case_values(d) for d in args.case_dirs), key=lambda r: -r["corner_rel"])
+    gas = load_scene(args.scene).gas.fluid
+    rows = sorted((case_values(d, gas) for d in args.case_dirs), key=lambda r: -r["corner_rel"])
     print(f"{'case':60s} {'cells':>6s} {'corner/h':>8s} {'alpha':>7s} {'c_pv':>7s} "
           f"{'sd':>7s} {'conv':>5s} {'its':>6s}")
     for r in rows:
