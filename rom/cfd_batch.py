@@ -16,6 +16,15 @@ Unconverged, crashed and failed cases (a meshing, mapping or post-processing err
 get a ``result.json`` too, recorded as such and marked ``converged = false`` in the
 table, never silently used; a finished case from a different batch (other lift, dp,
 kind or settings) is refused, not reused.
+
+With a :class:`rom.cfd_time_average.TimeAveraging` (``flapper tables build
+--time-average-s T``), a case whose steady (LTS) run ends unconverged but did not crash
+is continued in physical time in ``<case>/time_average/`` and its means over the window
+are used if :func:`rom.cfd_time_average.acceptance` passes: on corner-refined meshes
+the plenum jet stays unsteady and the pseudo-time run never settles.  Such points are
+recorded as time-averaged (``CaseResult.time_averaged``, the table attribute
+``time_averaged_points``), and the next dp level starts from the time-accurate fields.
+A resumed batch time-averages the unconverged cases an earlier run left.
 """
 
 from __future__ import annotations
@@ -84,6 +93,17 @@ class CaseResult:
     kind: str = ""
     provenance: str = ""
     initial_from: str = ""
+    time_averaged: bool = False
+    averaging: str = ""
+
+
+TIME_AVERAGE_DIR = "time_average"
+"""Sub-folder of a case that holds its time-accurate continuation."""
+
+
+def fields_dir(case_dir: Path, res: CaseResult) -> Path:
+    """The folder whose latest fields stand for ``res`` (continuation starts there)."""
+    return case_dir / TIME_AVERAGE_DIR if res.time_averaged else case_dir
 
 
 def case_name(i: int, j: int) -> str:
@@ -132,18 +152,20 @@ def _no_result(case: Any, reason: str, **kw: Any) -> CaseResult:
 
 
 async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
-                        timeout_s: float, *, n_procs: int = 1, slurm: bool = False
-                        ) -> CaseResult:
+                        timeout_s: float, *, n_procs: int = 1, slurm: bool = False,
+                        averaging: Any = None) -> CaseResult:
     """Render, run and post-process one case; write ``result.json`` atomically.
 
-    A ``case_dir`` without ``result.json`` (an interrupted run) is cleared first.
+    A ``case_dir`` without ``result.json`` (an interrupted run) is cleared first.  With
+    ``averaging`` (a :class:`rom.cfd_time_average.TimeAveraging`) an unconverged steady
+    run is continued in physical time, see :func:`time_average_async`.
     """
     from . import cfd_post, cfd_run
 
     if case_dir.exists():
         shutil.rmtree(case_dir)
     record = {"kind": getattr(case, "kind", ""), "provenance": _provenance(case),
-              "initial_from": initial_from.name if initial_from is not None else "",
+              "initial_from": _start_name(initial_from),
               "n_procs": n_procs}
     try:
         case.render(case_dir)
@@ -167,7 +189,77 @@ async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
         res = _no_result(case, f"crashed: {why}", n_cells=int(run.n_cells or 0),
                          wall_time_s=run.wall_time_s, log_tail=_log_tail(case_dir), **record)
     _write_result(case_dir, res)
+    if averaging is not None and wants_average(res):
+        res = await time_average_async(case, case_dir, res, averaging, timeout_s)
     return res
+
+
+def _start_name(initial_from: Path | None) -> str:
+    """``L03_dp01`` or ``L03_dp01/time_average``: the start a case was mapped from."""
+    if initial_from is None:
+        return ""
+    if initial_from.name == TIME_AVERAGE_DIR:
+        return f"{initial_from.parent.name}/{TIME_AVERAGE_DIR}"
+    return initial_from.name
+
+
+def wants_average(res: CaseResult) -> bool:
+    """Whether a finished case is one a time average may rescue (steady run unconverged,
+    not crashed or failed, not yet averaged)."""
+    return (not res.converged and not res.averaging
+            and not res.reason.startswith(("crashed", "failed", "not run")))
+
+
+async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averaging: Any,
+                             timeout_s: float) -> CaseResult:
+    """Continue an unconverged steady case in physical time; use its means if acceptable.
+
+    The continuation runs in ``case_dir/time_average`` (:mod:`rom.cfd_time_average`).  If
+    :func:`rom.cfd_time_average.acceptance` finds nothing wrong and the time-mean reed
+    pressure was sampled, the point takes the window means of mass flow, force and p*
+    and counts as converged (``time_averaged = True``); otherwise it stays unconverged
+    with the reasons.  ``result.json`` is rewritten atomically either way.
+    """
+    from dataclasses import replace
+
+    from . import cfd_post
+    from .cfd_time_average import MEAN_FIELD, acceptance, run_time_averaged_async
+
+    steady = f"steady run: {res.reason}"
+    try:
+        avg = await run_time_averaged_async(
+            case_dir, case_dir / TIME_AVERAGE_DIR, duration_s=averaging.duration_s,
+            discard_s=averaging.discard_s, force_component=case.force_component,
+            force_scale=case.force_scale, max_co=averaging.max_co, timeout_s=timeout_s)
+    except Exception as exc:  # noqa: BLE001 - a failing case must not end the batch
+        new = replace(res, averaging=averaging.label(),
+                      reason=f"time average failed: {type(exc).__name__}: "
+                      f"{str(exc)[:300]} ({steady})",
+                      log_tail=_log_tail(case_dir / TIME_AVERAGE_DIR))
+        _write_result(case_dir, new)
+        return new
+    reasons = acceptance(avg)
+    p_star = cfd_post.reed_pressure_star(case_dir / TIME_AVERAGE_DIR, case, field=MEAN_FIELD)
+    if not np.all(np.isfinite(p_star)):
+        reasons.append("no time-mean reed pressure sampled")
+    stats = (f"window {averaging.discard_s:g}-{averaging.duration_s:g} s, {avg.n_steps} steps,"
+             f" drift mdot_in {avg.mdot_in_rel_drift:+.1e} force {avg.force_rel_drift:+.1e},"
+             f" in/out {avg.balance:.1e}")
+    wall = res.wall_time_s + avg.wall_time_s
+    if reasons:
+        new = replace(res, averaging=averaging.label(), wall_time_s=wall,
+                      reason=f"time average not accepted: {'; '.join(reasons)} ({stats}; "
+                      f"{steady})", log_tail=_log_tail(case_dir / TIME_AVERAGE_DIR))
+    else:
+        new = replace(
+            res, converged=True, time_averaged=True, averaging=averaging.label(),
+            reason=f"time-averaged: {stats} ({steady})", log_tail="",
+            mdot_kg_s=0.5 * (avg.mdot_in_kg_s + avg.mdot_out_kg_s),
+            mdot_in_kg_s=avg.mdot_in_kg_s, mdot_out_kg_s=avg.mdot_out_kg_s,
+            force_n=avg.force_n, pressure_star=[float(v) for v in np.ravel(p_star)],
+            wall_time_s=wall)
+    _write_result(case_dir, new)
+    return new
 
 
 def _reevaluate(res: CaseResult, case: Any, case_dir: Path) -> CaseResult:
@@ -195,7 +287,8 @@ def _write_result(case_dir: Path, res: CaseResult) -> None:
         tmp.write_text(json.dumps(asdict(res), indent=1))
 
 
-def check_result(res: CaseResult, case: Any, case_dir: Path) -> None:
+def check_result(res: CaseResult, case: Any, case_dir: Path, averaging: Any = None
+                 ) -> None:
     """Refuse to reuse a finished case that belongs to a different batch.
 
     Raises
@@ -203,7 +296,8 @@ def check_result(res: CaseResult, case: Any, case_dir: Path) -> None:
     BatchError
         If lift, dp, case kind or numerical settings (provenance) differ from ``case``
         (results written before kind and provenance were recorded are checked on lift
-        and dp only).
+        and dp only), or if the case was time-averaged with other settings than
+        ``averaging`` (a :class:`rom.cfd_time_average.TimeAveraging` or None).
     """
     problems = []
     if not math.isclose(res.lift_m, case.lift_m, rel_tol=1e-9):
@@ -215,23 +309,26 @@ def check_result(res: CaseResult, case: Any, case_dir: Path) -> None:
         problems.append(f"case kind {res.kind!r}, this batch {kind!r}")
     if res.provenance and res.provenance != _provenance(case):
         problems.append(f"settings {res.provenance!r}, this batch {_provenance(case)!r}")
+    wanted = averaging.label() if averaging is not None else ""
+    if res.averaging and res.averaging != wanted:
+        problems.append(f"{res.averaging!r}, this batch {wanted or 'no time average'!r}")
     if problems:
         raise BatchError(f"{case_dir / 'result.json'} belongs to a different batch ("
                          + "; ".join(problems) + "): use another --work folder or delete it")
 
 
 def run_one(case: Any, case_dir: Path, initial_from: Path | None, timeout_s: float, *,
-            n_procs: int = 1, slurm: bool = False) -> CaseResult:
+            n_procs: int = 1, slurm: bool = False, averaging: Any = None) -> CaseResult:
     """Synchronous :func:`run_one_async` (one case, its own event loop)."""
     return asyncio.run(run_one_async(case, case_dir, initial_from, timeout_s,
-                                     n_procs=n_procs, slurm=slurm))
+                                     n_procs=n_procs, slurm=slurm, averaging=averaging))
 
 
 def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float],
               dps_pa: Sequence[float], work_dir: Path, *, jobs: int = 1, n_procs: int = 1,
               slurm: bool = False, timeout_s: float = 1800.0, progress: bool = True,
               retry_failed: bool = False, assemble_only: bool = False,
-              reevaluate: bool = False) -> list[list[CaseResult]]:
+              reevaluate: bool = False, averaging: Any = None) -> list[list[CaseResult]]:
     """Run (or resume) every (lift, dp) case; returns results indexed [lift][dp].
 
     With ``retry_failed``, after a lift's chain every unconverged level (not a "failed:"
@@ -268,6 +365,10 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
         Judge every finished, unconverged (not crashed or failed) case again from its
         outputs with the current criteria of :mod:`rom.cfd_post` (after a change of the
         criteria); its reason then starts with "re-evaluated".
+    averaging : rom.cfd_time_average.TimeAveraging or None
+        Continue every unconverged (not crashed or failed) steady case in physical time
+        and use its window means if they pass the acceptance criteria (see the module
+        docstring); also applied to such cases an earlier run of the batch left.
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise BatchError(f"--jobs {jobs!r}: allowed an integer >= 1")
@@ -277,14 +378,16 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
                                         jobs=jobs, n_procs=n_procs, slurm=slurm,
                                         timeout_s=timeout_s, progress=progress,
                                         retry_failed=retry_failed,
-                                        assemble_only=assemble_only, reevaluate=reevaluate))
+                                        assemble_only=assemble_only, reevaluate=reevaluate,
+                                        averaging=averaging))
 
 
 async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: list[float],
                            dps_pa: list[float], work_dir: Path, *, jobs: int, n_procs: int,
                            slurm: bool, timeout_s: float, progress: bool,
                            retry_failed: bool = False, assemble_only: bool = False,
-                           reevaluate: bool = False) -> list[list[CaseResult]]:
+                           reevaluate: bool = False, averaging: Any = None
+                           ) -> list[list[CaseResult]]:
     from foamlib import AsyncFoamCase
     from tqdm import tqdm
 
@@ -303,16 +406,19 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
             case = make_case(lifts_m[i], dps_pa[j])
             res = read_result(d)
             if res is not None:
-                check_result(res, case, d)
+                check_result(res, case, d, averaging)
                 if reevaluate and not res.converged and res.reason.startswith(
                         ("residual", "mdot", "force", "inlet", "re-evaluated")):
                     res = _reevaluate(res, case, d)
+                if averaging is not None and not assemble_only and wants_average(res):
+                    async with slots:
+                        res = await time_average_async(case, d, res, averaging, timeout_s)
             elif assemble_only:
                 res = _no_result(case, "not run")
             else:
                 async with slots:
                     res = await run_one_async(case, d, prev, timeout_s, n_procs=n_procs,
-                                              slurm=slurm)
+                                              slurm=slurm, averaging=averaging)
             results[i][j] = res
             bar.update(1)
             if not res.converged:
@@ -321,7 +427,7 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
                           f"{res.log_tail}")
             # Continue from the last converged level only.
             if res.converged:
-                prev = d
+                prev = fields_dir(d, res)
         if retry_failed and not assemble_only:
             await retry(i)
 
@@ -339,12 +445,14 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
             lower = [k for k in ok if k < j]
             if higher:
                 src = min(higher)
-            elif lower and res.initial_from and res.initial_from != case_name(i, max(lower)):
+            elif lower and res.initial_from and (
+                    res.initial_from.split("/")[0] != case_name(i, max(lower))):
                 src = max(lower)
             else:
                 continue
-            src_dir = work_dir / case_name(i, src)
-            if res.initial_from == src_dir.name:
+            src_case = work_dir / case_name(i, src)
+            src_dir = fields_dir(src_case, results[i][src])  # type: ignore[arg-type]
+            if res.initial_from.split("/")[0] == src_case.name:
                 continue  # already tried from there
             d = work_dir / case_name(i, j)
             keep = d.with_name(d.name + ".unconverged")
@@ -353,9 +461,10 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
             d.rename(keep)
             async with slots:
                 new = await run_one_async(make_case(lifts_m[i], dps_pa[j]), d, src_dir,
-                                          timeout_s, n_procs=n_procs, slurm=slurm)
+                                          timeout_s, n_procs=n_procs, slurm=slurm,
+                                          averaging=averaging)
             results[i][j] = new
-            bar.write(f"  {case_name(i, j)} retried from {src_dir.name}: "
+            bar.write(f"  {case_name(i, j)} retried from {src_case.name}: "
                       f"{'converged' if new.converged else 'not converged: ' + new.reason}")
 
     try:
@@ -421,13 +530,22 @@ def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any],
         arr[bad] = 0.0
     pstar[bad] = 0.0
     cells = sorted({r.n_cells for row in results for r in row if r.n_cells > 0})
+    averaged = [[i, j] for i, row in enumerate(results) for j, r in enumerate(row)
+                if r.time_averaged and conv[i, j]]
+    extra: dict[str, str] = {}
+    if averaged:
+        # which points are physical-time means, and how they were taken
+        extra["time_averaged_points"] = json.dumps(averaged)
+        extra["time_averaging"] = "; ".join(sorted(
+            {r.averaging for row in results for r in row if r.time_averaged}))
     return LookupTable(
         lift_m=lifts, dp_pa=dps, alpha=alpha, c_pv=c_pv, mdot_kg_s=mdot, force_n=force,
         converged=conv, pressure_star=pstar, s_m=np.asarray(s_m), y_m=y_m,
         pressure_axis=pressure_axis,
         geometry=geometry, gas=gas, T0_K=T0_K, p1_pa=p1_pa,
         attrs={"solver": solver, "openfoam_version": openfoam_version,
-               "mesh_cells": json.dumps({"per_case": cells}), "provenance": provenance})
+               "mesh_cells": json.dumps({"per_case": cells}), "provenance": provenance,
+               **extra})
 
 
 CASE_KINDS: tuple[str, ...] = ("axisymmetric", "flapper3d")

@@ -242,17 +242,20 @@ def _latest_dir(parent: Path) -> Path | None:
     return None if best is None else best[1]
 
 
-def read_reed_faces(case_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
+def read_reed_faces(case_dir: Path, field: str = "p") -> tuple[np.ndarray, np.ndarray] | None:
     """Face centres and pressure on the reed's lower face, read back with foamlib.
 
     Reads the latest ``postProcessing/reedFaces/<time>/reedLower`` written by
     :func:`rom.cfd_run.sample_reed_faces` (OpenFOAM's ``foam`` surface format: the
-    ``faceCentres`` and ``scalarField/p`` lists).
+    ``faceCentres`` and ``scalarField/<field>`` lists).
 
     Parameters
     ----------
     case_dir : Path
         A solved case.
+    field : str
+        Sampled pressure field: ``"p"``, or ``"pMean"`` (the time mean of a
+        time-accurate continuation, :mod:`rom.cfd_time_average`).
 
     Returns
     -------
@@ -266,16 +269,17 @@ def read_reed_faces(case_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
     if d is None:
         return None
     surf = d / "reedLower"
-    if not (surf / "faceCentres").is_file() or not (surf / "scalarField" / "p").is_file():
+    if not (surf / "faceCentres").is_file() or not (surf / "scalarField" / field).is_file():
         return None
     centres = np.asarray(FoamFile(surf / "faceCentres")[None], dtype=float).reshape(-1, 3)
-    p = np.asarray(FoamFile(surf / "scalarField" / "p")[None], dtype=float).ravel()
+    p = np.asarray(FoamFile(surf / "scalarField" / field)[None], dtype=float).ravel()
     if p.size == 0 or centres.shape[0] != p.size:
         return None
     return centres, p
 
 
-def _pressure_star(case_dir: Path, case: AxisymmetricCase, s_m: np.ndarray) -> np.ndarray:
+def _pressure_star(case_dir: Path, case: AxisymmetricCase, s_m: np.ndarray,
+                   field: str = "p") -> np.ndarray:
     """p* on the radial stations ``s_m`` from the reed faces (linear in r between centres).
 
     Between the axis and the first face centre the first value holds (dp/dr = 0 on the
@@ -284,7 +288,7 @@ def _pressure_star(case_dir: Path, case: AxisymmetricCase, s_m: np.ndarray) -> n
     past R_h, so those stations get the plenum's pressure, p* = 0 (the outlet condition;
     the former point sampling at the disk's height measured |p*| <= 0.004 at 4.7-5 mm).
     """
-    faces = read_reed_faces(case_dir)
+    faces = read_reed_faces(case_dir, field)
     if faces is None:
         return np.full(s_m.shape, np.nan)
     r, p = faces[0][:, 0], faces[1]
@@ -294,7 +298,7 @@ def _pressure_star(case_dir: Path, case: AxisymmetricCase, s_m: np.ndarray) -> n
     return out
 
 
-def _pressure_star_3d(case_dir: Path, case: object) -> np.ndarray:
+def _pressure_star_3d(case_dir: Path, case: object, field: str = "p") -> np.ndarray:
     """p* on the case's (s, y) grid, flattened s-major, from the reed faces.
 
     Linear interpolation on a Delaunay triangulation of the face centres in plan (x = s,
@@ -310,7 +314,7 @@ def _pressure_star_3d(case_dir: Path, case: object) -> np.ndarray:
     s, y = sample_grid(case.geometry)  # type: ignore[attr-defined]
     ss, yy = np.meshgrid(s, y, indexing="ij")
     stations = np.column_stack([ss.ravel(), yy.ravel()])
-    faces = read_reed_faces(case_dir)
+    faces = read_reed_faces(case_dir, field)
     if faces is None:
         return np.full(stations.shape[0], np.nan)
     xy = faces[0][:, :2]
@@ -325,7 +329,8 @@ def _pressure_star_3d(case_dir: Path, case: object) -> np.ndarray:
 
 
 def reed_pressure_star(case_dir: Path, case: object,
-                       s_m: Sequence[float] | np.ndarray = SAMPLE_S_M) -> np.ndarray:
+                       s_m: Sequence[float] | np.ndarray = SAMPLE_S_M, *,
+                       field: str = "p") -> np.ndarray:
     """The table's ``pressure_star`` of a solved case, from :func:`read_reed_faces`.
 
     Parameters
@@ -337,6 +342,8 @@ def reed_pressure_star(case_dir: Path, case: object,
     s_m : sequence of float
         Radial stations of an axisymmetric case [m] (flapper3d uses its own (s, y) grid,
         :func:`rom.cfd_flapper3d.sample_grid`).
+    field : str
+        Sampled pressure field (``"pMean"`` for a time average).
 
     Returns
     -------
@@ -345,8 +352,8 @@ def reed_pressure_star(case_dir: Path, case: object,
         sampled.
     """
     if getattr(case, "kind", "") == "flapper3d":
-        return _pressure_star_3d(Path(case_dir), case)
-    return _pressure_star(Path(case_dir), case, np.asarray(s_m, dtype=float))
+        return _pressure_star_3d(Path(case_dir), case, field)
+    return _pressure_star(Path(case_dir), case, np.asarray(s_m, dtype=float), field)
 
 
 def _spread(values: np.ndarray) -> float:

@@ -14,9 +14,16 @@ has passed.  This module does that for a finished case directory of either kind:
 3. run rhoPimpleFoam through foamlib and average the function-object series over
    ``[discard_s, duration_s]`` with trapezoid weights (the time step varies).
 
+The run also averages p (``fieldAverage``, from ``discard_s``) and samples p and its
+mean on the reed's lower face at every write (``postProcessing/reedFaces``, field
+``pMean``), so that a table point can take its pressure distribution from the same
+window as its mass flow and force.
+
 The result is written atomically to ``average.json`` in the new case; a rerun returns
-it without solving again.  It is used by ``tools/mesh_independence.py``; the tables'
-convergence criteria (steady state) are not relaxed by it.
+it without solving again.  It is used by ``tools/mesh_independence.py`` and by the batch
+runner (``flapper tables build --time-average-s``), which accepts a time average for a
+table point only when :func:`acceptance` finds nothing wrong with it; the steady
+criteria of :mod:`rom.cfd_post` are not relaxed.
 """
 
 from __future__ import annotations
@@ -36,6 +43,61 @@ from rom.cfd_run import _foam_case, _run_step, _set_stop_now, _use_openfoam_env,
 
 AVERAGE_FILE = "average.json"
 _POLL_S = 2.0
+
+DRIFT_TOL = 5e-3
+"""Largest accepted |drift| (mean of the window's second half over its first half, minus
+1) of the inlet mass flow and of the reed force.  A statistically steady window drifts
+by its sampling noise only (0.04-0.3 % at 0.2 mm with a 0.4 ms window); 0.5 % keeps the
+bias of the mean well inside the tables' 2 % mesh target."""
+
+BALANCE_TOL = 5e-3
+"""Largest accepted |mean inlet - mean outlet - d(stored mass)/dt| / mean inlet over the
+window: the 0.5 % the steady criterion asks of a converged run, with the change of the
+mass held in the domain counted.  At small lift the plenum holds some 60 ms of the valve's
+mass flow, so the density it inherits from the pseudo-time start relaxes for far longer
+than any affordable window (at 0.038 mm the raw window means differ by 12 %) while the
+gap flow is steady; the storage term is measured (``domainMass``), not assumed."""
+
+MIN_DT_S = 1e-13
+"""A time step below this (the run starts at 1e-10 s and grows 20 % per step) means the
+continuation has blown up; the run is stopped and reported, not waited for."""
+
+MEAN_FIELD = "pMean"
+"""Name of the time-mean pressure field sampled on the reed faces."""
+
+
+@dataclass(frozen=True)
+class TimeAveraging:
+    """Settings of a time-accurate continuation (see :func:`run_time_averaged`).
+
+    Parameters
+    ----------
+    duration_s : float
+        Physical time to simulate [s], > 0.
+    discard_s : float
+        Start-up time left out of the means [s], 0 <= discard_s < duration_s.
+    max_co : float
+        Flow Courant number of ``adjustTimeStep``, 0 < max_co <= 1.
+    """
+
+    duration_s: float
+    discard_s: float
+    max_co: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.duration_s, (int, float)) and self.duration_s > 0):
+            raise ValueError(f"time average duration_s {self.duration_s!r}: allowed > 0 s")
+        if not (isinstance(self.discard_s, (int, float))
+                and 0 <= self.discard_s < self.duration_s):
+            raise ValueError(f"time average discard_s {self.discard_s!r}: allowed "
+                             f"0 <= discard_s < duration_s = {self.duration_s!r} s")
+        if not (isinstance(self.max_co, (int, float)) and 0 < self.max_co <= 1):
+            raise ValueError(f"time average max_co {self.max_co!r}: allowed (0, 1]")
+
+    def label(self) -> str:
+        """Short description, recorded with every time-averaged table point."""
+        return (f"time average {self.discard_s:g}-{self.duration_s:g} s, Euler, "
+                f"maxCo {self.max_co:g}")
 
 
 @dataclass(frozen=True)
@@ -68,6 +130,12 @@ class TimeAverage:
     completed : bool
         The solver reached ``duration_s`` (False: timed out or failed; the means then
         cover what was simulated).
+    storage_kg_s : float
+        Mean rate of change of the mass in the domain over the window (sector value
+        times ``force_scale``, as the mass flows); NaN for runs made before it was
+        recorded.
+    stop_reason : str
+        Why the run ended early ("" if it did not).
     """
 
     case_dir: str
@@ -85,11 +153,49 @@ class TimeAverage:
     force_rel_drift: float
     wall_time_s: float
     completed: bool
+    storage_kg_s: float = float("nan")
+    stop_reason: str = ""
 
     @property
     def balance(self) -> float:
         """|mean inlet - mean outlet| / mean inlet."""
         return abs(self.mdot_in_kg_s - self.mdot_out_kg_s) / self.mdot_in_kg_s
+
+    @property
+    def storage_balance(self) -> float:
+        """|mean inlet - mean outlet - d(stored mass)/dt| / mean inlet (NaN if unknown)."""
+        return abs(self.mdot_in_kg_s - self.mdot_out_kg_s - self.storage_kg_s) / (
+            self.mdot_in_kg_s)
+
+
+def acceptance(avg: TimeAverage, *, min_steps: int = 200) -> list[str]:
+    """Why a time average cannot stand for a table point (empty list: it can).
+
+    It must have reached its end time, hold at least ``min_steps`` steps in the window,
+    drift by less than :data:`DRIFT_TOL` in inlet mass flow and force, and balance inlet
+    and outlet means within :data:`BALANCE_TOL`.
+    """
+    reasons = []
+    if not avg.completed:
+        why = f" ({avg.stop_reason})" if avg.stop_reason else ""
+        reasons.append(f"time-accurate run did not reach its end time{why}")
+    if avg.n_steps < min_steps:
+        reasons.append(f"only {avg.n_steps} steps in the window (< {min_steps})")
+    values = (avg.mdot_in_kg_s, avg.mdot_out_kg_s, avg.force_n, avg.mdot_in_rel_drift,
+              avg.force_rel_drift)
+    if not all(np.isfinite(v) for v in values) or avg.mdot_in_kg_s == 0:
+        reasons.append("non-finite or zero means")
+        return reasons
+    for name, drift in (("mdot_in", avg.mdot_in_rel_drift), ("force", avg.force_rel_drift)):
+        if not abs(drift) < DRIFT_TOL:
+            reasons.append(f"{name} drifts by {drift:+.2e} over the window "
+                           f"(|drift| >= {DRIFT_TOL:.0e})")
+    if not np.isfinite(avg.storage_kg_s):
+        reasons.append("no record of the domain's mass (storage term unknown)")
+    elif not avg.storage_balance < BALANCE_TOL:
+        reasons.append(f"mean inlet - outlet - storage is {avg.storage_balance:.2e} of the "
+                       f"inlet (>= {BALANCE_TOL:.0e})")
+    return reasons
 
 
 def _window_mean(series: np.ndarray, t_a: float) -> tuple[float, float, float, int]:
@@ -118,8 +224,11 @@ def read_average(case_dir: Path) -> TimeAverage | None:
 
 
 def prepare_time_accurate(steady_dir: Path, dest: Path, *, duration_s: float,
-                          max_co: float = 0.5) -> str:
+                          max_co: float = 0.5, discard_s: float = 0.0) -> str:
     """Copy a finished steady case to ``dest`` and switch it to physical time.
+
+    p is averaged from ``discard_s`` on (``pMean``) and sampled on the reed's lower face
+    at every write, if the case has a ``system/reedFaces`` dictionary.
 
     Returns the steady case's time directory that became ``dest/0``.
     """
@@ -157,31 +266,94 @@ def prepare_time_accurate(steady_dir: Path, dest: Path, *, duration_s: float,
         cd["writeInterval"] = float(duration_s) / 4.0
         cd["purgeWrite"] = 1
         cd["timePrecision"] = 12
+        functions = cd["functions"]
+        functions["pAverage"] = {
+            "type": "fieldAverage", "libs": ["libfieldFunctionObjects.so"],
+            "timeStart": float(discard_s), "writeControl": "writeTime",
+            "restartOnRestart": False, "restartOnOutput": False, "periodicRestart": False,
+            "fields": [("p", {"mean": True, "prime2Mean": False, "base": "time"})],
+        }
+        functions["domainMass"] = {
+            "type": "volFieldValue", "libs": ["libfieldFunctionObjects.so"],
+            "writeControl": "timeStep", "writeInterval": 1, "log": False,
+            "writeFields": False, "regionType": "all", "operation": "volIntegrate",
+            "fields": ["rho"],
+        }
+        if (dest / "system" / "reedFaces").is_file():
+            # listed after pAverage, so pMean exists when the surfaces are written
+            functions["reedFaces"] = {  # the directory read_reed_faces reads
+                "type": "surfaces", "libs": ["libsampling.so"],
+                "timeStart": float(discard_s), "writeControl": "writeTime",
+                "interpolationScheme": "cell", "surfaceFormat": "foam",
+                "fields": ["p", MEAN_FIELD],
+                "surfaces": [("reedLower", {"type": "patch", "patches": ["reedLower"],
+                                            "interpolate": False})],
+            }
     return t_last
 
 
-async def _solve(dest: Path, duration_s: float, timeout_s: float) -> tuple[bool, float]:
+def _last_dt(log: Path) -> float | None:
+    """The last ``deltaT = ...`` of a solver log (its tail only), or None."""
+    try:
+        with log.open("rb") as fh:
+            fh.seek(0, 2)
+            fh.seek(max(0, fh.tell() - 20000))
+            tail = fh.read().decode(errors="replace")
+    except OSError:
+        return None
+    for line in reversed(tail.splitlines()):
+        if line.startswith("deltaT ="):
+            try:
+                return float(line.split("=")[1])
+            except ValueError:
+                return None
+    return None
+
+
+async def _solve(dest: Path, duration_s: float, timeout_s: float
+                 ) -> tuple[bool, float, str]:
     foam = _foam_case(dest, slurm=False)
     log = dest / "log.rhoPimpleFoam"
     log.unlink(missing_ok=True)
     t0 = time.perf_counter()
     task = asyncio.ensure_future(_run_step(foam, ["rhoPimpleFoam"], slurm=False, cpus=1))
-    stopped = False
+    why = ""
     while not task.done():
         await asyncio.wait({task}, timeout=_POLL_S)
-        if not stopped and time.perf_counter() - t0 > timeout_s:
+        if why or task.done():
+            continue
+        if time.perf_counter() - t0 > timeout_s:
+            why = f"timed out after {timeout_s:g} s"
+        elif (dt := _last_dt(log)) is not None and dt < MIN_DT_S:
+            why = f"time step collapsed to {dt:.1e} s"
+        if why:
             _set_stop_now(foam)  # write what was simulated; the means cover it
-            stopped = True
     code = await task
     t_end = latest_time(dest)
-    done = code == 0 and not stopped and t_end is not None and (
+    done = code == 0 and not why and t_end is not None and (
         float(t_end) >= duration_s * (1 - 1e-9))
-    return done, time.perf_counter() - t0
+    if code != 0 and not why:
+        why = f"solver exit code {code}"
+    return done, time.perf_counter() - t0, why
 
 
 def run_time_averaged(steady_dir: Path, dest: Path, *, duration_s: float, discard_s: float,
                       force_component: int, force_scale: float = 1.0, max_co: float = 0.5,
                       timeout_s: float = 7200.0) -> TimeAverage:
+    """Continue ``steady_dir`` in physical time and average mdot and reed force.
+
+    Synchronous form of :func:`run_time_averaged_async` (its own event loop).
+    """
+    return asyncio.run(run_time_averaged_async(
+        steady_dir, dest, duration_s=duration_s, discard_s=discard_s,
+        force_component=force_component, force_scale=force_scale, max_co=max_co,
+        timeout_s=timeout_s))
+
+
+async def run_time_averaged_async(
+        steady_dir: Path, dest: Path, *, duration_s: float, discard_s: float,
+        force_component: int, force_scale: float = 1.0, max_co: float = 0.5,
+        timeout_s: float = 7200.0) -> TimeAverage:
     """Continue ``steady_dir`` in physical time and average mdot and reed force.
 
     Parameters
@@ -224,8 +396,9 @@ def run_time_averaged(steady_dir: Path, dest: Path, *, duration_s: float, discar
     if done is not None:
         return done
     _use_openfoam_env()
-    t_last = prepare_time_accurate(steady_dir, dest, duration_s=duration_s, max_co=max_co)
-    completed, wall = asyncio.run(_solve(dest.resolve(), duration_s, timeout_s))
+    t_last = prepare_time_accurate(steady_dir, dest, duration_s=duration_s, max_co=max_co,
+                                   discard_s=discard_s)
+    completed, wall, why = await _solve(dest.resolve(), duration_s, timeout_s)
     pp = dest / "postProcessing"
     m_in = read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")
     m_out = read_series(pp / "mdotOut" / "0" / "surfaceFieldValue.dat")
@@ -237,12 +410,20 @@ def run_time_averaged(steady_dir: Path, dest: Path, *, duration_s: float, discar
     mo, _, _, _ = _window_mean(m_out, discard_s)
     fo, fo_sd, fo_drift, _ = _window_mean(force, discard_s)
     t_win = m_in[m_in[:, 0] >= discard_s, 0]
+    storage = float("nan")
+    mass_file = pp / "domainMass" / "0" / "volFieldValue.dat"
+    if mass_file.is_file():
+        mass = read_series(mass_file)
+        mass = mass[mass[:, 0] >= discard_s]
+        if mass.shape[0] >= 2 and mass[-1, 0] > mass[0, 0]:
+            storage = float((mass[-1, 1] - mass[0, 1]) / (mass[-1, 0] - mass[0, 0])
+                            * force_scale)
     avg = TimeAverage(
         case_dir=str(dest), steady_from=f"{steady_dir}/{t_last}", duration_s=duration_s,
         discard_s=discard_s, n_steps=n, mean_dt_s=float((t_win[-1] - t_win[0]) / (n - 1)),
         mdot_in_kg_s=mi, mdot_out_kg_s=mo, force_n=fo, mdot_in_rel_sd=mi_sd,
         force_rel_sd=fo_sd, mdot_in_rel_drift=mi_drift, force_rel_drift=fo_drift,
-        wall_time_s=wall, completed=completed,
+        wall_time_s=wall, completed=completed, storage_kg_s=storage, stop_reason=why,
     )
     with atomic_path(dest / AVERAGE_FILE) as tmp:
         tmp.write_text(json.dumps(asdict(avg), indent=1))

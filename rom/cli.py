@@ -171,6 +171,14 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
                              turbulence=args.turbulence, max_iter=args.max_iter,
                              corner_cell_ratio=args.corner_cell_ratio, max_co=args.max_co,
                              n_outer_correctors=args.n_outer_correctors)
+    averaging = None
+    if args.time_average_s is not None:
+        from .cfd_time_average import TimeAveraging
+
+        discard = args.time_average_s / 3 if args.discard_s is None else args.discard_s
+        averaging = TimeAveraging(args.time_average_s, discard, args.time_average_max_co)
+    elif args.discard_s is not None:
+        raise BatchError(f"--discard-s {args.discard_s!r}: needs --time-average-s")
     name = args.name or f"{scene.name}-{args.case}"
     out = Path(args.out) if args.out else Path("tables") / f"{name}.h5"
     work = Path(args.work) if args.work else Path("runs") / name
@@ -185,7 +193,8 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
           flush=True)
     res = run_batch(make_case, lifts, dps, work, jobs=args.jobs, n_procs=args.np,
                     slurm=args.slurm, timeout_s=args.timeout, retry_failed=args.retry_failed,
-                    assemble_only=args.assemble_only, reevaluate=args.reevaluate)
+                    assemble_only=args.assemble_only, reevaluate=args.reevaluate,
+                    averaging=averaging)
     ver = subprocess.run(["dpkg-query", "-W", "-f=${Version}", "openfoam"], env=env,
                          capture_output=True, text=True).stdout.strip() or "unknown"
     table = assemble_table(res, **table_metadata(first, scene, work, f"v1912 (Debian {ver})"))
@@ -260,7 +269,16 @@ def main(argv: list[str] | None = None) -> int:
                         "table needs 0.2 with --n-outer-correctors 2)")
     t.add_argument("--n-outer-correctors", type=int, default=None,
                    help="PIMPLE outer correctors per LTS iteration (default 1)")
-    t.add_argument("--timeout", type=float, default=1800.0, help="seconds per case")
+    t.add_argument("--time-average-s", type=float, default=None,
+                   help="continue every unconverged steady case this long in physical time "
+                        "and use its window means if they drift < 0.5 %% and balance inlet "
+                        "and outlet within 0.5 %% (rom.cfd_time_average); default: off")
+    t.add_argument("--discard-s", type=float, default=None,
+                   help="start-up time left out of the time average (default a third)")
+    t.add_argument("--time-average-max-co", type=float, default=1.0,
+                   help="Courant number of the time-accurate continuation (default 1)")
+    t.add_argument("--timeout", type=float, default=1800.0,
+                   help="seconds per solver run (steady, and time average)")
     t.add_argument("--assemble-only", action="store_true",
                    help="run nothing: write the table from the finished cases, the others "
                         "marked unconverged ('not run')")

@@ -15,10 +15,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rom.cfd_case import AxisymmetricCase, render_case
-from rom.cfd_post import post_process
+from rom.cfd_case import SAMPLE_S_M, AxisymmetricCase, render_case
+from rom.cfd_post import post_process, reed_pressure_star
 from rom.cfd_run import run_case
-from rom.cfd_time_average import _window_mean, read_average, run_time_averaged
+from rom.cfd_time_average import (
+    MEAN_FIELD,
+    _last_dt,
+    _window_mean,
+    read_average,
+    run_time_averaged,
+)
 
 
 def test_window_mean_is_time_weighted() -> None:
@@ -34,6 +40,14 @@ def test_window_mean_is_time_weighted() -> None:
     # is within (0.05)^2 / 6 of the exact variance
     assert rel_sd == pytest.approx(2.0 / np.sqrt(12.0) / 2.0, rel=2e-3)
     assert drift == pytest.approx(2.5 / 1.5 - 1.0, rel=1e-12)  # halves [0, 1] and [1, 2]
+
+
+def test_last_time_step_is_read_from_the_log_tail(tmp_path: Path) -> None:
+    log = tmp_path / "log.rhoPimpleFoam"
+    log.write_text("Courant Number mean: 0.1 max: 1\ndeltaT = 2.5e-07\nTime = 1e-05\n"
+                   + "x\n" * 5000 + "deltaT = 1.4e-17\nTime = 4.9e-13\n")
+    assert _last_dt(log) == 1.4e-17
+    assert _last_dt(tmp_path / "missing") is None
 
 
 @pytest.mark.parametrize(("kw", "match"), [
@@ -67,6 +81,27 @@ def test_converged_case_stays_put_in_physical_time(tmp_path: Path) -> None:
     # -0.20 % in force)
     assert ta.mdot_in_kg_s == pytest.approx(steady.mdot_in_kg_s, rel=5e-3)
     assert ta.force_n == pytest.approx(steady.force_n, rel=5e-3)
+    # mass conservation over the window: inlet - outlet = d(stored mass)/dt.  The raw
+    # means differ while the plenum adjusts; with the measured storage term the rest is
+    # the trapezoid means against the end-point mass difference (measured 0.02 %)
+    assert np.isfinite(ta.storage_kg_s)
+    assert ta.storage_balance < 2e-3
+    # the time-mean pressure on the reed: sampled on every station, close to the steady
+    # one (0.02 of dp: at 3.1 mm, just past the bore edge, p* falls by 0.9 within
+    # 0.2 mm, and 0.01 there is a shift of the profile by 2 um; elsewhere < 0.002), and
+    # integrated over the head disk it gives the window's mean force within 1 % (the
+    # table's force-consistency tolerance, test_cfd_batch.py)
+    p_mean = reed_pressure_star(tmp_path / "ta", case, field=MEAN_FIELD)
+    assert np.all(np.isfinite(p_mean))
+    np.testing.assert_allclose(p_mean, steady.pressure_star, atol=2e-2)
+    s = np.asarray(SAMPLE_S_M)
+    r_head = 0.5 * case.head_diameter_m
+    inside = s <= r_head
+    r = np.append(s[inside], r_head)
+    p_r = np.append(p_mean[inside], np.interp(r_head, s, p_mean))
+    a_bore = np.pi / 4 * case.bore_diameter_m**2
+    c_from_p = np.trapezoid(p_r * 2 * np.pi * r, r) / a_bore
+    assert c_from_p == pytest.approx(ta.force_n / (a_bore * case.dp_pa), rel=1e-2)
     # the result is stored: a rerun returns it without solving
     assert read_average(tmp_path / "ta") == ta
     (tmp_path / "ta" / "log.rhoPimpleFoam").unlink()

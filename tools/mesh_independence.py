@@ -209,7 +209,8 @@ def main(argv: list[str] | None = None) -> int:
                              ta.completed, ta.wall_time_s))
             print(f"  time average over {discard * 1e3:.3f}-{args.time_average_s * 1e3:.3f} ms "
                   f"({ta.n_steps} steps, dt {ta.mean_dt_s:.2e} s, completed {ta.completed}): "
-                  f"alpha {t_alpha:.4f}, c_pv {t_cpv:.4f}, in/out {ta.balance * 100:.2f} %, "
+                  f"alpha {t_alpha:.4f}, c_pv {t_cpv:.4f}, in/out {ta.balance * 100:.2f} % "
+                  f"({ta.storage_balance * 100:.2f} % net of the stored mass), "
                   f"{ta.wall_time_s:.0f} s", flush=True)
     print(f"{args.case}: lift {args.lift * 1e3:.3f} mm, dp {args.dp / 1e5:.2f} bar, "
           f"scheme {args.scheme}")

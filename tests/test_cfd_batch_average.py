@@ -1,0 +1,198 @@
+"""The batch runner's time-averaged points (``flapper tables build --time-average-s``).
+
+OpenFOAM is replaced by stand-ins (as in test_cfd_batch.py): the steady run ends
+unconverged where told, and the time-accurate continuation returns given window
+statistics.  The real continuation is tested in test_cfd_time_average.py (openfoam).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from rom.cfd_batch import BatchError, assemble_table, run_batch
+from rom.cfd_time_average import (
+    BALANCE_TOL,
+    DRIFT_TOL,
+    TimeAverage,
+    TimeAveraging,
+    acceptance,
+)
+
+AVG = TimeAveraging(duration_s=3e-4, discard_s=1e-4)
+
+
+def _average(**kw: object) -> TimeAverage:
+    """A statistically steady window: 1.02e-3 in, 1.00e-3 out, 2e-5 kg/s stored."""
+    base = dict(case_dir="ta", steady_from="s/2000", duration_s=3e-4, discard_s=1e-4,
+                n_steps=1500, mean_dt_s=1.3e-7, mdot_in_kg_s=1.02e-3, mdot_out_kg_s=1.0e-3,
+                force_n=0.9, mdot_in_rel_sd=4e-3, force_rel_sd=2e-3,
+                mdot_in_rel_drift=1e-3, force_rel_drift=-5e-4, wall_time_s=50.0,
+                completed=True, storage_kg_s=2e-5)
+    base.update(kw)
+    return TimeAverage(**base)  # type: ignore[arg-type]
+
+
+class FakeRuns:
+    """Steady runs that end unconverged for the names in ``steady_bad``, and a
+    time-accurate continuation returning ``self.average`` (recording its calls)."""
+
+    def __init__(self, steady_bad: set[str]):
+        self.steady_bad = steady_bad
+        self.steady_calls: list[tuple[str, str]] = []
+        self.average_calls: list[str] = []
+        self.average = _average()
+
+    def install(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        import rom.cfd_post as cp
+        import rom.cfd_run as cr
+        import rom.cfd_time_average as cta
+
+        async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):  # noqa: ANN001
+            start = "" if initial_from is None else "/".join(Path(initial_from).parts[-2:])
+            self.steady_calls.append((d.name, start))
+            (d / "log.rhoPimpleFoam").write_text("Time = 1\nEnd\n")
+            return SimpleNamespace(ok=True, timed_out=False, solver_returncode=0,
+                                   wall_time_s=10.0, n_cells=4592)
+
+        def post(d, case):  # noqa: ANN001
+            bad = d.name in self.steady_bad
+            return SimpleNamespace(converged=not bad,
+                                   reason="residual h 8.5e-03 >= 1e-04" if bad else "converged",
+                                   mdot_in_kg_s=1.1e-3, mdot_out_kg_s=1.4e-3, force_n=0.8,
+                                   pressure_star=np.linspace(1, 0, 51))
+
+        async def average(steady_dir, dest, **kw):  # noqa: ANN001, ANN003
+            self.average_calls.append(Path(steady_dir).name)
+            Path(dest).mkdir(parents=True, exist_ok=True)
+            return replace(self.average, case_dir=str(dest))
+
+        def p_star(d, case, s_m=None, *, field="p"):  # noqa: ANN001
+            assert field == "pMean" and Path(d).name == "time_average"
+            return np.linspace(1.0, 0.0, 51) * 0.9
+
+        monkeypatch.setattr(cr, "run_case_async", run_case)
+        monkeypatch.setattr(cp, "post_process", post)
+        monkeypatch.setattr(cp, "reed_pressure_star", p_star)
+        monkeypatch.setattr(cta, "run_time_averaged_async", average)
+
+
+def _case(lift: float, dp: float) -> SimpleNamespace:
+    return SimpleNamespace(lift_m=lift, dp_pa=dp, n_pressure_samples=51, force_component=1,
+                           force_scale=72.0, render=lambda d: d.mkdir(parents=True))
+
+
+def test_acceptance_criteria() -> None:
+    assert acceptance(_average()) == []
+    # raw means differ by 2 %, the stored mass accounts for it: accepted
+    assert _average().balance > 3 * BALANCE_TOL
+    bad = acceptance(_average(storage_kg_s=0.0))
+    assert len(bad) == 1 and "inlet - outlet - storage" in bad[0]
+    bad = acceptance(_average(mdot_in_rel_drift=2 * DRIFT_TOL))
+    assert len(bad) == 1 and "mdot_in drifts by +1.00e-02" in bad[0]
+    bad = acceptance(_average(force_rel_drift=-2 * DRIFT_TOL))
+    assert len(bad) == 1 and "force drifts" in bad[0]
+    bad = acceptance(_average(completed=False, stop_reason="time step collapsed to 1e-17 s"))
+    assert bad == ["time-accurate run did not reach its end time (time step collapsed to "
+                   "1e-17 s)"]
+    assert "storage term unknown" in acceptance(_average(storage_kg_s=math.nan))[0]
+    assert "only 20 steps" in acceptance(_average(n_steps=20))[0]
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    ({"duration_s": 0.0}, "duration_s 0.0: allowed > 0"),
+    ({"discard_s": 3e-4}, "discard_s 0.0003: allowed 0 <= discard_s < duration_s"),
+    ({"max_co": 1.5}, r"max_co 1.5: allowed \(0, 1\]"),
+])
+def test_time_averaging_settings_are_validated(kw: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        TimeAveraging(**{"duration_s": 3e-4, "discard_s": 1e-4, **kw})
+
+
+def test_unconverged_steady_case_is_rescued_by_an_accepted_average(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    fake = FakeRuns(steady_bad={"L00_dp00"})
+    fake.install(monkeypatch)
+    res = run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False, averaging=AVG)
+    first, second = res[0]
+    assert first.converged and first.time_averaged and first.averaging == AVG.label()
+    assert first.reason.startswith("time-averaged: window 0.0001-0.0003 s, 1500 steps")
+    assert "steady run: residual h 8.5e-03" in first.reason
+    # the point takes the window means, not the steady run's last values
+    assert first.mdot_in_kg_s == 1.02e-3 and first.force_n == 0.9
+    assert first.mdot_kg_s == pytest.approx(1.01e-3)
+    np.testing.assert_allclose(first.pressure_star, np.linspace(0.9, 0.0, 51))
+    assert first.wall_time_s == pytest.approx(60.0)
+    # the next level continues from the time-accurate fields; it converged by itself
+    assert fake.steady_calls == [("L00_dp00", ""), ("L00_dp01", "L00_dp00/time_average")]
+    assert second.converged and not second.time_averaged and second.averaging == ""
+    assert second.initial_from == "L00_dp00/time_average"
+    assert fake.average_calls == ["L00_dp00"]
+    stored = json.loads((tmp_path / "L00_dp00" / "result.json").read_text())
+    assert stored["time_averaged"] is True and stored["converged"] is True
+    table = assemble_table(res, geometry={"bore_diameter_m": 6e-3,
+                                          "seat_outer_diameter_m": 8e-3}, gas="Nitrogen",
+                           T0_K=293.15, p1_pa=101325.0, solver="fake",
+                           openfoam_version="none", provenance="test")
+    assert table.converged.all()
+    assert json.loads(table.attrs["time_averaged_points"]) == [[0, 0]]
+    assert table.attrs["time_averaging"] == AVG.label()
+
+
+def test_rejected_average_leaves_the_point_unconverged(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    fake = FakeRuns(steady_bad={"L00_dp00"})
+    fake.install(monkeypatch)
+    fake.average = _average(mdot_in_rel_drift=0.02)
+    res = run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False, averaging=AVG)
+    first = res[0][0]
+    assert not first.converged and not first.time_averaged
+    assert first.reason.startswith("time average not accepted: mdot_in drifts by +2.00e-02")
+    assert first.averaging == AVG.label()
+    # no converged start: the next level starts cold, and it is not averaged again
+    assert fake.steady_calls[1] == ("L00_dp01", "")
+    fake.average_calls.clear()
+    run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False, averaging=AVG)
+    assert fake.average_calls == []
+
+
+def test_resume_averages_what_an_earlier_batch_left_unconverged(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    fake = FakeRuns(steady_bad={"L00_dp00", "L01_dp00"})
+    fake.install(monkeypatch)
+    res = run_batch(_case, [1e-4, 2e-4], [3e4], tmp_path, progress=False)
+    assert not res[0][0].converged and fake.average_calls == []
+    fake.steady_calls.clear()
+    res = run_batch(_case, [1e-4, 2e-4], [3e4], tmp_path, progress=False, averaging=AVG)
+    assert fake.steady_calls == []  # the steady runs are kept
+    assert sorted(fake.average_calls) == ["L00_dp00", "L01_dp00"]
+    assert all(r.converged and r.time_averaged for row in res for r in row)
+    # a third run with other averaging settings would mix two batches: refused
+    with pytest.raises(BatchError, match="belongs to a different batch.*time average"):
+        run_batch(_case, [1e-4, 2e-4], [3e4], tmp_path, progress=False,
+                  averaging=TimeAveraging(6e-4, 2e-4))
+    with pytest.raises(BatchError, match="no time average"):
+        run_batch(_case, [1e-4, 2e-4], [3e4], tmp_path, progress=False)
+
+
+def test_crashed_steady_case_is_not_averaged(tmp_path: Path,
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    fake = FakeRuns(steady_bad=set())
+    fake.install(monkeypatch)
+
+    def make(lift: float, dp: float) -> SimpleNamespace:
+        case = _case(lift, dp)
+
+        def broken(d: Path) -> None:
+            raise RuntimeError("blockMesh failed (code 1)")
+        case.render = broken
+        return case
+
+    res = run_batch(make, [1e-4], [3e4], tmp_path, progress=False, averaging=AVG)
+    assert res[0][0].reason.startswith("failed:") and fake.average_calls == []
