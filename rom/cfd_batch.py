@@ -177,7 +177,7 @@ async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
     except Exception as exc:  # noqa: BLE001 - a failing case must not end the batch
         res = _no_result(case, f"failed: {type(exc).__name__}: {str(exc)[:300]}",
                          log_tail=_log_tail(case_dir) if case_dir.exists() else "", **record)
-        _write_result(case_dir, res)
+        write_result(case_dir, res)
         return res
     if post is not None:
         res = CaseResult(
@@ -188,7 +188,7 @@ async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
         why = "timed out" if run.timed_out else f"solver exit code {run.solver_returncode}"
         res = _no_result(case, f"crashed: {why}", n_cells=int(run.n_cells or 0),
                          wall_time_s=run.wall_time_s, log_tail=_log_tail(case_dir), **record)
-    _write_result(case_dir, res)
+    write_result(case_dir, res)
     if averaging is not None and wants_average(res):
         res = await time_average_async(case, case_dir, res, averaging, timeout_s)
     return res
@@ -236,7 +236,7 @@ async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averagi
                       reason=f"time average failed: {type(exc).__name__}: "
                       f"{str(exc)[:300]} ({steady})",
                       log_tail=_log_tail(case_dir / TIME_AVERAGE_DIR))
-        _write_result(case_dir, new)
+        write_result(case_dir, new)
         return new
     reasons = acceptance(avg)
     p_star = cfd_post.reed_pressure_star(case_dir / TIME_AVERAGE_DIR, case, field=MEAN_FIELD)
@@ -258,7 +258,7 @@ async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averagi
             mdot_in_kg_s=avg.mdot_in_kg_s, mdot_out_kg_s=avg.mdot_out_kg_s,
             force_n=avg.force_n, pressure_star=[float(v) for v in np.ravel(p_star)],
             wall_time_s=wall)
-    _write_result(case_dir, new)
+    write_result(case_dir, new)
     return new
 
 
@@ -272,7 +272,7 @@ def _reevaluate(res: CaseResult, case: Any, case_dir: Path) -> CaseResult:
     new = replace(
         res, **_post_fields(post),
         reason=f"re-evaluated: {post.reason} (was: {res.reason.removeprefix('re-evaluated: ')})")
-    _write_result(case_dir, new)
+    write_result(case_dir, new)
     return new
 
 
@@ -281,7 +281,8 @@ def _provenance(case: Any) -> str:
     return prov() if callable(prov) else ""
 
 
-def _write_result(case_dir: Path, res: CaseResult) -> None:
+def write_result(case_dir: Path, res: CaseResult) -> None:
+    """Write ``res`` to ``case_dir/result.json`` atomically (the case counts as finished)."""
     case_dir.mkdir(parents=True, exist_ok=True)
     with atomic_path(case_dir / "result.json") as tmp:
         tmp.write_text(json.dumps(asdict(res), indent=1))

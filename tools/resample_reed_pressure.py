@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.cfd_batch import _write_result, load_case, read_result
+from rom.cfd_batch import load_case, read_result, write_result
 from rom.cfd_post import read_reed_faces, reed_pressure_star
 from rom.cfd_run import REED_FACES_DICT, latest_time, sample_reed_faces
 
@@ -47,7 +47,7 @@ def resample(case_dir: Path) -> str:
         sample_reed_faces(case_dir)
     new = reed_pressure_star(case_dir, case)
     old = np.asarray(res.pressure_star, dtype=float)
-    _write_result(case_dir, replace(res, pressure_star=[float(v) for v in new]))
+    write_result(case_dir, replace(res, pressure_star=[float(v) for v in new]))
     if old.shape != new.shape:
         return f"t={t}, {old.size} -> {new.size} stations, converged {res.converged}"
     change = float(np.nanmax(np.abs(new - old))) if np.isfinite(old).any() else math.nan
