@@ -30,6 +30,11 @@ def table_summary(table: LookupTable) -> str:
         f"pressure on {table.s_m.size} points ({table.pressure_axis})",
         f"  converged points: {int(table.converged.sum())} of {table.converged.size}",
     ]
+    if "time_averaged_points" in a:
+        import json
+
+        averaged = json.loads(str(a["time_averaged_points"]))
+        lines.append(f"  of which time-averaged: {len(averaged)} ({a.get('time_averaging', '?')})")
     picks = sorted({0, n // 2, n - 1})
     header = "  dp/bar " + "".join(f"  x={table.lift_m[i] * 1e3:6.3f} mm alpha c_pv" for i in picks)
     lines.append(header)
@@ -55,15 +60,27 @@ def plot_table(table: LookupTable, path: str | Path) -> Path:
     fig, axes = plt.subplots(1, 4 if two_d else 3, figsize=(20 if two_d else 15, 4.5))
     a1, a2, a3 = axes[:3]
     x_mm = table.lift_m * 1e3
+    averaged = np.zeros(table.converged.shape, dtype=bool)
+    if "time_averaged_points" in table.attrs:
+        import json
+
+        for i, j in json.loads(str(table.attrs["time_averaged_points"])):
+            averaged[i, j] = True
     for j, dp in enumerate(table.dp_pa):
         ok = table.converged[:, j]
         lab = f"dp = {dp / 1e5:.2f} bar"
         # Unconverged points carry no usable value: leave gaps, not zeros.
-        a1.plot(x_mm, np.where(ok, table.alpha[:, j], np.nan), "o-", ms=3, label=lab)
+        lines = a1.plot(x_mm, np.where(ok, table.alpha[:, j], np.nan), "o-", ms=3, label=lab)
         a2.plot(x_mm, np.where(ok, table.c_pv[:, j], np.nan), "o-", ms=3, label=lab)
+        ta = ok & averaged[:, j]
+        if ta.any():  # time-averaged points: open markers
+            for ax, values in ((a1, table.alpha), (a2, table.c_pv)):
+                ax.plot(x_mm[ta], values[ta, j], "o", ms=6, mfc="none",
+                        color=lines[0].get_color())
     n_bad = int((~table.converged).sum())
     a1.set(xlabel="lift x / mm", ylabel="alpha",
-           title="flow coefficient" + (f" ({n_bad} unconverged points omitted)" if n_bad else ""))
+           title="flow coefficient" + (f" ({n_bad} unconverged points omitted)" if n_bad else "")
+           + (" (open rings: time-averaged)" if averaged.any() else ""))
     a2.set(xlabel="lift x / mm", ylabel="c_pv", title="force coefficient")
     a1.legend(fontsize=7)
     n = table.lift_m.size

@@ -24,6 +24,8 @@ from rom.cfd_time_average import (
     TimeAveraging,
     acceptance,
 )
+from rom.table_report import plot_table, table_summary
+from rom.tables import read_table, write_table
 
 AVG = TimeAveraging(duration_s=3e-4, discard_s=1e-4)
 
@@ -143,6 +145,11 @@ def test_unconverged_steady_case_is_rescued_by_an_accepted_average(
     assert table.converged.all()
     assert json.loads(table.attrs["time_averaged_points"]) == [[0, 0]]
     assert table.attrs["time_averaging"] == AVG.label()
+    # the marks survive the file round trip and are shown
+    back = read_table(write_table(tmp_path / "t.h5", table))
+    assert json.loads(back.attrs["time_averaged_points"]) == [[0, 0]]
+    assert f"of which time-averaged: 1 ({AVG.label()})" in table_summary(back)
+    assert plot_table(back, tmp_path / "t.png").stat().st_size > 10_000
 
 
 def test_rejected_average_leaves_the_point_unconverged(
