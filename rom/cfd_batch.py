@@ -254,7 +254,9 @@ async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averagi
         new = replace(
             res, converged=True, time_averaged=True, averaging=averaging.label(),
             reason=f"time-averaged: {stats} ({steady})", log_tail="",
-            mdot_kg_s=0.5 * (avg.mdot_in_kg_s + avg.mdot_out_kg_s),
+            # the valve's flow is the inlet's: the plenum downstream of the gap stores
+            # mass over the window (counted in the balance), the bore upstream does not
+            mdot_kg_s=avg.mdot_in_kg_s,
             mdot_in_kg_s=avg.mdot_in_kg_s, mdot_out_kg_s=avg.mdot_out_kg_s,
             force_n=avg.force_n, pressure_star=[float(v) for v in np.ravel(p_star)],
             wall_time_s=wall)
@@ -513,7 +515,10 @@ def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any],
     """
     lifts = np.array([row[0].lift_m for row in results])
     dps = np.array([r.dp_pa for r in results[0]])
-    mdot = np.array([[r.mdot_kg_s for r in row] for row in results])
+    # time-averaged points: the inlet's mean (results written before this rule kept the
+    # mean of inlet and outlet, which the plenum's stored mass biases)
+    mdot = np.array([[r.mdot_in_kg_s if r.time_averaged else r.mdot_kg_s for r in row]
+                     for row in results])
     force = np.array([[r.force_n for r in row] for row in results])
     conv = np.array([[r.converged for r in row] for row in results])
     p_shape = (s_m.size,) if y_m is None else (s_m.size, y_m.size)
@@ -538,7 +543,8 @@ def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any],
         # which points are physical-time means, and how they were taken
         extra["time_averaged_points"] = json.dumps(averaged)
         extra["time_averaging"] = "; ".join(sorted(
-            {r.averaging for row in results for r in row if r.time_averaged}))
+            {r.averaging for row in results for r in row if r.time_averaged})) + (
+            "; mdot of these points is the inlet's window mean")
     return LookupTable(
         lift_m=lifts, dp_pa=dps, alpha=alpha, c_pv=c_pv, mdot_kg_s=mdot, force_n=force,
         converged=conv, pressure_star=pstar, s_m=np.asarray(s_m), y_m=y_m,

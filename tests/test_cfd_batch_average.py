@@ -128,7 +128,8 @@ def test_unconverged_steady_case_is_rescued_by_an_accepted_average(
     assert "steady run: residual h 8.5e-03" in first.reason
     # the point takes the window means, not the steady run's last values
     assert first.mdot_in_kg_s == 1.02e-3 and first.force_n == 0.9
-    assert first.mdot_kg_s == pytest.approx(1.01e-3)
+    # the valve's flow is the inlet's mean (the plenum stores 2e-5 kg/s of it)
+    assert first.mdot_kg_s == 1.02e-3
     np.testing.assert_allclose(first.pressure_star, np.linspace(0.9, 0.0, 51))
     assert first.wall_time_s == pytest.approx(60.0)
     # the next level continues from the time-accurate fields; it converged by itself
@@ -144,11 +145,18 @@ def test_unconverged_steady_case_is_rescued_by_an_accepted_average(
                            openfoam_version="none", provenance="test")
     assert table.converged.all()
     assert json.loads(table.attrs["time_averaged_points"]) == [[0, 0]]
-    assert table.attrs["time_averaging"] == AVG.label()
+    assert table.attrs["time_averaging"].startswith(AVG.label())
+    # an older result holding the mean of inlet and outlet is assembled from the inlet
+    old = [[replace(res[0][0], mdot_kg_s=1.01e-3), res[0][1]]]
+    old_table = assemble_table(old, geometry={"bore_diameter_m": 6e-3,
+                                              "seat_outer_diameter_m": 8e-3}, gas="Nitrogen",
+                               T0_K=293.15, p1_pa=101325.0, solver="fake",
+                               openfoam_version="none", provenance="test")
+    assert old_table.mdot_kg_s[0, 0] == 1.02e-3
     # the marks survive the file round trip and are shown
     back = read_table(write_table(tmp_path / "t.h5", table))
     assert json.loads(back.attrs["time_averaged_points"]) == [[0, 0]]
-    assert f"of which time-averaged: 1 ({AVG.label()})" in table_summary(back)
+    assert f"of which time-averaged: 1 ({AVG.label()};" in table_summary(back)
     assert plot_table(back, tmp_path / "t.png").stat().st_size > 10_000
 
 
