@@ -78,13 +78,16 @@ def plot_table(table: LookupTable, path: str | Path) -> Path:
                 ax.plot(x_mm[ta], values[ta, j], "o", ms=6, mfc="none",
                         color=lines[0].get_color())
     n_bad = int((~table.converged).sum())
+    notes = ([f"{n_bad} unconverged omitted"] if n_bad else []) + (
+        ["rings: time-averaged"] if averaged.any() else [])
     a1.set(xlabel="lift x / mm", ylabel="alpha",
-           title="flow coefficient" + (f" ({n_bad} unconverged points omitted)" if n_bad else "")
-           + (" (open rings: time-averaged)" if averaged.any() else ""))
+           title="flow coefficient" + (f" ({'; '.join(notes)})" if notes else ""))
     a2.set(xlabel="lift x / mm", ylabel="c_pv", title="force coefficient")
     a1.legend(fontsize=7)
     n = table.lift_m.size
     j = table.dp_pa.size // 2
+    if not table.converged[:, j].any():  # a partial table: the best-filled dp level
+        j = int(np.argmax(table.converged.sum(axis=0)))
     conv_rows = [i for i in range(n) if table.converged[i, j]] or [0]
     for i in sorted({conv_rows[0], conv_rows[len(conv_rows) // 2], conv_rows[-1]}):
         p = table.pressure_star[i, j]
