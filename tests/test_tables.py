@@ -319,3 +319,38 @@ def test_converged_subgrid_drops_whole_rows_and_columns(tmp_path: Path) -> None:
     assert trimmed.converged.all() and trimmed.converged.size == 4
     assert "dropped lifts" in trimmed.attrs["provenance"]
     read_table(write_table(tmp_path / "trim.h5", trimmed))  # a valid, complete table
+
+
+def test_compare_tables_tool(tmp_path: Path) -> None:
+    """tools/compare_tables.py: changes only where both tables converged, matched by value."""
+    import dataclasses
+    import importlib.util
+
+    from rom.scene import PROJECT_TABLES_DIR
+
+    path = Path(__file__).resolve().parents[1] / "tools" / "compare_tables.py"
+    spec = importlib.util.spec_from_file_location("compare_tables", path)
+    assert spec is not None and spec.loader is not None
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    a = read_table(PROJECT_TABLES_DIR / "reference_discharge_axisymmetric.h5",
+                   allow_unconverged=True)
+    conv = np.array(a.converged)
+    conv[3, 2] = False  # one more point unconverged in B
+    # B: alpha 10 % higher, c_pv 5 % lower, the first lift row missing
+    b = dataclasses.replace(a, lift_m=a.lift_m[1:], alpha=a.alpha[1:] * 1.1,
+                            c_pv=a.c_pv[1:] * 0.95, mdot_kg_s=a.mdot_kg_s[1:],
+                            force_n=a.force_n[1:], converged=conv[1:],
+                            pressure_star=a.pressure_star[1:])
+    rows = tool.compare(a, b)
+    assert len(rows) == (a.lift_m.size - 1) * a.dp_pa.size
+    done = [r for r in rows if "skip" not in r]
+    assert len(done) == int(conv[1:].sum()) > 0
+    for r in done:
+        assert r["d_alpha"] == pytest.approx(0.1, rel=1e-9)
+        assert r["d_c_pv"] == pytest.approx(-0.05, rel=1e-9)
+    skipped = {(r["lift_m"], r["dp_pa"]): r["skip"] for r in rows if "skip" in r}
+    assert skipped[(a.lift_m[3], a.dp_pa[2])] == "B"
+    assert tool.main([str(a.path), str(write_table(tmp_path / "b.h5", b)),
+                      "--png", str(tmp_path / "c.png")]) == 0
+    assert (tmp_path / "c.png").stat().st_size > 10_000
