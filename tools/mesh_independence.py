@@ -2,7 +2,8 @@
 
     python tools/mesh_independence.py [--case axisymmetric|flapper3d] [--lift 2e-4]
                                       [--dp 3e4] [--resolutions 1,2,3] [--scheme upwind]
-                                      [--max-iter 3000] [--land-cells 10] [--np 1]
+                                      [--max-iter 3000] [--land-cells 10] [--gap-cells 8]
+                                      [--np 1]
                                       [--corner-cell-ratio 0.5 --lts-max-co 0.2
                                        --n-outer-correctors 2]
                                       [--time-average-s 6e-4 --discard-s 2e-4]
@@ -128,6 +129,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-iter", type=int, default=3000, help="LTS iterations at resolution 1; "
                     "scaled with the resolution (pseudo-time information crosses more cells)")
     ap.add_argument("--land-cells", type=int, default=10)
+    ap.add_argument("--gap-cells", type=int, default=None,
+                    help="cells across the gap at resolution 1 (default: the case's 8)")
     ap.add_argument("--corner-cell-ratio", type=float, default=None,
                     help="lift-scaled corner refinement (AxisymmetricCase.corner_cell_ratio)")
     ap.add_argument("--lts-max-co", type=float, default=None,
@@ -158,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     averaged = []
     for res_factor in [int(r) for r in args.resolutions.split(",")]:
         make = case_factory(args.case, scene, resolution=res_factor, scheme=args.scheme,
-                            land_cells=args.land_cells,
+                            land_cells=args.land_cells, gap_cells=args.gap_cells,
                             corner_cell_ratio=args.corner_cell_ratio,
                             max_co=args.lts_max_co,
                             n_outer_correctors=args.n_outer_correctors)
@@ -170,6 +173,8 @@ def main(argv: list[str] | None = None) -> int:
                                      T0_K=case.T0_K, gas=scene.gas.fluid)
             return float(a), float(c)
         tag = f"land{args.land_cells}_" if args.case == "axisymmetric" else "3d_"
+        if args.gap_cells is not None:
+            tag += f"gap{args.gap_cells}_"
         if args.corner_cell_ratio is not None:
             tag += f"corner{args.corner_cell_ratio:g}_"
         if args.lts_max_co is not None or args.n_outer_correctors is not None:
