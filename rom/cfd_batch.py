@@ -190,7 +190,8 @@ async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
                          wall_time_s=run.wall_time_s, log_tail=_log_tail(case_dir), **record)
     write_result(case_dir, res)
     if averaging is not None and wants_average(res):
-        res = await time_average_async(case, case_dir, res, averaging, timeout_s)
+        res = await time_average_async(case, case_dir, res, averaging, timeout_s,
+                                       slurm=slurm)
     return res
 
 
@@ -211,10 +212,11 @@ def wants_average(res: CaseResult) -> bool:
 
 
 async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averaging: Any,
-                             timeout_s: float) -> CaseResult:
+                             timeout_s: float, *, slurm: bool = False) -> CaseResult:
     """Continue an unconverged steady case in physical time; use its means if acceptable.
 
-    The continuation runs in ``case_dir/time_average`` (:mod:`rom.cfd_time_average`).  If
+    The continuation runs in ``case_dir/time_average`` (:mod:`rom.cfd_time_average`) on
+    one rank, as a Slurm job with ``slurm``.  If
     :func:`rom.cfd_time_average.acceptance` finds nothing wrong and the time-mean reed
     pressure was sampled, the point takes the window means of mass flow, force and p*
     and counts as converged (``time_averaged = True``); otherwise it stays unconverged
@@ -230,7 +232,8 @@ async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averagi
         avg = await run_time_averaged_async(
             case_dir, case_dir / TIME_AVERAGE_DIR, duration_s=averaging.duration_s,
             discard_s=averaging.discard_s, force_component=case.force_component,
-            force_scale=case.force_scale, max_co=averaging.max_co, timeout_s=timeout_s)
+            force_scale=case.force_scale, max_co=averaging.max_co, timeout_s=timeout_s,
+            slurm=slurm)
     except Exception as exc:  # noqa: BLE001 - a failing case must not end the batch
         new = replace(res, averaging=averaging.label(),
                       reason=f"time average failed: {type(exc).__name__}: "
@@ -415,7 +418,8 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
                     res = _reevaluate(res, case, d)
                 if averaging is not None and not assemble_only and wants_average(res):
                     async with slots:
-                        res = await time_average_async(case, d, res, averaging, timeout_s)
+                        res = await time_average_async(case, d, res, averaging, timeout_s,
+                                                       slurm=slurm)
             elif assemble_only:
                 res = _no_result(case, "not run")
             else:

@@ -310,13 +310,13 @@ def _last_dt(log: Path) -> float | None:
     return None
 
 
-async def _solve(dest: Path, duration_s: float, timeout_s: float
+async def _solve(dest: Path, duration_s: float, timeout_s: float, slurm: bool = False
                  ) -> tuple[bool, float, str]:
-    foam = _foam_case(dest, slurm=False)
+    foam = _foam_case(dest, slurm=slurm)
     log = dest / "log.rhoPimpleFoam"
     log.unlink(missing_ok=True)
     t0 = time.perf_counter()
-    task = asyncio.ensure_future(_run_step(foam, ["rhoPimpleFoam"], slurm=False, cpus=1))
+    task = asyncio.ensure_future(_run_step(foam, ["rhoPimpleFoam"], slurm=slurm, cpus=1))
     why = ""
     while not task.done():
         await asyncio.wait({task}, timeout=_POLL_S)
@@ -353,8 +353,10 @@ def run_time_averaged(steady_dir: Path, dest: Path, *, duration_s: float, discar
 async def run_time_averaged_async(
         steady_dir: Path, dest: Path, *, duration_s: float, discard_s: float,
         force_component: int, force_scale: float = 1.0, max_co: float = 0.5,
-        timeout_s: float = 7200.0) -> TimeAverage:
+        timeout_s: float = 7200.0, slurm: bool = False) -> TimeAverage:
     """Continue ``steady_dir`` in physical time and average mdot and reed force.
+
+    The continuation runs on one rank (as a Slurm job with ``slurm``).
 
     Parameters
     ----------
@@ -398,7 +400,7 @@ async def run_time_averaged_async(
     _use_openfoam_env()
     t_last = prepare_time_accurate(steady_dir, dest, duration_s=duration_s, max_co=max_co,
                                    discard_s=discard_s)
-    completed, wall, why = await _solve(dest.resolve(), duration_s, timeout_s)
+    completed, wall, why = await _solve(dest.resolve(), duration_s, timeout_s, slurm)
     pp = dest / "postProcessing"
     m_in = read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")
     m_out = read_series(pp / "mdotOut" / "0" / "surfaceFieldValue.dat")

@@ -72,6 +72,7 @@ class FakeRuns:
 
         async def average(steady_dir, dest, **kw):  # noqa: ANN001, ANN003
             self.average_calls.append(Path(steady_dir).name)
+            self.average_kw = kw
             Path(dest).mkdir(parents=True, exist_ok=True)
             return replace(self.average, case_dir=str(dest))
 
@@ -211,3 +212,14 @@ def test_crashed_steady_case_is_not_averaged(tmp_path: Path,
 
     res = run_batch(make, [1e-4], [3e4], tmp_path, progress=False, averaging=AVG)
     assert res[0][0].reason.startswith("failed:") and fake.average_calls == []
+
+
+def test_average_runs_where_the_batch_runs(tmp_path: Path,
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """With --slurm the continuation is a Slurm job too, with the batch's timeout."""
+    fake = FakeRuns(steady_bad={"L00_dp00"})
+    fake.install(monkeypatch)
+    run_batch(_case, [1e-4], [3e4], tmp_path, progress=False, averaging=AVG, slurm=True,
+              timeout_s=900.0)
+    assert fake.average_kw["slurm"] is True and fake.average_kw["timeout_s"] == 900.0
+    assert fake.average_kw["duration_s"] == 3e-4 and fake.average_kw["discard_s"] == 1e-4
