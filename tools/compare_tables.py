@@ -46,6 +46,7 @@ def compare(a: LookupTable, b: LookupTable) -> list[dict]:
 
 def plot(rows: list[dict], path: Path, title: str) -> None:
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -65,6 +66,10 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
         for lim in (-2.0, 2.0):
             ax.axhline(lim, color="grey", lw=0.6, ls=":")
         ax.set(xlabel="lift x / mm", ylabel=f"{name}: B / A - 1 / %", xscale="log")
+        ticks = [0.02, 0.05, 0.1, 0.2, 0.5, 1.0]
+        ax.xaxis.set_major_locator(matplotlib.ticker.FixedLocator(ticks))
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FixedFormatter([f"{t:g}" for t in ticks]))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     axes[0].legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
