@@ -228,21 +228,22 @@ async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averagi
     from .cfd_time_average import MEAN_FIELD, acceptance, run_time_averaged_async
 
     steady = f"steady run: {res.reason}"
+    ta_dir = case_dir / TIME_AVERAGE_DIR
+    label = averaging.label()
     try:
         avg = await run_time_averaged_async(
-            case_dir, case_dir / TIME_AVERAGE_DIR, duration_s=averaging.duration_s,
+            case_dir, ta_dir, duration_s=averaging.duration_s,
             discard_s=averaging.discard_s, force_component=case.force_component,
             force_scale=case.force_scale, max_co=averaging.max_co, timeout_s=timeout_s,
             slurm=slurm)
     except Exception as exc:  # noqa: BLE001 - a failing case must not end the batch
-        new = replace(res, averaging=averaging.label(),
+        new = replace(res, averaging=label,
                       reason=f"time average failed: {type(exc).__name__}: "
-                      f"{str(exc)[:300]} ({steady})",
-                      log_tail=_log_tail(case_dir / TIME_AVERAGE_DIR))
+                      f"{str(exc)[:300]} ({steady})", log_tail=_log_tail(ta_dir))
         write_result(case_dir, new)
         return new
     reasons = acceptance(avg)
-    p_star = cfd_post.reed_pressure_star(case_dir / TIME_AVERAGE_DIR, case, field=MEAN_FIELD)
+    p_star = cfd_post.reed_pressure_star(ta_dir, case, field=MEAN_FIELD)
     if not np.all(np.isfinite(p_star)):
         reasons.append("no time-mean reed pressure sampled")
     stats = (f"window {averaging.discard_s:g}-{averaging.duration_s:g} s, {avg.n_steps} steps,"
@@ -250,12 +251,12 @@ async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averagi
              f" in/out {avg.balance:.1e}")
     wall = res.wall_time_s + avg.wall_time_s
     if reasons:
-        new = replace(res, averaging=averaging.label(), wall_time_s=wall,
+        new = replace(res, averaging=label, wall_time_s=wall,
                       reason=f"time average not accepted: {'; '.join(reasons)} ({stats}; "
-                      f"{steady})", log_tail=_log_tail(case_dir / TIME_AVERAGE_DIR))
+                      f"{steady})", log_tail=_log_tail(ta_dir))
     else:
         new = replace(
-            res, converged=True, time_averaged=True, averaging=averaging.label(),
+            res, converged=True, time_averaged=True, averaging=label,
             reason=f"time-averaged: {stats} ({steady})", log_tail="",
             # the valve's flow is the inlet's: the plenum downstream of the gap stores
             # mass over the window (counted in the balance), the bore upstream does not

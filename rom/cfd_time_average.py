@@ -172,8 +172,9 @@ def acceptance(avg: TimeAverage, *, min_steps: int = 200) -> list[str]:
     """Why a time average cannot stand for a table point (empty list: it can).
 
     It must have reached its end time, hold at least ``min_steps`` steps in the window,
-    drift by less than :data:`DRIFT_TOL` in inlet mass flow and force, and balance inlet
-    and outlet means within :data:`BALANCE_TOL`.
+    drift by less than :data:`DRIFT_TOL` in inlet mass flow and force, and balance the
+    inlet mean against the outlet mean plus the change of stored mass within
+    :data:`BALANCE_TOL`.
     """
     reasons = []
     if not avg.completed:

@@ -257,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--corner-cell-ratio", type=float, default=None,
                    help="axisymmetric: cells at the gap's entry and exit corners this "
                         "fraction of the lift in size, graded to the land size (default: "
-                        "none, uniform land; the shipped table uses 0.5)")
+                        "none, uniform land; the corner-refined batch uses 0.25)")
     t.add_argument("--gap-cells", type=int, default=None,
                    help="cells across the seat-reed gap (default: 8 axisymmetric, 6 flapper3d)")
     t.add_argument("--turbulence", default="kOmegaSST", choices=["kOmegaSST", "laminar"])
@@ -265,8 +265,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="LTS iterations per case at most (default 3000); runs stop earlier "
                         "once converged")
     t.add_argument("--max-co", type=float, default=None,
-                   help="LTS Courant number (default 0.5 axisymmetric; the corner-refined "
-                        "table needs 0.2 with --n-outer-correctors 2)")
+                   help="LTS Courant number (default 0.5 axisymmetric; on corner-refined "
+                        "meshes the steady run does not converge at any setting tried, see "
+                        "--time-average-s)")
     t.add_argument("--n-outer-correctors", type=int, default=None,
                    help="PIMPLE outer correctors per LTS iteration (default 1)")
     t.add_argument("--time-average-s", type=float, default=None,

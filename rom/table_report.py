@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import matplotlib
@@ -12,6 +13,15 @@ import numpy as np  # noqa: E402
 
 from .atomic import atomic_path  # noqa: E402
 from .tables import LookupTable  # noqa: E402
+
+
+def _time_averaged_mask(table: LookupTable) -> np.ndarray:
+    """(n, m) bool: the points the batch took from a time average (attribute
+    ``time_averaged_points``, absent in tables without such points)."""
+    mask = np.zeros(table.converged.shape, dtype=bool)
+    for i, j in json.loads(str(table.attrs.get("time_averaged_points", "[]"))):
+        mask[i, j] = True
+    return mask
 
 
 def table_summary(table: LookupTable) -> str:
@@ -30,11 +40,10 @@ def table_summary(table: LookupTable) -> str:
         f"pressure on {table.s_m.size} points ({table.pressure_axis})",
         f"  converged points: {int(table.converged.sum())} of {table.converged.size}",
     ]
-    if "time_averaged_points" in a:
-        import json
-
-        averaged = json.loads(str(a["time_averaged_points"]))
-        lines.append(f"  of which time-averaged: {len(averaged)} ({a.get('time_averaging', '?')})")
+    averaged = _time_averaged_mask(table)
+    if averaged.any():
+        lines.append(f"  of which time-averaged: {int(averaged.sum())} "
+                     f"({a.get('time_averaging', '?')})")
     picks = sorted({0, n // 2, n - 1})
     header = "  dp/bar " + "".join(f"  x={table.lift_m[i] * 1e3:6.3f} mm alpha c_pv" for i in picks)
     lines.append(header)
@@ -60,12 +69,7 @@ def plot_table(table: LookupTable, path: str | Path) -> Path:
     fig, axes = plt.subplots(1, 4 if two_d else 3, figsize=(20 if two_d else 15, 4.5))
     a1, a2, a3 = axes[:3]
     x_mm = table.lift_m * 1e3
-    averaged = np.zeros(table.converged.shape, dtype=bool)
-    if "time_averaged_points" in table.attrs:
-        import json
-
-        for i, j in json.loads(str(table.attrs["time_averaged_points"])):
-            averaged[i, j] = True
+    averaged = _time_averaged_mask(table)
     for j, dp in enumerate(table.dp_pa):
         ok = table.converged[:, j]
         lab = f"dp = {dp / 1e5:.2f} bar"
