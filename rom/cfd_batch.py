@@ -568,7 +568,7 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
                  land_cells: int = 10, gap_cells: int | None = None,
                  turbulence: str = "kOmegaSST", max_iter: int | None = None,
                  corner_cell_ratio: float | None = None, max_co: float | None = None,
-                 n_outer_correctors: int | None = None
+                 n_outer_correctors: int | None = None, wall_function: str | None = None
                  ) -> Callable[[float, float], Any]:
     """``(lift_m, dp_pa) -> case`` of ``kind`` built from the scene's valve geometry.
 
@@ -585,6 +585,9 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
         only; ``gap_cells`` and ``max_iter`` None = the case kind's default).
     max_co, n_outer_correctors
         LTS Courant number and PIMPLE outer correctors (None = the case kind's default).
+    wall_function
+        Wall treatment of nut, a key of :data:`rom.cfd_case.WALL_FUNCTIONS` (None = the
+        case kind's default).
 
     Raises
     ------
@@ -594,7 +597,7 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
     v, r, g = scene.valve, scene.reed, scene.gas
     # settings left None keep the case kind's defaults (and so earlier batches' provenance)
     given = {"gap_cells": gap_cells, "max_iter": max_iter, "max_co": max_co,
-             "n_outer_correctors": n_outer_correctors}
+             "n_outer_correctors": n_outer_correctors, "wall_function": wall_function}
     extra: dict[str, Any] = {k: val for k, val in given.items() if val is not None}
     if kind == "axisymmetric":
         from .cfd_case import AxisymmetricCase

@@ -90,6 +90,29 @@ __all__ = [
 TEMPLATE_DIR: Path = Path(__file__).resolve().parents[1] / "cfd_cases" / "axisymmetric" / "template"
 """Template case (string.Template ``$name`` placeholders) rendered by :func:`render_case`."""
 
+
+def read_template(directory: Path) -> tuple[tuple[Path, string.Template], ...]:
+    """Every file of a template case as (path relative to ``directory``, template).
+
+    The case modules read their templates once, at import, so that a running batch keeps
+    rendering the templates that match the code it loaded, even when the working tree
+    changes under it (an edited template with a new placeholder made every later case of
+    a running batch fail with a KeyError)."""
+    return tuple((src.relative_to(directory), string.Template(src.read_text()))
+                 for src in sorted(Path(directory).rglob("*")) if src.is_file())
+
+
+def write_template(files: tuple[tuple[Path, string.Template], ...], values: dict[str, str],
+                   dest: Path) -> None:
+    """Substitute ``values`` into every template file and write it under ``dest``."""
+    for rel, template in files:
+        target = dest / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(template.substitute(values))
+
+
+_TEMPLATE_FILES = read_template(TEMPLATE_DIR)
+
 SAMPLE_S_M: tuple[float, ...] = tuple(i * 1.0e-4 for i in range(51))
 """Radial pressure stations [m] of the lookup table (0..5 mm, 51 points)."""
 
@@ -121,6 +144,17 @@ SCHEMES: dict[str, str] = {
 """Allowed ``AxisymmetricCase.scheme`` values -> divSchemes entry of U and h."""
 
 TURBULENCE_MODELS: tuple[str, ...] = ("kOmegaSST", "laminar")
+
+WALL_FUNCTIONS: dict[str, str] = {
+    "nutk": "nutkWallFunction",
+    "spalding": "nutUSpaldingWallFunction",
+}
+"""Wall treatment of nut (``wall_function``) -> OpenFOAM boundary condition.
+
+``nutk`` switches at y+ = 11 from no wall viscosity to the log law; ``spalding`` follows
+Spalding's single law through the viscous sublayer, the buffer layer and the log region,
+so it does not change character when refinement moves the first cell across y+ = 11
+(the gap's walls sit at y+ 2-10 on the corner-refined mesh at 0.19 mm, 0.3 bar)."""
 """Allowed ``AxisymmetricCase.turbulence`` values."""
 
 _INT_FIELDS = (
@@ -196,6 +230,9 @@ class AxisymmetricCase:
         grading of the bore and plenum columns.  Default 10.
     turbulence : str
         ``"kOmegaSST"`` (default) or ``"laminar"``.
+    wall_function : str
+        Wall treatment of the turbulent viscosity, a key of :data:`WALL_FUNCTIONS`:
+        ``"nutk"`` (default, the shipped tables) or ``"spalding"``.
     corner_cell_ratio : float or None
         Lift-scaled corner refinement: the cells at the bore edge (gap entry) and the seat
         edge (gap exit) are ``corner_cell_ratio * lift_m / resolution`` in size, in both
@@ -232,6 +269,7 @@ class AxisymmetricCase:
     land_cells: int = 10
     turbulence: str = "kOmegaSST"
     corner_cell_ratio: float | None = None
+    wall_function: str = "nutk"
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -247,6 +285,8 @@ class AxisymmetricCase:
                     raise ValueError(
                         f"turbulence must be one of {sorted(TURBULENCE_MODELS)}, got {value!r}"
                     )
+            elif f.name == "wall_function":
+                check_wall_function(value)
             elif f.name == "corner_cell_ratio":
                 if value is not None:
                     _check_finite(f.name, value)
@@ -319,6 +359,7 @@ class AxisymmetricCase:
             # only when set, so that provenance of unrefined cases (resume checks) stays
             + ("" if self.corner_cell_ratio is None
                else f" corner_cell_ratio={self.corner_cell_ratio:g}")
+            + wall_function_note(self.wall_function)
         )
 
     kind: ClassVar[str] = "axisymmetric"
@@ -631,6 +672,18 @@ def _block_mesh_text(layout: MeshLayout) -> dict[str, str]:
     return {"vertices": "\n".join(verts), "blocks": "\n".join(blocks), "boundary": boundary}
 
 
+def check_wall_function(value: object) -> None:
+    """Refuse a ``wall_function`` that is not a key of :data:`WALL_FUNCTIONS`."""
+    if value not in WALL_FUNCTIONS:
+        raise ValueError(f"wall_function must be one of {sorted(WALL_FUNCTIONS)}, "
+                         f"got {value!r}")
+
+
+def wall_function_note(value: str) -> str:
+    """Provenance suffix; empty for the default, so earlier batches' records still match."""
+    return "" if value == "nutk" else f" wall_function={value}"
+
+
 def _fmt(x: float) -> str:
     """Float in OpenFOAM-friendly round-trip notation."""
     return repr(float(x))
@@ -641,8 +694,8 @@ def solver_values(case: AxisymmetricCase) -> dict[str, str]:
 
     ``case`` needs ``dp_pa``, ``p0_pa``, ``p1_pa``, ``T0_K``, ``bore_diameter_m``,
     ``max_iter``, ``is_transonic``, ``n_correctors``, ``max_co``, ``rdt_smoothing``,
-    ``scheme``, ``n_outer_correctors``, ``turbulence`` and ``provenance()`` (duck-typed, so
-    :class:`rom.cfd_flapper3d.Flapper3DCase` uses it too).
+    ``scheme``, ``n_outer_correctors``, ``turbulence``, ``wall_function`` and
+    ``provenance()`` (duck-typed, so :class:`rom.cfd_flapper3d.Flapper3DCase` uses it too).
     """
     r_gas = R_UNIVERSAL / N2_MOL_WEIGHT
     gamma = N2_CP / (N2_CP - r_gas)
@@ -680,6 +733,7 @@ def solver_values(case: AxisymmetricCase) -> dict[str, str]:
         "max_co": _fmt(case.max_co),
         "rdt_smoothing": _fmt(case.rdt_smoothing),
         "rdt_damping": "0.5",
+        "nut_wall": WALL_FUNCTIONS[case.wall_function],
         "div_u": SCHEMES[case.scheme].format(f="U"),
         "div_h": SCHEMES[case.scheme].format(f="h"),
         "n_outer_correctors": str(case.n_outer_correctors),
@@ -737,14 +791,7 @@ def render_case(case: AxisymmetricCase, dest: Path) -> Path:
     dest = Path(dest)
     if (dest / "system").exists():
         raise FileExistsError(f"{dest} already contains an OpenFOAM case")
-    values = template_values(case)
-    for src in sorted(TEMPLATE_DIR.rglob("*")):
-        if not src.is_file():
-            continue
-        target = dest / src.relative_to(TEMPLATE_DIR)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        text = string.Template(src.read_text()).substitute(values)
-        target.write_text(text)
+    write_template(_TEMPLATE_FILES, template_values(case), dest)
     (dest / "case.json").write_text(_case_json(case))
     return dest
 

@@ -23,14 +23,22 @@ pressure axis.
 from __future__ import annotations
 
 import json
-import string
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 
-from rom.cfd_case import SCHEMES, TRANSONIC_RATIO, TURBULENCE_MODELS, solver_values
+from rom.cfd_case import (
+    SCHEMES,
+    TRANSONIC_RATIO,
+    TURBULENCE_MODELS,
+    check_wall_function,
+    read_template,
+    solver_values,
+    wall_function_note,
+    write_template,
+)
 from rom.cfd_flapper3d_mesh import Flapper3DGeometry, reed_lower_z, write_mesh
 
 __all__ = [
@@ -42,6 +50,7 @@ __all__ = [
 
 TEMPLATE_DIR: Path = Path(__file__).resolve().parents[1] / "cfd_cases" / "flapper3d" / "template"
 """Template case (string.Template ``$name`` placeholders) rendered by :func:`render_case`."""
+_TEMPLATE_FILES = read_template(TEMPLATE_DIR)  # read once: see rom.cfd_case.read_template
 
 N_SAMPLE_S: int = 81
 """Stations along the reed of the table's pressure grid (from the box's upstream end).
@@ -95,7 +104,7 @@ class Flapper3DCase:
     gap_cells : int
         Cells across the seat-reed gap at resolution 1.
     max_iter, max_co, transonic, n_correctors, rdt_smoothing, scheme, n_outer_correctors,
-    turbulence
+    turbulence, wall_function
         Solver settings, as in :class:`rom.cfd_case.AxisymmetricCase`.
     """
 
@@ -116,6 +125,7 @@ class Flapper3DCase:
     scheme: str = "upwind"
     n_outer_correctors: int = 1
     turbulence: str = "kOmegaSST"
+    wall_function: str = "nutk"
 
     kind: ClassVar[str] = "flapper3d"
     force_component: ClassVar[int] = 2
@@ -130,6 +140,7 @@ class Flapper3DCase:
         if self.turbulence not in TURBULENCE_MODELS:
             raise ValueError(f"turbulence must be one of {sorted(TURBULENCE_MODELS)}, "
                              f"got {self.turbulence!r}")
+        check_wall_function(self.wall_function)
         for name in ("lift_m", "dp_pa", "p1_pa", "T0_K", "max_co", "rdt_smoothing"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
@@ -184,6 +195,7 @@ class Flapper3DCase:
             f"rDeltaTSmoothing={self.rdt_smoothing:g} flapper3d resolution={self.resolution} "
             f"gap_cells={self.gap_cells} max_iter={self.max_iter}; reed shape: static "
             "bore-load equilibrium with rigid retainer contact (rom.statics.shape_at_lift)"
+            + wall_function_note(self.wall_function)
         )
 
     def render(self, dest: Path) -> Path:
@@ -201,13 +213,7 @@ def render_case(case: Flapper3DCase, dest: Path) -> Path:
     dest = Path(dest)
     if (dest / "system").exists():
         raise FileExistsError(f"{dest} already contains an OpenFOAM case")
-    values = solver_values(case)
-    for src in sorted(TEMPLATE_DIR.rglob("*")):
-        if not src.is_file():
-            continue
-        target = dest / src.relative_to(TEMPLATE_DIR)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_text(string.Template(src.read_text()).substitute(values))
+    write_template(_TEMPLATE_FILES, solver_values(case), dest)
     info = write_mesh(case.geometry, np.asarray(case.shape_s_m), np.asarray(case.shape_w_m),
                       dest, resolution=case.resolution, gap_cells=case.gap_cells)
     record = {f.name: getattr(case, f.name) for f in fields(case) if f.name != "geometry"}

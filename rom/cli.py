@@ -170,7 +170,8 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
                              land_cells=args.land_cells, gap_cells=args.gap_cells,
                              turbulence=args.turbulence, max_iter=args.max_iter,
                              corner_cell_ratio=args.corner_cell_ratio, max_co=args.max_co,
-                             n_outer_correctors=args.n_outer_correctors)
+                             n_outer_correctors=args.n_outer_correctors,
+                             wall_function=args.wall_function)
     averaging = None
     if args.time_average_s is not None:
         from .cfd_time_average import TimeAveraging
@@ -261,6 +262,10 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--gap-cells", type=int, default=None,
                    help="cells across the seat-reed gap (default: 8 axisymmetric, 6 flapper3d)")
     t.add_argument("--turbulence", default="kOmegaSST", choices=["kOmegaSST", "laminar"])
+    t.add_argument("--wall-function", default=None, choices=["nutk", "spalding"],
+                   help="wall treatment of nut: nutk (default; nutkWallFunction, no wall "
+                        "viscosity below y+ 11) or spalding (nutUSpaldingWallFunction, one "
+                        "law through the buffer layer)")
     t.add_argument("--max-iter", type=int, default=None,
                    help="LTS iterations per case at most (default 3000); runs stop earlier "
                         "once converged")

@@ -302,5 +302,7 @@ def test_case_factory_passes_mesh_and_solver_settings():
     assert "corner_cell_ratio=0.5" in case.provenance()
     # None keeps the case kind's defaults (and so the provenance of earlier batches)
     default = case_factory("axisymmetric", scene)(3.8e-5, 3e4)
-    assert (default.corner_cell_ratio, default.max_co, default.n_outer_correctors) == (
-        None, 0.5, 1)
+    assert (default.corner_cell_ratio, default.max_co, default.n_outer_correctors,
+            default.wall_function) == (None, 0.5, 1, "nutk")
+    assert case_factory("axisymmetric", scene, wall_function="spalding")(
+        3.8e-5, 3e4).wall_function == "spalding"

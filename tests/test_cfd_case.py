@@ -50,6 +50,7 @@ def _case(**kw: object) -> AxisymmetricCase:
         ("corner_cell_ratio", 0.0),
         ("corner_cell_ratio", 10.0),
         ("corner_cell_ratio", math.nan),
+        ("wall_function", "nutLowRe"),
     ],
 )
 def test_validation_names_field_and_value(field: str, value: object) -> None:
@@ -206,6 +207,33 @@ def test_scheme_and_turbulence_are_rendered_and_recorded(tmp_path: Path) -> None
     default = _case()
     assert default.second_order and "linearUpwind" in default.provenance()
     assert mesh_layout(default).n_r[1] == 10
+
+
+def test_wall_function_is_rendered_and_recorded(tmp_path: Path) -> None:
+    import json
+
+    nut = (render_case(_case(), tmp_path / "default") / "0" / "nut").read_text()
+    assert re.search(r"\(boreWall\|seat\|plate\|reed\.\*\)\"\s*\{\s*type\s+nutkWallFunction;", nut)
+    # the default leaves the provenance as earlier batches recorded it (resume checks)
+    assert "wall_function" not in _case().provenance()
+    dest = render_case(_case(wall_function="spalding"), tmp_path / "spalding")
+    nut = (dest / "0" / "nut").read_text()
+    assert "nutUSpaldingWallFunction;" in nut and "nutkWallFunction" not in nut
+    record = json.loads((dest / "case.json").read_text())
+    assert record["wall_function"] == "spalding"
+    assert record["provenance"].endswith("wall_function=spalding")
+
+
+def test_template_is_read_once(tmp_path: Path) -> None:
+    """A batch renders the templates it loaded with its code, not an edited working tree."""
+    from rom.cfd_case import read_template, write_template
+
+    (tmp_path / "t" / "0").mkdir(parents=True)
+    (tmp_path / "t" / "0" / "nut").write_text("type $nut_wall;\n")
+    files = read_template(tmp_path / "t")
+    (tmp_path / "t" / "0" / "nut").write_text("type $new_placeholder;\n")
+    write_template(files, {"nut_wall": "nutkWallFunction"}, tmp_path / "case")
+    assert (tmp_path / "case" / "0" / "nut").read_text() == "type nutkWallFunction;\n"
 
 
 def test_openfoam_missing_is_clear(monkeypatch: pytest.MonkeyPatch) -> None:

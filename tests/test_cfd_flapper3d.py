@@ -43,6 +43,9 @@ def test_bad_cases_are_refused(make_case) -> None:
     with pytest.raises(ValueError, match="scheme must be one of"):
         Flapper3DCase(lift_m=2e-4, dp_pa=3e4, shape_s_m=good.shape_s_m,
                       shape_w_m=good.shape_w_m, scheme="QUICK")
+    with pytest.raises(ValueError, match="wall_function must be one of .* got 'x'"):
+        Flapper3DCase(lift_m=2e-4, dp_pa=3e4, shape_s_m=good.shape_s_m,
+                      shape_w_m=good.shape_w_m, wall_function="x")
 
 
 def test_render_writes_mesh_and_record(tmp_path: Path, make_case) -> None:
@@ -56,6 +59,7 @@ def test_render_writes_mesh_and_record(tmp_path: Path, make_case) -> None:
     s, y = sample_grid(case.geometry)
     assert s.size == N_SAMPLE_S and y.size == N_SAMPLE_Y
     assert "symmetryPlane" in (d / "0" / "p").read_text()
+    assert "nutkWallFunction;" in (d / "0" / "nut").read_text()
 
 
 @pytest.mark.openfoam

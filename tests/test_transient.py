@@ -218,10 +218,10 @@ def test_force_table_and_projection_scale(unreduced) -> None:
     np.testing.assert_allclose(fl.force_per_pa[0], f_closed, rtol=2e-3)
 
 
-# indices into the default scene's table (9 lifts x 7 dp; row 0 = closed valve)
-@pytest.mark.parametrize(("i", "j"), [(0, 0), (5, 2), (9, 6)],
+# rows of the force table: 0 = closed valve, then the default scene's table lifts
+@pytest.mark.parametrize(("row", "j"), [("closed", 0), ("mid", 2), ("max", -1)],
                          ids=["closed", "mid", "max-lift-max-dp"])
-def test_modal_load_does_the_work_of_the_pressure(unreduced, i: int, j: int) -> None:
+def test_modal_load_does_the_work_of_the_pressure(unreduced, row: str, j: int) -> None:
     """Virtual work of the modal load on the bore-load shape vs 2-D quadrature.
 
     With a complete basis, u = phi a with a = phi^T M u, so the modal load g does
@@ -230,6 +230,7 @@ def test_modal_load_does_the_work_of_the_pressure(unreduced, i: int, j: int) -> 
     and the projection together against an independent integral.
     """
     sc, st, table, _, fl = unreduced
+    i = {"closed": 0, "mid": table.lift_m.size // 2, "max": table.lift_m.size}[row]
     body = st.reed
     eb = body.rows(np.array([st.planform.bore_axis_s_m]))[0]
     u = static_solve(body.k, eb.copy(), body.fixed)

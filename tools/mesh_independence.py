@@ -42,6 +42,7 @@ from rom.cfd_batch import (
     read_result,
     run_one,
 )
+from rom.cfd_case import WALL_FUNCTIONS
 from rom.cfd_post import read_force_history, read_series
 from rom.cfd_time_average import run_time_averaged
 from rom.scene import load_scene
@@ -153,6 +154,8 @@ def main(argv: list[str] | None = None) -> int:
                     "dp crashes)")
     ap.add_argument("--png", default="", help="also plot alpha and c_pv against the cell "
                     "count into this PNG")
+    ap.add_argument("--wall-function", default=None, choices=sorted(WALL_FUNCTIONS),
+                    help="wall treatment of nut (default: the case's nutk)")
     ap.add_argument("--work", default="runs/mesh-independence")
     args = ap.parse_args(argv)
     via = [float(v) for v in args.via_dp.split(",") if v.strip()]
@@ -164,7 +167,8 @@ def main(argv: list[str] | None = None) -> int:
                             land_cells=args.land_cells, gap_cells=args.gap_cells,
                             corner_cell_ratio=args.corner_cell_ratio,
                             max_co=args.lts_max_co,
-                            n_outer_correctors=args.n_outer_correctors)
+                            n_outer_correctors=args.n_outer_correctors,
+                            wall_function=args.wall_function)
         case = replace(make(args.lift, args.dp), max_iter=args.max_iter * res_factor)
 
         def coefficients(mdot: float, force: float, case=case) -> tuple[float, float]:  # noqa: ANN001
@@ -177,6 +181,8 @@ def main(argv: list[str] | None = None) -> int:
             tag += f"gap{args.gap_cells}_"
         if args.corner_cell_ratio is not None:
             tag += f"corner{args.corner_cell_ratio:g}_"
+        if args.wall_function is not None:
+            tag += f"{args.wall_function}_"
         if args.lts_max_co is not None or args.n_outer_correctors is not None:
             tag += f"co{args.lts_max_co or 0.5:g}_n{args.n_outer_correctors or 1}_"
         d = Path(args.work) / f"{args.scheme}_{tag}res{res_factor}"
