@@ -45,6 +45,7 @@ from rom.cfd_batch import (
 from rom.cfd_case import WALL_FUNCTIONS
 from rom.cfd_post import read_force_history, read_series
 from rom.cfd_time_average import run_time_averaged
+from rom.grid_convergence import grid_convergence
 from rom.scene import load_scene
 
 
@@ -249,8 +250,31 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{rf:4d} {al:8.4f} {asd * 100:6.2f}% {adr * 100:+7.2f}% {da:>8s} {cp:8.4f} "
                   f"{csd * 100:6.2f}% {cdr * 100:+7.2f}% {dc:>8s} {bal * 100:6.2f}% "
                   f"{done!s:>5s} {wt:7.0f}")
+        print_grid_convergence([a[0] for a in averaged], {
+            "alpha": [a[1] for a in averaged], "c_pv": [a[4] for a in averaged]})
         return 0 if all(a[8] for a in averaged) else 1
+    print_grid_convergence([r[0] for r in rows], {
+        "alpha": [r[3] for r in rows], "c_pv": [r[5] for r in rows]})
     return 0 if np.all([r[2] for r in rows]) else 1
+
+
+def print_grid_convergence(resolutions: list[int], series: dict[str, list[float]]) -> None:
+    """Observed order, extrapolated value and GCI of the three finest resolutions.
+
+    Cell sizes go as 1 / resolution (every count scales with it)."""
+    if len(resolutions) < 3:
+        return
+    order = np.argsort(resolutions)[::-1][:3]  # finest first
+    h = tuple(1.0 / resolutions[k] for k in order)
+    res_text = ", ".join(str(resolutions[k]) for k in order)
+    for name, values in series.items():
+        g = grid_convergence(tuple(values[k] for k in order), h)
+        line = (f"grid convergence of {name} (resolutions {res_text}, Celik et al. 2008): "
+                f"{g.kind}, change between the two finest {g.rel_change_fine * 100:.2f} %")
+        if g.kind == "monotone":
+            line += (f", observed order {g.order:.2f}, extrapolated {g.extrapolated:.4f}, "
+                     f"GCI_fine {g.gci_fine * 100:.2f} %")
+        print(line)
 
 
 if __name__ == "__main__":
