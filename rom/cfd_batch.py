@@ -403,8 +403,23 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
     work_dir.mkdir(parents=True, exist_ok=True)
     n, m = len(lifts_m), len(dps_pa)
     results: list[list[CaseResult | None]] = [[None] * m for _ in range(n)]
-    bar = tqdm(total=n * m, desc="CFD cases", unit="case", disable=not progress)
+    # cases a resumed batch finds finished count as done from the start, so that the rate
+    # and time left reflect the cases run now
+    done_before = sum(
+        1 for i in range(n) for j in range(m)
+        if (r := read_result(work_dir / case_name(i, j))) is not None
+        and (assemble_only or averaging is None or not wants_average(r)))
+    bar = tqdm(total=n * m, initial=done_before, desc="CFD cases", unit="case",
+               disable=not progress)
     slots = asyncio.Semaphore(jobs)
+    running: dict[str, str] = {}
+
+    def show_running(name: str, what: str | None) -> None:
+        if what is None:
+            running.pop(name, None)
+        else:
+            running[name] = what
+        bar.set_postfix_str(", ".join(f"{k} {v}" for k, v in sorted(running.items())))
 
     async def chain(i: int) -> None:
         prev: Path | None = None
@@ -417,18 +432,27 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
                 if reevaluate and not res.converged and res.reason.startswith(
                         ("residual", "mdot", "force", "inlet", "re-evaluated")):
                     res = _reevaluate(res, case, d)
+                counted = True
                 if averaging is not None and not assemble_only and wants_average(res):
+                    counted = False
                     async with slots:
+                        show_running(d.name, "time average")
                         res = await time_average_async(case, d, res, averaging, timeout_s,
                                                        slurm=slurm)
+                        show_running(d.name, None)
             elif assemble_only:
                 res = _no_result(case, "not run")
+                counted = False
             else:
+                counted = False
                 async with slots:
+                    show_running(d.name, "running")
                     res = await run_one_async(case, d, prev, timeout_s, n_procs=n_procs,
                                               slurm=slurm, averaging=averaging)
+                    show_running(d.name, None)
             results[i][j] = res
-            bar.update(1)
+            if not counted:
+                bar.update(1)
             if not res.converged:
                 bar.write(f"  {case_name(i, j)} (lift {lifts_m[i] * 1e3:.3f} mm, dp "
                           f"{dps_pa[j] / 1e5:.2f} bar) not converged: {res.reason}\n"

@@ -170,6 +170,21 @@ def test_failing_case_is_recorded_and_batch_goes_on(tmp_path, monkeypatch):
     assert fake.calls == []
 
 
+def test_resumed_progress_counts_finished_cases_as_done(tmp_path, monkeypatch, capsys):
+    """The bar starts at the cases a resumed batch finds finished, so its rate and time
+    left are those of the cases run now."""
+    fake = FakeFoam()
+    fake.install(monkeypatch)
+    run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False)
+    capsys.readouterr()
+    run_batch(_case, [1e-4, 2e-4, 3e-4], [3e4, 6e4], tmp_path, progress=True)
+    err = capsys.readouterr().err
+    first = err.split("\r")[1] if err.startswith("\r") else err.split("\r")[0]
+    assert "2/6" in first, err
+    assert "L01_dp00 running" in err  # the cases in progress are named
+    assert "6/6" in err
+
+
 def test_resume_refuses_a_different_batch(tmp_path, monkeypatch):
     fake = FakeFoam()
     fake.install(monkeypatch)
