@@ -191,7 +191,7 @@ async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
     write_result(case_dir, res)
     if averaging is not None and wants_average(res):
         res = await time_average_async(case, case_dir, res, averaging, timeout_s,
-                                       slurm=slurm)
+                                       slurm=slurm, n_procs=n_procs)
     return res
 
 
@@ -212,11 +212,12 @@ def wants_average(res: CaseResult) -> bool:
 
 
 async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averaging: Any,
-                             timeout_s: float, *, slurm: bool = False) -> CaseResult:
+                             timeout_s: float, *, slurm: bool = False, n_procs: int = 1
+                             ) -> CaseResult:
     """Continue an unconverged steady case in physical time; use its means if acceptable.
 
     The continuation runs in ``case_dir/time_average`` (:mod:`rom.cfd_time_average`) on
-    one rank, as a Slurm job with ``slurm``.  If
+    ``n_procs`` MPI ranks, as Slurm jobs with ``slurm``.  If
     :func:`rom.cfd_time_average.acceptance` finds nothing wrong and the time-mean reed
     pressure was sampled, the point takes the window means of mass flow, force and p*
     and counts as converged (``time_averaged = True``); otherwise it stays unconverged
@@ -235,7 +236,7 @@ async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averagi
             case_dir, ta_dir, duration_s=averaging.duration_s,
             discard_s=averaging.discard_s, force_component=case.force_component,
             force_scale=case.force_scale, max_co=averaging.max_co, timeout_s=timeout_s,
-            slurm=slurm)
+            slurm=slurm, n_procs=n_procs)
     except Exception as exc:  # noqa: BLE001 - a failing case must not end the batch
         new = replace(res, averaging=label,
                       reason=f"time average failed: {type(exc).__name__}: "
@@ -438,7 +439,7 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
                     async with slots:
                         show_running(d.name, "time average")
                         res = await time_average_async(case, d, res, averaging, timeout_s,
-                                                       slurm=slurm)
+                                                       slurm=slurm, n_procs=n_procs)
                         show_running(d.name, None)
             elif assemble_only:
                 res = _no_result(case, "not run")

@@ -39,7 +39,14 @@ import numpy as np
 
 from rom.atomic import atomic_path
 from rom.cfd_post import read_force_history, read_series
-from rom.cfd_run import _foam_case, _run_step, _set_stop_now, _use_openfoam_env, latest_time
+from rom.cfd_run import (
+    _foam_case,
+    _run_step,
+    _set_stop_now,
+    _use_openfoam_env,
+    _write_decompose_dict,
+    latest_time,
+)
 
 AVERAGE_FILE = "average.json"
 _POLL_S = 2.0
@@ -311,13 +318,21 @@ def _last_dt(log: Path) -> float | None:
     return None
 
 
-async def _solve(dest: Path, duration_s: float, timeout_s: float, slurm: bool = False
-                 ) -> tuple[bool, float, str]:
+async def _solve(dest: Path, duration_s: float, timeout_s: float, slurm: bool = False,
+                 n_procs: int = 1) -> tuple[bool, float, str]:
     foam = _foam_case(dest, slurm=slurm)
     log = dest / "log.rhoPimpleFoam"
     log.unlink(missing_ok=True)
+    if n_procs > 1:
+        _write_decompose_dict(dest, n_procs)
+        (dest / "log.decomposePar").unlink(missing_ok=True)
+        code = await _run_step(foam, ["decomposePar", "-force"], slurm=slurm, cpus=1)
+        if code != 0:
+            raise RuntimeError(f"decomposePar failed (code {code}), see "
+                               f"{dest / 'log.decomposePar'}")
     t0 = time.perf_counter()
-    task = asyncio.ensure_future(_run_step(foam, ["rhoPimpleFoam"], slurm=slurm, cpus=1))
+    task = asyncio.ensure_future(_run_step(foam, ["rhoPimpleFoam"], slurm=slurm,
+                                           parallel=n_procs > 1, cpus=n_procs))
     why = ""
     while not task.done():
         await asyncio.wait({task}, timeout=_POLL_S)
@@ -330,6 +345,15 @@ async def _solve(dest: Path, duration_s: float, timeout_s: float, slurm: bool = 
         if why:
             _set_stop_now(foam)  # write what was simulated; the means cover it
     code = await task
+    if n_procs > 1 and code == 0:
+        # the final fields, which the next dp level starts from, as one case
+        (dest / "log.reconstructPar").unlink(missing_ok=True)
+        code = await _run_step(foam, ["reconstructPar", "-latestTime"], slurm=slurm, cpus=1)
+        if code == 0:
+            for d in dest.glob("processor*"):
+                shutil.rmtree(d, ignore_errors=True)
+        elif not why:
+            why = f"reconstructPar exit code {code}"
     t_end = latest_time(dest)
     done = code == 0 and not why and t_end is not None and (
         float(t_end) >= duration_s * (1 - 1e-9))
@@ -340,7 +364,7 @@ async def _solve(dest: Path, duration_s: float, timeout_s: float, slurm: bool = 
 
 def run_time_averaged(steady_dir: Path, dest: Path, *, duration_s: float, discard_s: float,
                       force_component: int, force_scale: float = 1.0, max_co: float = 0.5,
-                      timeout_s: float = 7200.0) -> TimeAverage:
+                      timeout_s: float = 7200.0, n_procs: int = 1) -> TimeAverage:
     """Continue ``steady_dir`` in physical time and average mdot and reed force.
 
     Synchronous form of :func:`run_time_averaged_async` (its own event loop).
@@ -348,16 +372,17 @@ def run_time_averaged(steady_dir: Path, dest: Path, *, duration_s: float, discar
     return asyncio.run(run_time_averaged_async(
         steady_dir, dest, duration_s=duration_s, discard_s=discard_s,
         force_component=force_component, force_scale=force_scale, max_co=max_co,
-        timeout_s=timeout_s))
+        timeout_s=timeout_s, n_procs=n_procs))
 
 
 async def run_time_averaged_async(
         steady_dir: Path, dest: Path, *, duration_s: float, discard_s: float,
         force_component: int, force_scale: float = 1.0, max_co: float = 0.5,
-        timeout_s: float = 7200.0, slurm: bool = False) -> TimeAverage:
+        timeout_s: float = 7200.0, slurm: bool = False, n_procs: int = 1) -> TimeAverage:
     """Continue ``steady_dir`` in physical time and average mdot and reed force.
 
-    The continuation runs on one rank (as a Slurm job with ``slurm``).
+    The continuation runs on ``n_procs`` MPI ranks (decomposePar, ``-parallel``,
+    reconstructPar of the last time), as Slurm jobs with ``slurm``.
 
     Parameters
     ----------
@@ -379,6 +404,10 @@ async def run_time_averaged_async(
     timeout_s : float
         Solver wall-time limit [s]; a timed-out run averages what it simulated and is
         marked ``completed = False``.
+    slurm : bool
+        Run every command as a Slurm job (foamlib ``AsyncSlurmFoamCase``).
+    n_procs : int
+        MPI ranks of the solver (>= 1).
 
     Returns
     -------
@@ -394,6 +423,8 @@ async def run_time_averaged_async(
         raise ValueError(f"max_co must be in (0, 1], got {max_co!r}")
     if force_component not in (0, 1, 2):
         raise ValueError(f"force_component must be 0, 1 or 2, got {force_component!r}")
+    if isinstance(n_procs, bool) or not isinstance(n_procs, int) or n_procs < 1:
+        raise ValueError(f"n_procs must be an int >= 1, got {n_procs!r}")
     dest = Path(dest)
     done = read_average(dest)
     if done is not None:
@@ -401,7 +432,7 @@ async def run_time_averaged_async(
     _use_openfoam_env()
     t_last = prepare_time_accurate(steady_dir, dest, duration_s=duration_s, max_co=max_co,
                                    discard_s=discard_s)
-    completed, wall, why = await _solve(dest.resolve(), duration_s, timeout_s, slurm)
+    completed, wall, why = await _solve(dest.resolve(), duration_s, timeout_s, slurm, n_procs)
     pp = dest / "postProcessing"
     m_in = read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")
     m_out = read_series(pp / "mdotOut" / "0" / "surfaceFieldValue.dat")

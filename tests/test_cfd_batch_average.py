@@ -216,10 +216,12 @@ def test_crashed_steady_case_is_not_averaged(tmp_path: Path,
 
 def test_average_runs_where_the_batch_runs(tmp_path: Path,
                                            monkeypatch: pytest.MonkeyPatch) -> None:
-    """With --slurm the continuation is a Slurm job too, with the batch's timeout."""
+    """With --slurm the continuation is a Slurm job too, on the batch's --np ranks and
+    with its timeout."""
     fake = FakeRuns(steady_bad={"L00_dp00"})
     fake.install(monkeypatch)
     run_batch(_case, [1e-4], [3e4], tmp_path, progress=False, averaging=AVG, slurm=True,
-              timeout_s=900.0)
+              timeout_s=900.0, n_procs=2)
     assert fake.average_kw["slurm"] is True and fake.average_kw["timeout_s"] == 900.0
+    assert fake.average_kw["n_procs"] == 2
     assert fake.average_kw["duration_s"] == 3e-4 and fake.average_kw["discard_s"] == 1e-4

@@ -17,7 +17,7 @@ import pytest
 
 from rom.cfd_case import SAMPLE_S_M, AxisymmetricCase, render_case
 from rom.cfd_post import post_process, reed_pressure_star
-from rom.cfd_run import run_case
+from rom.cfd_run import latest_time, run_case
 from rom.cfd_time_average import (
     MEAN_FIELD,
     _last_dt,
@@ -55,6 +55,7 @@ def test_last_time_step_is_read_from_the_log_tail(tmp_path: Path) -> None:
     ({"discard_s": 1e-3}, r"discard_s must be in \[0, duration_s"),
     ({"max_co": 2.0}, r"max_co must be in \(0, 1\]"),
     ({"force_component": 3}, "force_component must be 0, 1 or 2"),
+    ({"n_procs": 0}, "n_procs must be an int >= 1, got 0"),
 ])
 def test_bad_arguments_name_the_field(tmp_path: Path, kw: dict, match: str) -> None:
     args = {"duration_s": 1e-4, "discard_s": 0.0, "force_component": 1, **kw}
@@ -109,3 +110,16 @@ def test_converged_case_stays_put_in_physical_time(tmp_path: Path) -> None:
                               force_component=case.force_component,
                               force_scale=case.force_scale)
     assert again == ta and not (tmp_path / "ta" / "log.rhoPimpleFoam").exists()
+    # on two MPI ranks: the same means (the ranks' linear solves differ at their solver
+    # tolerance only; 1e-3 is far below any table difference and far above that), pMean
+    # sampled, and the last time reconstructed into one case for the next dp level
+    par = run_time_averaged(run.case_dir, tmp_path / "ta2", duration_s=4e-5, discard_s=1e-5,
+                            force_component=case.force_component,
+                            force_scale=case.force_scale, timeout_s=600, n_procs=2)
+    assert par.completed
+    assert par.mdot_in_kg_s == pytest.approx(ta.mdot_in_kg_s, rel=1e-3)
+    assert par.force_n == pytest.approx(ta.force_n, rel=1e-3)
+    np.testing.assert_allclose(reed_pressure_star(tmp_path / "ta2", case, field=MEAN_FIELD),
+                               p_mean, atol=2e-3)
+    assert not list((tmp_path / "ta2").glob("processor*"))
+    assert (tmp_path / "ta2" / latest_time(tmp_path / "ta2") / "U").is_file()
