@@ -336,7 +336,8 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
               dps_pa: Sequence[float], work_dir: Path, *, jobs: int = 1, n_procs: int = 1,
               slurm: bool = False, timeout_s: float = 1800.0, progress: bool = True,
               retry_failed: bool = False, assemble_only: bool = False,
-              reevaluate: bool = False, averaging: Any = None) -> list[list[CaseResult]]:
+              reevaluate: bool = False, averaging: Any = None,
+              rerun_errors: bool = False) -> list[list[CaseResult]]:
     """Run (or resume) every (lift, dp) case; returns results indexed [lift][dp].
 
     With ``retry_failed``, after a lift's chain every unconverged level (not a "failed:"
@@ -377,6 +378,11 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
         Continue every unconverged (not crashed or failed) steady case in physical time
         and use its window means if they pass the acceptance criteria (see the module
         docstring); also applied to such cases an earlier run of the batch left.
+    rerun_errors : bool
+        Clear and run again, as a first run would, every finished case that ended in an
+        error rather than a solution: a "failed:" reason (rendering, meshing, a tool
+        error) or a solver run that timed out. Crashed and unconverged solutions are
+        kept (the same settings would repeat them; see ``retry_failed``).
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise BatchError(f"--jobs {jobs!r}: allowed an integer >= 1")
@@ -387,15 +393,20 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
                                         timeout_s=timeout_s, progress=progress,
                                         retry_failed=retry_failed,
                                         assemble_only=assemble_only, reevaluate=reevaluate,
-                                        averaging=averaging))
+                                        averaging=averaging, rerun_errors=rerun_errors))
+
+
+def is_error(res: CaseResult) -> bool:
+    """Whether a case ended in an error rather than a solution (see ``rerun_errors``)."""
+    return res.reason.startswith(("failed:", "crashed: timed out"))
 
 
 async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: list[float],
                            dps_pa: list[float], work_dir: Path, *, jobs: int, n_procs: int,
                            slurm: bool, timeout_s: float, progress: bool,
                            retry_failed: bool = False, assemble_only: bool = False,
-                           reevaluate: bool = False, averaging: Any = None
-                           ) -> list[list[CaseResult]]:
+                           reevaluate: bool = False, averaging: Any = None,
+                           rerun_errors: bool = False) -> list[list[CaseResult]]:
     from foamlib import AsyncFoamCase
     from tqdm import tqdm
 
@@ -409,6 +420,7 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
     done_before = sum(
         1 for i in range(n) for j in range(m)
         if (r := read_result(work_dir / case_name(i, j))) is not None
+        and not (rerun_errors and not assemble_only and is_error(r))
         and (assemble_only or averaging is None or not wants_average(r)))
     bar = tqdm(total=n * m, initial=done_before, desc="CFD cases", unit="case",
                disable=not progress)
@@ -428,6 +440,8 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
             d = work_dir / case_name(i, j)
             case = make_case(lifts_m[i], dps_pa[j])
             res = read_result(d)
+            if res is not None and rerun_errors and not assemble_only and is_error(res):
+                res = None  # run_one_async clears the folder
             if res is not None:
                 check_result(res, case, d, averaging)
                 if reevaluate and not res.converged and res.reason.startswith(

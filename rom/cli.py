@@ -194,6 +194,7 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
           flush=True)
     res = run_batch(make_case, lifts, dps, work, jobs=args.jobs, n_procs=args.np,
                     slurm=args.slurm, timeout_s=args.timeout, retry_failed=args.retry_failed,
+                    rerun_errors=args.rerun_errors,
                     assemble_only=args.assemble_only, reevaluate=args.reevaluate,
                     averaging=averaging)
     ver = subprocess.run(["dpkg-query", "-W", "-f=${Version}", "openfoam"], env=env,
@@ -294,6 +295,9 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--retry-failed", action="store_true",
                    help="rerun unconverged levels from the nearest converged higher dp level of "
                         "the same lift (continuation downwards); the first attempt is kept")
+    t.add_argument("--rerun-errors", action="store_true",
+                   help="clear and rerun the cases that ended in an error (reason 'failed:', "
+                        "e.g. meshing, or a solver timeout), as a first run would")
     t.add_argument("--name", help="table name (default SCENE-CASE)")
     t.add_argument("--out", help="table file (default tables/NAME.h5)")
     t.add_argument("--work", help="batch work folder (default runs/NAME); reruns resume")

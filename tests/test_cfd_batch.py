@@ -168,6 +168,28 @@ def test_failing_case_is_recorded_and_batch_goes_on(tmp_path, monkeypatch):
     fake.calls.clear()
     run_batch(make, [1e-4, 2e-4], [3e4, 6e4], tmp_path, jobs=1, progress=False)
     assert fake.calls == []
+    # ... unless asked to: with the cause gone, --rerun-errors runs it from scratch (from
+    # the same start a first run would take) and leaves every solved case alone
+    res = run_batch(_case, [1e-4, 2e-4], [3e4, 6e4], tmp_path, jobs=1, progress=False,
+                    rerun_errors=True)
+    assert fake.calls == [("L01_dp00", None)]
+    assert res[1][0].converged and res[1][0].reason == "ok"
+
+
+def test_rerun_errors_reruns_timeouts_but_keeps_crashes(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    from rom.cfd_batch import is_error, read_result, write_result
+
+    fake = FakeFoam(fail={"L00_dp00", "L00_dp01"})  # solver exit code 1: crashed
+    fake.install(monkeypatch)
+    run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False)
+    d = tmp_path / "L00_dp01"
+    write_result(d, replace(read_result(d), reason="crashed: timed out"))
+    assert not is_error(read_result(tmp_path / "L00_dp00"))
+    fake.fail, fake.calls = set(), []
+    run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False, rerun_errors=True)
+    assert [c[0] for c in fake.calls] == ["L00_dp01"]
 
 
 def test_resumed_progress_counts_finished_cases_as_done(tmp_path, monkeypatch, capsys):
