@@ -379,10 +379,11 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
         and use its window means if they pass the acceptance criteria (see the module
         docstring); also applied to such cases an earlier run of the batch left.
     rerun_errors : bool
-        Clear and run again, as a first run would, every finished case that ended in an
-        error rather than a solution: a "failed:" reason (rendering, meshing, a tool
-        error) or a solver run that timed out. Crashed and unconverged solutions are
-        kept (the same settings would repeat them; see ``retry_failed``).
+        Clear and run again, as a first run would, every finished case of this batch
+        that ended in an error rather than a solution (:func:`is_error`: rendering,
+        meshing or a tool error, a timeout of the steady run or of its time average).
+        Crashed and unconverged solutions are kept (the same settings would repeat
+        them; see ``retry_failed``).
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise BatchError(f"--jobs {jobs!r}: allowed an integer >= 1")
@@ -396,9 +397,23 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
                                         averaging=averaging, rerun_errors=rerun_errors))
 
 
+_ERROR_REASONS: tuple[str, ...] = (
+    "failed:", "crashed: timed out", "time average failed:",
+    "time average not accepted: time-accurate run did not reach its end time (timed out",
+)
+
+
+_REEVALUATED: tuple[str, ...] = ("residual", "mdot", "force", "inlet", "re-evaluated")
+"""Reasons of finished, unconverged (not crashed or failed) cases ``reevaluate`` judges."""
+
+
 def is_error(res: CaseResult) -> bool:
-    """Whether a case ended in an error rather than a solution (see ``rerun_errors``)."""
-    return res.reason.startswith(("failed:", "crashed: timed out"))
+    """Whether a case ended in an error rather than a solution (see ``rerun_errors``).
+
+    Errors: a "failed:" reason (rendering, meshing, a tool error), a steady run or a time
+    average that timed out, and a time average that failed with an error. A rerun
+    repeats the whole case (steady run, then its time average)."""
+    return res.reason.startswith(_ERROR_REASONS)
 
 
 async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: list[float],
@@ -417,11 +432,19 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
     results: list[list[CaseResult | None]] = [[None] * m for _ in range(n)]
     # cases a resumed batch finds finished count as done from the start, so that the rate
     # and time left reflect the cases run now
+    def reworked(r: CaseResult) -> bool:
+        """Whether this run changes a stored result (the chain's decisions, in order)."""
+        if assemble_only:
+            return False
+        if rerun_errors and is_error(r):
+            return True
+        if reevaluate and not r.converged and r.reason.startswith(_REEVALUATED):
+            return True
+        return averaging is not None and wants_average(r)
+
     done_before = sum(
         1 for i in range(n) for j in range(m)
-        if (r := read_result(work_dir / case_name(i, j))) is not None
-        and not (rerun_errors and not assemble_only and is_error(r))
-        and (assemble_only or averaging is None or not wants_average(r)))
+        if (r := read_result(work_dir / case_name(i, j))) is not None and not reworked(r))
     bar = tqdm(total=n * m, initial=done_before, desc="CFD cases", unit="case",
                disable=not progress)
     slots = asyncio.Semaphore(jobs)
@@ -440,16 +463,16 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
             d = work_dir / case_name(i, j)
             case = make_case(lifts_m[i], dps_pa[j])
             res = read_result(d)
+            counted = res is not None and not reworked(res)
+            if res is not None:
+                # a folder of another batch is refused before anything clears it
+                check_result(res, case, d, averaging)
             if res is not None and rerun_errors and not assemble_only and is_error(res):
                 res = None  # run_one_async clears the folder
             if res is not None:
-                check_result(res, case, d, averaging)
-                if reevaluate and not res.converged and res.reason.startswith(
-                        ("residual", "mdot", "force", "inlet", "re-evaluated")):
+                if reevaluate and not res.converged and res.reason.startswith(_REEVALUATED):
                     res = _reevaluate(res, case, d)
-                counted = True
                 if averaging is not None and not assemble_only and wants_average(res):
-                    counted = False
                     async with slots:
                         show_running(d.name, "time average")
                         res = await time_average_async(case, d, res, averaging, timeout_s,
@@ -457,9 +480,7 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
                         show_running(d.name, None)
             elif assemble_only:
                 res = _no_result(case, "not run")
-                counted = False
             else:
-                counted = False
                 async with slots:
                     show_running(d.name, "running")
                     res = await run_one_async(case, d, prev, timeout_s, n_procs=n_procs,
@@ -507,9 +528,11 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
                 shutil.rmtree(keep)
             d.rename(keep)
             async with slots:
+                show_running(d.name, f"retry from {src_case.name}")
                 new = await run_one_async(make_case(lifts_m[i], dps_pa[j]), d, src_dir,
                                           timeout_s, n_procs=n_procs, slurm=slurm,
                                           averaging=averaging)
+                show_running(d.name, None)
             results[i][j] = new
             bar.write(f"  {case_name(i, j)} retried from {src_case.name}: "
                       f"{'converged' if new.converged else 'not converged: ' + new.reason}")

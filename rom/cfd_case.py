@@ -144,6 +144,7 @@ SCHEMES: dict[str, str] = {
 """Allowed ``AxisymmetricCase.scheme`` values -> divSchemes entry of U and h."""
 
 TURBULENCE_MODELS: tuple[str, ...] = ("kOmegaSST", "laminar")
+"""Allowed ``AxisymmetricCase.turbulence`` values."""
 
 WALL_FUNCTIONS: dict[str, str] = {
     "nutk": "nutkWallFunction",
@@ -155,7 +156,6 @@ WALL_FUNCTIONS: dict[str, str] = {
 Spalding's single law through the viscous sublayer, the buffer layer and the log region,
 so it does not change character when refinement moves the first cell across y+ = 11
 (the gap's walls sit at y+ 2-10 on the corner-refined mesh at 0.19 mm, 0.3 bar)."""
-"""Allowed ``AxisymmetricCase.turbulence`` values."""
 
 _INT_FIELDS = (
     "resolution", "gap_cells", "max_iter", "n_correctors", "n_outer_correctors", "land_cells",
@@ -674,7 +674,7 @@ def _block_mesh_text(layout: MeshLayout) -> dict[str, str]:
 
 def check_wall_function(value: object) -> None:
     """Refuse a ``wall_function`` that is not a key of :data:`WALL_FUNCTIONS`."""
-    if value not in WALL_FUNCTIONS:
+    if not isinstance(value, str) or value not in WALL_FUNCTIONS:
         raise ValueError(f"wall_function must be one of {sorted(WALL_FUNCTIONS)}, "
                          f"got {value!r}")
 

@@ -13,6 +13,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
+from .cfd_case import WALL_FUNCTIONS
 from .scene import SceneError, list_scenes, load_scene, resolve_scene_path
 from .tables import TableError
 
@@ -263,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--gap-cells", type=int, default=None,
                    help="cells across the seat-reed gap (default: 8 axisymmetric, 6 flapper3d)")
     t.add_argument("--turbulence", default="kOmegaSST", choices=["kOmegaSST", "laminar"])
-    t.add_argument("--wall-function", default=None, choices=["nutk", "spalding"],
+    t.add_argument("--wall-function", default=None, choices=sorted(WALL_FUNCTIONS),
                    help="wall treatment of nut: nutk (default; nutkWallFunction, no wall "
                         "viscosity below y+ 11) or spalding (nutUSpaldingWallFunction, one "
                         "law through the buffer layer)")

@@ -14,8 +14,10 @@ which builds on Roache's grid convergence index: from the values f1 (fine), f2, 
 * the extrapolated value ``f_ext = (r21**p f1 - f2) / (r21**p - 1)``;
 * the fine-grid convergence index ``GCI = 1.25 |e21 / f1| / (r21**p - 1)``.
 
-``e32 / e21 > 0`` is monotone convergence (or divergence, if |e21| > |e32|); a negative
-ratio is oscillatory, and then p, f_ext and the GCI are not meaningful. The result says
+``e32 / e21 > 0`` is monotone convergence if ``e32 / e21 > ln r32 / ln r21`` (the limit of
+the right-hand side as p -> 0; 1 for a constant ratio), and otherwise divergence: the
+steps do not shrink as any positive order needs. A negative ratio is oscillatory. In
+either case p, f_ext and the GCI are not meaningful. The result says
 which case it is rather than returning numbers that look like an estimate.
 """
 
@@ -103,7 +105,9 @@ def grid_convergence(values: tuple[float, float, float], cell_sizes: tuple[float
     if abs(e21) <= 1e-14 * scale:
         return GridConvergence("exact", math.nan, f1, 0.0, rel)
     nan = math.nan
-    if abs(e32) <= 1e-14 * scale or e32 / e21 < 0.0:
+    if abs(e32) <= 1e-14 * scale:  # a step from nothing: no positive order fits
+        return GridConvergence("diverging", nan, nan, nan, rel)
+    if e32 / e21 < 0.0:
         return GridConvergence("oscillatory", nan, nan, nan, rel)
     r21, r32 = h2 / h1, h3 / h2
     ratio = abs(e32 / e21)

@@ -215,6 +215,21 @@ def test_resume_refuses_a_different_batch(tmp_path, monkeypatch):
         run_batch(_case, [1.5e-4], [3e4], tmp_path, progress=False)
 
 
+def test_rerun_errors_refuses_a_different_batch_before_clearing(tmp_path, monkeypatch):
+    fake = FakeFoam(fail={"L00_dp00"})
+    fake.install(monkeypatch)
+
+    def broken(lift, dp):
+        case = _case(lift, dp)
+        case.render = lambda d: (_ for _ in ()).throw(RuntimeError("blockMesh failed"))
+        return case
+
+    run_batch(broken, [1e-4], [3e4], tmp_path, progress=False)
+    with pytest.raises(BatchError, match="belongs to a different batch"):
+        run_batch(_case, [1.5e-4], [3e4], tmp_path, progress=False, rerun_errors=True)
+    assert (tmp_path / "L00_dp00" / "result.json").is_file()  # left as it was
+
+
 def test_points_with_missing_pressure_samples_are_not_used(tmp_path, monkeypatch):
     fake = FakeFoam()
     fake.install(monkeypatch)

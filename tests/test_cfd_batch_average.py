@@ -225,3 +225,45 @@ def test_average_runs_where_the_batch_runs(tmp_path: Path,
     assert fake.average_kw["slurm"] is True and fake.average_kw["timeout_s"] == 900.0
     assert fake.average_kw["n_procs"] == 2
     assert fake.average_kw["duration_s"] == 3e-4 and fake.average_kw["discard_s"] == 1e-4
+
+
+def test_timed_out_average_is_an_error_a_rerun_repeats(tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch,
+                                                       capsys: pytest.CaptureFixture) -> None:
+    """A time average cut by the timeout is an error, not a verdict on the point:
+    --rerun-errors repeats the case (steady run, then the average); the progress bar
+    counts the rerun once and ends at the number of cases."""
+    from rom.cfd_batch import is_error
+
+    fake = FakeRuns(steady_bad={"L00_dp00"})
+    fake.install(monkeypatch)
+    fake.average = _average(completed=False, stop_reason="timed out after 900 s")
+    res = run_batch(_case, [1e-4], [3e4], tmp_path, progress=False, averaging=AVG)
+    assert not res[0][0].converged and is_error(res[0][0]), res[0][0].reason
+    fake.average = _average()
+    res = run_batch(_case, [1e-4], [3e4], tmp_path, progress=True, averaging=AVG,
+                    rerun_errors=True, reevaluate=True)
+    assert res[0][0].converged and res[0][0].time_averaged
+    assert [c[0] for c in fake.steady_calls] == ["L00_dp00", "L00_dp00"]
+    err = capsys.readouterr().err
+    assert "0/1" in err and "1/1" in err and "2/1" not in err
+
+
+def test_reevaluated_case_is_counted_once(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                          capsys: pytest.CaptureFixture) -> None:
+    """--reevaluate with averaging: a stored unconverged case is not counted as done
+    up front, and is counted once when its new verdict is in (the bar ends at 1/1)."""
+    import rom.cfd_post as cp
+
+    fake = FakeRuns(steady_bad={"L00_dp00"})
+    fake.install(monkeypatch)
+    run_batch(_case, [1e-4], [3e4], tmp_path, progress=False)  # no averaging: unconverged
+    monkeypatch.setattr(cp, "post_process", lambda d, case: SimpleNamespace(
+        converged=True, reason="converged", mdot_in_kg_s=1.1e-3, mdot_out_kg_s=1.1e-3,
+        force_n=0.8, pressure_star=np.linspace(1, 0, 51)))
+    capsys.readouterr()
+    res = run_batch(_case, [1e-4], [3e4], tmp_path, progress=True, averaging=AVG,
+                    reevaluate=True)
+    assert res[0][0].converged and fake.average_calls == []
+    err = capsys.readouterr().err
+    assert "0/1" in err and "1/1" in err

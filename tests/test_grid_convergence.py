@@ -54,6 +54,18 @@ def test_steps_that_shrink_too_fast_are_out_of_range() -> None:
     assert res.kind == "out_of_range" and math.isnan(res.order)
 
 
+def test_a_step_from_nothing_is_diverging_not_oscillatory() -> None:
+    # coarse and medium agree, the fine mesh moves: no sign change, no positive order
+    assert grid_convergence((1.0, 1.1, 1.1), (1.0, 2.0, 4.0)).kind == "diverging"
+
+
+def test_divergence_threshold_of_a_varying_ratio() -> None:
+    """With r21 < r32 the steps must shrink by more than ln r32 / ln r21 for any positive
+    order: at h = 1, 1.1, 2.2 (limit 7.9) a five-fold shrink is still divergence."""
+    assert grid_convergence((1.0, 1.01, 1.06), (1.0, 1.1, 2.2)).kind == "diverging"
+    assert grid_convergence((1.0, 1.01, 1.10), (1.0, 1.1, 2.2)).kind == "monotone"
+
+
 def test_sign_change_is_oscillatory() -> None:
     res = grid_convergence((1.00, 1.01, 0.98), (1.0, 2.0, 4.0))
     assert res.kind == "oscillatory" and math.isnan(res.gci_fine)
@@ -94,3 +106,6 @@ def test_mesh_independence_tool_prints_the_estimate(capsys: pytest.CaptureFixtur
     assert "c_pv" in out[1] and "diverging" in out[1]
     tool.print_grid_convergence([1, 2], {"alpha": [0.6, 0.65]})
     assert capsys.readouterr().out == ""
+    # a NaN mean (a failed average) is reported, not a traceback after the tables
+    tool.print_grid_convergence([1, 2, 3], {"alpha": [0.6, float("nan"), 0.7]})
+    assert "alpha: not estimable (grid_convergence: f2 = nan" in capsys.readouterr().out

@@ -214,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
                 d, d.with_name(d.name + f"_ta{args.time_average_s:g}"),
                 duration_s=args.time_average_s, discard_s=discard,
                 force_component=case.force_component, force_scale=case.force_scale,
-                max_co=args.max_co, timeout_s=args.timeout)
+                max_co=args.max_co, timeout_s=args.timeout, n_procs=args.np)
             t_alpha, t_cpv = coefficients(ta.mdot_in_kg_s, ta.force_n)
             averaged.append((res_factor, t_alpha, ta.mdot_in_rel_sd, ta.mdot_in_rel_drift,
                              t_cpv, ta.force_rel_sd, ta.force_rel_drift, ta.balance,
@@ -268,7 +268,11 @@ def print_grid_convergence(resolutions: list[int], series: dict[str, list[float]
     h = tuple(1.0 / resolutions[k] for k in order)
     res_text = ", ".join(str(resolutions[k]) for k in order)
     for name, values in series.items():
-        g = grid_convergence(tuple(values[k] for k in order), h)
+        try:
+            g = grid_convergence(tuple(values[k] for k in order), h)
+        except ValueError as exc:  # repeated resolutions, a NaN mean: say so, keep the exit code
+            print(f"grid convergence of {name}: not estimable ({exc})")
+            continue
         line = (f"grid convergence of {name} (resolutions {res_text}, Celik et al. 2008): "
                 f"{g.kind}, change between the two finest {g.rel_change_fine * 100:.2f} %")
         if g.kind == "monotone":
