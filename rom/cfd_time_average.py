@@ -440,10 +440,17 @@ async def run_time_averaged_async(
     m_in[:, 1] *= -force_scale
     m_out[:, 1] *= force_scale
     force[:, 1] *= force_scale
-    mi, mi_sd, mi_drift, n = _window_mean(m_in, discard_s)
-    mo, _, _, _ = _window_mean(m_out, discard_s)
-    fo, fo_sd, fo_drift, _ = _window_mean(force, discard_s)
     t_win = m_in[m_in[:, 0] >= discard_s, 0]
+    if t_win.size < 3 and not completed:
+        # stopped (time step collapse, timeout) before the window: no means, and the
+        # record says why instead of failing on an empty window
+        mi = mi_sd = mi_drift = mo = fo = fo_sd = fo_drift = float("nan")
+        n, mean_dt = int(t_win.size), float("nan")
+    else:
+        mi, mi_sd, mi_drift, n = _window_mean(m_in, discard_s)
+        mo, _, _, _ = _window_mean(m_out, discard_s)
+        fo, fo_sd, fo_drift, _ = _window_mean(force, discard_s)
+        mean_dt = float((t_win[-1] - t_win[0]) / (n - 1))
     storage = float("nan")
     mass_file = pp / "domainMass" / "0" / "volFieldValue.dat"
     if mass_file.is_file():
@@ -454,7 +461,7 @@ async def run_time_averaged_async(
                             * force_scale)
     avg = TimeAverage(
         case_dir=str(dest), steady_from=f"{steady_dir}/{t_last}", duration_s=duration_s,
-        discard_s=discard_s, n_steps=n, mean_dt_s=float((t_win[-1] - t_win[0]) / (n - 1)),
+        discard_s=discard_s, n_steps=n, mean_dt_s=mean_dt,
         mdot_in_kg_s=mi, mdot_out_kg_s=mo, force_n=fo, mdot_in_rel_sd=mi_sd,
         force_rel_sd=fo_sd, mdot_in_rel_drift=mi_drift, force_rel_drift=fo_drift,
         wall_time_s=wall, completed=completed, storage_kg_s=storage, stop_reason=why,

@@ -63,6 +63,47 @@ def test_bad_arguments_name_the_field(tmp_path: Path, kw: dict, match: str) -> N
         run_time_averaged(tmp_path / "steady", tmp_path / "ta", **args)
 
 
+def test_run_stopped_before_the_window_is_recorded_not_raised(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A continuation that stops before the window opens (here: the time step of a
+    corrupt steady state collapsing to 1e-19 s at once, as at 0.028 mm and 7.6 bar) gives
+    a stored record with NaN means and the stop reason, which acceptance turns into a
+    verdict, rather than an exception about an empty window."""
+    import asyncio
+
+    import rom.cfd_time_average as cta
+    from rom.cfd_time_average import acceptance, run_time_averaged_async
+
+    def prepare(steady_dir, dest, **kw):  # noqa: ANN001, ANN003
+        pp = Path(dest) / "postProcessing"
+        for name, text in (("mdotIn", "-1e-3"), ("mdotOut", "1e-3")):
+            f = pp / name / "0" / "surfaceFieldValue.dat"
+            f.parent.mkdir(parents=True)
+            f.write_text("# Time value\n" + "".join(
+                f"{k * 1e-19:g} {text}\n" for k in range(1, 30)))
+        f = pp / "reedForces" / "0" / "force.dat"
+        f.parent.mkdir(parents=True)
+        f.write_text("# Time total pressure viscous\n" + "".join(
+            f"{k * 1e-19:g} ((0 0.8 0) (0 0.8 0) (0 0 0))\n" for k in range(1, 30)))
+        return "2000"
+
+    async def solve(dest, duration_s, timeout_s, slurm, n_procs):  # noqa: ANN001
+        return False, 1.0, "time step collapsed to 3.1e-19 s"
+
+    monkeypatch.setattr(cta, "prepare_time_accurate", prepare)
+    monkeypatch.setattr(cta, "_solve", solve)
+    monkeypatch.setattr(cta, "_use_openfoam_env", lambda: None)
+    avg = asyncio.run(run_time_averaged_async(
+        tmp_path / "steady", tmp_path / "ta", duration_s=3e-4, discard_s=1e-4,
+        force_component=1))
+    assert not avg.completed and avg.n_steps == 0 and np.isnan(avg.mdot_in_kg_s)
+    assert read_average(tmp_path / "ta").stop_reason == "time step collapsed to 3.1e-19 s"
+    why = acceptance(avg)
+    assert why[0] == ("time-accurate run did not reach its end time (time step collapsed "
+                      "to 3.1e-19 s)")
+    assert "non-finite or zero means" in why
+
+
 @pytest.mark.openfoam
 @pytest.mark.slow
 def test_converged_case_stays_put_in_physical_time(tmp_path: Path) -> None:
