@@ -430,18 +430,20 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
     work_dir.mkdir(parents=True, exist_ok=True)
     n, m = len(lifts_m), len(dps_pa)
     results: list[list[CaseResult | None]] = [[None] * m for _ in range(n)]
-    # cases a resumed batch finds finished count as done from the start, so that the rate
-    # and time left reflect the cases run now
+    def clears(r: CaseResult) -> bool:
+        return rerun_errors and not assemble_only and is_error(r)
+
+    def reevaluates(r: CaseResult) -> bool:
+        return reevaluate and not r.converged and r.reason.startswith(_REEVALUATED)
+
     def reworked(r: CaseResult) -> bool:
         """Whether this run changes a stored result (the chain's decisions, in order)."""
         if assemble_only:
             return False
-        if rerun_errors and is_error(r):
-            return True
-        if reevaluate and not r.converged and r.reason.startswith(_REEVALUATED):
-            return True
-        return averaging is not None and wants_average(r)
+        return clears(r) or reevaluates(r) or (averaging is not None and wants_average(r))
 
+    # cases a resumed batch finds finished count as done from the start, so that the rate
+    # and time left reflect the cases run now
     done_before = sum(
         1 for i in range(n) for j in range(m)
         if (r := read_result(work_dir / case_name(i, j))) is not None and not reworked(r))
@@ -467,10 +469,10 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
             if res is not None:
                 # a folder of another batch is refused before anything clears it
                 check_result(res, case, d, averaging)
-            if res is not None and rerun_errors and not assemble_only and is_error(res):
+            if res is not None and clears(res):
                 res = None  # run_one_async clears the folder
             if res is not None:
-                if reevaluate and not res.converged and res.reason.startswith(_REEVALUATED):
+                if reevaluates(res):
                     res = _reevaluate(res, case, d)
                 if averaging is not None and not assemble_only and wants_average(res):
                     async with slots:

@@ -146,6 +146,9 @@ SCHEMES: dict[str, str] = {
 TURBULENCE_MODELS: tuple[str, ...] = ("kOmegaSST", "laminar")
 """Allowed ``AxisymmetricCase.turbulence`` values."""
 
+DEFAULT_WALL_FUNCTION: str = "nutk"
+"""``wall_function`` of both case kinds unless set (the shipped tables')."""
+
 WALL_FUNCTIONS: dict[str, str] = {
     "nutk": "nutkWallFunction",
     "spalding": "nutUSpaldingWallFunction",
@@ -269,7 +272,7 @@ class AxisymmetricCase:
     land_cells: int = 10
     turbulence: str = "kOmegaSST"
     corner_cell_ratio: float | None = None
-    wall_function: str = "nutk"
+    wall_function: str = DEFAULT_WALL_FUNCTION
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -681,7 +684,7 @@ def check_wall_function(value: object) -> None:
 
 def wall_function_note(value: str) -> str:
     """Provenance suffix; empty for the default, so earlier batches' records still match."""
-    return "" if value == "nutk" else f" wall_function={value}"
+    return "" if value == DEFAULT_WALL_FUNCTION else f" wall_function={value}"
 
 
 def _fmt(x: float) -> str:

@@ -30,6 +30,7 @@ from typing import ClassVar
 import numpy as np
 
 from rom.cfd_case import (
+    DEFAULT_WALL_FUNCTION,
     SCHEMES,
     TRANSONIC_RATIO,
     TURBULENCE_MODELS,
@@ -125,7 +126,7 @@ class Flapper3DCase:
     scheme: str = "upwind"
     n_outer_correctors: int = 1
     turbulence: str = "kOmegaSST"
-    wall_function: str = "nutk"
+    wall_function: str = DEFAULT_WALL_FUNCTION
 
     kind: ClassVar[str] = "flapper3d"
     force_component: ClassVar[int] = 2

@@ -10,7 +10,7 @@ which builds on Roache's grid convergence index: from the values f1 (fine), f2, 
   ``e21 = f2 - f1``, ``e32 = f3 - f2``, ``r21 = h2 / h1``, ``r32 = h3 / h2``
   (q = 0 for a constant refinement ratio). It is solved here as the root of
   ``e32 / e21 = r21**p (r32**p - 1) / (r21**p - 1)`` (the same equation) with Brent's
-  method: Celik's fixed-point iteration does not converge when r21 < r32;
+  method for every ratio: Celik's fixed-point iteration does not converge when r21 < r32;
 * the extrapolated value ``f_ext = (r21**p f1 - f2) / (r21**p - 1)``;
 * the fine-grid convergence index ``GCI = 1.25 |e21 / f1| / (r21**p - 1)``.
 
@@ -77,7 +77,7 @@ def grid_convergence(values: tuple[float, float, float], cell_sizes: tuple[float
     cell_sizes : (h1, h2, h3)
         Representative cell sizes, increasing (any consistent unit; only ratios matter).
     max_iter, tol
-        Root search for p (Brent) when the refinement ratio is not constant.
+        Root search for p (Brent).
 
     Returns
     -------
@@ -102,9 +102,9 @@ def grid_convergence(values: tuple[float, float, float], cell_sizes: tuple[float
     e21, e32 = f2 - f1, f3 - f2
     rel = abs(e21 / f1)
     scale = max(abs(f1), abs(f2), abs(f3))
-    if abs(e21) <= 1e-14 * scale:
-        return GridConvergence("exact", math.nan, f1, 0.0, rel)
     nan = math.nan
+    if abs(e21) <= 1e-14 * scale:
+        return GridConvergence("exact", nan, f1, 0.0, rel)
     if abs(e32) <= 1e-14 * scale:  # a step from nothing: no positive order fits
         return GridConvergence("diverging", nan, nan, nan, rel)
     if e32 / e21 < 0.0:

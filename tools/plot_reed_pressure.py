@@ -19,12 +19,13 @@ import numpy as np
 
 from rom.cfd_batch import load_case
 from rom.cfd_post import read_reed_faces
+from rom.cfd_time_average import AVERAGE_FILE, MEAN_FIELD
 
 
 def profile(case_dir: Path) -> tuple[np.ndarray, np.ndarray, object]:
     """Sorted face radii [m] and p* of one case, and the case."""
     case_dir = Path(case_dir)
-    field = "pMean" if (case_dir / "average.json").is_file() else "p"
+    field = MEAN_FIELD if (case_dir / AVERAGE_FILE).is_file() else "p"
     case = load_case(case_dir)
     out = read_reed_faces(case_dir, field=field)
     if out is None:
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib.pyplot as plt
 
     fig, (ax_all, ax_edge) = plt.subplots(1, 2, figsize=(11, 4.2))
-    title = ""
+    case = None
     for item in args.cases:
         label, sep, path = item.partition("=")
         if not sep:
@@ -60,10 +61,9 @@ def main(argv: list[str] | None = None) -> int:
               f"r = {r[np.argmin(ps)] * 1e3:.2f} mm")
         for ax in (ax_all, ax_edge):
             ax.plot(r * 1e3, ps, label=f"{label} (c_pv {c_pv:.3f})", lw=1.2)
-        title = (f"lift {case.lift_m * 1e3:.3f} mm, dp {case.dp_pa / 1e5:.2f} bar; bore edge "
-                 f"{case.bore_diameter_m * 500:.1f} mm, seat edge "
-                 f"{case.seat_outer_diameter_m * 500:.1f} mm")
-        ax_edge.set_xlim(case.bore_diameter_m * 500 - 0.3, case.seat_outer_diameter_m * 500 + 0.2)
+    # the cases share the lift, dp and geometry of a mesh study: label with the last one
+    r_bore_mm, r_seat_mm = case.bore_diameter_m * 500, case.seat_outer_diameter_m * 500
+    ax_edge.set_xlim(r_bore_mm - 0.3, r_seat_mm + 0.2)
     for ax in (ax_all, ax_edge):
         ax.axhline(0.0, color="k", lw=0.5)
         ax.set_xlabel("r on the reed's lower face [mm]")
@@ -71,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     ax_all.set_ylabel("p* = (p - p1) / (p0 - p1)")
     ax_edge.set_title("bore edge and land")
     ax_edge.legend(fontsize=8)
-    fig.suptitle(title)
+    fig.suptitle(f"lift {case.lift_m * 1e3:.3f} mm, dp {case.dp_pa / 1e5:.2f} bar; bore edge "
+                 f"{r_bore_mm:.1f} mm, seat edge {r_seat_mm:.1f} mm")
     fig.tight_layout()
     fig.savefig(args.png, dpi=120)
     print(f"plot: {args.png}")
