@@ -97,7 +97,7 @@ def test_assembled_table_marks_failed_points(tmp_path, monkeypatch):
 
 
 def test_shipped_partial_cfd_table_is_physical():
-    """tables/reference_discharge_axisymmetric.h5: the first real CFD batch (partial).
+    """tables/reference_discharge_axisymmetric.h5: the corner-refined CFD batch (83 of 84).
 
     Its converged points must be physical: a flow coefficient of a choked or
     subsonic radial gap between 0.4 and 1.0, force coefficient 0.7..2, p* = 1 on
@@ -113,7 +113,7 @@ def test_shipped_partial_cfd_table_is_physical():
     t = read_table(path, allow_unconverged=True)
     assert t.attrs["provenance"].startswith("CFD batch 'axisymmetric'")
     ok = t.converged
-    assert ok.sum() >= 69
+    assert ok.sum() >= 83
     # Above 0.1 mm the gap behaves as an orifice (alpha 0.4..1). Below it, the flow over
     # the 1 mm seat land is friction-dominated (gap Reynolds number ~60; a Poiseuille
     # estimate bounds alpha near 0.3 at 0.02 mm), so only 0.2..1 is required there.
@@ -129,9 +129,10 @@ def test_compressible_takeover_validated_on_converged_levels():
     cd = mdot / (A_flow G_nozzle(p0, p1)) and uses the real-gas isentropic flux
     (rom.kernel: coefficients held at the table edge).  Validated here by predicting the
     top converged level (7.6 bar) from the one below (3.4 bar) as if it were missing:
-    within 1.5 % where lift >= 0.1 mm (the choked orifice regime; 0.2-0.9 % from
-    0.139 mm), 7 % at 0.038 mm
-    (friction over the land still changes with the Reynolds number).
+    within 1.5 % where lift >= 0.1 mm (the choked orifice regime; measured 0.2-1.0 %),
+    5 % from 0.035 mm (measured 4.1 % at 0.038 mm, 1.5-2.4 % at 0.053-0.073 mm) and 12 %
+    at 0.02 mm (measured 10.2 %): in the narrowest gaps friction over the 1 mm land still
+    changes with the gap Reynolds number, so cd keeps rising with dp.
     """
     from rom.gas import build_gas_tables
     from rom.scene import PROJECT_TABLES_DIR
@@ -146,7 +147,8 @@ def test_compressible_takeover_validated_on_converged_levels():
     predicted = cd[:, j - 1] * a_flow * g[j]
     err = np.abs(predicted / t.mdot_kg_s[:, j] - 1.0)
     assert np.all(err[t.lift_m >= 1e-4] < 0.015), err
-    assert np.all(err < 0.07), err
+    assert np.all(err[t.lift_m >= 3.5e-5] < 0.05), err
+    assert np.all(err < 0.12), err
 
 
 def test_failing_case_is_recorded_and_batch_goes_on(tmp_path, monkeypatch):
@@ -263,7 +265,7 @@ def test_retry_failed_restarts_from_a_converged_sibling(tmp_path, monkeypatch):
 def test_pressure_distribution_integrates_to_the_cfd_force():
     """Force consistency: the table's p*(r) on the reed's lower face, integrated over the
     head disk (r <= 4.5 mm), gives the CFD force coefficient c_pv (forces function object
-    on all reed faces) within 1 %.  Measured -0.08 .. -0.51 %: the rest is the rim and
+    on all reed faces) within 1 %.  Measured -0.43 .. +0.10 %: the rest is the rim and
     upper faces (near ambient) and the 0.1 mm sampling of p* with the trapezoid rule.
     """
     from rom.scene import PROJECT_TABLES_DIR
