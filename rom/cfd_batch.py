@@ -34,7 +34,7 @@ import json
 import math
 import shutil
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -95,6 +95,8 @@ class CaseResult:
     initial_from: str = ""
     time_averaged: bool = False
     averaging: str = ""
+    tried_from: list[str] = field(default_factory=list)
+    """Cases earlier attempts of this one started from (``--retry-failed`` history)."""
 
 
 TIME_AVERAGE_DIR = "time_average"
@@ -153,12 +155,14 @@ def _no_result(case: Any, reason: str, **kw: Any) -> CaseResult:
 
 async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
                         timeout_s: float, *, n_procs: int = 1, slurm: bool = False,
-                        averaging: Any = None) -> CaseResult:
+                        averaging: Any = None, tried_from: Sequence[str] = ()
+                        ) -> CaseResult:
     """Render, run and post-process one case; write ``result.json`` atomically.
 
     A ``case_dir`` without ``result.json`` (an interrupted run) is cleared first.  With
     ``averaging`` (a :class:`rom.cfd_time_average.TimeAveraging`) an unconverged steady
-    run is continued in physical time, see :func:`time_average_async`.
+    run is continued in physical time, see :func:`time_average_async`. ``tried_from``
+    (case names) is recorded as the starts of earlier attempts.
     """
     from . import cfd_post, cfd_run
 
@@ -166,7 +170,7 @@ async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
         shutil.rmtree(case_dir)
     record = {"kind": getattr(case, "kind", ""), "provenance": _provenance(case),
               "initial_from": _start_name(initial_from),
-              "n_procs": n_procs}
+              "n_procs": n_procs, "tried_from": list(tried_from)}
     try:
         case.render(case_dir)
         run = await cfd_run.run_case_async(case_dir, initial_from=initial_from,
@@ -332,6 +336,51 @@ def run_one(case: Any, case_dir: Path, initial_from: Path | None, timeout_s: flo
                                      n_procs=n_procs, slurm=slurm, averaging=averaging))
 
 
+def retry_source(results: Sequence[Sequence[CaseResult | None]], i: int, j: int, *,
+                 across_lifts: bool) -> tuple[int, int] | None:
+    """The converged point a retry of the unconverged point (i, j) starts from, or None.
+
+    Candidates, in order: the nearest converged higher dp level of the same lift
+    (continuation downwards: the forward pass came from below), the nearest converged
+    lower one, and with ``across_lifts`` the same dp level of the next larger lift,
+    then of the next smaller one (``mapFields -consistent`` interpolates between the two
+    meshes; a wider gap mapped onto a narrower one leaves no gap cell unmapped, hence
+    larger first).  A start that this case or an earlier attempt of it began from
+    (``initial_from``, ``tried_from``) is skipped, so reruns never repeat a start.
+
+    Parameters
+    ----------
+    results : sequence of sequence of CaseResult or None
+        Results indexed [lift][dp]; None where a case has not finished.
+    i, j : int
+        Lift and dp index of the point to retry.
+    across_lifts : bool
+        Also consider the neighbouring lifts at the same dp.
+    """
+    res = results[i][j]
+    if res is None:
+        return None
+    tried = {name.split("/")[0] for name in (res.initial_from, *res.tried_from) if name}
+
+    def converged(a: int, b: int) -> bool:
+        r = results[a][b]
+        return r is not None and r.converged
+
+    m = len(results[i])
+    # only the nearest converged level each way: a start further off is a larger jump
+    # in dp than one already tried
+    higher = [k for k in range(j + 1, m) if converged(i, k)]
+    lower = [k for k in range(j) if converged(i, k)]
+    candidates = [(i, k) for k in (higher[:1] + lower[-1:])]
+    if across_lifts:
+        candidates += [(a, j) for a in (i + 1, i - 1)
+                       if 0 <= a < len(results) and j < len(results[a]) and converged(a, j)]
+    for src in candidates:
+        if case_name(*src) not in tried:
+            return src
+    return None
+
+
 def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float],
               dps_pa: Sequence[float], work_dir: Path, *, jobs: int = 1, n_procs: int = 1,
               slurm: bool = False, timeout_s: float = 1800.0, progress: bool = True,
@@ -343,8 +392,10 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
     With ``retry_failed``, after a lift's chain every unconverged level (not a "failed:"
     error) is run again from the nearest converged higher level of the same lift (same
     mesh, ``mapFields -consistent``: continuation downwards), or from a converged lower
-    level it was not started from.  The earlier attempt is kept as
-    ``<case>.unconverged``; a level already retried from that start is not retried again.
+    level it was not started from; once every chain has finished, a point still
+    unconverged is run from the same dp level of a neighbouring lift that converged
+    (:func:`retry_source`).  The earlier attempt is kept as ``<case>.unconverged``; no
+    point is started twice from the same case (``CaseResult.tried_from``).
 
     Parameters
     ----------
@@ -499,48 +550,45 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
             if res.converged:
                 prev = fields_dir(d, res)
         if retry_failed and not assemble_only:
-            await retry(i)
+            await retry_lift(i)
 
-    async def retry(i: int) -> None:
+    async def retry(i: int, j: int, *, across_lifts: bool) -> None:
+        res = results[i][j]
+        if res is None or res.converged or res.reason.startswith("failed:"):
+            return
+        src = retry_source(results, i, j, across_lifts=across_lifts)
+        if src is None:
+            return
+        src_case = work_dir / case_name(*src)
+        src_dir = fields_dir(src_case, results[src[0]][src[1]])  # type: ignore[arg-type]
+        d = work_dir / case_name(i, j)
+        keep = d.with_name(d.name + ".unconverged")
+        if keep.exists():
+            shutil.rmtree(keep)
+        d.rename(keep)
+        tried = [*res.tried_from, res.initial_from.split("/")[0]] if res.initial_from \
+            else list(res.tried_from)
+        async with slots:
+            show_running(d.name, f"retry from {src_case.name}")
+            new = await run_one_async(make_case(lifts_m[i], dps_pa[j]), d, src_dir,
+                                      timeout_s, n_procs=n_procs, slurm=slurm,
+                                      averaging=averaging, tried_from=tried)
+            show_running(d.name, None)
+        results[i][j] = new
+        bar.write(f"  {case_name(i, j)} retried from {src_case.name}: "
+                  f"{'converged' if new.converged else 'not converged: ' + new.reason}")
+
+    async def retry_lift(i: int) -> None:
         for j in range(m):
-            res = results[i][j]
-            if res is None or res.converged or res.reason.startswith("failed:"):
-                continue
-            ok = [k for k in range(m) if (r := results[i][k]) is not None and r.converged]
-            if not ok:
-                return
-            # The forward pass started level j from the nearest converged lower level, and
-            # a rerun from the same state repeats itself: prefer the nearest higher one.
-            higher = [k for k in ok if k > j]
-            lower = [k for k in ok if k < j]
-            if higher:
-                src = min(higher)
-            elif lower and res.initial_from and (
-                    res.initial_from.split("/")[0] != case_name(i, max(lower))):
-                src = max(lower)
-            else:
-                continue
-            src_case = work_dir / case_name(i, src)
-            src_dir = fields_dir(src_case, results[i][src])  # type: ignore[arg-type]
-            if res.initial_from.split("/")[0] == src_case.name:
-                continue  # already tried from there
-            d = work_dir / case_name(i, j)
-            keep = d.with_name(d.name + ".unconverged")
-            if keep.exists():
-                shutil.rmtree(keep)
-            d.rename(keep)
-            async with slots:
-                show_running(d.name, f"retry from {src_case.name}")
-                new = await run_one_async(make_case(lifts_m[i], dps_pa[j]), d, src_dir,
-                                          timeout_s, n_procs=n_procs, slurm=slurm,
-                                          averaging=averaging)
-                show_running(d.name, None)
-            results[i][j] = new
-            bar.write(f"  {case_name(i, j)} retried from {src_case.name}: "
-                      f"{'converged' if new.converged else 'not converged: ' + new.reason}")
+            await retry(i, j, across_lifts=False)
 
     try:
         await asyncio.gather(*(chain(i) for i in range(n)))
+        if retry_failed and not assemble_only:
+            # what no level of its own lift could rescue: from the neighbouring lifts,
+            # once every chain has finished (their results are then all known)
+            await asyncio.gather(*(retry(i, j, across_lifts=True)
+                                   for i in range(n) for j in range(m)))
     finally:
         bar.close()
     return [[r for r in row if r is not None] for row in results]

@@ -295,7 +295,9 @@ def main(argv: list[str] | None = None) -> int:
                         "criteria (after a change of the criteria)")
     t.add_argument("--retry-failed", action="store_true",
                    help="rerun unconverged levels from the nearest converged higher dp level of "
-                        "the same lift (continuation downwards); the first attempt is kept")
+                        "the same lift (continuation downwards) or lower one, else from the "
+                        "same dp level of a neighbouring lift; never twice from the same "
+                        "start; the earlier attempt is kept as CASE.unconverged")
     t.add_argument("--rerun-errors", action="store_true",
                    help="clear and rerun the cases that ended in an error (reason 'failed:', "
                         "e.g. meshing, or a solver timeout), as a first run would")

@@ -7,13 +7,21 @@ tested in isolation; the real solver path is tested in test_cfd_case.py
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from rom.cfd_batch import BatchError, assemble_table, parse_levels, run_batch
+from rom.cfd_batch import (
+    BatchError,
+    CaseResult,
+    assemble_table,
+    parse_levels,
+    read_result,
+    run_batch,
+)
 from rom.tables import read_table, write_table
 
 
@@ -245,6 +253,76 @@ def test_points_with_missing_pressure_samples_are_not_used(tmp_path, monkeypatch
                            openfoam_version="none", provenance="test")
     assert table.converged.tolist() == [[False], [True]]
     write_table(tmp_path / "t.h5", table)  # still a valid file (unconverged point marked)
+
+
+def _done(converged: bool, initial_from: str = "", tried_from=()) -> CaseResult:
+    return CaseResult(lift_m=1e-4, dp_pa=3e4, converged=converged, reason="r", mdot_kg_s=0.0,
+                      mdot_in_kg_s=0.0, mdot_out_kg_s=0.0, force_n=0.0, pressure_star=[],
+                      n_cells=1, wall_time_s=0.0, initial_from=initial_from,
+                      tried_from=list(tried_from))
+
+
+def test_retry_source_order_and_no_repeated_start():
+    from rom.cfd_batch import retry_source
+
+    ok, bad = _done(True), _done(False, "L01_dp00")
+    grid = [[ok, ok, ok], [ok, bad, ok], [ok, ok, ok]]
+    # nearest higher dp of the same lift first
+    assert retry_source(grid, 1, 1, across_lifts=True) == (1, 2)
+    # then the nearest lower one, unless the case started from it
+    grid[1][1] = _done(False, "L01_dp02/time_average", ["L01_dp00"])
+    assert retry_source(grid, 1, 1, across_lifts=False) is None
+    # then the same dp at the next larger lift, then the next smaller
+    assert retry_source(grid, 1, 1, across_lifts=True) == (2, 1)
+    grid[1][1] = _done(False, "L02_dp01", ["L01_dp00", "L01_dp02"])
+    assert retry_source(grid, 1, 1, across_lifts=True) == (0, 1)
+    grid[1][1] = _done(False, "L00_dp01", ["L01_dp00", "L01_dp02", "L02_dp01"])
+    assert retry_source(grid, 1, 1, across_lifts=True) is None
+    # only the nearest converged level each way counts; an unfinished one is no start
+    grid = [[ok, None, bad, _done(False), ok]]
+    grid[0][2] = _done(False, "L00_dp00")
+    assert retry_source(grid, 0, 2, across_lifts=True) == (0, 4)
+    grid[0][2] = _done(False, "L00_dp04", ["L00_dp00"])
+    assert retry_source(grid, 0, 2, across_lifts=True) is None
+
+
+def test_retry_failed_starts_from_a_neighbouring_lift(tmp_path, monkeypatch):
+    """A point no level of its own lift rescues is rerun from the same dp level of the
+    next lift (the case seen at 0.028 mm, 7.6 bar), once, and the rerun is recorded."""
+    import rom.cfd_run as cr
+
+    fake = FakeFoam()
+    fake.install(monkeypatch)
+    good_start = {"on": True}
+
+    async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):
+        fake.calls.append((d.name, initial_from))
+        from_other_lift = initial_from is not None and initial_from.name.startswith("L01")
+        ok = d.name != "L00_dp01" or (from_other_lift and good_start["on"])
+        return SimpleNamespace(ok=ok, timed_out=False, solver_returncode=1,
+                               wall_time_s=0.1, n_cells=1776)
+
+    monkeypatch.setattr(cr, "run_case_async", run_case)
+    lifts, dps = [1e-4, 2e-4], [3e4, 6e4]
+    res = run_batch(_case, lifts, dps, tmp_path, progress=False, retry_failed=True)
+    retried = [(n, p.name) for n, p in fake.calls if n == "L00_dp01"]
+    # forward pass from its own lift's lower level, then (no same-lift start left) from
+    # the next lift's converged 6e4 level
+    assert retried == [("L00_dp01", "L00_dp00"), ("L00_dp01", "L01_dp01")]
+    assert res[0][1].converged and res[0][1].initial_from == "L01_dp01"
+    assert res[0][1].tried_from == ["L00_dp00"]
+    assert read_result(tmp_path / "L00_dp01").tried_from == ["L00_dp00"]
+    fake.calls.clear()
+    run_batch(_case, lifts, dps, tmp_path, progress=False, retry_failed=True)
+    assert fake.calls == []
+
+    # a start that does not help is not repeated by later reruns
+    shutil.rmtree(tmp_path)
+    good_start["on"] = False
+    run_batch(_case, lifts, dps, tmp_path, progress=False, retry_failed=True)
+    fake.calls.clear()
+    res = run_batch(_case, lifts, dps, tmp_path, progress=False, retry_failed=True)
+    assert fake.calls == [] and not res[0][1].converged
 
 
 def test_retry_failed_restarts_from_a_converged_sibling(tmp_path, monkeypatch):
