@@ -88,7 +88,7 @@ class ContactSection:
 
 @dataclass(frozen=True)
 class TablesSection:
-    file: str = _f("@tables/reference_discharge_axisymmetric_converged.h5",
+    file: str = _f("@tables/reference_discharge_axisymmetric.h5",
                    "lookup table (HDF5); '@tables/' = the project's tables/ folder, "
                    "other relative paths are relative to the scene file")
 

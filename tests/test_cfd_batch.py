@@ -104,24 +104,20 @@ def test_assembled_table_marks_failed_points(tmp_path, monkeypatch):
 
 
 
-def test_shipped_partial_cfd_table_is_physical():
-    """tables/reference_discharge_axisymmetric.h5: the corner-refined CFD batch (83 of 84).
+def test_shipped_cfd_table_is_physical():
+    """tables/reference_discharge_axisymmetric.h5: the corner-refined CFD batch.
 
-    Its converged points must be physical: a flow coefficient of a choked or
-    subsonic radial gap between 0.4 and 1.0, force coefficient 0.7..2, p* = 1 on
-    the axis (stagnation under the bore), and the ROM must refuse it as long as
-    points are unconverged.
+    Every point converged (the reader refuses a table with unconverged points), and they
+    must be physical: a flow coefficient of a choked or subsonic radial gap between 0.4
+    and 1.0, force coefficient 0.7..2, p* = 1 on the axis (stagnation under the bore).
     """
     from rom.scene import PROJECT_TABLES_DIR
-    from rom.tables import TableError
 
-    path = PROJECT_TABLES_DIR / "reference_discharge_axisymmetric.h5"
-    with pytest.raises(TableError, match="unconverged"):
-        read_table(path)
-    t = read_table(path, allow_unconverged=True)
+    t = read_table(PROJECT_TABLES_DIR / "reference_discharge_axisymmetric.h5")
     assert t.attrs["provenance"].startswith("CFD batch 'axisymmetric'")
+    assert t.lift_m.size >= 12 and t.dp_pa[0] <= 3e4 and t.dp_pa[-1] >= 7.6e5
     ok = t.converged
-    assert ok.sum() >= 83
+    assert ok.all()
     # Above 0.1 mm the gap behaves as an orifice (alpha 0.4..1). Below it, the flow over
     # the 1 mm seat land is friction-dominated (gap Reynolds number ~60; a Poiseuille
     # estimate bounds alpha near 0.3 at 0.02 mm), so only 0.2..1 is required there.
@@ -139,13 +135,14 @@ def test_compressible_takeover_validated_on_converged_levels():
     top converged level (7.6 bar) from the one below (3.4 bar) as if it were missing:
     within 1.5 % where lift >= 0.1 mm (the choked orifice regime; measured 0.2-1.0 %),
     5 % from 0.035 mm (measured 4.1 % at 0.038 mm, 1.5-2.4 % at 0.053-0.073 mm) and 12 %
-    at 0.02 mm (measured 10.2 %): in the narrowest gaps friction over the 1 mm land still
-    changes with the gap Reynolds number, so cd keeps rising with dp.
+    below (measured 6.9 % at 0.028 mm, 10.2 % at 0.02 mm): in the narrowest gaps friction
+    over the 1 mm land still changes with the gap Reynolds number, so cd keeps rising
+    with dp.
     """
     from rom.gas import build_gas_tables
     from rom.scene import PROJECT_TABLES_DIR
 
-    t = read_table(PROJECT_TABLES_DIR / "reference_discharge_axisymmetric_converged.h5")
+    t = read_table(PROJECT_TABLES_DIR / "reference_discharge_axisymmetric.h5")
     gas = build_gas_tables("Nitrogen", t.T0_K, 0.9 * t.p1_pa, 1.2 * (t.p1_pa + t.dp_pa[-1]))
     p0 = t.p1_pa + t.dp_pa
     g = gas.flux(p0[None, :], np.full((1, p0.size), t.p1_pa), form="nozzle")[0]
@@ -348,7 +345,7 @@ def test_pressure_distribution_integrates_to_the_cfd_force():
     """
     from rom.scene import PROJECT_TABLES_DIR
 
-    t = read_table(PROJECT_TABLES_DIR / "reference_discharge_axisymmetric_converged.h5")
+    t = read_table(PROJECT_TABLES_DIR / "reference_discharge_axisymmetric.h5")
     r_head = 0.5 * t.geometry["reed_head_diameter_m"]
     a_bore = np.pi / 4 * t.bore_diameter_m**2
     inside = t.s_m <= r_head

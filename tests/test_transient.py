@@ -203,7 +203,7 @@ def test_force_table_and_projection_scale(unreduced) -> None:
     np.testing.assert_allclose(fl.force_per_pa[1:], table.c_pv * a_bore, rtol=1e-12)
     # The table's force and its own pressure distribution integrated over the
     # reed planform are two CFD outputs of the same flow: they must agree to 2 %
-    # (measured 0.9995..1.0042 with p* from the reed faces; the rest is the rim and
+    # (measured 0.9993..1.0042 with p* from the reed faces; the rest is the rim and
     # upper faces and the planform's neck beyond the disk at p* = 0), or the table is
     # inconsistent.
     assert 0.98 < fl.projection_scale.min() and fl.projection_scale.max() < 1.02
