@@ -282,3 +282,21 @@ def test_coarse_case_end_to_end(tmp_path: Path) -> None:
     # stopped early (runTimeModifiable, stopAt writeNow) once the criteria held
     assert run.stopped_early
     assert 200 <= post.iterations < 1000
+
+    # A neighbouring lift started from these fields (tables build --retry-failed across
+    # lifts): mapFields interpolates between the two meshes, and the run converges to the
+    # solution a start from rest gives, within twice the flatness criterion of the mass
+    # flow (1e-3; measured 5e-5 in mass flow, 1.7e-4 in force), in fewer iterations
+    # (measured 678 against 931).
+    near = _case(lift_m=0.15e-3, dp_pa=0.3e5, max_iter=1000)
+    run2 = run_case(render_case(near, tmp_path / "near"), initial_from=run.case_dir,
+                    timeout_s=600)
+    assert run2.ok, f"solver failed, see {run2.logs['solver']}"
+    assert "mapFields" in (run2.case_dir / "log.mapFields").read_text()
+    mapped = post_process(run2.case_dir, near)
+    cold = post_process(run_case(render_case(near, tmp_path / "cold"), timeout_s=600).case_dir,
+                        near)
+    assert mapped.converged and cold.converged, (mapped.reason, cold.reason)
+    assert mapped.mdot_in_kg_s == pytest.approx(cold.mdot_in_kg_s, rel=2e-3)
+    assert mapped.force_n == pytest.approx(cold.force_n, rel=2e-3)
+    assert mapped.iterations < cold.iterations
