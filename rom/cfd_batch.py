@@ -34,7 +34,7 @@ import json
 import math
 import shutil
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -227,7 +227,6 @@ async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averagi
     and counts as converged (``time_averaged = True``); otherwise it stays unconverged
     with the reasons.  ``result.json`` is rewritten atomically either way.
     """
-    from dataclasses import replace
 
     from . import cfd_post
     from .cfd_time_average import MEAN_FIELD, acceptance, run_time_averaged_async
@@ -275,8 +274,6 @@ async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averagi
 
 def _reevaluate(res: CaseResult, case: Any, case_dir: Path) -> CaseResult:
     """Post-process a finished case again with the current criteria; rewrite its result."""
-    from dataclasses import replace
-
     from . import cfd_post
 
     post = cfd_post.post_process(case_dir, case)
@@ -336,6 +333,46 @@ def run_one(case: Any, case_dir: Path, initial_from: Path | None, timeout_s: flo
                                      n_procs=n_procs, slurm=slurm, averaging=averaging))
 
 
+def _keep_dirs(case_dir: Path) -> list[Path]:
+    """Folders of earlier attempts of a case: ``<case>.unconverged``, ``.unconverged.2``..."""
+    first = case_dir.with_name(case_dir.name + ".unconverged")
+    more = sorted(case_dir.parent.glob(case_dir.name + ".unconverged.*"),
+                  key=lambda p: int(p.suffix[1:]) if p.suffix[1:].isdigit() else 0)
+    return ([first] if first.exists() else []) + more
+
+
+def _keep_dir(case_dir: Path) -> Path:
+    """Where the current attempt of a case goes before a retry (never over an older one)."""
+    first = case_dir.with_name(case_dir.name + ".unconverged")
+    if not first.exists():
+        return first
+    k = 2
+    while (nxt := case_dir.with_name(f"{case_dir.name}.unconverged.{k}")).exists():
+        k += 1
+    return nxt
+
+
+def attempt_history(case_dir: Path, res: CaseResult) -> list[str]:
+    """Case names every earlier attempt of ``res`` started from, oldest first.
+
+    ``res.tried_from`` plus the starts recorded in the kept attempts
+    (``<case>.unconverged*``), so that results written before ``tried_from`` existed, and
+    cases ``--rerun-errors`` cleared, still never repeat a start.
+    """
+    names: list[str] = []
+    for keep in _keep_dirs(case_dir):
+        old = read_result(keep)
+        if old is not None:
+            names += [*old.tried_from, old.initial_from]
+    names += res.tried_from
+    out: list[str] = []
+    for name in names:
+        base = name.split("/")[0]
+        if base and base not in out:
+            out.append(base)
+    return out
+
+
 def retry_source(results: Sequence[Sequence[CaseResult | None]], i: int, j: int, *,
                  across_lifts: bool) -> tuple[int, int] | None:
     """The converged point a retry of the unconverged point (i, j) starts from, or None.
@@ -392,10 +429,12 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
     With ``retry_failed``, after a lift's chain every unconverged level (not a "failed:"
     error) is run again from the nearest converged higher level of the same lift (same
     mesh, ``mapFields -consistent``: continuation downwards), or from a converged lower
-    level it was not started from; once every chain has finished, a point still
-    unconverged is run from the same dp level of a neighbouring lift that converged
-    (:func:`retry_source`).  The earlier attempt is kept as ``<case>.unconverged``; no
-    point is started twice from the same case (``CaseResult.tried_from``).
+    level it was not started from.  Once every chain has finished, a second pass takes
+    each point still unconverged once more, from the first start of
+    :func:`retry_source` it has not tried (its own lift's nearest levels, then the same
+    dp level of the next larger or smaller lift).  Earlier attempts are kept as
+    ``<case>.unconverged``, ``<case>.unconverged.2``, ...; no point is started twice
+    from the same case (``CaseResult.tried_from``, :func:`attempt_history`).
 
     Parameters
     ----------
@@ -440,6 +479,11 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
         raise BatchError(f"--jobs {jobs!r}: allowed an integer >= 1")
     if isinstance(n_procs, bool) or not isinstance(n_procs, int) or n_procs < 1:
         raise BatchError(f"--np {n_procs!r}: allowed an integer >= 1")
+    for name, levels in (("lifts", lifts_m), ("dp", dps_pa)):
+        # the dp chains and the retries' "next larger lift" rely on the order
+        if len(levels) == 0 or np.any(np.diff(np.asarray(levels, dtype=float)) <= 0):
+            raise BatchError(f"--{name} {list(levels)!r}: allowed a non-empty, strictly "
+                             f"increasing list")
     return asyncio.run(_run_batch_async(make_case, list(lifts_m), list(dps_pa), work_dir,
                                         jobs=jobs, n_procs=n_procs, slurm=slurm,
                                         timeout_s=timeout_s, progress=progress,
@@ -556,19 +600,23 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
         res = results[i][j]
         if res is None or res.converged or res.reason.startswith("failed:"):
             return
-        src = retry_source(results, i, j, across_lifts=across_lifts)
-        if src is None:
-            return
-        src_case = work_dir / case_name(*src)
-        src_dir = fields_dir(src_case, results[src[0]][src[1]])  # type: ignore[arg-type]
         d = work_dir / case_name(i, j)
-        keep = d.with_name(d.name + ".unconverged")
-        if keep.exists():
-            shutil.rmtree(keep)
-        d.rename(keep)
-        tried = [*res.tried_from, res.initial_from.split("/")[0]] if res.initial_from \
-            else list(res.tried_from)
+        # the folder is renamed only once a slot is free: a queued retry leaves its
+        # finished result in place if the batch is stopped while it waits
         async with slots:
+            # starts of every earlier attempt, also of those recorded before tried_from
+            # existed or before --rerun-errors cleared the case
+            res = replace(res, tried_from=attempt_history(d, res))
+            results[i][j] = res
+            src = retry_source(results, i, j, across_lifts=across_lifts)
+            if src is None:
+                return
+            src_case = work_dir / case_name(*src)
+            src_dir = fields_dir(src_case, results[src[0]][src[1]])  # type: ignore[arg-type]
+            tried = list(res.tried_from)
+            if res.initial_from and res.initial_from.split("/")[0] not in tried:
+                tried.append(res.initial_from.split("/")[0])
+            d.rename(_keep_dir(d))
             show_running(d.name, f"retry from {src_case.name}")
             new = await run_one_async(make_case(lifts_m[i], dps_pa[j]), d, src_dir,
                                       timeout_s, n_procs=n_procs, slurm=slurm,
@@ -576,7 +624,8 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
             show_running(d.name, None)
         results[i][j] = new
         bar.write(f"  {case_name(i, j)} retried from {src_case.name}: "
-                  f"{'converged' if new.converged else 'not converged: ' + new.reason}")
+                  f"{'converged' if new.converged else 'not converged: ' + new.reason}"
+                  + ("" if new.converged else f"\n{new.log_tail}"))
 
     async def retry_lift(i: int) -> None:
         for j in range(m):

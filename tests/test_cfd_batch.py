@@ -7,6 +7,7 @@ tested in isolation; the real solver path is tested in test_cfd_case.py
 
 from __future__ import annotations
 
+import asyncio
 import shutil
 from pathlib import Path
 from types import SimpleNamespace
@@ -133,7 +134,7 @@ def test_compressible_takeover_validated_on_converged_levels():
     cd = mdot / (A_flow G_nozzle(p0, p1)) and uses the real-gas isentropic flux
     (rom.kernel: coefficients held at the table edge).  Validated here by predicting the
     top converged level (7.6 bar) from the one below (3.4 bar) as if it were missing:
-    within 1.5 % where lift >= 0.1 mm (the choked orifice regime; measured 0.2-1.0 %),
+    within 1.5 % where lift >= 0.1 mm (the choked orifice regime; measured 0.2-1.1 %),
     5 % from 0.035 mm (measured 4.1 % at 0.038 mm, 1.5-2.4 % at 0.053-0.073 mm) and 12 %
     below (measured 6.9 % at 0.028 mm, 10.2 % at 0.02 mm): in the narrowest gaps friction
     over the 1 mm land still changes with the gap Reynolds number, so cd keeps rising
@@ -275,12 +276,37 @@ def test_retry_source_order_and_no_repeated_start():
     assert retry_source(grid, 1, 1, across_lifts=True) == (0, 1)
     grid[1][1] = _done(False, "L00_dp01", ["L01_dp00", "L01_dp02", "L02_dp01"])
     assert retry_source(grid, 1, 1, across_lifts=True) is None
+    # the lower level comes before the neighbouring lifts
+    grid[1][1] = _done(False, "L01_dp02")
+    assert retry_source(grid, 1, 1, across_lifts=True) == (1, 0)
     # only the nearest converged level each way counts; an unfinished one is no start
     grid = [[ok, None, bad, _done(False), ok]]
     grid[0][2] = _done(False, "L00_dp00")
     assert retry_source(grid, 0, 2, across_lifts=True) == (0, 4)
     grid[0][2] = _done(False, "L00_dp04", ["L00_dp00"])
     assert retry_source(grid, 0, 2, across_lifts=True) is None
+    grid = [[ok, ok, bad, ok, ok]]
+    grid[0][2] = _done(False, "L00_dp03", ["L00_dp01"])
+    assert retry_source(grid, 0, 2, across_lifts=True) is None
+
+
+def test_attempt_history_reads_kept_attempts(tmp_path):
+    """Starts recorded in <case>.unconverged* count as tried, also from results written
+    before tried_from existed (no such key in their result.json)."""
+    import json
+
+    from rom.cfd_batch import attempt_history, write_result
+
+    d = tmp_path / "L01_dp01"
+    old = _done(False, "L01_dp00")
+    write_result(tmp_path / "L01_dp01.unconverged", old)
+    record = json.loads((tmp_path / "L01_dp01.unconverged" / "result.json").read_text())
+    del record["tried_from"]
+    (tmp_path / "L01_dp01.unconverged" / "result.json").write_text(json.dumps(record))
+    write_result(tmp_path / "L01_dp01.unconverged.2", _done(False, "L01_dp02/time_average",
+                                                           ["L01_dp00"]))
+    now = _done(False, "L02_dp01")
+    assert attempt_history(d, now) == ["L01_dp00", "L01_dp02"]
 
 
 def test_retry_failed_starts_from_a_neighbouring_lift(tmp_path, monkeypatch):
@@ -292,20 +318,31 @@ def test_retry_failed_starts_from_a_neighbouring_lift(tmp_path, monkeypatch):
     fake.install(monkeypatch)
     good_start = {"on": True}
 
+    finished_when_retried: list[bool] = []
+
     async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):
         fake.calls.append((d.name, initial_from))
-        from_other_lift = initial_from is not None and initial_from.name.startswith("L01")
-        ok = d.name != "L00_dp01" or (from_other_lift and good_start["on"])
+        await asyncio.sleep(0.01)  # a real run lets the other tasks go on meanwhile
+        if initial_from is not None and initial_from.name[:3] != d.name[:3]:
+            # a cross-lift retry: every chain has finished, and no other point's result
+            # has been moved aside while this one runs
+            others = [p for p in tmp_path.glob("L??_dp??") if p.name != d.name]
+            finished_when_retried.append(
+                len(others) == 5 and all((p / "result.json").is_file() for p in others))
+        from_other_lift = initial_from is not None and initial_from.name[:3] != d.name[:3]
+        ok = d.name not in ("L00_dp01", "L02_dp01") or (from_other_lift and good_start["on"])
         return SimpleNamespace(ok=ok, timed_out=False, solver_returncode=1,
                                wall_time_s=0.1, n_cells=1776)
 
     monkeypatch.setattr(cr, "run_case_async", run_case)
-    lifts, dps = [1e-4, 2e-4], [3e4, 6e4]
-    res = run_batch(_case, lifts, dps, tmp_path, progress=False, retry_failed=True)
-    retried = [(n, p.name) for n, p in fake.calls if n == "L00_dp01"]
+    lifts, dps = [1e-4, 2e-4, 3e-4], [3e4, 6e4]
+    res = run_batch(_case, lifts, dps, tmp_path, jobs=1, progress=False, retry_failed=True)
+    retried = sorted((n, p.name) for n, p in fake.calls if n in ("L00_dp01", "L02_dp01"))
     # forward pass from its own lift's lower level, then (no same-lift start left) from
-    # the next lift's converged 6e4 level
-    assert retried == [("L00_dp01", "L00_dp00"), ("L00_dp01", "L01_dp01")]
+    # the next larger lift's converged 6e4 level, or the next smaller one at the top
+    assert retried == [("L00_dp01", "L00_dp00"), ("L00_dp01", "L01_dp01"),
+                       ("L02_dp01", "L01_dp01"), ("L02_dp01", "L02_dp00")]
+    assert finished_when_retried == [True, True]
     assert res[0][1].converged and res[0][1].initial_from == "L01_dp01"
     assert res[0][1].tried_from == ["L00_dp00"]
     assert read_result(tmp_path / "L00_dp01").tried_from == ["L00_dp00"]
@@ -313,13 +350,27 @@ def test_retry_failed_starts_from_a_neighbouring_lift(tmp_path, monkeypatch):
     run_batch(_case, lifts, dps, tmp_path, progress=False, retry_failed=True)
     assert fake.calls == []
 
-    # a start that does not help is not repeated by later reruns
+    # a start that does not help is not repeated by later reruns, and every attempt is
+    # kept (L00_dp01: forward, then from L01_dp01)
     shutil.rmtree(tmp_path)
+    tmp_path.mkdir()
     good_start["on"] = False
     run_batch(_case, lifts, dps, tmp_path, progress=False, retry_failed=True)
+    assert (tmp_path / "L00_dp01.unconverged" / "result.json").is_file()
     fake.calls.clear()
     res = run_batch(_case, lifts, dps, tmp_path, progress=False, retry_failed=True)
     assert fake.calls == [] and not res[0][1].converged
+
+
+def test_retry_folder_numbering(tmp_path):
+    from rom.cfd_batch import _keep_dir, _keep_dirs
+
+    d = tmp_path / "L00_dp01"
+    assert _keep_dir(d).name == "L00_dp01.unconverged"
+    for _ in range(3):
+        _keep_dir(d).mkdir()
+    assert [p.name for p in _keep_dirs(d)] == [
+        "L00_dp01.unconverged", "L00_dp01.unconverged.2", "L00_dp01.unconverged.3"]
 
 
 def test_retry_failed_restarts_from_a_converged_sibling(tmp_path, monkeypatch):

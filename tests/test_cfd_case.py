@@ -288,7 +288,7 @@ def test_coarse_case_end_to_end(tmp_path: Path) -> None:
     # solution a start from rest gives, within twice the flatness criterion of the mass
     # flow (1e-3; measured 5e-5 in mass flow, 1.7e-4 in force), in fewer iterations
     # (measured 678 against 931).
-    near = _case(lift_m=0.15e-3, dp_pa=0.3e5, max_iter=1000)
+    near = _case(lift_m=0.15e-3, dp_pa=0.3e5, max_iter=2000)  # cold start: 931 measured
     run2 = run_case(render_case(near, tmp_path / "near"), initial_from=run.case_dir,
                     timeout_s=600)
     assert run2.ok, f"solver failed, see {run2.logs['solver']}"
