@@ -297,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="rerun unconverged levels from the nearest converged higher dp level of "
                         "the same lift (continuation downwards) or lower one, else from the "
                         "same dp level of a neighbouring lift; never twice from the same "
-                        "start; the earlier attempt is kept as CASE.unconverged")
+                        "start; earlier attempts are kept as CASE.unconverged[.N]")
     t.add_argument("--rerun-errors", action="store_true",
                    help="clear and rerun the cases that ended in an error (reason 'failed:', "
                         "e.g. meshing, or a solver timeout), as a first run would")

@@ -362,6 +362,15 @@ def test_retry_failed_starts_from_a_neighbouring_lift(tmp_path, monkeypatch):
     assert fake.calls == [] and not res[0][1].converged
 
 
+def test_levels_must_increase(tmp_path):
+    # the dp chains and the retries' "next larger lift" rely on increasing levels
+    with pytest.raises(BatchError, match="--lifts .*strictly increasing"):
+        run_batch(_case, [2e-4, 1e-4], [3e4], tmp_path, progress=False)
+    with pytest.raises(BatchError, match="--dp .*strictly increasing"):
+        run_batch(_case, [1e-4], [6e4, 6e4], tmp_path, progress=False)
+    assert not any(tmp_path.iterdir())
+
+
 def test_retry_folder_numbering(tmp_path):
     from rom.cfd_batch import _keep_dir, _keep_dirs
 
