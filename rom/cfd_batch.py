@@ -33,8 +33,9 @@ import asyncio
 import json
 import math
 import shutil
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
+from itertools import count, takewhile
 from pathlib import Path
 from typing import Any
 
@@ -333,23 +334,34 @@ def run_one(case: Any, case_dir: Path, initial_from: Path | None, timeout_s: flo
                                      n_procs=n_procs, slurm=slurm, averaging=averaging))
 
 
+def _keep_names(case_dir: Path) -> Iterator[Path]:
+    """``<case>.unconverged``, ``<case>.unconverged.2``, ...: where earlier attempts go."""
+    yield case_dir.with_name(case_dir.name + ".unconverged")
+    yield from (case_dir.with_name(f"{case_dir.name}.unconverged.{k}") for k in count(2))
+
+
 def _keep_dirs(case_dir: Path) -> list[Path]:
-    """Folders of earlier attempts of a case: ``<case>.unconverged``, ``.unconverged.2``..."""
-    first = case_dir.with_name(case_dir.name + ".unconverged")
-    more = sorted(case_dir.parent.glob(case_dir.name + ".unconverged.*"),
-                  key=lambda p: int(p.suffix[1:]) if p.suffix[1:].isdigit() else 0)
-    return ([first] if first.exists() else []) + more
+    """Folders of earlier attempts of a case, oldest first (they are never removed)."""
+    return list(takewhile(Path.exists, _keep_names(case_dir)))
 
 
 def _keep_dir(case_dir: Path) -> Path:
     """Where the current attempt of a case goes before a retry (never over an older one)."""
-    first = case_dir.with_name(case_dir.name + ".unconverged")
-    if not first.exists():
-        return first
-    k = 2
-    while (nxt := case_dir.with_name(f"{case_dir.name}.unconverged.{k}")).exists():
-        k += 1
-    return nxt
+    return next(p for p in _keep_names(case_dir) if not p.exists())
+
+
+def _start_case(start: str) -> str:
+    """The case a recorded start names: ``L03_dp01/time_average`` -> ``L03_dp01``."""
+    return start.split("/")[0]
+
+
+def _starts_tried(res: CaseResult) -> list[str]:
+    """Cases ``res`` and its recorded earlier attempts started from, in order, once each."""
+    out: list[str] = []
+    for name in (*res.tried_from, res.initial_from):
+        if name and _start_case(name) not in out:
+            out.append(_start_case(name))
+    return out
 
 
 def attempt_history(case_dir: Path, res: CaseResult) -> list[str]:
@@ -359,18 +371,9 @@ def attempt_history(case_dir: Path, res: CaseResult) -> list[str]:
     (``<case>.unconverged*``), so that results written before ``tried_from`` existed, and
     cases ``--rerun-errors`` cleared, still never repeat a start.
     """
-    names: list[str] = []
-    for keep in _keep_dirs(case_dir):
-        old = read_result(keep)
-        if old is not None:
-            names += [*old.tried_from, old.initial_from]
-    names += res.tried_from
-    out: list[str] = []
-    for name in names:
-        base = name.split("/")[0]
-        if base and base not in out:
-            out.append(base)
-    return out
+    names = [name for keep in _keep_dirs(case_dir)
+             if (old := read_result(keep)) is not None for name in _starts_tried(old)]
+    return list(dict.fromkeys([*names, *filter(None, map(_start_case, res.tried_from))]))
 
 
 def retry_source(results: Sequence[Sequence[CaseResult | None]], i: int, j: int, *,
@@ -397,7 +400,7 @@ def retry_source(results: Sequence[Sequence[CaseResult | None]], i: int, j: int,
     res = results[i][j]
     if res is None:
         return None
-    tried = {name.split("/")[0] for name in (res.initial_from, *res.tried_from) if name}
+    tried = set(_starts_tried(res))
 
     def converged(a: int, b: int) -> bool:
         r = results[a][b]
@@ -613,9 +616,7 @@ async def _run_batch_async(make_case: Callable[[float, float], Any], lifts_m: li
                 return
             src_case = work_dir / case_name(*src)
             src_dir = fields_dir(src_case, results[src[0]][src[1]])  # type: ignore[arg-type]
-            tried = list(res.tried_from)
-            if res.initial_from and res.initial_from.split("/")[0] not in tried:
-                tried.append(res.initial_from.split("/")[0])
+            tried = _starts_tried(res)
             d.rename(_keep_dir(d))
             show_running(d.name, f"retry from {src_case.name}")
             new = await run_one_async(make_case(lifts_m[i], dps_pa[j]), d, src_dir,

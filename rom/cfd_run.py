@@ -29,6 +29,7 @@ import signal
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 __all__ = [
     "CaseRun",
@@ -174,6 +175,32 @@ def _foam_case(case_dir: Path, slurm: bool):  # noqa: ANN202 - foamlib types
             )
         return AsyncSlurmFoamCase(case_dir)
     return AsyncFoamCase(case_dir)
+
+
+async def _run_steps(foam: Any, case_dir: Path, steps: list[tuple[str, list[str]]], *,
+                     slurm: bool) -> dict[str, Path]:
+    """Run one-rank utility steps in order (log ``log.<name>``); raise on the first failure
+    with its log's tail. Returns the logs by step name."""
+    logs: dict[str, Path] = {}
+    for name, cmd in steps:
+        logs[name] = case_dir / f"log.{name}"
+        logs[name].unlink(missing_ok=True)
+        code = await _run_step(foam, cmd, slurm=slurm, cpus=1)
+        if code != 0:
+            tail = logs[name].read_text(errors="replace")[-2000:]
+            raise RuntimeError(f"{name} failed (code {code}), see {logs[name]}:\n{tail}")
+    return logs
+
+
+async def _reconstruct_latest(foam: Any, case_dir: Path, *, slurm: bool) -> int:
+    """reconstructPar of the latest time (``log.reconstructPar``); on success the
+    processor folders are removed, so the case reads as one again. Returns the exit code."""
+    (case_dir / "log.reconstructPar").unlink(missing_ok=True)
+    code = await _run_step(foam, ["reconstructPar", "-latestTime"], slurm=slurm, cpus=1)
+    if code == 0:
+        for d in case_dir.glob("processor*"):
+            shutil.rmtree(d, ignore_errors=True)
+    return code
 
 
 def _write_decompose_dict(case_dir: Path, n_procs: int) -> None:
@@ -338,13 +365,7 @@ async def run_case_async(
     if n_procs > 1:
         _write_decompose_dict(case_dir, n_procs)
         steps.append(("decomposePar", ["decomposePar", "-force"]))
-    for name, cmd in steps:
-        logs[name] = case_dir / f"log.{name}"
-        logs[name].unlink(missing_ok=True)
-        code = await _run_step(foam, cmd, slurm=slurm, cpus=1)
-        if code != 0:
-            tail = logs[name].read_text(errors="replace")[-2000:]
-            raise RuntimeError(f"{name} failed (code {code}), see {logs[name]}:\n{tail}")
+    logs.update(await _run_steps(foam, case_dir, steps, slurm=slurm))
     n_cells = None
     for line in logs["checkMesh"].read_text(errors="replace").splitlines():
         if line.strip().startswith("cells:"):
@@ -401,13 +422,7 @@ async def run_case_async(
     wall = time.perf_counter() - t0
     if n_procs > 1 and code == 0:
         logs["reconstructPar"] = case_dir / "log.reconstructPar"
-        logs["reconstructPar"].unlink(missing_ok=True)
-        rc = await _run_step(foam, ["reconstructPar", "-latestTime"], slurm=slurm, cpus=1)
-        if rc != 0:
-            code = rc
-        else:
-            for d in case_dir.glob("processor*"):
-                shutil.rmtree(d, ignore_errors=True)
+        code = await _reconstruct_latest(foam, case_dir, slurm=slurm)
     if code == 0 and not timed_out and (case_dir / REED_FACES_DICT).is_file():
         logs["reedFaces"] = case_dir / "log.reedFaces"
         if await _sample_reed_faces(foam, case_dir, app, slurm=slurm) != 0:

@@ -41,7 +41,9 @@ from rom.atomic import atomic_path
 from rom.cfd_post import read_force_history, read_series
 from rom.cfd_run import (
     _foam_case,
+    _reconstruct_latest,
     _run_step,
+    _run_steps,
     _set_stop_now,
     _use_openfoam_env,
     _write_decompose_dict,
@@ -325,11 +327,8 @@ async def _solve(dest: Path, duration_s: float, timeout_s: float, slurm: bool = 
     log.unlink(missing_ok=True)
     if n_procs > 1:
         _write_decompose_dict(dest, n_procs)
-        (dest / "log.decomposePar").unlink(missing_ok=True)
-        code = await _run_step(foam, ["decomposePar", "-force"], slurm=slurm, cpus=1)
-        if code != 0:
-            raise RuntimeError(f"decomposePar failed (code {code}), see "
-                               f"{dest / 'log.decomposePar'}")
+        await _run_steps(foam, dest, [("decomposePar", ["decomposePar", "-force"])],
+                         slurm=slurm)
     t0 = time.perf_counter()
     task = asyncio.ensure_future(_run_step(foam, ["rhoPimpleFoam"], slurm=slurm,
                                            parallel=n_procs > 1, cpus=n_procs))
@@ -347,12 +346,8 @@ async def _solve(dest: Path, duration_s: float, timeout_s: float, slurm: bool = 
     code = await task
     if n_procs > 1 and code == 0:
         # the final fields, which the next dp level starts from, as one case
-        (dest / "log.reconstructPar").unlink(missing_ok=True)
-        code = await _run_step(foam, ["reconstructPar", "-latestTime"], slurm=slurm, cpus=1)
-        if code == 0:
-            for d in dest.glob("processor*"):
-                shutil.rmtree(d, ignore_errors=True)
-        elif not why:
+        code = await _reconstruct_latest(foam, dest, slurm=slurm)
+        if code != 0 and not why:
             why = f"reconstructPar exit code {code}"
     t_end = latest_time(dest)
     done = code == 0 and not why and t_end is not None and (
