@@ -10,10 +10,10 @@ Public API::
 
 __version__ = "0.1.0"
 
-from .results import Result, summary, write_result  # noqa: E402
-from .scene import Scene, SceneError, list_scenes, load_scene  # noqa: E402
-from .structure import modes_summary  # noqa: E402
-from .transient import simulate  # noqa: E402
+from rom.results.result_file import Result, summary, write_result  # noqa: E402
+from rom.scene import Scene, SceneError, list_scenes, load_scene  # noqa: E402
+from rom.structure.bodies import modes_summary  # noqa: E402
+from rom.transient.simulate import simulate  # noqa: E402
 
 __all__ = ["Result", "Scene", "SceneError", "list_scenes", "load_scene", "modes_summary",
            "simulate", "summary", "write_result", "__version__"]

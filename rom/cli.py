@@ -13,9 +13,9 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from .cfd_case import WALL_FUNCTIONS
-from .scene import SceneError, list_scenes, load_scene, resolve_scene_path
-from .tables import TableError
+from rom.cfd.axisymmetric import WALL_FUNCTIONS
+from rom.scene import SceneError, list_scenes, load_scene, resolve_scene_path
+from rom.tables.lookup import TableError
 
 
 def _scene_args(p: argparse.ArgumentParser) -> None:
@@ -52,9 +52,9 @@ def _print_summary(s: dict) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .plots import plot_result
-    from .results import summary, write_json, write_result
-    from .transient import simulate
+    from rom.results.plots import plot_result
+    from rom.results.result_file import summary, write_json, write_result
+    from rom.transient.simulate import simulate
 
     scene = load_scene(args.scene, args.overrides)
     print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} ms) ...",
@@ -80,8 +80,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
-    from .results import write_json
-    from .structure import modes_summary
+    from rom.results.result_file import write_json
+    from rom.structure.bodies import modes_summary
 
     scene = load_scene(args.scene, args.overrides)
     m = modes_summary(scene, args.n)
@@ -106,7 +106,7 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import run_bench
+    from rom.compare.bench import run_bench
 
     run_bench(load_scene(args.scene, args.overrides), repeat=args.repeat,
               reference_modes=args.reference_modes)
@@ -114,8 +114,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_tables_show(args: argparse.Namespace) -> int:
-    from .table_report import plot_table, table_summary
-    from .tables import read_table
+    from rom.tables.lookup import read_table
+    from rom.tables.report import plot_table, table_summary
 
     table = read_table(args.file, allow_unconverged=True)
     print(table_summary(table))
@@ -125,8 +125,8 @@ def cmd_tables_show(args: argparse.Namespace) -> int:
 
 
 def cmd_tables_trim(args: argparse.Namespace) -> int:
-    from .table_subset import trim_table
-    from .tables import read_table, write_table
+    from rom.tables.lookup import read_table, write_table
+    from rom.tables.trim import trim_table
 
     src = read_table(args.file, allow_unconverged=True)
     out = Path(args.out)
@@ -144,7 +144,7 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
     import shutil
     import subprocess
 
-    from .cfd_batch import (
+    from rom.cfd.batch import (
         BatchError,
         assemble_table,
         case_factory,
@@ -152,8 +152,8 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
         run_batch,
         table_metadata,
     )
-    from .cfd_run import OpenFoamMissing, openfoam_env
-    from .tables import write_table
+    from rom.cfd.run import OpenFoamMissing, openfoam_env
+    from rom.tables.lookup import write_table
 
     if args.np < 1:
         raise BatchError(f"--np {args.np}: allowed an integer >= 1 (MPI ranks per case)")
@@ -175,7 +175,7 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
                              wall_function=args.wall_function)
     averaging = None
     if args.time_average_s is not None:
-        from .cfd_time_average import TimeAveraging
+        from rom.cfd.time_average import TimeAveraging
 
         discard = args.time_average_s / 3 if args.discard_s is None else args.discard_s
         averaging = TimeAveraging(args.time_average_s, discard, args.time_average_max_co)
@@ -280,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--time-average-s", type=float, default=None,
                    help="continue every unconverged steady case this long in physical time "
                         "and use its window means if they drift < 0.5 %% and balance inlet "
-                        "and outlet within 0.5 %% (rom.cfd_time_average); default: off")
+                        "and outlet within 0.5 %% (rom.cfd.time_average); default: off")
     t.add_argument("--discard-s", type=float, default=None,
                    help="start-up time left out of the time average (default a third)")
     t.add_argument("--time-average-max-co", type=float, default=1.0,

@@ -1,4 +1,4 @@
-"""Physics tests for rom.beam: Hermite Euler-Bernoulli elements against closed forms.
+"""Physics tests for rom.structure.beam: Hermite Euler-Bernoulli elements against closed forms.
 
 A uniform clamped-free cantilever has textbook answers for its natural
 frequencies (``omega_n = (beta_n L)^2 sqrt(EI / (mu L^4))``) and its static
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rom.beam import BeamMesh, clamped_dofs, hermite, solve_modes, static_solve
+from rom.structure.beam import BeamMesh, clamped_dofs, hermite, solve_modes, static_solve
 
 # Uniform steel strip, roughly the reed: 20 mm x 5 mm x 0.25 mm.
 L = 20e-3

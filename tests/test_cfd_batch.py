@@ -15,7 +15,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rom.cfd_batch import (
+from rom.cfd.batch import (
     BatchError,
     CaseResult,
     assemble_table,
@@ -23,7 +23,7 @@ from rom.cfd_batch import (
     read_result,
     run_batch,
 )
-from rom.tables import read_table, write_table
+from rom.tables.lookup import read_table, write_table
 
 
 def test_parse_levels():
@@ -43,8 +43,8 @@ class FakeFoam:
         self.fail = fail
 
     def install(self, monkeypatch):
-        import rom.cfd_post as cp
-        import rom.cfd_run as cr
+        import rom.cfd.post as cp
+        import rom.cfd.run as cr
 
         async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):
             self.calls.append((d.name, initial_from))
@@ -132,7 +132,7 @@ def test_shipped_cfd_table_is_physical():
 def test_compressible_takeover_validated_on_converged_levels():
     """Above a table's highest dp the ROM holds the nozzle-form coefficient
     cd = mdot / (A_flow G_nozzle(p0, p1)) and uses the real-gas isentropic flux
-    (rom.kernel: coefficients held at the table edge).  Validated here by predicting the
+    (rom.transient.kernel: coefficients held at the table edge).  Validated here by predicting the
     top converged level (7.6 bar) from the one below (3.4 bar) as if it were missing:
     within 1.5 % where lift >= 0.1 mm (the choked orifice regime; measured 0.2-1.1 %),
     5 % from 0.035 mm (measured 4.1 % at 0.038 mm, 1.5-2.4 % at 0.053-0.073 mm) and 12 %
@@ -140,7 +140,7 @@ def test_compressible_takeover_validated_on_converged_levels():
     over the 1 mm land still changes with the gap Reynolds number, so cd keeps rising
     with dp.
     """
-    from rom.gas import build_gas_tables
+    from rom.flow.gas import build_gas_tables
     from rom.scene import PROJECT_TABLES_DIR
 
     t = read_table(PROJECT_TABLES_DIR / "reference_discharge_axisymmetric.h5")
@@ -187,7 +187,7 @@ def test_failing_case_is_recorded_and_batch_goes_on(tmp_path, monkeypatch):
 def test_rerun_errors_reruns_timeouts_but_keeps_crashes(tmp_path, monkeypatch):
     from dataclasses import replace
 
-    from rom.cfd_batch import is_error, read_result, write_result
+    from rom.cfd.batch import is_error, read_result, write_result
 
     fake = FakeFoam(fail={"L00_dp00", "L00_dp01"})  # solver exit code 1: crashed
     fake.install(monkeypatch)
@@ -261,7 +261,7 @@ def _done(converged: bool, initial_from: str = "", tried_from=()) -> CaseResult:
 
 
 def test_retry_source_order_and_no_repeated_start():
-    from rom.cfd_batch import retry_source
+    from rom.cfd.batch import retry_source
 
     ok, bad = _done(True), _done(False, "L01_dp00")
     grid = [[ok, ok, ok], [ok, bad, ok], [ok, ok, ok]]
@@ -295,7 +295,7 @@ def test_attempt_history_reads_kept_attempts(tmp_path):
     before tried_from existed (no such key in their result.json)."""
     import json
 
-    from rom.cfd_batch import attempt_history, write_result
+    from rom.cfd.batch import attempt_history, write_result
 
     d = tmp_path / "L01_dp01"
     old = _done(False, "L01_dp00")
@@ -312,7 +312,7 @@ def test_attempt_history_reads_kept_attempts(tmp_path):
 def test_retry_failed_starts_from_a_neighbouring_lift(tmp_path, monkeypatch):
     """A point no level of its own lift rescues is rerun from the same dp level of the
     next lift (the case seen at 0.028 mm, 7.6 bar), once, and the rerun is recorded."""
-    import rom.cfd_run as cr
+    import rom.cfd.run as cr
 
     fake = FakeFoam()
     fake.install(monkeypatch)
@@ -372,7 +372,7 @@ def test_levels_must_increase(tmp_path):
 
 
 def test_retry_folder_numbering(tmp_path):
-    from rom.cfd_batch import _keep_dir, _keep_dirs
+    from rom.cfd.batch import _keep_dir, _keep_dirs
 
     d = tmp_path / "L00_dp01"
     assert _keep_dir(d).name == "L00_dp01.unconverged"
@@ -459,7 +459,7 @@ def test_3d_pressure_distribution_integrates_to_the_cfd_force():
     """
     from scipy.interpolate import RegularGridInterpolator
 
-    from rom.cfd_flapper3d_mesh import Flapper3DGeometry, reed_outline_contains
+    from rom.cfd.flapper3d.mesh import Flapper3DGeometry, reed_outline_contains
     from rom.scene import PROJECT_TABLES_DIR
 
     t = read_table(PROJECT_TABLES_DIR / "reference_discharge_flapper3d.h5",
@@ -479,7 +479,7 @@ def test_3d_pressure_distribution_integrates_to_the_cfd_force():
 
 
 def test_case_factory_passes_mesh_and_solver_settings():
-    from rom.cfd_batch import case_factory
+    from rom.cfd.batch import case_factory
     from rom.scene import load_scene
 
     scene = load_scene("discharge-60bar")

@@ -16,16 +16,16 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rom.cfd_batch import BatchError, assemble_table, run_batch
-from rom.cfd_time_average import (
+from rom.cfd.batch import BatchError, assemble_table, run_batch
+from rom.cfd.time_average import (
     BALANCE_TOL,
     DRIFT_TOL,
     TimeAverage,
     TimeAveraging,
     acceptance,
 )
-from rom.table_report import plot_table, table_summary
-from rom.tables import read_table, write_table
+from rom.tables.lookup import read_table, write_table
+from rom.tables.report import plot_table, table_summary
 
 AVG = TimeAveraging(duration_s=3e-4, discard_s=1e-4)
 
@@ -52,9 +52,9 @@ class FakeRuns:
         self.average = _average()
 
     def install(self, monkeypatch: pytest.MonkeyPatch) -> None:
-        import rom.cfd_post as cp
-        import rom.cfd_run as cr
-        import rom.cfd_time_average as cta
+        import rom.cfd.post as cp
+        import rom.cfd.run as cr
+        import rom.cfd.time_average as cta
 
         async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):  # noqa: ANN001
             start = "" if initial_from is None else "/".join(Path(initial_from).parts[-2:])
@@ -233,7 +233,7 @@ def test_timed_out_average_is_an_error_a_rerun_repeats(tmp_path: Path,
     """A time average cut by the timeout is an error, not a verdict on the point:
     --rerun-errors repeats the case (steady run, then the average); the progress bar
     counts the rerun once and ends at the number of cases."""
-    from rom.cfd_batch import is_error
+    from rom.cfd.batch import is_error
 
     fake = FakeRuns(steady_bad={"L00_dp00"})
     fake.install(monkeypatch)
@@ -253,7 +253,7 @@ def test_reevaluated_case_is_counted_once(tmp_path: Path, monkeypatch: pytest.Mo
                                           capsys: pytest.CaptureFixture) -> None:
     """--reevaluate with averaging: a stored unconverged case is not counted as done
     up front, and is counted once when its new verdict is in (the bar ends at 1/1)."""
-    import rom.cfd_post as cp
+    import rom.cfd.post as cp
 
     fake = FakeRuns(steady_bad={"L00_dp00"})
     fake.install(monkeypatch)

@@ -1,4 +1,4 @@
-"""Tests for rom.cfd_case / rom.cfd_post: validation, rendering, and one OpenFOAM run.
+"""Tests for rom.cfd.axisymmetric / rom.cfd.post: validation, rendering, and one OpenFOAM run.
 
 The ``openfoam``-marked test needs OpenFOAM v1912 (Debian package ``openfoam``); without
 it the test FAILS with a clear message (it is not skipped): ``.ci/run`` installs it.
@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 from CoolProp.CoolProp import PropsSI
 
-from rom.cfd_case import AxisymmetricCase, mesh_layout, render_case
-from rom.cfd_post import post_process
-from rom.cfd_run import OpenFoamMissing, openfoam_env, run_case
+from rom.cfd.axisymmetric import AxisymmetricCase, mesh_layout, render_case
+from rom.cfd.post import post_process
+from rom.cfd.run import OpenFoamMissing, openfoam_env, run_case
 
 
 def _case(**kw: object) -> AxisymmetricCase:
@@ -226,7 +226,7 @@ def test_wall_function_is_rendered_and_recorded(tmp_path: Path) -> None:
 
 def test_template_is_read_once(tmp_path: Path) -> None:
     """A batch renders the templates it loaded with its code, not an edited working tree."""
-    from rom.cfd_case import read_template, write_template
+    from rom.cfd.axisymmetric import read_template, write_template
 
     (tmp_path / "t" / "0").mkdir(parents=True)
     (tmp_path / "t" / "0" / "nut").write_text("type $nut_wall;\n")

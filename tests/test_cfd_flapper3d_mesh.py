@@ -1,4 +1,4 @@
-"""Tests for rom.cfd_flapper3d_mesh: geometry validation, counts, wall placement, areas.
+"""Tests for rom.cfd.flapper3d.mesh: geometry validation, counts, wall placement, areas.
 
 The ``openfoam``-marked tests need OpenFOAM v1912 (Debian package ``openfoam``, checkMesh
 on PATH); without it they FAIL with a clear message (they are not skipped).
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rom.cfd_flapper3d_mesh import (
+from rom.cfd.flapper3d.mesh import (
     PATCHES,
     Flapper3DGeometry,
     PolyMesh,

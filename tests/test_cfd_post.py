@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rom.cfd_case import SAMPLE_S_M, AxisymmetricCase
-from rom.cfd_flapper3d import N_SAMPLE_S, N_SAMPLE_Y, sample_grid
-from rom.cfd_post import read_reed_faces, reed_pressure_star
+from rom.cfd.axisymmetric import SAMPLE_S_M, AxisymmetricCase
+from rom.cfd.flapper3d.case import N_SAMPLE_S, N_SAMPLE_Y, sample_grid
+from rom.cfd.post import read_reed_faces, reed_pressure_star
 
 
 def _write_faces(case_dir: Path, time: str, centres: np.ndarray, p: np.ndarray) -> None:
@@ -65,7 +65,7 @@ def test_axisymmetric_p_star_interpolates_faces_holds_at_axis_and_rim_zero_beyon
 
 
 def test_flapper3d_p_star_uses_symmetry_plane(tmp_path: Path) -> None:
-    from rom.cfd_batch import case_factory
+    from rom.cfd.batch import case_factory
     from rom.scene import load_scene
 
     case = case_factory("flapper3d", load_scene("discharge-60bar"))(2e-4, 3e4)

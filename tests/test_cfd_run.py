@@ -1,4 +1,4 @@
-"""Running cases through foamlib (rom.cfd_run): MPI decomposition, Slurm, input errors.
+"""Running cases through foamlib (rom.cfd.run): MPI decomposition, Slurm, input errors.
 
 The ``openfoam``-marked tests run the real OpenFOAM v1912 binaries on the coarse
 axisymmetric case (about 1.8k cells); they FAIL, not skip, without OpenFOAM.
@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pytest
 
-from rom.cfd_batch import run_batch
-from rom.cfd_case import AxisymmetricCase, render_case
-from rom.cfd_post import post_process
-from rom.cfd_run import SlurmMissing, run_case
+from rom.cfd.axisymmetric import AxisymmetricCase, render_case
+from rom.cfd.batch import run_batch
+from rom.cfd.post import post_process
+from rom.cfd.run import SlurmMissing, run_case
 
 
 def _need_openfoam() -> None:

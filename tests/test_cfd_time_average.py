@@ -1,4 +1,4 @@
-"""Time-accurate continuation of a steady case (rom.cfd_time_average).
+"""Time-accurate continuation of a steady case (rom.cfd.time_average).
 
 A converged steady state is a solution of the unsteady equations too: continued in
 physical time, inlet mass flow and reed force must stay where they were.  The run is
@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rom.cfd_case import SAMPLE_S_M, AxisymmetricCase, render_case
-from rom.cfd_post import post_process, reed_pressure_star
-from rom.cfd_run import latest_time, run_case
-from rom.cfd_time_average import (
+from rom.cfd.axisymmetric import SAMPLE_S_M, AxisymmetricCase, render_case
+from rom.cfd.post import post_process, reed_pressure_star
+from rom.cfd.run import latest_time, run_case
+from rom.cfd.time_average import (
     MEAN_FIELD,
     _last_dt,
     _window_mean,
@@ -71,8 +71,8 @@ def test_run_stopped_before_the_window_is_recorded_not_raised(
     verdict, rather than an exception about an empty window."""
     import asyncio
 
-    import rom.cfd_time_average as cta
-    from rom.cfd_time_average import acceptance, run_time_averaged_async
+    import rom.cfd.time_average as cta
+    from rom.cfd.time_average import acceptance, run_time_averaged_async
 
     def prepare(steady_dir, dest, **kw):  # noqa: ANN001, ANN003
         pp = Path(dest) / "postProcessing"

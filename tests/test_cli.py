@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rom.cli import main
-from rom.results import read_result_series
+from rom.results.result_file import read_result_series
 
 SUMMARY_KEYS = {"max_lift_m", "time_of_max_lift_s", "max_retainer_deflection_m",
                 "open_duration_s", "impacts", "interval_frequencies_hz", "interval_times_s",

@@ -1,4 +1,4 @@
-"""Physics tests for rom.gas (gas tables and mass-flux laws).
+"""Physics tests for rom.flow.gas (gas tables and mass-flux laws).
 
 Every tolerance states why it is what it is: either a physical model difference
 (real vs ideal gas), an interpolation error of the tables, or round-off.
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from fluids.flow_meter import nozzle_expansibility
 
-from rom import gas
+from rom.flow import gas
 
 T0 = 293.15
 P_MIN = 0.2e5

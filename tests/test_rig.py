@@ -30,7 +30,7 @@ def test_surge_starts_at_solenoid_opening():
 
 def test_open_period_grows_with_test_pressure():
     # Published: more gas mass to expand at higher test pressure -> longer open period.
-    from rom.results import summary
+    from rom.results.result_file import summary
 
     d = [summary(simulate(load_scene(f"discharge-{p}bar", {"run.output_interval_s": 5e-5})))
          for p in (10, 60)]

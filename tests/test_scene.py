@@ -17,7 +17,7 @@ from rom.scene import (
     parse_override,
     resolve_scene_path,
 )
-from rom.structure import modes_summary
+from rom.structure.bodies import modes_summary
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Physics tests for rom.structure and rom.statics on the shipped reference valve.
+"""Physics tests for rom.structure.bodies and rom.structure.statics on the shipped reference valve.
 
 Calibration targets are the published figures (free reed 400 Hz FEA / 366 Hz
 measured, mounted reed 829 Hz FEA, retainer 3.2e5 N/m at the bore axis); the
@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from rom.beam import static_solve
-from rom.geometry import ReedPlanform
 from rom.scene import load_scene
-from rom.statics import solve_static, tangent_modes
-from rom.structure import build_structure, modes_summary, reed_body
+from rom.structure.beam import static_solve
+from rom.structure.bodies import build_structure, modes_summary, reed_body
+from rom.structure.geometry import ReedPlanform
+from rom.structure.statics import solve_static, tangent_modes
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Tests for rom.tables: schema round trip, refusals, atomic write, shipped table."""
+"""Tests for rom.tables.lookup: schema round trip, refusals, atomic write, shipped table."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import h5py
 import numpy as np
 import pytest
 
-from rom.tables import (
+from rom.tables.lookup import (
     DEFINITIONS,
     SCHEMA_VERSION,
     LookupTable,
@@ -286,7 +286,7 @@ def test_reference_table() -> None:
 @pytest.mark.parametrize("with_y", [False, True])
 def test_plot_table_writes_png(tmp_path: Path, with_y: bool) -> None:
     """``tables show`` PNG for radial tables and for (s, y) tables (a fourth map panel)."""
-    from rom.table_report import plot_table, table_summary
+    from rom.tables.report import plot_table, table_summary
 
     table = small_table(with_y=with_y)
     if with_y:
@@ -299,7 +299,7 @@ def test_plot_table_writes_png(tmp_path: Path, with_y: bool) -> None:
 
 
 def test_converged_subgrid_drops_whole_rows_and_columns(tmp_path: Path) -> None:
-    from rom.table_subset import converged_subgrid, trim_table
+    from rom.tables.trim import converged_subgrid, trim_table
 
     ok = np.ones((5, 4), bool)
     ok[0, :] = False          # a lift where nothing converged

@@ -20,14 +20,14 @@ import pytest
 import scipy.integrate
 from scipy.interpolate import RegularGridInterpolator
 
-from rom import kernel as kn
-from rom.beam import static_solve
-from rom.forcing import build_fluid_grids, closed_valve_pressure
-from rom.gas import isentropic_ideal_gas_flux
-from rom.results import Result, read_result_series, summary, write_result
+from rom.flow.forcing import build_fluid_grids, closed_valve_pressure
+from rom.flow.gas import isentropic_ideal_gas_flux
+from rom.results.result_file import Result, read_result_series, summary, write_result
 from rom.scene import SCENES_DIR, load_scene
-from rom.structure import build_structure
-from rom.transient import (
+from rom.structure.beam import static_solve
+from rom.structure.bodies import build_structure
+from rom.transient import kernel as kn
+from rom.transient.simulate import (
     assemble,
     initial_modal_state,
     load_scene_table,

@@ -20,7 +20,7 @@ converged by the table's criteria) still shows what it gives.  The issue's crite
 the two finest converged meshes differ by less than 2 %.  Reruns reuse finished cases.
 
 With ``--time-average-s T`` every resolution's steady result is continued in physical
-time for T seconds (``rom.cfd_time_average``: Euler, adjustTimeStep at maxCo 1) and
+time for T seconds (``rom.cfd.time_average``: Euler, adjustTimeStep at maxCo 1) and
 alpha and c_pv are also given as means over ``[discard, T]``: on fine meshes the plenum
 jet stays unsteady, the LTS run never settles and only a time average is physical.
 The change between resolutions is then judged on the time averages.
@@ -34,7 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.cfd_batch import (
+from rom.cfd.axisymmetric import WALL_FUNCTIONS
+from rom.cfd.batch import (
     CaseResult,
     case_factory,
     flow_coefficients,
@@ -42,10 +43,9 @@ from rom.cfd_batch import (
     read_result,
     run_one,
 )
-from rom.cfd_case import WALL_FUNCTIONS
-from rom.cfd_post import read_force_history, read_series
-from rom.cfd_time_average import run_time_averaged
-from rom.grid_convergence import grid_convergence
+from rom.cfd.grid_convergence import grid_convergence
+from rom.cfd.post import read_force_history, read_series
+from rom.cfd.time_average import run_time_averaged
 from rom.scene import load_scene
 
 

@@ -18,9 +18,9 @@ from pathlib import Path
 
 from mesh_independence import window_stats  # tools/ is on sys.path when run as a script
 
-from rom.cfd_batch import flow_coefficients, load_case, read_result
-from rom.cfd_case import mesh_layout
-from rom.cfd_post import read_series
+from rom.cfd.axisymmetric import mesh_layout
+from rom.cfd.batch import flow_coefficients, load_case, read_result
+from rom.cfd.post import read_series
 from rom.scene import load_scene
 
 

@@ -3,9 +3,9 @@
     python tools/plot_reed_pressure.py --png docs/reed_pressure_0.192mm.png \\
         "R 0.25=runs/refaxi-corner0.25-ta/L07_dp00/time_average" "R 0.125=runs/..." ...
 
-Each argument is ``LABEL=CASE_DIR``. A time-average folder (``rom.cfd_time_average``) is
+Each argument is ``LABEL=CASE_DIR``. A time-average folder (``rom.cfd.time_average``) is
 read with its mean field pMean, any other case with p; p* = (p - p1) / (p0 - p1) on the
-reed's lower faces (``rom.cfd_post.read_reed_faces``). The left panel shows the whole
+reed's lower faces (``rom.cfd.post.read_reed_faces``). The left panel shows the whole
 head, the right one the bore edge and the land, where meshes differ. The printed c_pv is
 the integral of p* over the head disk, so it shows what part of the force each mesh moves.
 """
@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.cfd_batch import load_case
-from rom.cfd_post import read_reed_faces
-from rom.cfd_time_average import AVERAGE_FILE, MEAN_FIELD
+from rom.cfd.batch import load_case
+from rom.cfd.post import read_reed_faces
+from rom.cfd.time_average import AVERAGE_FILE, MEAN_FIELD
 
 
 def profile(case_dir: Path) -> tuple[np.ndarray, np.ndarray, object]:

@@ -3,10 +3,10 @@
     python tools/resample_reed_pressure.py runs/refaxi2 [runs/ref3d ...]
 
 Cases solved before the runner sampled the reed faces (``system/reedFaces``, run by
-``rom.cfd_run.sample_reed_faces`` after every solve) carry a p* from an OpenFOAM point
+``rom.cfd.run.sample_reed_faces`` after every solve) carry a p* from an OpenFOAM point
 set read with numpy.  For every case folder with a ``result.json`` and a solved time
 directory this copies the template's ``system/reedFaces`` into the case, samples the
-latest time, recomputes ``pressure_star`` with ``rom.cfd_post.reed_pressure_star`` and
+latest time, recomputes ``pressure_star`` with ``rom.cfd.post.reed_pressure_star`` and
 rewrites ``result.json`` atomically (nothing else in it changes).  It prints the largest
 change of p* per case.  Afterwards ``flapper tables build ... --assemble-only`` with the
 batch's arguments writes the table again.  Reruns skip cases already re-sampled.
@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.cfd_batch import load_case, read_result, write_result
-from rom.cfd_post import read_reed_faces, reed_pressure_star
-from rom.cfd_run import REED_FACES_DICT, latest_time, sample_reed_faces
+from rom.cfd.batch import load_case, read_result, write_result
+from rom.cfd.post import read_reed_faces, reed_pressure_star
+from rom.cfd.run import REED_FACES_DICT, latest_time, sample_reed_faces
 
 TEMPLATES = {
     "axisymmetric": Path(__file__).resolve().parents[1] / "cfd_cases" / "axisymmetric"

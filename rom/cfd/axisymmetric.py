@@ -45,8 +45,8 @@ a wedge of ``wedge_deg`` about the y axis.  The gap rows have a fixed number of 
 Gas: nitrogen as a calorically perfect gas (hePsiThermo, const transport) with constants
 matching CoolProp at 293.15 K.  Turbulence: kOmegaSST with wall functions.
 
-Use :func:`render_case` to write a case directory and :func:`rom.cfd_run.run_case` to mesh and solve
-it; :mod:`rom.cfd_post` evaluates the result.
+Use :func:`render_case` to write a case directory and :func:`rom.cfd.run.run_case` to mesh and solve
+it; :mod:`rom.cfd.post` evaluates the result.
 
 Convergence recipe found so far (coarse mesh, resolution 1; every level started with
 ``initial_from`` the converged lower level, never an unconverged one):
@@ -87,7 +87,7 @@ __all__ = [
     "template_values",
 ]
 
-TEMPLATE_DIR: Path = Path(__file__).resolve().parents[1] / "cfd_cases" / "axisymmetric" / "template"
+TEMPLATE_DIR: Path = Path(__file__).resolve().parents[2] / "cfd_cases" / "axisymmetric" / "template"
 """Template case (string.Template ``$name`` placeholders) rendered by :func:`render_case`."""
 
 
@@ -698,7 +698,7 @@ def solver_values(case: AxisymmetricCase) -> dict[str, str]:
     ``case`` needs ``dp_pa``, ``p0_pa``, ``p1_pa``, ``T0_K``, ``bore_diameter_m``,
     ``max_iter``, ``is_transonic``, ``n_correctors``, ``max_co``, ``rdt_smoothing``,
     ``scheme``, ``n_outer_correctors``, ``turbulence``, ``wall_function`` and
-    ``provenance()`` (duck-typed, so :class:`rom.cfd_flapper3d.Flapper3DCase` uses it too).
+    ``provenance()`` (duck-typed, so :class:`rom.cfd.flapper3d.case.Flapper3DCase` uses it too).
     """
     r_gas = R_UNIVERSAL / N2_MOL_WEIGHT
     gamma = N2_CP / (N2_CP - r_gas)

@@ -14,9 +14,9 @@ import time
 
 import numpy as np
 
-from .results import summary
-from .scene import Scene
-from .transient import assemble, run_assembled
+from rom.results.result_file import summary
+from rom.scene import Scene
+from rom.transient.simulate import assemble, run_assembled
 
 
 def _lift_error(ref_t: np.ndarray, ref_x: np.ndarray, t: np.ndarray, x: np.ndarray) -> float:
@@ -25,7 +25,7 @@ def _lift_error(ref_t: np.ndarray, ref_x: np.ndarray, t: np.ndarray, x: np.ndarr
 
 def run_bench(scene: Scene, repeat: int = 3, reference_modes: int | None = None
               ) -> dict[str, dict[str, float]]:
-    from .model1d import simulate_1d
+    from rom.baseline.model1d import simulate_1d
 
     t0 = time.perf_counter()
     asm = assemble(scene)

@@ -1,13 +1,13 @@
 """Running a rendered OpenFOAM case through foamlib: mesh, map, decompose, solve, reconstruct.
 
-Second step of the CFD-to-table pipeline (after :func:`rom.cfd_case.render_case` and
-:func:`rom.cfd_flapper3d.render_case`).  Every OpenFOAM command goes through a foamlib
+Second step of the CFD-to-table pipeline (after :func:`rom.cfd.axisymmetric.render_case` and
+:func:`rom.cfd.flapper3d.case.render_case`).  Every OpenFOAM command goes through a foamlib
 ``AsyncFoamCase`` (``AsyncSlurmFoamCase`` with ``slurm=True``), so a batch runs cases
 concurrently in one event loop with foamlib's CPU accounting (``AsyncFoamCase.max_cpus``),
 ``n_procs > 1`` decomposes the case (``decomposePar``, ``mpiexec -n K ... -parallel``,
 ``reconstructPar``) and on a cluster each command is an ``salloc``/``srun`` job.
 
-The solver is watched while it runs: once :func:`rom.cfd_post.live_converged` holds, or
+The solver is watched while it runs: once :func:`rom.cfd.post.live_converged` holds, or
 the wall-time limit is reached, ``stopAt writeNow`` is set in the controlDict
 (``runTimeModifiable``), so the solver writes its last state and ends normally; a solver
 that does not end within :data:`KILL_GRACE_S` after that gets SIGTERM, then SIGKILL (only
@@ -300,7 +300,7 @@ def sample_reed_faces(case_dir: Path, *, slurm: bool = False) -> Path:
     """Sample p on the reed's lower face of a solved case (latest time), as the runner does.
 
     Runs ``<application> -postProcess -latestTime -dict system/reedFaces`` through foamlib
-    (log ``log.reedFaces``); :func:`rom.cfd_post.read_reed_faces` reads the result.  Used
+    (log ``log.reedFaces``); :func:`rom.cfd.post.read_reed_faces` reads the result.  Used
     by :func:`run_case` after every successful solve, and on its own to re-sample cases
     solved before this step existed.
 
@@ -342,7 +342,7 @@ async def run_case_async(
     slurm: bool = False,
 ) -> CaseRun:
     """Mesh and solve a rendered case (coroutine; see :func:`run_case`)."""
-    from rom.cfd_post import live_converged
+    from rom.cfd.post import live_converged
 
     if isinstance(n_procs, bool) or not isinstance(n_procs, int) or n_procs < 1:
         raise ValueError(f"n_procs must be an int >= 1, got {n_procs!r}")
@@ -462,14 +462,14 @@ def run_case(
     Parameters
     ----------
     case_dir : Path
-        Directory written by a renderer (:func:`rom.cfd_case.render_case`).
+        Directory written by a renderer (:func:`rom.cfd.axisymmetric.render_case`).
     initial_from : Path or None
         Solved case to initialise the fields from (same geometry, lower dp).
     timeout_s : float
         Wall-time limit of the solver [s]; then ``stopAt writeNow``, and a kill after
         :data:`KILL_GRACE_S`.  A timed-out run is not ``ok``.
     stop_when_converged : bool
-        Stop the run (``stopAt writeNow``) as soon as :func:`rom.cfd_post.live_converged`
+        Stop the run (``stopAt writeNow``) as soon as :func:`rom.cfd.post.live_converged`
         holds (flatness window of at least 100 iterations); otherwise run ``max_iter``.
     min_iterations : int
         Iterations before an early stop is allowed.

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gas import GasTables
-from .structure import Structure
-from .tables import LookupTable
+from rom.flow.gas import GasTables
+from rom.structure.bodies import Structure
+from rom.tables.lookup import LookupTable
 
 N_WIDTH = 64  # Gauss points across the width: a radial p*(r) has kinks there (bore edge)
 

@@ -1,4 +1,4 @@
-"""Post-processing of one axisymmetric valve case run by :mod:`rom.cfd_case`.
+"""Post-processing of one axisymmetric valve case run by :mod:`rom.cfd.axisymmetric`.
 
 Reads the function-object outputs of the rendered ``controlDict`` and the solver log:
 
@@ -8,14 +8,14 @@ Reads the function-object outputs of the rendered ``controlDict`` and the solver
   faces) with ``pRef = p1``, i.e. the net gas force; ``reedLowerForces`` the lower face;
 * ``postProcessing/reedFaces/<t>/reedLower/{faceCentres,scalarField/p}``: p on every
   face of the disk's lower face at the latest time, written after the solve by
-  :func:`rom.cfd_run.sample_reed_faces` in OpenFOAM's list format and read back with
+  :func:`rom.cfd.run.sample_reed_faces` in OpenFOAM's list format and read back with
   foamlib (:func:`read_reed_faces`); ``pressure_star`` on the table's radial stations
   ``s_m`` (0..5 mm) is interpolated linearly in r between face centres (beyond the disk
   rim R_h = 4.5 mm, where the real reed's neck still lies, the plenum's p* = 0);
 * ``log.rhoPimpleFoam``: initial residuals and execution time.
 
 Wedge quantities are scaled by ``360 / wedge_deg`` to the full valve.  The 3D half model
-(``flapper3d``, :mod:`rom.cfd_flapper3d`) is read the same way with its own conventions
+(``flapper3d``, :mod:`rom.cfd.flapper3d.case`) is read the same way with its own conventions
 (``case.force_scale`` = 2, ``case.force_component`` = z, the valve axis there; p* on the
 case's (s, y) grid, flattened s-major; residual targets :data:`RESIDUAL_TARGETS_3D`).
 
@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.cfd_case import SAMPLE_S_M, AxisymmetricCase
+from rom.cfd.axisymmetric import SAMPLE_S_M, AxisymmetricCase
 
 __all__ = [
     "BALANCE_TOL",
@@ -246,7 +246,7 @@ def read_reed_faces(case_dir: Path, field: str = "p") -> tuple[np.ndarray, np.nd
     """Face centres and pressure on the reed's lower face, read back with foamlib.
 
     Reads the latest ``postProcessing/reedFaces/<time>/reedLower`` written by
-    :func:`rom.cfd_run.sample_reed_faces` (OpenFOAM's ``foam`` surface format: the
+    :func:`rom.cfd.run.sample_reed_faces` (OpenFOAM's ``foam`` surface format: the
     ``faceCentres`` and ``scalarField/<field>`` lists).
 
     Parameters
@@ -255,7 +255,7 @@ def read_reed_faces(case_dir: Path, field: str = "p") -> tuple[np.ndarray, np.nd
         A solved case.
     field : str
         Sampled pressure field: ``"p"``, or ``"pMean"`` (the time mean of a
-        time-accurate continuation, :mod:`rom.cfd_time_average`).
+        time-accurate continuation, :mod:`rom.cfd.time_average`).
 
     Returns
     -------
@@ -309,7 +309,7 @@ def _pressure_star_3d(case_dir: Path, case: object, field: str = "p") -> np.ndar
     """
     from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
 
-    from rom.cfd_flapper3d import sample_grid
+    from rom.cfd.flapper3d.case import sample_grid
 
     s, y = sample_grid(case.geometry)  # type: ignore[attr-defined]
     ss, yy = np.meshgrid(s, y, indexing="ij")
@@ -341,7 +341,7 @@ def reed_pressure_star(case_dir: Path, case: object,
         The case it was rendered from.
     s_m : sequence of float
         Radial stations of an axisymmetric case [m] (flapper3d uses its own (s, y) grid,
-        :func:`rom.cfd_flapper3d.sample_grid`).
+        :func:`rom.cfd.flapper3d.case.sample_grid`).
     field : str
         Sampled pressure field (``"pMean"`` for a time average).
 
@@ -487,7 +487,7 @@ def post_process(
     Parameters
     ----------
     case_dir : Path
-        Case directory after :func:`rom.cfd_run.run_case`.
+        Case directory after :func:`rom.cfd.run.run_case`.
     case : AxisymmetricCase
         The case it was rendered from.
     s_m : sequence of float

@@ -1,17 +1,17 @@
 """Parametric 3D half-model CFD case of the real flapper (``--case flapper3d``).
 
 First step of the CFD-to-table pipeline for the 3D case, the counterpart of
-:mod:`rom.cfd_case` (axisymmetric): one steady compressible nitrogen case at one valve
+:mod:`rom.cfd.axisymmetric` (axisymmetric): one steady compressible nitrogen case at one valve
 lift and one pressure difference, with the same gas, solver set-up, function objects and
-convergence criteria (:mod:`rom.cfd_post`), rendered from ``cfd_cases/flapper3d/template``
-plus a hexahedral polyMesh written by :mod:`rom.cfd_flapper3d_mesh`.
+convergence criteria (:mod:`rom.cfd.post`), rendered from ``cfd_cases/flapper3d/template``
+plus a hexahedral polyMesh written by :mod:`rom.cfd.flapper3d.mesh`.
 
 Geometry: valve plate with the bore, the raised seat land and the recess (as in the
 axisymmetric case), the reed tongue (neck + round head) over the bore, deflected in its
 lift-dependent bending shape, and a box plenum around the head; half model with a
 symmetry plane y = 0 through the reed axis.  The bending shape is the structural model's
 static equilibrium under a bore-axis load with rigid retainer contact at that lift
-(:func:`rom.statics.shape_at_lift`), so above x/x_max = 2/3 the reed wraps the retainer as
+(:func:`rom.structure.statics.shape_at_lift`), so above x/x_max = 2/3 the reed wraps the retainer as
 in the ROM.  The retainer is not part of the flow domain (as in the reference FSI).
 
 Coordinates: x = s along the reed from the clamp, y across, z normal to the plate.
@@ -29,7 +29,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from rom.cfd_case import (
+from rom.cfd.axisymmetric import (
     DEFAULT_WALL_FUNCTION,
     SCHEMES,
     TRANSONIC_RATIO,
@@ -40,7 +40,7 @@ from rom.cfd_case import (
     wall_function_note,
     write_template,
 )
-from rom.cfd_flapper3d_mesh import Flapper3DGeometry, reed_lower_z, write_mesh
+from rom.cfd.flapper3d.mesh import Flapper3DGeometry, reed_lower_z, write_mesh
 
 __all__ = [
     "TEMPLATE_DIR",
@@ -49,9 +49,9 @@ __all__ = [
     "sample_grid",
 ]
 
-TEMPLATE_DIR: Path = Path(__file__).resolve().parents[1] / "cfd_cases" / "flapper3d" / "template"
+TEMPLATE_DIR: Path = Path(__file__).resolve().parents[3] / "cfd_cases" / "flapper3d" / "template"
 """Template case (string.Template ``$name`` placeholders) rendered by :func:`render_case`."""
-_TEMPLATE_FILES = read_template(TEMPLATE_DIR)  # read once: see rom.cfd_case.read_template
+_TEMPLATE_FILES = read_template(TEMPLATE_DIR)  # read once: see rom.cfd.axisymmetric.read_template
 
 N_SAMPLE_S: int = 81
 """Stations along the reed of the table's pressure grid (from the box's upstream end).
@@ -71,7 +71,7 @@ def sample_grid(geometry: Flapper3DGeometry) -> tuple[np.ndarray, np.ndarray]:
 
     s from the box's upstream end (x_b - upstream extent) to the reed tip, y from the
     symmetry plane to the head radius.  p* is interpolated there from the reed's face
-    values (:func:`rom.cfd_post.read_reed_faces`); stations off the reed outline are
+    values (:func:`rom.cfd.post.read_reed_faces`); stations off the reed outline are
     filled from the nearest faces and ignored by the ROM's load projection (it
     integrates over the planform only).
     """
@@ -95,7 +95,7 @@ class Flapper3DCase:
         Pressure difference p0 - p1 [Pa], > 0.
     shape_s_m, shape_w_m : tuple of float
         Reed bending shape at this lift: stations along the reed [m] (increasing) and
-        deflections [m] (:func:`rom.statics.shape_at_lift`).
+        deflections [m] (:func:`rom.structure.statics.shape_at_lift`).
     geometry : Flapper3DGeometry
         Valve, reed and box geometry.
     p1_pa, T0_K : float
@@ -106,7 +106,7 @@ class Flapper3DCase:
         Cells across the seat-reed gap at resolution 1.
     max_iter, max_co, transonic, n_correctors, rdt_smoothing, scheme, n_outer_correctors,
     turbulence, wall_function
-        Solver settings, as in :class:`rom.cfd_case.AxisymmetricCase`.
+        Solver settings, as in :class:`rom.cfd.axisymmetric.AxisymmetricCase`.
     """
 
     lift_m: float
@@ -195,7 +195,8 @@ class Flapper3DCase:
             f"nOuter={self.n_outer_correctors} nCorr={self.n_correctors} "
             f"rDeltaTSmoothing={self.rdt_smoothing:g} flapper3d resolution={self.resolution} "
             f"gap_cells={self.gap_cells} max_iter={self.max_iter}; reed shape: static "
-            "bore-load equilibrium with rigid retainer contact (rom.statics.shape_at_lift)"
+            "bore-load equilibrium with rigid retainer contact "
+            "(rom.structure.statics.shape_at_lift)"
             + wall_function_note(self.wall_function)
         )
 

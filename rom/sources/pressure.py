@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import Scene, SceneError
+from rom.scene import Scene, SceneError
 
 KIND_CODES = {"free": 0, "prescribed": 1, "surge": 1, "test_rig": 2}
 

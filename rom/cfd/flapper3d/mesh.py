@@ -1083,7 +1083,7 @@ def write_mesh(
         Geometry.
     shape_s_m, shape_w_m : array_like
         Reed bending shape: stations s [m] (strictly increasing) and deflections w >= 0 [m]
-        (e.g. from ``rom.statics.shape_at_lift``); interpolated by :func:`reed_lower_z`.
+        (e.g. from ``rom.structure.statics.shape_at_lift``); interpolated by :func:`reed_lower_z`.
     case_dir : Path
         Case directory (created if needed).
     resolution : int

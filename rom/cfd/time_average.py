@@ -23,7 +23,7 @@ The result is written atomically to ``average.json`` in the new case; a rerun re
 it without solving again.  It is used by ``tools/mesh_independence.py`` and by the batch
 runner (``flapper tables build --time-average-s``), which accepts a time average for a
 table point only when :func:`acceptance` finds nothing wrong with it; the steady
-criteria of :mod:`rom.cfd_post` are not relaxed.
+criteria of :mod:`rom.cfd.post` are not relaxed.
 """
 
 from __future__ import annotations
@@ -38,8 +38,8 @@ from pathlib import Path
 import numpy as np
 
 from rom.atomic import atomic_path
-from rom.cfd_post import read_force_history, read_series
-from rom.cfd_run import (
+from rom.cfd.post import read_force_history, read_series
+from rom.cfd.run import (
     _foam_case,
     _reconstruct_latest,
     _run_step,

@@ -7,7 +7,7 @@ Layout of a batch work folder (default ``runs/<table name>/``)::
 
 A case with a ``result.json`` is finished and never rerun, so a killed batch
 loses nothing that finished; a case folder without one was interrupted and is
-cleared and rerun. Cases run through foamlib (:mod:`rom.cfd_run`) in one asyncio
+cleared and rerun. Cases run through foamlib (:mod:`rom.cfd.run`) in one asyncio
 event loop: ``jobs`` cases at a time, each on ``n_procs`` MPI ranks, locally or
 as Slurm jobs. Each lift is a chain over increasing dp, every
 level started from the converged lower one (continuation in dp, the route to
@@ -17,10 +17,10 @@ get a ``result.json`` too, recorded as such and marked ``converged = false`` in 
 table, never silently used; a finished case from a different batch (other lift, dp,
 kind or settings) is refused, not reused.
 
-With a :class:`rom.cfd_time_average.TimeAveraging` (``flapper tables build
+With a :class:`rom.cfd.time_average.TimeAveraging` (``flapper tables build
 --time-average-s T``), a case whose steady (LTS) run ends unconverged but did not crash
 is continued in physical time in ``<case>/time_average/`` and its means over the window
-are used if :func:`rom.cfd_time_average.acceptance` passes: on corner-refined meshes
+are used if :func:`rom.cfd.time_average.acceptance` passes: on corner-refined meshes
 the plenum jet stays unsteady and the pseudo-time run never settles.  Such points are
 recorded as time-averaged (``CaseResult.time_averaged``, the table attribute
 ``time_averaged_points``), and the next dp level starts from the time-accurate fields.
@@ -41,8 +41,8 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import atomic_path
-from .tables import LookupTable, write_table
+from rom.atomic import atomic_path
+from rom.tables.lookup import LookupTable, write_table
 
 S_GRID_M = np.linspace(0.0, 5.0e-3, 51)  # radius grid of the table's pressure_star
 
@@ -134,7 +134,7 @@ def _log_tail(case_dir: Path, n: int = 15) -> str:
 
 
 def _post_fields(post: Any) -> dict[str, Any]:
-    """The :class:`CaseResult` fields that come from a :class:`rom.cfd_post.CasePost`."""
+    """The :class:`CaseResult` fields that come from a :class:`rom.cfd.post.CasePost`."""
     return {
         "converged": bool(post.converged),
         "mdot_kg_s": 0.5 * (post.mdot_in_kg_s + post.mdot_out_kg_s),
@@ -161,11 +161,12 @@ async def run_one_async(case: Any, case_dir: Path, initial_from: Path | None,
     """Render, run and post-process one case; write ``result.json`` atomically.
 
     A ``case_dir`` without ``result.json`` (an interrupted run) is cleared first.  With
-    ``averaging`` (a :class:`rom.cfd_time_average.TimeAveraging`) an unconverged steady
+    ``averaging`` (a :class:`rom.cfd.time_average.TimeAveraging`) an unconverged steady
     run is continued in physical time, see :func:`time_average_async`. ``tried_from``
     (case names) is recorded as the starts of earlier attempts.
     """
-    from . import cfd_post, cfd_run
+    from rom.cfd import post as cfd_post
+    from rom.cfd import run as cfd_run
 
     if case_dir.exists():
         shutil.rmtree(case_dir)
@@ -221,16 +222,16 @@ async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averagi
                              ) -> CaseResult:
     """Continue an unconverged steady case in physical time; use its means if acceptable.
 
-    The continuation runs in ``case_dir/time_average`` (:mod:`rom.cfd_time_average`) on
+    The continuation runs in ``case_dir/time_average`` (:mod:`rom.cfd.time_average`) on
     ``n_procs`` MPI ranks, as Slurm jobs with ``slurm``.  If
-    :func:`rom.cfd_time_average.acceptance` finds nothing wrong and the time-mean reed
+    :func:`rom.cfd.time_average.acceptance` finds nothing wrong and the time-mean reed
     pressure was sampled, the point takes the window means of mass flow, force and p*
     and counts as converged (``time_averaged = True``); otherwise it stays unconverged
     with the reasons.  ``result.json`` is rewritten atomically either way.
     """
 
-    from . import cfd_post
-    from .cfd_time_average import MEAN_FIELD, acceptance, run_time_averaged_async
+    from rom.cfd import post as cfd_post
+    from rom.cfd.time_average import MEAN_FIELD, acceptance, run_time_averaged_async
 
     steady = f"steady run: {res.reason}"
     ta_dir = case_dir / TIME_AVERAGE_DIR
@@ -275,7 +276,7 @@ async def time_average_async(case: Any, case_dir: Path, res: CaseResult, averagi
 
 def _reevaluate(res: CaseResult, case: Any, case_dir: Path) -> CaseResult:
     """Post-process a finished case again with the current criteria; rewrite its result."""
-    from . import cfd_post
+    from rom.cfd import post as cfd_post
 
     post = cfd_post.post_process(case_dir, case)
     new = replace(
@@ -307,7 +308,7 @@ def check_result(res: CaseResult, case: Any, case_dir: Path, averaging: Any = No
         If lift, dp, case kind or numerical settings (provenance) differ from ``case``
         (results written before kind and provenance were recorded are checked on lift
         and dp only), or if the case was time-averaged with other settings than
-        ``averaging`` (a :class:`rom.cfd_time_average.TimeAveraging` or None).
+        ``averaging`` (a :class:`rom.cfd.time_average.TimeAveraging` or None).
     """
     problems = []
     if not math.isclose(res.lift_m, case.lift_m, rel_tol=1e-9):
@@ -443,7 +444,7 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
     ----------
     make_case : callable
         ``(lift_m, dp_pa) -> case`` (an object with ``render(dir)``, ``lift_m``, ``dp_pa``
-        and ``n_pressure_samples``, e.g. :class:`rom.cfd_case.AxisymmetricCase`).
+        and ``n_pressure_samples``, e.g. :class:`rom.cfd.axisymmetric.AxisymmetricCase`).
     lifts_m, dps_pa : sequence of float
         Levels; each lift is a chain over increasing dp.
     work_dir : Path
@@ -465,9 +466,9 @@ def run_batch(make_case: Callable[[float, float], Any], lifts_m: Sequence[float]
         false`` with reason "not run" (a table of what a batch has done so far).
     reevaluate : bool
         Judge every finished, unconverged (not crashed or failed) case again from its
-        outputs with the current criteria of :mod:`rom.cfd_post` (after a change of the
+        outputs with the current criteria of :mod:`rom.cfd.post` (after a change of the
         criteria); its reason then starts with "re-evaluated".
-    averaging : rom.cfd_time_average.TimeAveraging or None
+    averaging : rom.cfd.time_average.TimeAveraging or None
         Continue every unconverged (not crashed or failed) steady case in physical time
         and use its window means if they pass the acceptance criteria (see the module
         docstring); also applied to such cases an earlier run of the batch left.
@@ -648,7 +649,7 @@ def flow_coefficients(mdot_kg_s: np.ndarray | float, force_n: np.ndarray | float
                       lift_m: np.ndarray | float, dp_pa: np.ndarray | float, *,
                       bore_diameter_m: float, p1_pa: float, T0_K: float, gas: str
                       ) -> tuple[np.ndarray, np.ndarray]:
-    """alpha and c_pv from raw mass flow and reed force (``rom.tables.DEFINITIONS``).
+    """alpha and c_pv from raw mass flow and reed force (``rom.tables.lookup.DEFINITIONS``).
 
     ``alpha = mdot / (A_flow sqrt(2 dp rho0))`` with ``A_flow = min(pi d x, pi d^2/4)`` and
     rho0 the upstream density at (p1 + dp, T0) from CoolProp; ``c_pv = F / (A_bore dp)``.
@@ -674,7 +675,7 @@ def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any],
                    T0_K: float, p1_pa: float, solver: str, openfoam_version: str,
                    provenance: str, s_m: np.ndarray = S_GRID_M, y_m: np.ndarray | None = None,
                    pressure_axis: str = "radius") -> LookupTable:
-    """Coefficients from raw mdot and force (definitions in rom.tables.DEFINITIONS).
+    """Coefficients from raw mdot and force (definitions in rom.tables.lookup.DEFINITIONS).
 
     ``s_m`` (and ``y_m``) are the pressure grid the cases sampled (flattened s-major in
     ``CaseResult.pressure_star``): the radius grid of the axisymmetric case, or stations
@@ -737,9 +738,9 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
     Parameters
     ----------
     kind : str
-        ``"axisymmetric"`` (:class:`rom.cfd_case.AxisymmetricCase`) or ``"flapper3d"``
-        (:class:`rom.cfd_flapper3d.Flapper3DCase`, reed bent in the scene's structural
-        model's static shape at each lift, :func:`rom.statics.shape_at_lift`).
+        ``"axisymmetric"`` (:class:`rom.cfd.axisymmetric.AxisymmetricCase`) or ``"flapper3d"``
+        (:class:`rom.cfd.flapper3d.case.Flapper3DCase`, reed bent in the scene's structural
+        model's static shape at each lift, :func:`rom.structure.statics.shape_at_lift`).
     scene : rom.scene.Scene
         Bore, seat, reed planform and thickness, gas and ambient state come from here.
     resolution, scheme, land_cells, gap_cells, turbulence, max_iter, corner_cell_ratio
@@ -748,7 +749,7 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
     max_co, n_outer_correctors
         LTS Courant number and PIMPLE outer correctors (None = the case kind's default).
     wall_function
-        Wall treatment of nut, a key of :data:`rom.cfd_case.WALL_FUNCTIONS` (None = the
+        Wall treatment of nut, a key of :data:`rom.cfd.axisymmetric.WALL_FUNCTIONS` (None = the
         case kind's default).
 
     Raises
@@ -762,7 +763,7 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
              "n_outer_correctors": n_outer_correctors, "wall_function": wall_function}
     extra: dict[str, Any] = {k: val for k, val in given.items() if val is not None}
     if kind == "axisymmetric":
-        from .cfd_case import AxisymmetricCase
+        from rom.cfd.axisymmetric import AxisymmetricCase
 
         if corner_cell_ratio is not None:
             extra["corner_cell_ratio"] = corner_cell_ratio
@@ -777,10 +778,10 @@ def case_factory(kind: str, scene: Any, *, resolution: int = 1, scheme: str = "u
 
         return make_axi
     if kind == "flapper3d":
-        from .cfd_flapper3d import Flapper3DCase
-        from .cfd_flapper3d_mesh import Flapper3DGeometry
-        from .statics import shape_at_lift
-        from .structure import build_structure
+        from rom.cfd.flapper3d.case import Flapper3DCase
+        from rom.cfd.flapper3d.mesh import Flapper3DGeometry
+        from rom.structure.bodies import build_structure
+        from rom.structure.statics import shape_at_lift
 
         geom = Flapper3DGeometry(
             bore_diameter_m=v.bore_diameter_m, seat_outer_diameter_m=v.seat_outer_diameter_m,
@@ -832,10 +833,10 @@ def load_case(case_dir: Path) -> Any:
     # records written before flapper3d existed carry no kind: they are axisymmetric
     kind = record.get("kind", "axisymmetric")
     if kind == "axisymmetric":
-        from .cfd_case import AxisymmetricCase as cls
+        from rom.cfd.axisymmetric import AxisymmetricCase as cls
     elif kind == "flapper3d":
-        from .cfd_flapper3d import Flapper3DCase as cls
-        from .cfd_flapper3d_mesh import Flapper3DGeometry
+        from rom.cfd.flapper3d.case import Flapper3DCase as cls
+        from rom.cfd.flapper3d.mesh import Flapper3DGeometry
 
         record["geometry"] = Flapper3DGeometry(**record["geometry"])
         for key in ("shape_s_m", "shape_w_m"):
@@ -858,7 +859,7 @@ def table_metadata(case: Any, scene: Any, work_dir: Path, openfoam_version: str
     }
     grid: dict[str, Any] = {}
     if case.kind == "flapper3d":
-        from .cfd_flapper3d import sample_grid
+        from rom.cfd.flapper3d.case import sample_grid
 
         geometry.update({"reed_neck_width_m": r.neck_width_m,
                          "bore_axis_s_m": case.geometry.bore_axis_s_m,
@@ -879,5 +880,5 @@ def table_metadata(case: Any, scene: Any, work_dir: Path, openfoam_version: str
 
 
 def build_table(path: Path, table: LookupTable) -> Path:
-    """Write the assembled table atomically (see :func:`rom.tables.write_table`)."""
+    """Write the assembled table atomically (see :func:`rom.tables.lookup.write_table`)."""
     return write_table(path, table)

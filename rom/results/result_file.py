@@ -12,9 +12,9 @@ import h5py
 import numpy as np
 from scipy.signal import find_peaks
 
-from . import __version__
-from .atomic import atomic_path
-from .scene import Scene
+from rom import __version__
+from rom.atomic import atomic_path
+from rom.scene import Scene
 
 # Lift maxima closer than this (in lift) to their neighbouring minima are ripple,
 # not oscillation: 1 um is ~0.15 % of the maximum lift, above integrator noise.

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .structure import Structure
+from rom.structure.bodies import Structure
 
 
 @dataclass(frozen=True)
@@ -136,7 +136,7 @@ def shape_at_lift(structure: Structure, lift_m: float, s_m: np.ndarray) -> np.nd
     Parameters
     ----------
     structure : Structure
-        Reed and retainer (:func:`rom.structure.build_structure`).
+        Reed and retainer (:func:`rom.structure.bodies.build_structure`).
     lift_m : float
         Bore-axis lift [m], in (0, 1.5 x_max].
     s_m : np.ndarray

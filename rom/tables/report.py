@@ -11,8 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .atomic import atomic_path  # noqa: E402
-from .tables import LookupTable  # noqa: E402
+from rom.atomic import atomic_path  # noqa: E402
+from rom.tables.lookup import LookupTable  # noqa: E402
 
 
 def _time_averaged_mask(table: LookupTable) -> np.ndarray:

@@ -399,7 +399,7 @@ def validate_table(table: LookupTable, *, allow_unconverged: bool = False) -> No
 
 
 def _project_revision() -> str:
-    repo = Path(__file__).resolve().parents[1]
+    repo = Path(__file__).resolve().parents[2]
     try:
         out = subprocess.run(
             ["git", "-C", str(repo), "describe", "--always", "--dirty"],

@@ -1,8 +1,8 @@
 """The multi-mode transient ROM: assemble the kernel inputs from a scene and run.
 
 Every model level (this modal ROM, the published 1D model in
-:mod:`rom.model1d`) takes a :class:`~rom.scene.Scene` and returns a
-:class:`~rom.results.Result`; :func:`simulate` dispatches on
+:mod:`rom.baseline.model1d`) takes a :class:`~rom.scene.Scene` and returns a
+:class:`~rom.results.result_file.Result`; :func:`simulate` dispatches on
 ``fidelity.model``.
 """
 
@@ -13,15 +13,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernel as kn
-from .beam import static_solve
-from .forcing import FluidGrids, build_fluid_grids
-from .gas import GasTables, build_gas_tables
-from .results import Result
-from .scene import Scene, SceneError
-from .sources import max_source_pressure_pa, source_arrays, test_pressure_abs_pa
-from .structure import Structure, build_structure
-from .tables import LookupTable, read_table
+from rom.flow.forcing import FluidGrids, build_fluid_grids
+from rom.flow.gas import GasTables, build_gas_tables
+from rom.results.result_file import Result
+from rom.scene import Scene, SceneError
+from rom.sources.pressure import max_source_pressure_pa, source_arrays, test_pressure_abs_pa
+from rom.structure.beam import static_solve
+from rom.structure.bodies import Structure, build_structure
+from rom.tables.lookup import LookupTable, read_table
+from rom.transient import kernel as kn
 
 
 @dataclass(frozen=True)
@@ -199,7 +199,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
 def simulate(scene: Scene) -> Result:
     """Run the scene with the model level it asks for (``fidelity.model``)."""
     if scene.fidelity.model == "1d":
-        from .model1d import simulate_1d
+        from rom.baseline.model1d import simulate_1d
 
         return simulate_1d(scene)
     return run_assembled(assemble(scene))

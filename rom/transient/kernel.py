@@ -7,7 +7,7 @@ through impacts, never factorises a Jacobian, and its embedded estimate is the
 error the integrator reports. Why numba: the loop runs ~1e4-1e5 steps of small
 dense algebra, where interpreter overhead would dominate by two orders.
 
-Everything here is a pure function of arrays; :mod:`rom.transient` packs them.
+Everything here is a pure function of arrays; :mod:`rom.transient.simulate` packs them.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .gas import flux_signed, pressure_from_density
+from rom.flow.gas import flux_signed, pressure_from_density
 
 # Scalar parameter slots in ``par``.
 P_NR, P_NT, P_NC, P_SRC, P_P1, P_PTEST, P_VLINE, P_VCH = 0, 1, 2, 3, 4, 5, 6, 7

@@ -1,7 +1,7 @@
 """A large fully converged sub-grid of a lookup table (``flapper tables trim``).
 
 A CFD batch can leave some (lift, dp) points unconverged; the ROM refuses such a table
-(:func:`rom.tables.read_table`), because an unconverged point must never be used
+(:func:`rom.tables.lookup.read_table`), because an unconverged point must never be used
 silently.  This module drops whole lift rows and dp columns, never single values, until
 every remaining point is converged, and records what it dropped in the provenance, so a
 user can run the ROM on what the batch did converge while the rest is being fixed.
@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .tables import LookupTable, TableError
+from rom.tables.lookup import LookupTable, TableError
 
 __all__ = ["converged_subgrid", "trim_table"]
 

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .beam import BeamMesh, Modes, clamped_dofs, solve_modes
-from .geometry import ReedPlanform, RetainerProfile, SeatGeometry, bore_chord_fraction
-from .scene import Scene
+from rom.scene import Scene
+from rom.structure.beam import BeamMesh, Modes, clamped_dofs, solve_modes
+from rom.structure.geometry import ReedPlanform, RetainerProfile, SeatGeometry, bore_chord_fraction
 
 
 def _mesh_nodes(start: float, end: float, n_el: int, keep: list[float]) -> np.ndarray:
@@ -219,7 +219,7 @@ def modes_summary(scene: Scene, n: int = 5) -> ModesSummary:
         body = retainer_body(scene, n)
         sb = scene.reed.free_length_m - 0.5 * scene.reed.head_diameter_m
         row = body.rows(np.array([sb]))[0]
-        from .beam import static_solve
+        from rom.structure.beam import static_solve
 
         u = static_solve(body.k, row.copy(), body.fixed)
         k_ret = 1.0 / float(row @ u)

@@ -6,7 +6,7 @@
 
 m(x), F_s(x) and b(x) are derived from the *same* reed and retainer as the
 modal ROM, by static contact solutions under a bore-axis load
-(:mod:`rom.statics`): F_s is the load that holds the reed at bore lift x
+(:mod:`rom.structure.statics`): F_s is the load that holds the reed at bore lift x
 (linear until the reed touches the retainer at x/x_max = 2/3, then stiffening),
 m the Rayleigh mass of the tangent static shape of the reed held where it lies
 on the retainer (k_t its bore stiffness), b = 2 zeta sqrt(k_t m) plus the squeeze
@@ -26,13 +26,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .forcing import build_fluid_grids
-from .results import Result
-from .scene import Scene
-from .sources import source_arrays, test_pressure_abs_pa
-from .statics import rayleigh_mass, solve_static, tangent_modes
-from .structure import build_structure
-from .transient import load_scene_table, scene_gas_tables
+from rom.flow.forcing import build_fluid_grids
+from rom.results.result_file import Result
+from rom.scene import Scene
+from rom.sources.pressure import source_arrays, test_pressure_abs_pa
+from rom.structure.bodies import build_structure
+from rom.structure.statics import rayleigh_mass, solve_static, tangent_modes
+from rom.transient.simulate import load_scene_table, scene_gas_tables
 
 
 @dataclass(frozen=True)
@@ -159,7 +159,7 @@ def simulate_1d(scene: Scene) -> Result:
         e = evaluate(t, y)
         dm_line = dm_ch = 0.0
         if src.kind_code == 2:
-            from .kernel import _solenoid
+            from rom.transient.kernel import _solenoid
 
             m_dec = s.decompression_area_m2 * float(gas.flux(p_test, e["p_line"]))
             m_sol = a_sol * _solenoid(t, s.solenoid_open_s, s.solenoid_duration_s,

@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .atomic import atomic_path  # noqa: E402
-from .results import Result, interval_frequencies, open_threshold_m  # noqa: E402
+from rom.atomic import atomic_path  # noqa: E402
+from rom.results.result_file import Result, interval_frequencies, open_threshold_m  # noqa: E402
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
