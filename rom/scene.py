@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rom.resources import tables_dir
+
 SCENES_DIR = Path(__file__).parent / "scenes"
-PROJECT_TABLES_DIR = Path(__file__).resolve().parent.parent / "tables"
 DEFAULT_SCENE = "discharge-60bar"
 
 
@@ -213,7 +214,7 @@ class Scene:
     def tables_path(self) -> Path:
         f = self.tables.file
         if f.startswith("@tables/"):
-            return PROJECT_TABLES_DIR / f[len("@tables/"):]
+            return tables_dir() / f[len("@tables/"):]
         p = Path(f)
         return p if p.is_absolute() else self.base_dir / p
 

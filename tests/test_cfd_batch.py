@@ -112,9 +112,9 @@ def test_shipped_cfd_table_is_physical():
     must be physical: a flow coefficient of a choked or subsonic radial gap between 0.4
     and 1.0, force coefficient 0.7..2, p* = 1 on the axis (stagnation under the bore).
     """
-    from rom.scene import PROJECT_TABLES_DIR
+    from rom.resources import tables_dir
 
-    t = read_table(PROJECT_TABLES_DIR / "reference_discharge_axisymmetric.h5")
+    t = read_table(tables_dir() / "reference_discharge_axisymmetric.h5")
     assert t.attrs["provenance"].startswith("CFD batch 'axisymmetric'")
     assert t.lift_m.size >= 12 and t.dp_pa[0] <= 3e4 and t.dp_pa[-1] >= 7.6e5
     ok = t.converged
@@ -141,9 +141,9 @@ def test_compressible_takeover_validated_on_converged_levels():
     with dp.
     """
     from rom.flow.gas import build_gas_tables
-    from rom.scene import PROJECT_TABLES_DIR
+    from rom.resources import tables_dir
 
-    t = read_table(PROJECT_TABLES_DIR / "reference_discharge_axisymmetric.h5")
+    t = read_table(tables_dir() / "reference_discharge_axisymmetric.h5")
     gas = build_gas_tables("Nitrogen", t.T0_K, 0.9 * t.p1_pa, 1.2 * (t.p1_pa + t.dp_pa[-1]))
     p0 = t.p1_pa + t.dp_pa
     g = gas.flux(p0[None, :], np.full((1, p0.size), t.p1_pa), form="nozzle")[0]
@@ -403,9 +403,9 @@ def test_pressure_distribution_integrates_to_the_cfd_force():
     on all reed faces) within 1 %.  Measured -0.43 .. +0.10 %: the rest is the rim and
     upper faces (near ambient) and the 0.1 mm sampling of p* with the trapezoid rule.
     """
-    from rom.scene import PROJECT_TABLES_DIR
+    from rom.resources import tables_dir
 
-    t = read_table(PROJECT_TABLES_DIR / "reference_discharge_axisymmetric.h5")
+    t = read_table(tables_dir() / "reference_discharge_axisymmetric.h5")
     r_head = 0.5 * t.geometry["reed_head_diameter_m"]
     a_bore = np.pi / 4 * t.bore_diameter_m**2
     inside = t.s_m <= r_head
@@ -460,9 +460,9 @@ def test_3d_pressure_distribution_integrates_to_the_cfd_force():
     from scipy.interpolate import RegularGridInterpolator
 
     from rom.cfd.flapper3d.mesh import Flapper3DGeometry, reed_outline_contains
-    from rom.scene import PROJECT_TABLES_DIR
+    from rom.resources import tables_dir
 
-    t = read_table(PROJECT_TABLES_DIR / "reference_discharge_flapper3d.h5",
+    t = read_table(tables_dir() / "reference_discharge_flapper3d.h5",
                    allow_unconverged=True)
     g = Flapper3DGeometry(bore_axis_s_m=t.geometry["bore_axis_s_m"])
     xs = np.linspace(t.s_m[0], t.s_m[-1], 900)

@@ -64,10 +64,10 @@ def test_unknown_scene_lists_shipped(capsys):
 
 
 def test_tables_show_prints_summary_and_png(tmp_path, capsys):
-    from rom.scene import PROJECT_TABLES_DIR
+    from rom.resources import tables_dir
 
     png = tmp_path / "t.png"
-    assert main(["tables", "show", str(PROJECT_TABLES_DIR / "reference_discharge.h5"),
+    assert main(["tables", "show", str(tables_dir() / "reference_discharge.h5"),
                  "--png", str(png)]) == 0
     out = capsys.readouterr().out
     assert "PROVISIONAL" in out and "converged points: 75 of 75" in out

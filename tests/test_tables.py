@@ -326,14 +326,14 @@ def test_compare_tables_tool(tmp_path: Path) -> None:
     import dataclasses
     import importlib.util
 
-    from rom.scene import PROJECT_TABLES_DIR
+    from rom.resources import tables_dir
 
     path = Path(__file__).resolve().parents[1] / "tools" / "compare_tables.py"
     spec = importlib.util.spec_from_file_location("compare_tables", path)
     assert spec is not None and spec.loader is not None
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
-    a = read_table(PROJECT_TABLES_DIR / "reference_discharge_axisymmetric.h5",
+    a = read_table(tables_dir() / "reference_discharge_axisymmetric.h5",
                    allow_unconverged=True)
     conv = np.array(a.converged)
     conv[3, 2] = False  # one more point unconverged in B

@@ -77,6 +77,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import ClassVar
 
+from rom.resources import case_template_dir
+
 __all__ = [
     "TEMPLATE_DIR",
     "AxisymmetricCase",
@@ -87,7 +89,7 @@ __all__ = [
     "template_values",
 ]
 
-TEMPLATE_DIR: Path = Path(__file__).resolve().parents[2] / "cfd_cases" / "axisymmetric" / "template"
+TEMPLATE_DIR: Path = case_template_dir("axisymmetric")
 """Template case (string.Template ``$name`` placeholders) rendered by :func:`render_case`."""
 
 

@@ -41,6 +41,7 @@ from rom.cfd.axisymmetric import (
     write_template,
 )
 from rom.cfd.flapper3d.mesh import Flapper3DGeometry, reed_lower_z, write_mesh
+from rom.resources import case_template_dir
 
 __all__ = [
     "TEMPLATE_DIR",
@@ -49,7 +50,7 @@ __all__ = [
     "sample_grid",
 ]
 
-TEMPLATE_DIR: Path = Path(__file__).resolve().parents[3] / "cfd_cases" / "flapper3d" / "template"
+TEMPLATE_DIR: Path = case_template_dir("flapper3d")
 """Template case (string.Template ``$name`` placeholders) rendered by :func:`render_case`."""
 _TEMPLATE_FILES = read_template(TEMPLATE_DIR)  # read once: see rom.cfd.axisymmetric.read_template
 
