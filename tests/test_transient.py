@@ -329,7 +329,7 @@ def test_closed_valve_has_no_flow(asm_unreduced) -> None:
 
 @pytest.mark.parametrize("p0", [0.7e5, 101325.0], ids=["backflow", "dp0"])
 def test_prescribed_source_reverse_and_zero_dp(tmp_path, p0: float) -> None:
-    text = (SCENES_DIR / "discharge-60bar.toml").read_text()
+    text = (SCENES_DIR / "_reference-discharge.toml").read_text()
     assert text.count('kind = "test_rig"') == 1
     # Relative csv path: resolved against the scene file's folder.
     (tmp_path / "scene.toml").write_text(

@@ -1,0 +1,183 @@
+"""The scene schema: one frozen dataclass per section of a scene file.
+
+The dataclass fields *are* the schema (type, default, allowed range or choices,
+documentation), so the loader, the validator and ``--set KEY=VALUE`` overrides all
+read one source. A field typed ``Literal[...]`` allows exactly its arguments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+
+class SceneError(ValueError):
+    """A scene key has a wrong, missing or inconsistent value."""
+
+
+def _f(default: Any, doc: str, *, lo: float | None = None, hi: float | None = None,
+       lo_open: bool = False, path: bool = False) -> Any:
+    # choices are not given here: a field typed Literal[...] allows exactly its arguments.
+    # path: a file name; relative values resolve against the scene file that sets them,
+    # or against the working directory when given with --set.
+    meta = {"doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open, "path": path}
+    return field(default=default, metadata=meta)
+
+
+SourceKind = Literal["test_rig", "prescribed", "surge", "free"]
+StructuralModel = Literal["modal", "1d"]
+RetainerModel = Literal["flexible", "rigid"]
+MassFlowLaw = Literal["nozzle", "published"]
+
+
+@dataclass(frozen=True)
+class ValveSection:
+    bore_diameter_m: float = _f(6.0e-3, "bore (port) diameter d_v", lo=0.0, lo_open=True)
+    seat_outer_diameter_m: float = _f(8.0e-3, "outer diameter of the seat land",
+                                      lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class ReedSection:
+    free_length_m: float = _f(20.0e-3, "clamp edge to reed tip", lo=0.0, lo_open=True)
+    neck_width_m: float = _f(5.0e-3, "width of the reed neck", lo=0.0, lo_open=True)
+    head_diameter_m: float = _f(9.0e-3, "diameter of the round head centred on the bore",
+                                lo=0.0, lo_open=True)
+    thickness_m: float = _f(0.25e-3, "reed thickness", lo=0.0, lo_open=True)
+    youngs_modulus_pa: float = _f(206e9, "Young's modulus", lo=1e9, hi=1e12)
+    density_kg_m3: float = _f(7800.0, "density", lo=100.0, hi=30000.0)
+    coating_mass_ratio: float = _f(0.0, "coating mass over bare reed mass (adds mass only)",
+                                   lo=0.0, hi=2.0)
+    damping_ratio: float = _f(0.02, "modal damping ratio of every reed mode", lo=0.0, hi=1.0)
+    elements: int = _f(40, "beam elements along the reed", lo=4, hi=2000)
+
+
+@dataclass(frozen=True)
+class RetainerSection:
+    present: bool = _f(True, "false: no retainer (reed free, as in the manual excitation test)")
+    land_length_m: float = _f(6.0e-3, "length over which the retainer clamps the reed flat",
+                              lo=0.0)
+    lift_at_bore_m: float = _f(0.642e-3, "maximum mechanical lift at the bore axis",
+                               lo=0.0, lo_open=True)
+    profile_exponent: float = _f(2.0, "exponent of the retainer gap profile", lo=1.0, hi=6.0)
+    width_m: float = _f(8.0e-3, "retainer width (contact and squeeze-film width)",
+                        lo=0.0, lo_open=True)
+    stiffness_n_m: float = _f(3.2e5, "static stiffness at the bore axis (calibrates thickness)",
+                              lo=0.0, lo_open=True)
+    youngs_modulus_pa: float = _f(206e9, "Young's modulus", lo=1e9, hi=1e12)
+    density_kg_m3: float = _f(7800.0, "density", lo=100.0, hi=30000.0)
+    damping_ratio: float = _f(0.02, "modal damping ratio of every retainer mode", lo=0.0, hi=1.0)
+    elements: int = _f(24, "beam elements along the retainer", lo=4, hi=2000)
+
+
+@dataclass(frozen=True)
+class ContactSection:
+    stiffness_n_m25: float = _f(2.4e12, "Hunt-Crossley stiffness per reed length, "
+                                "force/length = k * delta^1.5", lo=0.0, lo_open=True)
+    restitution: float = _f(0.7, "coefficient of restitution at the reference speed",
+                            lo=0.0, hi=1.0, lo_open=True)
+    reference_velocity_m_s: float = _f(1.0, "impact speed at which the restitution holds",
+                                       lo=0.0, lo_open=True)
+    penetration_tolerance_m: float = _f(10e-6, "largest penetration accepted; "
+                                        "a run exceeding it is flagged", lo=0.0, lo_open=True)
+    seat: bool = _f(True, "false: no valve plate under the reed (free swing through the seat "
+                    "plane, as in a manual excitation test of the bare reed)")
+    squeeze_film: bool = _f(True, "viscous squeeze-film damping near seat and retainer")
+    squeeze_min_gap_m: float = _f(50e-6, "gap below which the squeeze film stops growing",
+                                  lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class TablesSection:
+    file: str = _f("@tables/reference_discharge_axisymmetric.h5",
+                   "lookup table (HDF5); '@tables/' = the shipped tables, other relative "
+                   "paths are relative to the scene file (to the working directory with --set)",
+                   path=True)
+    extrapolate: bool = _f(False, "allow a source pressure beyond the table's dp range or the "
+                           "gas tables' pressure range (every extrapolation is recorded in "
+                           "the result); false: such a scene is refused before it runs")
+    accept_mismatch: bool = _f(False, "run although the table was built for another gas, "
+                               "temperature, back pressure or valve geometry (the mismatches "
+                               "are recorded in the result); false: refused")
+
+
+@dataclass(frozen=True)
+class GasSection:
+    fluid: str = _f("Nitrogen", "CoolProp fluid name")
+    temperature_k: float = _f(293.15, "gas temperature (isothermal volumes)", lo=1.0, hi=2000.0)
+    ambient_pressure_pa: float = _f(101325.0, "downstream (ambient) pressure p1",
+                                    lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class SourceSection:
+    kind: SourceKind = _f("test_rig", "pressure source")
+    test_pressure_bar: float = _f(60.0, "test-rig: pressure set by the decompression valve "
+                                  "(gauge, bar)", lo=0.0, lo_open=True, hi=300.0)
+    line_volume_m3: float = _f(20e-6, "test-rig: volume between decompression and solenoid valve",
+                               lo=0.0, lo_open=True)
+    chamber_volume_m3: float = _f(20e-6, "test-rig: valve chamber volume", lo=0.0, lo_open=True)
+    decompression_area_m2: float = _f(1.0e-6, "test-rig: effective flow area of the "
+                                      "decompression valve", lo=0.0, lo_open=True)
+    solenoid_area_m2: float = _f(4.0e-6, "test-rig: effective flow area of the open solenoid",
+                                 lo=0.0, lo_open=True)
+    throttle_exponent: float = _f(0.0, "test-rig: solenoid effective area scales as "
+                                  "(test_pressure / 60 bar)^exponent (empirical throttling of "
+                                  "the hand-set decompression valve)", lo=-3.0, hi=3.0)
+    solenoid_open_s: float = _f(0.006, "test-rig: time the solenoid opens", lo=0.0)
+    solenoid_duration_s: float = _f(0.1, "test-rig: time the solenoid stays open",
+                                    lo=0.0, lo_open=True)
+    solenoid_ramp_s: float = _f(1.0e-3, "test-rig: opening/closing time of the solenoid",
+                                lo=0.0, lo_open=True)
+    csv: str = _f("", "prescribed: CSV file with columns t_s,p0_pa (relative to the scene "
+                  "file; to the working directory with --set)", path=True)
+    surge_dp_max_pa: float = _f(3.4e5, "surge: peak dp", lo=0.0)
+    surge_start_s: float = _f(0.006, "surge: start time", lo=0.0)
+    surge_rise_s: float = _f(0.02, "surge: rise time (sin^2 ramp)", lo=0.0, lo_open=True)
+    surge_hold_s: float = _f(0.02, "surge: time at peak", lo=0.0)
+    surge_fall_s: float = _f(0.06, "surge: fall time (sin^2 ramp)", lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class InitialSection:
+    bore_lift_m: float = _f(0.0, "initial lift at the bore axis (static deflection shape)")
+    bore_velocity_m_s: float = _f(0.0, "initial velocity at the bore axis (same shape)")
+
+
+@dataclass(frozen=True)
+class RunSection:
+    duration_s: float = _f(0.16, "simulated time", lo=0.0, lo_open=True, hi=10.0)
+    output_interval_s: float = _f(1.0e-5, "sampling interval of the time series",
+                                  lo=0.0, lo_open=True)
+    rtol: float = _f(1e-5, "integrator relative tolerance", lo=1e-12, hi=1e-1)
+    atol_lift_m: float = _f(1e-9, "integrator absolute tolerance on deflections",
+                            lo=1e-15, hi=1e-4)
+    max_step_s: float = _f(2e-5, "largest integrator step", lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class FidelitySection:
+    model: StructuralModel = _f("modal", "structural model")
+    retainer: RetainerModel = _f("flexible", "retainer body")
+    reed_modes: int = _f(8, "reed modes kept; 0 = all (unreduced finite-element model)", lo=0)
+    retainer_modes: int = _f(3, "retainer modes kept; 0 = all", lo=0)
+    contact_points: int = _f(24, "contact points along the reed", lo=2, hi=2000)
+    mass_flow: MassFlowLaw = _f("nozzle", "mass-flow law: real-gas nozzle with choking, or "
+                                "the published alpha*eps*sqrt(2 dp rho0)")
+    retainer_superposition: bool = _f(True, "1d model: add retainer deflection F/k_ret to lift")
+
+
+@dataclass(frozen=True)
+class OutputsSection:
+    plots: bool = _f(True, "write PNG plots")
+    modal_coordinates: bool = _f(True, "store modal coordinates in the result file")
+
+
+SECTIONS: dict[str, type] = {
+    "valve": ValveSection, "reed": ReedSection, "retainer": RetainerSection,
+    "contact": ContactSection, "tables": TablesSection, "gas": GasSection,
+    "source": SourceSection, "initial": InitialSection, "run": RunSection,
+    "fidelity": FidelitySection, "outputs": OutputsSection,
+}
+
+
