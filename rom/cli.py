@@ -1,33 +1,42 @@
-"""``flapper`` command line: a thin layer over the Python API.
+"""``flapper`` command line: argument parsing and printing over :mod:`rom.api`.
 
-    flapper run [SCENE] [--set K=V ...] [--out DIR] [--summary-json FILE]
-    flapper modes [SCENE] [--set K=V ...] [--json FILE]
+    flapper run [SCENE] [--set K=V ...] [--out DIR] [--summary-json FILE] [--vtk]
+    flapper modes [SCENE] [--set K=V ...] [--json FILE] [--plot] [--vtk]
     flapper scenes
     flapper bench [SCENE] [--set K=V ...] [--repeat N]
+    flapper tables build|show|trim ...
+
+Nothing heavy is imported at start-up (``flapper --help`` stays well under a
+second): each command imports what it uses.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
+from typing import Any
 
-from rom.cfd.axisymmetric import WALL_FUNCTIONS
-from rom.scene import SceneError, list_scenes, load_scene, resolve_scene_path
-from rom.tables.lookup import TableError
+from rom import __version__
+from rom.errors import SolveFailed, ToolMissing
+
+#: the folder written by commands that have no scene (``tables show``)
+TABLE_PLOTS_DIR = Path("out") / "tables"
 
 
 def _scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", nargs="?", default=None,
                    help="shipped scene name or TOML file (default: discharge-60bar)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a scene key, e.g. --set reed.thickness_m=0.3e-3 (repeatable)")
+                   help="override a scene key, e.g. --set reed.thickness_m=0.3e-3 (repeatable; "
+                        "file names relative to the working directory)")
 
 
-def _print_summary(s: dict) -> None:
-    f = s["interval_frequencies_hz"]
-    fr = f"{min(f):.0f}-{max(f):.0f} Hz over {len(f)} intervals" if f else "none"
+def _freq_range(f: list[float]) -> str:
+    return f"{min(f):.0f}-{max(f):.0f} Hz over {len(f)} intervals" if f else "none"
+
+
+def _print_summary(s: dict[str, Any]) -> None:
     lines = [
         f"scene {s['scene']} ({s['model']} model)",
         f"  max lift at bore axis   {s['max_lift_m'] * 1e3:8.4f} mm"
@@ -36,8 +45,9 @@ def _print_summary(s: dict) -> None:
         f"  max dp                  {s['max_dp_pa'] / 1e5:8.3f} bar",
         f"  open duration           {s['open_duration_s'] * 1e3:8.2f} ms",
         f"  impacts                 {s['impacts']:8d}"
-        f" (seat {s['impacts_seat']}, retainer {s['impacts_retainer']})",
-        f"  oscillation frequencies {fr}",
+        f" (seat {s['seat_impacts']}, retainer {s['retainer_impacts']})",
+        f"  oscillation, opening    {_freq_range(s['opening_interval_frequencies_hz'])}",
+        f"  oscillation, closing    {_freq_range(s['closing_interval_frequencies_hz'])}",
         f"  peak mass flow          {s['peak_mdot_kg_s'] * 1e3:8.3f} g/s,"
         f" total mass {s['mass_kg'] * 1e3:.4f} g",
         f"  integrator              {s['n_steps']} steps, error estimate"
@@ -46,67 +56,85 @@ def _print_summary(s: dict) -> None:
         f"  wall time               {s['wall_time_s']:8.3f} s (transient core)",
     ]
     print("\n".join(lines))
-    if s["table_out_of_range_steps"]:
-        print(f"  WARNING: {s['table_out_of_range_steps']} steps outside the table's lift/dp range "
-              "(coefficients held at the table edge)")
+    for note in s.get("extrapolation_notes", []):
+        print(f"  NOTE: {note}")
+    for note in s.get("table_mismatches", []):
+        print(f"  NOTE: table mismatch accepted (tables.accept_mismatch): {note}")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from rom.results.plots import plot_result
-    from rom.results.result_file import summary, write_json, write_result
-    from rom.transient.simulate import simulate
+    from rom import api
+    from rom.scene import load_scene
 
     scene = load_scene(args.scene, args.overrides)
+    out = Path(args.out) if args.out else api.default_out_dir(scene.name, args.overrides)
+    api.check_out_dir(out, scene, overwrite=args.overwrite)
+    if args.summary_json:
+        api.check_out_dir(Path(args.summary_json).parent, scene, overwrite=True)
+    api.check_scene(scene)
     print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} ms) ...",
           flush=True)
-    res = simulate(scene)
-    out = Path(args.out) if args.out else Path("out") / scene.name
-    out.mkdir(parents=True, exist_ok=True)
-    write_result(out / "result.h5", res)
-    s = summary(res)
-    write_json(out / "summary.json", s)
+    ran = api.run(scene, out=out, plots=False if args.no_plots else None, vtk=args.vtk,
+                  overwrite=args.overwrite)
     if args.summary_json:
-        write_json(args.summary_json, s)
-    _print_summary(s)
-    if scene.outputs.plots:
-        paths = plot_result(res, out)
-        print("  plots: " + ", ".join(str(p) for p in paths))
-    print(f"  result: {out / 'result.h5'}")
+        from rom.results.result_file import write_json
+
+        write_json(args.summary_json, ran.summary)
+    _print_summary(ran.summary)
+    for f in ran.files:
+        print(f"  wrote {f}")
     limit = scene.contact.penetration_tolerance_m
-    if s["max_penetration_m"] > limit:
-        print(f"WARNING: contact penetration {s['max_penetration_m']:.3g} m exceeds "
+    if ran.summary["max_penetration_m"] > limit:
+        print(f"WARNING: contact penetration {ran.summary['max_penetration_m']:.3g} m exceeds "
               f"contact.penetration_tolerance_m = {limit:g}: raise contact.stiffness_n_m25")
     return 0
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
-    from rom.results.result_file import write_json
-    from rom.structure.bodies import modes_summary
+    from rom import api
+    from rom.scene import load_scene
 
     scene = load_scene(args.scene, args.overrides)
-    m = modes_summary(scene, args.n)
+    m = api.modes(scene, n=args.n)
     print(f"scene {scene.name}")
     for name in ("reed_free_hz", "reed_mounted_hz", "retainer_hz"):
-        print(f"  {name:16s} " + "  ".join(f"{f:9.1f}" for f in getattr(m, name)))
-    print(f"  retainer stiffness at bore axis {m.retainer_stiffness_n_m:.4g} N/m "
-          f"(thickness {m.retainer_thickness_m * 1e3:.3f} mm),"
-          f" reed mass {m.reed_mass_kg * 1e3:.4f} g")
+        values = getattr(m, name)
+        print(f"  {name:16s} " + ("  ".join(f"{f:9.1f}" for f in values) if values
+                                  else "none (no retainer)"))
+    k_ret, t_ret = m.retainer_stiffness_n_m, m.retainer_thickness_m
+    if k_ret is None or t_ret is None:
+        print(f"  no retainer; reed mass {m.reed_mass_kg * 1e3:.4f} g")
+    else:
+        print(f"  retainer stiffness at bore axis {k_ret:.4g} N/m "
+              f"(thickness {t_ret * 1e3:.3f} mm), reed mass {m.reed_mass_kg * 1e3:.4f} g")
+    out = Path(args.out) if args.out else Path("out") / f"{scene.name}-modes"
+    if args.plot:
+        from rom.results.plots import plot_modes
+
+        for p in plot_modes(scene, out):
+            print(f"  wrote {p}")
+    if args.vtk:
+        from rom.results.vtk import write_modes_vtk
+
+        print(f"  wrote {write_modes_vtk(scene, out)}")
     if args.json:
-        write_json(args.json, dataclasses.asdict(m))
+        from rom.results.result_file import write_json
+
+        write_json(args.json, api.modes_dict(m))
     return 0
 
 
 def cmd_scenes(args: argparse.Namespace) -> int:
-    import tomllib
+    from rom.scene import list_scenes, load_scene
 
     for name in list_scenes():
-        desc = tomllib.loads(resolve_scene_path(name).read_text()).get("description", "")
-        print(f"{name:24s} {desc}")
+        print(f"{name:24s} {load_scene(name).description}")
     return 0
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from rom.compare.bench import run_bench
+    from rom.scene import load_scene
 
     run_bench(load_scene(args.scene, args.overrides), repeat=args.repeat,
               reference_modes=args.reference_modes)
@@ -114,18 +142,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_tables_show(args: argparse.Namespace) -> int:
-    from rom.tables.lookup import read_table
     from rom.tables.report import plot_table, table_summary
+    from rom.tables.table_file import read_table
 
     table = read_table(args.file, allow_unconverged=True)
     print(table_summary(table))
-    png = Path(args.png) if args.png else Path(args.file).with_suffix(".png")
+    png = Path(args.png) if args.png else TABLE_PLOTS_DIR / Path(args.file).with_suffix(".png").name
     print(f"  plot: {plot_table(table, png)}")
     return 0
 
 
 def cmd_tables_trim(args: argparse.Namespace) -> int:
-    from rom.tables.lookup import read_table, write_table
+    from rom.tables.schema import TableError
+    from rom.tables.table_file import read_table, write_table
     from rom.tables.trim import trim_table
 
     src = read_table(args.file, allow_unconverged=True)
@@ -141,105 +170,25 @@ def cmd_tables_trim(args: argparse.Namespace) -> int:
 
 
 def cmd_tables_build(args: argparse.Namespace) -> int:
-    import shutil
-    import subprocess
+    from rom.api import build_table
 
-    from rom.cfd.batch import (
-        BatchError,
-        assemble_table,
-        case_factory,
-        parse_levels,
-        run_batch,
-        table_metadata,
-    )
-    from rom.cfd.run import OpenFoamMissing, openfoam_env
-    from rom.tables.lookup import write_table
-
-    if args.np < 1:
-        raise BatchError(f"--np {args.np}: allowed an integer >= 1 (MPI ranks per case)")
-    if args.jobs < 1:
-        raise BatchError(f"--jobs {args.jobs}: allowed an integer >= 1 (cases at once)")
-    scene = load_scene(args.scene, args.overrides)
-    lifts = parse_levels(args.lifts, "lifts")
-    dps = parse_levels(args.dp, "dp")
-    try:
-        env = openfoam_env()
-    except OpenFoamMissing as exc:
-        print(f"flapper: error: {exc}", file=sys.stderr)
-        return 2
-    make_case = case_factory(args.case, scene, resolution=args.resolution, scheme=args.scheme,
-                             land_cells=args.land_cells, gap_cells=args.gap_cells,
-                             turbulence=args.turbulence, max_iter=args.max_iter,
-                             corner_cell_ratio=args.corner_cell_ratio, max_co=args.max_co,
-                             n_outer_correctors=args.n_outer_correctors,
-                             wall_function=args.wall_function)
-    averaging = None
-    if args.time_average_s is not None:
-        from rom.cfd.time_average import TimeAveraging
-
-        discard = args.time_average_s / 3 if args.discard_s is None else args.discard_s
-        averaging = TimeAveraging(args.time_average_s, discard, args.time_average_max_co)
-    elif args.discard_s is not None:
-        raise BatchError(f"--discard-s {args.discard_s!r}: needs --time-average-s")
-    name = args.name or f"{scene.name}-{args.case}"
-    out = Path(args.out) if args.out else Path("tables") / f"{name}.h5"
-    work = Path(args.work) if args.work else Path("runs") / name
-    # validate every case before starting anything
-    first = [make_case(float(x), float(dp)) for x in lifts for dp in dps][0]
-    if args.slurm and shutil.which("salloc") is None:
-        print("flapper: error: --slurm: salloc is not on PATH; run on a Slurm login node or "
-              "without --slurm", file=sys.stderr)
-        return 2
-    print(f"CFD batch {name} ({args.case}): {lifts.size} lifts x {dps.size} dp levels, jobs "
-          f"{args.jobs}, np {args.np}{', Slurm' if args.slurm else ''}, work folder {work}",
-          flush=True)
-    res = run_batch(make_case, lifts, dps, work, jobs=args.jobs, n_procs=args.np,
-                    slurm=args.slurm, timeout_s=args.timeout, retry_failed=args.retry_failed,
-                    rerun_errors=args.rerun_errors,
-                    assemble_only=args.assemble_only, reevaluate=args.reevaluate,
-                    averaging=averaging)
-    ver = subprocess.run(["dpkg-query", "-W", "-f=${Version}", "openfoam"], env=env,
-                         capture_output=True, text=True).stdout.strip() or "unknown"
-    table = assemble_table(res, **table_metadata(first, scene, work, f"v1912 (Debian {ver})"))
-    write_table(out, table)
-    n_ok = int(table.converged.sum())
-    print(f"wrote {out}: {n_ok} of {table.converged.size} points converged")
-    return 0 if n_ok == table.converged.size else 1
+    built = build_table(
+        args.scene, overrides=args.overrides, case=args.case, lifts=args.lifts, dp=args.dp,
+        jobs=args.jobs, n_procs=args.np, slurm=args.slurm, resolution=args.resolution,
+        scheme=args.scheme, land_cells=args.land_cells, gap_cells=args.gap_cells,
+        turbulence=args.turbulence, max_iter=args.max_iter,
+        corner_cell_ratio=args.corner_cell_ratio, max_co=args.max_co,
+        n_outer_correctors=args.n_outer_correctors, wall_function=args.wall_function,
+        time_average_s=args.time_average_s, discard_s=args.discard_s,
+        time_average_max_co=args.time_average_max_co, timeout_s=args.timeout,
+        assemble_only=args.assemble_only, reevaluate=args.reevaluate,
+        retry_failed=args.retry_failed, rerun_errors=args.rerun_errors, name=args.name,
+        out=args.out, work=args.work)
+    print(f"wrote {built.table_path}: {built.n_converged} of {built.n_points} points converged")
+    return 0 if built.n_converged == built.n_points else 1
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="flapper", description="Reduced-order reed-valve FSI model")
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    p = sub.add_parser("run", help="run a transient scene")
-    _scene_args(p)
-    p.add_argument("--out", help="output folder (default out/SCENE)")
-    p.add_argument("--summary-json", help="also write the summary JSON here")
-    p.set_defaults(func=cmd_run)
-    p = sub.add_parser("modes", help="natural frequencies of reed and retainer")
-    _scene_args(p)
-    p.add_argument("--json", help="write the frequencies as JSON")
-    p.add_argument("-n", type=int, default=5, help="modes per body (default 5)")
-    p.set_defaults(func=cmd_modes)
-    p = sub.add_parser("scenes", help="list the shipped scenes")
-    p.set_defaults(func=cmd_scenes)
-    p = sub.add_parser("bench", help="time and error of the ROM against the 1D Radau baseline")
-    _scene_args(p)
-    p.add_argument("--repeat", type=int, default=3)
-    p.add_argument("--reference-modes", type=int, default=None,
-                   help="reed modes of the reference run (default 3x the scene's; 0 = all)")
-    p.set_defaults(func=cmd_bench)
-    p = sub.add_parser("tables", help="lookup tables: build from a CFD batch, show")
-    tsub = p.add_subparsers(dest="tables_cmd", required=True)
-    t = tsub.add_parser("show", help="print a summary of a table and write a PNG")
-    t.add_argument("file", help="table file (HDF5)")
-    t.add_argument("--png", help="plot file (default: the table's name with .png)")
-    t.set_defaults(func=cmd_tables_show)
-    t = tsub.add_parser("trim", help="keep a fully converged sub-grid of a table (greedy: "
-                                     "whole lift rows and dp columns are dropped)")
-    t.add_argument("file", help="source table (HDF5, may hold unconverged points)")
-    t.add_argument("--out", required=True, help="trimmed table file")
-    t.set_defaults(func=cmd_tables_trim)
-    t = tsub.add_parser("build", help="run a steady CFD batch and write a lookup table")
+def _tables_build_args(t: argparse.ArgumentParser) -> None:
     _scene_args(t)
     t.add_argument("--case", default="axisymmetric", choices=["axisymmetric", "flapper3d"])
     t.add_argument("--lifts", required=True,
@@ -264,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--gap-cells", type=int, default=None,
                    help="cells across the seat-reed gap (default: 8 axisymmetric, 6 flapper3d)")
     t.add_argument("--turbulence", default="kOmegaSST", choices=["kOmegaSST", "laminar"])
-    t.add_argument("--wall-function", default=None, choices=sorted(WALL_FUNCTIONS),
+    t.add_argument("--wall-function", default=None, choices=["nutk", "spalding"],
                    help="wall treatment of nut: nutk (default; nutkWallFunction, no wall "
                         "viscosity below y+ 11) or spalding (nutUSpaldingWallFunction, one "
                         "law through the buffer layer)")
@@ -299,18 +248,83 @@ def main(argv: list[str] | None = None) -> int:
                         "same dp level of a neighbouring lift; never twice from the same "
                         "start; earlier attempts are kept as CASE.unconverged[.N]")
     t.add_argument("--rerun-errors", action="store_true",
-                   help="clear and rerun the cases that ended in an error (reason 'failed:', "
-                        "e.g. meshing, or a solver timeout), as a first run would")
+                   help="clear and rerun the cases that ended in an error (e.g. meshing, or "
+                        "a solver timeout), as a first run would")
     t.add_argument("--name", help="table name (default SCENE-CASE)")
     t.add_argument("--out", help="table file (default tables/NAME.h5)")
     t.add_argument("--work", help="batch work folder (default runs/NAME); reruns resume")
     t.set_defaults(func=cmd_tables_build)
-    args = ap.parse_args(argv)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``flapper`` argument parser (every command and option)."""
+    ap = argparse.ArgumentParser(prog="flapper", description="Reduced-order reed-valve FSI model")
+    ap.add_argument("--version", action="version", version=f"flapper-rom {__version__}")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    p = sub.add_parser("run", help="run a transient scene")
+    _scene_args(p)
+    p.add_argument("--out", help="output folder (default out/SCENE, or out/SCENE+KEY=VALUE... "
+                                 "with --set)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="allow --out to hold another scene's results (they are replaced)")
+    p.add_argument("--summary-json", help="also write the summary JSON here")
+    p.add_argument("--vtk", action="store_true",
+                   help="also write reed and retainer deflection over time as a VTK time "
+                        "series (ParaView)")
+    p.add_argument("--no-plots", action="store_true", help="write no PNG plots")
+    p.set_defaults(func=cmd_run)
+    p = sub.add_parser("modes", help="natural frequencies of reed and retainer")
+    _scene_args(p)
+    p.add_argument("--json", help="write the frequencies as JSON")
+    p.add_argument("-n", type=int, default=5, help="modes per body (default 5)")
+    p.add_argument("--plot", action="store_true", help="draw the mode shapes (PNG)")
+    p.add_argument("--vtk", action="store_true", help="write the mode shapes as VTK")
+    p.add_argument("--out", help="folder for --plot and --vtk (default out/SCENE-modes)")
+    p.set_defaults(func=cmd_modes)
+    p = sub.add_parser("scenes", help="list the shipped scenes")
+    p.set_defaults(func=cmd_scenes)
+    p = sub.add_parser("bench", help="time and error of the ROM against the 1D Radau baseline")
+    _scene_args(p)
+    p.add_argument("--repeat", type=int, default=3, help="timed runs per model (>= 1)")
+    p.add_argument("--reference-modes", type=int, default=None,
+                   help="reed modes of the reference run (default 3x the scene's; 0 = all)")
+    p.set_defaults(func=cmd_bench)
+    p = sub.add_parser("tables", help="lookup tables: build from a CFD batch, show, trim")
+    tsub = p.add_subparsers(dest="tables_cmd", required=True)
+    t = tsub.add_parser("show", help="print a summary of a table and write a PNG")
+    t.add_argument("file", help="table file (HDF5)")
+    t.add_argument("--png", help=f"plot file (default {TABLE_PLOTS_DIR}/TABLE.png)")
+    t.set_defaults(func=cmd_tables_show)
+    t = tsub.add_parser("trim", help="keep a fully converged sub-grid of a table (greedy: "
+                                     "whole lift rows and dp columns are dropped)")
+    t.add_argument("file", help="source table (HDF5, may hold unconverged points)")
+    t.add_argument("--out", required=True, help="trimmed table file")
+    t.set_defaults(func=cmd_tables_trim)
+    _tables_build_args(tsub.add_parser("build",
+                                       help="run a steady CFD batch and write a lookup table"))
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the ``flapper`` command line; returns the exit code.
+
+    0: done; 1: the work ran but did not succeed (a failed solve, unconverged table
+    points); 2: bad input (scene key, file, option), nothing was run.
+    """
+    args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
-    except (SceneError, TableError, ValueError) as exc:
+        return int(args.func(args))
+    except (ValueError, OSError) as exc:
+        # every input error of rom is a ValueError subclass naming the key or file;
+        # OSError: a path the user gave that cannot be read or written
         print(f"flapper: error: {exc}", file=sys.stderr)
         return 2
+    except ToolMissing as exc:
+        print(f"flapper: error: {exc}", file=sys.stderr)
+        return 2
+    except SolveFailed as exc:
+        print(f"flapper: error: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

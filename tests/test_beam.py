@@ -46,9 +46,17 @@ def test_cantilever_frequencies_match_analytic() -> None:
     # 0.5 % is the engineering requirement; cubic Hermite elements converge as h^4,
     # at 40 elements the error is ~1e-8..1e-6, so this is far from marginal.
     assert np.all(err < 5e-3), err
-    # Tighter check documenting the actual accuracy: measured 1.2e-8, 1.3e-7 and
-    # 1.0e-6 for modes 1..3 (mode 3 is the worst resolved); 1e-5 leaves margin.
-    assert np.all(err < 1e-5), err
+    # Derived bound: for cubic Hermite elements with consistent mass the eigenvalue
+    # error is lambda_h / lambda - 1 = (beta h)^4 / 720 + O(h^6) (so omega errs by
+    # half that); the bound allows the full (beta h)^4 / 720 for the higher-order
+    # terms, plus the eigensolver's round-off, eps * lambda_max / lambda_n in omega^2.
+    # Measured 1.2e-8, 1.3e-7, 1.0e-6 against bounds 1.7e-7 (round-off dominated),
+    # 2.7e-7, 2.1e-6.
+    h = L / 40
+    all_modes = cantilever_modes(40, None)[-1]
+    w2_max = all_modes.omega_rad_s[-1] ** 2
+    bound = (BETA_L / L * h) ** 4 / 720 + np.finfo(float).eps * w2_max / analytic_omega() ** 2
+    assert np.all(err <= bound), (err, bound)
 
 
 def test_cantilever_frequency_convergence_order() -> None:

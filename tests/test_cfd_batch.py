@@ -15,15 +15,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rom.cfd.batch import (
-    BatchError,
-    CaseResult,
-    assemble_table,
-    parse_levels,
-    read_result,
-    run_batch,
-)
-from rom.tables.lookup import read_table, write_table
+from rom.cfd.batch.levels import parse_levels
+from rom.cfd.batch.records import BatchError, CaseResult, CaseStatus, read_result
+from rom.cfd.batch.scheduler import run_batch
+from rom.cfd.batch.table import assemble_table
+from rom.tables.table_file import read_table, write_table
 
 
 def test_parse_levels():
@@ -53,8 +49,8 @@ class FakeFoam:
                                    wall_time_s=0.1, n_cells=1776)
 
         def post(d, case):
-            return SimpleNamespace(converged=True, reason="ok", mdot_in_kg_s=1e-3,
-                                   mdot_out_kg_s=1e-3, force_n=case.dp_pa * 3e-5,
+            return SimpleNamespace(converged=True, reason="ok", mdot_in_kg_s=3e-4,
+                                   mdot_out_kg_s=3e-4, force_n=case.dp_pa * 3e-5,
                                    pressure_star=np.linspace(1, 0, 51))
 
         monkeypatch.setattr(cr, "run_case_async", run_case)
@@ -140,7 +136,7 @@ def test_compressible_takeover_validated_on_converged_levels():
     over the 1 mm land still changes with the gap Reynolds number, so cd keeps rising
     with dp.
     """
-    from rom.flow.gas import build_gas_tables
+    from rom.flow.gas_tables import build_gas_tables
     from rom.resources import tables_dir
 
     t = read_table(tables_dir() / "reference_discharge_axisymmetric.h5")
@@ -187,13 +183,14 @@ def test_failing_case_is_recorded_and_batch_goes_on(tmp_path, monkeypatch):
 def test_rerun_errors_reruns_timeouts_but_keeps_crashes(tmp_path, monkeypatch):
     from dataclasses import replace
 
-    from rom.cfd.batch import is_error, read_result, write_result
+    from rom.cfd.batch.records import is_error, read_result, write_result
 
     fake = FakeFoam(fail={"L00_dp00", "L00_dp01"})  # solver exit code 1: crashed
     fake.install(monkeypatch)
     run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False)
     d = tmp_path / "L00_dp01"
-    write_result(d, replace(read_result(d), reason="crashed: timed out"))
+    write_result(d, replace(read_result(d), status=CaseStatus.TIMED_OUT,
+                            reason="crashed: timed out"))
     assert not is_error(read_result(tmp_path / "L00_dp00"))
     fake.fail, fake.calls = set(), []
     run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False, rerun_errors=True)
@@ -261,7 +258,7 @@ def _done(converged: bool, initial_from: str = "", tried_from=()) -> CaseResult:
 
 
 def test_retry_source_order_and_no_repeated_start():
-    from rom.cfd.batch import retry_source
+    from rom.cfd.batch.scheduler import retry_source
 
     ok, bad = _done(True), _done(False, "L01_dp00")
     grid = [[ok, ok, ok], [ok, bad, ok], [ok, ok, ok]]
@@ -295,7 +292,7 @@ def test_attempt_history_reads_kept_attempts(tmp_path):
     before tried_from existed (no such key in their result.json)."""
     import json
 
-    from rom.cfd.batch import attempt_history, write_result
+    from rom.cfd.batch.records import attempt_history, write_result
 
     d = tmp_path / "L01_dp01"
     old = _done(False, "L01_dp00")
@@ -372,13 +369,13 @@ def test_levels_must_increase(tmp_path):
 
 
 def test_retry_folder_numbering(tmp_path):
-    from rom.cfd.batch import _keep_dir, _keep_dirs
+    from rom.cfd.batch.records import keep_dir, keep_dirs
 
     d = tmp_path / "L00_dp01"
-    assert _keep_dir(d).name == "L00_dp01.unconverged"
+    assert keep_dir(d).name == "L00_dp01.unconverged"
     for _ in range(3):
-        _keep_dir(d).mkdir()
-    assert [p.name for p in _keep_dirs(d)] == [
+        keep_dir(d).mkdir()
+    assert [p.name for p in keep_dirs(d)] == [
         "L00_dp01.unconverged", "L00_dp01.unconverged.2", "L00_dp01.unconverged.3"]
 
 
@@ -438,7 +435,7 @@ def test_reevaluate_judges_finished_cases_again(tmp_path, monkeypatch):
     run_batch(_case, [1e-4], [3e4], tmp_path, progress=False)
     f = tmp_path / "L00_dp00" / "result.json"
     record = json.loads(f.read_text())
-    record.update(converged=False, reason="residual h 1.11e-04 >= 1e-04")
+    record.update(converged=False, reason="residual h 1.11e-04 >= 1e-04", status="unconverged")
     f.write_text(json.dumps(record))
     fake.calls.clear()
     res = run_batch(_case, [1e-4], [3e4], tmp_path, progress=False, assemble_only=True,
@@ -459,7 +456,7 @@ def test_3d_pressure_distribution_integrates_to_the_cfd_force():
     """
     from scipy.interpolate import RegularGridInterpolator
 
-    from rom.cfd.flapper3d.mesh import Flapper3DGeometry, reed_outline_contains
+    from rom.cfd.flapper3d.geometry import Flapper3DGeometry, reed_outline_contains
     from rom.resources import tables_dir
 
     t = read_table(tables_dir() / "reference_discharge_flapper3d.h5",
@@ -479,7 +476,7 @@ def test_3d_pressure_distribution_integrates_to_the_cfd_force():
 
 
 def test_case_factory_passes_mesh_and_solver_settings():
-    from rom.cfd.batch import case_factory
+    from rom.cfd.batch.factory import case_factory
     from rom.scene import load_scene
 
     scene = load_scene("discharge-60bar")
@@ -495,3 +492,96 @@ def test_case_factory_passes_mesh_and_solver_settings():
             default.wall_function) == (None, 0.5, 1, "nutk")
     assert case_factory("axisymmetric", scene, wall_function="spalding")(
         3.8e-5, 3e4).wall_function == "spalding"
+
+
+@pytest.mark.parametrize(("converged", "averaged", "reason", "status", "error"), [
+    (True, False, "converged", CaseStatus.CONVERGED, False),
+    (True, True, "time-averaged: window 0.0001-0.0003 s", CaseStatus.TIME_AVERAGED, False),
+    (False, False, "residual h 1.11e-04 >= 1e-04", CaseStatus.UNCONVERGED, False),
+    (False, False, "re-evaluated: mdot_in not flat", CaseStatus.UNCONVERGED, False),
+    (False, False, "crashed: solver exit code 1", CaseStatus.CRASHED, False),
+    (False, False, "crashed: timed out", CaseStatus.TIMED_OUT, True),
+    (False, False, "failed: RuntimeError: blockMesh failed", CaseStatus.FAILED, True),
+    (False, False, "time average failed: RuntimeError: x (steady run: residual)",
+     CaseStatus.AVERAGE_FAILED, True),
+    (False, False, "time average not accepted: time-accurate run did not reach its end "
+     "time (timed out after 900 s) (window ...)", CaseStatus.AVERAGE_TIMED_OUT, True),
+    (False, False, "time average not accepted: mdot_in drifts by +2.00e-02",
+     CaseStatus.AVERAGE_REJECTED, False),
+])
+def test_status_of_results_written_before_statuses_were_recorded(
+        tmp_path, converged, averaged, reason, status, error):
+    """A result.json of an earlier version (no ``status``) gets its status from its
+    reason, and keeps it when rewritten."""
+    import json
+    from dataclasses import asdict
+
+    from rom.cfd.batch.records import is_error, write_result
+
+    record = asdict(_done(converged))
+    record.update(reason=reason, time_averaged=averaged)
+    del record["status"]
+    d = tmp_path / "L00_dp00"
+    d.mkdir()
+    (d / "result.json").write_text(json.dumps(record))
+    res = read_result(d)
+    assert res.status is status and is_error(res) is error
+    write_result(d, res)
+    assert json.loads((d / "result.json").read_text())["status"] == status.value
+    assert read_result(d).status is status
+
+
+def test_status_is_recorded_and_an_unknown_one_refused(tmp_path, monkeypatch):
+    import json
+
+    fake = FakeFoam(fail={"L00_dp01"})
+    fake.install(monkeypatch)
+    res = run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False)
+    assert [r.status for r in res[0]] == [CaseStatus.CONVERGED, CaseStatus.CRASHED]
+    stored = json.loads((tmp_path / "L00_dp01" / "result.json").read_text())
+    assert stored["status"] == "crashed"
+    with pytest.raises(ValueError, match="status 'exploded': allowed converged"):
+        CaseResult(**{**stored, "status": "exploded"})
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    ({"n_procs": 0}, r"--np 0: allowed an integer >= 1"),
+    ({"jobs": 0}, r"--jobs 0: allowed an integer >= 1"),
+    ({"lifts": "2e-4,1e-4"}, r"--lifts '2e-4,1e-4': values must increase strictly"),
+    ({"dp": [3e4, -1.0]}, r"--dp \[30000.0, -1.0\]: every value must be finite and > 0"),
+    ({"case": "wedge"}, r"--case 'wedge': allowed axisymmetric, flapper3d"),
+    ({"discard_s": 1e-4}, r"--discard-s 0.0001: needs --time-average-s"),
+    ({"time_average_s": 3e-4, "discard_s": 3e-4}, r"--time-average-s 0.0003.*discard_s"),
+    ({"resolution": 0}, r"resolution must be in 1..8, got 0"),
+])
+def test_build_table_refuses_bad_options_before_running(tmp_path, kw, match):
+    from rom.cfd.batch.build import build_table
+    from rom.scene import load_scene
+
+    args = {"lifts": "1e-4", "dp": "3e4", "out": tmp_path / "t.h5", "work": tmp_path / "w",
+            "progress": False, **kw}
+    with pytest.raises(ValueError, match=match):
+        build_table(load_scene("discharge-60bar"), **args)
+    assert not (tmp_path / "w").exists()
+
+
+def test_build_table_refuses_a_gas_it_cannot_model(tmp_path):
+    from rom.cfd.batch.build import build_table
+    from rom.scene import load_scene
+
+    scene = load_scene("discharge-60bar").with_changes({"gas.fluid": "R134a"})
+    with pytest.raises(BatchError, match=r"gas\.fluid 'R134a'.*allowed Air, Argon"):
+        build_table(scene, lifts="1e-4", dp="3e4", work=tmp_path / "w")
+
+
+def test_build_table_assembles_what_a_batch_has_done(tmp_path):
+    from rom.cfd.batch.build import build_table
+    from rom.scene import load_scene
+
+    built = build_table(load_scene("discharge-60bar"), lifts=[1e-4, 2e-4], dp="3e4,6e4",
+                        assemble_only=True, out=tmp_path / "t.h5", work=tmp_path / "w",
+                        name="t", progress=False)
+    assert (built.table_path, built.work_dir, built.name) == (
+        tmp_path / "t.h5", tmp_path / "w", "t")
+    assert (built.n_converged, built.n_points, built.all_converged) == (0, 4, False)
+    assert read_table(built.table_path, allow_unconverged=True).converged.shape == (2, 2)

@@ -16,16 +16,18 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rom.cfd.batch import BatchError, assemble_table, run_batch
-from rom.cfd.time_average import (
+from rom.cfd.averaging import (
     BALANCE_TOL,
     DRIFT_TOL,
     TimeAverage,
     TimeAveraging,
     acceptance,
 )
-from rom.tables.lookup import read_table, write_table
+from rom.cfd.batch.records import BatchError
+from rom.cfd.batch.scheduler import run_batch
+from rom.cfd.batch.table import assemble_table
 from rom.tables.report import plot_table, table_summary
+from rom.tables.table_file import read_table, write_table
 
 AVG = TimeAveraging(duration_s=3e-4, discard_s=1e-4)
 
@@ -122,7 +124,7 @@ def test_unconverged_steady_case_is_rescued_by_an_accepted_average(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     fake = FakeRuns(steady_bad={"L00_dp00"})
     fake.install(monkeypatch)
-    res = run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False, averaging=AVG)
+    res = run_batch(_case, [4e-4], [3e4, 6e4], tmp_path, progress=False, averaging=AVG)
     first, second = res[0]
     assert first.converged and first.time_averaged and first.averaging == AVG.label()
     assert first.reason.startswith("time-averaged: window 0.0001-0.0003 s, 1500 steps")
@@ -233,7 +235,7 @@ def test_timed_out_average_is_an_error_a_rerun_repeats(tmp_path: Path,
     """A time average cut by the timeout is an error, not a verdict on the point:
     --rerun-errors repeats the case (steady run, then the average); the progress bar
     counts the rerun once and ends at the number of cases."""
-    from rom.cfd.batch import is_error
+    from rom.cfd.batch.records import is_error
 
     fake = FakeRuns(steady_bad={"L00_dp00"})
     fake.install(monkeypatch)

@@ -14,9 +14,11 @@ from pathlib import Path
 import pytest
 from CoolProp.CoolProp import PropsSI
 
-from rom.cfd.axisymmetric import AxisymmetricCase, mesh_layout, render_case
+from rom.cfd.axisymmetric import AxisymmetricCase, render_case
+from rom.cfd.axisymmetric_mesh import mesh_layout
+from rom.cfd.foam import OpenFoamMissing, openfoam_env
 from rom.cfd.post import post_process
-from rom.cfd.run import OpenFoamMissing, openfoam_env, run_case
+from rom.cfd.run import run_case
 
 
 def _case(**kw: object) -> AxisymmetricCase:
@@ -226,7 +228,7 @@ def test_wall_function_is_rendered_and_recorded(tmp_path: Path) -> None:
 
 def test_template_is_read_once(tmp_path: Path) -> None:
     """A batch renders the templates it loaded with its code, not an edited working tree."""
-    from rom.cfd.axisymmetric import read_template, write_template
+    from rom.cfd.template import read_template, write_template
 
     (tmp_path / "t" / "0").mkdir(parents=True)
     (tmp_path / "t" / "0" / "nut").write_text("type $nut_wall;\n")

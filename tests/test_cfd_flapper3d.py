@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rom.cfd.batch import case_factory
+from rom.cfd.batch.factory import case_factory
 from rom.cfd.flapper3d.case import N_SAMPLE_S, N_SAMPLE_Y, Flapper3DCase, sample_grid
 from rom.cfd.post import post_process
 from rom.cfd.run import run_case

@@ -1,4 +1,5 @@
-"""Tests for rom.cfd.flapper3d.mesh: geometry validation, counts, wall placement, areas.
+"""Tests for the flapper3d mesh (rom.cfd.flapper3d.geometry, plan_mesh, extrude, polymesh):
+geometry validation, counts, wall placement, areas.
 
 The ``openfoam``-marked tests need OpenFOAM v1912 (Debian package ``openfoam``, checkMesh
 on PATH); without it they FAIL with a clear message (they are not skipped).
@@ -13,20 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rom.cfd.flapper3d.mesh import (
-    PATCHES,
-    Flapper3DGeometry,
-    PolyMesh,
-    _plan_mesh,
-    _predicted_plan,
-    build_mesh,
-    check_mesh,
-    mesh_counts,
-    predicted_n_cells,
-    reed_lower_z,
-    reed_outline_contains,
-    write_mesh,
-)
+from rom.cfd.flapper3d.extrude import PATCHES, PolyMesh, build_mesh, predicted_n_cells
+from rom.cfd.flapper3d.geometry import Flapper3DGeometry, reed_lower_z, reed_outline_contains
+from rom.cfd.flapper3d.plan_mesh import mesh_counts, plan_mesh, predicted_plan
+from rom.cfd.flapper3d.polymesh import write_mesh
+from rom.cfd.foam import check_mesh
 
 # realistic normalised bending shape w / lift (see the module brief)
 SHAPE_S_M = np.array([6.359, 8.6, 10.0, 12.1, 14.0, 16.593, 19.0, 21.093]) * 1e-3
@@ -145,8 +137,8 @@ def test_reed_outline_contains() -> None:
 @pytest.mark.parametrize("resolution", [1, 2])
 def test_plan_point_and_quad_count_formula(resolution: int) -> None:
     c = mesh_counts(resolution)
-    plan = _plan_mesh(GEOM, c)
-    assert (plan.quads.shape[0], plan.points.shape[0]) == _predicted_plan(c)
+    plan = plan_mesh(GEOM, c)
+    assert (plan.quads.shape[0], plan.points.shape[0]) == predicted_plan(c)
 
 
 def test_cell_count_formula_and_euler_characteristic(mesh: tuple[float, PolyMesh]) -> None:

@@ -65,7 +65,7 @@ def test_axisymmetric_p_star_interpolates_faces_holds_at_axis_and_rim_zero_beyon
 
 
 def test_flapper3d_p_star_uses_symmetry_plane(tmp_path: Path) -> None:
-    from rom.cfd.batch import case_factory
+    from rom.cfd.batch.factory import case_factory
     from rom.scene import load_scene
 
     case = case_factory("flapper3d", load_scene("discharge-60bar"))(2e-4, 3e4)

@@ -14,9 +14,10 @@ from pathlib import Path
 import pytest
 
 from rom.cfd.axisymmetric import AxisymmetricCase, render_case
-from rom.cfd.batch import run_batch
+from rom.cfd.batch.scheduler import run_batch
+from rom.cfd.commands import SlurmMissing
 from rom.cfd.post import post_process
-from rom.cfd.run import SlurmMissing, run_case
+from rom.cfd.run import run_case
 
 
 def _need_openfoam() -> None:

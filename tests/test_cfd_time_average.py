@@ -15,16 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rom.cfd.averaging import read_average, window_mean
 from rom.cfd.axisymmetric import SAMPLE_S_M, AxisymmetricCase, render_case
+from rom.cfd.foam import latest_time
 from rom.cfd.post import post_process, reed_pressure_star
-from rom.cfd.run import latest_time, run_case
-from rom.cfd.time_average import (
-    MEAN_FIELD,
-    _last_dt,
-    _window_mean,
-    read_average,
-    run_time_averaged,
-)
+from rom.cfd.run import run_case
+from rom.cfd.time_average import MEAN_FIELD, last_time_step, run_time_averaged
 
 
 def test_window_mean_is_time_weighted() -> None:
@@ -32,7 +28,7 @@ def test_window_mean_is_time_weighted() -> None:
     # mean of 1 + t over [0, 2], which is 2 (trapezoid is exact for a ramp)
     t = np.concatenate([np.linspace(0.0, 0.2, 201), np.linspace(0.2, 2.0, 37)[1:]])
     v = 1.0 + t
-    mean, rel_sd, drift, n = _window_mean(np.column_stack([t, v]), 0.0)
+    mean, rel_sd, drift, n = window_mean(np.column_stack([t, v]), 0.0)
     assert np.mean(v) < 1.7
     assert mean == pytest.approx(2.0, rel=1e-12)
     assert n == t.size
@@ -46,8 +42,8 @@ def test_last_time_step_is_read_from_the_log_tail(tmp_path: Path) -> None:
     log = tmp_path / "log.rhoPimpleFoam"
     log.write_text("Courant Number mean: 0.1 max: 1\ndeltaT = 2.5e-07\nTime = 1e-05\n"
                    + "x\n" * 5000 + "deltaT = 1.4e-17\nTime = 4.9e-13\n")
-    assert _last_dt(log) == 1.4e-17
-    assert _last_dt(tmp_path / "missing") is None
+    assert last_time_step(log) == 1.4e-17
+    assert last_time_step(tmp_path / "missing") is None
 
 
 @pytest.mark.parametrize(("kw", "match"), [
@@ -72,7 +68,8 @@ def test_run_stopped_before_the_window_is_recorded_not_raised(
     import asyncio
 
     import rom.cfd.time_average as cta
-    from rom.cfd.time_average import acceptance, run_time_averaged_async
+    from rom.cfd.averaging import acceptance
+    from rom.cfd.time_average import run_time_averaged_async
 
     def prepare(steady_dir, dest, **kw):  # noqa: ANN001, ANN003
         pp = Path(dest) / "postProcessing"
@@ -92,7 +89,7 @@ def test_run_stopped_before_the_window_is_recorded_not_raised(
 
     monkeypatch.setattr(cta, "prepare_time_accurate", prepare)
     monkeypatch.setattr(cta, "_solve", solve)
-    monkeypatch.setattr(cta, "_use_openfoam_env", lambda: None)
+    monkeypatch.setattr(cta, "use_openfoam_env", lambda: None)
     avg = asyncio.run(run_time_averaged_async(
         tmp_path / "steady", tmp_path / "ta", duration_s=3e-4, discard_s=1e-4,
         force_component=1))

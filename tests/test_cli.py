@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rom.cli import main
-from rom.results.result_file import read_result_series
+from rom.results.result_file import read_result
 
 SUMMARY_KEYS = {"max_lift_m", "time_of_max_lift_s", "max_retainer_deflection_m",
                 "open_duration_s", "impacts", "interval_frequencies_hz", "interval_times_s",
@@ -28,8 +28,8 @@ def test_run_writes_result_summary_and_plots(tmp_path, capsys):
     assert json.loads((out / "summary.json").read_text()) == s
     for png in ("lift_pressure.png", "mass_flow.png", "frequency.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    series = read_result_series(out / "result.h5")
-    assert np.isclose(series["lift_m"].max(), s["max_lift_m"], rtol=0, atol=0)
+    back = read_result(out / "result.h5")
+    assert np.isclose(back.lift_m.max(), s["max_lift_m"], rtol=0, atol=0)
     with h5py.File(out / "result.h5") as f:
         scene = json.loads(f.attrs["scene_json"])
         assert scene["run"]["duration_s"] == 0.02
@@ -37,7 +37,9 @@ def test_run_writes_result_summary_and_plots(tmp_path, capsys):
     assert "max lift at bore axis" in capsys.readouterr().out
 
 
+@pytest.mark.calibration
 def test_modes_json(tmp_path):
+    """Calibration check: reed modes calibrated to the published FEA 400 Hz free, 829 Hz mounted."""
     js = tmp_path / "m.json"
     assert main(["modes", "--json", str(js)]) == 0
     m = json.loads(js.read_text())

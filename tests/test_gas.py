@@ -1,4 +1,4 @@
-"""Physics tests for rom.flow.gas (gas tables and mass-flux laws).
+"""Physics tests for the gas tables and mass-flux laws (rom.flow.gas_tables, .flux).
 
 Every tolerance states why it is what it is: either a physical model difference
 (real vs ideal gas), an interpolation error of the tables, or round-off.
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from fluids.flow_meter import nozzle_expansibility
 
-from rom.flow import gas
+from rom.flow import flux, gas_tables, ideal_gas
 
 T0 = 293.15
 P_MIN = 0.2e5
@@ -23,8 +23,8 @@ P_MAX = 12e5
 
 
 @pytest.fixture(scope="module")
-def tables() -> gas.GasTables:
-    return gas.build_gas_tables("Nitrogen", T0, P_MIN, P_MAX)
+def tables() -> gas_tables.GasTables:
+    return gas_tables.build_gas_tables("Nitrogen", T0, P_MIN, P_MAX)
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +46,7 @@ def _direct_nozzle_flux(state: CoolProp.AbstractState, p0: float, p1: float) -> 
 
 
 @pytest.mark.parametrize(("p0", "p1"), [(2e5, 1e5), (8e5, 1e5)], ids=["subcritical", "choked"])
-def test_nozzle_matches_ideal_gas(tables: gas.GasTables, n2: CoolProp.AbstractState,
+def test_nozzle_matches_ideal_gas(tables: gas_tables.GasTables, n2: CoolProp.AbstractState,
                                   p0: float, p1: float) -> None:
     # Precondition that justifies the 0.5 % tolerance: nitrogen is near-ideal here.
     n2.update(CoolProp.PT_INPUTS, p0, T0)
@@ -57,7 +57,7 @@ def test_nozzle_matches_ideal_gas(tables: gas.GasTables, n2: CoolProp.AbstractSt
     # constant kappa; real cp/cv varies by ~1 % between 1 and 8 bar).
     n2.update(CoolProp.PT_INPUTS, 0.5 * (p0 + p1), T0)
     kappa = n2.cpmass() / n2.cvmass()
-    g_ideal = gas.isentropic_ideal_gas_flux(p0, p1, T0, R, kappa)
+    g_ideal = ideal_gas.isentropic_ideal_gas_flux(p0, p1, T0, R, kappa)
     g_table = tables.flux(p0, p1)
     # 0.5 %: real-gas effects (|Z-1| < 0.3 %, kappa variation) dominate; the table
     # interpolation error at pr <= 0.5 is < 1e-4 (see test_table_interpolation_error).
@@ -65,7 +65,7 @@ def test_nozzle_matches_ideal_gas(tables: gas.GasTables, n2: CoolProp.AbstractSt
     assert g_table == pytest.approx(g_ideal, rel=5e-3)
 
 
-def test_choked_flux_independent_of_back_pressure(tables: gas.GasTables) -> None:
+def test_choked_flux_independent_of_back_pressure(tables: gas_tables.GasTables) -> None:
     p0 = 8e5
     g01 = tables.flux(p0, 0.1 * p0)
     g03 = tables.flux(p0, 0.3 * p0)
@@ -79,7 +79,8 @@ def test_choked_flux_independent_of_back_pressure(tables: gas.GasTables) -> None
     assert tables.flux(p0, tables.pr_grid[i] * p0) < g01
 
 
-def test_table_interpolation_error(tables: gas.GasTables, n2: CoolProp.AbstractState) -> None:
+def test_table_interpolation_error(tables: gas_tables.GasTables,
+                                   n2: CoolProp.AbstractState) -> None:
     # Mid-cell points (worst case for bilinear interpolation) against CoolProp
     # directly. Away from pr = 1, G is smooth and ~linear in p0 per log step, so
     # the error is O(h^2): measured max ~1.5e-3 at pr = 0.9775, < 1e-4 at pr < 0.9.
@@ -100,7 +101,7 @@ def test_table_interpolation_error(tables: gas.GasTables, n2: CoolProp.AbstractS
 
 
 @pytest.mark.parametrize("form", ["nozzle", "published"])
-def test_flux_antisymmetric_and_zero(tables: gas.GasTables, form: str) -> None:
+def test_flux_antisymmetric_and_zero(tables: gas_tables.GasTables, form: str) -> None:
     rng = np.random.default_rng(0)
     pa = rng.uniform(P_MIN, P_MAX, 200)
     pb = rng.uniform(P_MIN, P_MAX, 200)
@@ -113,7 +114,7 @@ def test_flux_antisymmetric_and_zero(tables: gas.GasTables, form: str) -> None:
 
 
 @pytest.mark.parametrize("p_a", [0.5e5, 3e5, 10e5])
-def test_flux_continuous_across_equal_pressure(tables: gas.GasTables, p_a: float) -> None:
+def test_flux_continuous_across_equal_pressure(tables: gas_tables.GasTables, p_a: float) -> None:
     # Reference scale: the flux at the smallest tabulated dp (pr = 1 - 1/(npr-1)).
     g_ref = tables.flux(p_a, tables.pr_grid[-2] * p_a)
     delta = 1e-10
@@ -126,12 +127,12 @@ def test_flux_continuous_across_equal_pressure(tables: gas.GasTables, p_a: float
     assert 0.0 < small < 1e-7 * g_ref
 
 
-def test_out_of_range_is_clamped_and_flagged(tables: gas.GasTables) -> None:
+def test_out_of_range_is_clamped_and_flagged(tables: gas_tables.GasTables) -> None:
     assert tables.in_range(5e5, 1e5)
     assert not tables.in_range(P_MAX * 2, 1e5)
     assert not tables.in_range(P_MIN / 2, P_MIN / 4)
-    assert gas.flux_in_range(tables.log_p_grid, tables.p_max_pa, 0.0)
-    assert not gas.flux_in_range(tables.log_p_grid, -1.0, -2.0)
+    assert flux.flux_in_range(tables.log_p_grid, tables.p_max_pa, 0.0)
+    assert not flux.flux_in_range(tables.log_p_grid, -1.0, -2.0)
     # Beyond the grid the edge row is scaled by p_up/p_edge (exact for an ideal
     # gas); continuous at the edge and no exception.
     g_edge = tables.flux(P_MAX, 0.5 * P_MAX)
@@ -150,7 +151,8 @@ def test_out_of_range_is_clamped_and_flagged(tables: gas.GasTables) -> None:
 # ---------------------------------------------------------------------------
 
 
-def test_published_form_on_grid_node(tables: gas.GasTables, n2: CoolProp.AbstractState) -> None:
+def test_published_form_on_grid_node(tables: gas_tables.GasTables,
+                                     n2: CoolProp.AbstractState) -> None:
     # Grid node => bilinear interpolation returns the node value up to round-off in
     # log/exp (~1e-15), hence 1e-6 is a comfortable bound. pr = 0.8 is inside the
     # formula's validated range (pr >= 0.75) and subcritical.
@@ -165,7 +167,7 @@ def test_published_form_on_grid_node(tables: gas.GasTables, n2: CoolProp.Abstrac
     assert tables.flux(p0, pr * p0, form="published") == pytest.approx(expected, rel=1e-6)
 
 
-def test_published_form_off_grid(tables: gas.GasTables, n2: CoolProp.AbstractState) -> None:
+def test_published_form_off_grid(tables: gas_tables.GasTables, n2: CoolProp.AbstractState) -> None:
     p0, p1 = 3e5, 2.5e5
     n2.update(CoolProp.PT_INPUTS, p0, T0)
     rho0, k = n2.rhomass(), n2.cpmass() / n2.cvmass()
@@ -176,7 +178,7 @@ def test_published_form_off_grid(tables: gas.GasTables, n2: CoolProp.AbstractSta
     assert tables.flux(p0, p1, form="published") == pytest.approx(expected, rel=1e-3)
 
 
-def test_published_form_does_not_choke(tables: gas.GasTables) -> None:
+def test_published_form_does_not_choke(tables: gas_tables.GasTables) -> None:
     p0 = 8e5
     # Nozzle form is flat below pr_crit, the published form keeps growing with dp.
     assert tables.flux(p0, 0.1 * p0, form="published") > tables.flux(p0, 0.3 * p0,
@@ -192,7 +194,7 @@ def test_published_form_does_not_choke(tables: gas.GasTables) -> None:
 # ---------------------------------------------------------------------------
 
 
-def test_density_pressure_round_trip_and_coolprop(tables: gas.GasTables,
+def test_density_pressure_round_trip_and_coolprop(tables: gas_tables.GasTables,
                                                   n2: CoolProp.AbstractState) -> None:
     p = np.geomspace(0.6 * P_MIN, 1.15 * P_MAX, 57)
     rho = tables.density(p)
@@ -210,20 +212,20 @@ def test_density_pressure_round_trip_and_coolprop(tables: gas.GasTables,
                                rtol=1e-4)
 
 
-def test_density_extrapolates_linearly(tables: gas.GasTables) -> None:
+def test_density_extrapolates_linearly(tables: gas_tables.GasTables) -> None:
     r, p = tables.rho_grid, tables.p_of_rho
     slope_hi = (p[-1] - p[-2]) / (r[-1] - r[-2])
     assert tables.pressure(r[-1] + 1.0) == pytest.approx(p[-1] + slope_hi, rel=1e-12)
     assert tables.density(p[0] - 10.0) < r[0]
 
 
-def test_scalar_properties(tables: gas.GasTables) -> None:
+def test_scalar_properties(tables: gas_tables.GasTables) -> None:
     # N2 near ambient: kappa ~ 1.40, mu ~ 1.76e-5 Pa s (textbook values).
     assert tables.kappa == pytest.approx(1.40, abs=5e-3)
     assert tables.mu_pa_s == pytest.approx(1.76e-5, rel=2e-2)
     assert not tables.G_nozzle.flags.writeable
     np.testing.assert_array_equal(tables.G_nozzle[:, -1], 0.0)
-    assert gas.build_gas_tables("Nitrogen", T0, P_MIN, P_MAX) is tables
+    assert gas_tables.build_gas_tables("Nitrogen", T0, P_MIN, P_MAX) is tables
 
 
 # ---------------------------------------------------------------------------
@@ -233,34 +235,34 @@ def test_scalar_properties(tables: gas.GasTables) -> None:
 
 def test_bad_fluid_name() -> None:
     with pytest.raises(ValueError, match="Nitrogenn.*CoolProp fluid name"):
-        gas.build_gas_tables("Nitrogenn", T0, P_MIN, P_MAX)
+        gas_tables.build_gas_tables("Nitrogenn", T0, P_MIN, P_MAX)
 
 
 @pytest.mark.parametrize("bad_T0", [10.0, 5000.0, -3.0, float("nan")])
 def test_bad_temperature(bad_T0: float) -> None:
     # The message names the parameter and the offending value.
     with pytest.raises(ValueError, match=rf"T0_K.*{re.escape(repr(bad_T0))}"):
-        gas.build_gas_tables("Nitrogen", bad_T0, P_MIN, P_MAX)
+        gas_tables.build_gas_tables("Nitrogen", bad_T0, P_MIN, P_MAX)
 
 
 def test_bad_pressures() -> None:
     with pytest.raises(ValueError, match="p_min_pa must be < p_max_pa"):
-        gas.build_gas_tables("Nitrogen", T0, 5e5, 5e5)
+        gas_tables.build_gas_tables("Nitrogen", T0, 5e5, 5e5)
     with pytest.raises(ValueError, match="p_min_pa"):
-        gas.build_gas_tables("Nitrogen", T0, 0.0, 5e5)
+        gas_tables.build_gas_tables("Nitrogen", T0, 0.0, 5e5)
     with pytest.raises(ValueError, match="n_pr"):
-        gas.build_gas_tables("Nitrogen", T0, 1e5, 5e5, n_pr=2)
+        gas_tables.build_gas_tables("Nitrogen", T0, 1e5, 5e5, n_pr=2)
     # R134a condenses at ~5.7 bar at 20 C: a gas table up to 10 bar is rejected.
     with pytest.raises(ValueError, match="p_max_pa=1000000.0.*condenses"):
-        gas.build_gas_tables("R134a", T0, 1e5, 10e5)
+        gas_tables.build_gas_tables("R134a", T0, 1e5, 10e5)
 
 
 def test_ideal_gas_reference_validation() -> None:
     with pytest.raises(ValueError, match="p1"):
-        gas.isentropic_ideal_gas_flux(1e5, 2e5, T0, 296.8, 1.4)
+        ideal_gas.isentropic_ideal_gas_flux(1e5, 2e5, T0, 296.8, 1.4)
     with pytest.raises(ValueError, match="kappa"):
-        gas.isentropic_ideal_gas_flux(2e5, 1e5, T0, 296.8, 1.0)
-    assert gas.isentropic_ideal_gas_flux(2e5, 2e5, T0, 296.8, 1.4) == 0.0
+        ideal_gas.isentropic_ideal_gas_flux(2e5, 1e5, T0, 296.8, 1.0)
+    assert ideal_gas.isentropic_ideal_gas_flux(2e5, 2e5, T0, 296.8, 1.4) == 0.0
 
 
 # ---------------------------------------------------------------------------
@@ -268,18 +270,18 @@ def test_ideal_gas_reference_validation() -> None:
 # ---------------------------------------------------------------------------
 
 
-@numba.njit
+@numba.njit(cache=True)
 def _kernel_like(log_p_grid, pr_grid, G, rho_grid, p_of_rho, rho_a, rho_b):
     # Mimics the lead's kernel: densities -> pressures -> flux, plus range flag.
-    p_a = gas.pressure_from_density(rho_grid, p_of_rho, rho_a)
-    p_b = gas.pressure_from_density(rho_grid, p_of_rho, rho_b)
-    f = gas.flux_signed(log_p_grid, pr_grid, G, p_a, p_b)
-    ok = gas.flux_in_range(log_p_grid, p_a, p_b)
-    rho_back = gas.density_from_pressure(rho_grid, p_of_rho, p_a)
+    p_a = flux.pressure_from_density(rho_grid, p_of_rho, rho_a)
+    p_b = flux.pressure_from_density(rho_grid, p_of_rho, rho_b)
+    f = flux.flux_signed(log_p_grid, pr_grid, G, p_a, p_b)
+    ok = flux.flux_in_range(log_p_grid, p_a, p_b)
+    rho_back = flux.density_from_pressure(rho_grid, p_of_rho, p_a)
     return f, ok, rho_back
 
 
-def test_njit_functions_compile_in_nopython(tables: gas.GasTables) -> None:
+def test_njit_functions_compile_in_nopython(tables: gas_tables.GasTables) -> None:
     rho_a, rho_b = float(tables.rho_up[80]), float(tables.rho_up[30])
     f, ok, rho_back = _kernel_like(tables.log_p_grid, tables.pr_grid, tables.G_nozzle,
                                    tables.rho_grid, tables.p_of_rho, rho_a, rho_b)

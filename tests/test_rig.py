@@ -13,8 +13,10 @@ from rom import load_scene, simulate
 PUBLISHED = [(10, 0.47), (30, 1.4), (60, 3.4), (120, 7.6)]
 
 
+@pytest.mark.calibration
 @pytest.mark.parametrize(("test_bar", "dp_bar"), PUBLISHED)
 def test_max_dp_matches_published(test_bar, dp_bar):
+    """Calibration check: the rig was fitted to the published max dp 0.47/1.4/3.4/7.6 bar."""
     sc = load_scene(f"discharge-{test_bar}bar", {"run.duration_s": 0.04,
                                                  "run.output_interval_s": 5e-5})
     res = simulate(sc)

@@ -177,8 +177,9 @@ def test_frequency_scaling_with_thickness_and_coating(scene, base_modes, thickne
         assert np.all(np.isfinite(arr)) and np.all(np.array(arr) > 0)
     # Euler-Bernoulli: EI ~ t^3 and mass per length ~ t (1 + coating), so every
     # frequency scales as t / sqrt(1 + c) exactly in the FE model too (both
-    # matrices scale by constants). 1e-6 relative is far above eigensolver
-    # round-off (~1e-12).
+    # matrices scale by constants). Derived tolerance: the eigensolver errs by
+    # ~eps * lambda_max in omega^2, i.e. ~1e-8 relative on the first mode of the
+    # 40-element reed (measured 6e-9 between two solves); 1e-6 is 100x that.
     t0 = scene.reed.thickness_m
     scale = (thickness / t0) / math.sqrt(1.0 + coating)
     np.testing.assert_allclose(ms.reed_free_hz, scale * np.array(base_modes.reed_free_hz),

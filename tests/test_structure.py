@@ -14,7 +14,7 @@ import scipy.integrate
 
 from rom.scene import load_scene
 from rom.structure.beam import static_solve
-from rom.structure.bodies import build_structure, modes_summary, reed_body
+from rom.structure.bodies import build_structure, modes_summary, reed_body, retainer_body
 from rom.structure.geometry import ReedPlanform
 from rom.structure.statics import solve_static, tangent_modes
 
@@ -31,7 +31,10 @@ def rigid(scene):
     return sc, build_structure(sc)
 
 
+@pytest.mark.calibration
 def test_modes_summary_matches_published_calibration(scene) -> None:
+    """Calibration check: the scene was calibrated to these (reed free first mode 400 Hz
+    FEA, mounted 829 Hz FEA, retainer 3.2e5 N/m at the bore axis); not evidence of accuracy."""
     ms = modes_summary(scene)
     f_free = ms.reed_free_hz[0]
     # Published: 366 Hz measured (with fluid added mass), 400 Hz FEA; the model is
@@ -41,9 +44,18 @@ def test_modes_summary_matches_published_calibration(scene) -> None:
     assert f_free == pytest.approx(400.0, rel=5e-3)
     assert ms.reed_mounted_hz[0] == pytest.approx(829.0, rel=5e-3)
     # Retainer thickness is calibrated by the closed form P a^3/(3EI), which
-    # Hermite elements reproduce exactly: only round-off of the 24-element solve
-    # (~1e-11 measured) separates them, 1e-6 is generous.
-    assert ms.retainer_stiffness_n_m == pytest.approx(3.2e5, rel=1e-6)
+    # Hermite elements reproduce exactly (the cubic is in the element space), so
+    # only the linear solve's round-off separates them: a backward-stable solve
+    # errs by at most eps * cond(K_free) in relative terms (cond ~5.8e10 for the
+    # 24-element retainer -> 1.3e-5; measured 6.7e-12).
+    body = retainer_body(scene, 1)
+    free = np.setdiff1d(np.arange(body.k.shape[0]), body.fixed)
+    cond = np.linalg.cond(body.k[np.ix_(free, free)])
+    assert ms.retainer_stiffness_n_m == pytest.approx(3.2e5, rel=np.finfo(float).eps * cond)
+
+
+def test_modes_summary_ordering_and_mass(scene) -> None:
+    ms = modes_summary(scene)
     # Mounting shortens the free length: every mounted mode is stiffer.
     assert np.all(np.array(ms.reed_mounted_hz) > np.array(ms.reed_free_hz))
     assert np.all(np.diff(ms.reed_free_hz) > 0) and np.all(np.diff(ms.retainer_hz) > 0)
@@ -51,10 +63,26 @@ def test_modes_summary_matches_published_calibration(scene) -> None:
     r = scene.reed
     pf = ReedPlanform(r.free_length_m, r.neck_width_m, r.head_diameter_m)
     area = _quad_planform(lambda s: pf.width_m(s), pf, 0.0)
-    # Consistent mass with 4-point Gauss per element integrates the width exactly
-    # except near the tip (sqrt edge of the disk) and the neck/head kink: measured
-    # 4.8e-5 with 40 elements; 2e-4 allows it with margin.
-    assert ms.reed_mass_kg == pytest.approx(r.density_kg_m3 * r.thickness_m * area, rel=2e-4)
+    # The FE mass integrates the width with 4-point Gauss per element: exact on the
+    # neck (constant), accurate on the smooth disk, but not on the two elements with
+    # a non-smooth width. At the tip w ~ 2 sqrt(2 r u) (u = L - s): the rule errs by
+    # c_tip * 2 sqrt(2 r) h^1.5 with c_tip = |2/3 - sum_i w_i sqrt(xi_i)| = 1.16e-3.
+    # At the neck/head kink the slope jumps by dw' = 2 d / (b/2) (d: kink to bore
+    # axis, b: neck width): the rule errs on a ramp (s - s_k)_+ by at most
+    # c_kink dw' h^2, c_kink = max_a |sum_i w_i (xi_i - a)_+ - (1 - a)^2 / 2| =
+    # 9.13e-3 (at a = 0.33). Both constants are properties of the Gauss rule, h the
+    # longest element. Their sum relative to the area: 1.4e-4 (measured 4.8e-5).
+    h = float(np.diff(reed_body(scene, 1).mesh.nodes_s_m).max())
+    rad = 0.5 * r.head_diameter_m
+    xg, wg = np.polynomial.legendre.leggauss(4)
+    xg, wg = 0.5 * (xg + 1.0), 0.5 * wg
+    c_tip = abs(2.0 / 3.0 - np.sum(wg * np.sqrt(xg)))
+    a = np.linspace(0.0, 1.0, 20001)
+    c_kink = np.abs((wg * np.maximum(xg - a[:, None], 0.0)).sum(axis=1) - (1 - a) ** 2 / 2).max()
+    d_kink = np.sqrt(rad**2 - (0.5 * r.neck_width_m) ** 2)
+    dw_kink = 2.0 * d_kink / (0.5 * r.neck_width_m)
+    bound = (c_tip * 2.0 * np.sqrt(2.0 * rad) * h**1.5 + c_kink * dw_kink * h**2) / area
+    assert ms.reed_mass_kg == pytest.approx(r.density_kg_m3 * r.thickness_m * area, rel=bound)
 
 
 def _quad_planform(fn, pf: ReedPlanform, start: float) -> float:
@@ -82,8 +110,12 @@ def test_tip_compliance_matches_unit_load_integral(scene, mounted: bool) -> None
     length = r.free_length_m
     w_ref = _quad_planform(lambda s: (length - s) ** 2 / (ei0 * pf.width_m(s)), pf, clamp)
     # The FE model integrates EI(s) with 4 Gauss points per element across the
-    # neck/head kink and the sqrt-shaped tip, and Galerkin FE is slightly stiff:
-    # measured -1.7e-5 (free) and -5.2e-5 (mounted); 1e-4 allows it.
+    # neck/head kink and the sqrt-shaped tip. Sign (derived): a displacement FE
+    # model is stiffer than the continuum (its compliance is a minimum of the
+    # complementary energy over a subspace), so w_fe < w_ref, up to round-off.
+    # Size: a regression bound, not derived: it guards the planform quadrature of
+    # EI(s) and the mesh stations (measured -1.7e-5 free, -5.2e-5 mounted).
+    assert w_fe <= w_ref * (1.0 + 1e-9)
     assert w_fe == pytest.approx(w_ref, rel=1e-4)
 
 
@@ -106,8 +138,10 @@ def test_first_retainer_contact_at_land_edge(rigid) -> None:
     assert i_first == 0  # the point next to the land edge touches first
     ratio = p_c * w_b / x_max
     # Constant-curvature retainer theory: 2/3 for a tip-loaded uniform beam; the
-    # published 1D model switches at ~0.68. The planform (head wider than neck)
-    # shifts it a little (measured 0.665 at 24 contact points), hence 0.60..0.72.
+    # published 1D model switches at ~0.68 (the scene's profile_exponent was chosen
+    # for that). The planform (head wider than neck) shifts it a little (measured
+    # 0.665 at 24 contact points). 0.60..0.72 is a regression band around the
+    # theory, not derived: it guards the retainer profile and the contact stations.
     assert 0.60 < ratio < 0.72, ratio
     below = solve_static(st, 0.999 * p_c)
     assert not below.active.any()

@@ -1,4 +1,5 @@
-"""Tests for rom.tables.lookup: schema round trip, refusals, atomic write, shipped table."""
+"""Tests for rom.tables (schema, validate, table_file): round trip, refusals, atomic write,
+shipped table."""
 
 from __future__ import annotations
 
@@ -9,15 +10,9 @@ import h5py
 import numpy as np
 import pytest
 
-from rom.tables.lookup import (
-    DEFINITIONS,
-    SCHEMA_VERSION,
-    LookupTable,
-    TableError,
-    read_table,
-    validate_table,
-    write_table,
-)
+from rom.tables.schema import DEFINITIONS, SCHEMA_VERSION, LookupTable, TableError
+from rom.tables.table_file import read_table, write_table
+from rom.tables.validate import validate_table
 
 REFERENCE = Path(__file__).resolve().parents[1] / "tables" / "reference_discharge.h5"
 
@@ -29,7 +24,7 @@ def small_table(*, with_y: bool = False) -> LookupTable:
     return LookupTable(
         lift_m=np.array([0.1e-3, 0.2e-3, 0.4e-3]),
         dp_pa=np.array([1.0e5, 2.0e5]),
-        alpha=rng.uniform(0.5, 0.9, (n, m)),
+        alpha=rng.uniform(0.4, 0.7, (n, m)),  # below the choked-flux ceiling (0.79 at 2 bar)
         c_pv=rng.uniform(0.9, 1.2, (n, m)),
         mdot_kg_s=rng.uniform(1e-3, 1e-2, (n, m)),
         force_n=rng.uniform(1.0, 10.0, (n, m)),

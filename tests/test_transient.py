@@ -21,20 +21,16 @@ import scipy.integrate
 from scipy.interpolate import RegularGridInterpolator
 
 from rom.flow.forcing import build_fluid_grids, closed_valve_pressure
-from rom.flow.gas import isentropic_ideal_gas_flux
-from rom.results.result_file import Result, read_result_series, summary, write_result
+from rom.flow.ideal_gas import isentropic_ideal_gas_flux
+from rom.results.result_file import SERIES, Result, read_result, summary, write_result
 from rom.scene import SCENES_DIR, load_scene
 from rom.structure.beam import static_solve
 from rom.structure.bodies import build_structure
 from rom.transient import kernel as kn
-from rom.transient.simulate import (
-    assemble,
-    initial_modal_state,
-    load_scene_table,
-    run_assembled,
-    scene_gas_tables,
-    simulate,
-)
+from rom.transient import layout as ly
+from rom.transient.assembly import assemble, initial_modal_state
+from rom.transient.inputs import load_scene_table, scene_gas_tables
+from rom.transient.simulate import run_assembled, simulate
 
 # Undamped, conservative contact (see module docstring); 0.2 mm initial bore lift
 # in the static bore-load shape, released at rest: the reed swings onto the seat
@@ -273,7 +269,7 @@ def _rhs_at(asm, lift: float, p0: float) -> np.ndarray:
     y[: st.n_reed_modes] = q
     src = (np.array([0.0, 1.0]), np.array([p0, p0]))
     dy = np.zeros_like(y)
-    aux = np.zeros(kn.N_AUX)
+    aux = np.zeros(ly.N_AUX)
     kn.rhs(0.5, y, asm.par, asm.st, asm.fl, asm.gs, src, dy, aux)
     assert np.all(np.isfinite(dy))
     return aux
@@ -283,12 +279,12 @@ def _rhs_at(asm, lift: float, p0: float) -> np.ndarray:
 def test_mass_flow_reproduces_table_at_nodes(asm_unreduced, i: int, j: int) -> None:
     table = asm_unreduced.table
     aux = _rhs_at(asm_unreduced, table.lift_m[i], table.p1_pa + table.dp_pa[j])
-    assert aux[kn.A_LIFT] == pytest.approx(table.lift_m[i], rel=1e-9)
+    assert aux[ly.A_LIFT] == pytest.approx(table.lift_m[i], rel=1e-9)
     # At a table node the coefficient is the table's own mdot / (A G), so the
     # kernel must return the CFD mass flow to round-off of the gas-table lookups.
-    assert aux[kn.A_MDOT] == pytest.approx(table.mdot_kg_s[i, j], rel=1e-9)
+    assert aux[ly.A_MDOT] == pytest.approx(table.mdot_kg_s[i, j], rel=1e-9)
     # Resultant fluid force = c_pv A_bore dp, likewise exact at a node.
-    assert aux[kn.A_FFLUID] == pytest.approx(
+    assert aux[ly.A_FFLUID] == pytest.approx(
         table.c_pv[i, j] * asm_unreduced.structure.seat.bore_area_m2 * table.dp_pa[j],
         rel=1e-9)
 
@@ -297,7 +293,7 @@ def test_mass_flow_reproduces_table_at_nodes(asm_unreduced, i: int, j: int) -> N
                          ids=["subcritical", "near-critical", "choked"])
 def test_mass_flow_is_isentropic_nozzle(asm_unreduced, lift: float, dp: float) -> None:
     asm = asm_unreduced
-    p1 = asm.par[kn.P_P1]
+    p1 = asm.par[ly.P_P1]
     t0 = asm.scene.gas.temperature_k
     aux = _rhs_at(asm, lift, p1 + dp)
     fl = asm.fluid
@@ -312,14 +308,14 @@ def test_mass_flow_is_isentropic_nozzle(asm_unreduced, lift: float, dp: float) -
     g_ideal = isentropic_ideal_gas_flux(p1 + dp, p1, t0, r_spec, kappa)
     # Nitrogen at <= 8 bar, 20 C: Z within 0.3 % of 1, kappa varies ~0.5 % over the
     # expansion; gas-table interpolation ~0.1 %. Measured <= 0.3 %; 1 % bound.
-    assert aux[kn.A_MDOT] == pytest.approx(cd * a_flow * g_ideal, rel=1e-2)
+    assert aux[ly.A_MDOT] == pytest.approx(cd * a_flow * g_ideal, rel=1e-2)
     assert 0.3 < cd < 1.0  # a plausible discharge coefficient
 
 
 def test_closed_valve_has_no_flow(asm_unreduced) -> None:
-    aux = _rhs_at(asm_unreduced, 0.0, asm_unreduced.par[kn.P_P1] + 3e5)
-    assert aux[kn.A_MDOT] == 0.0
-    assert aux[kn.A_FFLUID] > 0.0  # closed-valve pressure still lifts the reed
+    aux = _rhs_at(asm_unreduced, 0.0, asm_unreduced.par[ly.P_P1] + 3e5)
+    assert aux[ly.A_MDOT] == 0.0
+    assert aux[ly.A_FFLUID] > 0.0  # closed-valve pressure still lifts the reed
 
 
 # ---------------------------------------------------------------------------
@@ -405,10 +401,11 @@ def test_default_scene_opens(default_run) -> None:
 
 def test_result_hdf5_round_trip(default_run, tmp_path) -> None:
     path = write_result(tmp_path / "run.h5", default_run)
-    back = read_result_series(path)
-    for name, arr in back.items():
-        np.testing.assert_array_equal(arr, getattr(default_run, name), err_msg=name)
-    assert {"t_s", "lift_m", "mdot_kg_s", "mass_kg", "retainer_deflection_m"} <= set(back)
+    back = read_result(path)
+    for name in SERIES:
+        np.testing.assert_array_equal(getattr(back, name), getattr(default_run, name),
+                                      err_msg=name)
+    assert {"t_s", "lift_m", "mdot_kg_s", "mass_kg", "retainer_deflection_m"} <= set(SERIES)
 
 
 def test_rigid_retainer_does_not_deflect(scene) -> None:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.tables.lookup import LookupTable, read_table
+from rom.tables.table_file import LookupTable, read_table
 
 
 def _match(a: np.ndarray, b: np.ndarray) -> list[tuple[int, int]]:

@@ -77,10 +77,10 @@ from scipy.optimize import minimize_scalar
 
 REPO = Path(__file__).resolve().parents[1]
 try:
-    from rom.tables.lookup import LookupTable, write_table
+    from rom.tables.table_file import LookupTable, write_table
 except ImportError:  # run as a script from a checkout without installing the package
     sys.path.insert(0, str(REPO))
-    from rom.tables.lookup import LookupTable, write_table
+    from rom.tables.table_file import LookupTable, write_table
 
 FLUID = "HEOS::Nitrogen"
 GAS = "Nitrogen"

@@ -34,17 +34,13 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.cfd.axisymmetric import WALL_FUNCTIONS
-from rom.cfd.batch import (
-    CaseResult,
-    case_factory,
-    flow_coefficients,
-    load_case,
-    read_result,
-    run_one,
-)
+from rom.cfd.batch.case_run import run_one
+from rom.cfd.batch.coefficients import flow_coefficients
+from rom.cfd.batch.factory import case_factory, load_case
+from rom.cfd.batch.records import CaseResult, CaseStatus, read_result
 from rom.cfd.grid_convergence import grid_convergence
-from rom.cfd.post import read_force_history, read_series
+from rom.cfd.monitors import read_force_history, read_series
+from rom.cfd.settings import WALL_FUNCTIONS
 from rom.cfd.time_average import run_time_averaged
 from rom.scene import load_scene
 
@@ -197,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r_low.converged} ({r_low.reason[:60]})", flush=True)
             start = d_low
         r = finished(d, case) or run_one(case, d, start, args.timeout, n_procs=args.np)
-        if r.reason.startswith(("crashed", "failed")):
+        if r.status in (CaseStatus.CRASHED, CaseStatus.TIMED_OUT, CaseStatus.FAILED):
             print(f"resolution {res_factor}: {r.reason[:200]}; log tail:\n{r.log_tail}",
                   flush=True)
             return 2

@@ -18,9 +18,11 @@ from pathlib import Path
 
 from mesh_independence import window_stats  # tools/ is on sys.path when run as a script
 
-from rom.cfd.axisymmetric import mesh_layout
-from rom.cfd.batch import flow_coefficients, load_case, read_result
-from rom.cfd.post import read_series
+from rom.cfd.axisymmetric_mesh import mesh_layout
+from rom.cfd.batch.coefficients import flow_coefficients
+from rom.cfd.batch.factory import load_case
+from rom.cfd.batch.records import read_result
+from rom.cfd.monitors import read_series
 from rom.scene import load_scene
 
 

@@ -17,9 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.cfd.batch import load_case
+from rom.cfd.averaging import AVERAGE_FILE
+from rom.cfd.batch.factory import load_case
 from rom.cfd.post import read_reed_faces
-from rom.cfd.time_average import AVERAGE_FILE, MEAN_FIELD
+from rom.cfd.time_average import MEAN_FIELD
 
 
 def profile(case_dir: Path) -> tuple[np.ndarray, np.ndarray, object]:

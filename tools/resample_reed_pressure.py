@@ -22,9 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.cfd.batch import load_case, read_result, write_result
+from rom.cfd.batch.factory import load_case
+from rom.cfd.batch.records import read_result, write_result
+from rom.cfd.foam import latest_time
 from rom.cfd.post import read_reed_faces, reed_pressure_star
-from rom.cfd.run import REED_FACES_DICT, latest_time, sample_reed_faces
+from rom.cfd.run import REED_FACES_DICT, sample_reed_faces
 
 TEMPLATES = {
     "axisymmetric": Path(__file__).resolve().parents[1] / "cfd_cases" / "axisymmetric"

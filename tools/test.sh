@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite on a fresh machine: OpenFOAM v1912 (Debian package, needed by
-# the tests marked `openfoam`), the package with its test extras, then pytest.
+# the tests marked `openfoam`), the package with its test extras, the linters
+# (ruff, mypy on rom/), then pytest. Arguments go to pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if ! command -v blockMesh >/dev/null 2>&1; then
@@ -11,4 +12,6 @@ if ! command -v blockMesh >/dev/null 2>&1; then
     fi
 fi
 pip install -q -e '.[test]'
+ruff check .
+mypy
 python -m pytest -q "$@"

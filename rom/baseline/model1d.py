@@ -26,13 +26,18 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from rom.flow.area import flow_area_m2
 from rom.flow.forcing import build_fluid_grids
-from rom.results.result_file import Result
+from rom.results.result import Result
 from rom.scene import Scene
-from rom.sources.pressure import source_arrays, test_pressure_abs_pa
+from rom.sources.arrays import source_arrays
+from rom.sources.codes import SourceCode
+from rom.sources.rig import effective_solenoid_area_m2, solenoid_opening, test_pressure_abs_pa
 from rom.structure.bodies import build_structure
 from rom.structure.statics import rayleigh_mass, solve_static, tangent_modes
-from rom.transient.simulate import load_scene_table, scene_gas_tables
+from rom.transient.contact import hunt_crossley_damping_s_m
+from rom.transient.extrapolation import extrapolation_notes, sampled_extrapolation
+from rom.transient.inputs import check_scene_resources, scene_gas_tables
 
 
 @dataclass(frozen=True)
@@ -49,6 +54,16 @@ class OneDofParameters:
 
 
 def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
+    """Spring force, mass and damping of the 1D model from static contact solutions.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene (its retainer is taken as rigid for the static solutions).
+    n_lift : int
+        Bore loads between 1e-2 and 1e3 N (geometric) at which the statics are solved;
+        the sweep stops when the reed reaches the retainer.
+    """
     rigid = scene.with_changes({"fidelity.retainer": "rigid"})
     st = build_structure(rigid)
     x_max = scene.retainer.lift_at_bore_m if scene.retainer.present else np.inf
@@ -78,13 +93,13 @@ def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
         damps.append(2 * zeta * np.sqrt(kt * m) + b_sq)
         if s.lift_m > 0.9995 * x_max:
             break
-    lifts = np.array(lifts)
-    order = np.argsort(lifts)
+    lift_arr = np.array(lifts)
+    order = np.argsort(lift_arr)
     k_seat = (c.stiffness_n_m25 * float(np.sum(st.contact_ds_m * st.plate_fraction))
               if c.seat else 0.0)
     head = np.abs(st.contact_s_m - st.planform.bore_axis_s_m) <= 0.5 * st.seat.bore_diameter_m
     k_end = c.stiffness_n_m25 * float(np.sum(st.contact_ds_m[head]))
-    return OneDofParameters(lifts[order], np.array(forces)[order], np.array(masses)[order],
+    return OneDofParameters(lift_arr[order], np.array(forces)[order], np.array(masses)[order],
                             np.array(damps)[order], k_seat, float(x_max), k_end)
 
 
@@ -100,10 +115,20 @@ def _bilinear(x: float, y: float, gx: np.ndarray, gy: np.ndarray, v: np.ndarray)
 
 
 def simulate_1d(scene: Scene) -> Result:
-    """Run the published 1D model on the scene (same source, gas and tables)."""
+    """Run the published 1D model on the scene (same source, gas and tables).
+
+    ``Result.stats`` holds ``extrapolation`` (counted on the output samples, see
+    :mod:`rom.transient.extrapolation`) and ``table_mismatches`` as the modal ROM's.
+
+    Raises
+    ------
+    SceneError
+        From :func:`rom.transient.inputs.check_scene_resources`, before the run.
+    """
     t_setup = time.perf_counter()
+    resources = check_scene_resources(scene)
+    table = resources.table
     st = build_structure(scene)
-    table = load_scene_table(scene)
     gas = scene_gas_tables(scene, table)
     fluid = build_fluid_grids(st, table, gas)
     prm = one_dof_parameters(scene)
@@ -111,9 +136,9 @@ def simulate_1d(scene: Scene) -> Result:
     s = scene.source
     p1 = scene.gas.ambient_pressure_pa
     p_test = test_pressure_abs_pa(scene)
-    a_sol = s.solenoid_area_m2 * (s.test_pressure_bar / 60.0) ** s.throttle_exponent
+    a_sol = effective_solenoid_area_m2(scene)
     d_bore, a_bore = st.seat.bore_diameter_m, st.seat.bore_area_m2
-    lam_hc = 1.5 * (1.0 - scene.contact.restitution) / scene.contact.reference_velocity_m_s
+    lam_hc = hunt_crossley_damping_s_m(scene)
     k_ret = scene.retainer.stiffness_n_m
     superpose = scene.fidelity.retainer_superposition and scene.retainer.present
     form = scene.fidelity.mass_flow
@@ -121,10 +146,10 @@ def simulate_1d(scene: Scene) -> Result:
     lg, dg = fluid.lift_grid_m, fluid.dp_grid_pa
 
     def pressures(t: float, y: np.ndarray) -> tuple[float, float]:
-        if src.kind_code == 2:
+        if src.code == SourceCode.RIG:
             return float(gas.pressure(y[2] / s.line_volume_m3)), float(
                 gas.pressure(y[3] / s.chamber_volume_m3))
-        if src.kind_code == 1:
+        if src.code == SourceCode.TABLE:
             return 0.0, float(np.interp(t, src.t_s, src.p0_pa))
         return 0.0, p1
 
@@ -145,7 +170,7 @@ def simulate_1d(scene: Scene) -> Result:
         f_fluid = dp * _bilinear(xq, abs(dp), lg, dg, fluid.force_per_pa)
         x_ret = f_fluid / k_ret if (superpose and x >= prm.x_max_m and f_fluid > 0) else 0.0
         x_tot = x + x_ret
-        a_flow = min(np.pi * d_bore * max(x_tot, 0.0), a_bore)
+        a_flow = float(flow_area_m2(x_tot, d_bore, a_bore))
         mdot = 0.0
         if a_flow > 0 and dp != 0:
             mdot = (_bilinear(xq, abs(dp), lg, dg, coef_tab) * a_flow
@@ -158,11 +183,9 @@ def simulate_1d(scene: Scene) -> Result:
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         e = evaluate(t, y)
         dm_line = dm_ch = 0.0
-        if src.kind_code == 2:
-            from rom.transient.kernel import _solenoid
-
+        if src.code == SourceCode.RIG:
             m_dec = s.decompression_area_m2 * float(gas.flux(p_test, e["p_line"]))
-            m_sol = a_sol * _solenoid(t, s.solenoid_open_s, s.solenoid_duration_s,
+            m_sol = a_sol * solenoid_opening(t, s.solenoid_open_s, s.solenoid_duration_s,
                                       s.solenoid_ramp_s) * float(gas.flux(e["p_line"], e["p0"]))
             dm_line, dm_ch = m_dec - m_sol, m_sol - e["mdot"]
         return np.array([e["v"], e["acc"], dm_line, dm_ch, e["mdot"]])
@@ -188,13 +211,18 @@ def simulate_1d(scene: Scene) -> Result:
     n = len(sol.t)
     x_tot = col("x_tot")
     impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1))
+    extrapolation = sampled_extrapolation(col("x"), col("dp"), lg, dg)
     impacts_r = int(np.sum(np.diff((col("x") >= prm.x_max_m).astype(int)) == 1))
     return Result(
         scene=scene, model="1d", t_s=sol.t, lift_m=x_tot, tip_lift_m=np.full(n, np.nan),
         retainer_deflection_m=col("x_ret"), p0_pa=col("p0"), dp_pa=col("dp"),
         mdot_kg_s=col("mdot"), mass_kg=sol.y[4], seat_force_n=col("f_seat"),
         retainer_force_n=col("f_ret"), fluid_force_n=col("f_fluid"),
-        line_pressure_pa=col("p_line"), modal_reed=np.zeros((n, 0)),
+        line_pressure_pa=col("p_line"),
+        # one contact point, at the bore axis
+        seat_contact_points=(col("f_seat") > 0.0).astype(np.int32),
+        retainer_contact_points=(col("f_ret") > 0.0).astype(np.int32),
+        modal_reed=np.zeros((n, 0)),
         modal_reed_velocity=np.zeros((n, 0)), modal_retainer=np.zeros((n, 0)),
         modal_retainer_velocity=np.zeros((n, 0)), reed_omega_rad_s=np.zeros(0),
         retainer_omega_rad_s=np.zeros(0),
@@ -203,6 +231,9 @@ def simulate_1d(scene: Scene) -> Result:
                "impacts_seat": impacts, "impacts_retainer": impacts_r,
                "setup_time_s": setup,
                "max_seat_penetration_m": float(max(0.0, -col("x").min())),
-               "max_retainer_penetration_m": float(max(0.0, col("x").max() - prm.x_max_m))},
+               "max_retainer_penetration_m": float(max(0.0, col("x").max() - prm.x_max_m)),
+               "extrapolation": extrapolation,
+               "extrapolation_notes": extrapolation_notes(extrapolation, "output samples"),
+               "table_mismatches": list(resources.table_mismatches)},
         table_sha256=table.file_sha256 or "", wall_time_s=wall,
     )

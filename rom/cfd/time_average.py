@@ -22,8 +22,9 @@ window as its mass flow and force.
 The result is written atomically to ``average.json`` in the new case; a rerun returns
 it without solving again.  It is used by ``tools/mesh_independence.py`` and by the batch
 runner (``flapper tables build --time-average-s``), which accepts a time average for a
-table point only when :func:`acceptance` finds nothing wrong with it; the steady
-criteria of :mod:`rom.cfd.post` are not relaxed.
+table point only when :func:`rom.cfd.averaging.acceptance` finds nothing wrong with it;
+the steady criteria of :mod:`rom.cfd.convergence` are not relaxed.  The settings, the
+record and the acceptance criteria are :mod:`rom.cfd.averaging`.
 """
 
 from __future__ import annotations
@@ -32,40 +33,39 @@ import asyncio
 import json
 import shutil
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
-
-import numpy as np
+from typing import Any
 
 from rom.atomic import atomic_path
-from rom.cfd.post import read_force_history, read_series
-from rom.cfd.run import (
-    _foam_case,
-    _reconstruct_latest,
-    _run_step,
-    _run_steps,
-    _set_stop_now,
-    _use_openfoam_env,
-    _write_decompose_dict,
-    latest_time,
+from rom.cfd.averaging import (
+    AVERAGE_FILE,
+    TIMED_OUT,
+    TimeAverage,
+    read_average,
+    window_mean,
 )
+from rom.cfd.commands import (
+    foam_case,
+    reconstruct_latest,
+    run_step,
+    run_steps,
+    set_stop_now,
+    write_decompose_dict,
+)
+from rom.cfd.foam import latest_time, use_openfoam_env
+from rom.cfd.monitors import read_force_history, read_series
 
-AVERAGE_FILE = "average.json"
+__all__ = [
+    "MEAN_FIELD",
+    "MIN_DT_S",
+    "last_time_step",
+    "prepare_time_accurate",
+    "run_time_averaged",
+    "run_time_averaged_async",
+]
+
 _POLL_S = 2.0
-
-DRIFT_TOL = 5e-3
-"""Largest accepted |drift| (mean of the window's second half over its first half, minus
-1) of the inlet mass flow and of the reed force.  A statistically steady window drifts
-by its sampling noise only (0.04-0.3 % at 0.2 mm with a 0.4 ms window); 0.5 % keeps the
-bias of the mean well inside the tables' 2 % mesh target."""
-
-BALANCE_TOL = 5e-3
-"""Largest accepted |mean inlet - mean outlet - d(stored mass)/dt| / mean inlet over the
-window: the 0.5 % the steady criterion asks of a converged run, with the change of the
-mass held in the domain counted.  At small lift the plenum holds some 60 ms of the valve's
-mass flow, so the density it inherits from the pseudo-time start relaxes for far longer
-than any affordable window (at 0.038 mm the raw window means differ by 12 %) while the
-gap flow is steady; the storage term is measured (``domainMass``), not assumed."""
 
 MIN_DT_S = 1e-13
 """A time step below this (the run starts at 1e-10 s and grows 20 % per step) means the
@@ -73,165 +73,6 @@ continuation has blown up; the run is stopped and reported, not waited for."""
 
 MEAN_FIELD = "pMean"
 """Name of the time-mean pressure field sampled on the reed faces."""
-
-
-@dataclass(frozen=True)
-class TimeAveraging:
-    """Settings of a time-accurate continuation (see :func:`run_time_averaged`).
-
-    Parameters
-    ----------
-    duration_s : float
-        Physical time to simulate [s], > 0.
-    discard_s : float
-        Start-up time left out of the means [s], 0 <= discard_s < duration_s.
-    max_co : float
-        Flow Courant number of ``adjustTimeStep``, 0 < max_co <= 1.
-    """
-
-    duration_s: float
-    discard_s: float
-    max_co: float = 1.0
-
-    def __post_init__(self) -> None:
-        if not (isinstance(self.duration_s, (int, float)) and self.duration_s > 0):
-            raise ValueError(f"time average duration_s {self.duration_s!r}: allowed > 0 s")
-        if not (isinstance(self.discard_s, (int, float))
-                and 0 <= self.discard_s < self.duration_s):
-            raise ValueError(f"time average discard_s {self.discard_s!r}: allowed "
-                             f"0 <= discard_s < duration_s = {self.duration_s!r} s")
-        if not (isinstance(self.max_co, (int, float)) and 0 < self.max_co <= 1):
-            raise ValueError(f"time average max_co {self.max_co!r}: allowed (0, 1]")
-
-    def label(self) -> str:
-        """Short description, recorded with every time-averaged table point."""
-        return (f"time average {self.discard_s:g}-{self.duration_s:g} s, Euler, "
-                f"maxCo {self.max_co:g}")
-
-
-@dataclass(frozen=True)
-class TimeAverage:
-    """Physical-time means of a time-accurate continuation.
-
-    Attributes
-    ----------
-    case_dir : str
-        The time-accurate case.
-    steady_from : str
-        The steady case (and its time directory) the run started from.
-    duration_s, discard_s : float
-        Simulated physical time, and the start-up part left out of the means [s].
-    n_steps : int
-        Time steps in the averaging window.
-    mean_dt_s : float
-        Mean time step in the window [s].
-    mdot_in_kg_s, mdot_out_kg_s : float
-        Mean mass flow through inlet and outlet (positive, for the modelled sector).
-    force_n : float
-        Mean reed force component (the case's ``force_component``, sector value).
-    mdot_in_rel_sd, force_rel_sd : float
-        Time-weighted standard deviation in the window over the mean.
-    mdot_in_rel_drift, force_rel_drift : float
-        Mean of the second half of the window over the mean of the first half, minus 1:
-        a window that still drifts is not a statistically steady average.
-    wall_time_s : float
-        Solver wall time [s].
-    completed : bool
-        The solver reached ``duration_s`` (False: timed out or failed; the means then
-        cover what was simulated).
-    storage_kg_s : float
-        Mean rate of change of the mass in the domain over the window (sector value
-        times ``force_scale``, as the mass flows); NaN for runs made before it was
-        recorded.
-    stop_reason : str
-        Why the run ended early ("" if it did not).
-    """
-
-    case_dir: str
-    steady_from: str
-    duration_s: float
-    discard_s: float
-    n_steps: int
-    mean_dt_s: float
-    mdot_in_kg_s: float
-    mdot_out_kg_s: float
-    force_n: float
-    mdot_in_rel_sd: float
-    force_rel_sd: float
-    mdot_in_rel_drift: float
-    force_rel_drift: float
-    wall_time_s: float
-    completed: bool
-    storage_kg_s: float = float("nan")
-    stop_reason: str = ""
-
-    @property
-    def balance(self) -> float:
-        """|mean inlet - mean outlet| / mean inlet."""
-        return abs(self.mdot_in_kg_s - self.mdot_out_kg_s) / self.mdot_in_kg_s
-
-    @property
-    def storage_balance(self) -> float:
-        """|mean inlet - mean outlet - d(stored mass)/dt| / mean inlet (NaN if unknown)."""
-        return abs(self.mdot_in_kg_s - self.mdot_out_kg_s - self.storage_kg_s) / (
-            self.mdot_in_kg_s)
-
-
-def acceptance(avg: TimeAverage, *, min_steps: int = 200) -> list[str]:
-    """Why a time average cannot stand for a table point (empty list: it can).
-
-    It must have reached its end time, hold at least ``min_steps`` steps in the window,
-    drift by less than :data:`DRIFT_TOL` in inlet mass flow and force, and balance the
-    inlet mean against the outlet mean plus the change of stored mass within
-    :data:`BALANCE_TOL`.
-    """
-    reasons = []
-    if not avg.completed:
-        why = f" ({avg.stop_reason})" if avg.stop_reason else ""
-        reasons.append(f"time-accurate run did not reach its end time{why}")
-    if avg.n_steps < min_steps:
-        reasons.append(f"only {avg.n_steps} steps in the window (< {min_steps})")
-    values = (avg.mdot_in_kg_s, avg.mdot_out_kg_s, avg.force_n, avg.mdot_in_rel_drift,
-              avg.force_rel_drift)
-    if not all(np.isfinite(v) for v in values) or avg.mdot_in_kg_s == 0:
-        reasons.append("non-finite or zero means")
-        return reasons
-    for name, drift in (("mdot_in", avg.mdot_in_rel_drift), ("force", avg.force_rel_drift)):
-        if not abs(drift) < DRIFT_TOL:
-            reasons.append(f"{name} drifts by {drift:+.2e} over the window "
-                           f"(|drift| >= {DRIFT_TOL:.0e})")
-    if not np.isfinite(avg.storage_kg_s):
-        reasons.append("no record of the domain's mass (storage term unknown)")
-    elif not avg.storage_balance < BALANCE_TOL:
-        reasons.append(f"mean inlet - outlet - storage is {avg.storage_balance:.2e} of the "
-                       f"inlet (>= {BALANCE_TOL:.0e})")
-    return reasons
-
-
-def _window_mean(series: np.ndarray, t_a: float) -> tuple[float, float, float, int]:
-    """Trapezoid mean, relative sd and half-window drift of ``series`` for t >= t_a."""
-    t, v = series[:, 0], series[:, 1]
-    keep = t >= t_a
-    t, v = t[keep], v[keep]
-    if t.size < 3:
-        raise RuntimeError(f"only {t.size} samples after t = {t_a:g} s: nothing to average")
-    span = t[-1] - t[0]
-    mean = float(np.trapezoid(v, t) / span)
-    sd = float(np.sqrt(np.trapezoid((v - mean) ** 2, t) / span))
-    mid = 0.5 * (t[0] + t[-1])
-    first, second = t <= mid, t >= mid
-    m1 = np.trapezoid(v[first], t[first]) / (t[first][-1] - t[first][0])
-    m2 = np.trapezoid(v[second], t[second]) / (t[second][-1] - t[second][0])
-    return mean, sd / abs(mean), float(m2 / m1 - 1.0), int(t.size)
-
-
-def read_average(case_dir: Path) -> TimeAverage | None:
-    """The :class:`TimeAverage` stored in ``case_dir``, or None."""
-    path = Path(case_dir) / AVERAGE_FILE
-    if not path.is_file():
-        return None
-    return TimeAverage(**json.loads(path.read_text()))
-
 
 def prepare_time_accurate(steady_dir: Path, dest: Path, *, duration_s: float,
                           max_co: float = 0.5, discard_s: float = 0.0) -> str:
@@ -276,7 +117,7 @@ def prepare_time_accurate(steady_dir: Path, dest: Path, *, duration_s: float,
         cd["writeInterval"] = float(duration_s) / 4.0
         cd["purgeWrite"] = 1
         cd["timePrecision"] = 12
-        functions = cd["functions"]
+        functions: Any = cd["functions"]  # foamlib types a sub-dictionary as a union
         functions["pAverage"] = {
             "type": "fieldAverage", "libs": ["libfieldFunctionObjects.so"],
             "timeStart": float(discard_s), "writeControl": "writeTime",
@@ -302,8 +143,8 @@ def prepare_time_accurate(steady_dir: Path, dest: Path, *, duration_s: float,
     return t_last
 
 
-def _last_dt(log: Path) -> float | None:
-    """The last ``deltaT = ...`` of a solver log (its tail only), or None."""
+def last_time_step(log: Path) -> float | None:
+    """The last ``deltaT = ...`` of a solver log [s] (its tail only), or None."""
     try:
         with log.open("rb") as fh:
             fh.seek(0, 2)
@@ -322,15 +163,15 @@ def _last_dt(log: Path) -> float | None:
 
 async def _solve(dest: Path, duration_s: float, timeout_s: float, slurm: bool = False,
                  n_procs: int = 1) -> tuple[bool, float, str]:
-    foam = _foam_case(dest, slurm=slurm)
+    foam = foam_case(dest, slurm=slurm)
     log = dest / "log.rhoPimpleFoam"
     log.unlink(missing_ok=True)
     if n_procs > 1:
-        _write_decompose_dict(dest, n_procs)
-        await _run_steps(foam, dest, [("decomposePar", ["decomposePar", "-force"])],
+        write_decompose_dict(dest, n_procs)
+        await run_steps(foam, dest, [("decomposePar", ["decomposePar", "-force"])],
                          slurm=slurm)
     t0 = time.perf_counter()
-    task = asyncio.ensure_future(_run_step(foam, ["rhoPimpleFoam"], slurm=slurm,
+    task = asyncio.ensure_future(run_step(foam, ["rhoPimpleFoam"], slurm=slurm,
                                            parallel=n_procs > 1, cpus=n_procs))
     why = ""
     while not task.done():
@@ -338,15 +179,15 @@ async def _solve(dest: Path, duration_s: float, timeout_s: float, slurm: bool = 
         if why or task.done():
             continue
         if time.perf_counter() - t0 > timeout_s:
-            why = f"timed out after {timeout_s:g} s"
-        elif (dt := _last_dt(log)) is not None and dt < MIN_DT_S:
+            why = f"{TIMED_OUT} after {timeout_s:g} s"
+        elif (dt := last_time_step(log)) is not None and dt < MIN_DT_S:
             why = f"time step collapsed to {dt:.1e} s"
         if why:
-            _set_stop_now(foam)  # write what was simulated; the means cover it
+            set_stop_now(foam)  # write what was simulated; the means cover it
     code = await task
     if n_procs > 1 and code == 0:
         # the final fields, which the next dp level starts from, as one case
-        code = await _reconstruct_latest(foam, dest, slurm=slurm)
+        code = await reconstruct_latest(foam, dest, slurm=slurm)
         if code != 0 and not why:
             why = f"reconstructPar exit code {code}"
     t_end = latest_time(dest)
@@ -424,7 +265,7 @@ async def run_time_averaged_async(
     done = read_average(dest)
     if done is not None:
         return done
-    _use_openfoam_env()
+    use_openfoam_env()
     t_last = prepare_time_accurate(steady_dir, dest, duration_s=duration_s, max_co=max_co,
                                    discard_s=discard_s)
     completed, wall, why = await _solve(dest.resolve(), duration_s, timeout_s, slurm, n_procs)
@@ -442,9 +283,9 @@ async def run_time_averaged_async(
         mi = mi_sd = mi_drift = mo = fo = fo_sd = fo_drift = float("nan")
         n, mean_dt = int(t_win.size), float("nan")
     else:
-        mi, mi_sd, mi_drift, n = _window_mean(m_in, discard_s)
-        mo, _, _, _ = _window_mean(m_out, discard_s)
-        fo, fo_sd, fo_drift, _ = _window_mean(force, discard_s)
+        mi, mi_sd, mi_drift, n = window_mean(m_in, discard_s)
+        mo, _, _, _ = window_mean(m_out, discard_s)
+        fo, fo_sd, fo_drift, _ = window_mean(force, discard_s)
         mean_dt = float((t_win[-1] - t_win[0]) / (n - 1))
     storage = float("nan")
     mass_file = pp / "domainMass" / "0" / "volFieldValue.dat"

@@ -14,9 +14,10 @@ import time
 
 import numpy as np
 
-from rom.results.result_file import summary
+from rom.results.summary import summary
 from rom.scene import Scene
-from rom.transient.simulate import assemble, run_assembled
+from rom.transient.assembly import assemble
+from rom.transient.simulate import run_assembled
 
 
 def _lift_error(ref_t: np.ndarray, ref_x: np.ndarray, t: np.ndarray, x: np.ndarray) -> float:
@@ -25,13 +26,37 @@ def _lift_error(ref_t: np.ndarray, ref_x: np.ndarray, t: np.ndarray, x: np.ndarr
 
 def run_bench(scene: Scene, repeat: int = 3, reference_modes: int | None = None
               ) -> dict[str, dict[str, float]]:
+    """Time both model levels and measure their error against the reference; print a table.
+
+    Parameters
+    ----------
+    scene : Scene
+    repeat : int, optional
+        Timed runs per model level (the best counts); at least 1.
+    reference_modes : int, optional
+        Reed modes of the reference run; default three times the scene's, 0 = all.
+
+    Returns
+    -------
+    dict
+        Per model level ``time_s``, ``lift_err_m``, ``mass_err_rel``, ``steps``; and
+        ``ratio`` with ``radau_over_rom``.
+
+    Raises
+    ------
+    ValueError
+        ``repeat`` is not an integer >= 1.
+    """
+    if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
+        raise ValueError(f"repeat = {repeat!r}: must be an integer >= 1 (timed runs per "
+                         "model level, the best counts)")
     from rom.baseline.model1d import simulate_1d
 
     t0 = time.perf_counter()
     asm = assemble(scene)
     setup_rom = time.perf_counter() - t0
-    run_assembled(asm)  # compile / warm
-    rom_times, res = [], None
+    res = run_assembled(asm)  # compile / warm; not timed
+    rom_times = []
     for _ in range(repeat):
         res = run_assembled(asm)
         rom_times.append(res.wall_time_s)
@@ -42,11 +67,12 @@ def run_bench(scene: Scene, repeat: int = 3, reference_modes: int | None = None
                                     "run.atol_lift_m": scene.run.atol_lift_m / 10})
     ref = run_assembled(assemble(ref_scene))
     one_d = scene.with_changes({"fidelity.model": "1d"})
-    d_times, r1 = [], None
-    for _ in range(repeat):
+    r1 = simulate_1d(one_d)
+    d_times = [r1.wall_time_s]
+    for _ in range(repeat - 1):
         r1 = simulate_1d(one_d)
         d_times.append(r1.wall_time_s)
-    rows = {}
+    rows: dict[str, dict[str, float]] = {}
     for name, r, tt in (("modal ROM", res, min(rom_times)), ("1D Radau", r1, min(d_times))):
         rows[name] = {
             "time_s": tt,
@@ -58,9 +84,9 @@ def run_bench(scene: Scene, repeat: int = 3, reference_modes: int | None = None
           f"reference = modal ROM, {ref.modal_reed.shape[1]} reed modes, rtol/10 "
           f"({ref.wall_time_s:.2f} s); ROM setup {setup_rom:.2f} s")
     print(f"  {'model':12s} {'time/s':>8s} {'max lift err/um':>16s} {'mass err':>9s} {'steps':>7s}")
-    for name, r in rows.items():
-        print(f"  {name:12s} {r['time_s']:8.3f} {r['lift_err_m'] * 1e6:16.2f} "
-              f"{r['mass_err_rel'] * 100:8.2f}% {r['steps']:7d}")
+    for name, row in rows.items():
+        print(f"  {name:12s} {row['time_s']:8.3f} {row['lift_err_m'] * 1e6:16.2f} "
+              f"{row['mass_err_rel'] * 100:8.2f}% {row['steps']:7d}")
     ratio = rows["1D Radau"]["time_s"] / rows["modal ROM"]["time_s"]
     print(f"  speed ratio 1D Radau / modal ROM = {ratio:.2f} (>1: the ROM is faster)")
     rows["ratio"] = {"radau_over_rom": ratio}

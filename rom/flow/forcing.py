@@ -17,12 +17,16 @@ assumption for a reed resting on its seat.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rom.flow.gas import GasTables
+from rom.flow.area import flow_area_m2
 from rom.structure.bodies import Structure
-from rom.tables.lookup import LookupTable
+from rom.tables.schema import LookupTable
+
+if TYPE_CHECKING:  # building GasTables needs CoolProp; this module must not import it
+    from rom.flow.gas_tables import GasTables
 
 N_WIDTH = 64  # Gauss points across the width: a radial p*(r) has kinks there (bore edge)
 
@@ -118,7 +122,7 @@ def build_fluid_grids(structure: Structure, table: LookupTable, gas: GasTables) 
             modal[i + 1, j] = s * (phi.T @ mesh.load_vector(q))
             force[i + 1, j] = target
     # Coefficient of the real-gas nozzle form, rebuilt from the table's raw mass flow.
-    a_flow = np.minimum(np.pi * table.bore_diameter_m * table.lift_m, a_bore)
+    a_flow = np.asarray(flow_area_m2(table.lift_m, table.bore_diameter_m, a_bore))
     p0 = table.p1_pa + table.dp_pa
     g = gas.flux(p0[None, :], np.full((1, m), table.p1_pa), form="nozzle")
     cd = table.mdot_kg_s / (a_flow[:, None] * g)

@@ -1,49 +1,127 @@
-"""PNG plots of a run: lift and pressure, mass flow, oscillation frequency."""
+"""PNG plots of a run (lift and pressure, mass flow, oscillation frequency) and of mode shapes.
+
+matplotlib is imported inside the plotting functions (Agg backend), so importing
+:mod:`rom.results` stays cheap and needs no display.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from rom.atomic import atomic_path
+from rom.results.oscillation import (
+    MIN_OSCILLATION_AMPLITUDE_M,
+    Intervals,
+    open_threshold_m,
+    oscillation_intervals,
+)
+from rom.results.result import Result
+from rom.scene import Scene
 
-from rom.atomic import atomic_path  # noqa: E402
-from rom.results.result_file import Result, interval_frequencies, open_threshold_m  # noqa: E402
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+# Time shown before the first and after the last opening oscillation in the zoomed
+# panel: a few periods of the first mode (829 Hz mounted: 1.2 ms), so lift-off and
+# the settling are in view.
+_ZOOM_MARGIN_S = 1.0e-3
+# Zoom span when there is no opening oscillation: from lift-off, ten first-mode periods.
+_ZOOM_DEFAULT_S = 12.0e-3
+# Mode shapes drawn per body in plot_modes.
+_MODES_PLOTTED = 5
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Figure, path: Path) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
+    _pyplot().close(fig)
     return path
 
 
-def plot_result(res: Result, out_dir: str | Path,
-                baseline: Result | None = None) -> list[Path]:
-    """Write ``lift_pressure.png``, ``mass_flow.png`` and ``frequency.png``.
+def _no_intervals_text(ax: Axes, what: str) -> None:
+    ax.set_axis_off()
+    ax.text(0.5, 0.5, f"{what}: no oscillation intervals above "
+            f"{MIN_OSCILLATION_AMPLITUDE_M * 1e6:g} um", ha="center", va="center",
+            transform=ax.transAxes, fontsize=10)
 
-    ``baseline`` (e.g. the 1D model) is drawn dashed for comparison.
-    """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    t_ms = res.t_s * 1e3
-    paths = []
 
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
-    a1.plot(t_ms, res.lift_m * 1e3, lw=0.8, label="reed lift at bore axis")
-    a1.plot(t_ms, res.tip_lift_m * 1e3, lw=0.6, alpha=0.6, label="reed tip lift")
-    a1.plot(t_ms, res.retainer_deflection_m * 1e3, lw=0.8, label="retainer deflection at bore")
-    a1.axhline(res.scene.retainer.lift_at_bore_m * 1e3, color="k", ls=":", lw=0.8,
-               label="max mechanical lift")
+def _has_tip(res: Result) -> bool:
+    return bool(np.any(np.isfinite(res.tip_lift_m)))
+
+
+def _lift_curves(ax: Axes, res: Result, baseline: Result | None, sel: slice | np.ndarray
+                 ) -> None:
+    t_ms = res.t_s[sel] * 1e3
+    ax.plot(t_ms, res.lift_m[sel] * 1e3, lw=0.8, label="reed lift at bore axis")
+    if _has_tip(res):
+        ax.plot(t_ms, res.tip_lift_m[sel] * 1e3, lw=0.6, alpha=0.6, label="reed tip lift")
+    if res.scene.retainer.present:
+        ax.plot(t_ms, res.retainer_deflection_m[sel] * 1e3, lw=0.8,
+                label="retainer deflection at bore")
+        ax.axhline(res.scene.retainer.lift_at_bore_m * 1e3, color="k", ls=":", lw=0.8,
+                   label="max mechanical lift")
     if baseline is not None:
-        a1.plot(baseline.t_s * 1e3, baseline.lift_m * 1e3, "k--", lw=0.8,
+        b = (baseline.t_s >= res.t_s[sel][0]) & (baseline.t_s <= res.t_s[sel][-1])
+        ax.plot(baseline.t_s[b] * 1e3, baseline.lift_m[b] * 1e3, "k--", lw=0.8,
                 label=f"{baseline.model} model lift")
-    a1.set_ylabel("lift / mm")
+    ax.set_ylabel("lift / mm")
+
+
+def _zoom_window(res: Result, opening: Intervals) -> tuple[float, float]:
+    open_idx = np.flatnonzero(res.lift_m > open_threshold_m(res.scene))
+    t_lift_off = float(res.t_s[open_idx[0]]) if open_idx.size else float(res.t_s[0])
+    if opening.t_s.size:
+        # intervals are given by their mid-times; one period either side covers their maxima
+        t0 = min(t_lift_off, float(opening.t_s[0] - 1.0 / opening.freq_hz[0]))
+        t1 = float(opening.t_s[-1] + 1.0 / opening.freq_hz[-1])
+        return t0 - _ZOOM_MARGIN_S, t1 + _ZOOM_MARGIN_S
+    return t_lift_off - _ZOOM_MARGIN_S, t_lift_off + _ZOOM_DEFAULT_S
+
+
+def _first_mode_hz(scene: Scene) -> tuple[float, float | None]:
+    """Free and mounted first-mode frequency; mounted None without a retainer (same mode)."""
+    from rom.structure.bodies import modes_summary
+
+    m = modes_summary(scene, 1)
+    mounted = m.reed_mounted_hz[0] if scene.retainer.present else None
+    return m.reed_free_hz[0], mounted
+
+
+def _lift_figure(res: Result, baseline: Result | None, opening: Intervals) -> Figure:
+    """Lift over the whole run, the opening zoomed, and the pressures."""
+    plt = _pyplot()
+    fig = plt.figure(figsize=(10, 10))
+    grid = fig.add_gridspec(3, 1, height_ratios=[1.0, 0.8, 0.8])
+    a1 = fig.add_subplot(grid[0])
+    _lift_curves(a1, res, baseline, slice(None))
     a1.legend(loc="upper right", fontsize=8)
     a1.set_title(f"{res.scene.name} ({res.model} model)")
+    a1.set_xlabel("t / ms")
+    az = fig.add_subplot(grid[1])
+    z0, z1 = _zoom_window(res, opening)
+    sel = np.flatnonzero((res.t_s >= z0) & (res.t_s <= z1))
+    if sel.size >= 2:
+        _lift_curves(az, res, baseline, sel)
+    amp = f"{MIN_OSCILLATION_AMPLITUDE_M * 1e6:g} um"
+    note = (f"{opening.t_s.size} opening oscillation intervals above {amp}" if opening.t_s.size
+            else f"no opening oscillation intervals above {amp}")
+    az.set_title(f"opening, zoomed ({note})", fontsize=9)
+    az.set_xlabel("t / ms")
+    a2 = fig.add_subplot(grid[2], sharex=a1)
+    t_ms = res.t_s * 1e3
     a2.plot(t_ms, res.dp_pa / 1e5, color="C3", label="dp = p0 - p1")
     if np.any(res.line_pressure_pa > 0):
         a2b = a2.twinx()
@@ -53,9 +131,12 @@ def plot_result(res: Result, out_dir: str | Path,
     a2.set_ylabel("dp / bar", color="C3")
     a2.set_xlabel("t / ms")
     fig.tight_layout()
-    paths.append(_save(fig, out / "lift_pressure.png"))
+    return fig
 
-    fig, a1 = plt.subplots(figsize=(10, 4))
+
+def _mass_flow_figure(res: Result, baseline: Result | None) -> Figure:
+    fig, a1 = _pyplot().subplots(figsize=(10, 4))
+    t_ms = res.t_s * 1e3
     a1.plot(t_ms, res.mdot_kg_s * 1e3, label="mass flow")
     if baseline is not None:
         a1.plot(baseline.t_s * 1e3, baseline.mdot_kg_s * 1e3, "k--", lw=0.8,
@@ -67,19 +148,129 @@ def plot_result(res: Result, out_dir: str | Path,
     a1b.set_ylabel("cumulative mass / g", color="C2")
     a1.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
-    paths.append(_save(fig, out / "mass_flow.png"))
+    return fig
 
-    fig, a1 = plt.subplots(figsize=(10, 4))
-    ti, fi = interval_frequencies(res.t_s, res.lift_m, open_threshold_m(res.scene))
-    a1.plot(ti * 1e3, fi, "o", ms=3, label=res.model)
-    if baseline is not None:
-        tb, fb = interval_frequencies(baseline.t_s, baseline.lift_m,
-                                      open_threshold_m(baseline.scene))
-        a1.plot(tb * 1e3, fb, "kx", ms=3, label=baseline.model)
-    a1.set_xlabel("t / ms")
-    a1.set_ylabel("frequency per interval / Hz")
-    a1.set_title("oscillation frequency between successive lift maxima")
-    a1.legend(fontsize=8)
+
+def _split(res: Result) -> tuple[Intervals, Intervals, float]:
+    """Opening and closing oscillation intervals, and the time of maximum lift between."""
+    iv = oscillation_intervals(res.t_s, res.lift_m, open_threshold_m(res.scene))
+    t_max = float(res.t_s[int(np.argmax(res.lift_m))])
+    return iv.before(t_max), iv.after(t_max), t_max
+
+
+def _frequency_figure(res: Result, baseline: Result | None,
+                      first_mode_hz: tuple[float, float | None]) -> Figure:
+    """Opening and closing interval frequencies side by side, first modes as references."""
+    opening, closing, t_max = _split(res)
+    base = _split(baseline)[:2] if baseline is not None else None
+    f_free, f_mounted = first_mode_hz
+    fig, axes = _pyplot().subplots(1, 2, figsize=(12, 4.5))
+    for k, (ax, what, own) in enumerate(zip(axes, ("opening", "closing"), (opening, closing),
+                                            strict=True)):
+        other = base[k] if base is not None else None
+        if own.t_s.size == 0 and (other is None or other.t_s.size == 0):
+            _no_intervals_text(ax, what)
+            continue
+        if own.t_s.size:
+            ax.plot(own.t_s * 1e3, own.freq_hz, "o", ms=3, label=res.model)
+        if other is not None and baseline is not None and other.t_s.size:
+            ax.plot(other.t_s * 1e3, other.freq_hz, "kx", ms=4, label=baseline.model)
+        ax.axhline(f_free, color="C2", ls="--", lw=0.8,
+                   label=f"free first mode {f_free:.0f} Hz")
+        if f_mounted is not None:
+            ax.axhline(f_mounted, color="C3", ls="--", lw=0.8,
+                       label=f"mounted first mode {f_mounted:.0f} Hz")
+        ax.set_ylim(bottom=0.0)
+        ax.set_xlabel("t / ms")
+        ax.set_ylabel("frequency per interval / Hz")
+        ax.set_title(f"{what} (t {'<' if what == 'opening' else '>'} {t_max * 1e3:.1f} ms, "
+                     "time of max lift)", fontsize=10)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"{res.scene.name}: frequency between successive lift maxima (oscillations "
+                 f"above {MIN_OSCILLATION_AMPLITUDE_M * 1e6:g} um peak to trough)", fontsize=10)
     fig.tight_layout()
-    paths.append(_save(fig, out / "frequency.png"))
+    return fig
+
+
+def plot_result(res: Result, out_dir: str | Path, baseline: Result | None = None,
+                first_mode_hz: tuple[float, float | None] | None = None) -> list[Path]:
+    """Write ``lift_pressure.png``, ``mass_flow.png`` and ``frequency.png``.
+
+    Parameters
+    ----------
+    res : Result
+    out_dir : str or Path
+        Folder for the PNGs (created if missing).
+    baseline : Result, optional
+        Another model level (e.g. the 1D model), drawn dashed / as crosses.
+    first_mode_hz : (float, float or None), optional
+        Free and mounted first-mode frequency of the reed (mounted None: no retainer),
+        drawn as reference lines in the frequency plot; computed from the scene with
+        :func:`rom.structure.bodies.modes_summary` when not given.
+
+    Returns
+    -------
+    list of Path
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    modes = first_mode_hz if first_mode_hz is not None else _first_mode_hz(res.scene)
+    return [_save(_lift_figure(res, baseline, _split(res)[0]), out / "lift_pressure.png"),
+            _save(_mass_flow_figure(res, baseline), out / "mass_flow.png"),
+            _save(_frequency_figure(res, baseline, modes), out / "frequency.png")]
+
+
+def _normalised(shape: np.ndarray) -> np.ndarray:
+    """Scaled to a largest deflection of +1 (sign chosen so the largest value is positive)."""
+    i = int(np.argmax(np.abs(shape)))
+    return shape / shape[i] if shape[i] != 0 else shape
+
+
+def plot_modes(scene: Scene, out_dir: str | Path) -> list[Path]:
+    """Write ``reed_modes.png`` and, with a flexible retainer, ``retainer_modes.png``.
+
+    The shapes are those the transient model uses (:func:`rom.structure.bodies.build_structure`:
+    the reed as mounted, the retainer clamped at its land), normalised to a largest
+    deflection of 1, at most five per body.
+
+    Parameters
+    ----------
+    scene : Scene
+    out_dir : str or Path
+        Folder for the PNGs (created if missing).
+
+    Returns
+    -------
+    list of Path
+    """
+    from rom.structure.bodies import build_structure
+
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    st = build_structure(scene)
+    bodies = [("reed", st.reed, "reed (as mounted)")]
+    if st.retainer is not None:
+        bodies.append(("retainer", st.retainer, "retainer (clamped at its land)"))
+    paths = []
+    for name, body, title in bodies:
+        s = np.linspace(body.mesh.nodes_s_m[0], body.mesh.nodes_s_m[-1], 400)
+        rows = body.rows(s)
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        n = min(_MODES_PLOTTED, body.modes.phi.shape[1])
+        for j in range(n):
+            ax.plot(s * 1e3, _normalised(rows @ body.modes.phi[:, j]),
+                    label=f"mode {j + 1}: {body.modes.freq_hz[j]:.0f} Hz")
+        if name == "reed" and scene.retainer.present:
+            ax.axvline(scene.retainer.land_length_m * 1e3, color="k", ls=":", lw=0.8,
+                       label="end of retainer land (clamp)")
+        ax.axvline(st.planform.bore_axis_s_m * 1e3, color="0.5", ls="--", lw=0.8,
+                   label="bore axis")
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.set_xlabel("s along the reed from the valve-plate clamp / mm")
+        ax.set_ylabel("deflection / largest deflection")
+        ax.set_title(f"{scene.name}: mode shapes of the {title}", fontsize=10)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        paths.append(_save(fig, out / f"{name}_modes.png"))
     return paths

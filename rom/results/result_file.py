@@ -1,117 +1,56 @@
-"""Run results: the time series, the summary figures, and the HDF5/JSON writers."""
+"""The result file (HDF5) of a run: atomic writer and validating reader, plus JSON output.
+
+Layout (``schema_version`` = 1)
+-------------------------------
+Group ``series``: one dataset per name in :data:`SERIES`, all of the length of ``t_s``.
+Group ``modal`` (only with ``outputs.modal_coordinates``): ``modal_reed``,
+``modal_reed_velocity`` (n, n_reed_modes), ``modal_retainer``,
+``modal_retainer_velocity`` (n, n_retainer_modes), ``reed_omega_rad_s``,
+``retainer_omega_rad_s``.
+Attributes: ``schema_version`` (int), ``scene_json`` (the scene, every key),
+``scene_base_dir``, ``summary_json``, ``stats_json``, ``model``, ``table_file``,
+``table_sha256``, ``wall_time_s``, ``project_version``.
+
+Files written before the version attribute existed have this layout without
+``schema_version``, ``scene_base_dir`` and ``wall_time_s``; they are read as version 1.
+"""
 
 from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
-from scipy.signal import find_peaks
 
 from rom import __version__
 from rom.atomic import atomic_path
-from rom.scene import Scene
+from rom.results.result import Result
+from rom.results.summary import summary
+from rom.scene import SceneError, scene_from_dict
 
-# Lift maxima closer than this (in lift) to their neighbouring minima are ripple,
-# not oscillation: 1 um is ~0.15 % of the maximum lift, above integrator noise.
-PEAK_PROMINENCE_M = 1e-6
+# ``Result`` and ``summary`` are importable from here as before the split (the transient
+# core, the 1D baseline and the API import them from this module).
+__all__ = ["MODAL", "SCHEMA_VERSION", "SERIES", "Result", "ResultFileError", "read_result",
+           "summary", "write_json", "write_result"]
 
+#: layout version written by :func:`write_result`; :func:`read_result` reads 1..this
+#: (2: the per-sample contact-point counts; version 1 files get them from the forces)
+SCHEMA_VERSION: int = 2
 
-@dataclass(frozen=True)
-class Result:
-    """Time series of one run (all SI) and run statistics.
-
-    Every model level fills the same fields; modal arrays have zero columns
-    where a level has no modes.
-    """
-
-    scene: Scene
-    model: str
-    t_s: np.ndarray
-    lift_m: np.ndarray
-    tip_lift_m: np.ndarray
-    retainer_deflection_m: np.ndarray
-    p0_pa: np.ndarray
-    dp_pa: np.ndarray
-    mdot_kg_s: np.ndarray
-    mass_kg: np.ndarray
-    seat_force_n: np.ndarray
-    retainer_force_n: np.ndarray
-    fluid_force_n: np.ndarray
-    line_pressure_pa: np.ndarray
-    modal_reed: np.ndarray
-    modal_reed_velocity: np.ndarray
-    modal_retainer: np.ndarray
-    modal_retainer_velocity: np.ndarray
-    reed_omega_rad_s: np.ndarray
-    retainer_omega_rad_s: np.ndarray
-    stats: dict[str, Any] = field(default_factory=dict)
-    table_sha256: str = ""
-    wall_time_s: float = 0.0
+SERIES_V1 = ("t_s", "lift_m", "tip_lift_m", "retainer_deflection_m", "p0_pa", "dp_pa",
+             "mdot_kg_s", "mass_kg", "seat_force_n", "retainer_force_n", "fluid_force_n",
+             "line_pressure_pa")
+SERIES = (*SERIES_V1, "seat_contact_points", "retainer_contact_points")
+MODAL = ("modal_reed", "modal_reed_velocity", "modal_retainer", "modal_retainer_velocity",
+         "reed_omega_rad_s", "retainer_omega_rad_s")
+_REQUIRED_ATTRS = ("scene_json", "model")
 
 
-def open_threshold_m(scene: Scene) -> float:
-    """Lift above which the valve counts as open: 1 % of the maximum lift."""
-    return 0.01 * scene.retainer.lift_at_bore_m
-
-
-def interval_frequencies(t_s: np.ndarray, lift_m: np.ndarray, threshold_m: float
-                         ) -> tuple[np.ndarray, np.ndarray]:
-    """Oscillation frequency per interval between successive lift maxima.
-
-    Returns the interval mid-times and ``1 / interval``. Only maxima of the open
-    valve with at least ``PEAK_PROMINENCE_M`` prominence count.
-    """
-    peaks, _ = find_peaks(lift_m, prominence=PEAK_PROMINENCE_M)
-    peaks = peaks[lift_m[peaks] > threshold_m]
-    if len(peaks) < 2:
-        return np.zeros(0), np.zeros(0)
-    # Parabolic refinement of each maximum: removes the output-interval quantisation.
-    inner = (peaks > 0) & (peaks < len(lift_m) - 1)
-    pk = peaks[inner]
-    ym, y0, yp = lift_m[pk - 1], lift_m[pk], lift_m[pk + 1]
-    den = ym - 2 * y0 + yp
-    off = np.where(den < 0, 0.5 * (ym - yp) / np.where(den == 0, 1, den), 0.0)
-    tp = t_s[pk] + np.clip(off, -0.5, 0.5) * (t_s[1] - t_s[0])
-    if len(tp) < 2:
-        return np.zeros(0), np.zeros(0)
-    return 0.5 * (tp[1:] + tp[:-1]), 1.0 / np.diff(tp)
-
-
-def summary(res: Result) -> dict[str, Any]:
-    """The summary figures (the keys of ``--summary-json``)."""
-    thr = open_threshold_m(res.scene)
-    i_max = int(np.argmax(res.lift_m))
-    open_idx = np.flatnonzero(res.lift_m > thr)
-    open_dur = float(res.t_s[open_idx[-1]] - res.t_s[open_idx[0]]) if open_idx.size else 0.0
-    t_int, f_int = interval_frequencies(res.t_s, res.lift_m, thr)
-    st = res.stats
-    return {
-        "scene": res.scene.name,
-        "model": res.model,
-        "max_lift_m": float(res.lift_m[i_max]),
-        "time_of_max_lift_s": float(res.t_s[i_max]),
-        "max_retainer_deflection_m": float(np.max(res.retainer_deflection_m)),
-        "open_duration_s": open_dur,
-        "impacts": int(st.get("impacts_seat", 0) + st.get("impacts_retainer", 0)),
-        "impacts_seat": int(st.get("impacts_seat", 0)),
-        "impacts_retainer": int(st.get("impacts_retainer", 0)),
-        "interval_frequencies_hz": [float(f) for f in f_int],
-        "interval_times_s": [float(t) for t in t_int],
-        "peak_mdot_kg_s": float(np.max(res.mdot_kg_s)),
-        "mass_kg": float(res.mass_kg[-1]),
-        "max_dp_pa": float(np.max(res.dp_pa)),
-        "wall_time_s": float(res.wall_time_s),
-        "n_steps": int(st.get("n_steps", 0)),
-        "integrator_error_estimate_m": float(st.get("integrator_error_estimate_m", 0.0)),
-        "max_penetration_m": float(max(st.get("max_seat_penetration_m", 0.0),
-                                       st.get("max_retainer_penetration_m", 0.0))),
-        "table_out_of_range_steps": int(st.get("table_out_of_range_steps", 0)),
-    }
+class ResultFileError(ValueError):
+    """A result file is missing, unreadable, of an unknown schema version or incomplete."""
 
 
 def write_json(path: str | os.PathLike[str], data: dict[str, Any]) -> Path:
@@ -121,35 +60,151 @@ def write_json(path: str | os.PathLike[str], data: dict[str, Any]) -> Path:
     return Path(path)
 
 
-SERIES = ("t_s", "lift_m", "tip_lift_m", "retainer_deflection_m", "p0_pa", "dp_pa",
-          "mdot_kg_s", "mass_kg", "seat_force_n", "retainer_force_n", "fluid_force_n",
-          "line_pressure_pa")
+def _dataset(g: h5py.Group, name: str, data: np.ndarray) -> None:
+    # gzip needs chunks, and HDF5 cannot chunk an empty array (a level without modes)
+    g.create_dataset(name, data=data, compression="gzip" if data.size else None)
 
 
 def write_result(path: str | os.PathLike[str], res: Result) -> Path:
-    """Write the result HDF5 atomically: series, modal coordinates, scene, provenance."""
+    """Write the result file atomically: series, modal coordinates, scene, provenance.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    res : Result
+
+    Returns
+    -------
+    Path
+        ``path``. The modal group is written only when the scene's
+        ``outputs.modal_coordinates`` is true.
+    """
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         g = f.create_group("series")
         for name in SERIES:
-            g.create_dataset(name, data=getattr(res, name), compression="gzip")
+            _dataset(g, name, np.asarray(getattr(res, name)))
         if res.scene.outputs.modal_coordinates:
             m = f.create_group("modal")
-            for name in ("modal_reed", "modal_reed_velocity", "modal_retainer",
-                         "modal_retainer_velocity"):
-                m.create_dataset(name, data=getattr(res, name), compression="gzip")
-            m.create_dataset("reed_omega_rad_s", data=res.reed_omega_rad_s)
-            m.create_dataset("retainer_omega_rad_s", data=res.retainer_omega_rad_s)
+            for name in MODAL:
+                _dataset(m, name, np.asarray(getattr(res, name)))
+        f.attrs["schema_version"] = SCHEMA_VERSION
         f.attrs["scene_json"] = json.dumps(res.scene.to_dict())
+        f.attrs["scene_base_dir"] = str(res.scene.base_dir)
         f.attrs["summary_json"] = json.dumps(summary(res))
         f.attrs["stats_json"] = json.dumps(res.stats)
         f.attrs["model"] = res.model
         f.attrs["table_file"] = str(res.scene.tables_path())
         f.attrs["table_sha256"] = res.table_sha256
+        f.attrs["wall_time_s"] = float(res.wall_time_s)
         f.attrs["project_version"] = __version__
     return Path(path)
 
 
-def read_result_series(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
-    """Read back the time series of a result file."""
-    with h5py.File(path, "r") as f:
-        return {k: f["series"][k][()] for k in f["series"]}
+def _attr(f: h5py.File, name: str) -> Any:
+    value = f.attrs[name]
+    return value.decode() if isinstance(value, bytes) else value
+
+
+def _schema_version(f: h5py.File, where: str) -> int:
+    if "schema_version" not in f.attrs:
+        if "series" in f:
+            return 1  # written before the version attribute existed
+        raise ResultFileError(f"{where}: not a result file (no schema_version attribute and "
+                              "no 'series' group)")
+    version = f.attrs["schema_version"]
+    if isinstance(version, np.integer):
+        version = int(version)
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise ResultFileError(f"{where}: schema_version = {version!r}: expected an integer")
+    if not 1 <= version <= SCHEMA_VERSION:
+        raise ResultFileError(
+            f"{where}: schema_version = {version}: this flapper-rom {__version__} reads result "
+            f"files of version 1..{SCHEMA_VERSION} (a newer flapper-rom wrote this file?)")
+    return version
+
+
+def _json_attr(f: h5py.File, name: str, where: str) -> Any:
+    try:
+        return json.loads(_attr(f, name))
+    except (TypeError, json.JSONDecodeError) as exc:
+        raise ResultFileError(f"{where}: attribute {name!r} is not valid JSON: {exc}") from None
+
+
+def read_result(path: str | os.PathLike[str]) -> Result:
+    """Read a result file written by :func:`write_result` as a :class:`Result`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    Result
+        Modal arrays have zero columns (and the angular frequencies zero length)
+        when the file holds no modal coordinates (``outputs.modal_coordinates`` false).
+
+    Raises
+    ------
+    ResultFileError
+        The file is missing or not HDF5, its ``schema_version`` is unknown, a series,
+        modal dataset or attribute is missing or inconsistent, or its scene no longer
+        validates; the message names the file and the field.
+    """
+    path = Path(path)
+    where = str(path)
+    if not path.is_file():
+        raise ResultFileError(f"{where}: file not found")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise ResultFileError(f"{where}: not a readable HDF5 file ({exc})") from None
+    with f:
+        version = _schema_version(f, where)
+        names = SERIES if version >= 2 else SERIES_V1
+        missing = [f"series/{n}" for n in names if "series" not in f or n not in f["series"]]
+        missing += [f"attribute {n}" for n in _REQUIRED_ATTRS if n not in f.attrs]
+        if missing:
+            raise ResultFileError(f"{where}: missing {', '.join(missing)}")
+        series = {n: np.asarray(f["series"][n][()]) for n in names}
+        if version < 2:  # sampled contact only: a force at the sample means a point touching
+            series["seat_contact_points"] = (series["seat_force_n"] > 0.0).astype(np.int32)
+            series["retainer_contact_points"] = (
+                series["retainer_force_n"] > 0.0).astype(np.int32)
+        n_t = series["t_s"].shape[0]
+        bad = [n for n, a in series.items() if a.ndim != 1 or a.shape[0] != n_t]
+        if bad:
+            raise ResultFileError(f"{where}: series {', '.join(bad)} not of the length of "
+                                  f"series/t_s ({n_t})")
+        if "modal" in f:
+            absent = [f"modal/{n}" for n in MODAL if n not in f["modal"]]
+            if absent:
+                raise ResultFileError(f"{where}: missing {', '.join(absent)}")
+            modal = {n: np.asarray(f["modal"][n][()]) for n in MODAL}
+        else:
+            modal = {n: np.zeros((n_t, 0)) for n in MODAL[:4]}
+            modal.update(reed_omega_rad_s=np.zeros(0), retainer_omega_rad_s=np.zeros(0))
+        scene_data = _json_attr(f, "scene_json", where)
+        stats = _json_attr(f, "stats_json", where) if "stats_json" in f.attrs else {}
+        base_dir = _attr(f, "scene_base_dir") if "scene_base_dir" in f.attrs else path.parent
+        if "wall_time_s" in f.attrs:
+            wall = float(f.attrs["wall_time_s"])
+        elif "summary_json" in f.attrs:  # version 1 files before the attribute existed
+            wall = float(_json_attr(f, "summary_json", where).get("wall_time_s", 0.0))
+        else:
+            wall = 0.0
+        model = str(_attr(f, "model"))
+        sha = str(_attr(f, "table_sha256")) if "table_sha256" in f.attrs else ""
+    for n, shape in (("modal_reed", (n_t, modal["reed_omega_rad_s"].size)),
+                     ("modal_reed_velocity", (n_t, modal["reed_omega_rad_s"].size)),
+                     ("modal_retainer", (n_t, modal["retainer_omega_rad_s"].size)),
+                     ("modal_retainer_velocity", (n_t, modal["retainer_omega_rad_s"].size))):
+        if modal[n].shape != shape:
+            raise ResultFileError(f"{where}: modal/{n} has shape {modal[n].shape}: expected "
+                                  f"{shape} (samples x modes)")
+    try:
+        scene = scene_from_dict(scene_data, base_dir=base_dir)
+    except SceneError as exc:
+        raise ResultFileError(f"{where}: the scene stored in the file does not validate: "
+                              f"{exc}") from None
+    return Result(scene=scene, model=model, **series, **modal, stats=stats,
+                  table_sha256=sha, wall_time_s=wall)

@@ -197,15 +197,17 @@ class ModesSummary:
         (the manual-excitation test; measured 366 Hz, FEA 400 Hz for the reference).
     reed_mounted_hz : reed as mounted: the retainer land lies on it, its closed
         contact linearised as a clamp that shortens the free length (FEA 829 Hz).
-    retainer_hz : the retainer alone, clamped at its land.
-    retainer_stiffness_n_m : static stiffness of the retainer model at the bore axis.
+    retainer_hz : the retainer alone, clamped at its land (empty without a retainer).
+    retainer_stiffness_n_m : static stiffness of the retainer model at the bore axis;
+        None when the scene has no retainer (``retainer.present = false``).
+    retainer_thickness_m : calibrated retainer thickness; None without a retainer.
     """
 
     reed_free_hz: list[float]
     reed_mounted_hz: list[float]
     retainer_hz: list[float]
-    retainer_stiffness_n_m: float
-    retainer_thickness_m: float
+    retainer_stiffness_n_m: float | None
+    retainer_thickness_m: float | None
     reed_mass_kg: float
 
 
@@ -226,6 +228,8 @@ def modes_summary(scene: Scene, n: int = 5) -> ModesSummary:
         ret_hz = body.modes.freq_hz.tolist()
         t_ret = retainer_thickness(scene)
     else:
-        k_ret, ret_hz, t_ret = float("nan"), [], float("nan")
+        # No retainer: no stiffness or thickness to report (None, not nan, so
+        # printers can say so and JSON stays valid).
+        k_ret, ret_hz, t_ret = None, [], None
     return ModesSummary(free.modes.freq_hz.tolist(), mounted.modes.freq_hz.tolist(), ret_hz,
                         k_ret, t_ret, reed_mass)

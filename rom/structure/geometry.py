@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rom.flow.area import bore_area_m2, flow_area_m2
+
 
 @dataclass(frozen=True)
 class SeatGeometry:
@@ -29,12 +31,11 @@ class SeatGeometry:
 
     @property
     def bore_area_m2(self) -> float:
-        return float(np.pi / 4 * self.bore_diameter_m**2)
+        return bore_area_m2(self.bore_diameter_m)
 
     def flow_area_m2(self, lift_m: float | np.ndarray) -> float | np.ndarray:
         """Smallest shell area between seat and reed: curtain, capped by the bore."""
-        x = np.maximum(lift_m, 0.0)
-        return np.minimum(np.pi * self.bore_diameter_m * x, self.bore_area_m2)
+        return flow_area_m2(lift_m, self.bore_diameter_m, self.bore_area_m2)
 
 
 @dataclass(frozen=True)

@@ -3,16 +3,25 @@
 from __future__ import annotations
 
 import json
+import re
+import textwrap
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from rom.atomic import atomic_path
+from rom.tables.schema import LookupTable
 
-from rom.atomic import atomic_path  # noqa: E402
-from rom.tables.lookup import LookupTable  # noqa: E402
+# Title font size, and the average character width of DejaVu Sans in em (0.6, with
+# margin for runs of wide letters): how many characters fit across 90 % of the figure.
+_TITLE_FONTSIZE = 9
+_CHAR_WIDTH_EM = 0.6
+_TITLE_WIDTH_SHARE = 0.9
+_TITLE_LINES = 2
+# A run folder in parentheses, "(/work/x/runs/a)" or "(runs/a)": one path, no spaces.
+_PAREN_PATH = re.compile(r"\s*\(\s*[~.]*/?[\w.+-]+(?:/[\w.+-]+)+/?\s*\)")
+# A bare absolute, home or ./ path (a bare "a/b" may be a ratio such as p0/p1: kept).
+_PATH_TOKEN = re.compile(r"(?<![\w.])(?:~|\.{1,2})?/[^\s'\"()]+")
 
 
 def _time_averaged_mask(table: LookupTable) -> np.ndarray:
@@ -58,14 +67,45 @@ def table_summary(table: LookupTable) -> str:
     return "\n".join(lines)
 
 
+def _without_paths(text: str) -> str:
+    """``text`` with every path-like token cut to its last part (no machine paths)."""
+    text = _PAREN_PATH.sub("", text)
+    return _PATH_TOKEN.sub(lambda m: m.group(0).rstrip("/").rsplit("/", 1)[-1], text)
+
+
+def plot_title(table: LookupTable, fig_width_in: float) -> str:
+    """Title of the table plot: the table's file name, then its provenance without paths,
+    wrapped to the figure width and cut to two lines.
+
+    Parameters
+    ----------
+    table : LookupTable
+    fig_width_in : float
+        Figure width in inches (the title is set in 9 pt).
+    """
+    name = table.path.name if table.path is not None else "in-memory table"
+    prov = _without_paths(str(table.attrs.get("provenance", "")))
+    chars = _TITLE_WIDTH_SHARE * fig_width_in * 72 / (_TITLE_FONTSIZE * _CHAR_WIDTH_EM)
+    width = max(20, int(chars))
+    lines = textwrap.wrap(f"{name}: {prov}" if prov else name, width=width,
+                          max_lines=_TITLE_LINES, placeholder=" ...")
+    return "\n".join(lines)
+
+
 def plot_table(table: LookupTable, path: str | Path) -> Path:
     """PNG with alpha(x), c_pv(x) per dp level and p*(r) at small, middle and full lift.
 
     Tables sampled across the width too (``y_m``, flapper3d) get a fourth panel: the map
     p*(s, y) under the reed at the middle lift (the p*(s) curves are on the axis y = 0).
     """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     path = Path(path)
-    two_d = table.y_m is not None
+    y_m = table.y_m
+    two_d = y_m is not None
     fig, axes = plt.subplots(1, 4 if two_d else 3, figsize=(20 if two_d else 15, 4.5))
     a1, a2, a3 = axes[:3]
     x_mm = table.lift_m * 1e3
@@ -102,19 +142,18 @@ def plot_table(table: LookupTable, path: str | Path) -> Path:
            ylabel="p* = (p - p1) / (p0 - p1)",
            title=f"pressure on the reed, dp = {table.dp_pa[j] / 1e5:.2f} bar")
     a3.legend(fontsize=7)
-    if two_d:
+    if y_m is not None:
         # p*(s, y) under the reed at the middle converged lift, mirrored to the full width
         i = conv_rows[len(conv_rows) // 2]
         p = table.pressure_star[i, j]
-        y = np.concatenate([-table.y_m[::-1], table.y_m]) * 1e3
+        y = np.concatenate([-y_m[::-1], y_m]) * 1e3
         pp = np.concatenate([p[:, ::-1], p], axis=1)
         cs = axes[3].contourf(table.s_m * 1e3, y, pp.T, levels=np.linspace(-0.2, 1.0, 13),
                               cmap="viridis", extend="both")
         fig.colorbar(cs, ax=axes[3], label="p*")
         axes[3].set(xlabel="s along the reed / mm", ylabel="y / mm", aspect="equal",
                     title=f"p*(s, y) below the reed, x = {x_mm[i]:.3f} mm")
-    prov = str(table.attrs.get("provenance", ""))
-    fig.suptitle(f"{path.stem}: {prov[:110]}", fontsize=9)
+    fig.suptitle(plot_title(table, fig.get_figwidth()), fontsize=_TITLE_FONTSIZE)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")

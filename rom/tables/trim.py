@@ -1,7 +1,7 @@
 """A large fully converged sub-grid of a lookup table (``flapper tables trim``).
 
 A CFD batch can leave some (lift, dp) points unconverged; the ROM refuses such a table
-(:func:`rom.tables.lookup.read_table`), because an unconverged point must never be used
+(:func:`rom.tables.table_file.read_table`), because an unconverged point must never be used
 silently.  This module drops whole lift rows and dp columns, never single values, until
 every remaining point is converged, and records what it dropped in the provenance, so a
 user can run the ROM on what the batch did converge while the rest is being fixed.
@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from rom.tables.lookup import LookupTable, TableError
+from rom.tables.schema import LookupTable, TableError
 
 __all__ = ["converged_subgrid", "trim_table"]
 
@@ -66,7 +66,10 @@ def trim_table(table: LookupTable) -> LookupTable:
     The result's ``provenance`` attribute says which lifts and dp levels were dropped and
     from which file; ``trimmed_from`` holds the source's sha256.
     """
-    rows, cols = converged_subgrid(table.converged)
+    try:
+        rows, cols = converged_subgrid(table.converged)
+    except TableError as exc:
+        raise TableError(f"{table.where}: {exc}") from None
     if rows.size == table.lift_m.size and cols.size == table.dp_pa.size:
         return table
     gone_l = [float(x) for i, x in enumerate(table.lift_m) if i not in set(rows.tolist())]

@@ -7,7 +7,8 @@ through impacts, never factorises a Jacobian, and its embedded estimate is the
 error the integrator reports. Why numba: the loop runs ~1e4-1e5 steps of small
 dense algebra, where interpreter overhead would dominate by two orders.
 
-Everything here is a pure function of arrays; :mod:`rom.transient.simulate` packs them.
+Everything here is a pure function of arrays; :mod:`rom.transient.assembly` packs
+them, :mod:`rom.transient.layout` names their slots.
 """
 
 from __future__ import annotations
@@ -15,19 +16,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from rom.flow.gas import flux_signed, pressure_from_density
+from rom.flow.area import flow_area_m2
+from rom.flow.flux import flux_signed, pressure_from_density
+from rom.sources.codes import SourceCode
+from rom.sources.rig import solenoid_opening
+from rom.transient import layout as ly
 
-# Scalar parameter slots in ``par``.
-P_NR, P_NT, P_NC, P_SRC, P_P1, P_PTEST, P_VLINE, P_VCH = 0, 1, 2, 3, 4, 5, 6, 7
-P_ADEC, P_ASOL, P_TOPEN, P_TDUR, P_TRAMP, P_HCLAM, P_HSQ, P_MFORM = 8, 9, 10, 11, 12, 13, 14, 15
-P_ABORE, P_DBORE, P_NPAR = 16, 17, 18
-
-SRC_FREE, SRC_TABLE, SRC_RIG = 0, 1, 2
-
-# Auxiliary outputs (one row per sample).
-A_LIFT, A_TIP, A_RETB, A_P0, A_DP, A_MDOT, A_FSEAT, A_FRET = 0, 1, 2, 3, 4, 5, 6, 7
-A_PENSEAT, A_PENRET, A_NRET, A_PLINE, A_OOR, A_FFLUID, A_NSEAT, N_AUX = (
-    8, 9, 10, 11, 12, 13, 14, 15)
+# The formulas shared with the Python side, compiled for the kernel's scalars: one
+# definition each (rom.flow.area, rom.sources.rig), so both sides compute the same.
+flow_area_m2_jit = njit(cache=True)(flow_area_m2)
+solenoid_opening_jit = njit(cache=True)(solenoid_opening)
 
 
 @njit(cache=True)
@@ -47,23 +45,11 @@ def _cell(x, grid):
     """Index and weight for linear interpolation, clamped at the ends."""
     n = grid.shape[0]
     if x <= grid[0]:
-        return 0, 0.0, x < grid[0]
+        return 0, 0.0
     if x >= grid[n - 1]:
-        return n - 2, 1.0, x > grid[n - 1]
+        return n - 2, 1.0
     i = np.searchsorted(grid, x) - 1
-    return i, (x - grid[i]) / (grid[i + 1] - grid[i]), False
-
-
-@njit(cache=True)
-def _solenoid(t, t_open, t_dur, t_ramp):
-    """Opening fraction of the solenoid: sin^2 ramps so the forcing stays smooth."""
-    if t <= t_open or t >= t_open + t_dur + t_ramp:
-        return 0.0
-    if t < t_open + t_ramp:
-        return np.sin(0.5 * np.pi * (t - t_open) / t_ramp) ** 2
-    if t <= t_open + t_dur:
-        return 1.0
-    return np.cos(0.5 * np.pi * (t - t_open - t_dur) / t_ramp) ** 2
+    return i, (x - grid[i]) / (grid[i + 1] - grid[i])
 
 
 @njit(cache=True)
@@ -78,12 +64,12 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
     lift_grid, dp_grid, gm, cd_tab, alpha_tab, force_tab = fl[0], fl[1], fl[2], fl[3], fl[4], fl[5]
     log_p, pr_grid, g_noz, g_pub, rho_grid, p_of_rho = gs[0], gs[1], gs[2], gs[3], gs[4], gs[5]
     t_src, p_src = src[0], src[1]
-    nr = int(par[P_NR])
-    nt = int(par[P_NT])
-    nc = int(par[P_NC])
-    lam = par[P_HCLAM]
-    hmin3 = par[P_HSQ] ** 3
-    p1 = par[P_P1]
+    nr = int(par[ly.P_NR])
+    nt = int(par[ly.P_NT])
+    nc = int(par[ly.P_NC])
+    lam = par[ly.P_HCLAM]
+    hmin3 = par[ly.P_HSQ] ** 3
+    p1 = par[ly.P_P1]
     q = y[0:nr]
     qd = y[nr:2 * nr]
     r = y[2 * nr:2 * nr + nt]
@@ -91,12 +77,12 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
     ib = 2 * nr + 2 * nt
 
     # --- pressure source -------------------------------------------------
-    kind = int(par[P_SRC])
+    kind = int(par[ly.P_SRC])
     p_line = 0.0
-    if kind == SRC_RIG:
-        p_line = pressure_from_density(rho_grid, p_of_rho, y[ib] / par[P_VLINE])
-        p0 = pressure_from_density(rho_grid, p_of_rho, y[ib + 1] / par[P_VCH])
-    elif kind == SRC_TABLE:
+    if kind == SourceCode.RIG:
+        p_line = pressure_from_density(rho_grid, p_of_rho, y[ib] / par[ly.P_VLINE])
+        p0 = pressure_from_density(rho_grid, p_of_rho, y[ib + 1] / par[ly.P_VCH])
+    elif kind == SourceCode.TABLE:
         p0 = _interp1(t, t_src, p_src)
     else:
         p0 = p1
@@ -154,12 +140,12 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
                     pen_ret = d
                 n_ret += 1
             if c_ret[i] > 0.0:
-                h3 = g * g * g if g > par[P_HSQ] else hmin3
+                h3 = g * g * g if g > par[ly.P_HSQ] else hmin3
                 fsq = c_ret[i] * (vd - wd) / h3
                 f_reed += fsq
                 f_on_ret -= fsq
         if c_seat[i] > 0.0:
-            h3 = w * w * w if w > par[P_HSQ] else hmin3
+            h3 = w * w * w if w > par[ly.P_HSQ] else hmin3
             f_reed -= c_seat[i] * wd / h3
         for j in range(nr):
             fq[j] += phi_c[i, j] * f_reed
@@ -168,10 +154,14 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
 
     # --- quasi-steady fluid load and mass flow from the tables ------------
     adp = abs(dp)
-    ix, wx, oor_x = _cell(lift, lift_grid)
-    idp, wdp, oor_d = _cell(adp, dp_grid)
-    if adp < dp_grid[0]:
-        oor_d = False  # below the lowest level the coefficients are dp-independent
+    ix, wx = _cell(lift, lift_grid)
+    idp, wdp = _cell(adp, dp_grid)
+    # Outside the grid the coefficients are held at the edge: record by how much.
+    # Below the lowest dp level is no extrapolation (the coefficients are
+    # dp-independent there).
+    lift_below = lift_grid[0] - lift if lift < lift_grid[0] else 0.0
+    lift_above = lift - lift_grid[-1] if lift > lift_grid[-1] else 0.0
+    dp_above = adp - dp_grid[-1] if adp > dp_grid[-1] else 0.0
     w00 = (1 - wx) * (1 - wdp)
     w10 = wx * (1 - wdp)
     w01 = (1 - wx) * wdp
@@ -181,12 +171,10 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
                        + w01 * gm[ix, idp + 1, j] + w11 * gm[ix + 1, idp + 1, j])
     f_fluid = dp * (w00 * force_tab[ix, idp] + w10 * force_tab[ix + 1, idp]
                     + w01 * force_tab[ix, idp + 1] + w11 * force_tab[ix + 1, idp + 1])
-    a_flow = 0.0
-    if lift > 0.0:
-        a_flow = min(np.pi * par[P_DBORE] * lift, par[P_ABORE])
+    a_flow = flow_area_m2_jit(lift, par[ly.P_DBORE], par[ly.P_ABORE])
     mdot = 0.0
     if a_flow > 0.0 and dp != 0.0:
-        if par[P_MFORM] == 0.0:
+        if par[ly.P_MFORM] == 0.0:
             c = (w00 * cd_tab[ix, idp] + w10 * cd_tab[ix + 1, idp]
                  + w01 * cd_tab[ix, idp + 1] + w11 * cd_tab[ix + 1, idp + 1])
             mdot = c * a_flow * flux_signed(log_p, pr_grid, g_noz, p0, p1)
@@ -203,9 +191,10 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
         dy[2 * nr + j] = rd[j]
         dy[2 * nr + nt + j] = (fr[j] - 2.0 * zeta_t[j] * omega_t[j] * rd[j]
                                - omega_t[j] ** 2 * r[j])
-    if kind == SRC_RIG:
-        m_dec = par[P_ADEC] * flux_signed(log_p, pr_grid, g_noz, par[P_PTEST], p_line)
-        m_sol = (par[P_ASOL] * _solenoid(t, par[P_TOPEN], par[P_TDUR], par[P_TRAMP])
+    if kind == SourceCode.RIG:
+        m_dec = par[ly.P_ADEC] * flux_signed(log_p, pr_grid, g_noz, par[ly.P_PTEST], p_line)
+        m_sol = (par[ly.P_ASOL]
+                 * solenoid_opening_jit(t, par[ly.P_TOPEN], par[ly.P_TDUR], par[ly.P_TRAMP])
                  * flux_signed(log_p, pr_grid, g_noz, p_line, p0))
         dy[ib] = m_dec - m_sol
         dy[ib + 1] = m_sol - mdot
@@ -217,21 +206,39 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
     tip = 0.0
     for j in range(nr):
         tip += phi_tip[j] * q[j]
-    aux[A_LIFT] = lift
-    aux[A_TIP] = tip
-    aux[A_RETB] = ret_b
-    aux[A_P0] = p0
-    aux[A_DP] = dp
-    aux[A_MDOT] = mdot
-    aux[A_FSEAT] = f_seat_tot
-    aux[A_FRET] = f_ret_tot
-    aux[A_PENSEAT] = pen_seat
-    aux[A_PENRET] = pen_ret
-    aux[A_NRET] = n_ret
-    aux[A_PLINE] = p_line
-    aux[A_OOR] = 1.0 if (oor_x or oor_d) else 0.0
-    aux[A_FFLUID] = f_fluid
-    aux[A_NSEAT] = n_seat
+    aux[ly.A_LIFT] = lift
+    aux[ly.A_TIP] = tip
+    aux[ly.A_RETB] = ret_b
+    aux[ly.A_P0] = p0
+    aux[ly.A_DP] = dp
+    aux[ly.A_MDOT] = mdot
+    aux[ly.A_FSEAT] = f_seat_tot
+    aux[ly.A_FRET] = f_ret_tot
+    aux[ly.A_PENSEAT] = pen_seat
+    aux[ly.A_PENRET] = pen_ret
+    aux[ly.A_NRET] = n_ret
+    aux[ly.A_PLINE] = p_line
+    aux[ly.A_FFLUID] = f_fluid
+    aux[ly.A_NSEAT] = n_seat
+    aux[ly.A_LIFT_BELOW] = lift_below
+    aux[ly.A_LIFT_ABOVE] = lift_above
+    aux[ly.A_DP_ABOVE] = dp_above
+
+
+@njit(cache=True)
+def _count_extrapolation(aux, stats):
+    """Add an accepted step's table extrapolation (``aux`` at its end) to ``stats``."""
+    outside = False
+    for a, n, mx in ((ly.A_LIFT_BELOW, ly.S_LIFT_BELOW_STEPS, ly.S_LIFT_BELOW_MAX),
+                     (ly.A_LIFT_ABOVE, ly.S_LIFT_ABOVE_STEPS, ly.S_LIFT_ABOVE_MAX),
+                     (ly.A_DP_ABOVE, ly.S_DP_ABOVE_STEPS, ly.S_DP_ABOVE_MAX)):
+        if aux[a] > 0.0:
+            outside = True
+            stats[n] += 1
+            if aux[a] > stats[mx]:
+                stats[mx] = aux[a]
+    if outside:
+        stats[ly.S_OOR] += 1
 
 
 # Dormand-Prince 5(4) tableau.
@@ -248,12 +255,6 @@ _A = np.array([
 _B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0])
 _E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
 
-# Stats slots.
-S_NACC, S_NREJ, S_NRHS, S_ERRLIFT, S_MAXPEN_SEAT, S_MAXPEN_RET, S_IMP_SEAT, S_IMP_RET = (
-    0, 1, 2, 3, 4, 5, 6, 7)
-S_OOR, S_HMIN, S_FAIL, N_STATS = 8, 9, 10, 11
-
-
 @njit(cache=True)
 def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
               par, st, fl, gs, src):
@@ -266,32 +267,34 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     Returns
     -------
     t_out, y_out, aux_out, stats
-        Samples, and the counters in the ``S_*`` slots. ``S_ERRLIFT`` is the
+        Samples, and the counters in the ``S_*`` slots. ``ly.S_ERRLIFT`` is the
         sum over steps of the embedded local-error estimate of the bore-axis
         lift: an estimate of the global error in lift (m).
     """
     ny = y0.shape[0]
-    nr = int(par[P_NR])
+    nr = int(par[ly.P_NR])
     phi_b = st[5]
     n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
     t_out = t0 + dt_out * np.arange(n_out)
     y_out = np.zeros((n_out, ny))
-    aux_out = np.zeros((n_out, N_AUX))
-    stats = np.zeros(N_STATS)
-    stats[S_HMIN] = 1e300
+    aux_out = np.zeros((n_out, ly.N_AUX))
+    seat_max = np.zeros(n_out)  # contact points since the previous sample
+    ret_max = np.zeros(n_out)
+    stats = np.zeros(ly.N_STATS)
+    stats[ly.S_HMIN] = 1e300
     k = np.zeros((7, ny))
-    aux = np.zeros(N_AUX)
+    aux = np.zeros(ly.N_AUX)
     ytmp = np.zeros(ny)
     y = y0.copy()
     t = t0
     rhs(t, y, par, st, fl, gs, src, k[0], aux)
-    stats[S_NRHS] += 1
+    stats[ly.S_NRHS] += 1
     y_out[0] = y
     aux_out[0] = aux
     i_out = 1
     h = fixed_step if fixed_step > 0 else min(h_max, 1e-6)
-    in_seat = aux[A_NSEAT] > 0
-    in_ret = aux[A_NRET] > 0
+    in_seat = aux[ly.A_NSEAT] > 0
+    in_ret = aux[ly.A_NRET] > 0
     ynew = np.zeros(ny)
     while t < t1 - 1e-15 * abs(t1) and i_out < n_out + 1:
         if t + h > t1:
@@ -303,7 +306,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                     acc += _A[s, jj] * k[jj, m]
                 ytmp[m] = y[m] + h * acc
             rhs(t + _C[s] * h, ytmp, par, st, fl, gs, src, k[s], aux)
-        stats[S_NRHS] += 6
+        stats[ly.S_NRHS] += 6
         for m in range(ny):
             ynew[m] = ytmp[m]  # stage 7 point is the 5th-order solution (FSAL)
         err = 0.0
@@ -334,37 +337,42 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             for m in range(ny):
                 y[m] = ynew[m]
                 k[0, m] = k[6, m]
-            stats[S_NACC] += 1
-            stats[S_ERRLIFT] += abs(errlift)
-            if h < stats[S_HMIN]:
-                stats[S_HMIN] = h
+            stats[ly.S_NACC] += 1
+            stats[ly.S_ERRLIFT] += abs(errlift)
+            if h < stats[ly.S_HMIN]:
+                stats[ly.S_HMIN] = h
             # aux now holds the outputs at the accepted end point (last stage).
-            if aux[A_PENSEAT] > stats[S_MAXPEN_SEAT]:
-                stats[S_MAXPEN_SEAT] = aux[A_PENSEAT]
-            if aux[A_PENRET] > stats[S_MAXPEN_RET]:
-                stats[S_MAXPEN_RET] = aux[A_PENRET]
-            now_seat = aux[A_NSEAT] > 0
-            now_ret = aux[A_NRET] > 0
+            if aux[ly.A_PENSEAT] > stats[ly.S_MAXPEN_SEAT]:
+                stats[ly.S_MAXPEN_SEAT] = aux[ly.A_PENSEAT]
+            if aux[ly.A_PENRET] > stats[ly.S_MAXPEN_RET]:
+                stats[ly.S_MAXPEN_RET] = aux[ly.A_PENRET]
+            now_seat = aux[ly.A_NSEAT] > 0
+            now_ret = aux[ly.A_NRET] > 0
             if now_seat and not in_seat:
-                stats[S_IMP_SEAT] += 1
+                stats[ly.S_IMP_SEAT] += 1
             if now_ret and not in_ret:
-                stats[S_IMP_RET] += 1
+                stats[ly.S_IMP_RET] += 1
             in_seat = now_seat
             in_ret = now_ret
-            if aux[A_OOR] > 0:
-                stats[S_OOR] += 1
+            if i_out < n_out:  # the step ends before sample i_out: count it there
+                seat_max[i_out] = max(seat_max[i_out], aux[ly.A_NSEAT])
+                ret_max[i_out] = max(ret_max[i_out], aux[ly.A_NRET])
+            _count_extrapolation(aux, stats)
             if fixed_step <= 0:
                 fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
                 h = min(h * fac, h_max)
         else:
-            stats[S_NREJ] += 1
+            stats[ly.S_NREJ] += 1
             h = h * max(0.2, 0.9 * err ** -0.2)
             if h < 1e-14:
-                stats[S_FAIL] = 1
+                stats[ly.S_FAIL] = 1
                 break
     # Auxiliary outputs at the samples (one more RHS evaluation each).
     dtmp = np.zeros(ny)
-    for i in range(1, n_out):
-        rhs(t_out[i], y_out[i], par, st, fl, gs, src, dtmp, aux)
-        aux_out[i] = aux
+    for i in range(n_out):
+        if i > 0:
+            rhs(t_out[i], y_out[i], par, st, fl, gs, src, dtmp, aux)
+            aux_out[i] = aux
+        aux_out[i, ly.A_NSEAT_MAX] = max(seat_max[i], aux_out[i, ly.A_NSEAT])
+        aux_out[i, ly.A_NRET_MAX] = max(ret_max[i], aux_out[i, ly.A_NRET])
     return t_out, y_out, aux_out, stats

@@ -1,1 +1,4 @@
-"""flapper3d"""
+"""The 3D half-model case of the real flapper: :mod:`~rom.cfd.flapper3d.geometry`,
+:mod:`~rom.cfd.flapper3d.plan_mesh`, :mod:`~rom.cfd.flapper3d.extrude`,
+:mod:`~rom.cfd.flapper3d.polymesh` (the mesh, pure numpy) and
+:mod:`~rom.cfd.flapper3d.case` (the case)."""

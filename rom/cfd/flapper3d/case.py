@@ -1,10 +1,10 @@
 """Parametric 3D half-model CFD case of the real flapper (``--case flapper3d``).
 
 First step of the CFD-to-table pipeline for the 3D case, the counterpart of
-:mod:`rom.cfd.axisymmetric` (axisymmetric): one steady compressible nitrogen case at one valve
+:mod:`rom.cfd.axisymmetric` (axisymmetric): one steady compressible gas case at one valve
 lift and one pressure difference, with the same gas, solver set-up, function objects and
 convergence criteria (:mod:`rom.cfd.post`), rendered from ``cfd_cases/flapper3d/template``
-plus a hexahedral polyMesh written by :mod:`rom.cfd.flapper3d.mesh`.
+plus a hexahedral polyMesh written by :mod:`rom.cfd.flapper3d.polymesh`.
 
 Geometry: valve plate with the bore, the raised seat land and the recess (as in the
 axisymmetric case), the reed tongue (neck + round head) over the bore, deflected in its
@@ -29,18 +29,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from rom.cfd.axisymmetric import (
-    DEFAULT_WALL_FUNCTION,
-    SCHEMES,
-    TRANSONIC_RATIO,
-    TURBULENCE_MODELS,
-    check_wall_function,
-    read_template,
-    solver_values,
-    wall_function_note,
-    write_template,
-)
-from rom.cfd.flapper3d.mesh import Flapper3DGeometry, reed_lower_z, write_mesh
+from rom.cfd.flapper3d.geometry import Flapper3DGeometry, reed_lower_z
+from rom.cfd.flapper3d.polymesh import write_mesh
+from rom.cfd.gas import check_fluid, fluid_note
+from rom.cfd.settings import CaseKind, Scheme, SolverSettings, check_int, wall_function_note
+from rom.cfd.template import read_template, solver_values, write_template
 from rom.resources import case_template_dir
 
 __all__ = [
@@ -52,7 +45,7 @@ __all__ = [
 
 TEMPLATE_DIR: Path = case_template_dir("flapper3d")
 """Template case (string.Template ``$name`` placeholders) rendered by :func:`render_case`."""
-_TEMPLATE_FILES = read_template(TEMPLATE_DIR)  # read once: see rom.cfd.axisymmetric.read_template
+_TEMPLATE_FILES = read_template(TEMPLATE_DIR)  # read once: see rom.cfd.template.read_template
 
 N_SAMPLE_S: int = 81
 """Stations along the reed of the table's pressure grid (from the box's upstream end).
@@ -63,8 +56,6 @@ N_SAMPLE_S: int = 81
 
 N_SAMPLE_Y: int = 19
 """Stations across the half width of the table's pressure grid (0 .. head radius)."""
-
-_INT_FIELDS = ("resolution", "gap_cells", "max_iter", "n_correctors", "n_outer_correctors")
 
 
 def sample_grid(geometry: Flapper3DGeometry) -> tuple[np.ndarray, np.ndarray]:
@@ -84,7 +75,7 @@ def sample_grid(geometry: Flapper3DGeometry) -> tuple[np.ndarray, np.ndarray]:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Flapper3DCase:
+class Flapper3DCase(SolverSettings):
     """One steady 3D half-model case: geometry, reed shape, operating point, settings.
 
     Parameters
@@ -101,13 +92,19 @@ class Flapper3DCase:
         Valve, reed and box geometry.
     p1_pa, T0_K : float
         Ambient pressure [Pa] and total temperature [K].
+    fluid : str
+        CoolProp name of the gas, one of :data:`rom.cfd.gas.PERFECT_GASES`
+        (``scene.gas.fluid``); default ``"Nitrogen"``.
     resolution : int
         Mesh resolution factor (1 = about 31k cells; 2 = about 8x).
     gap_cells : int
         Cells across the seat-reed gap at resolution 1.
-    max_iter, max_co, transonic, n_correctors, rdt_smoothing, scheme, n_outer_correctors,
+    max_iter, max_co, transonic, n_correctors, rdt_smoothing, n_outer_correctors,
     turbulence, wall_function
-        Solver settings, as in :class:`rom.cfd.axisymmetric.AxisymmetricCase`.
+        Solver settings (:class:`rom.cfd.settings.SolverSettings`).
+    scheme : Scheme
+        Convection scheme of U and h; default ``"upwind"`` (first order: the 3D runs
+        converge with it).
     """
 
     lift_m: float
@@ -117,33 +114,20 @@ class Flapper3DCase:
     geometry: Flapper3DGeometry = Flapper3DGeometry()
     p1_pa: float = 101325.0
     T0_K: float = 293.15
+    fluid: str = "Nitrogen"
     resolution: int = 1
     gap_cells: int = 6
-    max_iter: int = 3000
-    max_co: float = 0.5
-    transonic: bool | None = None
-    n_correctors: int = 2
-    rdt_smoothing: float = 0.3
-    scheme: str = "upwind"
-    n_outer_correctors: int = 1
-    turbulence: str = "kOmegaSST"
-    wall_function: str = DEFAULT_WALL_FUNCTION
+    scheme: Scheme = "upwind"
 
-    kind: ClassVar[str] = "flapper3d"
+    kind: ClassVar[CaseKind] = "flapper3d"
     force_component: ClassVar[int] = 2
 
     def __post_init__(self) -> None:
-        for name in _INT_FIELDS:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ValueError(f"{name} must be an int, got {v!r}")
-        if self.scheme not in SCHEMES:
-            raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
-        if self.turbulence not in TURBULENCE_MODELS:
-            raise ValueError(f"turbulence must be one of {sorted(TURBULENCE_MODELS)}, "
-                             f"got {self.turbulence!r}")
-        check_wall_function(self.wall_function)
-        for name in ("lift_m", "dp_pa", "p1_pa", "T0_K", "max_co", "rdt_smoothing"):
+        for name in ("resolution", "gap_cells"):
+            check_int(name, getattr(self, name))
+        super().__post_init__()
+        check_fluid(self.fluid)
+        for name in ("lift_m", "dp_pa", "p1_pa", "T0_K"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
@@ -160,8 +144,6 @@ class Flapper3DCase:
                              f"lift_m={self.lift_m!r} m (within 0.1 %)")
         if not 1 <= self.resolution <= 4:
             raise ValueError(f"resolution must be in 1..4, got {self.resolution!r}")
-        if self.max_iter < 10:
-            raise ValueError(f"max_iter must be >= 10, got {self.max_iter!r}")
 
     # --- the interface the batch runner and post-processing use -----------------------
     @property
@@ -171,14 +153,18 @@ class Flapper3DCase:
 
     @property
     def bore_diameter_m(self) -> float:
+        """Bore diameter [m] (of the geometry)."""
         return self.geometry.bore_diameter_m
+
+    @property
+    def head_diameter_m(self) -> float:
+        """Reed head diameter [m] (of the geometry)."""
+        return self.geometry.head_diameter_m
 
     @property
     def is_transonic(self) -> bool:
         """Whether the PIMPLE transonic formulation is used (as the axisymmetric case)."""
-        if self.transonic is not None:
-            return self.transonic
-        return self.p0_pa / self.p1_pa > TRANSONIC_RATIO
+        return self.uses_transonic(self.p0_pa, self.p1_pa)
 
     @property
     def force_scale(self) -> float:
@@ -187,21 +173,25 @@ class Flapper3DCase:
 
     @property
     def n_pressure_samples(self) -> int:
+        """Length of the flattened (s, y) ``pressure_star`` of one case."""
         return N_SAMPLE_S * N_SAMPLE_Y
 
+    def pressure_grid(self) -> tuple[np.ndarray, np.ndarray]:
+        """The table's (s, y) p* stations [m] (:func:`sample_grid`)."""
+        return sample_grid(self.geometry)
+
     def provenance(self) -> str:
+        """One-line record of the numerical settings (for a table's ``provenance``)."""
         return (
-            f"rhoPimpleFoam LTS {self.turbulence} scheme={self.scheme} "
-            f"transonic={'yes' if self.is_transonic else 'no'} maxCo={self.max_co:g} "
-            f"nOuter={self.n_outer_correctors} nCorr={self.n_correctors} "
-            f"rDeltaTSmoothing={self.rdt_smoothing:g} flapper3d resolution={self.resolution} "
+            self.solver_provenance(self.is_transonic) + f" flapper3d resolution={self.resolution} "
             f"gap_cells={self.gap_cells} max_iter={self.max_iter}; reed shape: static "
             "bore-load equilibrium with rigid retainer contact "
             "(rom.structure.statics.shape_at_lift)"
-            + wall_function_note(self.wall_function)
+            + wall_function_note(self.wall_function) + fluid_note(self.fluid)
         )
 
     def render(self, dest: Path) -> Path:
+        """Write this case into ``dest`` (see :func:`render_case`)."""
         return render_case(self, dest)
 
 
@@ -212,6 +202,8 @@ def render_case(case: Flapper3DCase, dest: Path) -> Path:
     ------
     FileExistsError
         If ``dest`` already contains a ``system`` directory.
+    ValueError
+        If the case's fluid cannot be modelled as a perfect gas at its state.
     """
     dest = Path(dest)
     if (dest / "system").exists():

@@ -1,0 +1,279 @@
+"""The Python API: what each ``flapper`` command does, as functions.
+
+``flapper run`` is :func:`run`, ``flapper modes`` is :func:`modes`, ``flapper
+tables build`` is :func:`build_table`; :func:`read_result` reads back what
+:func:`run` wrote. The command line in :mod:`rom.cli` only parses arguments,
+calls these and prints what they return.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from rom.scene import Scene, SceneError, load_scene
+
+if TYPE_CHECKING:
+    from rom.cfd.batch.build import BuiltTable
+    from rom.results.result_file import Result
+    from rom.structure.bodies import ModesSummary
+
+#: the folder runs write to when no output folder is given
+DEFAULT_OUT_ROOT = Path("out")
+#: the resolved scene a run folder was written for (guards against overwriting another's)
+SCENE_RECORD = "scene.json"
+_SLUG_MAX = 60
+
+
+class OutputError(ValueError):
+    """An output path cannot be used: not a folder, not writable, or another scene's."""
+
+
+@dataclass(frozen=True)
+class RunOutput:
+    """What :func:`run` produced.
+
+    Attributes
+    ----------
+    scene : Scene
+        The scene that ran, with every override applied.
+    result : Result
+        The time series (the same type :func:`read_result` returns).
+    summary : dict
+        The summary figures (also written as ``summary.json``).
+    out_dir : Path or None
+        The folder written, or None when nothing was written.
+    files : tuple of Path
+        Every file written, result first.
+    """
+
+    scene: Scene
+    result: Result
+    summary: dict[str, Any]
+    out_dir: Path | None
+    files: tuple[Path, ...]
+
+
+def _as_scene(scene: Scene | str | Path | None,
+              overrides: Mapping[str, Any] | Sequence[str] | None) -> Scene:
+    if isinstance(scene, Scene):
+        if overrides:
+            changes = (dict(overrides) if isinstance(overrides, Mapping)
+                       else dict(_parse(o) for o in overrides))
+            return scene.with_changes(changes)
+        return scene
+    ov: dict[str, Any] | list[str] | None
+    ov = dict(overrides) if isinstance(overrides, Mapping) else (
+        list(overrides) if overrides else None)
+    return load_scene(scene, ov)
+
+
+def _parse(text: str) -> tuple[str, Any]:
+    from rom.scene import parse_override
+
+    return parse_override(text)
+
+
+def default_out_dir(scene_name: str,
+                    overrides: Mapping[str, Any] | Sequence[str] | None = None) -> Path:
+    """``out/SCENE``, or ``out/SCENE+KEY=VALUE+...`` for a run with overrides.
+
+    A run with overrides is another scene: its results get their own folder, so
+    they never overwrite the plain scene's. A long override list is shortened to a
+    hash of it.
+    """
+    if not overrides:
+        return DEFAULT_OUT_ROOT / scene_name
+    items = (sorted(f"{k}={v}" for k, v in overrides.items()) if isinstance(overrides, Mapping)
+             else sorted(o.replace(" ", "") for o in overrides))
+    slug = re.sub(r"[^A-Za-z0-9._=-]", "_", "+".join(items))
+    if len(slug) > _SLUG_MAX:
+        slug = "set-" + hashlib.sha256("+".join(items).encode()).hexdigest()[:12]
+    return DEFAULT_OUT_ROOT / f"{scene_name}+{slug}"
+
+
+def _scene_record(scene: Scene) -> dict[str, Any]:
+    return json.loads(json.dumps(scene.to_dict(), default=str))
+
+
+def check_out_dir(out_dir: str | Path, scene: Scene, *, overwrite: bool = False) -> Path:
+    """Refuse an output folder that cannot take this scene's results, before any work.
+
+    Raises
+    ------
+    OutputError
+        ``out_dir`` is a file, is not writable (nor creatable), or holds the results
+        of a different scene (unless ``overwrite``).
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {str(out)!r}: is a file; allowed a folder (new or existing)")
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise OutputError(f"--out {str(out)!r}: {str(probe)!r} is not writable; allowed a "
+                          "folder you can write to")
+    record = out / SCENE_RECORD
+    if record.is_file() and not overwrite:
+        try:
+            old = json.loads(record.read_text())
+        except (OSError, ValueError):
+            old = None
+        if old != _scene_record(scene):
+            name = old.get("name", "?") if isinstance(old, dict) else "?"
+            raise OutputError(
+                f"--out {str(out)!r} holds the results of another scene ({name!r} with other "
+                "keys); allowed: a new folder, the folder of this same scene, or overwrite "
+                "(--overwrite)")
+    return out
+
+
+def check_scene(scene: Scene) -> None:
+    """Every check that can fail without running: table, gas, modes, source range.
+
+    Raises
+    ------
+    SceneError, TableError
+        Naming the key or file, the value and what is allowed.
+    """
+    from rom.transient.inputs import check_scene_resources
+
+    check_scene_resources(scene)
+
+
+def run(scene: Scene | str | Path | None = None, *,
+        overrides: Mapping[str, Any] | Sequence[str] | None = None,
+        out: str | Path | None = None, write: bool = True, plots: bool | None = None,
+        vtk: bool = False, overwrite: bool = False) -> RunOutput:
+    """Run a transient scene and write its result, summary and plots (``flapper run``).
+
+    Parameters
+    ----------
+    scene : Scene, str or Path, optional
+        A scene, a shipped scene name or a TOML file; default ``discharge-60bar``.
+    overrides : mapping or list of "KEY=VALUE", optional
+        Scene keys to change (``{"reed.thickness_m": 0.3e-3}``).
+    out : str or Path, optional
+        Output folder; default :func:`default_out_dir` (``out/SCENE``, with the
+        overrides in the name when there are any).
+    write : bool
+        False: return the result and summary only, write nothing.
+    plots : bool, optional
+        Write the PNG plots; default the scene's ``outputs.plots``.
+    vtk : bool
+        Also write the reed and retainer deflection over time as a VTK time series.
+    overwrite : bool
+        Allow ``out`` to hold another scene's results (they are replaced).
+
+    Returns
+    -------
+    RunOutput
+
+    Raises
+    ------
+    SceneError, TableError, OutputError
+        Before any work starts, for a bad key, table or output folder.
+    rom.errors.SolveFailed
+        The integration failed (nothing is written).
+    """
+    from rom.results.result_file import summary, write_json, write_result
+    from rom.transient.simulate import simulate
+
+    sc = _as_scene(scene, overrides)
+    out_dir: Path | None = None
+    if write:
+        out_dir = check_out_dir(Path(out) if out is not None
+                                else default_out_dir(sc.name, overrides), sc, overwrite=overwrite)
+    check_scene(sc)
+    res = simulate(sc)
+    s = summary(res)
+    if out_dir is None:
+        return RunOutput(sc, res, s, None, ())
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = [write_result(out_dir / "result.h5", res), write_json(out_dir / "summary.json", s)]
+    files.append(write_json(out_dir / SCENE_RECORD, _scene_record(sc)))
+    if sc.outputs.plots if plots is None else plots:
+        from rom.results.plots import plot_result
+
+        files.extend(plot_result(res, out_dir))
+    if vtk:
+        from rom.results.vtk import write_vtk_series
+
+        files.append(write_vtk_series(res, sc, out_dir))
+    return RunOutput(sc, res, s, out_dir, tuple(files))
+
+
+def read_result(path: str | Path) -> Result:
+    """Read a result file written by :func:`run` (``result.h5``) as a :class:`Result`.
+
+    Raises
+    ------
+    rom.results.result_file.ResultFileError
+        The file is missing, not a result file, or of an unknown schema version.
+    """
+    from rom.results.result_file import read_result as _read
+
+    return _read(path)
+
+
+def modes(scene: Scene | str | Path | None = None, *,
+          overrides: Mapping[str, Any] | Sequence[str] | None = None,
+          n: int = 5) -> ModesSummary:
+    """Natural frequencies of reed and retainer (``flapper modes``).
+
+    Parameters
+    ----------
+    scene, overrides
+        As for :func:`run`.
+    n : int
+        Modes per body, >= 1.
+    """
+    from rom.structure.bodies import modes_summary
+
+    if n < 1:
+        raise SceneError(f"-n {n}: allowed an integer >= 1 (modes per body)")
+    return modes_summary(_as_scene(scene, overrides), n)
+
+
+def modes_dict(summary: ModesSummary) -> dict[str, Any]:
+    """A :class:`ModesSummary` as a plain dict (for JSON)."""
+    return dataclasses.asdict(summary)
+
+
+def build_table(scene: Scene | str | Path | None = None, *,
+                overrides: Mapping[str, Any] | Sequence[str] | None = None,
+                **options: Any) -> BuiltTable:
+    """Run a steady CFD batch and write its lookup table (``flapper tables build``).
+
+    Parameters
+    ----------
+    scene, overrides
+        As for :func:`run`: the valve, gas and boundary pressures of the cases.
+    **options
+        The batch options of :func:`rom.cfd.batch.build.build_table` (``lifts``, ``dp``,
+        ``case``, ``jobs``, ``n_procs``, mesh and solver settings, ``time_average_s``,
+        ``retry_failed``, ``out``, ``work``, ...).
+
+    Returns
+    -------
+    BuiltTable
+        The table file, and how many of its points converged.
+
+    Raises
+    ------
+    BatchError, SceneError
+        A bad option or key, before any case runs.
+    rom.errors.ToolMissing
+        OpenFOAM (or Slurm, with ``slurm=True``) is not installed.
+    """
+    from rom.cfd.batch.build import build_table as _build
+
+    return _build(_as_scene(scene, overrides), **options)

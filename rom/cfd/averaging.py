@@ -1,0 +1,220 @@
+"""Time averages of a time-accurate continuation: settings, record, window statistics,
+acceptance.
+
+:class:`TimeAveraging` is what a batch asks for (``--time-average-s``), :class:`TimeAverage`
+what a continuation (:mod:`rom.cfd.time_average`) measured, stored as ``average.json``;
+:func:`acceptance` says whether it may stand for a table point.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "AVERAGE_FILE",
+    "BALANCE_TOL",
+    "DRIFT_TOL",
+    "TIMED_OUT",
+    "TimeAverage",
+    "TimeAveraging",
+    "acceptance",
+    "read_average",
+    "window_mean",
+]
+
+AVERAGE_FILE = "average.json"
+"""File of a time-accurate case that holds its :class:`TimeAverage`."""
+
+DRIFT_TOL = 5e-3
+"""Largest accepted |drift| (mean of the window's second half over its first half, minus
+1) of the inlet mass flow and of the reed force.  A statistically steady window drifts
+by its sampling noise only (0.04-0.3 % at 0.2 mm with a 0.4 ms window); 0.5 % keeps the
+bias of the mean well inside the tables' 2 % mesh target."""
+
+BALANCE_TOL = 5e-3
+"""Largest accepted |mean inlet - mean outlet - d(stored mass)/dt| / mean inlet over the
+window: the 0.5 % the steady criterion asks of a converged run, with the change of the
+mass held in the domain counted.  At small lift the plenum holds some 60 ms of the valve's
+mass flow, so the density it inherits from the pseudo-time start relaxes for far longer
+than any affordable window (at 0.038 mm the raw window means differ by 12 %) while the
+gap flow is steady; the storage term is measured (``domainMass``), not assumed."""
+
+TIMED_OUT = "timed out"
+"""Start of ``TimeAverage.stop_reason`` when the run reached its wall-time limit."""
+
+
+@dataclass(frozen=True)
+class TimeAveraging:
+    """Settings of a time-accurate continuation
+    (:func:`rom.cfd.time_average.run_time_averaged`).
+
+    Parameters
+    ----------
+    duration_s : float
+        Physical time to simulate [s], > 0.
+    discard_s : float
+        Start-up time left out of the means [s], 0 <= discard_s < duration_s.
+    max_co : float
+        Flow Courant number of ``adjustTimeStep``, 0 < max_co <= 1.
+    """
+
+    duration_s: float
+    discard_s: float
+    max_co: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.duration_s, (int, float)) and self.duration_s > 0):
+            raise ValueError(f"time average duration_s {self.duration_s!r}: allowed > 0 s")
+        if not (isinstance(self.discard_s, (int, float))
+                and 0 <= self.discard_s < self.duration_s):
+            raise ValueError(f"time average discard_s {self.discard_s!r}: allowed "
+                             f"0 <= discard_s < duration_s = {self.duration_s!r} s")
+        if not (isinstance(self.max_co, (int, float)) and 0 < self.max_co <= 1):
+            raise ValueError(f"time average max_co {self.max_co!r}: allowed (0, 1]")
+
+    def label(self) -> str:
+        """Short description, recorded with every time-averaged table point."""
+        return (f"time average {self.discard_s:g}-{self.duration_s:g} s, Euler, "
+                f"maxCo {self.max_co:g}")
+
+
+@dataclass(frozen=True)
+class TimeAverage:
+    """Physical-time means of a time-accurate continuation.
+
+    Attributes
+    ----------
+    case_dir : str
+        The time-accurate case.
+    steady_from : str
+        The steady case (and its time directory) the run started from.
+    duration_s, discard_s : float
+        Simulated physical time, and the start-up part left out of the means [s].
+    n_steps : int
+        Time steps in the averaging window.
+    mean_dt_s : float
+        Mean time step in the window [s].
+    mdot_in_kg_s, mdot_out_kg_s : float
+        Mean mass flow through inlet and outlet (positive, for the modelled sector).
+    force_n : float
+        Mean reed force component (the case's ``force_component``, sector value).
+    mdot_in_rel_sd, force_rel_sd : float
+        Time-weighted standard deviation in the window over the mean.
+    mdot_in_rel_drift, force_rel_drift : float
+        Mean of the second half of the window over the mean of the first half, minus 1:
+        a window that still drifts is not a statistically steady average.
+    wall_time_s : float
+        Solver wall time [s].
+    completed : bool
+        The solver reached ``duration_s`` (False: timed out or failed; the means then
+        cover what was simulated).
+    storage_kg_s : float
+        Mean rate of change of the mass in the domain over the window (sector value
+        times ``force_scale``, as the mass flows); NaN for runs made before it was
+        recorded.
+    stop_reason : str
+        Why the run ended early ("" if it did not).
+    """
+
+    case_dir: str
+    steady_from: str
+    duration_s: float
+    discard_s: float
+    n_steps: int
+    mean_dt_s: float
+    mdot_in_kg_s: float
+    mdot_out_kg_s: float
+    force_n: float
+    mdot_in_rel_sd: float
+    force_rel_sd: float
+    mdot_in_rel_drift: float
+    force_rel_drift: float
+    wall_time_s: float
+    completed: bool
+    storage_kg_s: float = float("nan")
+    stop_reason: str = ""
+
+    @property
+    def timed_out(self) -> bool:
+        """Whether the run ended early at its wall-time limit.
+
+        Read from ``stop_reason``, which this module writes starting with
+        :data:`TIMED_OUT`, so that ``average.json`` files of earlier versions (which
+        recorded only the reason) answer the same."""
+        return not self.completed and self.stop_reason.startswith(TIMED_OUT)
+
+    @property
+    def balance(self) -> float:
+        """|mean inlet - mean outlet| / mean inlet."""
+        return abs(self.mdot_in_kg_s - self.mdot_out_kg_s) / self.mdot_in_kg_s
+
+    @property
+    def storage_balance(self) -> float:
+        """|mean inlet - mean outlet - d(stored mass)/dt| / mean inlet (NaN if unknown)."""
+        return abs(self.mdot_in_kg_s - self.mdot_out_kg_s - self.storage_kg_s) / (
+            self.mdot_in_kg_s)
+
+
+def acceptance(avg: TimeAverage, *, min_steps: int = 200) -> list[str]:
+    """Why a time average cannot stand for a table point (empty list: it can).
+
+    It must have reached its end time, hold at least ``min_steps`` steps in the window,
+    drift by less than :data:`DRIFT_TOL` in inlet mass flow and force, and balance the
+    inlet mean against the outlet mean plus the change of stored mass within
+    :data:`BALANCE_TOL`.
+    """
+    reasons = []
+    if not avg.completed:
+        why = f" ({avg.stop_reason})" if avg.stop_reason else ""
+        reasons.append(f"time-accurate run did not reach its end time{why}")
+    if avg.n_steps < min_steps:
+        reasons.append(f"only {avg.n_steps} steps in the window (< {min_steps})")
+    values = (avg.mdot_in_kg_s, avg.mdot_out_kg_s, avg.force_n, avg.mdot_in_rel_drift,
+              avg.force_rel_drift)
+    if not all(np.isfinite(v) for v in values) or avg.mdot_in_kg_s == 0:
+        reasons.append("non-finite or zero means")
+        return reasons
+    for name, drift in (("mdot_in", avg.mdot_in_rel_drift), ("force", avg.force_rel_drift)):
+        if not abs(drift) < DRIFT_TOL:
+            reasons.append(f"{name} drifts by {drift:+.2e} over the window "
+                           f"(|drift| >= {DRIFT_TOL:.0e})")
+    if not np.isfinite(avg.storage_kg_s):
+        reasons.append("no record of the domain's mass (storage term unknown)")
+    elif not avg.storage_balance < BALANCE_TOL:
+        reasons.append(f"mean inlet - outlet - storage is {avg.storage_balance:.2e} of the "
+                       f"inlet (>= {BALANCE_TOL:.0e})")
+    return reasons
+
+
+def window_mean(series: np.ndarray, t_a: float) -> tuple[float, float, float, int]:
+    """Trapezoid mean, relative sd and half-window drift of ``series`` for t >= t_a.
+
+    ``series`` is (n, 2) (time [s], value); returns (mean, sd / |mean|, mean of the
+    second half over the first minus 1, samples).  RuntimeError if fewer than 3 samples
+    lie in the window.
+    """
+    t, v = series[:, 0], series[:, 1]
+    keep = t >= t_a
+    t, v = t[keep], v[keep]
+    if t.size < 3:
+        raise RuntimeError(f"only {t.size} samples after t = {t_a:g} s: nothing to average")
+    span = t[-1] - t[0]
+    mean = float(np.trapezoid(v, t) / span)
+    sd = float(np.sqrt(np.trapezoid((v - mean) ** 2, t) / span))
+    mid = 0.5 * (t[0] + t[-1])
+    first, second = t <= mid, t >= mid
+    m1 = np.trapezoid(v[first], t[first]) / (t[first][-1] - t[first][0])
+    m2 = np.trapezoid(v[second], t[second]) / (t[second][-1] - t[second][0])
+    return mean, sd / abs(mean), float(m2 / m1 - 1.0), int(t.size)
+
+
+def read_average(case_dir: Path) -> TimeAverage | None:
+    """The :class:`TimeAverage` stored in ``case_dir``, or None."""
+    path = Path(case_dir) / AVERAGE_FILE
+    if not path.is_file():
+        return None
+    return TimeAverage(**json.loads(path.read_text()))

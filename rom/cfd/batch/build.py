@@ -1,0 +1,234 @@
+"""``flapper tables build`` as a function: a scene's CFD batch, run or resumed, into a table."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rom.cfd.averaging import TimeAveraging
+from rom.cfd.batch.factory import case_factory
+from rom.cfd.batch.levels import check_levels, parse_levels
+from rom.cfd.batch.metadata import table_metadata
+from rom.cfd.batch.records import BatchError
+from rom.cfd.batch.scheduler import run_batch
+from rom.cfd.batch.table import assemble_table
+from rom.cfd.commands import SlurmMissing
+from rom.cfd.foam import openfoam_env
+from rom.cfd.gas import perfect_gas
+from rom.cfd.settings import CaseKind, Scheme, Turbulence, WallFunction
+from rom.scene import Scene
+
+__all__ = ["BuiltTable", "build_table", "openfoam_version"]
+
+
+@dataclass(frozen=True)
+class BuiltTable:
+    """What :func:`build_table` produced.
+
+    Attributes
+    ----------
+    table_path : Path
+        The table file written.
+    work_dir : Path
+        The batch folder (one case folder per point).
+    name : str
+        The table's name.
+    n_converged : int
+        Points of the table usable (converged, or accepted time averages).
+    n_points : int
+        Points of the table (lifts x dp levels).
+    n_time_averaged : int
+        Of ``n_converged``, the points that are accepted time averages.
+    openfoam_version : str
+        The OpenFOAM version recorded in the table.
+    """
+
+    table_path: Path
+    work_dir: Path
+    name: str
+    n_converged: int
+    n_points: int
+    n_time_averaged: int
+    openfoam_version: str
+
+    @property
+    def all_converged(self) -> bool:
+        """Whether every point of the table converged."""
+        return self.n_converged == self.n_points
+
+
+def openfoam_version(env: dict[str, str]) -> str:
+    """``v1912 (Debian <package version>)`` of the installed OpenFOAM package."""
+    ver = subprocess.run(["dpkg-query", "-W", "-f=${Version}", "openfoam"], env=env,
+                         capture_output=True, text=True, check=False).stdout.strip()
+    return f"v1912 (Debian {ver or 'unknown'})"
+
+
+def _levels(values: str | Sequence[float] | np.ndarray, name: str) -> np.ndarray:
+    """Levels from the CLI's text syntax or given as numbers."""
+    return parse_levels(values, name) if isinstance(values, str) else check_levels(values, name)
+
+
+def _positive_int(value: object, option: str, what: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise BatchError(f"--{option} {value!r}: allowed an integer >= 1 ({what})")
+
+
+def build_table(
+    scene: Scene,
+    *,
+    lifts: str | Sequence[float] | np.ndarray,
+    dp: str | Sequence[float] | np.ndarray,
+    case: CaseKind = "axisymmetric",
+    jobs: int = 1,
+    n_procs: int = 1,
+    slurm: bool = False,
+    resolution: int = 1,
+    scheme: Scheme = "upwind",
+    land_cells: int = 10,
+    gap_cells: int | None = None,
+    turbulence: Turbulence = "kOmegaSST",
+    max_iter: int | None = None,
+    corner_cell_ratio: float | None = None,
+    max_co: float | None = None,
+    n_outer_correctors: int | None = None,
+    wall_function: WallFunction | None = None,
+    time_average_s: float | None = None,
+    discard_s: float | None = None,
+    time_average_max_co: float = 1.0,
+    timeout_s: float = 1800.0,
+    assemble_only: bool = False,
+    reevaluate: bool = False,
+    retry_failed: bool = False,
+    rerun_errors: bool = False,
+    name: str | None = None,
+    out: str | Path | None = None,
+    work: str | Path | None = None,
+    progress: bool = True,
+) -> BuiltTable:
+    """Run (or resume) the CFD batch of ``scene`` and write its lookup table.
+
+    Every argument is checked, and every case built, before anything runs.  Progress
+    (the batch line, the progress bar, unconverged points) is printed as it happens.
+
+    Parameters
+    ----------
+    scene : rom.scene.Scene
+        Valve and reed geometry, gas (``gas.fluid``, ``gas.temperature_k``,
+        ``gas.ambient_pressure_pa``) and structural model of the cases.
+    lifts, dp : str or sequence of float
+        Lift levels [m] and pressure differences [Pa]: numbers, or the CLI's text
+        ``a,b,c`` / ``geom:START:STOP:N`` / ``lin:START:STOP:N``; finite, > 0, strictly
+        increasing.
+    case : {"axisymmetric", "flapper3d"}
+        Case kind.
+    jobs : int
+        Cases running at once (>= 1).
+    n_procs : int
+        MPI ranks per case (>= 1; ``--np``).
+    slurm : bool
+        Run every OpenFOAM command as a Slurm job (needs ``salloc``).
+    resolution, scheme, land_cells, gap_cells, turbulence, max_iter, corner_cell_ratio, \
+max_co, n_outer_correctors, wall_function
+        Mesh and solver settings, see :func:`rom.cfd.batch.factory.case_factory` (None =
+        the case kind's default).
+    time_average_s : float or None
+        Continue unconverged steady cases for this physical time [s] and use accepted
+        window means (:class:`rom.cfd.averaging.TimeAveraging`); None = no averaging.
+    discard_s : float or None
+        Start-up time left out of the means [s]; None = ``time_average_s / 3``.  Needs
+        ``time_average_s``.
+    time_average_max_co : float
+        Courant number of the time-accurate continuation, in (0, 1].
+    timeout_s : float
+        Wall-time limit per solver run [s].
+    assemble_only, reevaluate, retry_failed, rerun_errors : bool
+        See :func:`rom.cfd.batch.scheduler.run_batch`.
+    name : str or None
+        Table name; None = ``<scene name>-<case>``.
+    out : str or Path or None
+        Table file; None = ``tables/<name>.h5``.
+    work : str or Path or None
+        Batch folder; None = ``runs/<name>`` (a rerun resumes it).
+    progress : bool
+        Show the progress bar.
+
+    Returns
+    -------
+    BuiltTable
+        The table file, the batch folder and how many points converged.
+
+    Raises
+    ------
+    rom.cfd.batch.records.BatchError
+        A bad option (named with its value and what is allowed: ``--np``, ``--jobs``,
+        ``--lifts``, ``--dp``, ``--case``, ``--discard-s``, ``--time-average-s``,
+        ``--time-average-max-co``), a gas the cases cannot model (``gas.fluid``), or a
+        work folder of another batch.
+    ValueError
+        A case setting out of range (named by the case's field, e.g. ``resolution``).
+    rom.cfd.foam.OpenFoamMissing
+        OpenFOAM is not installed or not usable.
+    rom.cfd.commands.SlurmMissing
+        ``slurm`` without ``salloc`` on PATH.
+    OSError
+        The table or the work folder cannot be written.
+    """
+    from rom.tables.table_file import write_table
+
+    _positive_int(n_procs, "np", "MPI ranks per case")
+    _positive_int(jobs, "jobs", "cases at once")
+    lifts_m = _levels(lifts, "lifts")
+    dps_pa = _levels(dp, "dp")
+    g = scene.gas
+    try:
+        perfect_gas(g.fluid, g.temperature_k, g.ambient_pressure_pa)
+    except ValueError as exc:
+        raise BatchError(str(exc)) from None
+    make_case = case_factory(case, scene, resolution=resolution, scheme=scheme,
+                             land_cells=land_cells, gap_cells=gap_cells,
+                             turbulence=turbulence, max_iter=max_iter,
+                             corner_cell_ratio=corner_cell_ratio, max_co=max_co,
+                             n_outer_correctors=n_outer_correctors,
+                             wall_function=wall_function)
+    averaging = None
+    if time_average_s is not None:
+        discard = time_average_s / 3 if discard_s is None else discard_s
+        try:
+            averaging = TimeAveraging(time_average_s, discard, time_average_max_co)
+        except ValueError as exc:
+            raise BatchError(f"--time-average-s {time_average_s!r}, --discard-s {discard!r}, "
+                             f"--time-average-max-co {time_average_max_co!r}: {exc}") from None
+    elif discard_s is not None:
+        raise BatchError(f"--discard-s {discard_s!r}: needs --time-average-s")
+    table_name = name or f"{scene.name}-{case}"
+    out_path = Path(out) if out else Path("tables") / f"{table_name}.h5"
+    work_dir = Path(work) if work else Path("runs") / table_name
+    # every case is validated before anything starts
+    first = [make_case(float(x), float(p)) for x in lifts_m for p in dps_pa][0]
+    env = openfoam_env()
+    if slurm and shutil.which("salloc") is None:
+        raise SlurmMissing("--slurm: salloc is not on PATH; run on a Slurm login node or "
+                           "without --slurm")
+    print(f"CFD batch {table_name} ({case}): {lifts_m.size} lifts x {dps_pa.size} dp levels, "
+          f"jobs {jobs}, np {n_procs}{', Slurm' if slurm else ''}, work folder {work_dir}",
+          flush=True)
+    results = run_batch(make_case, lifts_m, dps_pa, work_dir, jobs=jobs, n_procs=n_procs,
+                        slurm=slurm, timeout_s=timeout_s, progress=progress,
+                        retry_failed=retry_failed, rerun_errors=rerun_errors,
+                        assemble_only=assemble_only, reevaluate=reevaluate,
+                        averaging=averaging)
+    version = openfoam_version(env)
+    table = assemble_table(results, **table_metadata(first, scene, work_dir, version))
+    write_table(out_path, table)
+    n_averaged = sum(1 for i, row in enumerate(results) for j, r in enumerate(row)
+                     if r.time_averaged and bool(table.converged[i, j]))
+    return BuiltTable(table_path=out_path, work_dir=work_dir, name=table_name,
+                      n_converged=int(table.converged.sum()),
+                      n_points=int(table.converged.size), n_time_averaged=n_averaged,
+                      openfoam_version=version)

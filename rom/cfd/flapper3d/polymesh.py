@@ -1,0 +1,155 @@
+"""Writer of the 3D half model's ``constant/polyMesh`` (points, faces, owner, neighbour,
+boundary), so that no OpenFOAM command is needed to mesh a flapper3d case
+(``MeshInfo.commands`` is empty); :func:`rom.cfd.foam.check_mesh` checks the result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rom.cfd.flapper3d.extrude import PATCHES, build_mesh
+from rom.cfd.flapper3d.geometry import Flapper3DGeometry
+
+__all__ = ["MeshInfo", "write_mesh"]
+
+
+@dataclass(frozen=True)
+class MeshInfo:
+    """What :func:`write_mesh` wrote.
+
+    Attributes
+    ----------
+    n_cells, n_points, n_faces : int
+        Mesh size.
+    n_gap : int
+        Cells across the seat-reed gap (at every plan point).
+    smallest_gap_m : float
+        Smallest height of the gap layer group under the reed [m] (the seat-reed gap at
+        the upstream edge of the land); the smallest cell across the gap is
+        ``smallest_gap_m / n_gap`` (uniform spacing across the gap).
+    lift_m : float
+        w(x_b), the lift at the bore axis [m].
+    patches : tuple of str
+        Patch names, in file order.
+    commands : tuple of tuple of str
+        OpenFOAM commands to run after :func:`write_mesh` to complete the mesh: empty,
+        the polyMesh is written complete.
+    """
+
+    n_cells: int
+    n_points: int
+    n_faces: int
+    n_gap: int
+    smallest_gap_m: float
+    lift_m: float
+    patches: tuple[str, ...]
+    commands: tuple[tuple[str, ...], ...] = ()
+
+    @property
+    def smallest_gap_cell_m(self) -> float:
+        """Smallest cell size across the gap [m]."""
+        return self.smallest_gap_m / self.n_gap
+
+
+def _header(cls: str, obj: str, note: str | None = None) -> str:
+    note_line = f'    note        "{note}";\n' if note else ""
+    return (
+        "FoamFile\n{\n    version     2.0;\n    format      ascii;\n"
+        f"    class       {cls};\n{note_line}    location    \"constant/polyMesh\";\n"
+        f"    object      {obj};\n}}\n"
+        "// written by rom/cfd/flapper3d/polymesh.py (flapper3d half model)\n\n"
+    )
+
+
+def _write_labels(path: Path, header: str, labels: np.ndarray) -> None:
+    body = "\n".join(map(str, labels.tolist()))
+    path.write_text(f"{header}{labels.size}\n(\n{body}\n)\n")
+
+
+def write_mesh(
+    geometry: Flapper3DGeometry,
+    shape_s_m: np.ndarray,
+    shape_w_m: np.ndarray,
+    case_dir: Path,
+    *,
+    resolution: int = 1,
+    gap_cells: int = 8,
+) -> MeshInfo:
+    """Write ``case_dir/constant/polyMesh`` of the flapper3d half model.
+
+    The mesh is complete when this returns (no blockMesh: ``MeshInfo.commands`` is empty);
+    only ``constant/polyMesh`` is written (old files there are replaced).
+
+    Parameters
+    ----------
+    geometry : Flapper3DGeometry
+        Geometry.
+    shape_s_m, shape_w_m : array_like
+        Reed bending shape: stations s [m] (strictly increasing) and deflections w >= 0 [m]
+        (e.g. from ``rom.structure.statics.shape_at_lift``); interpolated by :func:`reed_lower_z`.
+    case_dir : Path
+        Case directory (created if needed).
+    resolution : int
+        1..4, scales the cell counts in every direction (32 138 cells at 1, 8x at 2).
+    gap_cells : int
+        Cells across the gap at resolution 1; ``n_gap = gap_cells * resolution``.
+
+    Returns
+    -------
+    MeshInfo
+        Sizes, n_gap, smallest gap, patches and (no) follow-up commands.
+
+    Raises
+    ------
+    ValueError
+        If an argument is invalid, the shape makes the reed touch the seat or reach within
+        1 mm of the box top.
+    """
+    mesh = build_mesh(
+        geometry, shape_s_m, shape_w_m, resolution=resolution, gap_cells=gap_cells
+    )
+    pm = Path(case_dir) / "constant" / "polyMesh"
+    pm.mkdir(parents=True, exist_ok=True)
+    for old in pm.iterdir():
+        if old.is_file():
+            old.unlink()
+    n_int = mesh.neighbour.size
+    note = (
+        f"nPoints:{mesh.points.shape[0]}  nCells:{mesh.n_cells}  "
+        f"nFaces:{mesh.faces.shape[0]}  nInternalFaces:{n_int}"
+    )
+    pts = "\n".join(f"({p[0]:.16g} {p[1]:.16g} {p[2]:.16g})" for p in mesh.points.tolist())
+    (pm / "points").write_text(
+        f"{_header('vectorField', 'points')}{mesh.points.shape[0]}\n(\n{pts}\n)\n"
+    )
+    fc = "\n".join(f"4({f[0]} {f[1]} {f[2]} {f[3]})" for f in mesh.faces.tolist())
+    (pm / "faces").write_text(f"{_header('faceList', 'faces')}{mesh.faces.shape[0]}\n(\n{fc}\n)\n")
+    _write_labels(pm / "owner", _header("labelList", "owner", note), mesh.owner)
+    _write_labels(pm / "neighbour", _header("labelList", "neighbour", note), mesh.neighbour)
+    entries = []
+    start = n_int
+    for (name, kind), size in zip(PATCHES, mesh.patch_sizes, strict=True):
+        group = {"wall": "\n        inGroups        1(wall);",
+                 "symmetryPlane": "\n        inGroups        1(symmetryPlane);"}.get(kind, "")
+        entries.append(
+            f"    {name}\n    {{\n        type            {kind};{group}\n"
+            f"        nFaces          {size};\n        startFace       {start};\n    }}"
+        )
+        start += size
+    (pm / "boundary").write_text(
+        f"{_header('polyBoundaryMesh', 'boundary')}{len(PATCHES)}\n(\n"
+        + "\n".join(entries) + "\n)\n"
+    )
+    return MeshInfo(
+        n_cells=mesh.n_cells,
+        n_points=int(mesh.points.shape[0]),
+        n_faces=int(mesh.faces.shape[0]),
+        n_gap=mesh.n_gap,
+        smallest_gap_m=mesh.smallest_gap_m,
+        lift_m=mesh.lift_m,
+        patches=tuple(name for name, _ in PATCHES),
+        commands=(),
+    )

@@ -1,0 +1,199 @@
+"""Solver settings shared by both CFD case kinds, and the choices they may take.
+
+One frozen dataclass, :class:`SolverSettings`, holds the rhoPimpleFoam (LTS) settings;
+:class:`rom.cfd.axisymmetric.AxisymmetricCase` and
+:class:`rom.cfd.flapper3d.case.Flapper3DCase` derive from it, so both validate and
+record them the same way.  The choices (convection scheme, turbulence model, wall
+function, case kind) are ``Literal`` types; the tuples and dicts below list the allowed
+values for error messages and the CLI's ``choices``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, get_args
+
+__all__ = [
+    "CASE_KINDS",
+    "DEFAULT_WALL_FUNCTION",
+    "SCHEMES",
+    "TRANSONIC_RATIO",
+    "TURBULENCE_MODELS",
+    "WALL_FUNCTIONS",
+    "CaseKind",
+    "Scheme",
+    "SolverSettings",
+    "Turbulence",
+    "WallFunction",
+    "check_finite",
+    "check_int",
+    "check_wall_function",
+    "wall_function_note",
+]
+
+CaseKind = Literal["axisymmetric", "flapper3d"]
+"""Case kinds of ``flapper tables build --case``."""
+
+CASE_KINDS: tuple[CaseKind, ...] = get_args(CaseKind)
+"""Allowed case kinds, in the order of :data:`CaseKind`."""
+
+Scheme = Literal["linearUpwind", "upwind"]
+"""Convection scheme of U and h."""
+
+SCHEMES: dict[Scheme, str] = {
+    "linearUpwind": "Gauss linearUpwind grad({f})",
+    "upwind": "Gauss upwind",
+}
+"""Allowed ``scheme`` values -> divSchemes entry of U and h."""
+
+Turbulence = Literal["kOmegaSST", "laminar"]
+"""Turbulence treatment."""
+
+TURBULENCE_MODELS: tuple[Turbulence, ...] = get_args(Turbulence)
+"""Allowed ``turbulence`` values."""
+
+WallFunction = Literal["nutk", "spalding"]
+"""Wall treatment of nut."""
+
+DEFAULT_WALL_FUNCTION: WallFunction = "nutk"
+"""``wall_function`` of both case kinds unless set (the shipped tables')."""
+
+WALL_FUNCTIONS: dict[WallFunction, str] = {
+    "nutk": "nutkWallFunction",
+    "spalding": "nutUSpaldingWallFunction",
+}
+"""Wall treatment of nut (``wall_function``) -> OpenFOAM boundary condition.
+
+``nutk`` switches at y+ = 11 from no wall viscosity to the log law; ``spalding`` follows
+Spalding's single law through the viscous sublayer, the buffer layer and the log region,
+so it does not change character when refinement moves the first cell across y+ = 11
+(the gap's walls sit at y+ 2-10 on the corner-refined mesh at 0.19 mm, 0.3 bar)."""
+
+TRANSONIC_RATIO: float = 1.5
+"""p0/p1 above which ``transonic`` is chosen automatically.
+
+The gap vena contracta is near-sonic already at p0/p1 = 1.6 (critical ratio 1.89): at
+0.2 mm, 0.6 bar the non-transonic run oscillated by 1-2 % in the gap, transonic converged."""
+
+
+def check_finite(name: str, value: object, *, positive: bool = True) -> None:
+    """Raise ValueError unless ``value`` is a finite real (and > 0 when ``positive``).
+
+    Parameters
+    ----------
+    name : str
+        Field name, for the message.
+    value : object
+        Value to check.
+    positive : bool
+        Also require ``value > 0``.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if positive and value <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+
+
+def check_int(name: str, value: object) -> None:
+    """Raise ValueError unless ``value`` is an int (a bool is not)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{name} must be an int, got {value!r}")
+
+
+def check_wall_function(value: object) -> None:
+    """Refuse a ``wall_function`` that is not a key of :data:`WALL_FUNCTIONS`."""
+    if not isinstance(value, str) or value not in WALL_FUNCTIONS:
+        raise ValueError(f"wall_function must be one of {sorted(WALL_FUNCTIONS)}, "
+                         f"got {value!r}")
+
+
+def wall_function_note(value: str) -> str:
+    """Provenance suffix; empty for the default, so earlier batches' records still match."""
+    return "" if value == DEFAULT_WALL_FUNCTION else f" wall_function={value}"
+
+
+@dataclass(frozen=True, kw_only=True)
+class SolverSettings:
+    """rhoPimpleFoam (LTS pseudo-steady) settings of a case, validated on construction.
+
+    Parameters
+    ----------
+    max_iter : int
+        Maximum number of LTS pseudo-time iterations, >= 10.
+    max_co : float
+        Maximum local Courant number of the LTS time step, > 0.
+    transonic : bool or None
+        ``PIMPLE transonic``; None chooses it from the pressure ratio
+        (p0/p1 > :data:`TRANSONIC_RATIO`, see :meth:`uses_transonic`).
+    n_correctors : int
+        PIMPLE pressure correctors per iteration, 1..10.
+    rdt_smoothing : float
+        ``rDeltaTSmoothingCoeff`` of the LTS time step, in (0, 1].  0.3 converged at
+        0.3 bar; 0.05 left a slowly decaying bulk pressure oscillation of the bore
+        (upstream cells then step 40x slower than their flow time scale), 1.0 oscillated.
+    scheme : Scheme
+        Convection scheme of U and h: ``"linearUpwind"`` (second order) or ``"upwind"``
+        (first order).  An explicit, recorded case setting (``case.json``, provenance):
+        where only first order converges, the case says so instead of the runner
+        switching silently.
+    n_outer_correctors : int
+        PIMPLE outer correctors per LTS iteration (1 = PISO-like), 1..20.
+    turbulence : Turbulence
+        ``"kOmegaSST"`` (default) or ``"laminar"``.
+    wall_function : WallFunction
+        Wall treatment of the turbulent viscosity, a key of :data:`WALL_FUNCTIONS`:
+        ``"nutk"`` (default, the shipped tables) or ``"spalding"``.
+    """
+
+    max_iter: int = 3000
+    max_co: float = 0.5
+    transonic: bool | None = None
+    n_correctors: int = 2
+    rdt_smoothing: float = 0.3
+    scheme: Scheme = "linearUpwind"
+    n_outer_correctors: int = 1
+    turbulence: Turbulence = "kOmegaSST"
+    wall_function: WallFunction = DEFAULT_WALL_FUNCTION
+
+    def __post_init__(self) -> None:
+        for name in ("max_iter", "n_correctors", "n_outer_correctors"):
+            check_int(name, getattr(self, name))
+        for name in ("max_co", "rdt_smoothing"):
+            check_finite(name, getattr(self, name))
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
+        if self.turbulence not in TURBULENCE_MODELS:
+            raise ValueError(f"turbulence must be one of {sorted(TURBULENCE_MODELS)}, "
+                             f"got {self.turbulence!r}")
+        check_wall_function(self.wall_function)
+        if self.transonic is not None and not isinstance(self.transonic, bool):
+            raise ValueError(f"transonic must be True, False or None, got {self.transonic!r}")
+        if not 0.0 < self.rdt_smoothing <= 1.0:
+            raise ValueError(f"rdt_smoothing must be in (0, 1], got {self.rdt_smoothing!r}")
+        if self.max_iter < 10:
+            raise ValueError(f"max_iter must be >= 10, got {self.max_iter!r}")
+        if not 1 <= self.n_correctors <= 10:
+            raise ValueError(f"n_correctors must be in 1..10, got {self.n_correctors!r}")
+        if not 1 <= self.n_outer_correctors <= 20:
+            raise ValueError(
+                f"n_outer_correctors must be in 1..20, got {self.n_outer_correctors!r}"
+            )
+
+    def uses_transonic(self, p0_pa: float, p1_pa: float) -> bool:
+        """Whether the PIMPLE transonic formulation is used at total pressure ``p0_pa``
+        [Pa] over ambient ``p1_pa`` [Pa]."""
+        if self.transonic is not None:
+            return self.transonic
+        return p0_pa / p1_pa > TRANSONIC_RATIO
+
+    def solver_provenance(self, transonic: bool) -> str:
+        """Start of a case's provenance line: the solver and these settings."""
+        return (
+            f"rhoPimpleFoam LTS {self.turbulence} scheme={self.scheme} "
+            f"transonic={'yes' if transonic else 'no'} maxCo={self.max_co:g} "
+            f"nOuter={self.n_outer_correctors} nCorr={self.n_correctors} "
+            f"rDeltaTSmoothing={self.rdt_smoothing:g}"
+        )

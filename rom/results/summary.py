@@ -1,0 +1,71 @@
+"""The summary figures of a run (``summary.json``, the ``flapper run`` printout)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from rom.results.impacts import impact_counts
+from rom.results.oscillation import open_threshold_m, oscillation_intervals
+from rom.results.result import Result
+
+# Run statistics passed through unchanged when the run recorded them (lists of text).
+_NOTES = ("extrapolation_notes", "table_mismatches")
+
+
+def _floats(a: np.ndarray) -> list[float]:
+    return [float(x) for x in a]
+
+
+def summary(res: Result) -> dict[str, Any]:
+    """The summary figures of a run.
+
+    Parameters
+    ----------
+    res : Result
+
+    Returns
+    -------
+    dict
+        JSON-ready values. Impacts are counted by :mod:`rom.results.impacts`
+        (``impacts`` = ``seat_impacts`` + ``retainer_impacts``; flicker within the
+        minimum clear time is ``contact_chatter_events``). Interval frequencies come
+        from :mod:`rom.results.oscillation`: ``interval_frequencies_hz`` and
+        ``interval_times_s`` hold every oscillation interval, and
+        ``opening_interval_frequencies_hz`` / ``closing_interval_frequencies_hz``
+        the ones before / after the time of maximum lift.
+    """
+    thr = open_threshold_m(res.scene)
+    i_max = int(np.argmax(res.lift_m))
+    t_max = float(res.t_s[i_max])
+    open_idx = np.flatnonzero(res.lift_m > thr)
+    open_dur = float(res.t_s[open_idx[-1]] - res.t_s[open_idx[0]]) if open_idx.size else 0.0
+    iv = oscillation_intervals(res.t_s, res.lift_m, thr)
+    st = res.stats
+    out: dict[str, Any] = {
+        "scene": res.scene.name,
+        "model": res.model,
+        "max_lift_m": float(res.lift_m[i_max]),
+        "time_of_max_lift_s": t_max,
+        "max_retainer_deflection_m": float(np.max(res.retainer_deflection_m)),
+        "open_duration_s": open_dur,
+        **impact_counts(res),
+        "interval_frequencies_hz": _floats(iv.freq_hz),
+        "interval_times_s": _floats(iv.t_s),
+        "opening_interval_frequencies_hz": _floats(iv.before(t_max).freq_hz),
+        "closing_interval_frequencies_hz": _floats(iv.after(t_max).freq_hz),
+        "peak_mdot_kg_s": float(np.max(res.mdot_kg_s)),
+        "mass_kg": float(res.mass_kg[-1]),
+        "max_dp_pa": float(np.max(res.dp_pa)),
+        "wall_time_s": float(res.wall_time_s),
+        "n_steps": int(st.get("n_steps", 0)),
+        "integrator_error_estimate_m": float(st.get("integrator_error_estimate_m", 0.0)),
+        "max_penetration_m": float(max(st.get("max_seat_penetration_m", 0.0),
+                                       st.get("max_retainer_penetration_m", 0.0))),
+        "table_out_of_range_steps": int(st.get("table_out_of_range_steps", 0)),
+    }
+    for key in _NOTES:
+        if key in st:
+            out[key] = [str(n) for n in st[key]]
+    return out

@@ -1,0 +1,164 @@
+"""Assembly of the modal ROM: a scene turned into the transient kernel's arrays.
+
+Everything the kernel (:mod:`rom.transient.kernel`) needs is built here, once per
+scene, as plain arrays and tuples of arrays in the slots of
+:mod:`rom.transient.layout`; numba is not imported until the run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from rom.flow.forcing import FluidGrids, build_fluid_grids
+from rom.scene import Scene
+from rom.sources.arrays import source_arrays
+from rom.sources.rig import effective_solenoid_area_m2, test_pressure_abs_pa
+from rom.structure.beam import static_solve
+from rom.structure.bodies import Structure, build_structure
+from rom.tables.schema import LookupTable
+from rom.transient import layout as ly
+from rom.transient.contact import hunt_crossley_damping_s_m
+from rom.transient.inputs import check_scene_resources, scene_gas_tables
+
+if TYPE_CHECKING:  # CoolProp and numba come with it: imported only when tables are built
+    from rom.flow.gas_tables import GasTables
+
+
+@dataclass(frozen=True)
+class Assembled:
+    """Everything a transient run needs, built once per scene.
+
+    ``par``, ``st``, ``fl``, ``gs`` and ``src`` are the kernel's inputs (slots in
+    :mod:`rom.transient.layout`, tuple orders in :func:`assemble`);
+    ``table_mismatches`` are the table/scene differences the scene accepted.
+    """
+
+    scene: Scene
+    structure: Structure
+    table: LookupTable
+    gas: GasTables
+    fluid: FluidGrids
+    par: np.ndarray
+    st: tuple
+    fl: tuple
+    gs: tuple
+    src: tuple
+    y0: np.ndarray
+    atol: np.ndarray
+    table_mismatches: tuple[str, ...]
+
+
+def initial_modal_state(structure: Structure, lift_m: float, velocity_m_s: float
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Modal coordinates of the static bore-point-load shape with the given bore lift.
+
+    Parameters
+    ----------
+    structure : Structure
+        The assembled structure (mass-normalised reed modes).
+    lift_m, velocity_m_s : float
+        Bore-axis lift [m] and velocity [m/s] of the shape.
+
+    Returns
+    -------
+    q, qdot : numpy.ndarray
+        Reed modal coordinates and velocities.
+    """
+    body = structure.reed
+    sb = structure.planform.bore_axis_s_m
+    row = body.rows(np.array([sb]))[0]
+    u = static_solve(body.k, row.copy(), body.fixed)
+    u /= row @ u
+    proj = body.modes.phi.T @ (body.m @ u)  # mass-normalised modes
+    return lift_m * proj, velocity_m_s * proj
+
+
+def assemble(scene: Scene) -> Assembled:
+    """Build structure, tables, gas properties and the kernel's arrays.
+
+    Raises
+    ------
+    SceneError
+        From :func:`rom.transient.inputs.check_scene_resources`, before anything
+        expensive is built.
+    """
+    resources = check_scene_resources(scene)
+    table = resources.table
+    st_ = build_structure(scene)
+    gas = scene_gas_tables(scene, table)
+    fluid = build_fluid_grids(st_, table, gas)
+    c = scene.contact
+    nr, nt, nc = st_.n_reed_modes, st_.n_retainer_modes, len(st_.contact_s_m)
+    ds = st_.contact_ds_m
+    plate = st_.plate_fraction if c.seat else np.zeros_like(st_.plate_fraction)
+    k_seat = c.stiffness_n_m25 * ds * plate
+    has_ret = np.isfinite(st_.retainer_gap_m)
+    k_ret = np.where(has_ret, c.stiffness_n_m25 * ds, 0.0)
+    gap = np.where(has_ret, st_.retainer_gap_m, 1.0)
+    mu = gas.mu_pa_s if c.squeeze_film else 0.0
+    # Squeeze film of a long strip of width b: force/length = mu b^3 v / h^3.
+    c_seat = mu * (plate * st_.contact_width_m) ** 3 * ds
+    c_ret = np.where(has_ret,
+                     mu * np.minimum(st_.contact_width_m, st_.retainer_width_m) ** 3 * ds, 0.0)
+    reed_modes = st_.reed.modes
+    omega_r = reed_modes.omega_rad_s
+    zeta_r = np.full(nr, scene.reed.damping_ratio)
+    if st_.retainer is not None:
+        omega_t = st_.retainer.modes.omega_rad_s
+    else:
+        omega_t = np.zeros(0)
+    zeta_t = np.full(nt, scene.retainer.damping_ratio)
+    src_arr = source_arrays(scene)
+    s = scene.source
+    p1 = scene.gas.ambient_pressure_pa
+    par = np.zeros(ly.P_NPAR)
+    par[ly.P_NR], par[ly.P_NT], par[ly.P_NC] = nr, nt, nc
+    par[ly.P_SRC] = int(src_arr.code)
+    par[ly.P_P1] = p1
+    par[ly.P_PTEST] = test_pressure_abs_pa(scene)
+    par[ly.P_VLINE], par[ly.P_VCH] = s.line_volume_m3, s.chamber_volume_m3
+    par[ly.P_ADEC] = s.decompression_area_m2
+    par[ly.P_ASOL] = effective_solenoid_area_m2(scene)
+    par[ly.P_TOPEN], par[ly.P_TDUR], par[ly.P_TRAMP] = (
+        s.solenoid_open_s, s.solenoid_duration_s, s.solenoid_ramp_s)
+    par[ly.P_HCLAM] = hunt_crossley_damping_s_m(scene)
+    par[ly.P_HSQ] = c.squeeze_min_gap_m
+    par[ly.P_MFORM] = 0.0 if scene.fidelity.mass_flow == "nozzle" else 1.0
+    par[ly.P_ABORE] = st_.seat.bore_area_m2
+    par[ly.P_DBORE] = st_.seat.bore_diameter_m
+    c64 = np.ascontiguousarray
+    st = (c64(omega_r), zeta_r, c64(omega_t), zeta_t, c64(st_.phi_contact), c64(st_.phi_bore),
+          c64(st_.phi_tip), c64(st_.psi_contact), c64(st_.psi_bore), k_seat, k_ret, gap,
+          c_seat, c_ret)
+    fl = (fluid.lift_grid_m, fluid.dp_grid_pa, c64(fluid.modal_load), c64(fluid.cd_nozzle),
+          c64(fluid.alpha), c64(fluid.force_per_pa))
+    gs = (np.array(gas.log_p_grid), np.array(gas.pr_grid), np.array(gas.G_nozzle),
+          np.array(gas.G_published), np.array(gas.rho_grid), np.array(gas.p_of_rho))
+    src = (src_arr.t_s, src_arr.p0_pa)
+    q0, qd0 = initial_modal_state(st_, scene.initial.bore_lift_m, scene.initial.bore_velocity_m_s)
+    m_line0 = float(gas.density(par[ly.P_PTEST])) * s.line_volume_m3
+    m_ch0 = float(gas.density(p1)) * s.chamber_volume_m3
+    y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), [m_line0, m_ch0, 0.0]])
+    # Absolute tolerances in an energy norm: the deflection tolerance is mapped through
+    # each mode's largest amplitude and scaled by omega_1/omega_j, velocities by omega_1.
+    # Equal tolerances on all modes let a near-zero high mode sit where DP5's stability
+    # function exceeds 1 on the imaginary axis (omega h > ~1) and grow unnoticed in an
+    # undamped run; weighting by the modal energy closes that hole.
+    a_lift = scene.run.atol_lift_m
+    amp_r = np.maximum(np.abs(st_.phi_contact).max(axis=0), np.abs(st_.phi_bore))
+    w1 = omega_r[0]
+    atol_q = a_lift / amp_r * (w1 / omega_r)
+    atol_qd = a_lift / amp_r * w1
+    if nt:
+        amp_t = np.abs(st_.psi_contact).max(axis=0)
+        atol_r = a_lift / amp_t * (w1 / omega_t)
+        atol_rd = a_lift / amp_t * w1
+    else:
+        atol_r = atol_rd = np.zeros(0)
+    m_scale = 1e-6 * max(m_line0 + m_ch0, 1e-12)
+    atol = np.concatenate([atol_q, atol_qd, atol_r, atol_rd, [m_scale, m_scale, m_scale]])
+    return Assembled(scene, st_, table, gas, fluid, par, st, fl, gs, src, y0, atol,
+                     resources.table_mismatches)

@@ -1,0 +1,69 @@
+"""The record of a run's excursions outside its lookup table.
+
+Outside the table's (lift, |dp|) grid both models hold the coefficients at the
+table edge; the result says, per bound, how often and by how much at most. The
+record is a plain dict (JSON as written to the result file):
+
+    {"lift_low":  {"count": int, "max_excess": float, "table_limit": float, "unit": "m"},
+     "lift_high": {...}, "dp_high": {..., "unit": "Pa"}}
+
+with only the bounds that were exceeded (empty: no extrapolation). ``count`` is
+accepted integrator steps (modal ROM) or output samples (1D model);
+``max_excess`` is the largest distance beyond ``table_limit`` (the grid's first
+lift, last lift, last dp level). Below the lowest dp level is not extrapolation:
+the coefficients are dp-independent there.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+BOUND_UNITS = {"lift_low": "m", "lift_high": "m", "dp_high": "Pa"}
+"""The bounds recorded, with the unit of their excess."""
+
+_BOUND_TEXT = {"lift_low": "lift below the table's lowest lift",
+               "lift_high": "lift above the table's highest lift",
+               "dp_high": "|dp| above the table's highest dp level"}
+
+
+def extrapolation_record(counts: dict[str, int], max_excess: dict[str, float],
+                         limits: dict[str, float]) -> dict[str, dict[str, Any]]:
+    """Assemble the record (see module docstring) from per-bound figures.
+
+    Parameters
+    ----------
+    counts, max_excess, limits : dict
+        Keyed by the names in :data:`BOUND_UNITS`.
+    """
+    return {name: {"count": int(counts[name]), "max_excess": float(max_excess[name]),
+                   "table_limit": float(limits[name]), "unit": unit}
+            for name, unit in BOUND_UNITS.items() if counts[name] > 0}
+
+
+def sampled_extrapolation(lift_m: np.ndarray, dp_pa: np.ndarray, lift_grid_m: np.ndarray,
+                          dp_grid_pa: np.ndarray) -> dict[str, dict[str, Any]]:
+    """The record from sampled lift and dp (the 1D model's output samples)."""
+    excess = {"lift_low": lift_grid_m[0] - lift_m, "lift_high": lift_m - lift_grid_m[-1],
+              "dp_high": np.abs(dp_pa) - dp_grid_pa[-1]}
+    limits = {"lift_low": float(lift_grid_m[0]), "lift_high": float(lift_grid_m[-1]),
+              "dp_high": float(dp_grid_pa[-1])}
+    counts = {k: int(np.sum(v > 0.0)) for k, v in excess.items()}
+    worst = {k: float(np.max(v, initial=0.0)) for k, v in excess.items()}
+    return extrapolation_record(counts, worst, limits)
+
+
+def extrapolation_notes(record: dict[str, dict[str, Any]], counted: str) -> list[str]:
+    """One sentence per exceeded bound of a record, for the run summary.
+
+    Parameters
+    ----------
+    record : dict
+        As returned by :func:`extrapolation_record`.
+    counted : str
+        What ``count`` counts ("accepted steps", "output samples").
+    """
+    return [f"{_BOUND_TEXT[name]} {r['table_limit']:.6g} {r['unit']} by up to "
+            f"{r['max_excess']:.3g} {r['unit']} ({counted}: {r['count']}; coefficients "
+            "held at the table edge)" for name, r in record.items()]

@@ -1,0 +1,222 @@
+"""What every model level reads beyond the scene file, checked before a run.
+
+The modal ROM (:mod:`rom.transient.assembly`) and the 1D baseline
+(:mod:`rom.baseline.model1d`) both start from :func:`check_scene_resources`: it
+checks the scene against the fluid's equation of state, the reed mesh, the
+lookup table and the source's pressure range, and returns the table it read. It
+runs nothing (no gas tables, no modes, no integration), so the CLI can call it
+before announcing a run. :func:`scene_gas_tables` builds the gas tables both
+models use.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from rom.scene import Scene, SceneError
+from rom.sources.arrays import max_source_pressure_pa
+from rom.sources.prescribed import prescribed_csv_path, read_pressure_csv
+from rom.structure.beam import clamped_dofs
+from rom.structure.bodies import reed_mesh
+from rom.tables.table_file import LookupTable, read_table
+
+if TYPE_CHECKING:  # CoolProp and numba come with it: imported only when tables are built
+    from rom.flow.gas_tables import GasTables
+
+GEOMETRY_RTOL = 1e-9
+"""Relative tolerance on table vs scene geometry: tables record the scene's floats
+as they were (JSON round-trips a float exactly), so only round-off may differ."""
+STATE_RTOL = 1e-6
+"""Relative tolerance on table vs scene temperature and back pressure (stored as
+float64 attributes, not rounded)."""
+
+
+@dataclass(frozen=True)
+class SceneResources:
+    """What :func:`check_scene_resources` read and accepted.
+
+    Attributes
+    ----------
+    table : LookupTable
+        The scene's lookup table (``tables.file``).
+    table_mismatches : tuple of str
+        Table/scene differences accepted because ``tables.accept_mismatch`` is
+        true (empty otherwise: a mismatch is then an error).
+    """
+
+    table: LookupTable
+    table_mismatches: tuple[str, ...]
+
+
+def table_scene_mismatches(scene: Scene, table: LookupTable) -> list[str]:
+    """Differences between what the table was computed for and the scene.
+
+    Compared: gas (fluid by its CoolProp name, temperature, back pressure) and the
+    valve geometry the CFD saw (bore, seat outer diameter, reed head diameter),
+    with :data:`GEOMETRY_RTOL` and :data:`STATE_RTOL`. A geometry key the table does
+    not record (``reed_head_diameter_m`` is optional in the table schema) is not
+    compared.
+
+    Returns
+    -------
+    list of str
+        One sentence per differing field, naming the scene key and both values;
+        empty when the table belongs to the scene.
+    """
+    where = f"tables.file = '{scene.tables.file}'"
+    out = []
+    if table.gas != scene.gas.fluid:
+        out.append(f"{where} was made for gas {table.gas!r}, the scene has "
+                   f"gas.fluid = {scene.gas.fluid!r}")
+    g = table.geometry
+    for table_key, scene_key, scene_value, rtol in (
+            ("T0_K", "gas.temperature_k", scene.gas.temperature_k, STATE_RTOL),
+            ("p1_pa", "gas.ambient_pressure_pa", scene.gas.ambient_pressure_pa, STATE_RTOL),
+            ("bore_diameter_m", "valve.bore_diameter_m", scene.valve.bore_diameter_m,
+             GEOMETRY_RTOL),
+            ("seat_outer_diameter_m", "valve.seat_outer_diameter_m",
+             scene.valve.seat_outer_diameter_m, GEOMETRY_RTOL),
+            ("reed_head_diameter_m", "reed.head_diameter_m", scene.reed.head_diameter_m,
+             GEOMETRY_RTOL)):
+        if table_key in ("T0_K", "p1_pa"):
+            recorded = getattr(table, table_key)
+        elif table_key in g:
+            recorded = g[table_key]
+        else:
+            continue
+        if not math.isclose(float(recorded), scene_value, rel_tol=rtol, abs_tol=0.0):
+            out.append(f"{where} was made for {table_key} = {float(recorded)!r}, the scene "
+                       f"has {scene_key} = {scene_value!r} (relative tolerance {rtol:g})")
+    return out
+
+
+def load_scene_table(scene: Scene) -> LookupTable:
+    """Read the scene's table and refuse it if it was made for another valve or gas.
+
+    Raises
+    ------
+    SceneError
+        The table differs from the scene (see :func:`table_scene_mismatches`) and
+        the scene does not set ``tables.accept_mismatch = true``.
+    TableError
+        The file is missing or not a valid table.
+    """
+    table = read_table(scene.tables_path())
+    mismatches = table_scene_mismatches(scene, table)
+    if mismatches and not scene.tables.accept_mismatch:
+        raise SceneError("; ".join(mismatches) + ": use a table of this valve and gas, or "
+                         "set tables.accept_mismatch = true to run with it anyway")
+    return table
+
+
+def _check_fluid(scene: Scene) -> float:
+    """Check ``gas.fluid`` and ``gas.temperature_k``; return the EOS's highest pressure."""
+    from rom.flow.fluid import make_state
+
+    g = scene.gas
+    try:
+        state = make_state(g.fluid)
+    except ValueError as exc:
+        raise SceneError(f"gas.fluid = {g.fluid!r}: allowed a CoolProp fluid name ({exc})"
+                         ) from None
+    t_lo, t_hi = state.Tmin(), state.Tmax()
+    if not t_lo <= g.temperature_k <= t_hi:
+        raise SceneError(f"gas.temperature_k = {g.temperature_k!r} is outside the range of "
+                         f"the {g.fluid} equation of state: allowed {t_lo:.6g} to {t_hi:.6g} K")
+    return float(state.pmax())
+
+
+def _check_reed_modes(scene: Scene) -> None:
+    """Refuse more reed modes than the mounted reed's mesh has free DOFs."""
+    n = scene.fidelity.reed_modes
+    mesh = reed_mesh(scene)
+    clamp = scene.retainer.land_length_m if scene.retainer.present else 0.0
+    n_free = mesh.n_dof - len(clamped_dofs(mesh, clamp))
+    if n > n_free:
+        raise SceneError(
+            f"fidelity.reed_modes = {n}: the reed mesh (reed.elements = "
+            f"{scene.reed.elements}) has {n_free} free degrees of freedom; allowed 0 (all) "
+            f"or 1 to {n_free}, or more reed.elements")
+
+
+def _check_source_range(scene: Scene, table: LookupTable, eos_p_max_pa: float) -> None:
+    """Refuse a known source pressure beyond the table's dp levels or the EOS.
+
+    Only sources whose pressure is known before the run (prescribed, surge) can
+    be checked against the table; the rig's dp follows from the run, and the
+    kernel records any extrapolation (``Result.stats['extrapolation']``).
+    """
+    s = scene.source
+    p1 = scene.gas.ambient_pressure_pa
+    dp_max_table = float(table.dp_pa[-1])
+    covers = (f"the table (tables.file = '{scene.tables.file}') covers |dp| up to "
+              f"{dp_max_table:.6g} Pa")
+    if s.kind == "prescribed":
+        path = prescribed_csv_path(scene)
+        _, p0 = read_pressure_csv(path)
+        k = int(np.argmax(np.abs(p0 - p1)))
+        dp = abs(float(p0[k]) - p1)
+        what = (f"source.csv = '{path}': p0_pa = {float(p0[k]):.6g} Pa (|dp| = {dp:.6g} Pa "
+                f"to gas.ambient_pressure_pa)")
+    elif s.kind == "surge":
+        dp = s.surge_dp_max_pa
+        what = f"source.surge_dp_max_pa = {dp!r}"
+    else:
+        dp = -math.inf
+        what = ""
+    if dp > dp_max_table and not scene.tables.extrapolate:
+        raise SceneError(f"{what} is beyond the table's dp range: {covers}; set "
+                         "tables.extrapolate = true to run with the coefficients held at "
+                         "the table edge")
+    p_top = 1.2 * max(max_source_pressure_pa(scene), 2.0 * p1)
+    if p_top > eos_p_max_pa:
+        key = {"test_rig": "source.test_pressure_bar", "prescribed": "source.csv",
+               "surge": "source.surge_dp_max_pa"}.get(s.kind, "gas.ambient_pressure_pa")
+        raise SceneError(f"{key}: the gas tables would reach {p_top:.6g} Pa (1.2 x the "
+                         f"highest source pressure), beyond the {scene.gas.fluid} equation "
+                         f"of state's {eos_p_max_pa:.6g} Pa: allowed source pressures up to "
+                         f"{eos_p_max_pa / 1.2:.6g} Pa")
+
+
+def check_scene_resources(scene: Scene) -> SceneResources:
+    """Check everything a run of the scene reads from outside the scene file.
+
+    The fluid and temperature against CoolProp, ``fidelity.reed_modes`` against
+    the reed mesh, the table against the scene (:func:`load_scene_table`), and a
+    prescribed or surge source against the table's dp range and the equation of
+    state. Builds nothing expensive; call it before announcing a run.
+
+    Returns
+    -------
+    SceneResources
+        The table (so the run need not read it again) and the accepted mismatches.
+
+    Raises
+    ------
+    SceneError
+        Naming the scene key, its value and what is allowed.
+    """
+    eos_p_max_pa = _check_fluid(scene)
+    _check_reed_modes(scene)
+    table = load_scene_table(scene)
+    _check_source_range(scene, table, eos_p_max_pa)
+    return SceneResources(table, tuple(table_scene_mismatches(scene, table)))
+
+
+def scene_gas_tables(scene: Scene, table: LookupTable | None = None) -> GasTables:
+    """Gas tables covering every pressure of the run (cached by their arguments).
+
+    The flux tables span 0.5 p1 to 1.2 x the highest of: the source's pressure,
+    2 p1 and, given a table, its highest p0.
+    """
+    from rom.flow.gas_tables import build_gas_tables
+
+    p1 = scene.gas.ambient_pressure_pa
+    p_hi = max(max_source_pressure_pa(scene), 2.0 * p1)
+    if table is not None:
+        p_hi = max(p_hi, table.p1_pa + float(table.dp_pa[-1]))
+    return build_gas_tables(scene.gas.fluid, scene.gas.temperature_k, 0.5 * p1, 1.2 * p_hi)

@@ -1,0 +1,36 @@
+"""Slot numbers of the transient kernel's flat arrays.
+
+The numba kernel (:mod:`rom.transient.kernel`) takes its scalar parameters, its
+per-sample outputs and its run counters as plain float arrays; these constants
+name the slots. They live apart from the kernel so that assembling the inputs and
+reading the outputs does not import numba.
+
+numba freezes these numbers into the compiled kernel, and its on-disk cache is
+keyed to kernel.py alone: after changing a slot here, touch kernel.py (or delete
+its ``__pycache__``) so the kernel is recompiled.
+"""
+
+from __future__ import annotations
+
+# Scalar parameters, ``par``.
+P_NR, P_NT, P_NC, P_SRC, P_P1, P_PTEST, P_VLINE, P_VCH = 0, 1, 2, 3, 4, 5, 6, 7
+P_ADEC, P_ASOL, P_TOPEN, P_TDUR, P_TRAMP, P_HCLAM, P_HSQ, P_MFORM = 8, 9, 10, 11, 12, 13, 14, 15
+P_ABORE, P_DBORE, P_NPAR = 16, 17, 18
+
+# Auxiliary outputs (one row per sample). A_*_BELOW/ABOVE: how far the lift or |dp|
+# lies outside the fluid table's grid (0 inside), i.e. by how much the
+# coefficients held at the table edge are extrapolated.
+A_LIFT, A_TIP, A_RETB, A_P0, A_DP, A_MDOT, A_FSEAT, A_FRET = 0, 1, 2, 3, 4, 5, 6, 7
+A_PENSEAT, A_PENRET, A_NRET, A_PLINE, A_FFLUID, A_NSEAT = 8, 9, 10, 11, 12, 13
+A_LIFT_BELOW, A_LIFT_ABOVE, A_DP_ABOVE = 14, 15, 16
+# The most contact points touching seat / retainer at any accepted step since the previous
+# sample (and at the sample): a contact shorter than the output interval still shows.
+A_NSEAT_MAX, A_NRET_MAX, N_AUX = 17, 18, 19
+
+# Run counters, ``stats``. S_OOR counts accepted steps outside the table in any
+# direction; per bound, S_*_STEPS counts them and S_*_MAX keeps the largest excess.
+S_NACC, S_NREJ, S_NRHS, S_ERRLIFT, S_MAXPEN_SEAT, S_MAXPEN_RET, S_IMP_SEAT, S_IMP_RET = (
+    0, 1, 2, 3, 4, 5, 6, 7)
+S_OOR, S_HMIN, S_FAIL = 8, 9, 10
+S_LIFT_BELOW_STEPS, S_LIFT_BELOW_MAX, S_LIFT_ABOVE_STEPS, S_LIFT_ABOVE_MAX = 11, 12, 13, 14
+S_DP_ABOVE_STEPS, S_DP_ABOVE_MAX, N_STATS = 15, 16, 17
