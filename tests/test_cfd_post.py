@@ -13,9 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rom.cfd.axisymmetric import SAMPLE_S_M, AxisymmetricCase
+from rom.cfd.axisymmetric import AxisymmetricCase
 from rom.cfd.flapper3d.case import N_SAMPLE_S, N_SAMPLE_Y, sample_grid
 from rom.cfd.post import read_reed_faces, reed_pressure_star
+from rom.tables.schema import RADIAL_S_M
 
 
 def _write_faces(case_dir: Path, time: str, centres: np.ndarray, p: np.ndarray) -> None:
@@ -54,7 +55,7 @@ def test_axisymmetric_p_star_interpolates_faces_holds_at_axis_and_rim_zero_beyon
     centres = np.column_stack([r_f, np.full_like(r_f, case.lift_m), np.zeros_like(r_f)])
     _write_faces(tmp_path, "500", centres[::-1], case.p1_pa + case.dp_pa * p_star[::-1])
     out = reed_pressure_star(tmp_path, case)
-    s = np.asarray(SAMPLE_S_M)
+    s = RADIAL_S_M
     inner = (s >= r_f[0]) & (s <= r_f[-1])
     np.testing.assert_allclose(out[inner], 1.0 - 0.2 * s[inner] / 1e-3, atol=1e-9)
     assert out[0] == pytest.approx(p_star[0], abs=1e-9)  # axis: first face value

@@ -16,11 +16,12 @@ import numpy as np
 import pytest
 
 from rom.cfd.averaging import read_average, window_mean
-from rom.cfd.axisymmetric import SAMPLE_S_M, AxisymmetricCase, render_case
+from rom.cfd.axisymmetric import AxisymmetricCase, render_case
 from rom.cfd.foam import latest_time
 from rom.cfd.post import post_process, reed_pressure_star
 from rom.cfd.run import run_case
 from rom.cfd.time_average import MEAN_FIELD, last_time_step, run_time_averaged
+from rom.tables.schema import RADIAL_S_M
 
 
 def test_window_mean_is_time_weighted() -> None:
@@ -133,7 +134,7 @@ def test_converged_case_stays_put_in_physical_time(tmp_path: Path) -> None:
     p_mean = reed_pressure_star(tmp_path / "ta", case, field=MEAN_FIELD)
     assert np.all(np.isfinite(p_mean))
     np.testing.assert_allclose(p_mean, steady.pressure_star, atol=2e-2)
-    s = np.asarray(SAMPLE_S_M)
+    s = RADIAL_S_M
     r_head = 0.5 * case.head_diameter_m
     inside = s <= r_head
     r = np.append(s[inside], r_head)

@@ -81,6 +81,8 @@ try:
 except ImportError:  # run as a script from a checkout without installing the package
     sys.path.insert(0, str(REPO))
     from rom.tables.table_file import LookupTable, write_table
+from rom.flow.area import flow_area_m2  # noqa: E402
+from rom.tables.schema import RADIAL_S_M  # noqa: E402
 
 FLUID = "HEOS::Nitrogen"
 GAS = "Nitrogen"
@@ -103,7 +105,7 @@ A_BORE = math.pi / 4.0 * D_BORE**2
 
 LIFT_M = np.geomspace(0.02e-3, 0.70e-3, 15)
 DP_PA = np.array([0.3e5, 1.0e5, 2.0e5, 4.0e5, 7.6e5])
-S_M = np.linspace(0.0, 5.0e-3, 51)
+S_M = RADIAL_S_M
 
 PROVENANCE = (
     "PROVISIONAL: analytic radial-diffuser model in tools/make_provisional_table.py, "
@@ -135,7 +137,7 @@ def discharge_coefficient(x: float) -> float:
 
 def flow_area(x: float) -> float:
     """A_flow(x) = min(curtain area, bore area) [m^2]."""
-    return min(math.pi * D_BORE * x, A_BORE)
+    return float(flow_area_m2(x, D_BORE, A_BORE))
 
 
 def nozzle_mass_flux(p0: float, p1: float, t0: float) -> tuple[float, bool]:

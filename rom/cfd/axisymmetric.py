@@ -81,11 +81,11 @@ from rom.cfd.settings import (
 )
 from rom.cfd.template import format_float, read_template, solver_values, write_template
 from rom.resources import case_template_dir
+from rom.tables.schema import RADIAL_S_M
 
 __all__ = [
     "TEMPLATE_DIR",
     "AxisymmetricCase",
-    "SAMPLE_S_M",
     "render_case",
     "template_values",
 ]
@@ -95,9 +95,6 @@ TEMPLATE_DIR: Path = case_template_dir("axisymmetric")
 
 
 _TEMPLATE_FILES = read_template(TEMPLATE_DIR)
-
-SAMPLE_S_M: tuple[float, ...] = tuple(i * 1.0e-4 for i in range(51))
-"""Radial pressure stations [m] of the lookup table (0..5 mm, 51 points)."""
 
 _REAL_FIELDS: tuple[str, ...] = (
     "lift_m", "dp_pa", "bore_diameter_m", "seat_outer_diameter_m", "head_diameter_m",
@@ -252,11 +249,11 @@ class AxisymmetricCase(SolverSettings):
     @property
     def n_pressure_samples(self) -> int:
         """Length of the flattened ``pressure_star`` of one case (radial stations)."""
-        return len(SAMPLE_S_M)
+        return RADIAL_S_M.size
 
     def pressure_grid(self) -> tuple[np.ndarray, None]:
-        """The table's radial p* stations :data:`SAMPLE_S_M` [m] (no y axis)."""
-        return np.asarray(SAMPLE_S_M, dtype=float), None
+        """The table's radial p* stations :data:`rom.tables.schema.RADIAL_S_M` [m] (no y axis)."""
+        return RADIAL_S_M, None
 
     @property
     def force_scale(self) -> float:

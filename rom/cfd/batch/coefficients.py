@@ -6,9 +6,9 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from rom.flow.area import bore_area_m2, flow_area_m2
 
 __all__ = ["flow_coefficients"]
 
@@ -45,8 +45,8 @@ def flow_coefficients(mdot_kg_s: np.ndarray | float, force_n: np.ndarray | float
 
     lifts = np.asarray(lift_m, dtype=float)
     dps = np.asarray(dp_pa, dtype=float)
-    a_b = math.pi / 4 * bore_diameter_m**2
-    a_flow = np.minimum(math.pi * bore_diameter_m * lifts, a_b)
+    a_b = bore_area_m2(bore_diameter_m)
+    a_flow = np.asarray(flow_area_m2(lifts, bore_diameter_m, a_b))
     rho0 = np.array([PropsSI("D", "P", p1_pa + dp, "T", T0_K, gas) for dp in dps.ravel()])
     rho0 = rho0.reshape(dps.shape)
     if lifts.ndim == 1 and dps.ndim == 1:  # table: lifts down, dp across

@@ -13,17 +13,16 @@ import numpy as np
 
 from rom.cfd.batch.coefficients import flow_coefficients
 from rom.cfd.batch.records import CaseResult
-from rom.tables.schema import LookupTable
+from rom.tables.schema import RADIAL_S_M, LookupTable
 
-__all__ = ["S_GRID_M", "assemble_table"]
+__all__ = ["assemble_table"]
 
-S_GRID_M = np.linspace(0.0, 5.0e-3, 51)
 """Radius grid of the axisymmetric table's ``pressure_star`` [m]."""
 
 
 def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any], gas: str,
                    T0_K: float, p1_pa: float, solver: str, openfoam_version: str,
-                   provenance: str, s_m: np.ndarray = S_GRID_M, y_m: np.ndarray | None = None,
+                   provenance: str, s_m: np.ndarray = RADIAL_S_M, y_m: np.ndarray | None = None,
                    pressure_axis: str = "radius") -> LookupTable:
     """Coefficients from raw mdot and force (definitions in rom.tables.schema.DEFINITIONS).
 
