@@ -1,1 +1,1 @@
-"""baseline"""
+"""The published one-degree-of-freedom valve model: the baseline the modal ROM is compared to."""

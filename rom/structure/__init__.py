@@ -1,1 +1,2 @@
-"""structure"""
+"""Structure: reed and retainer as Euler-Bernoulli beam elements, their modes, contact points
+and static shapes."""

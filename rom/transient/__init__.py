@@ -1,1 +1,1 @@
-"""transient"""
+"""The transient ROM: a scene assembled into arrays, integrated by the compiled kernel."""
