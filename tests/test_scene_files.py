@@ -86,3 +86,14 @@ def test_scene_folder_instead_of_file_is_a_clear_error(tmp_path: Path) -> None:
     d.mkdir()
     with pytest.raises(SceneError, match="is a folder"):
         load_scene(d)
+
+
+def test_prescribed_csv_folder_is_a_clear_error_naming_the_key(tmp_path: Path) -> None:
+    from rom.sources.prescribed import read_pressure_csv
+
+    with pytest.raises(SceneError, match=r"source.csv = .*is a folder"):
+        read_pressure_csv(tmp_path)
+    binary = tmp_path / "p.csv"
+    binary.write_bytes(b"\xff\xfe\x00\x81")
+    with pytest.raises(SceneError, match=r"source.csv = .*(cannot be read|header)"):
+        read_pressure_csv(binary)

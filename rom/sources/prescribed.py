@@ -30,8 +30,14 @@ def read_pressure_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """
     if not path.exists():
         raise SceneError(f"source.csv = '{path}': file does not exist")
-    with path.open(newline="") as fh:
-        rows = list(csv.reader(fh))
+    if not path.is_file():
+        raise SceneError(f"source.csv = '{path}': is a folder; allowed a CSV file with "
+                         "columns t_s,p0_pa")
+    try:
+        with path.open(newline="") as fh:
+            rows = list(csv.reader(fh))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(f"source.csv = '{path}': cannot be read as text ({exc})") from None
     if not rows or [c.strip() for c in rows[0][:2]] != ["t_s", "p0_pa"]:
         raise SceneError(f"source.csv = '{path}': first line must be the header 't_s,p0_pa'")
     try:
