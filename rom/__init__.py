@@ -25,7 +25,7 @@ _EXPORTS = {
     "list_scenes": "rom.scene",
     "Result": "rom.results.result_file", "summary": "rom.results.summary",
     "write_result": "rom.results.result_file",
-    "simulate": "rom.transient.simulate",
+    "simulate": "rom.api",
     "modes_summary": "rom.structure.bodies",
     "LookupTable": "rom.tables.schema", "TableError": "rom.tables.schema",
     "read_table": "rom.tables.table_file", "write_table": "rom.tables.table_file",

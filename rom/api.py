@@ -22,7 +22,7 @@ from rom.scene import Scene, SceneError, load_scene
 
 if TYPE_CHECKING:
     from rom.cfd.batch.build import BuiltTable
-    from rom.results.result_file import Result
+    from rom.results.result import Result
     from rom.structure.bodies import ModesSummary
 
 #: the folder runs write to when no output folder is given
@@ -88,11 +88,22 @@ def default_out_dir(scene_name: str,
     A run with overrides is another scene: its results get their own folder, so
     they never overwrite the plain scene's. A long override list is shortened to a
     hash of it.
+
+    Parameters
+    ----------
+    scene_name : str
+    overrides : mapping or list of "KEY=VALUE", optional
+
+    Returns
+    -------
+    Path
     """
     if not overrides:
         return DEFAULT_OUT_ROOT / scene_name
-    items = (sorted(f"{k}={v}" for k, v in overrides.items()) if isinstance(overrides, Mapping)
-             else sorted(o.replace(" ", "") for o in overrides))
+    # from the parsed values, so "0.3e-3" on the command line and 3e-4 in Python agree
+    values = (dict(overrides) if isinstance(overrides, Mapping)
+              else dict(_parse(o) for o in overrides))
+    items = sorted(f"{k}={v}" for k, v in values.items())
     slug = re.sub(r"[^A-Za-z0-9._=-]", "_", "+".join(items))
     if len(slug) > _SLUG_MAX:
         slug = "set-" + hashlib.sha256("+".join(items).encode()).hexdigest()[:12]
@@ -105,6 +116,20 @@ def _scene_record(scene: Scene) -> dict[str, Any]:
 
 def check_out_dir(out_dir: str | Path, scene: Scene, *, overwrite: bool = False) -> Path:
     """Refuse an output folder that cannot take this scene's results, before any work.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The folder (need not exist yet).
+    scene : Scene
+        The scene whose results will be written there.
+    overwrite : bool
+        Allow a folder that holds another scene's results.
+
+    Returns
+    -------
+    Path
+        ``out_dir``.
 
     Raises
     ------
@@ -134,6 +159,33 @@ def check_out_dir(out_dir: str | Path, scene: Scene, *, overwrite: bool = False)
                 "keys); allowed: a new folder, the folder of this same scene, or overwrite "
                 "(--overwrite)")
     return out
+
+
+def check_file_target(path: str | Path, option: str) -> Path:
+    """Refuse an output file name that cannot be written, before any work.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to be written.
+    option : str
+        The option or argument that named it (for the message, e.g. ``--summary-json``).
+
+    Raises
+    ------
+    OutputError
+        ``path`` is a folder, or its folder is not writable nor creatable.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise OutputError(f"{option} {str(p)!r}: is a folder; allowed a file name")
+    probe = p.parent
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise OutputError(f"{option} {str(p)!r}: {str(probe)!r} is not writable; allowed a "
+                          "file in a folder you can write to")
+    return p
 
 
 def check_scene(scene: Scene) -> None:
@@ -184,21 +236,26 @@ def run(scene: Scene | str | Path | None = None, *,
     rom.errors.SolveFailed
         The integration failed (nothing is written).
     """
-    from rom.results.result_file import summary, write_json, write_result
-    from rom.transient.simulate import simulate
+    from rom.atomic import write_json
+    from rom.results.result_file import write_result
+    from rom.results.summary import summary
 
     sc = _as_scene(scene, overrides)
     out_dir: Path | None = None
     if write:
         out_dir = check_out_dir(Path(out) if out is not None
                                 else default_out_dir(sc.name, overrides), sc, overwrite=overwrite)
-    check_scene(sc)
-    res = simulate(sc)
+    elif plots or vtk:
+        raise OutputError("plots and vtk need files: allowed only with write=True")
+    if vtk:
+        check_vtk(sc)
+    res = simulate(sc)  # checks the scene's table, gas and modes before it integrates
     s = summary(res)
     if out_dir is None:
         return RunOutput(sc, res, s, None, ())
     out_dir.mkdir(parents=True, exist_ok=True)
-    files = [write_result(out_dir / "result.h5", res), write_json(out_dir / "summary.json", s)]
+    files = [write_result(out_dir / "result.h5", res, s),
+             write_json(out_dir / "summary.json", s)]
     files.append(write_json(out_dir / SCENE_RECORD, _scene_record(sc)))
     if sc.outputs.plots if plots is None else plots:
         from rom.results.plots import plot_result
@@ -211,8 +268,65 @@ def run(scene: Scene | str | Path | None = None, *,
     return RunOutput(sc, res, s, out_dir, tuple(files))
 
 
+def check_vtk(scene: Scene) -> None:
+    """Refuse VTK output for a scene whose result will have no mode shapes to draw.
+
+    Raises
+    ------
+    OutputError
+        ``fidelity.model`` is ``"1d"``, or ``outputs.modal_coordinates`` is false.
+    """
+    if scene.fidelity.model != "modal":
+        raise OutputError(f"--vtk: fidelity.model = {scene.fidelity.model!r} has no mode "
+                          "shapes to draw the reed with; allowed with fidelity.model = 'modal'")
+    if not scene.outputs.modal_coordinates:
+        raise OutputError("--vtk: outputs.modal_coordinates = false keeps no modal "
+                          "coordinates; allowed with outputs.modal_coordinates = true")
+
+
+def simulate(scene: Scene) -> Result:
+    """Integrate a scene with the model level it asks for (``fidelity.model``).
+
+    The one place that picks the model: ``"modal"`` is the modal ROM
+    (:mod:`rom.transient`), ``"1d"`` the published 1-DOF model (:mod:`rom.baseline`).
+    Writes nothing; :func:`run` also writes the result, summary and plots.
+
+    Parameters
+    ----------
+    scene : Scene
+
+    Returns
+    -------
+    Result
+
+    Raises
+    ------
+    SceneError, TableError
+        From :func:`check_scene`, before the integration starts.
+    rom.errors.SolveFailed
+        The integration failed.
+    """
+    if scene.fidelity.model == "1d":
+        from rom.baseline.model1d import simulate_1d
+
+        return simulate_1d(scene)
+    from rom.transient.simulate import simulate_modal
+
+    return simulate_modal(scene)
+
+
 def read_result(path: str | Path) -> Result:
     """Read a result file written by :func:`run` (``result.h5``) as a :class:`Result`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The result file.
+
+    Returns
+    -------
+    Result
+        The same type :func:`run` and :func:`simulate` return.
 
     Raises
     ------
@@ -235,6 +349,12 @@ def modes(scene: Scene | str | Path | None = None, *,
         As for :func:`run`.
     n : int
         Modes per body, >= 1.
+
+    Returns
+    -------
+    ModesSummary
+        Free and mounted reed frequencies, retainer frequencies, retainer stiffness
+        and thickness (None without a retainer), reed mass.
     """
     from rom.structure.bodies import modes_summary
 

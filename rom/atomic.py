@@ -9,11 +9,13 @@ file the user makes (``tempfile.mkstemp`` would give 0600).
 
 from __future__ import annotations
 
+import json
 import os
 import secrets
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 __all__ = ["atomic_path"]
 
@@ -65,6 +67,11 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     path : str or os.PathLike
         Target file; parent directories are created.
 
+    Raises
+    ------
+    IsADirectoryError
+        ``path`` is a folder (checked before anything is written).
+
     Yields
     ------
     Path
@@ -72,6 +79,8 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         ``with`` block ends.
     """
     path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"{str(path)!r} is a folder; expected a file name")
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = _create_temp(path)
     try:
@@ -83,3 +92,16 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         tmp.unlink(missing_ok=True)
         raise
     _fsync_directory(path.parent)
+
+
+def write_json(path: str | os.PathLike[str], data: Any) -> Path:
+    """Write ``data`` as indented JSON, atomically (see :func:`atomic_path`).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=2) + "\n")
+    return Path(path)

@@ -20,7 +20,7 @@ from typing import Any
 from rom import __version__
 from rom.errors import SolveFailed, ToolMissing
 
-#: the folder written by commands that have no scene (``tables show``)
+#: the folder written by commands that have no scene (``tables show``), beside the runs'
 TABLE_PLOTS_DIR = Path("out") / "tables"
 
 
@@ -70,14 +70,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else api.default_out_dir(scene.name, args.overrides)
     api.check_out_dir(out, scene, overwrite=args.overwrite)
     if args.summary_json:
-        api.check_out_dir(Path(args.summary_json).parent, scene, overwrite=True)
+        api.check_file_target(args.summary_json, "--summary-json")
+    if args.vtk:
+        api.check_vtk(scene)
     api.check_scene(scene)
     print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} ms) ...",
           flush=True)
     ran = api.run(scene, out=out, plots=False if args.no_plots else None, vtk=args.vtk,
                   overwrite=args.overwrite)
     if args.summary_json:
-        from rom.results.result_file import write_json
+        from rom.atomic import write_json
 
         write_json(args.summary_json, ran.summary)
     _print_summary(ran.summary)
@@ -95,6 +97,12 @@ def cmd_modes(args: argparse.Namespace) -> int:
     from rom.scene import load_scene
 
     scene = load_scene(args.scene, args.overrides)
+    out = (Path(args.out) if args.out
+           else api.default_out_dir(f"{scene.name}-modes", args.overrides))
+    if args.json:
+        api.check_file_target(args.json, "--json")
+    if args.plot or args.vtk:
+        api.check_out_dir(out, scene, overwrite=True)
     m = api.modes(scene, n=args.n)
     print(f"scene {scene.name}")
     for name in ("reed_free_hz", "reed_mounted_hz", "retainer_hz"):
@@ -107,7 +115,6 @@ def cmd_modes(args: argparse.Namespace) -> int:
     else:
         print(f"  retainer stiffness at bore axis {k_ret:.4g} N/m "
               f"(thickness {t_ret * 1e3:.3f} mm), reed mass {m.reed_mass_kg * 1e3:.4f} g")
-    out = Path(args.out) if args.out else Path("out") / f"{scene.name}-modes"
     if args.plot:
         from rom.results.plots import plot_modes
 
@@ -118,7 +125,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
         print(f"  wrote {write_modes_vtk(scene, out)}")
     if args.json:
-        from rom.results.result_file import write_json
+        from rom.atomic import write_json
 
         write_json(args.json, api.modes_dict(m))
     return 0
@@ -145,9 +152,12 @@ def cmd_tables_show(args: argparse.Namespace) -> int:
     from rom.tables.report import plot_table, table_summary
     from rom.tables.table_file import read_table
 
+    png = Path(args.png) if args.png else TABLE_PLOTS_DIR / Path(args.file).with_suffix(".png").name
+    from rom.api import check_file_target
+
+    check_file_target(png, "--png")
     table = read_table(args.file, allow_unconverged=True)
     print(table_summary(table))
-    png = Path(args.png) if args.png else TABLE_PLOTS_DIR / Path(args.file).with_suffix(".png").name
     print(f"  plot: {plot_table(table, png)}")
     return 0
 

@@ -86,3 +86,13 @@ def test_temp_names_are_distinct(tmp_path: Path) -> None:
         b.write_text("b")
     assert target.read_text() == "a"  # the outer block finishes last
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
+
+
+def test_a_folder_as_target_is_refused_before_anything_is_written(tmp_path) -> None:
+    from rom.atomic import atomic_path
+
+    (tmp_path / "d").mkdir()
+    with pytest.raises(IsADirectoryError, match="is a folder"):
+        with atomic_path(tmp_path / "d"):
+            raise AssertionError("the body must not run")
+    assert [p.name for p in tmp_path.iterdir()] == ["d"]

@@ -114,3 +114,20 @@ def test_no_module_does_several_jobs_by_size() -> None:
     big = {name: n for name, p in MODULES.items()
            if (n := len(p.read_text().splitlines())) > MAX_LINES}
     assert not big, big
+
+
+HEAVY = ("CoolProp", "numba", "h5py", "foamlib", "matplotlib", "scipy", "meshio", "fluids")
+
+
+def test_start_up_imports_nothing_heavy() -> None:
+    """``import rom``, the CLI and the API load none of the heavy packages: they are
+    imported where used, so ``flapper --help`` and ``flapper scenes`` start at once."""
+    import subprocess
+    import sys
+
+    code = ("import sys, rom, rom.cli, rom.api, rom.scene; rom.load_scene('discharge-60bar'); "
+            "rom.cli.build_parser(); "
+            f"print([m for m in {HEAVY!r} if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]", out

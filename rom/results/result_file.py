@@ -1,6 +1,6 @@
 """The result file (HDF5) of a run: atomic writer and validating reader, plus JSON output.
 
-Layout (``schema_version`` = 1)
+Layout (``schema_version`` = 2)
 -------------------------------
 Group ``series``: one dataset per name in :data:`SERIES`, all of the length of ``t_s``.
 Group ``modal`` (only with ``outputs.modal_coordinates``): ``modal_reed``,
@@ -11,8 +11,10 @@ Attributes: ``schema_version`` (int), ``scene_json`` (the scene, every key),
 ``scene_base_dir``, ``summary_json``, ``stats_json``, ``model``, ``table_file``,
 ``table_sha256``, ``wall_time_s``, ``project_version``.
 
-Files written before the version attribute existed have this layout without
-``schema_version``, ``scene_base_dir`` and ``wall_time_s``; they are read as version 1.
+Version 1 lacks the series ``seat_contact_points`` and ``retainer_contact_points``
+(read from the contact forces at the samples instead). Files written before the version
+attribute existed have the version 1 layout without ``schema_version``,
+``scene_base_dir`` and ``wall_time_s``; they are read as version 1.
 """
 
 from __future__ import annotations
@@ -31,10 +33,8 @@ from rom.results.result import Result
 from rom.results.summary import summary
 from rom.scene import SceneError, scene_from_dict
 
-# ``Result`` and ``summary`` are importable from here as before the split (the transient
-# core, the 1D baseline and the API import them from this module).
-__all__ = ["MODAL", "SCHEMA_VERSION", "SERIES", "Result", "ResultFileError", "read_result",
-           "summary", "write_json", "write_result"]
+__all__ = ["MODAL", "SCHEMA_VERSION", "SERIES", "ResultFileError", "read_result",
+           "write_result"]
 
 #: layout version written by :func:`write_result`; :func:`read_result` reads 1..this
 #: (2: the per-sample contact-point counts; version 1 files get them from the forces)
@@ -53,25 +53,21 @@ class ResultFileError(ValueError):
     """A result file is missing, unreadable, of an unknown schema version or incomplete."""
 
 
-def write_json(path: str | os.PathLike[str], data: dict[str, Any]) -> Path:
-    """Write JSON atomically (temp file + rename)."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(data, indent=2) + "\n")
-    return Path(path)
-
-
 def _dataset(g: h5py.Group, name: str, data: np.ndarray) -> None:
     # gzip needs chunks, and HDF5 cannot chunk an empty array (a level without modes)
     g.create_dataset(name, data=data, compression="gzip" if data.size else None)
 
 
-def write_result(path: str | os.PathLike[str], res: Result) -> Path:
+def write_result(path: str | os.PathLike[str], res: Result,
+                 summary_data: dict[str, Any] | None = None) -> Path:
     """Write the result file atomically: series, modal coordinates, scene, provenance.
 
     Parameters
     ----------
     path : str or os.PathLike
     res : Result
+    summary_data : dict, optional
+        ``summary(res)`` if the caller has it already (it is stored as an attribute).
 
     Returns
     -------
@@ -90,7 +86,8 @@ def write_result(path: str | os.PathLike[str], res: Result) -> Path:
         f.attrs["schema_version"] = SCHEMA_VERSION
         f.attrs["scene_json"] = json.dumps(res.scene.to_dict())
         f.attrs["scene_base_dir"] = str(res.scene.base_dir)
-        f.attrs["summary_json"] = json.dumps(summary(res))
+        f.attrs["summary_json"] = json.dumps(summary(res) if summary_data is None
+                                             else summary_data)
         f.attrs["stats_json"] = json.dumps(res.stats)
         f.attrs["model"] = res.model
         f.attrs["table_file"] = str(res.scene.tables_path())

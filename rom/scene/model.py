@@ -223,7 +223,8 @@ def output_bytes_estimate(sc: Scene) -> float:
     n_samples = sc.run.duration_s / sc.run.output_interval_s + 1.0
     reed = sc.fidelity.reed_modes or 2 * (sc.reed.elements + 1)
     ret = sc.fidelity.retainer_modes or 2 * (sc.retainer.elements + 1)
-    per_sample = _SERIES_PER_SAMPLE + (2 * (reed + ret) if sc.outputs.modal_coordinates else 0)
+    # the kernel holds the whole state at every sample, whether or not it is written out
+    per_sample = _SERIES_PER_SAMPLE + 2 * (reed + ret)
     return 8.0 * per_sample * n_samples
 
 

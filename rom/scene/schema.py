@@ -93,9 +93,11 @@ class TablesSection:
                    "lookup table (HDF5); '@tables/' = the shipped tables, other relative "
                    "paths are relative to the scene file (to the working directory with --set)",
                    path=True)
-    extrapolate: bool = _f(False, "allow a source pressure beyond the table's dp range or the "
-                           "gas tables' pressure range (every extrapolation is recorded in "
-                           "the result); false: such a scene is refused before it runs")
+    extrapolate: bool = _f(False, "allow a source pressure beyond the table's dp range, with "
+                           "the coefficients held at the table edge (every extrapolation is "
+                           "recorded in the result); false: such a scene is refused before it "
+                           "runs. A pressure beyond the fluid's equation of state is always "
+                           "refused")
     accept_mismatch: bool = _f(False, "run although the table was built for another gas, "
                                "temperature, back pressure or valve geometry (the mismatches "
                                "are recorded in the result); false: refused")

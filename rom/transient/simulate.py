@@ -13,7 +13,6 @@ import time
 
 import numpy as np
 
-from rom.baseline.model1d import simulate_1d
 from rom.results.result import Result
 from rom.scene import Scene
 from rom.transient import layout as ly
@@ -85,14 +84,14 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
     )
 
 
-def simulate(scene: Scene) -> Result:
-    """Run the scene with the model level it asks for (``fidelity.model``).
+def simulate_modal(scene: Scene) -> Result:
+    """Run the scene with the modal ROM (whatever its ``fidelity.model`` says).
+
+    :func:`rom.api.simulate` is the one place that picks the model level.
 
     Raises
     ------
     SceneError
         From :func:`rom.transient.inputs.check_scene_resources`, before the run.
     """
-    if scene.fidelity.model == "1d":
-        return simulate_1d(scene)
     return run_assembled(assemble(scene))

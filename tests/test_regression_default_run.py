@@ -1,0 +1,27 @@
+"""Regression pin of the default run: refactoring must not move the physics.
+
+Not evidence of accuracy (the physics tests are): it holds the figures of the default
+scene to the digits ``flapper run`` prints, as measured when the pin was set (commit
+72848f2, before the package layout changed). A change of the model that is meant to
+move them updates the pin in the same commit, saying why.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from rom import load_scene, simulate, summary
+
+
+@pytest.mark.slow
+def test_default_run_figures_are_unchanged() -> None:
+    s = summary(simulate(load_scene("discharge-60bar")))
+    # half a unit of the last printed digit
+    assert s["max_lift_m"] == pytest.approx(0.6598e-3, abs=0.5e-7)
+    assert s["time_of_max_lift_s"] == pytest.approx(26.92e-3, abs=0.5e-5)
+    assert s["max_retainer_deflection_m"] == pytest.approx(0.0253e-3, abs=0.5e-7)
+    assert s["max_dp_pa"] == pytest.approx(3.368e5, abs=50.0)
+    assert s["peak_mdot_kg_s"] == pytest.approx(11.750e-3, abs=0.5e-6)
+    assert s["mass_kg"] == pytest.approx(0.6609e-3, abs=0.5e-7)
+    assert s["open_duration_s"] == pytest.approx(153.56e-3, abs=0.5e-5)
+    assert s["n_steps"] == 71345
