@@ -11,7 +11,7 @@ from pathlib import Path
 
 ROM = Path(__file__).resolve().parents[1] / "rom"
 #: one module, one job: past this a module is doing several (the guide's "about 400")
-MAX_LINES = 600
+MAX_LINES = 400
 
 
 def _module_name(path: Path) -> str:
