@@ -49,8 +49,11 @@ def test_kernel_and_rig_use_the_same_solenoid_opening() -> None:
     jit = np.array([kn.solenoid_opening_jit(float(ti), open_s, dur_s, ramp_s) for ti in t])
     np.testing.assert_array_equal(jit, py)
     assert py.min() == 0.0 and py.max() == 1.0
-    # C1 ramps: half open at mid-ramp (sin^2(pi/4) = 1/2 to round-off).
-    assert solenoid_opening(open_s + 0.5 * ramp_s, open_s, dur_s, ramp_s) == pytest.approx(0.5)
+    # C1 ramps: half open at mid-ramp (sin^2(pi/4) = 1/2 to round-off: the phase
+    # (t - open_s) / ramp_s carries ~1e-13 relative from the subtraction at t ~ 6e-3,
+    # moving sin^2 by pi/2 of that; 1e-12 covers it).
+    assert solenoid_opening(open_s + 0.5 * ramp_s, open_s, dur_s, ramp_s) == pytest.approx(
+        0.5, abs=1e-12)
 
 
 def test_source_codes_cover_every_scene_kind() -> None:

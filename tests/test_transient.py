@@ -20,9 +20,12 @@ import pytest
 import scipy.integrate
 from scipy.interpolate import RegularGridInterpolator
 
+from rom.api import simulate
 from rom.flow.forcing import build_fluid_grids, closed_valve_pressure
 from rom.flow.ideal_gas import isentropic_ideal_gas_flux
-from rom.results.result_file import SERIES, Result, read_result, summary, write_result
+from rom.results.result import Result
+from rom.results.result_file import SERIES, read_result, write_result
+from rom.results.summary import summary
 from rom.scene import SCENES_DIR, load_scene
 from rom.structure.beam import static_solve
 from rom.structure.bodies import build_structure
@@ -30,7 +33,7 @@ from rom.transient import kernel as kn
 from rom.transient import layout as ly
 from rom.transient.assembly import assemble, initial_modal_state
 from rom.transient.inputs import load_scene_table, scene_gas_tables
-from rom.transient.simulate import run_assembled, simulate
+from rom.transient.simulate import run_assembled
 
 # Undamped, conservative contact (see module docstring); 0.2 mm initial bore lift
 # in the static bore-load shape, released at rest: the reed swings onto the seat
@@ -56,6 +59,17 @@ def contact_free(res: Result) -> np.ndarray:
     return (res.seat_force_n == 0.0) & (res.retainer_force_n == 0.0)
 
 
+def coherent_energy_bound(res: Result, rtol: float, atol_m: float, amplitude_m: float) -> float:
+    """Worst-case relative energy error of an error-controlled run.
+
+    Each accepted step keeps the weighted RMS local error below 1, i.e. a local
+    error of ~rtol |y| + atol per component, a relative state error of
+    rtol + atol/amplitude, and (E quadratic in the state) twice that in energy.
+    Adding all n_steps coherently (no cancellation) gives the bound.
+    """
+    return 2.0 * (rtol + atol_m / amplitude_m) * res.stats["n_steps"]
+
+
 @pytest.fixture(scope="module")
 def scene():
     return load_scene()
@@ -74,25 +88,30 @@ def test_energy_conserved_elastic_contact() -> None:
     free = contact_free(res)
     assert free[0] and free.sum() > 0.5 * free.size
     drift = (e[free].max() - e[free].min()) / e[0]
-    # Error budget: DP5 with error control keeps the local error per step below
-    # ~tol (here rtol = 1e-10, atol 1e-15 m ~ 5e-12 of the lift); over the
-    # ~2e5 steps the accumulated energy error is ~1e-5 (measured 4.6e-5 after
-    # 1200 seat impacts). 1e-4 is the stated requirement.
-    assert drift < 1e-4, drift
+    # Error budget (coherent_energy_bound): rtol = 1e-10, atol 1e-15 m on a 0.2 mm
+    # lift, 4.6e5 steps: 2 (1e-10 + 5e-12) 4.6e5 = 9.6e-5, also the stated 1e-4
+    # requirement. The samples are cubic-Hermite dense output; at these steps
+    # (omega_max h = 0.04 for the mean step) its (omega h)^4/384 error is < 1e-8.
+    # Measured 6.8e-6 after 1294 seat impacts (the local errors partly cancel).
+    bound = coherent_energy_bound(res, TIGHT["run.rtol"], TIGHT["run.atol_lift_m"],
+                                  res.lift_m[0])
+    assert drift < min(bound, 1e-4), (drift, bound)
     # Energy bound: the static bore-load shape is the least-strain-energy shape
-    # with a given bore lift, so a conservative system starting from it at rest
-    # can never exceed its initial bore lift (1e-6 relative: the drift above).
-    assert res.lift_m.max() <= res.lift_m[0] * (1 + 1e-6)
+    # with a given bore lift (lift^2 <= lift0^2 U / U0), and U <= E <= E0 (1 + bound),
+    # so the bore lift can never exceed lift0 sqrt(1 + bound). Measured: the maximum
+    # is the initial sample itself.
+    assert res.lift_m.max() <= res.lift_m[0] * math.sqrt(1 + bound)
 
 
 def test_energy_bounded_with_shipped_tolerances() -> None:
-    """Same undamped run, integrator tolerances as shipped (atol_lift_m = 1e-9 m).
+    """Same undamped run, shipped atol_lift_m = 1e-9 m (rtol 1e-8, tighter than shipped 1e-5).
 
-    Budget: the step control accepts local errors of ~atol = 1e-9 m, i.e. ~5e-6
-    of the 0.2 mm lift, per step; even if all ~1.6e4 steps added up coherently
-    that is an energy error of < 10 %, and it must not create energy beyond that.
-    The energy bound of the previous test limits the bore lift to its initial
-    value; sqrt(1.1) = 1.049 -> 5 %.
+    Regression bound, not an accuracy derivation: the coherent worst case
+    (coherent_energy_bound: 2 (1e-8 + 5e-6) x 3.7e4 steps = 0.37) is looser than
+    the asserts, so 10 % in energy and sqrt(1.1) = 1.049 -> 5 % in lift guard
+    against the integrator or the contact law creating energy at production
+    atol (measured: E_max / E_0 - 1 = 6e-8, lift never above its initial value;
+    with the shipped rtol 1e-5 too: 6.2e-5).
     """
     res = simulate(load_scene(None, {**CONSERVATIVE, "run.rtol": 1e-8}))
     e = modal_energy(res)
@@ -109,15 +128,20 @@ def test_restitution_dissipates_only_at_impacts(scene) -> None:
     idx = np.flatnonzero(contact_free(res))
     ef = e[idx]
     # Between two contact-free samples only contacts act (no damping), and
-    # Hunt-Crossley with e < 1 only removes energy. Allowed gain: 1e-4 relative,
-    # far above the integration error (largest measured gain 3.3e-7 with TIGHT).
+    # Hunt-Crossley with e < 1 only removes energy. Allowed gain: the integration
+    # error, at most coherent_energy_bound relative to the current energy, whose
+    # amplitude is at least lift0 sqrt(min E / E0) (5 % of lift0 at the end):
+    # 1.4e-4 for 3.5e5 steps. Measured largest gain 8.9e-9.
     gains = np.diff(ef) / ef[:-1]
-    assert gains.max() < 1e-4, gains.max()
-    # ... and it does remove it: e = 0.7 at ~1 m/s impacts loses ~half the impact
-    # energy each time; after 20 ms of chatter well under half remains (0.3 %).
+    amp_min = res.lift_m[0] * math.sqrt(ef.min() / e[0])
+    bound = coherent_energy_bound(res, TIGHT["run.rtol"], TIGHT["run.atol_lift_m"], amp_min)
+    assert gains.max() < bound, (gains.max(), bound)
+    # ... and it does remove it (a qualitative check, not a tolerance): one impact at
+    # e = 0.7 keeps e^2 = 0.49 of the impact-normal kinetic energy, and there are
+    # > 50 of them; measured 0.26 % remains after 20 ms.
     assert ef[-1] < 0.5 * e[0]
     # Contact stiffness is sized so that penetrations stay below the scene's
-    # accepted tolerance (measured 3.7 um on the seat).
+    # accepted tolerance (a scene requirement, 10 um; measured 3.7 um on the seat).
     tol = sc.contact.penetration_tolerance_m
     assert res.stats["max_seat_penetration_m"] < tol
     assert res.stats["max_retainer_penetration_m"] < tol
@@ -162,8 +186,14 @@ def test_fixed_step_convergence_order() -> None:
     order = math.log2(errs[0] / errs[1])
     # omega_2 h = 0.37 / 0.19: asymptotic regime, errors 3.7e-14 / 1.1e-15 m
     # (observed order 5.08) on a 27 um lift, far above round-off (~1e-20 m). DP5 is
-    # 5th order; the band 4..6 allows pre-asymptotic terms.
-    assert 4.0 < order < 6.0, (errs, order)
+    # 5th order; the next term of the error is O(omega h) relative to the leading
+    # one, shifting the observed order by ~log2((1 + 0.37) / (1 + 0.19)) = 0.2. The
+    # band 5 +- 0.5 allows that and excludes 4 (e.g. propagating the embedded
+    # 4th-order solution) and 6.
+    assert 4.5 < order < 5.5, (errs, order)
+    # Discriminating bound, not an accuracy derivation: a wrong tableau coefficient
+    # leaves an O(omega h) = O(0.4) first-order error, i.e. >~ 1e-3 of the lift; the
+    # correct 5th-order scheme is 7e-10 of it here. 1e-8 separates the two.
     assert errs[0] < 1e-8 * sc.initial.bore_lift_m
 
 
@@ -192,16 +222,74 @@ def _planform_line_load(st, p_star, s: np.ndarray) -> np.ndarray:
     return (p_star(r) * wg).sum(axis=1) * half
 
 
+def _gauss_kink_constant(n: int, power: float) -> float:
+    """max over x0 of |n-point Gauss - exact| for (x - x0)_+^power on [0, 1]."""
+    xg, wg = np.polynomial.legendre.leggauss(n)
+    xg, wg = 0.5 * (xg + 1.0), 0.5 * wg
+    x0 = np.linspace(0.0, 1.0, 4001)
+    exact = (1.0 - x0) ** (power + 1.0) / (power + 1.0)
+    gauss = (np.clip(xg[None, :] - x0[:, None], 0.0, None) ** power * wg).sum(axis=1)
+    return float(np.abs(gauss - exact).max())
+
+
+def _kink_quadrature_bound(st, r_nodes: np.ndarray, p_nodes: np.ndarray,
+                           weight=None) -> float:
+    """A-priori bound on the quadrature error of integral p*(r) weight(s) dA.
+
+    p*(r) is piecewise linear in r (nodes r_k, held beyond the last), so it has
+    kinks with slope jumps J_k on the circles r = r_k. Across the width (Gauss,
+    N_WIDTH points on the whole chord L(s)) each crossing costs at most
+    c_n J L^2 (c_n = _gauss_kink_constant(n, 1), the rule being exact for lines),
+    two crossings per station: 2 c_n J_k int L^2 |w| ds over |s - s_b| < r_k.
+    Along s the width integral has (r_k - |s - s_b|)^(3/2) tangency terms with
+    coefficient (4/3) J_k sqrt(2 r_k); on the element of length h holding one, the
+    beam's 4-point rule errs by at most d_4 coefficient h^(5/2). The 200-point
+    reference adds its own width term (c_200); its 20001-point trapezoid in s is
+    ~1e5 x finer and negligible. All terms add in absolute value (no cancellation
+    assumed), so the bound is a worst case: the Gauss error averaged over the kink
+    position is exactly zero (the rule integrates x^2/2 exactly), and the
+    measured errors are 20-200x smaller.
+    """
+    from rom.flow.forcing import N_WIDTH
+    from rom.structure.beam import N_GAUSS
+
+    pf = st.planform
+    sb = pf.bore_axis_s_m
+    nodes = st.reed.mesh.nodes_s_m
+    c_rom, c_ref = _gauss_kink_constant(N_WIDTH, 1.0), _gauss_kink_constant(200, 1.0)
+    d_s = _gauss_kink_constant(N_GAUSS, 1.5)
+    slopes = np.diff(p_nodes) / np.diff(r_nodes)
+    jumps = np.abs(np.diff(np.concatenate([[0.0], slopes, [0.0]])))
+    s = np.linspace(max(sb - r_nodes[-1], nodes[0]), min(sb + r_nodes[-1], nodes[-1]), 20001)
+    ds = s[1] - s[0]
+    w = np.ones_like(s) if weight is None else np.abs(weight(s))
+    length = pf.width_m(s)
+    err = 0.0
+    for rk, jk in zip(r_nodes, jumps, strict=True):
+        if jk == 0.0 or rk == 0.0:
+            continue
+        m = np.abs(s - sb) < rk
+        err += 2 * (c_rom + c_ref) * jk * float((length[m] ** 2 * w[m]).sum() * ds)
+        for x in (sb - rk, sb + rk):
+            if not nodes[0] < x < nodes[-1]:
+                continue  # tangency beyond the reed tip: no such term
+            i = int(np.clip(np.searchsorted(nodes, x), 1, nodes.size - 1))
+            wx = 1.0 if weight is None else float(np.abs(weight(np.array([x])))[0])
+            err += d_s * 4 / 3 * jk * math.sqrt(2 * rk) * (nodes[i] - nodes[i - 1]) ** 2.5 * wx
+    return err
+
+
 def test_force_table_and_projection_scale(unreduced) -> None:
     sc, st, table, _, fl = unreduced
-    a_bore = math.pi / 4 * sc.valve.bore_diameter_m**2
-    # The resultant is rescaled to the table's measured force by construction.
-    np.testing.assert_allclose(fl.force_per_pa[1:], table.c_pv * a_bore, rtol=1e-12)
-    # The table's force and its own pressure distribution integrated over the
-    # reed planform are two CFD outputs of the same flow: they must agree to 2 %
-    # (measured 0.9993..1.0042 with p* from the reed faces; the rest is the rim and
-    # upper faces and the planform's neck beyond the disk at p* = 0), or the table is
-    # inconsistent.
+    # (The table rows' resultant is c_pv * A_bore by construction, force_per_pa[1:] is
+    # assigned that product: asserting it would compare a value with itself. The
+    # rescaling is checked against an independent integral in
+    # test_modal_load_does_the_work_of_the_pressure.)
+    # Regression bound on the shipped CFD table, not an accuracy derivation: the
+    # table's force and its own pressure distribution integrated over the reed
+    # planform are two CFD outputs of the same flow; the distribution leaves out the
+    # rim and upper faces, whose share is not known a priori. 2 % guards against an
+    # inconsistent table (measured 0.9993..1.0042).
     assert 0.98 < fl.projection_scale.min() and fl.projection_scale.max() < 1.02
     # Closed row (lift 0): p* = 1 on the bore, linear to 0 across the land; the
     # seat disk lies entirely under the head, so the force per Pa is the ring
@@ -209,9 +297,11 @@ def test_force_table_and_projection_scale(unreduced) -> None:
     rb, rs = 0.5 * sc.valve.bore_diameter_m, 0.5 * sc.valve.seat_outer_diameter_m
     f_closed = math.pi * rb**2 + 2 * math.pi / (rs - rb) * (
         rs * (rs**2 - rb**2) / 2 - (rs**3 - rb**3) / 3)
-    # The ROM integrates with 4 Gauss points per element x 16 across the width,
-    # across the kinks of p* at rb and rs: measured -4.9e-4. 2e-3 allows it.
-    np.testing.assert_allclose(fl.force_per_pa[0], f_closed, rtol=2e-3)
+    # The ROM integrates with 4 Gauss points per element x N_WIDTH = 64 across the
+    # width, across the kinks of p* at rb and rs: worst-case bound
+    # (_kink_quadrature_bound) 2.6e-3; measured -1.1e-4.
+    bound = _kink_quadrature_bound(st, np.array([0.0, rb, rs]), np.array([1.0, 1.0, 0.0]))
+    np.testing.assert_allclose(fl.force_per_pa[0], f_closed, rtol=bound / f_closed)
 
 
 # rows of the force table: 0 = closed valve, then the default scene's table lifts
@@ -243,12 +333,33 @@ def test_modal_load_does_the_work_of_the_pressure(unreduced, row: str, j: int) -
             return np.interp(r, table.s_m, ps, right=ps[-1])
     s = np.linspace(st.clamp_end_s_m, sc.reed.free_length_m, 20001)
     w = body.rows(s) @ u
-    work_ref = fl.projection_scale[i, j] * scipy.integrate.trapezoid(
-        _planform_line_load(st, p_star, s) * w, s)
-    # Limited by the ROM's Gauss rule across the kinks of p*(r) at the bore and seat
-    # edges (the reference resolves them ~100x better): with the CFD table and 64 points
-    # across the width measured |err| <= 1.2e-4 (16 points gave 7.9e-3 at "mid").
-    assert work_modal == pytest.approx(work_ref, rel=2e-3)
+    line = _planform_line_load(st, p_star, s)
+    work_ref = fl.projection_scale[i, j] * scipy.integrate.trapezoid(line * w, s)
+    # Limited by the ROM's Gauss rules across the kinks of p*(r) (bore and seat edges;
+    # every node of the piecewise-linear table distribution): worst-case bound
+    # (_kink_quadrature_bound, weighted by |w|) 2.7e-3 closed, 1.9e-2 mid, 2.7e-3 max.
+    # Measured -1.2e-4, -6.9e-4, +1.1e-5 (the reference is converged: 40001 points in
+    # s change it by < 2e-8).
+    if i == 0:
+        rn = np.array([0.0, 0.5 * sc.valve.bore_diameter_m, 0.5 * sc.valve.seat_outer_diameter_m])
+        pn = np.array([1.0, 1.0, 0.0])
+    else:
+        rn, pn = np.asarray(table.s_m, float), np.asarray(ps, float)
+
+    def w_of_s(x):
+        return body.rows(x) @ u
+
+    bound = _kink_quadrature_bound(st, rn, pn, w_of_s) * fl.projection_scale[i, j]
+    assert work_modal == pytest.approx(work_ref, abs=bound)
+    if i > 0:
+        # The rescaling, against the independent integral: projection_scale x the
+        # reference integral of the distribution is the table's force c_pv A_bore, to
+        # the same quadrature bound (unweighted; 1.9e-2 mid, 2.7e-3 max). Measured
+        # +6.5e-4, -1.9e-5.
+        force_ref = fl.projection_scale[i, j] * scipy.integrate.trapezoid(line, s)
+        f_table = float(table.c_pv[i - 1, j]) * st.seat.bore_area_m2
+        bound_f = _kink_quadrature_bound(st, rn, pn) * fl.projection_scale[i, j]
+        assert force_ref == pytest.approx(f_table, abs=bound_f)
 
 
 # ---------------------------------------------------------------------------
@@ -277,20 +388,29 @@ def _rhs_at(asm, lift: float, p0: float) -> np.ndarray:
 
 @pytest.mark.parametrize(("i", "j"), [(1, 0), (4, 1), (7, 4), (8, 2)])
 def test_mass_flow_reproduces_table_at_nodes(asm_unreduced, i: int, j: int) -> None:
+    """Round-trip (consistency) check of the kernel's table lookup, not of accuracy.
+
+    cd is built as mdot / (A G) from the same table, area formula and gas table the
+    kernel multiplies back with, and force_per_pa is c_pv A_bore: what is tested is
+    that the kernel hits the right cell with weights 0/1 and the same G form.
+    """
     table = asm_unreduced.table
     aux = _rhs_at(asm_unreduced, table.lift_m[i], table.p1_pa + table.dp_pa[j])
-    assert aux[ly.A_LIFT] == pytest.approx(table.lift_m[i], rel=1e-9)
-    # At a table node the coefficient is the table's own mdot / (A G), so the
-    # kernel must return the CFD mass flow to round-off of the gas-table lookups.
-    assert aux[ly.A_MDOT] == pytest.approx(table.mdot_kg_s[i, j], rel=1e-9)
-    # Resultant fluid force = c_pv A_bore dp, likewise exact at a node.
+    # Round-off: the bore lift is a sum over all modes of phi_b q from a static solve;
+    # ~100 ulp = 2e-14, 1e-12 leaves 50x. Measured <= 2.4e-15.
+    assert aux[ly.A_LIFT] == pytest.approx(table.lift_m[i], rel=1e-12)
+    # The lift's round-off moves the interpolation weight by lift/dlift (<= 3 for these
+    # cells) times its relative error, the coefficient by that times |dc/c| (< 1), the
+    # flow area and G a few ulp more: rel 1e-11. Measured <= 3.6e-15.
+    assert aux[ly.A_MDOT] == pytest.approx(table.mdot_kg_s[i, j], rel=1e-11)
     assert aux[ly.A_FFLUID] == pytest.approx(
         table.c_pv[i, j] * asm_unreduced.structure.seat.bore_area_m2 * table.dp_pa[j],
-        rel=1e-9)
+        rel=1e-11)
 
 
+# pr = p1/p0 = 0.77 (subcritical), 0.27 and 0.13 (both choked).
 @pytest.mark.parametrize(("lift", "dp"), [(0.1e-3, 0.3e5), (0.33e-3, 2.7e5), (0.6e-3, 7.0e5)],
-                         ids=["subcritical", "near-critical", "choked"])
+                         ids=["subcritical", "choked-3.7bar", "choked-8bar"])
 def test_mass_flow_is_isentropic_nozzle(asm_unreduced, lift: float, dp: float) -> None:
     asm = asm_unreduced
     p1 = asm.par[ly.P_P1]
@@ -303,12 +423,34 @@ def test_mass_flow_is_isentropic_nozzle(asm_unreduced, lift: float, dp: float) -
                  math.pi / 4 * asm.scene.valve.bore_diameter_m**2)
     n2 = CoolProp.AbstractState("HEOS", "Nitrogen")
     r_spec = n2.gas_constant() / n2.molar_mass()
+    n2.update(CoolProp.PT_INPUTS, p1 + dp, t0)
+    z0, kappa0 = n2.compressibility_factor(), n2.cpmass() / n2.cvmass()
     n2.update(CoolProp.PT_INPUTS, p1 + 0.5 * dp, t0)
     kappa = n2.cpmass() / n2.cvmass()
     g_ideal = isentropic_ideal_gas_flux(p1 + dp, p1, t0, r_spec, kappa)
-    # Nitrogen at <= 8 bar, 20 C: Z within 0.3 % of 1, kappa varies ~0.5 % over the
-    # expansion; gas-table interpolation ~0.1 %. Measured <= 0.3 %; 1 % bound.
-    assert aux[ly.A_MDOT] == pytest.approx(cd * a_flow * g_ideal, rel=1e-2)
+    # cd (the same bilinear interpolation of fl.cd_nozzle as the kernel's) and the
+    # flow area (the same formula) are computed alike on both sides: this checks the
+    # kernel's flux factor G(p0, p1) against the ideal-gas nozzle. Bound, as in
+    # test_gas.test_nozzle_matches_ideal_gas: |Z0 - 1|/2 (rho = p/(Z R T)),
+    # |d ln G/d kappa| |kappa0 - kappa_mean| (one constant kappa), and the gas
+    # table's linear interpolation, <= h^2/8 |f"/f| per direction: h_x^2/8 in ln p0
+    # (G ~ p0) plus, unchoked only, h_pr^2/8 |g"/g| of the ideal-gas shape.
+    # Bound 4.9e-4 / 1.2e-3 / 2.6e-3; measured 1.8e-4 / 4.9e-4 / 1.1e-3.
+    dk = 1e-4
+    g_hi = isentropic_ideal_gas_flux(p1 + dp, p1, t0, r_spec, kappa + dk)
+    g_lo = isentropic_ideal_gas_flux(p1 + dp, p1, t0, r_spec, kappa - dk)
+    dlng_dk = (math.log(g_hi) - math.log(g_lo)) / (2 * dk)
+    lp, pg = asm.gas.log_p_grid, asm.gas.pr_grid
+    interp = (lp[1] - lp[0]) ** 2 / 8
+    pr = p1 / (p1 + dp)
+    if pr > asm.gas.pr_crit.max():
+        def g(x: float) -> float:
+            return math.sqrt(x ** (2 / kappa0) - x ** ((kappa0 + 1) / kappa0))
+        d = 1e-4
+        interp += (pg[1] - pg[0]) ** 2 / 8 * abs((g(pr + d) - 2 * g(pr) + g(pr - d)) / d**2
+                                                / g(pr))
+    bound = 0.5 * abs(z0 - 1) + abs(dlng_dk) * abs(kappa0 - kappa) + interp
+    assert aux[ly.A_MDOT] == pytest.approx(cd * a_flow * g_ideal, rel=bound)
     assert 0.3 < cd < 1.0  # a plausible discharge coefficient
 
 
@@ -341,6 +483,8 @@ def test_prescribed_source_reverse_and_zero_dp(tmp_path, p0: float) -> None:
     open_ = res.lift_m > 0
     assert open_[0]
     if p0 < sc.gas.ambient_pressure_pa:
+        # Round-off: p0 from interpolating a constant is within 2 ulp of p0, i.e.
+        # 2e-16 p0 / dp = 5e-16 relative to dp; 1e-12 is round-off with 2000x room.
         np.testing.assert_allclose(res.dp_pa, -dp, rtol=1e-12)
         # Gas flows back into the chamber while the valve is open...
         assert np.all(res.mdot_kg_s[open_ & (res.t_s > 0)] < 0.0)
@@ -352,13 +496,28 @@ def test_prescribed_source_reverse_and_zero_dp(tmp_path, p0: float) -> None:
         assert np.all(res.fluid_force_n[-100:] < 0.0)
         assert res.stats["max_seat_penetration_m"] < tol
     else:
-        # dp = 0: interpolating a constant p0(t) leaves ~1 ulp of 1e5 Pa.
-        assert np.abs(res.dp_pa).max() <= 1e-9
-        # No pressure difference, no flow and no load (1e-12 kg/s is 1e-10 of the
-        # open-valve flow at 60 bar; the ulp-level dp above gives ~1e-17).
-        assert np.abs(res.mdot_kg_s).max() <= 1e-12
-        assert np.abs(res.fluid_force_n).max() <= 1e-9
-        assert res.lift_m.max() <= res.lift_m[0] * (1 + 1e-6)  # damped, unforced
+        # dp = 0: interpolating a constant p0(t), p0 (1 - w) + p0 w, is within 2 ulp of
+        # p0 (measured 1 ulp, 1.5e-11 Pa).
+        dp_max = 2 * np.spacing(p0)
+        assert np.abs(res.dp_pa).max() <= dp_max
+        # No pressure difference, no flow and no load: that dp in the last (linear)
+        # pr cell gives G <= (npr - 1) dp_max / p0 G(pr_grid[-2]), times cd_max and
+        # the bore area (the largest flow area): 5.2e-17 kg/s (measured 4.0e-18); the
+        # load is dp_max times the largest force per Pa, 1.1e-15 N (measured 5.6e-16).
+        # (dp_max / p0 = 2.9e-16 also covers the 1-2 ulp of 1 - pr from the division.)
+        asm = assemble(sc)
+        gas = asm.gas
+        g_edge = gas.flux(p0, gas.pr_grid[-2] * p0)
+        mdot_max = (float(asm.fluid.cd_nozzle.max()) * asm.structure.seat.bore_area_m2
+                    * (gas.pr_grid.size - 1) * dp_max / p0 * g_edge)
+        assert np.abs(res.mdot_kg_s).max() <= mdot_max
+        assert np.abs(res.fluid_force_n).max() <= dp_max * float(asm.fluid.force_per_pa.max())
+        # Damped, unforced, released at rest from the least-energy shape for its lift:
+        # the lift cannot grow. Regression bound (guards against spurious forcing at
+        # dp = 0): the a-priori integration-error bound with shipped tolerances
+        # (coherent_energy_bound, 2 (1e-5 + 3e-6) 2.8e3 steps -> 3.7 % in lift) is
+        # looser. Measured: the maximum is the initial sample.
+        assert res.lift_m.max() <= res.lift_m[0] * (1 + 1e-6)
 
 
 # ---------------------------------------------------------------------------
@@ -376,7 +535,8 @@ def test_default_scene_opens(default_run) -> None:
     s = summary(res)
     # Published maximum lift at the bore axis is the retainer's 0.642 mm; the reed
     # reaches it and bends the flexible retainer slightly (k_ret 3.2e5 N/m at
-    # ~10 N is ~30 um): 0.55..0.8 mm.
+    # ~10 N is ~30 um): 0.55..0.8 mm. A plausibility bracket from the geometry (that
+    # the valve opens onto the retainer), not an accuracy bound; measured 0.660 mm.
     assert 0.55e-3 < s["max_lift_m"] < 0.8e-3
     assert s["time_of_max_lift_s"] > res.scene.source.solenoid_open_s
     assert s["peak_mdot_kg_s"] > 0.0 and s["mass_kg"] > 0.0
@@ -393,10 +553,14 @@ def test_default_scene_opens(default_run) -> None:
     json.dumps(s)  # JSON-serialisable as written by --summary-json
     assert len(s["interval_frequencies_hz"]) == len(s["interval_times_s"])
     # Mass conservation of the outflow: mass_kg is the integrated state d m/dt =
-    # mdot; the trapezoid rule on the 1e-5 s samples agrees to 3.5e-8 (the flow
-    # changes on the ~1 ms scale of the reed); 1e-4 leaves room for impacts.
+    # mdot (a 5th-order quadrature along the trajectory); the trapezoid rule on the
+    # 1e-5 s samples is 2nd order, its error ~ (T_h - T_2h)/3 (Richardson, 1.5e-8).
+    # Bound |T_h - T_2h| = 3x that estimate (4.4e-8), leaving the next-order term and
+    # the integrator's own quadrature error. Measured -3.0e-9.
     m_int = scipy.integrate.trapezoid(res.mdot_kg_s, res.t_s)
-    assert res.mass_kg[-1] == pytest.approx(m_int, rel=1e-4)
+    m_2h = scipy.integrate.trapezoid(res.mdot_kg_s[::2], res.t_s[::2])
+    assert res.t_s.size % 2 == 1  # [::2] ends on the last sample
+    assert res.mass_kg[-1] == pytest.approx(m_int, abs=abs(m_int - m_2h))
 
 
 def test_result_hdf5_round_trip(default_run, tmp_path) -> None:
@@ -433,9 +597,11 @@ def test_1d_model_returns_same_fields(scene, default_run) -> None:
 def test_free_oscillation_scene_rings_at_the_free_reed_frequency():
     """Manual excitation test (valve_facts: FEA 400 Hz): reed without retainer or plate.
 
-    The lift-maxima intervals of the released reed give its damped first frequency;
-    with 2 % damping that is 0.02 % below the undamped one, and the higher modes
-    excited by the static release shape are small, so 0.5 % is ample.
+    The lift-maxima intervals of the released reed give its damped first frequency,
+    f sqrt(1 - zeta^2) (0.02 % below f at zeta = 2 %). Tolerance: even with maxima
+    taken at the nearest output sample, an interval is off by at most one output
+    interval dt, i.e. f dt = 4e-3 relative, and a median of intervals no more.
+    Measured: median / (f sqrt(1 - zeta^2)) - 1 = +1e-5 (intervals within 4e-5).
     """
     from rom import load_scene, modes_summary, simulate, summary
 
@@ -443,4 +609,5 @@ def test_free_oscillation_scene_rings_at_the_free_reed_frequency():
     f = summary(simulate(sc))["interval_frequencies_hz"]
     assert len(f) >= 5
     f_free = modes_summary(sc, 1).reed_free_hz[0]
-    assert np.median(f) == pytest.approx(f_free, rel=5e-3)
+    f_damped = f_free * math.sqrt(1 - sc.reed.damping_ratio**2)
+    assert np.median(f) == pytest.approx(f_damped, rel=f_free * sc.run.output_interval_s)

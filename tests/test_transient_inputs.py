@@ -11,12 +11,12 @@ import re
 import numpy as np
 import pytest
 
+from rom.api import simulate
 from rom.scene import SceneError, load_scene
 from rom.transient import layout as ly
 from rom.transient.assembly import assemble
 from rom.transient.contact import hunt_crossley_damping_s_m
 from rom.transient.inputs import check_scene_resources, table_scene_mismatches
-from rom.transient.simulate import simulate
 
 
 def _prescribed_scene(tmp_path, p0_pa: float, overrides: dict | None = None):
@@ -111,7 +111,9 @@ def test_allowed_extrapolation_is_recorded(tmp_path) -> None:
     table_dp_max = float(check_scene_resources(sc).table.dp_pa[-1])
     rec = res.stats["extrapolation"]["dp_high"]
     assert rec["table_limit"] == table_dp_max and rec["unit"] == "Pa"
-    # A constant p0: every step is beyond the table by the same dp (1 ulp of p0 allowed).
+    # A constant p0: every step is beyond the table by the same dp (2 ulp of p0 =
+    # 2.3e-10 Pa from interpolating a constant is 1e-15 of the 2.4e5 Pa excess; 1e-12
+    # is round-off with room).
     assert rec["max_excess"] == pytest.approx(dp - table_dp_max, rel=1e-12)
     assert rec["count"] == res.stats["n_steps"]
     assert res.stats["table_out_of_range_steps"] >= rec["count"]
