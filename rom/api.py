@@ -191,6 +191,10 @@ def check_file_target(path: str | Path, option: str) -> Path:
 def check_scene(scene: Scene) -> None:
     """Every check that can fail without running: table, gas, modes, source range.
 
+    Parameters
+    ----------
+    scene : Scene
+
     Raises
     ------
     SceneError, TableError

@@ -17,6 +17,37 @@ class Result:
     Every model level fills the same fields; modal arrays have zero columns
     where a level has no modes (the 1D model) and the tip lift is NaN where a
     level has no tip (the 1D model).
+
+    Attributes
+    ----------
+    scene : Scene
+        The scene that ran.
+    model : str
+        ``"modal"`` or ``"1d"``.
+    t_s : numpy.ndarray
+        Sample times [s]; every series below has this length.
+    lift_m, tip_lift_m : numpy.ndarray
+        Reed lift at the bore axis and at the tip [m].
+    retainer_deflection_m : numpy.ndarray
+        Retainer deflection at the bore axis [m].
+    p0_pa, dp_pa, line_pressure_pa : numpy.ndarray
+        Chamber pressure, pressure difference across the reed, rig line pressure [Pa].
+    mdot_kg_s, mass_kg : numpy.ndarray
+        Mass flow through the valve [kg/s] and its time integral [kg].
+    seat_force_n, retainer_force_n, fluid_force_n : numpy.ndarray
+        Contact forces of seat and retainer on the reed, and the gas force [N].
+    seat_contact_points, retainer_contact_points : numpy.ndarray
+        The most contact points touching seat / retainer since the previous sample.
+    modal_reed, modal_reed_velocity, modal_retainer, modal_retainer_velocity : numpy.ndarray
+        Modal coordinates [m] and their rates [m/s], (samples x modes).
+    reed_omega_rad_s, retainer_omega_rad_s : numpy.ndarray
+        Angular frequencies of the kept modes [rad/s].
+    stats : dict
+        Integrator counters, penetrations, extrapolations, accepted table mismatches.
+    table_sha256 : str
+        SHA-256 of the lookup table's content.
+    wall_time_s : float
+        Time of the integration itself [s] (no set-up, no output).
     """
 
     scene: Scene

@@ -36,7 +36,13 @@ def parse_override(text: str) -> tuple[str, Any]:
 
 
 def list_scenes() -> list[str]:
-    """Names of the shipped scenes (bases for ``extends`` are left out)."""
+    """Names of the shipped scenes (bases for ``extends`` are left out).
+
+    Returns
+    -------
+    list of str
+        Sorted; each is accepted by :func:`load_scene`.
+    """
     return sorted(p.stem for p in SCENES_DIR.glob("*.toml")
                   if not p.stem.startswith(BASE_PREFIX))
 

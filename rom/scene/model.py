@@ -54,6 +54,15 @@ class Scene:
 
     Use :func:`load_scene` to build one and :meth:`with_changes` for a copy with
     some keys changed (``scene.with_changes({"reed.thickness_m": 0.3e-3})``).
+
+    Attributes
+    ----------
+    name, description : str
+    base_dir : Path
+        Folder of the scene file (relative file names in it are relative to this).
+    valve, reed, retainer, contact, tables, gas, source, initial, run, fidelity, outputs
+        One frozen section each (:mod:`rom.scene.schema` documents every key, its
+        unit, default and allowed range).
     """
 
     name: str

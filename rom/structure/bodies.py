@@ -212,6 +212,18 @@ class ModesSummary:
 
 
 def modes_summary(scene: Scene, n: int = 5) -> ModesSummary:
+    """The first ``n`` natural frequencies of the reed (free and mounted) and retainer.
+
+    Parameters
+    ----------
+    scene : Scene
+    n : int
+        Modes per body.
+
+    Returns
+    -------
+    ModesSummary
+    """
     free = reed_body(scene, n, mounted=False)
     mounted = reed_body(scene, n, mounted=True) if scene.retainer.present else free
     ones = np.zeros(free.mesh.n_dof)
