@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rom.results.impacts import MIN_CLEAR_TIME_S, contact_events
+from rom.results.impacts import contact_events, first_mode_hz, min_clear_time_s
 
 G = 9.81
 DT = 1e-6  # fine sampling: each flight's clear time is known to a microsecond
 T_CONTACT = 20e-6  # each bounce touches for 20 us (a Hunt-Crossley-like contact duration)
+CLEAR = 0.25 / 829.0  # the reference reed's minimum clear time (quarter of its 829 Hz period)
 
 
 def _bouncing_ball(h0_m: float, e: float, t_end: float) -> tuple[np.ndarray, np.ndarray,
@@ -44,11 +45,11 @@ def test_bouncing_ball_counts_each_bounce_with_a_long_enough_flight() -> None:
     # rest, after shorter flights, are chatter.
     t, y, flights = _bouncing_ball(1e-3, 0.7, 0.1)
     touching = y <= 0.0
-    ev = contact_events(t, touching)
+    ev = contact_events(t, touching, CLEAR)
     # The measured clear time is the flight plus up to one sample either side: make sure
     # no flight sits within that of the limit, so the expected count is exact.
-    assert min(abs(np.array(flights) - MIN_CLEAR_TIME_S)) > 2 * DT
-    n_long = sum(f > MIN_CLEAR_TIME_S for f in flights)
+    assert min(abs(np.array(flights) - CLEAR)) > 2 * DT
+    n_long = sum(f > CLEAR for f in flights)
     assert ev.impacts == 1 + n_long
     assert n_long == 12  # 2 * 0.14 * 0.7^k / 9.81 > 0.30 ms for k = 1..12
     n_touches = int(np.sum(touching[1:] & ~touching[:-1]))
@@ -64,7 +65,7 @@ def test_chatter_within_the_clear_time_counts_once() -> None:
         touching[(t >= a - 1e-9) & (t < b - 1e-9)] = True
     # a second impact after 5 ms clear
     touching[(t >= 7.24e-3) & (t < 7.3e-3)] = True
-    ev = contact_events(t, touching)
+    ev = contact_events(t, touching, CLEAR)
     assert (ev.impacts, ev.chatter) == (2, 2)
     np.testing.assert_allclose(ev.impact_times_s, [2.0e-3, 7.24e-3], atol=1e-12)
 
@@ -72,11 +73,11 @@ def test_chatter_within_the_clear_time_counts_once() -> None:
 def test_a_series_starting_in_contact_has_no_impact_there() -> None:
     t = np.arange(0.0, 0.01, 1e-5)
     touching = t < 1e-3  # resting on the surface, then lifting off for good
-    assert contact_events(t, touching).impacts == 0
-    assert contact_events(t, np.zeros(t.size, dtype=bool)).impacts == 0
+    assert contact_events(t, touching, CLEAR).impacts == 0
+    assert contact_events(t, np.zeros(t.size, dtype=bool), CLEAR).impacts == 0
     # one touch to the end after a long clear spell, no contact ending anywhere
-    assert contact_events(t, t > 5e-3).impacts == 1
-    assert contact_events(t, t > 1e-4).impacts == 0  # clear only 0.1 ms since the start
+    assert contact_events(t, t > 5e-3, CLEAR).impacts == 1
+    assert contact_events(t, t > 1e-4, CLEAR).impacts == 0  # clear only 0.1 ms since the start
 
 
 def test_clear_time_is_a_parameter_and_checked() -> None:
@@ -87,10 +88,10 @@ def test_clear_time_is_a_parameter_and_checked() -> None:
     with pytest.raises(ValueError, match="min_clear_s"):
         contact_events(t, touching, min_clear_s=-1.0)
     with pytest.raises(ValueError, match="touching"):
-        contact_events(t, touching[:-1])
+        contact_events(t, touching[:-1], CLEAR)
 
 
-def _run_like(scene):
+def _run_like(scene, reed_omega_rad_s=None, model="modal"):
     """A Result that rests on the seat, lifts onto the retainer and closes again."""
     from rom.results.result import Result
     from rom.results.result_file import SERIES
@@ -108,8 +109,9 @@ def _run_like(scene):
     s["seat_contact_points"] = (s["seat_force_n"] > 0.0).astype(np.int32)
     s["retainer_contact_points"] = (s["retainer_force_n"] > 0.0).astype(np.int32)
     z = np.zeros((n, 0))
-    return Result(scene=scene, model="modal", **s, modal_reed=z, modal_reed_velocity=z,
-                  modal_retainer=z, modal_retainer_velocity=z, reed_omega_rad_s=np.zeros(0),
+    omega = np.zeros(0) if reed_omega_rad_s is None else np.asarray(reed_omega_rad_s)
+    return Result(scene=scene, model=model, **s, modal_reed=z, modal_reed_velocity=z,
+                  modal_retainer=z, modal_retainer_velocity=z, reed_omega_rad_s=omega,
                   retainer_omega_rad_s=np.zeros(0))
 
 
@@ -125,3 +127,36 @@ def test_run_counts_seat_and_retainer_separately() -> None:
                       "contact_chatter_events": 0}
     no_seat = scene.with_changes({"contact.seat": False})
     assert impact_counts(_run_like(no_seat))["seat_impacts"] == 0
+
+
+def test_min_clear_time_is_a_quarter_of_the_runs_mounted_first_period() -> None:
+    from rom.scene import load_scene
+
+    scene = load_scene("discharge-60bar")
+    free_hz, mounted_hz = first_mode_hz(scene)
+    assert mounted_hz is not None and mounted_hz > free_hz  # the land shortens the reed
+    # the reference reed is calibrated to 829 Hz mounted (FEA); the 1D model's result
+    # takes the scene's mounted mode
+    assert mounted_hz == pytest.approx(829.0, rel=0.01)
+    assert min_clear_time_s(_run_like(scene, model="1d")) == 0.25 / mounted_hz
+    # a modal run takes its own first mode, as it ran mounted
+    assert min_clear_time_s(_run_like(scene, [2 * np.pi * 1000.0])) == pytest.approx(
+        0.25e-3, rel=1e-15)
+    # without a retainer the reed is not mounted on a land: its free mode
+    free = scene.with_changes({"retainer.present": False})
+    free_only_hz, none = first_mode_hz(free)
+    assert none is None
+    assert min_clear_time_s(_run_like(free, model="1d")) == 0.25 / free_only_hz
+
+
+def test_min_clear_time_follows_the_reed() -> None:
+    # Scaling the whole beam's thickness by s scales stiffness by s^3 and mass by s,
+    # so every frequency by s (exactly, in the FE model: K and M scale as matrices)
+    # and the clear time by 1/s; a reed 2x stiffer no longer uses 829 Hz.
+    from rom.scene import load_scene
+
+    scene = load_scene("discharge-60bar")
+    t1 = min_clear_time_s(_run_like(scene, model="1d"))
+    thick = scene.with_changes({"reed.thickness_m": 2 * scene.reed.thickness_m})
+    t2 = min_clear_time_s(_run_like(thick, model="1d"))
+    assert t2 == pytest.approx(t1 / 2, rel=1e-6)

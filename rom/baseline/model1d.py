@@ -24,8 +24,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import Radau, solve_ivp
 
+from rom.errors import SolveFailed
 from rom.flow.area import flow_area_m2
 from rom.flow.forcing import build_fluid_grids
 from rom.results.result import Result
@@ -35,9 +36,14 @@ from rom.sources.codes import SourceCode
 from rom.sources.rig import effective_solenoid_area_m2, solenoid_opening, test_pressure_abs_pa
 from rom.structure.bodies import build_structure
 from rom.structure.statics import rayleigh_mass, solve_static, tangent_modes
-from rom.transient.contact import hunt_crossley_damping_s_m
+from rom.transient.contact import (
+    hunt_crossley_damping_s_m,
+    hunt_crossley_force,
+    squeeze_film_coefficients,
+)
 from rom.transient.extrapolation import extrapolation_notes, sampled_extrapolation
-from rom.transient.inputs import check_scene_resources, scene_gas_tables
+from rom.transient.inputs import check_scene_resources, initial_rig_masses, scene_gas_tables
+from rom.transient.lookup import bilinear_lookup
 
 
 @dataclass(frozen=True)
@@ -73,6 +79,7 @@ def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
     gas_mu = scene_gas_tables(scene).mu_pa_s if scene.contact.squeeze_film else 0.0
     hmin = scene.contact.squeeze_min_gap_m
     c = scene.contact
+    c_seat, c_ret = squeeze_film_coefficients(st, gas_mu, c.seat)
     for p in loads:
         s = solve_static(st, max(p, 1e-6))
         _, kt = tangent_modes(st, s)
@@ -81,12 +88,10 @@ def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
         shape = shape / s.lift_m
         x = p / kt if p == 0 else s.lift_m
         h_seat = np.maximum(shape * x, hmin)
-        b_sq = np.sum(gas_mu * (st.plate_fraction * st.contact_width_m) ** 3
-                      * st.contact_ds_m * shape**2 / h_seat**3)
+        b_sq = np.sum(c_seat * shape**2 / h_seat**3)
         if np.isfinite(st.retainer_gap_m).all():
             h_ret = np.maximum(st.retainer_gap_m - shape * x, hmin)
-            b_sq += np.sum(gas_mu * np.minimum(st.contact_width_m, st.retainer_width_m) ** 3
-                           * st.contact_ds_m * shape**2 / h_ret**3)
+            b_sq += np.sum(c_ret * shape**2 / h_ret**3)
         lifts.append(x)
         forces.append(p)
         masses.append(m)
@@ -103,27 +108,21 @@ def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
                             np.array(damps)[order], k_seat, float(x_max), k_end)
 
 
-def _bilinear(x: float, y: float, gx: np.ndarray, gy: np.ndarray, v: np.ndarray) -> float:
-    x = min(max(x, gx[0]), gx[-1])
-    y = min(max(y, gy[0]), gy[-1])
-    i = min(max(int(np.searchsorted(gx, x)) - 1, 0), len(gx) - 2)
-    j = min(max(int(np.searchsorted(gy, y)) - 1, 0), len(gy) - 2)
-    tx = (x - gx[i]) / (gx[i + 1] - gx[i])
-    ty = (y - gy[j]) / (gy[j + 1] - gy[j])
-    return float((1 - tx) * (1 - ty) * v[i, j] + tx * (1 - ty) * v[i + 1, j]
-                 + (1 - tx) * ty * v[i, j + 1] + tx * ty * v[i + 1, j + 1])
-
-
 def simulate_1d(scene: Scene) -> Result:
     """Run the published 1D model on the scene (same source, gas and tables).
 
     ``Result.stats`` holds ``extrapolation`` (counted on the output samples, see
     :mod:`rom.transient.extrapolation`) and ``table_mismatches`` as the modal ROM's.
 
+    ``stats["n_steps"]`` is the number of accepted Radau steps, ``n_rhs`` the
+    right-hand-side evaluations.
+
     Raises
     ------
     SceneError
         From :func:`rom.transient.inputs.check_scene_resources`, before the run.
+    rom.errors.SolveFailed
+        scipy's Radau gave up, or a sample holds a non-finite value.
     """
     t_setup = time.perf_counter()
     resources = check_scene_resources(scene)
@@ -159,28 +158,31 @@ def simulate_1d(scene: Scene) -> Result:
         dp = p0 - p1
         xq = min(max(x, 0.0), prm.lift_m[-1])
         fs = float(np.interp(xq, prm.lift_m, prm.spring_force_n))
+        f_seat = 0.0
         if x > prm.x_max_m:
-            d = x - prm.x_max_m
-            fs += prm.end_stiffness * d**1.5 * max(1.0 + lam_hc * v, 0.0)
+            fs += hunt_crossley_force(prm.end_stiffness, x - prm.x_max_m, lam_hc, v)
         elif x < 0.0:
-            fs = -prm.seat_stiffness * (-x) ** 1.5 * max(1.0 - lam_hc * v, 0.0) + \
-                float(np.interp(0.0, prm.lift_m, prm.spring_force_n))
+            f_seat = hunt_crossley_force(prm.seat_stiffness, -x, lam_hc, -v)
+            fs = -f_seat + float(np.interp(0.0, prm.lift_m, prm.spring_force_n))
         m = float(np.interp(xq, prm.lift_m, prm.mass_kg))
         b = float(np.interp(xq, prm.lift_m, prm.damping_n_s_m))
-        f_fluid = dp * _bilinear(xq, abs(dp), lg, dg, fluid.force_per_pa)
+        f_fluid = dp * bilinear_lookup(xq, abs(dp), lg, dg, fluid.force_per_pa)
         x_ret = f_fluid / k_ret if (superpose and x >= prm.x_max_m and f_fluid > 0) else 0.0
         x_tot = x + x_ret
         a_flow = float(flow_area_m2(x_tot, d_bore, a_bore))
         mdot = 0.0
         if a_flow > 0 and dp != 0:
-            mdot = (_bilinear(xq, abs(dp), lg, dg, coef_tab) * a_flow
+            mdot = (bilinear_lookup(xq, abs(dp), lg, dg, coef_tab) * a_flow
                     * float(gas.flux(p0, p1, form=form)))
         return {"x": x, "v": v, "acc": (f_fluid - b * v - fs) / m, "p0": p0, "dp": dp,
                 "p_line": p_line, "mdot": mdot, "x_ret": x_ret, "x_tot": x_tot,
-                "f_fluid": f_fluid, "f_seat": prm.seat_stiffness * (-x) ** 1.5 if x < 0 else 0.0,
+                "f_fluid": f_fluid, "f_seat": f_seat,
                 "f_ret": max(f_fluid, 0.0) if x >= prm.x_max_m else 0.0}
 
+    reached = [0.0]  # the latest time the RHS was evaluated at: how far the solve got
+
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        reached[0] = max(reached[0], t)
         e = evaluate(t, y)
         dm_line = dm_ch = 0.0
         if src.code == SourceCode.RIG:
@@ -191,18 +193,36 @@ def simulate_1d(scene: Scene) -> Result:
         return np.array([e["v"], e["acc"], dm_line, dm_ch, e["mdot"]])
 
     x0 = scene.initial.bore_lift_m
-    y0 = np.array([x0, scene.initial.bore_velocity_m_s,
-                   float(gas.density(p_test)) * s.line_volume_m3,
-                   float(gas.density(p1)) * s.chamber_volume_m3, 0.0])
+    y0 = np.array([x0, scene.initial.bore_velocity_m_s, *initial_rig_masses(scene, gas), 0.0])
     t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,
                        scene.run.output_interval_s)
     t_eval = t_eval[t_eval <= scene.run.duration_s]
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
-    sol = solve_ivp(rhs, (0.0, scene.run.duration_s), y0, method="Radau", t_eval=t_eval,
+    accepted = [0]
+
+    class CountingRadau(Radau):
+        """scipy's Radau, counting accepted steps (a successful ``_step_impl`` is one)."""
+
+        def _step_impl(self) -> tuple[bool, str | None]:
+            ok, message = super()._step_impl()
+            if ok:
+                accepted[0] += 1
+            return ok, message
+
+    sol = solve_ivp(rhs, (0.0, scene.run.duration_s), y0, method=CountingRadau, t_eval=t_eval,
                     rtol=scene.run.rtol, atol=[scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12],
                     max_step=scene.run.max_step_s * 10)
     wall = time.perf_counter() - t0
+    where = (f"1D model ({scene.name}, scipy Radau): the integration reached "
+             f"t = {reached[0]:.6g} s of run.duration_s = {scene.run.duration_s:.6g} s")
+    keys = "run.rtol, run.atol_lift_m, run.max_step_s, contact.stiffness_n_m25"
+    if not sol.success:
+        raise SolveFailed(f"{where} and gave up after {accepted[0]} accepted steps: "
+                          f"{sol.message}. Change {keys}")
+    if not np.isfinite(sol.y).all():
+        raise SolveFailed(f"{where}, but its state is not finite: the solution diverged. "
+                          f"Change {keys}")
     ev = [evaluate(t, sol.y[:, i]) for i, t in enumerate(sol.t)]
 
     def col(k: str) -> np.ndarray:
@@ -210,6 +230,8 @@ def simulate_1d(scene: Scene) -> Result:
 
     n = len(sol.t)
     x_tot = col("x_tot")
+    if not all(np.isfinite(col(k)).all() for k in ev[0]):
+        raise SolveFailed(f"{where}, but its outputs are not finite. Change {keys}")
     impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1))
     extrapolation = sampled_extrapolation(col("x"), col("dp"), lg, dg)
     impacts_r = int(np.sum(np.diff((col("x") >= prm.x_max_m).astype(int)) == 1))
@@ -226,7 +248,7 @@ def simulate_1d(scene: Scene) -> Result:
         modal_reed_velocity=np.zeros((n, 0)), modal_retainer=np.zeros((n, 0)),
         modal_retainer_velocity=np.zeros((n, 0)), reed_omega_rad_s=np.zeros(0),
         retainer_omega_rad_s=np.zeros(0),
-        stats={"n_steps": int(sol.t.size and sol.nfev), "n_rhs": int(sol.nfev),
+        stats={"n_steps": accepted[0], "n_rhs": int(sol.nfev),
                "n_jacobian": int(sol.njev), "solver": "scipy Radau", "success": bool(sol.success),
                "impacts_seat": impacts, "impacts_retainer": impacts_r,
                "setup_time_s": setup,

@@ -46,6 +46,9 @@ def run_bench(scene: Scene, repeat: int = 3, reference_modes: int | None = None
     ------
     ValueError
         ``repeat`` is not an integer >= 1.
+    rom.errors.SolveFailed
+        Any of the runs (timed, reference or 1D) failed: propagated, nothing is printed
+        for a failed solve.
     """
     if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
         raise ValueError(f"repeat = {repeat!r}: must be an integer >= 1 (timed runs per "

@@ -41,3 +41,60 @@ def make_state(fluid: str) -> CoolProp.AbstractState:
             f"(e.g. 'Nitrogen', 'Air', 'R134a'; see "
             f"CoolProp.CoolProp.get_global_param_string('FluidsList')).{hint}"
         ) from exc
+
+
+def state_at(fluid: str, temperature_k: float, pressure_pa: float) -> CoolProp.AbstractState:
+    """HEOS state of ``fluid`` at (``temperature_k``, ``pressure_pa``).
+
+    The values it gives (``rhomass()``, ``cpmass()``, ``viscosity()``, ...) are those of
+    ``PropsSI(..., "T", temperature_k, "P", pressure_pa, fluid)``, bit for bit.
+
+    Parameters
+    ----------
+    fluid : str
+        CoolProp fluid name.
+    temperature_k : float
+        Temperature [K].
+    pressure_pa : float
+        Pressure [Pa].
+
+    Returns
+    -------
+    CoolProp.AbstractState
+        A fresh state (:func:`make_state`) updated to that (p, T).
+
+    Raises
+    ------
+    ValueError
+        Unknown fluid (see :func:`make_state`).
+    """
+    state = make_state(fluid)
+    state.update(CoolProp.PT_INPUTS, pressure_pa, temperature_k)
+    return state
+
+
+def canonical_fluid_name(fluid: str) -> str:
+    """CoolProp's own name of a fluid given by any name CoolProp knows for it.
+
+    ``"N2"``, ``"nitrogen"`` and ``"Nitrogen"`` all give ``"Nitrogen"``.
+
+    Parameters
+    ----------
+    fluid : str
+        A CoolProp fluid name or alias.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ValueError
+        CoolProp does not know the name (the message lists close names).
+    """
+    try:
+        return str(CPc.get_fluid_param_string(fluid, "name"))
+    except Exception as exc:  # CoolProp raises bare ValueError/RuntimeError here
+        make_state(fluid)  # an unknown fluid: raises the ValueError naming close names
+        raise ValueError(f"fluid {fluid!r}: CoolProp gives no fluid name for it ({exc})"
+                         ) from exc

@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from rom.jit import njit
 
 __all__ = [
     "density_from_pressure",

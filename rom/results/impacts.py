@@ -3,7 +3,7 @@
 An impact is one event of the reed body hitting a surface: the first sample at which
 a contact point touches it after the body was clear of that surface (no contact
 point touching it, and the bore-axis gap above :data:`MIN_SEPARATION_M`) for longer
-than :data:`MIN_CLEAR_TIME_S`. Any other new touch,
+than the minimum clear time of the reed (:func:`min_clear_time_s`). Any other new touch,
 after a shorter clear spell, is contact chatter: contact points flickering while
 the reed wraps onto the surface, rings in its higher modes or rests on it at zero
 gap within the integrator's noise. The kernel's ``impacts_seat`` and
@@ -21,19 +21,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from rom.results.result import Result
+from rom.scene import Scene
 
-# Minimum clear time between two impacts on one surface: a quarter of the mounted
-# first-mode period of the reference reed, 0.25 / 829 Hz = 0.30 ms.
+# Minimum clear time between two impacts on one surface: a quarter of the reed's
+# mounted first-mode period (min_clear_time_s); for the reference reed
+# 0.25 / 829 Hz = 0.30 ms.
 # Why: after an impact the reed body rebounds in its first mode (the mode that
 # carries the head's mass), and a first-mode flight that leaves the surface and
-# returns lasts half a period (0.60 ms) when the reed's rest position is at the
-# surface; a gas load pressing it back onto the surface by a static deflection d
-# shortens a flight of amplitude A to (pi - 2 asin(d / A)) / omega, which is still
-# longer than a quarter period for every rebound with A > sqrt(2) d. Anything
-# faster is no flight of the body: the second mounted mode has a period of 0.16 ms
-# (6.25 kHz), a Hunt-Crossley contact with the default stiffness lasts ~10-20 us,
-# and the default output interval is 10 us.
-MIN_CLEAR_TIME_S = 0.25 / 829.0
+# returns lasts half a period (0.60 ms for the reference reed) when the reed's rest
+# position is at the surface; a gas load pressing it back onto the surface by a
+# static deflection d shortens a flight of amplitude A to (pi - 2 asin(d / A)) / omega,
+# which is still longer than a quarter period for every rebound with A > sqrt(2) d.
+# Anything faster is no flight of the body: for the reference reed the second
+# mounted mode has a period of 0.16 ms (6.25 kHz), a Hunt-Crossley contact with the
+# default stiffness lasts ~10-20 us, and the default output interval is 10 us.
+CLEAR_TIME_PERIODS = 0.25
+"""The minimum clear time in periods of the reed's mounted first mode."""
 
 # A gap below this at the bore axis is no separation: the reed rests on the surface
 # (its rest position is exactly on the seat, where the contact force is zero). 10 nm
@@ -62,8 +65,40 @@ class ContactEvents:
     impact_times_s: np.ndarray
 
 
-def contact_events(t_s: np.ndarray, touching: np.ndarray,
-                   min_clear_s: float = MIN_CLEAR_TIME_S) -> ContactEvents:
+def first_mode_hz(scene: Scene) -> tuple[float, float | None]:
+    """Free and mounted first-mode frequency of the scene's reed [Hz].
+
+    Returns
+    -------
+    free_hz, mounted_hz : float, float or None
+        Mounted is None without a retainer (the reed is then not clamped by a land:
+        the free mode is the mode it has).
+    """
+    from rom.structure.bodies import modes_summary
+
+    m = modes_summary(scene, 1)
+    mounted = m.reed_mounted_hz[0] if scene.retainer.present else None
+    return m.reed_free_hz[0], mounted
+
+
+def min_clear_time_s(res: Result) -> float:
+    """Minimum clear time between two impacts of a run: a quarter period of the reed's
+    first mode as the run had it mounted.
+
+    The modal ROM's own first mode (``res.reed_omega_rad_s[0]``, the reed as it was
+    mounted in the run) when it has one; otherwise (the 1D model) the scene's
+    (:func:`first_mode_hz`: mounted, or free without a retainer).
+    """
+    if res.model == "modal" and res.reed_omega_rad_s.size:
+        hz = float(res.reed_omega_rad_s[0]) / (2.0 * np.pi)
+    else:
+        free, mounted = first_mode_hz(res.scene)
+        hz = mounted if mounted is not None else free
+    return CLEAR_TIME_PERIODS / hz
+
+
+def contact_events(t_s: np.ndarray, touching: np.ndarray, min_clear_s: float
+                   ) -> ContactEvents:
     """Count impacts and chatter in a sampled touching flag.
 
     Parameters
@@ -72,9 +107,9 @@ def contact_events(t_s: np.ndarray, touching: np.ndarray,
         Sample times, increasing.
     touching : ndarray of bool
         True where any contact point touches the surface.
-    min_clear_s : float, optional
-        A touch is an impact when the body was clear for longer than this before it;
-        default :data:`MIN_CLEAR_TIME_S`.
+    min_clear_s : float
+        A touch is an impact when the body was clear for longer than this before it
+        (for a run: :func:`min_clear_time_s`).
 
     Returns
     -------
@@ -129,9 +164,18 @@ def retainer_touching(res: Result) -> np.ndarray:
     return (res.retainer_contact_points > 0) | (gap <= MIN_SEPARATION_M)
 
 
-def impact_counts(res: Result, min_clear_s: float = MIN_CLEAR_TIME_S) -> dict[str, int]:
+def impact_counts(res: Result, min_clear_s: float | None = None) -> dict[str, int]:
     """Summary entries ``impacts``, ``seat_impacts``, ``retainer_impacts`` and
-    ``contact_chatter_events`` (seat and retainer together) of a run."""
+    ``contact_chatter_events`` (seat and retainer together) of a run.
+
+    Parameters
+    ----------
+    res : Result
+    min_clear_s : float, optional
+        Default :func:`min_clear_time_s` of the run.
+    """
+    if min_clear_s is None:
+        min_clear_s = min_clear_time_s(res)
     seat = contact_events(res.t_s, seat_touching(res), min_clear_s)
     ret = contact_events(res.t_s, retainer_touching(res), min_clear_s)
     return {

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rom.atomic import atomic_path
+from rom.results.impacts import first_mode_hz as scene_first_mode_hz
 from rom.results.oscillation import (
     MIN_OSCILLATION_AMPLITUDE_M,
     Intervals,
@@ -89,15 +90,6 @@ def _zoom_window(res: Result, opening: Intervals) -> tuple[float, float]:
         t1 = float(opening.t_s[-1] + 1.0 / opening.freq_hz[-1])
         return t0 - _ZOOM_MARGIN_S, t1 + _ZOOM_MARGIN_S
     return t_lift_off - _ZOOM_MARGIN_S, t_lift_off + _ZOOM_DEFAULT_S
-
-
-def _first_mode_hz(scene: Scene) -> tuple[float, float | None]:
-    """Free and mounted first-mode frequency; mounted None without a retainer (same mode)."""
-    from rom.structure.bodies import modes_summary
-
-    m = modes_summary(scene, 1)
-    mounted = m.reed_mounted_hz[0] if scene.retainer.present else None
-    return m.reed_free_hz[0], mounted
 
 
 def _lift_figure(res: Result, baseline: Result | None, opening: Intervals) -> Figure:
@@ -214,7 +206,7 @@ def plot_result(res: Result, out_dir: str | Path, baseline: Result | None = None
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    modes = first_mode_hz if first_mode_hz is not None else _first_mode_hz(res.scene)
+    modes = first_mode_hz if first_mode_hz is not None else scene_first_mode_hz(res.scene)
     return [_save(_lift_figure(res, baseline, _split(res)[0]), out / "lift_pressure.png"),
             _save(_mass_flow_figure(res, baseline), out / "mass_flow.png"),
             _save(_frequency_figure(res, baseline, modes), out / "frequency.png")]

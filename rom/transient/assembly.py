@@ -20,8 +20,8 @@ from rom.structure.beam import static_solve
 from rom.structure.bodies import Structure, build_structure
 from rom.tables.schema import LookupTable
 from rom.transient import layout as ly
-from rom.transient.contact import hunt_crossley_damping_s_m
-from rom.transient.inputs import check_scene_resources, scene_gas_tables
+from rom.transient.contact import hunt_crossley_damping_s_m, squeeze_film_coefficients
+from rom.transient.inputs import check_scene_resources, initial_rig_masses, scene_gas_tables
 
 if TYPE_CHECKING:  # CoolProp and numba come with it: imported only when tables are built
     from rom.flow.gas_tables import GasTables
@@ -98,11 +98,8 @@ def assemble(scene: Scene) -> Assembled:
     has_ret = np.isfinite(st_.retainer_gap_m)
     k_ret = np.where(has_ret, c.stiffness_n_m25 * ds, 0.0)
     gap = np.where(has_ret, st_.retainer_gap_m, 1.0)
-    mu = gas.mu_pa_s if c.squeeze_film else 0.0
-    # Squeeze film of a long strip of width b: force/length = mu b^3 v / h^3.
-    c_seat = mu * (plate * st_.contact_width_m) ** 3 * ds
-    c_ret = np.where(has_ret,
-                     mu * np.minimum(st_.contact_width_m, st_.retainer_width_m) ** 3 * ds, 0.0)
+    c_seat, c_ret = squeeze_film_coefficients(st_, gas.mu_pa_s if c.squeeze_film else 0.0,
+                                              c.seat)
     reed_modes = st_.reed.modes
     omega_r = reed_modes.omega_rad_s
     zeta_r = np.full(nr, scene.reed.damping_ratio)
@@ -139,8 +136,7 @@ def assemble(scene: Scene) -> Assembled:
           np.array(gas.G_published), np.array(gas.rho_grid), np.array(gas.p_of_rho))
     src = (src_arr.t_s, src_arr.p0_pa)
     q0, qd0 = initial_modal_state(st_, scene.initial.bore_lift_m, scene.initial.bore_velocity_m_s)
-    m_line0 = float(gas.density(par[ly.P_PTEST])) * s.line_volume_m3
-    m_ch0 = float(gas.density(p1)) * s.chamber_volume_m3
+    m_line0, m_ch0 = initial_rig_masses(scene, gas)
     y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), [m_line0, m_ch0, 0.0]])
     # Absolute tolerances in an energy norm: the deflection tolerance is mapped through
     # each mode's largest amplitude and scaled by omega_1/omega_j, velocities by omega_1.

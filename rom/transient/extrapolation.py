@@ -10,8 +10,10 @@ record is a plain dict (JSON as written to the result file):
 with only the bounds that were exceeded (empty: no extrapolation). ``count`` is
 accepted integrator steps (modal ROM) or output samples (1D model);
 ``max_excess`` is the largest distance beyond ``table_limit`` (the grid's first
-lift, last lift, last dp level). Below the lowest dp level is not extrapolation:
-the coefficients are dp-independent there.
+lift, last lift, last dp level). What counts is :func:`rom.transient.lookup.table_excess`,
+for both models: below the lowest dp level is not extrapolation (the
+coefficients are dp-independent there), and neither is a lift below a lowest
+row at lift 0 (the closed valve: a seat penetration is still closed).
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
+from rom.transient.lookup import table_excess
 
 BOUND_UNITS = {"lift_low": "m", "lift_high": "m", "dp_high": "Pa"}
 """The bounds recorded, with the unit of their excess."""
@@ -45,8 +49,9 @@ def extrapolation_record(counts: dict[str, int], max_excess: dict[str, float],
 def sampled_extrapolation(lift_m: np.ndarray, dp_pa: np.ndarray, lift_grid_m: np.ndarray,
                           dp_grid_pa: np.ndarray) -> dict[str, dict[str, Any]]:
     """The record from sampled lift and dp (the 1D model's output samples)."""
-    excess = {"lift_low": lift_grid_m[0] - lift_m, "lift_high": lift_m - lift_grid_m[-1],
-              "dp_high": np.abs(dp_pa) - dp_grid_pa[-1]}
+    ex = np.array([table_excess(float(x), abs(float(d)), lift_grid_m, dp_grid_pa)
+                   for x, d in zip(lift_m, dp_pa, strict=True)]).reshape(-1, 3)
+    excess = {"lift_low": ex[:, 0], "lift_high": ex[:, 1], "dp_high": ex[:, 2]}
     limits = {"lift_low": float(lift_grid_m[0]), "lift_high": float(lift_grid_m[-1]),
               "dp_high": float(dp_grid_pa[-1])}
     counts = {k: int(np.sum(v > 0.0)) for k, v in excess.items()}

@@ -20,6 +20,7 @@ import numpy as np
 from rom.scene import Scene, SceneError
 from rom.sources.arrays import max_source_pressure_pa
 from rom.sources.prescribed import prescribed_csv_path, read_pressure_csv
+from rom.sources.rig import test_pressure_abs_pa
 from rom.structure.beam import clamped_dofs
 from rom.structure.bodies import reed_mesh
 from rom.tables.table_file import LookupTable, read_table
@@ -52,10 +53,26 @@ class SceneResources:
     table_mismatches: tuple[str, ...]
 
 
+def same_fluid(a: str, b: str) -> bool:
+    """Whether two fluid names name the same CoolProp fluid (``"N2"`` is ``"Nitrogen"``).
+
+    Names CoolProp does not know are compared as they are written.
+    """
+    from rom.flow.fluid import canonical_fluid_name
+
+    if a == b:
+        return True
+    try:
+        return canonical_fluid_name(a) == canonical_fluid_name(b)
+    except ValueError:
+        return False
+
+
 def table_scene_mismatches(scene: Scene, table: LookupTable) -> list[str]:
     """Differences between what the table was computed for and the scene.
 
-    Compared: gas (fluid by its CoolProp name, temperature, back pressure) and the
+    Compared: gas (fluid by its canonical CoolProp name, :func:`same_fluid`;
+    temperature, back pressure) and the
     valve geometry the CFD saw (bore, seat outer diameter, reed head diameter),
     with :data:`GEOMETRY_RTOL` and :data:`STATE_RTOL`. A geometry key the table does
     not record (``reed_head_diameter_m`` is optional in the table schema) is not
@@ -69,7 +86,7 @@ def table_scene_mismatches(scene: Scene, table: LookupTable) -> list[str]:
     """
     where = f"tables.file = '{scene.tables.file}'"
     out = []
-    if table.gas != scene.gas.fluid:
+    if not same_fluid(table.gas, scene.gas.fluid):
         out.append(f"{where} was made for gas {table.gas!r}, the scene has "
                    f"gas.fluid = {scene.gas.fluid!r}")
     g = table.geometry
@@ -220,3 +237,24 @@ def scene_gas_tables(scene: Scene, table: LookupTable | None = None) -> GasTable
     if table is not None:
         p_hi = max(p_hi, table.p1_pa + float(table.dp_pa[-1]))
     return build_gas_tables(scene.gas.fluid, scene.gas.temperature_k, 0.5 * p1, 1.2 * p_hi)
+
+
+def initial_rig_masses(scene: Scene, gas: GasTables) -> tuple[float, float]:
+    """Gas masses in the rig's line and chamber at t = 0 [kg].
+
+    The line holds gas at the test pressure, the chamber at the back pressure
+    (the solenoid is closed); both at ``gas.temperature_k``.
+
+    Parameters
+    ----------
+    scene : Scene
+    gas : GasTables
+        The run's gas tables (:func:`scene_gas_tables`).
+
+    Returns
+    -------
+    m_line, m_chamber : float
+    """
+    s = scene.source
+    return (float(gas.density(test_pressure_abs_pa(scene))) * s.line_volume_m3,
+            float(gas.density(scene.gas.ambient_pressure_pa)) * s.chamber_volume_m3)

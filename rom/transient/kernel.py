@@ -14,18 +14,26 @@ them, :mod:`rom.transient.layout` names their slots.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from rom.flow.area import flow_area_m2
 from rom.flow.flux import flux_signed, pressure_from_density
+from rom.jit import njit
 from rom.sources.codes import SourceCode
 from rom.sources.rig import solenoid_opening
 from rom.transient import layout as ly
+from rom.transient.contact import hunt_crossley_force
+from rom.transient.lookup import bilinear_weights, blend, grid_cell, table_excess
 
 # The formulas shared with the Python side, compiled for the kernel's scalars: one
-# definition each (rom.flow.area, rom.sources.rig), so both sides compute the same.
+# definition each (rom.flow.area, rom.sources.rig, rom.transient.contact,
+# rom.transient.lookup), so both sides compute the same.
 flow_area_m2_jit = njit(cache=True)(flow_area_m2)
 solenoid_opening_jit = njit(cache=True)(solenoid_opening)
+hunt_crossley_force_jit = njit(cache=True)(hunt_crossley_force)
+grid_cell_jit = njit(cache=True)(grid_cell)
+bilinear_weights_jit = njit(cache=True)(bilinear_weights)
+blend_jit = njit(cache=True)(blend)
+table_excess_jit = njit(cache=True)(table_excess)
 
 
 @njit(cache=True)
@@ -38,18 +46,6 @@ def _interp1(x, xp, fp):
     i = np.searchsorted(xp, x) - 1
     w = (x - xp[i]) / (xp[i + 1] - xp[i])
     return fp[i] * (1.0 - w) + fp[i + 1] * w
-
-
-@njit(cache=True)
-def _cell(x, grid):
-    """Index and weight for linear interpolation, clamped at the ends."""
-    n = grid.shape[0]
-    if x <= grid[0]:
-        return 0, 0.0
-    if x >= grid[n - 1]:
-        return n - 2, 1.0
-    i = np.searchsorted(grid, x) - 1
-    return i, (x - grid[i]) / (grid[i + 1] - grid[i])
 
 
 @njit(cache=True)
@@ -119,7 +115,7 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
         # Seat: Hunt-Crossley, force only while pressing (no adhesion).
         if w < 0.0 and k_seat[i] > 0.0:
             d = -w
-            fc = k_seat[i] * d * np.sqrt(d) * (1.0 - lam * wd)
+            fc = hunt_crossley_force_jit(k_seat[i], d, lam, -wd)
             if fc > 0.0:
                 f_reed += fc
                 f_seat_tot += fc
@@ -131,7 +127,7 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
             g = gap0[i] + v - w
             if g < 0.0:
                 d = -g
-                fc = k_ret[i] * d * np.sqrt(d) * (1.0 + lam * (wd - vd))
+                fc = hunt_crossley_force_jit(k_ret[i], d, lam, wd - vd)
                 if fc > 0.0:
                     f_reed -= fc
                     f_on_ret += fc
@@ -154,33 +150,23 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
 
     # --- quasi-steady fluid load and mass flow from the tables ------------
     adp = abs(dp)
-    ix, wx = _cell(lift, lift_grid)
-    idp, wdp = _cell(adp, dp_grid)
-    # Outside the grid the coefficients are held at the edge: record by how much.
-    # Below the lowest dp level is no extrapolation (the coefficients are
-    # dp-independent there).
-    lift_below = lift_grid[0] - lift if lift < lift_grid[0] else 0.0
-    lift_above = lift - lift_grid[-1] if lift > lift_grid[-1] else 0.0
-    dp_above = adp - dp_grid[-1] if adp > dp_grid[-1] else 0.0
-    w00 = (1 - wx) * (1 - wdp)
-    w10 = wx * (1 - wdp)
-    w01 = (1 - wx) * wdp
-    w11 = wx * wdp
+    ix, wx = grid_cell_jit(lift, lift_grid)
+    idp, wdp = grid_cell_jit(adp, dp_grid)
+    # Outside the grid the coefficients are held at the edge: record by how much
+    # (rom.transient.lookup.table_excess says what counts).
+    lift_below, lift_above, dp_above = table_excess_jit(lift, adp, lift_grid, dp_grid)
+    w00, w10, w01, w11 = bilinear_weights_jit(wx, wdp)
     for j in range(nr):
-        fq[j] += dp * (w00 * gm[ix, idp, j] + w10 * gm[ix + 1, idp, j]
-                       + w01 * gm[ix, idp + 1, j] + w11 * gm[ix + 1, idp + 1, j])
-    f_fluid = dp * (w00 * force_tab[ix, idp] + w10 * force_tab[ix + 1, idp]
-                    + w01 * force_tab[ix, idp + 1] + w11 * force_tab[ix + 1, idp + 1])
+        fq[j] += dp * blend_jit(gm[:, :, j], ix, idp, w00, w10, w01, w11)
+    f_fluid = dp * blend_jit(force_tab, ix, idp, w00, w10, w01, w11)
     a_flow = flow_area_m2_jit(lift, par[ly.P_DBORE], par[ly.P_ABORE])
     mdot = 0.0
     if a_flow > 0.0 and dp != 0.0:
         if par[ly.P_MFORM] == 0.0:
-            c = (w00 * cd_tab[ix, idp] + w10 * cd_tab[ix + 1, idp]
-                 + w01 * cd_tab[ix, idp + 1] + w11 * cd_tab[ix + 1, idp + 1])
+            c = blend_jit(cd_tab, ix, idp, w00, w10, w01, w11)
             mdot = c * a_flow * flux_signed(log_p, pr_grid, g_noz, p0, p1)
         else:
-            c = (w00 * alpha_tab[ix, idp] + w10 * alpha_tab[ix + 1, idp]
-                 + w01 * alpha_tab[ix, idp + 1] + w11 * alpha_tab[ix + 1, idp + 1])
+            c = blend_jit(alpha_tab, ix, idp, w00, w10, w01, w11)
             mdot = c * a_flow * flux_signed(log_p, pr_grid, g_pub, p0, p1)
 
     # --- equations of motion ----------------------------------------------
@@ -255,6 +241,10 @@ _A = np.array([
 _B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0])
 _E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
 
+H_FLOOR_S = 1e-14
+"""A rejected step shrinking below this gives up the run (``S_FAIL``)."""
+
+
 @njit(cache=True)
 def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
               par, st, fl, gs, src):
@@ -269,7 +259,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     t_out, y_out, aux_out, stats
         Samples, and the counters in the ``S_*`` slots. ``ly.S_ERRLIFT`` is the
         sum over steps of the embedded local-error estimate of the bore-axis
-        lift: an estimate of the global error in lift (m).
+        lift: an estimate of the global error in lift (m). ``ly.S_TEND`` is the
+        time reached; when the step size fell below :data:`H_FLOOR_S`,
+        ``ly.S_FAIL`` is 1, ``ly.S_HFAIL`` that step, and the samples after
+        ``S_TEND`` are zeros (not a solution).
     """
     ny = y0.shape[0]
     nr = int(par[ly.P_NR])
@@ -364,9 +357,11 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
         else:
             stats[ly.S_NREJ] += 1
             h = h * max(0.2, 0.9 * err ** -0.2)
-            if h < 1e-14:
+            if h < H_FLOOR_S:
                 stats[ly.S_FAIL] = 1
+                stats[ly.S_HFAIL] = h
                 break
+    stats[ly.S_TEND] = t
     # Auxiliary outputs at the samples (one more RHS evaluation each).
     dtmp = np.zeros(ny)
     for i in range(n_out):

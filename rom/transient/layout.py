@@ -5,9 +5,8 @@ per-sample outputs and its run counters as plain float arrays; these constants
 name the slots. They live apart from the kernel so that assembling the inputs and
 reading the outputs does not import numba.
 
-numba freezes these numbers into the compiled kernel, and its on-disk cache is
-keyed to kernel.py alone: after changing a slot here, touch kernel.py (or delete
-its ``__pycache__``) so the kernel is recompiled.
+numba freezes these numbers into the compiled kernel; its on-disk cache
+(:mod:`rom.jit`) is keyed to this file's text too, so a change here recompiles.
 """
 
 from __future__ import annotations
@@ -29,8 +28,10 @@ A_NSEAT_MAX, A_NRET_MAX, N_AUX = 17, 18, 19
 
 # Run counters, ``stats``. S_OOR counts accepted steps outside the table in any
 # direction; per bound, S_*_STEPS counts them and S_*_MAX keeps the largest excess.
+# S_TEND: the time the integration reached; S_FAIL: 1 when it gave up, S_HFAIL the
+# rejected step size (below the kernel's floor) at which it did.
 S_NACC, S_NREJ, S_NRHS, S_ERRLIFT, S_MAXPEN_SEAT, S_MAXPEN_RET, S_IMP_SEAT, S_IMP_RET = (
     0, 1, 2, 3, 4, 5, 6, 7)
 S_OOR, S_HMIN, S_FAIL = 8, 9, 10
 S_LIFT_BELOW_STEPS, S_LIFT_BELOW_MAX, S_LIFT_ABOVE_STEPS, S_LIFT_ABOVE_MAX = 11, 12, 13, 14
-S_DP_ABOVE_STEPS, S_DP_ABOVE_MAX, N_STATS = 15, 16, 17
+S_DP_ABOVE_STEPS, S_DP_ABOVE_MAX, S_TEND, S_HFAIL, N_STATS = 15, 16, 17, 18, 19

@@ -13,11 +13,41 @@ import time
 
 import numpy as np
 
+from rom.errors import SolveFailed
 from rom.results.result import Result
 from rom.scene import Scene
 from rom.transient import layout as ly
 from rom.transient.assembly import Assembled, assemble
 from rom.transient.extrapolation import extrapolation_notes, extrapolation_record
+
+_KEYS_TO_CHANGE = ("run.rtol or run.atol_lift_m (the tolerances), run.max_step_s (a smaller "
+                   "largest step), contact.stiffness_n_m25 (a softer contact makes a less "
+                   "stiff system) or fidelity.reed_modes (fewer, lower modes)")
+
+
+def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
+                  stats: np.ndarray) -> None:
+    """Raise SolveFailed when the kernel gave up or left a non-finite sample."""
+    t_end = float(stats[ly.S_TEND])
+    h_min = float(stats[ly.S_HMIN])
+    smallest = (f"smallest accepted step {h_min:.3g} s" if stats[ly.S_NACC] > 0
+                else "no step accepted")
+    where = (f"modal ROM ({scene.name}): the integration reached t = {t_end:.6g} s of "
+             f"run.duration_s = {scene.run.duration_s:.6g} s")
+    if stats[ly.S_FAIL]:
+        raise SolveFailed(
+            f"{where} and gave up: the step size fell to {float(stats[ly.S_HFAIL]):.3g} s "
+            f"after {int(stats[ly.S_NREJ])} rejected steps ({smallest}); the samples after "
+            f"that are no solution. Change {_KEYS_TO_CHANGE}")
+    bad_y = ~np.isfinite(y).all(axis=1)
+    bad_aux = ~np.isfinite(aux).all(axis=1)
+    bad = bad_y | bad_aux
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise SolveFailed(
+            f"{where}, but the state or outputs are not finite from the sample at "
+            f"t = {float(t[i]):.6g} s on ({int(bad.sum())} of {t.size} samples; "
+            f"{smallest}): the solution diverged. Change {_KEYS_TO_CHANGE}")
 
 
 def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
@@ -27,6 +57,12 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
     :mod:`rom.transient.extrapolation`), the same as sentences in
     ``extrapolation_notes``, and ``table_mismatches`` (the accepted table/scene
     differences, a list of str).
+
+    Raises
+    ------
+    rom.errors.SolveFailed
+        The integrator gave up (its step fell below the kernel's floor) or a
+        sample holds a non-finite value: there is no result.
     """
     # numba is imported (and the kernel loaded from its cache) only when a run starts.
     from rom.transient import kernel as kn
@@ -37,6 +73,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
         asm.y0, 0.0, sc.run.duration_s, sc.run.output_interval_s, sc.run.rtol, asm.atol,
         sc.run.max_step_s, fixed_step_s, asm.par, asm.st, asm.fl, asm.gs, asm.src)
     wall = time.perf_counter() - t0
+    _check_solved(sc, t, y, aux, stats)
     nr, nt = asm.structure.n_reed_modes, asm.structure.n_retainer_modes
     ib = 2 * nr + 2 * nt
     lift_grid, dp_grid = asm.fluid.lift_grid_m, asm.fluid.dp_grid_pa
@@ -75,6 +112,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
             "extrapolation": extrapolation,
             "extrapolation_notes": extrapolation_notes(extrapolation, "accepted steps"),
             "table_mismatches": list(asm.table_mismatches),
+            # a failed run raised above: "failed" is always False in a Result
             "min_step_s": float(stats[ly.S_HMIN]), "failed": bool(stats[ly.S_FAIL]),
             "projection_scale_min": float(asm.fluid.projection_scale.min()),
             "projection_scale_max": float(asm.fluid.projection_scale.max()),
@@ -93,5 +131,7 @@ def simulate_modal(scene: Scene) -> Result:
     ------
     SceneError
         From :func:`rom.transient.inputs.check_scene_resources`, before the run.
+    rom.errors.SolveFailed
+        The integration failed (see :func:`run_assembled`).
     """
     return run_assembled(assemble(scene))
