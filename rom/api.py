@@ -9,32 +9,25 @@ calls these and prints what they return.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
-import os
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from rom.scene import Scene, SceneError, load_scene
+from rom.output_paths import (
+    SCENE_RECORD,
+    OutputError,
+    check_out_dir,
+    check_vtk,
+    default_out_dir,
+    scene_record,
+)
+from rom.scene import Scene, SceneError, load_scene, parse_override
 
 if TYPE_CHECKING:
     from rom.cfd.batch.build import BuiltTable
     from rom.results.result import Result
     from rom.structure.bodies import ModesSummary
-
-#: the folder runs write to when no output folder is given
-DEFAULT_OUT_ROOT = Path("out")
-#: the resolved scene a run folder was written for (guards against overwriting another's)
-SCENE_RECORD = "scene.json"
-_SLUG_MAX = 60
-
-
-class OutputError(ValueError):
-    """An output path cannot be used: not a folder, not writable, or another scene's."""
-
 
 @dataclass(frozen=True)
 class RunOutput:
@@ -66,126 +59,13 @@ def _as_scene(scene: Scene | str | Path | None,
     if isinstance(scene, Scene):
         if overrides:
             changes = (dict(overrides) if isinstance(overrides, Mapping)
-                       else dict(_parse(o) for o in overrides))
+                       else dict(parse_override(o) for o in overrides))
             return scene.with_changes(changes)
         return scene
     ov: dict[str, Any] | list[str] | None
     ov = dict(overrides) if isinstance(overrides, Mapping) else (
         list(overrides) if overrides else None)
     return load_scene(scene, ov)
-
-
-def _parse(text: str) -> tuple[str, Any]:
-    from rom.scene import parse_override
-
-    return parse_override(text)
-
-
-def default_out_dir(scene_name: str,
-                    overrides: Mapping[str, Any] | Sequence[str] | None = None) -> Path:
-    """``out/SCENE``, or ``out/SCENE+KEY=VALUE+...`` for a run with overrides.
-
-    A run with overrides is another scene: its results get their own folder, so
-    they never overwrite the plain scene's. A long override list is shortened to a
-    hash of it.
-
-    Parameters
-    ----------
-    scene_name : str
-    overrides : mapping or list of "KEY=VALUE", optional
-
-    Returns
-    -------
-    Path
-    """
-    if not overrides:
-        return DEFAULT_OUT_ROOT / scene_name
-    # from the parsed values, so "0.3e-3" on the command line and 3e-4 in Python agree
-    values = (dict(overrides) if isinstance(overrides, Mapping)
-              else dict(_parse(o) for o in overrides))
-    items = sorted(f"{k}={v}" for k, v in values.items())
-    slug = re.sub(r"[^A-Za-z0-9._=-]", "_", "+".join(items))
-    if len(slug) > _SLUG_MAX:
-        slug = "set-" + hashlib.sha256("+".join(items).encode()).hexdigest()[:12]
-    return DEFAULT_OUT_ROOT / f"{scene_name}+{slug}"
-
-
-def _scene_record(scene: Scene) -> dict[str, Any]:
-    return json.loads(json.dumps(scene.to_dict(), default=str))
-
-
-def check_out_dir(out_dir: str | Path, scene: Scene, *, overwrite: bool = False) -> Path:
-    """Refuse an output folder that cannot take this scene's results, before any work.
-
-    Parameters
-    ----------
-    out_dir : str or Path
-        The folder (need not exist yet).
-    scene : Scene
-        The scene whose results will be written there.
-    overwrite : bool
-        Allow a folder that holds another scene's results.
-
-    Returns
-    -------
-    Path
-        ``out_dir``.
-
-    Raises
-    ------
-    OutputError
-        ``out_dir`` is a file, is not writable (nor creatable), or holds the results
-        of a different scene (unless ``overwrite``).
-    """
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"--out {str(out)!r}: is a file; allowed a folder (new or existing)")
-    probe = out
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
-        raise OutputError(f"--out {str(out)!r}: {str(probe)!r} is not writable; allowed a "
-                          "folder you can write to")
-    record = out / SCENE_RECORD
-    if record.is_file() and not overwrite:
-        try:
-            old = json.loads(record.read_text())
-        except (OSError, ValueError):
-            old = None
-        if old != _scene_record(scene):
-            name = old.get("name", "?") if isinstance(old, dict) else "?"
-            raise OutputError(
-                f"--out {str(out)!r} holds the results of another scene ({name!r} with other "
-                "keys); allowed: a new folder, the folder of this same scene, or overwrite "
-                "(--overwrite)")
-    return out
-
-
-def check_file_target(path: str | Path, option: str) -> Path:
-    """Refuse an output file name that cannot be written, before any work.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file to be written.
-    option : str
-        The option or argument that named it (for the message, e.g. ``--summary-json``).
-
-    Raises
-    ------
-    OutputError
-        ``path`` is a folder, or its folder is not writable nor creatable.
-    """
-    p = Path(path)
-    if p.is_dir():
-        raise OutputError(f"{option} {str(p)!r}: is a folder; allowed a file name")
-    probe = p.parent
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
-        raise OutputError(f"{option} {str(p)!r}: {str(probe)!r} is not writable; allowed a "
-                          "file in a folder you can write to")
-    return p
 
 
 def check_scene(scene: Scene) -> None:
@@ -260,7 +140,7 @@ def run(scene: Scene | str | Path | None = None, *,
     out_dir.mkdir(parents=True, exist_ok=True)
     files = [write_result(out_dir / "result.h5", res, s),
              write_json(out_dir / "summary.json", s)]
-    files.append(write_json(out_dir / SCENE_RECORD, _scene_record(sc)))
+    files.append(write_json(out_dir / SCENE_RECORD, scene_record(sc)))
     if sc.outputs.plots if plots is None else plots:
         from rom.results.plots import plot_result
 
@@ -270,22 +150,6 @@ def run(scene: Scene | str | Path | None = None, *,
 
         files.append(write_vtk_series(res, sc, out_dir))
     return RunOutput(sc, res, s, out_dir, tuple(files))
-
-
-def check_vtk(scene: Scene) -> None:
-    """Refuse VTK output for a scene whose result will have no mode shapes to draw.
-
-    Raises
-    ------
-    OutputError
-        ``fidelity.model`` is ``"1d"``, or ``outputs.modal_coordinates`` is false.
-    """
-    if scene.fidelity.model != "modal":
-        raise OutputError(f"--vtk: fidelity.model = {scene.fidelity.model!r} has no mode "
-                          "shapes to draw the reed with; allowed with fidelity.model = 'modal'")
-    if not scene.outputs.modal_coordinates:
-        raise OutputError("--vtk: outputs.modal_coordinates = false keeps no modal "
-                          "coordinates; allowed with outputs.modal_coordinates = true")
 
 
 def simulate(scene: Scene) -> Result:

@@ -63,16 +63,16 @@ def _print_summary(s: dict[str, Any]) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from rom import api
+    from rom import api, output_paths
     from rom.scene import load_scene
 
     scene = load_scene(args.scene, args.overrides)
-    out = Path(args.out) if args.out else api.default_out_dir(scene.name, args.overrides)
-    api.check_out_dir(out, scene, overwrite=args.overwrite)
+    out = Path(args.out) if args.out else output_paths.default_out_dir(scene.name, args.overrides)
+    output_paths.check_out_dir(out, scene, overwrite=args.overwrite)
     if args.summary_json:
-        api.check_file_target(args.summary_json, "--summary-json")
+        output_paths.check_file_target(args.summary_json, "--summary-json")
     if args.vtk:
-        api.check_vtk(scene)
+        output_paths.check_vtk(scene)
     api.check_scene(scene)
     print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} ms) ...",
           flush=True)
@@ -93,16 +93,16 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
-    from rom import api
+    from rom import api, output_paths
     from rom.scene import load_scene
 
     scene = load_scene(args.scene, args.overrides)
     out = (Path(args.out) if args.out
-           else api.default_out_dir(f"{scene.name}-modes", args.overrides))
+           else output_paths.default_out_dir(f"{scene.name}-modes", args.overrides))
     if args.json:
-        api.check_file_target(args.json, "--json")
+        output_paths.check_file_target(args.json, "--json")
     if args.plot or args.vtk:
-        api.check_out_dir(out, scene, overwrite=True)
+        output_paths.check_out_dir(out, scene, overwrite=True)
     m = api.modes(scene, n=args.n)
     print(f"scene {scene.name}")
     for name in ("reed_free_hz", "reed_mounted_hz", "retainer_hz"):
@@ -153,7 +153,7 @@ def cmd_tables_show(args: argparse.Namespace) -> int:
     from rom.tables.table_file import read_table
 
     png = Path(args.png) if args.png else TABLE_PLOTS_DIR / Path(args.file).with_suffix(".png").name
-    from rom.api import check_file_target
+    from rom.output_paths import check_file_target
 
     check_file_target(png, "--png")
     table = read_table(args.file, allow_unconverged=True)
