@@ -4,9 +4,15 @@ The lookup tables (``tables/``) and OpenFOAM case templates (``cfd_cases/``) liv
 at the top of the project, where the pipeline reads and writes them; a wheel
 carries copies as ``rom/_shipped/tables`` and ``rom/_shipped/cfd_cases``, which
 ``rom.resources`` finds. Everything else is in pyproject.toml.
+
+Built from a git checkout, only the files git tracks there are shipped
+(``git ls-files tables cfd_cases``): tables a user built into ``tables/`` (the
+``flapper tables build`` default) stay out of the wheel.  Built from anything else
+(an sdist, an exported tree), the folders are copied whole.
 """
 
 import shutil
+import subprocess
 from pathlib import Path
 
 from setuptools import setup
@@ -15,6 +21,19 @@ from setuptools.command.build_py import build_py
 SHIPPED = ("tables", "cfd_cases")
 # what a case template or table folder may hold besides data: never packaged
 IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", ".*", "*.tmp")
+
+
+def tracked_files(root: Path, folder: str) -> list[str] | None:
+    """Paths (relative to ``root``) of the files git tracks under ``folder``; None when
+    ``root`` is not a git checkout (or git cannot say)."""
+    if not (root / ".git").exists():
+        return None
+    try:
+        out = subprocess.run(["git", "-C", str(root), "ls-files", "-z", "--", folder],
+                             capture_output=True, check=True, timeout=60).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return [name for name in out.decode().split("\0") if name]
 
 
 class BuildWithShippedData(build_py):
@@ -29,7 +48,16 @@ class BuildWithShippedData(build_py):
             dst = Path(self.build_lib) / "rom" / "_shipped" / name
             if dst.exists():
                 shutil.rmtree(dst)
-            shutil.copytree(root / name, dst, ignore=IGNORE)
+            tracked = tracked_files(root, name)
+            if tracked is None:
+                shutil.copytree(root / name, dst, ignore=IGNORE)
+                continue
+            for rel in tracked:
+                src = root / rel
+                if src.is_file():  # a tracked file deleted in the work tree is not shipped
+                    target = dst / Path(rel).relative_to(name)
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copy2(src, target)
 
 
 setup(cmdclass={"build_py": BuildWithShippedData})

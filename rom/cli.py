@@ -199,8 +199,17 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
 
 
 def _tables_build_args(t: argparse.ArgumentParser) -> None:
+    from rom.cfd.settings import (
+        CASE_KINDS,
+        DEFAULT_SCHEME,
+        DEFAULT_TURBULENCE,
+        SCHEMES,
+        TURBULENCE_MODELS,
+        WALL_FUNCTIONS,
+    )
+
     _scene_args(t)
-    t.add_argument("--case", default="axisymmetric", choices=["axisymmetric", "flapper3d"])
+    t.add_argument("--case", default="axisymmetric", choices=CASE_KINDS)
     t.add_argument("--lifts", required=True,
                    help="lifts in m: a,b,c or geom:START:STOP:N (e.g. geom:2e-5:7e-4:12)")
     t.add_argument("--dp", required=True, help="dp levels in Pa: a,b,c or geom:START:STOP:N")
@@ -211,7 +220,7 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
                    help="run every OpenFOAM command as a Slurm job (salloc/srun, through "
                         "foamlib AsyncSlurmFoamCase); needs salloc on PATH")
     t.add_argument("--resolution", type=int, default=1, help="mesh resolution factor")
-    t.add_argument("--scheme", default="upwind", choices=["upwind", "linearUpwind"],
+    t.add_argument("--scheme", default=DEFAULT_SCHEME, choices=list(SCHEMES),
                    help="convection scheme (default upwind: the one that converges in the "
                         "choked range; recorded in the table's provenance)")
     t.add_argument("--land-cells", type=int, default=10,
@@ -222,8 +231,8 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
                         "none, uniform land; the corner-refined batch uses 0.25)")
     t.add_argument("--gap-cells", type=int, default=None,
                    help="cells across the seat-reed gap (default: 8 axisymmetric, 6 flapper3d)")
-    t.add_argument("--turbulence", default="kOmegaSST", choices=["kOmegaSST", "laminar"])
-    t.add_argument("--wall-function", default=None, choices=["nutk", "spalding"],
+    t.add_argument("--turbulence", default=DEFAULT_TURBULENCE, choices=TURBULENCE_MODELS)
+    t.add_argument("--wall-function", default=None, choices=list(WALL_FUNCTIONS),
                    help="wall treatment of nut: nutk (default; nutkWallFunction, no wall "
                         "viscosity below y+ 11) or spalding (nutUSpaldingWallFunction, one "
                         "law through the buffer layer)")

@@ -2,7 +2,7 @@
 
 numba's own cache is keyed to the file that holds the ``@njit`` function alone
 (its path and modification time), so a compiled kernel goes stale when a
-formula it inlines from another module (:mod:`rom.flow.area`,
+formula it inlines from another module (:mod:`rom.structure.area`,
 :mod:`rom.sources.rig`, the slot numbers of :mod:`rom.transient.layout`, ...)
 changes. Importing this module points ``NUMBA_CACHE_DIR`` (unless the user set
 it) at a folder named by a hash of the text of all of :data:`NUMBA_SOURCES` and
@@ -22,7 +22,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 NUMBA_SOURCES = (
-    "flow/area.py",
+    "structure/area.py",
     "flow/flux.py",
     "sources/codes.py",
     "sources/rig.py",

@@ -8,6 +8,7 @@ tested in isolation; the real solver path is tested in test_cfd_case.py
 from __future__ import annotations
 
 import asyncio
+import os
 import shutil
 from pathlib import Path
 from types import SimpleNamespace
@@ -585,3 +586,104 @@ def test_build_table_assembles_what_a_batch_has_done(tmp_path):
         tmp_path / "t.h5", tmp_path / "w", "t")
     assert (built.n_converged, built.n_points, built.all_converged) == (0, 4, False)
     assert read_table(built.table_path, allow_unconverged=True).converged.shape == (2, 2)
+
+
+def _no_work_allowed(monkeypatch):
+    """build_table's collaborators that must not be reached by a refused option."""
+    from rom.cfd.batch import build
+
+    def looked_for():
+        raise AssertionError("OpenFOAM was looked for before the options were checked")
+
+    def built(*args, **kw):
+        raise AssertionError("a case factory was made before the options were checked")
+
+    monkeypatch.setattr(build, "openfoam_env", looked_for)
+    monkeypatch.setattr(build, "case_factory", built)
+    monkeypatch.setattr(build, "run_batch", built)
+
+
+@pytest.mark.parametrize(("timeout", "match"), [
+    (-1.0, r"--timeout -1.0: allowed a finite number of seconds > 0"),
+    (0, r"--timeout 0: allowed"),
+    (float("inf"), r"--timeout inf: allowed"),
+    (float("nan"), r"--timeout nan: allowed"),
+    ("60", r"--timeout '60': allowed"),
+])
+def test_build_table_refuses_a_bad_timeout_before_anything(tmp_path, monkeypatch, timeout,
+                                                          match):
+    """``--timeout -1 --out /tmp`` used to render and run a case (a FAILED result.json
+    that persisted) before the table path was found to be a folder."""
+    from rom.cfd.batch.build import build_table
+    from rom.scene import load_scene
+
+    _no_work_allowed(monkeypatch)
+    with pytest.raises(BatchError, match=match):
+        build_table(load_scene("discharge-60bar"), lifts="1e-4", dp="3e4", timeout_s=timeout,
+                    out=tmp_path, work=tmp_path / "w", progress=False)
+    assert not (tmp_path / "w").exists()
+
+
+def test_build_table_refuses_a_table_path_it_cannot_write_before_anything(tmp_path,
+                                                                         monkeypatch):
+    from rom.cfd.batch.build import build_table
+    from rom.scene import load_scene
+
+    _no_work_allowed(monkeypatch)
+    scene = load_scene("discharge-60bar")
+    args = {"lifts": "1e-4", "dp": "3e4", "work": tmp_path / "w", "progress": False}
+    with pytest.raises(BatchError, match=r"--out '.*': is a folder; allowed a table file"):
+        build_table(scene, out=tmp_path, **args)
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(BatchError, match=r"--out '.*t\.h5': '.*file' is not a folder"):
+        build_table(scene, out=tmp_path / "file" / "sub" / "t.h5", **args)
+    assert not (tmp_path / "w").exists()
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() == 0,
+                    reason="root may write into any folder")
+def test_build_table_refuses_an_unwritable_table_folder(tmp_path, monkeypatch):
+    from rom.cfd.batch.build import build_table
+    from rom.scene import load_scene
+
+    _no_work_allowed(monkeypatch)
+    locked = tmp_path / "locked"
+    locked.mkdir(mode=0o500)
+    try:
+        with pytest.raises(BatchError, match=r"--out .*locked.* is not writable"):
+            build_table(load_scene("discharge-60bar"), lifts="1e-4", dp="3e4",
+                        out=locked / "t.h5", work=tmp_path / "w", progress=False)
+        with pytest.raises(BatchError, match=r"--out .*cannot be created in"):
+            build_table(load_scene("discharge-60bar"), lifts="1e-4", dp="3e4",
+                        out=locked / "new" / "t.h5", work=tmp_path / "w", progress=False)
+    finally:
+        locked.chmod(0o700)
+
+
+def test_flapper3d_records_of_earlier_wordings_are_the_same_batch(tmp_path):
+    """Provenance written before (rom.statics...) and after (rom.structure.statics...)
+    the package restructure names the same settings as today's module-free text."""
+    from rom.cfd.batch.factory import case_factory
+    from rom.cfd.batch.records import check_result, current_provenance, no_result
+    from rom.cfd.flapper3d.case import REED_SHAPE_NOTE
+    from rom.resources import tables_dir
+    from rom.scene import load_scene
+
+    # the shipped 3D table's settings: its batch's cases had max_iter 2500
+    case = case_factory("flapper3d", load_scene("discharge-60bar"), max_iter=2500)(2e-4, 3e4)
+    table = read_table(tables_dir() / "reference_discharge_flapper3d.h5",
+                       allow_unconverged=True)
+    shipped = table.attrs["provenance"].split(": ", 1)[1].rsplit("; transonic where", 1)[0]
+    assert shipped.endswith("(rom.statics.shape_at_lift)")
+    assert "rom." not in case.provenance() and REED_SHAPE_NOTE in case.provenance()
+    assert current_provenance(shipped) == case.provenance()
+    assert current_provenance(case.provenance()) == case.provenance()
+    restructured = shipped.replace("rom.statics.", "rom.structure.statics.")
+    for old in (shipped, restructured):
+        res = no_result(case, CaseStatus.UNCONVERGED, "unconverged", kind="flapper3d",
+                        provenance=old)
+        check_result(res, case, tmp_path / "L00_dp00")  # accepted
+    other = no_result(case, CaseStatus.UNCONVERGED, "unconverged", kind="flapper3d",
+                      provenance=shipped.replace("gap_cells=6", "gap_cells=8"))
+    with pytest.raises(BatchError, match="belongs to a different batch.*gap_cells=8"):
+        check_result(other, case, tmp_path / "L00_dp00")

@@ -302,3 +302,54 @@ def test_coarse_case_end_to_end(tmp_path: Path) -> None:
     assert mapped.mdot_in_kg_s == pytest.approx(cold.mdot_in_kg_s, rel=2e-3)
     assert mapped.force_n == pytest.approx(cold.force_n, rel=2e-3)
     assert mapped.iterations < cold.iterations
+
+
+def test_render_is_atomic_at_the_folder_level(tmp_path: Path, monkeypatch) -> None:
+    """A render that fails half-way leaves no case folder (and no temporary one); an
+    empty destination is filled, a non-empty one refused."""
+    import rom.cfd.axisymmetric as axi
+
+    def broken(case: AxisymmetricCase) -> str:
+        raise RuntimeError("interrupted after the template files")
+
+    with monkeypatch.context() as m:
+        m.setattr(axi, "_case_json", broken)
+        with pytest.raises(RuntimeError, match="interrupted"):
+            render_case(_case(), tmp_path / "case")
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "empty").mkdir()
+    dest = render_case(_case(), tmp_path / "empty")
+    assert (dest / "case.json").is_file() and (dest / "system" / "controlDict").is_file()
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "notes.txt").write_text("mine\n")
+    with pytest.raises(FileExistsError, match="not an empty folder"):
+        render_case(_case(), tmp_path / "other")
+    assert [p.name for p in (tmp_path / "other").iterdir()] == ["notes.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty", "other"]
+
+
+def test_case_defaults_are_the_settings_constants() -> None:
+    """Each default scheme is defined once (rom.cfd.settings); behaviour unchanged:
+    axisymmetric cases built directly are second order, batches and flapper3d first."""
+    import inspect
+    from dataclasses import fields
+
+    from rom.cfd.batch.build import build_table
+    from rom.cfd.batch.factory import case_factory
+    from rom.cfd.flapper3d.case import Flapper3DCase
+    from rom.cfd.settings import (
+        DEFAULT_SCHEME,
+        DEFAULT_TURBULENCE,
+        SECOND_ORDER_SCHEME,
+        SolverSettings,
+    )
+
+    assert (SECOND_ORDER_SCHEME, DEFAULT_SCHEME) == ("linearUpwind", "upwind")
+    assert _case().scheme == SolverSettings.scheme == SECOND_ORDER_SCHEME
+    defaults = {f.name: f.default for f in fields(Flapper3DCase)}
+    assert defaults["scheme"] == DEFAULT_SCHEME
+    for fn in (case_factory, build_table):
+        params = inspect.signature(fn).parameters
+        assert params["scheme"].default == DEFAULT_SCHEME, fn
+        assert params["turbulence"].default == DEFAULT_TURBULENCE, fn
+    assert _case().turbulence == DEFAULT_TURBULENCE

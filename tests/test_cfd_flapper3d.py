@@ -86,3 +86,17 @@ def test_short_real_run(tmp_path: Path, make_case) -> None:
     k = int(np.argmin(np.abs(s - case.geometry.bore_axis_s_m)))
     assert p[k, 0] == pytest.approx(1.0, abs=0.1)  # stagnation under the bore axis
     assert abs(p[0, -1]) < 0.05  # ambient far upstream beside the neck
+
+
+def test_interrupted_render_leaves_no_case_folder(tmp_path: Path, make_case,
+                                                  monkeypatch) -> None:
+    """The polyMesh writer failing after the dictionaries: no half-rendered folder."""
+    import rom.cfd.flapper3d.case as f3d
+
+    def broken(*args: object, **kw: object) -> None:
+        raise RuntimeError("interrupted while writing the mesh")
+
+    monkeypatch.setattr(f3d, "write_mesh", broken)
+    with pytest.raises(RuntimeError, match="interrupted"):
+        make_case(2e-4, 3e4).render(tmp_path / "c")
+    assert list(tmp_path.iterdir()) == []

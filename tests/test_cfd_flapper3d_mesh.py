@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rom.cfd.checkmesh import check_mesh
 from rom.cfd.flapper3d.extrude import PATCHES, PolyMesh, build_mesh, predicted_n_cells
 from rom.cfd.flapper3d.geometry import Flapper3DGeometry, reed_lower_z, reed_outline_contains
 from rom.cfd.flapper3d.plan_mesh import mesh_counts, plan_mesh, predicted_plan
 from rom.cfd.flapper3d.polymesh import write_mesh
-from rom.cfd.foam import check_mesh
 
 # realistic normalised bending shape w / lift (see the module brief)
 SHAPE_S_M = np.array([6.359, 8.6, 10.0, 12.1, 14.0, 16.593, 19.0, 21.093]) * 1e-3
@@ -283,33 +283,13 @@ def _need_checkmesh() -> None:
         )
 
 
-def _minimal_system(case: Path) -> None:
-    sysdir = case / "system"
-    sysdir.mkdir(parents=True)
-    head = "FoamFile\n{{\n    version 2.0;\n    format ascii;\n    class dictionary;\n" \
-           "    object {};\n}}\n"
-    (sysdir / "controlDict").write_text(
-        head.format("controlDict")
-        + "application rhoPimpleFoam;\nstartFrom startTime;\nstartTime 0;\nstopAt endTime;\n"
-        "endTime 1;\ndeltaT 1;\nwriteControl timeStep;\nwriteInterval 1;\n"
-    )
-    (sysdir / "fvSchemes").write_text(
-        head.format("fvSchemes")
-        + "ddtSchemes { default steadyState; }\ngradSchemes { default Gauss linear; }\n"
-        "divSchemes { default none; }\nlaplacianSchemes { default Gauss linear corrected; }\n"
-        "interpolationSchemes { default linear; }\nsnGradSchemes { default corrected; }\n"
-    )
-    (sysdir / "fvSolution").write_text(head.format("fvSolution") + "solvers {}\n")
-
-
 @pytest.mark.openfoam
 @pytest.mark.parametrize("lift_m", [0.02e-3, 0.7e-3])
 def test_checkmesh_ok(tmp_path: Path, lift_m: float) -> None:
     _need_checkmesh()
     case = tmp_path / "case"
-    _minimal_system(case)
     info = write_mesh(GEOM, SHAPE_S_M, SHAPE_W * lift_m, case)
-    result = check_mesh(case)
+    result = check_mesh(case)  # as the runner runs it (foamlib), minimal system/ written
     assert result.ok, result.log[-3000:]
     assert result.n_cells == info.n_cells
     assert result.max_non_orthogonality_deg is not None

@@ -74,21 +74,17 @@ def test_no_module_imports_another_modules_private_names() -> None:
     assert not bad, "\n".join(bad)
 
 
-def test_no_import_cycles() -> None:
-    graph = {name: {mod for mod, _, _ in _imports(p) if mod in MODULES and mod != name}
-             for name, p in MODULES.items()}
-    # a package's __init__ re-exporting its submodules is not a cycle with them
-    for name in graph:
-        graph[name] = {m for m in graph[name] if not name.startswith(m + ".")}
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one node (Tarjan)."""
     index: dict[str, int] = {}
     low: dict[str, int] = {}
     stack: list[str] = []
     cycles: list[list[str]] = []
 
-    def visit(v: str) -> None:  # Tarjan's strongly connected components
+    def visit(v: str) -> None:
         index[v] = low[v] = len(index)
         stack.append(v)
-        for w in graph[v]:
+        for w in graph.get(v, set()):
             if w not in index:
                 visit(w)
                 low[v] = min(low[v], low[w])
@@ -104,10 +100,36 @@ def test_no_import_cycles() -> None:
             if len(comp) > 1:
                 cycles.append(sorted(comp))
 
-    for v in graph:
+    for v in list(graph):
         if v not in index:
             visit(v)
-    assert not cycles, cycles
+    return cycles
+
+
+def test_no_import_cycles() -> None:
+    graph = {name: {mod for mod, _, _ in _imports(p) if mod in MODULES and mod != name}
+             for name, p in MODULES.items()}
+    # a package's __init__ re-exporting its submodules is not a cycle with them
+    for name in graph:
+        graph[name] = {m for m in graph[name] if not name.startswith(m + ".")}
+    assert not _cycles(graph)
+
+
+#: modules every stage may use: not stages of the pipeline themselves
+SHARED = {"rom", "rom.atomic", "rom.errors", "rom.resources", "rom.jit"}
+
+
+def test_no_import_cycles_between_stages() -> None:
+    """The stages (``rom.X`` subpackages and top-level modules) form a pipeline: no
+    stage imports one that imports it back, so the folder tree reads in one order."""
+    edges: dict[str, set[str]] = {}
+    for name, path in MODULES.items():
+        stage = ".".join(name.split(".")[:2])
+        for mod, _, _ in _imports(path):
+            other = ".".join(mod.split(".")[:2])
+            if other != stage and other not in SHARED and stage not in SHARED:
+                edges.setdefault(stage, set()).add(other)
+    assert not _cycles(edges)
 
 
 def test_no_module_does_several_jobs_by_size() -> None:

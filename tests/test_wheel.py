@@ -2,7 +2,12 @@
 
 Builds the wheel, installs it into a fresh virtual environment, and from a folder
 that is not the project runs a short scene and renders both CFD case kinds: the
-shipped tables and case templates must travel inside the wheel.
+shipped tables and case templates must travel inside the wheel, a table a user built
+into ``tables/`` must not.
+
+The wheel is built from a copy of the source tree in a temporary folder (the files git
+lists, as they are in the working tree), made a git checkout of its own: nothing is
+written into the source tree, which other work may be using at the same time.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import subprocess
 import sys
 import sysconfig
 import textwrap
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -39,13 +45,52 @@ RENDER = textwrap.dedent("""
 """)
 
 
+SHIPPED = ("tables/", "cfd_cases/")
+
+
+def _git_files(*args: str) -> list[str]:
+    out = subprocess.run(["git", "-C", str(ROOT), "ls-files", "-z", *args], check=True,
+                         capture_output=True).stdout
+    return [name for name in out.decode().split("\0") if name]
+
+
+def _source_copy(dest: Path) -> list[str]:
+    """Copy the source tree to ``dest`` as a git checkout of its own; return the files
+    of the shipped folders git tracks.
+
+    Tracked files, and untracked ones that are not ignored (new modules not committed
+    yet), are copied as they are in the working tree, except untracked files of the
+    shipped folders; the copy's index holds the source tree's tracked files, so
+    ``setup.py`` sees the same ``git ls-files``.
+    """
+    tracked = [f for f in _git_files("--cached") if (ROOT / f).is_file()]
+    new = [f for f in _git_files("--others", "--exclude-standard")
+           if not f.startswith(SHIPPED) and (ROOT / f).is_file()]
+    for rel in (*tracked, *new):
+        (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / rel, dest / rel)
+    git = ["git", "-C", str(dest), "-c", "user.name=test", "-c", "user.email=test@test"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "add", "-f", "--pathspec-from-file=-", "--pathspec-file-nul"],
+                   input="\0".join(tracked).encode(), check=True)
+    return [f for f in tracked if f.startswith(SHIPPED)]
+
+
 @pytest.mark.slow
 def test_wheel_installs_and_runs_outside_the_source_tree(tmp_path: Path) -> None:
+    src = tmp_path / "src"
+    shipped = _source_copy(src)
+    assert "tables/reference_discharge.h5" in shipped
+    # a table built into tables/ (the `tables build` default), not tracked: not shipped
+    shutil.copy2(src / "tables" / "reference_discharge.h5", src / "tables" / "user-built.h5")
     wheels = tmp_path / "wheels"
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", str(ROOT),
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", str(src),
                     "-w", str(wheels)], check=True, cwd=tmp_path)
-    shutil.rmtree(ROOT / "build", ignore_errors=True)  # setuptools' staging folder
     (wheel,) = wheels.glob("flapper_rom-*.whl")
+    with zipfile.ZipFile(wheel) as zf:
+        packaged = {n.removeprefix("rom/_shipped/") for n in zf.namelist()
+                    if n.startswith("rom/_shipped/")}
+    assert packaged == set(shipped), packaged ^ set(shipped)
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
     py = venv / "bin" / "python"

@@ -81,7 +81,7 @@ try:
 except ImportError:  # run as a script from a checkout without installing the package
     sys.path.insert(0, str(REPO))
     from rom.tables.table_file import LookupTable, write_table
-from rom.flow.area import flow_area_m2  # noqa: E402
+from rom.structure.area import flow_area_m2  # noqa: E402
 from rom.tables.schema import RADIAL_S_M  # noqa: E402
 
 FLUID = "HEOS::Nitrogen"

@@ -40,7 +40,7 @@ from rom.cfd.batch.factory import case_factory, load_case
 from rom.cfd.batch.records import CaseResult, CaseStatus, read_result
 from rom.cfd.grid_convergence import grid_convergence
 from rom.cfd.monitors import read_force_history, read_series
-from rom.cfd.settings import WALL_FUNCTIONS
+from rom.cfd.settings import CASE_KINDS, DEFAULT_SCHEME, SCHEMES, WALL_FUNCTIONS
 from rom.cfd.time_average import run_time_averaged
 from rom.scene import load_scene
 
@@ -117,13 +117,13 @@ def plot_study(path: Path, rows: list[tuple], averaged: list[tuple], title: str)
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--case", default="axisymmetric", choices=["axisymmetric", "flapper3d"])
+    ap.add_argument("--case", default="axisymmetric", choices=CASE_KINDS)
     ap.add_argument("--scene", default="discharge-60bar")
     ap.add_argument("--lift", type=float, default=2e-4)
     ap.add_argument("--dp", type=float, default=3e4)
     ap.add_argument("--resolutions", default="1,2,3")
-    ap.add_argument("--scheme", default="upwind",
-                    help="upwind (the shipped tables) or linearUpwind")
+    ap.add_argument("--scheme", default=DEFAULT_SCHEME, choices=list(SCHEMES),
+                    help=f"convection scheme (default {DEFAULT_SCHEME}, the shipped tables')")
     ap.add_argument("--max-iter", type=int, default=3000, help="LTS iterations at resolution 1; "
                     "scaled with the resolution (pseudo-time information crosses more cells)")
     ap.add_argument("--land-cells", type=int, default=10)

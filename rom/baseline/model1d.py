@@ -27,13 +27,13 @@ import numpy as np
 from scipy.integrate import Radau, solve_ivp
 
 from rom.errors import SolveFailed
-from rom.flow.area import flow_area_m2
 from rom.flow.forcing import build_fluid_grids
 from rom.results.result import Result
 from rom.scene import Scene
 from rom.sources.arrays import source_arrays
 from rom.sources.codes import SourceCode
 from rom.sources.rig import effective_solenoid_area_m2, solenoid_opening, test_pressure_abs_pa
+from rom.structure.area import flow_area_m2
 from rom.structure.bodies import build_structure
 from rom.structure.statics import rayleigh_mass, solve_static, tangent_modes
 from rom.transient.contact import (

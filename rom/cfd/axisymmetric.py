@@ -69,17 +69,23 @@ from typing import ClassVar
 
 import numpy as np
 
+from rom.atomic import atomic_path
 from rom.cfd.axisymmetric_mesh import block_mesh_text, mesh_layout
 from rom.cfd.gas import check_fluid, fluid_note
 from rom.cfd.settings import (
     CaseKind,
-    Scheme,
     SolverSettings,
     check_finite,
     check_int,
     wall_function_note,
 )
-from rom.cfd.template import format_float, read_template, solver_values, write_template
+from rom.cfd.template import (
+    format_float,
+    read_template,
+    rendered_case_dir,
+    solver_values,
+    write_template,
+)
 from rom.resources import case_template_dir
 from rom.tables.schema import RADIAL_S_M
 
@@ -138,8 +144,9 @@ class AxisymmetricCase(SolverSettings):
     turbulence, wall_function
         Solver settings (:class:`rom.cfd.settings.SolverSettings`).
     scheme : Scheme
-        Convection scheme of U and h (default ``"linearUpwind"``, second order; see
-        :class:`rom.cfd.settings.SolverSettings`).
+        Convection scheme of U and h; default :data:`rom.cfd.settings.SECOND_ORDER_SCHEME`
+        (inherited from :class:`rom.cfd.settings.SolverSettings`; a batch passes
+        :data:`rom.cfd.settings.DEFAULT_SCHEME` unless told otherwise).
     land_cells : int
         Radial cells over the seat land at resolution 1 (``land_cells * resolution``); the
         near-gap cell size ``(r_s - r_b) / (land_cells * resolution)`` also sets the
@@ -175,7 +182,6 @@ class AxisymmetricCase(SolverSettings):
     resolution: int = 1
     gap_cells: int = 8
     wedge_deg: float = 5.0
-    scheme: Scheme = "linearUpwind"
     land_cells: int = 10
     corner_cell_ratio: float | None = None
 
@@ -305,14 +311,17 @@ def template_values(case: AxisymmetricCase) -> dict[str, str]:
 
 
 def render_case(case: AxisymmetricCase, dest: Path) -> Path:
-    """Write the OpenFOAM case for ``case`` into ``dest`` (created; must not hold a case).
+    """Write the OpenFOAM case for ``case`` into ``dest``, atomically.
+
+    The case is rendered into a temporary sibling folder and renamed to ``dest``
+    (:func:`rom.cfd.template.rendered_case_dir`): ``dest`` is complete or absent.
 
     Parameters
     ----------
     case : AxisymmetricCase
         The case.
     dest : Path
-        Case directory to create.
+        Case directory to create (it may exist as an empty folder).
 
     Returns
     -------
@@ -322,7 +331,7 @@ def render_case(case: AxisymmetricCase, dest: Path) -> Path:
     Raises
     ------
     FileExistsError
-        If ``dest`` already contains a ``system`` directory.
+        If ``dest`` already contains a ``system`` directory, or is not an empty folder.
     KeyError
         If a template placeholder has no value (template and code out of step).
     ValueError
@@ -330,10 +339,11 @@ def render_case(case: AxisymmetricCase, dest: Path) -> Path:
         (:func:`rom.cfd.gas.perfect_gas`).
     """
     dest = Path(dest)
-    if (dest / "system").exists():
-        raise FileExistsError(f"{dest} already contains an OpenFOAM case")
-    write_template(_TEMPLATE_FILES, template_values(case), dest)
-    (dest / "case.json").write_text(_case_json(case))
+    values = template_values(case)
+    with rendered_case_dir(dest) as tmp:
+        write_template(_TEMPLATE_FILES, values, tmp)
+        with atomic_path(tmp / "case.json") as f:
+            f.write_text(_case_json(case))
     return dest
 
 

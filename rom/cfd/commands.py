@@ -13,6 +13,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+from rom.atomic import atomic_path
 from rom.cfd.foam import OpenFoamMissing
 from rom.errors import ToolMissing
 
@@ -95,7 +96,8 @@ async def reconstruct_latest(foam: Any, case_dir: Path, *, slurm: bool) -> int:
 
 
 def write_decompose_dict(case_dir: Path, n_procs: int) -> None:
-    """``simple`` decomposition along x (scotch is a stub in the Debian build)."""
+    """Write ``system/decomposeParDict`` (atomically): ``simple`` decomposition along x
+    (scotch is a stub in the Debian build)."""
     text = (
         "FoamFile\n{\n    version 2.0;\n    format ascii;\n    class dictionary;\n"
         "    object decomposeParDict;\n}\n"
@@ -103,7 +105,8 @@ def write_decompose_dict(case_dir: Path, n_procs: int) -> None:
         f"numberOfSubdomains {n_procs};\nmethod simple;\n"
         f"simpleCoeffs\n{{\n    n ({n_procs} 1 1);\n    delta 0.001;\n}}\n"
     )
-    (case_dir / "system" / "decomposeParDict").write_text(text)
+    with atomic_path(case_dir / "system" / "decomposeParDict") as tmp:
+        tmp.write_text(text)
 
 
 def set_stop_now(foam: Any) -> None:

@@ -1,34 +1,26 @@
-"""The OpenFOAM installation: its environment, time directories and ``checkMesh``.
+"""The OpenFOAM installation: its environment, and a case's time directories.
 
-Everything here talks to OpenFOAM's files or binaries directly (no foamlib), so the
-mesh tests and the runner share one definition of where OpenFOAM lives
-(:data:`OPENFOAM_PROJECT_DIR`), which time directory is the latest and what checkMesh
-reports.
+Everything here reads OpenFOAM's files or the environment directly (no foamlib), so
+every module shares one definition of where OpenFOAM lives (:data:`OPENFOAM_PROJECT_DIR`)
+and which time directory is the latest.  checkMesh is :mod:`rom.cfd.checkmesh`.
 """
 
 from __future__ import annotations
 
 import os
-import re
 import shutil
-import subprocess
-from dataclasses import dataclass
 from pathlib import Path
 
 from rom.errors import ToolMissing
 
 __all__ = [
     "OPENFOAM_PROJECT_DIR",
-    "CheckMeshResult",
     "OpenFoamMissing",
-    "check_mesh",
     "foam_environ",
     "latest_time",
     "latest_time_dir",
     "openfoam_env",
-    "parse_check_mesh",
     "use_openfoam_env",
-    "write_minimal_system",
 ]
 
 OPENFOAM_PROJECT_DIR: str = "/usr/share/openfoam"
@@ -110,125 +102,3 @@ def latest_time(case_dir: Path) -> str | None:
     """Name of the latest numeric time directory in ``case_dir`` (None if none)."""
     d = latest_time_dir(case_dir)
     return None if d is None else d.name
-
-
-_MINIMAL_SYSTEM: dict[str, str] = {
-    "controlDict": (
-        "application     rhoPimpleFoam;\nstartFrom       startTime;\nstartTime       0;\n"
-        "stopAt          endTime;\nendTime         1;\ndeltaT          1;\n"
-        "writeControl    timeStep;\nwriteInterval   1;\n"
-    ),
-    "fvSchemes": (
-        "ddtSchemes { default steadyState; }\ngradSchemes { default Gauss linear; }\n"
-        "divSchemes { default none; }\nlaplacianSchemes { default Gauss linear corrected; }\n"
-        "interpolationSchemes { default linear; }\nsnGradSchemes { default corrected; }\n"
-    ),
-    "fvSolution": "solvers {}\n",
-}
-
-
-def write_minimal_system(case_dir: Path) -> None:
-    """Write a minimal ``system/`` (controlDict, fvSchemes, fvSolution) where missing.
-
-    Enough for checkMesh; files that exist are left alone.
-    """
-    sysdir = Path(case_dir) / "system"
-    sysdir.mkdir(parents=True, exist_ok=True)
-    for name, body in _MINIMAL_SYSTEM.items():
-        path = sysdir / name
-        if not path.exists():
-            path.write_text(
-                "FoamFile\n{\n    version     2.0;\n    format      ascii;\n"
-                f"    class       dictionary;\n    object      {name};\n}}\n\n{body}"
-            )
-
-
-@dataclass(frozen=True)
-class CheckMeshResult:
-    """Parsed ``checkMesh`` output.
-
-    Attributes
-    ----------
-    ok : bool
-        checkMesh printed ``Mesh OK.`` and returned 0.
-    n_cells : int or None
-        Cells.
-    max_non_orthogonality_deg, max_skewness, max_aspect_ratio : float or None
-        The reported maxima.
-    log : str
-        Full output.
-    """
-
-    ok: bool
-    n_cells: int | None
-    max_non_orthogonality_deg: float | None
-    max_skewness: float | None
-    max_aspect_ratio: float | None
-    log: str
-
-
-def parse_check_mesh(log: str, returncode: int = 0) -> CheckMeshResult:
-    """Read a ``checkMesh`` log (``returncode``: the command's exit code).
-
-    Parameters
-    ----------
-    log : str
-        checkMesh's output.
-    returncode : int
-        Its exit code (``ok`` needs 0).
-
-    Returns
-    -------
-    CheckMeshResult
-        Verdict and figures (None where the log does not report them).
-    """
-    def grab(pattern: str) -> float | None:
-        m = re.search(pattern, log, flags=re.M)
-        return float(m.group(1)) if m else None
-
-    cells = grab(r"^\s*cells:\s+(\d+)")
-    return CheckMeshResult(
-        ok=returncode == 0 and "Mesh OK." in log,
-        n_cells=None if cells is None else int(cells),
-        max_non_orthogonality_deg=grab(r"Mesh non-orthogonality Max:\s*([-+0-9.eE]+)"),
-        max_skewness=grab(r"Max skewness\s*=\s*([-+0-9.eE]+)"),
-        max_aspect_ratio=grab(r"Max aspect ratio\s*=\s*([-+0-9.eE]+)"),
-        log=log,
-    )
-
-
-def check_mesh(case_dir: Path, *, timeout_s: float = 600.0) -> CheckMeshResult:
-    """Run OpenFOAM ``checkMesh -constant`` in ``case_dir`` (log ``log.checkMesh``).
-
-    A minimal ``system/`` is written first where missing (:func:`write_minimal_system`).
-
-    Parameters
-    ----------
-    case_dir : Path
-        Case with ``constant/polyMesh``.
-    timeout_s : float
-        Time limit [s].
-
-    Returns
-    -------
-    CheckMeshResult
-        Verdict and figures.
-
-    Raises
-    ------
-    FileNotFoundError
-        If ``checkMesh`` is not on PATH.
-    """
-    case_dir = Path(case_dir).resolve()
-    if shutil.which("checkMesh") is None:
-        raise FileNotFoundError("checkMesh not on PATH (install OpenFOAM v1912: apt openfoam)")
-    write_minimal_system(case_dir)
-    env = foam_environ()
-    env["PWD"] = str(case_dir)
-    proc = subprocess.run(
-        ["checkMesh", "-constant"], cwd=case_dir, env=env, capture_output=True, text=True,
-        timeout=timeout_s, check=False,
-    )
-    log = proc.stdout + proc.stderr
-    (case_dir / "log.checkMesh").write_text(log)
-    return parse_check_mesh(log, proc.returncode)

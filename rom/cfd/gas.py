@@ -119,7 +119,7 @@ def perfect_gas(fluid: str, temperature_k: float, pressure_pa: float) -> Perfect
     -------
     PerfectGas
         :data:`NITROGEN_293K` for Nitrogen at 293.15 K, else CoolProp's molar mass, cp,
-        viscosity and Prandtl number at that state.
+        viscosity and Prandtl number at that state (:func:`rom.flow.fluid.state_at`).
 
     Raises
     ------
@@ -130,16 +130,17 @@ def perfect_gas(fluid: str, temperature_k: float, pressure_pa: float) -> Perfect
     check_fluid(fluid)
     if fluid == "Nitrogen" and math.isclose(temperature_k, _NITROGEN_293K_T_K, abs_tol=1e-9):
         return NITROGEN_293K
-    import CoolProp.CoolProp as CP
+    from rom.flow.fluid import state_at
 
-    z = CP.PropsSI("Z", "T", temperature_k, "P", pressure_pa, fluid)
+    state = state_at(fluid, temperature_k, pressure_pa)
+    z = state.compressibility_factor()
     if not abs(z - 1.0) <= MAX_COMPRESSIBILITY_DEVIATION:
         raise ValueError(
             f"gas.fluid {fluid!r} at {temperature_k:g} K, {pressure_pa:g} Pa: compressibility "
             f"factor {z:.4f}, allowed within {MAX_COMPRESSIBILITY_DEVIATION:g} of 1 "
             "(the CFD cases model a perfect gas)")
-    cp = CP.PropsSI("Cpmass", "T", temperature_k, "P", pressure_pa, fluid)
-    mu = CP.PropsSI("V", "T", temperature_k, "P", pressure_pa, fluid)
-    k = CP.PropsSI("L", "T", temperature_k, "P", pressure_pa, fluid)
-    return PerfectGas(fluid=fluid, mol_weight_kg_kmol=1e3 * CP.PropsSI("M", fluid),
+    cp = state.cpmass()
+    mu = state.viscosity()
+    k = state.conductivity()
+    return PerfectGas(fluid=fluid, mol_weight_kg_kmol=1e3 * state.molar_mass(),
                       cp_j_kg_k=cp, mu_pa_s=mu, pr=cp * mu / k)

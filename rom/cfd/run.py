@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rom.cfd.checkmesh import CHECK_MESH_STEP, read_check_mesh
 from rom.cfd.commands import (
     foam_case,
     kill_own_processes_in,
@@ -38,7 +39,7 @@ from rom.cfd.commands import (
     set_stop_now,
     write_decompose_dict,
 )
-from rom.cfd.foam import latest_time, parse_check_mesh, use_openfoam_env
+from rom.cfd.foam import latest_time, use_openfoam_env
 
 __all__ = [
     "CaseRun",
@@ -186,7 +187,7 @@ async def run_case_async(
     logs: dict[str, Path] = {}
     t_mesh = time.perf_counter()
     steps = [(c[0], c) for c in _mesh_commands(case_dir)]
-    steps.append(("checkMesh", ["checkMesh", "-constant"]))
+    steps.append(CHECK_MESH_STEP)
     if initial_from is not None:
         src = Path(initial_from).resolve()
         if latest_time(src) is None:
@@ -198,7 +199,7 @@ async def run_case_async(
         write_decompose_dict(case_dir, n_procs)
         steps.append(("decomposePar", ["decomposePar", "-force"]))
     logs.update(await run_steps(foam, case_dir, steps, slurm=slurm))
-    n_cells = parse_check_mesh(logs["checkMesh"].read_text(errors="replace")).n_cells
+    n_cells = read_check_mesh(case_dir).n_cells
     mesh_time = time.perf_counter() - t_mesh
 
     app = str(foam.application)

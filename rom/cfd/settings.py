@@ -16,8 +16,11 @@ from typing import Literal, get_args
 
 __all__ = [
     "CASE_KINDS",
+    "DEFAULT_SCHEME",
+    "DEFAULT_TURBULENCE",
     "DEFAULT_WALL_FUNCTION",
     "SCHEMES",
+    "SECOND_ORDER_SCHEME",
     "TRANSONIC_RATIO",
     "TURBULENCE_MODELS",
     "WALL_FUNCTIONS",
@@ -47,11 +50,24 @@ SCHEMES: dict[Scheme, str] = {
 }
 """Allowed ``scheme`` values -> divSchemes entry of U and h."""
 
+DEFAULT_SCHEME: Scheme = "upwind"
+"""``scheme`` of a batch unless set (``flapper tables build --scheme``,
+:func:`rom.cfd.batch.build.build_table`, :func:`rom.cfd.batch.factory.case_factory`) for
+both case kinds, and the class default of :class:`rom.cfd.flapper3d.case.Flapper3DCase`:
+first order, the scheme that converges in the choked range; every shipped table's."""
+
+SECOND_ORDER_SCHEME: Scheme = "linearUpwind"
+"""Class default ``scheme`` of :class:`SolverSettings`, and so of
+:class:`rom.cfd.axisymmetric.AxisymmetricCase` built directly (not through a batch)."""
+
 Turbulence = Literal["kOmegaSST", "laminar"]
 """Turbulence treatment."""
 
 TURBULENCE_MODELS: tuple[Turbulence, ...] = get_args(Turbulence)
 """Allowed ``turbulence`` values."""
+
+DEFAULT_TURBULENCE: Turbulence = "kOmegaSST"
+"""``turbulence`` of both case kinds and of a batch unless set."""
 
 WallFunction = Literal["nutk", "spalding"]
 """Wall treatment of nut."""
@@ -135,14 +151,15 @@ class SolverSettings:
         0.3 bar; 0.05 left a slowly decaying bulk pressure oscillation of the bore
         (upstream cells then step 40x slower than their flow time scale), 1.0 oscillated.
     scheme : Scheme
-        Convection scheme of U and h: ``"linearUpwind"`` (second order) or ``"upwind"``
-        (first order).  An explicit, recorded case setting (``case.json``, provenance):
+        Convection scheme of U and h: ``"linearUpwind"`` (second order; default,
+        :data:`SECOND_ORDER_SCHEME`) or ``"upwind"`` (first order; the batches' default,
+        :data:`DEFAULT_SCHEME`).  An explicit, recorded case setting (``case.json``, provenance):
         where only first order converges, the case says so instead of the runner
         switching silently.
     n_outer_correctors : int
         PIMPLE outer correctors per LTS iteration (1 = PISO-like), 1..20.
     turbulence : Turbulence
-        ``"kOmegaSST"`` (default) or ``"laminar"``.
+        ``"kOmegaSST"`` (default, :data:`DEFAULT_TURBULENCE`) or ``"laminar"``.
     wall_function : WallFunction
         Wall treatment of the turbulent viscosity, a key of :data:`WALL_FUNCTIONS`:
         ``"nutk"`` (default, the shipped tables) or ``"spalding"``.
@@ -153,9 +170,9 @@ class SolverSettings:
     transonic: bool | None = None
     n_correctors: int = 2
     rdt_smoothing: float = 0.3
-    scheme: Scheme = "linearUpwind"
+    scheme: Scheme = SECOND_ORDER_SCHEME
     n_outer_correctors: int = 1
-    turbulence: Turbulence = "kOmegaSST"
+    turbulence: Turbulence = DEFAULT_TURBULENCE
     wall_function: WallFunction = DEFAULT_WALL_FUNCTION
 
     def __post_init__(self) -> None:

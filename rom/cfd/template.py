@@ -3,20 +3,33 @@
 A template case (``cfd_cases/<kind>/template``) is an OpenFOAM case whose files hold
 ``string.Template`` ``$name`` placeholders.  :func:`solver_values` gives the values every
 kind needs (gas, operating point, solver settings); each case kind adds its mesh values
-and writes the files with :func:`write_template`.
+and writes the files with :func:`write_template`, inside :func:`rendered_case_dir`, so
+that a case folder is either complete or absent (never half-rendered).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import secrets
+import shutil
 import string
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from rom.cfd.gas import perfect_gas
 from rom.cfd.kind import CfdCase
 from rom.cfd.settings import SCHEMES, WALL_FUNCTIONS
 
-__all__ = ["TemplateFiles", "format_float", "read_template", "solver_values", "write_template"]
+__all__ = [
+    "TemplateFiles",
+    "format_float",
+    "read_template",
+    "rendered_case_dir",
+    "solver_values",
+    "write_template",
+]
 
 TemplateFiles = tuple[tuple[Path, string.Template], ...]
 """Every file of a template case as (path relative to the template, template)."""
@@ -37,8 +50,73 @@ def read_template(directory: Path) -> TemplateFiles:
                  for src in sorted(Path(directory).rglob("*")) if src.is_file())
 
 
+_RENDER_ATTEMPTS = 100  # name collisions of 32 random bits are rare; this only bounds the loop
+
+
+@contextmanager
+def rendered_case_dir(dest: Path) -> Iterator[Path]:
+    """Render a case folder atomically: yield a new temporary sibling folder of ``dest``
+    to write the case into; on success it is renamed to ``dest``.
+
+    An error (or a crash) while rendering leaves no ``dest``: a case folder is either
+    complete or does not exist.  The files are fsynced before the rename, so a rename
+    that survives a power loss names complete files; one that does not leaves no case
+    (a batch then renders it again).  A crash may leave a hidden
+    ``.<name>.<random>.rendering`` sibling (never read; safe to delete).
+
+    Parameters
+    ----------
+    dest : Path
+        The case folder to create; it may exist only as an empty folder.
+
+    Yields
+    ------
+    Path
+        The temporary folder (exists, empty).
+
+    Raises
+    ------
+    FileExistsError
+        If ``dest`` already contains an OpenFOAM case (a ``system`` folder), or is
+        anything but an empty folder (also when it appears while rendering).
+    """
+    dest = Path(dest)
+    if (dest / "system").exists():
+        raise FileExistsError(f"{dest} already contains an OpenFOAM case")
+    if dest.exists() and (not dest.is_dir() or any(dest.iterdir())):
+        raise FileExistsError(f"{dest} exists and is not an empty folder")
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    for _ in range(_RENDER_ATTEMPTS):
+        tmp = dest.parent / f".{dest.name}.{secrets.token_hex(4)}.rendering"
+        try:
+            tmp.mkdir()
+        except FileExistsError:
+            continue
+        break
+    else:
+        raise FileExistsError(f"{dest}: no free temporary name after {_RENDER_ATTEMPTS} "
+                              "attempts")
+    try:
+        yield tmp
+        for f in tmp.rglob("*"):
+            if f.is_file():
+                with open(f, "rb") as fh:
+                    os.fsync(fh.fileno())
+        try:
+            os.rename(tmp, dest)  # replaces an empty folder, never a non-empty one
+        except OSError as exc:
+            raise FileExistsError(f"{dest} appeared while the case was rendered "
+                                  f"({exc.strerror})") from exc
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
 def write_template(files: TemplateFiles, values: dict[str, str], dest: Path) -> None:
-    """Substitute ``values`` into every template file and write it under ``dest``."""
+    """Substitute ``values`` into every template file and write it under ``dest``.
+
+    Plain writes: a case kind calls this inside :func:`rendered_case_dir`, which makes
+    the folder appear whole."""
     for rel, template in files:
         target = dest / rel
         target.parent.mkdir(parents=True, exist_ok=True)

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rom.flow.area import flow_area_m2
+from rom.structure.area import flow_area_m2
 from rom.structure.bodies import Structure
 from rom.tables.schema import LookupTable
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rom.flow.area import bore_area_m2, flow_area_m2
+from rom.structure.area import bore_area_m2, flow_area_m2
 
 
 @dataclass(frozen=True)

@@ -15,17 +15,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from rom.flow.area import flow_area_m2
 from rom.flow.flux import flux_signed, pressure_from_density
 from rom.jit import njit
 from rom.sources.codes import SourceCode
 from rom.sources.rig import solenoid_opening
+from rom.structure.area import flow_area_m2
 from rom.transient import layout as ly
 from rom.transient.contact import hunt_crossley_force
 from rom.transient.lookup import bilinear_weights, blend, grid_cell, table_excess
 
 # The formulas shared with the Python side, compiled for the kernel's scalars: one
-# definition each (rom.flow.area, rom.sources.rig, rom.transient.contact,
+# definition each (rom.structure.area, rom.sources.rig, rom.transient.contact,
 # rom.transient.lookup), so both sides compute the same.
 flow_area_m2_jit = njit(cache=True)(flow_area_m2)
 solenoid_opening_jit = njit(cache=True)(solenoid_opening)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import os
 import shutil
 import subprocess
 from collections.abc import Sequence
@@ -20,7 +22,14 @@ from rom.cfd.batch.table import assemble_table
 from rom.cfd.commands import SlurmMissing
 from rom.cfd.foam import openfoam_env
 from rom.cfd.gas import perfect_gas
-from rom.cfd.settings import CaseKind, Scheme, Turbulence, WallFunction
+from rom.cfd.settings import (
+    DEFAULT_SCHEME,
+    DEFAULT_TURBULENCE,
+    CaseKind,
+    Scheme,
+    Turbulence,
+    WallFunction,
+)
 from rom.scene import Scene
 
 __all__ = ["BuiltTable", "build_table", "openfoam_version"]
@@ -79,6 +88,31 @@ def _positive_int(value: object, option: str, what: str) -> None:
         raise BatchError(f"--{option} {value!r}: allowed an integer >= 1 ({what})")
 
 
+def _check_timeout(timeout_s: object) -> None:
+    """Refuse a ``--timeout`` that is not a finite number of seconds > 0."""
+    if (isinstance(timeout_s, bool) or not isinstance(timeout_s, (int, float))
+            or not math.isfinite(timeout_s) or timeout_s <= 0):
+        raise BatchError(f"--timeout {timeout_s!r}: allowed a finite number of seconds > 0 "
+                         "(wall-time limit per solver run)")
+
+
+def _check_table_path(out_path: Path) -> None:
+    """Refuse a ``--out`` the table cannot be written to: a folder, or a path whose folder
+    is neither writable nor creatable (checked before any case runs)."""
+    if out_path.is_dir():
+        raise BatchError(f"--out {str(out_path)!r}: is a folder; allowed a table file path "
+                         f"(e.g. {str(out_path / 'NAME.h5')!r})")
+    folder = out_path.parent
+    existing = next((d for d in (folder, *folder.parents) if d.exists()), Path("."))
+    if not existing.is_dir():
+        raise BatchError(f"--out {str(out_path)!r}: {str(existing)!r} is not a folder; allowed "
+                         "a table file path in a writable or creatable folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        what = "is not writable" if existing == folder else f"cannot be created in {existing}"
+        raise BatchError(f"--out {str(out_path)!r}: folder {str(folder)!r} {what}; allowed a "
+                         "table file path in a writable or creatable folder")
+
+
 def build_table(
     scene: Scene,
     *,
@@ -89,10 +123,10 @@ def build_table(
     n_procs: int = 1,
     slurm: bool = False,
     resolution: int = 1,
-    scheme: Scheme = "upwind",
+    scheme: Scheme = DEFAULT_SCHEME,
     land_cells: int = 10,
     gap_cells: int | None = None,
-    turbulence: Turbulence = "kOmegaSST",
+    turbulence: Turbulence = DEFAULT_TURBULENCE,
     max_iter: int | None = None,
     corner_cell_ratio: float | None = None,
     max_co: float | None = None,
@@ -146,7 +180,7 @@ max_co, n_outer_correctors, wall_function
     time_average_max_co : float
         Courant number of the time-accurate continuation, in (0, 1].
     timeout_s : float
-        Wall-time limit per solver run [s].
+        Wall-time limit per solver run [s], finite and > 0.
     assemble_only, reevaluate, retry_failed, rerun_errors : bool
         See :func:`rom.cfd.batch.scheduler.run_batch`.
     name : str or None
@@ -167,9 +201,10 @@ max_co, n_outer_correctors, wall_function
     ------
     rom.cfd.batch.records.BatchError
         A bad option (named with its value and what is allowed: ``--np``, ``--jobs``,
-        ``--lifts``, ``--dp``, ``--case``, ``--discard-s``, ``--time-average-s``,
-        ``--time-average-max-co``), a gas the cases cannot model (``gas.fluid``), or a
-        work folder of another batch.
+        ``--timeout``, ``--out`` (a folder, or in a folder that is neither writable nor
+        creatable), ``--lifts``, ``--dp``, ``--case``, ``--discard-s``,
+        ``--time-average-s``, ``--time-average-max-co``), a gas the cases cannot model
+        (``gas.fluid``), or a work folder of another batch.
     ValueError
         A case setting out of range (named by the case's field, e.g. ``resolution``).
     rom.cfd.foam.OpenFoamMissing
@@ -183,6 +218,10 @@ max_co, n_outer_correctors, wall_function
 
     _positive_int(n_procs, "np", "MPI ranks per case")
     _positive_int(jobs, "jobs", "cases at once")
+    _check_timeout(timeout_s)
+    table_name = name or f"{scene.name}-{case}"
+    out_path = Path(out) if out else Path("tables") / f"{table_name}.h5"
+    _check_table_path(out_path)
     lifts_m = _levels(lifts, "lifts")
     dps_pa = _levels(dp, "dp")
     g = scene.gas
@@ -206,8 +245,6 @@ max_co, n_outer_correctors, wall_function
                              f"--time-average-max-co {time_average_max_co!r}: {exc}") from None
     elif discard_s is not None:
         raise BatchError(f"--discard-s {discard_s!r}: needs --time-average-s")
-    table_name = name or f"{scene.name}-{case}"
-    out_path = Path(out) if out else Path("tables") / f"{table_name}.h5"
     work_dir = Path(work) if work else Path("runs") / table_name
     # every case is validated before anything starts
     first = [make_case(float(x), float(p)) for x in lifts_m for p in dps_pa][0]

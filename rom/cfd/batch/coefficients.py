@@ -1,14 +1,15 @@
 """Flow coefficients of the lookup table from raw mass flow and reed force.
 
 ``alpha`` (flow coefficient) and ``c_pv`` (pressure force coefficient) as defined in
-``rom.tables.schema.DEFINITIONS``; the upstream density comes from CoolProp.
+``rom.tables.schema.DEFINITIONS``; the upstream density comes from CoolProp
+(:func:`rom.flow.fluid.state_at`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from rom.flow.area import bore_area_m2, flow_area_m2
+from rom.structure.area import bore_area_m2, flow_area_m2
 
 __all__ = ["flow_coefficients"]
 
@@ -41,13 +42,13 @@ def flow_coefficients(mdot_kg_s: np.ndarray | float, force_n: np.ndarray | float
     -------
     (alpha, c_pv) : tuple of np.ndarray
     """
-    from CoolProp.CoolProp import PropsSI
+    from rom.flow.fluid import state_at
 
     lifts = np.asarray(lift_m, dtype=float)
     dps = np.asarray(dp_pa, dtype=float)
     a_b = bore_area_m2(bore_diameter_m)
     a_flow = np.asarray(flow_area_m2(lifts, bore_diameter_m, a_b))
-    rho0 = np.array([PropsSI("D", "P", p1_pa + dp, "T", T0_K, gas) for dp in dps.ravel()])
+    rho0 = np.array([state_at(gas, T0_K, p1_pa + dp).rhomass() for dp in dps.ravel()])
     rho0 = rho0.reshape(dps.shape)
     if lifts.ndim == 1 and dps.ndim == 1:  # table: lifts down, dp across
         a_flow, dps, rho0 = a_flow[:, None], dps[None, :], rho0[None, :]

@@ -16,7 +16,15 @@ import numpy as np
 from rom.cfd.batch.records import BatchError
 from rom.cfd.gas import check_fluid
 from rom.cfd.kind import CaseFactory, CfdCase
-from rom.cfd.settings import CASE_KINDS, CaseKind, Scheme, Turbulence, WallFunction
+from rom.cfd.settings import (
+    CASE_KINDS,
+    DEFAULT_SCHEME,
+    DEFAULT_TURBULENCE,
+    CaseKind,
+    Scheme,
+    Turbulence,
+    WallFunction,
+)
 
 if TYPE_CHECKING:
     from rom.cfd.axisymmetric import AxisymmetricCase
@@ -27,8 +35,9 @@ __all__ = ["case_factory", "load_case"]
 
 
 def case_factory(kind: CaseKind, scene: Scene, *, resolution: int = 1,
-                 scheme: Scheme = "upwind", land_cells: int = 10, gap_cells: int | None = None,
-                 turbulence: Turbulence = "kOmegaSST", max_iter: int | None = None,
+                 scheme: Scheme = DEFAULT_SCHEME, land_cells: int = 10,
+                 gap_cells: int | None = None, turbulence: Turbulence = DEFAULT_TURBULENCE,
+                 max_iter: int | None = None,
                  corner_cell_ratio: float | None = None, max_co: float | None = None,
                  n_outer_correctors: int | None = None,
                  wall_function: WallFunction | None = None) -> CaseFactory:
@@ -45,7 +54,9 @@ def case_factory(kind: CaseKind, scene: Scene, *, resolution: int = 1,
         :data:`rom.cfd.gas.PERFECT_GASES`) and ambient state come from here.
     resolution, scheme, land_cells, gap_cells, turbulence, max_iter, corner_cell_ratio
         Mesh and solver settings (``land_cells`` and ``corner_cell_ratio`` are axisymmetric
-        only; ``gap_cells`` and ``max_iter`` None = the case kind's default).
+        only; ``gap_cells`` and ``max_iter`` None = the case kind's default).  ``scheme``
+        defaults to :data:`rom.cfd.settings.DEFAULT_SCHEME` for both kinds, ``turbulence``
+        to :data:`rom.cfd.settings.DEFAULT_TURBULENCE`.
     max_co, n_outer_correctors
         LTS Courant number and PIMPLE outer correctors (None = the case kind's default).
     wall_function

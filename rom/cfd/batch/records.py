@@ -9,8 +9,9 @@ Layout of a batch work folder (default ``runs/<table name>/``)::
                          earlier attempts of a retried case (never removed)
 
 A case's outcome is a :class:`CaseStatus`; ``reason`` says in words why.  Results written
-before the status was recorded get it from their reason (:func:`legacy_status`), so old
-batches resume unchanged.
+before the status was recorded get it from their reason (:func:`legacy_status`), and
+provenance texts in an earlier wording are read in today's (:func:`current_provenance`),
+so old batches resume unchanged.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ __all__ = [
     "attempt_history",
     "case_name",
     "check_result",
+    "current_provenance",
     "fields_dir",
     "is_error",
     "keep_dir",
@@ -248,6 +250,40 @@ def case_provenance(case: CfdCase) -> str:
     return prov() if callable(prov) else ""
 
 
+_LEGACY_PROVENANCE: tuple[tuple[str, str], ...] = (
+    # flapper3d, until the package restructure (rom.statics -> rom.structure.statics)
+    ("with rigid retainer contact (rom.statics.shape_at_lift)",
+     "with rigid retainer contact"),
+    # flapper3d, from the restructure until the note lost its module path
+    ("with rigid retainer contact (rom.structure.statics.shape_at_lift)",
+     "with rigid retainer contact"),
+)
+"""Texts earlier versions wrote into a case's provenance -> today's text for the same
+settings (:func:`current_provenance`); only wording changed, not the numerics."""
+
+
+def current_provenance(provenance: str) -> str:
+    """A recorded provenance in today's wording, so earlier batches still resume.
+
+    The one legacy normalisation of provenance texts (like :func:`legacy_status` for
+    statuses): every pair of :data:`_LEGACY_PROVENANCE` is rewritten to today's text.
+    A text written by the current version comes back unchanged.
+
+    Parameters
+    ----------
+    provenance : str
+        A ``result.json`` ``provenance`` (or a table's).
+
+    Returns
+    -------
+    str
+        The same settings as today's :meth:`provenance` methods word them.
+    """
+    for old, new in _LEGACY_PROVENANCE:
+        provenance = provenance.replace(old, new)
+    return provenance
+
+
 def check_result(res: CaseResult, case: CfdCase, case_dir: Path,
                  averaging_label: str = "") -> None:
     """Refuse to reuse a finished case that belongs to a different batch.
@@ -268,7 +304,8 @@ def check_result(res: CaseResult, case: CfdCase, case_dir: Path,
     BatchError
         If lift, dp, case kind or numerical settings (provenance) differ from ``case``
         (results written before kind and provenance were recorded are checked on lift
-        and dp only), or if the case was time-averaged with other settings.
+        and dp only; provenance in an earlier wording is read by
+        :func:`current_provenance`), or if the case was time-averaged with other settings.
     """
     problems = []
     if not math.isclose(res.lift_m, case.lift_m, rel_tol=1e-9):
@@ -278,8 +315,9 @@ def check_result(res: CaseResult, case: CfdCase, case_dir: Path,
     kind = getattr(case, "kind", "")
     if res.kind and res.kind != kind:
         problems.append(f"case kind {res.kind!r}, this batch {kind!r}")
-    if res.provenance and res.provenance != case_provenance(case):
-        problems.append(f"settings {res.provenance!r}, this batch {case_provenance(case)!r}")
+    ours = case_provenance(case)
+    if res.provenance and current_provenance(res.provenance) != current_provenance(ours):
+        problems.append(f"settings {res.provenance!r}, this batch {ours!r}")
     if res.averaging and res.averaging != averaging_label:
         problems.append(f"{res.averaging!r}, this batch {averaging_label or 'no time average'!r}")
     if problems:

@@ -29,14 +29,23 @@ from typing import ClassVar
 
 import numpy as np
 
+from rom.atomic import atomic_path
 from rom.cfd.flapper3d.geometry import Flapper3DGeometry, reed_lower_z
 from rom.cfd.flapper3d.polymesh import write_mesh
 from rom.cfd.gas import check_fluid, fluid_note
-from rom.cfd.settings import CaseKind, Scheme, SolverSettings, check_int, wall_function_note
-from rom.cfd.template import read_template, solver_values, write_template
+from rom.cfd.settings import (
+    DEFAULT_SCHEME,
+    CaseKind,
+    Scheme,
+    SolverSettings,
+    check_int,
+    wall_function_note,
+)
+from rom.cfd.template import read_template, rendered_case_dir, solver_values, write_template
 from rom.resources import case_template_dir
 
 __all__ = [
+    "REED_SHAPE_NOTE",
     "TEMPLATE_DIR",
     "Flapper3DCase",
     "render_case",
@@ -46,6 +55,12 @@ __all__ = [
 TEMPLATE_DIR: Path = case_template_dir("flapper3d")
 """Template case (string.Template ``$name`` placeholders) rendered by :func:`render_case`."""
 _TEMPLATE_FILES = read_template(TEMPLATE_DIR)  # read once: see rom.cfd.template.read_template
+
+REED_SHAPE_NOTE: str = "reed shape: static bore-load equilibrium with rigid retainer contact"
+"""How the reed's bending shape was found, in a case's provenance.  Free of module paths,
+so that moving code does not make earlier batches' records look like another batch's
+(earlier texts named the function; :func:`rom.cfd.batch.records.current_provenance`
+reads them as this one)."""
 
 N_SAMPLE_S: int = 81
 """Stations along the reed of the table's pressure grid (from the box's upstream end).
@@ -103,8 +118,8 @@ class Flapper3DCase(SolverSettings):
     turbulence, wall_function
         Solver settings (:class:`rom.cfd.settings.SolverSettings`).
     scheme : Scheme
-        Convection scheme of U and h; default ``"upwind"`` (first order: the 3D runs
-        converge with it).
+        Convection scheme of U and h; default :data:`rom.cfd.settings.DEFAULT_SCHEME`
+        (first order: the 3D runs converge with it).
     """
 
     lift_m: float
@@ -117,7 +132,7 @@ class Flapper3DCase(SolverSettings):
     fluid: str = "Nitrogen"
     resolution: int = 1
     gap_cells: int = 6
-    scheme: Scheme = "upwind"
+    scheme: Scheme = DEFAULT_SCHEME
 
     kind: ClassVar[CaseKind] = "flapper3d"
     force_component: ClassVar[int] = 2
@@ -184,9 +199,7 @@ class Flapper3DCase(SolverSettings):
         """One-line record of the numerical settings (for a table's ``provenance``)."""
         return (
             self.solver_provenance(self.is_transonic) + f" flapper3d resolution={self.resolution} "
-            f"gap_cells={self.gap_cells} max_iter={self.max_iter}; reed shape: static "
-            "bore-load equilibrium with rigid retainer contact "
-            "(rom.structure.statics.shape_at_lift)"
+            f"gap_cells={self.gap_cells} max_iter={self.max_iter}; {REED_SHAPE_NOTE}"
             + wall_function_note(self.wall_function) + fluid_note(self.fluid)
         )
 
@@ -196,28 +209,45 @@ class Flapper3DCase(SolverSettings):
 
 
 def render_case(case: Flapper3DCase, dest: Path) -> Path:
-    """Write the OpenFOAM case (dictionaries, fields and polyMesh) into ``dest``.
+    """Write the OpenFOAM case (dictionaries, fields and polyMesh) into ``dest``, atomically.
+
+    The case is rendered into a temporary sibling folder and renamed to ``dest``
+    (:func:`rom.cfd.template.rendered_case_dir`): ``dest`` is complete or absent.
+
+    Parameters
+    ----------
+    case : Flapper3DCase
+        The case.
+    dest : Path
+        Case directory to create (it may exist as an empty folder).
+
+    Returns
+    -------
+    Path
+        ``dest``.
 
     Raises
     ------
     FileExistsError
-        If ``dest`` already contains a ``system`` directory.
+        If ``dest`` already contains a ``system`` directory, or is not an empty folder.
     ValueError
         If the case's fluid cannot be modelled as a perfect gas at its state.
     """
     dest = Path(dest)
-    if (dest / "system").exists():
-        raise FileExistsError(f"{dest} already contains an OpenFOAM case")
-    write_template(_TEMPLATE_FILES, solver_values(case), dest)
-    info = write_mesh(case.geometry, np.asarray(case.shape_s_m), np.asarray(case.shape_w_m),
-                      dest, resolution=case.resolution, gap_cells=case.gap_cells)
-    record = {f.name: getattr(case, f.name) for f in fields(case) if f.name != "geometry"}
-    record["geometry"] = {f.name: getattr(case.geometry, f.name)
-                          for f in fields(case.geometry)}
-    record.update(
-        kind=case.kind, n_cells=info.n_cells, n_gap=info.n_gap,
-        smallest_gap_m=info.smallest_gap_m, transonic_used=case.is_transonic,
-        provenance=case.provenance(), mesh_commands=[list(c) for c in info.commands],
-    )
-    (dest / "case.json").write_text(json.dumps(record, indent=2) + "\n")
+    values = solver_values(case)
+    with rendered_case_dir(dest) as tmp:
+        write_template(_TEMPLATE_FILES, values, tmp)
+        info = write_mesh(case.geometry, np.asarray(case.shape_s_m),
+                          np.asarray(case.shape_w_m), tmp, resolution=case.resolution,
+                          gap_cells=case.gap_cells)
+        record = {f.name: getattr(case, f.name) for f in fields(case) if f.name != "geometry"}
+        record["geometry"] = {f.name: getattr(case.geometry, f.name)
+                              for f in fields(case.geometry)}
+        record.update(
+            kind=case.kind, n_cells=info.n_cells, n_gap=info.n_gap,
+            smallest_gap_m=info.smallest_gap_m, transonic_used=case.is_transonic,
+            provenance=case.provenance(), mesh_commands=[list(c) for c in info.commands],
+        )
+        with atomic_path(tmp / "case.json") as f:
+            f.write_text(json.dumps(record, indent=2) + "\n")
     return dest

@@ -1,6 +1,6 @@
 """Writer of the 3D half model's ``constant/polyMesh`` (points, faces, owner, neighbour,
 boundary), so that no OpenFOAM command is needed to mesh a flapper3d case
-(``MeshInfo.commands`` is empty); :func:`rom.cfd.foam.check_mesh` checks the result.
+(``MeshInfo.commands`` is empty); :func:`rom.cfd.checkmesh.check_mesh` checks the result.
 """
 
 from __future__ import annotations

@@ -12,10 +12,10 @@ import math
 import numpy as np
 import pytest
 
-from rom.flow.area import bore_area_m2, flow_area_m2
 from rom.scene import field_choices, load_scene
 from rom.sources.codes import SOURCE_CODES, SourceCode, source_code
 from rom.sources.rig import solenoid_opening
+from rom.structure.area import bore_area_m2, flow_area_m2
 from rom.structure.geometry import SeatGeometry
 from rom.transient import kernel as kn
 
