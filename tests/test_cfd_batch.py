@@ -640,8 +640,6 @@ def test_build_table_refuses_a_table_path_it_cannot_write_before_anything(tmp_pa
     assert not (tmp_path / "w").exists()
 
 
-@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() == 0,
-                    reason="root may write into any folder")
 def test_build_table_refuses_an_unwritable_table_folder(tmp_path, monkeypatch):
     from rom.cfd.batch.build import build_table
     from rom.scene import load_scene
@@ -649,6 +647,11 @@ def test_build_table_refuses_an_unwritable_table_folder(tmp_path, monkeypatch):
     _no_work_allowed(monkeypatch)
     locked = tmp_path / "locked"
     locked.mkdir(mode=0o500)
+    # root may write into any folder, so the permission check itself is what is tested:
+    # the folder is reported unwritable as it would be for an ordinary user
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: (Path(p) != locked
+                                                       and real_access(p, mode)))
     try:
         with pytest.raises(BatchError, match=r"--out .*locked.* is not writable"):
             build_table(load_scene("discharge-60bar"), lifts="1e-4", dp="3e4",
