@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import secrets
+import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -105,3 +106,29 @@ def write_json(path: str | os.PathLike[str], data: Any) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(data, indent=2) + "\n")
     return Path(path)
+
+
+def nearest_existing(path: str | os.PathLike[str]) -> Path:
+    """``path`` itself or its nearest ancestor that exists."""
+    p = Path(path).absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def can_write_in(folder: str | os.PathLike[str]) -> bool:
+    """Whether a file can really be made in the existing ``folder``.
+
+    Tested by making and removing a temporary file there: permission bits say nothing
+    for root, a read-only file system or a pseudo file system such as /proc.
+    """
+    folder = Path(folder)
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        return False
+    try:
+        fd, name = tempfile.mkstemp(prefix=".flapper-probe.", dir=folder)
+    except OSError:
+        return False
+    os.close(fd)
+    os.unlink(name)
+    return True

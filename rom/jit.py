@@ -81,8 +81,55 @@ def configure_numba_cache() -> str:
     return os.environ["NUMBA_CACHE_DIR"]
 
 
+def _install_path_free_locator() -> bool:
+    """Make the cache of rom's own functions independent of where rom is installed.
+
+    numba files a function's cache under a hash of the source folder's absolute path
+    and checks the source file's modification time, so a reinstall into another
+    environment (or an mtime change) recompiles. For files inside this package the
+    locator below files it under the package-relative folder and stamps it with the
+    file's content instead; the folder itself is already named by the content of every
+    compiled source. Other files keep numba's own locators. numba's locator classes
+    are not a public API: where they differ, nothing is installed and the cache still
+    works, keyed per install path (returns False).
+    """
+    try:
+        from numba.core import caching, config
+    except ImportError:
+        return False
+    base = getattr(caching, "UserProvidedCacheLocator", None)
+    locators = getattr(getattr(caching, "CacheImpl", None), "_locator_classes", None)
+    if base is None or not isinstance(locators, list):
+        return False
+
+    class PackageRelativeLocator(base):  # type: ignore[misc, valid-type]
+        def __init__(self, py_func, py_file):
+            self._py_file = py_file
+            self._lineno = py_func.__code__.co_firstlineno
+            rel = Path(py_file).resolve().parent.relative_to(_PACKAGE_DIR.parent)
+            self._cache_path = os.path.join(config.CACHE_DIR, *rel.parts)
+
+        def get_source_stamp(self):
+            return hashlib.sha256(Path(self._py_file).read_bytes()).hexdigest()
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            try:
+                Path(py_file).resolve().relative_to(_PACKAGE_DIR)
+            except (ValueError, OSError):
+                return None  # not rom's own source: numba's locators decide
+            return super().from_function(py_func, py_file)
+
+    if not any(k.__name__ == "PackageRelativeLocator" for k in locators):
+        locators.insert(0, PackageRelativeLocator)
+    return True
+
+
 configure_numba_cache()
+PATH_FREE_CACHE = _install_path_free_locator()
+"""True when rom's compiled functions are cached independently of the install path."""
 
 from numba import njit  # noqa: E402  (after NUMBA_CACHE_DIR is set)
 
-__all__ = ["NUMBA_SOURCES", "configure_numba_cache", "njit", "numba_cache_dir", "sources_key"]
+__all__ = ["NUMBA_SOURCES", "PATH_FREE_CACHE", "configure_numba_cache", "njit",
+           "numba_cache_dir", "sources_key"]

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from rom.atomic import can_write_in, nearest_existing
 from rom.scene import Scene, parse_override
 
 #: the folder runs write to when no output folder is given
@@ -88,10 +88,8 @@ def check_out_dir(out_dir: str | Path, scene: Scene, *, overwrite: bool = False)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OutputError(f"--out {str(out)!r}: is a file; allowed a folder (new or existing)")
-    probe = out
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+    probe = nearest_existing(out)
+    if not can_write_in(probe):
         raise OutputError(f"--out {str(out)!r}: {str(probe)!r} is not writable; allowed a "
                           "folder you can write to")
     record = out / SCENE_RECORD
@@ -127,10 +125,8 @@ def check_file_target(path: str | Path, option: str) -> Path:
     p = Path(path)
     if p.is_dir():
         raise OutputError(f"{option} {str(p)!r}: is a folder; allowed a file name")
-    probe = p.parent
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+    probe = nearest_existing(p.parent)
+    if not can_write_in(probe):
         raise OutputError(f"{option} {str(p)!r}: {str(probe)!r} is not writable; allowed a "
                           "file in a folder you can write to")
     return p

@@ -96,3 +96,13 @@ def test_a_folder_as_target_is_refused_before_anything_is_written(tmp_path) -> N
         with atomic_path(tmp_path / "d"):
             raise AssertionError("the body must not run")
     assert [p.name for p in tmp_path.iterdir()] == ["d"]
+
+
+def test_can_write_in_tries_for_real(tmp_path) -> None:
+    from rom.atomic import can_write_in, nearest_existing
+
+    assert can_write_in(tmp_path) and list(tmp_path.iterdir()) == []  # probe removed
+    assert not can_write_in(tmp_path / "missing")
+    assert nearest_existing(tmp_path / "a" / "b") == tmp_path
+    # /proc refuses new files even to root, whose permission bits always say yes
+    assert not can_write_in("/proc")

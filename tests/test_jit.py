@@ -58,3 +58,28 @@ def test_a_users_cache_folder_is_kept(tmp_path) -> None:
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                          text=True, check=True).stdout.strip()
     assert out == str(tmp_path / "mine")
+
+
+def test_the_compiled_cache_survives_a_new_install_path(tmp_path) -> None:
+    """The same sources installed at another path load the cache instead of compiling."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[1] / "rom"
+    code = ("import rom.jit, rom.transient.kernel as k; "
+            "assert rom.jit.PATH_FREE_CACHE; "
+            "k.flow_area_m2_jit(1e-4, 6e-3, 2.8e-5); "
+            "s = k.flow_area_m2_jit.stats; print(sum(s.cache_hits.values()), "
+            "sum(s.cache_misses.values()))")
+    env = {**__import__("os").environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    counts = []
+    for name in ("first", "second"):
+        dest = tmp_path / name
+        shutil.copytree(src, dest / "rom", ignore=shutil.ignore_patterns("__pycache__"))
+        out = subprocess.run([sys.executable, "-c", code], cwd=dest, check=True,
+                             capture_output=True, text=True, env={**env, "PYTHONPATH": str(dest)})
+        counts.append(tuple(int(v) for v in out.stdout.split()))
+    assert counts[0] == (0, 1)  # compiled (a miss) in the first place
+    assert counts[1] == (1, 0)  # loaded from the cache in the second

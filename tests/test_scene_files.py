@@ -97,3 +97,15 @@ def test_prescribed_csv_folder_is_a_clear_error_naming_the_key(tmp_path: Path) -
     binary.write_bytes(b"\xff\xfe\x00\x81")
     with pytest.raises(SceneError, match=r"source.csv = .*(cannot be read|header)"):
         read_pressure_csv(binary)
+
+
+def test_a_shipped_name_wins_over_a_folder_of_that_name(tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "discharge-60bar").mkdir()  # e.g. a run's output folder
+    assert load_scene("discharge-60bar").name == "discharge-60bar"
+    assert load_scene(None).name == "discharge-60bar"
+    (tmp_path / "other").mkdir()
+    with pytest.raises(SceneError, match="is a folder"):
+        load_scene("other")
+

@@ -58,19 +58,24 @@ def resolve_scene_path(scene: str | Path | None) -> Path:
     if scene is None:
         scene = DEFAULT_SCENE
     p = Path(scene)
-    if p.suffix == ".toml" or p.exists():
-        if not p.exists():
-            raise SceneError(f"scene file {str(p)!r} does not exist")
-        if not p.is_file():
-            raise SceneError(f"scene file {str(p)!r} is a folder: expected a TOML file")
+    if p.is_file():
         return p
+    if p.suffix == ".toml":
+        raise SceneError(f"scene file {str(p)!r} "
+                         + ("is a folder: expected a TOML file" if p.is_dir() else
+                            "does not exist"))
+    # a bare name is a shipped scene, even where a folder of that name (e.g. its output
+    # folder) lies in the working directory
     cand = SCENES_DIR / f"{scene}.toml"
-    if not cand.exists():
-        raise SceneError(
-            f"scene {str(scene)!r} is neither a file nor a shipped scene; shipped: "
-            f"{', '.join(list_scenes())}"
-        )
-    return cand
+    if cand.is_file():
+        return cand
+    if p.is_dir():
+        raise SceneError(f"scene file {str(p)!r} is a folder: expected a TOML file or a "
+                         f"shipped scene ({', '.join(list_scenes())})")
+    raise SceneError(
+        f"scene {str(scene)!r} is neither a file nor a shipped scene; shipped: "
+        f"{', '.join(list_scenes())}"
+    )
 
 
 def _merge(base: dict[str, Any], child: dict[str, Any]) -> dict[str, Any]:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import shutil
 import subprocess
 from collections.abc import Sequence
@@ -12,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rom.atomic import can_write_in
 from rom.cfd.averaging import TimeAveraging
 from rom.cfd.batch.factory import case_factory
 from rom.cfd.batch.levels import check_levels, parse_levels
@@ -107,7 +107,7 @@ def _check_table_path(out_path: Path) -> None:
     if not existing.is_dir():
         raise BatchError(f"--out {str(out_path)!r}: {str(existing)!r} is not a folder; allowed "
                          "a table file path in a writable or creatable folder")
-    if not os.access(existing, os.W_OK | os.X_OK):
+    if not can_write_in(existing):
         what = "is not writable" if existing == folder else f"cannot be created in {existing}"
         raise BatchError(f"--out {str(out_path)!r}: folder {str(folder)!r} {what}; allowed a "
                          "table file path in a writable or creatable folder")
