@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from rom.cfd.batch.build import BuiltTable
     from rom.results.result import Result
     from rom.structure.bodies import ModesSummary
+    from rom.tables.schema import LookupTable
 
 @dataclass(frozen=True)
 class RunOutput:
@@ -234,6 +235,125 @@ def modes(scene: Scene | str | Path | None = None, *,
 def modes_dict(summary: ModesSummary) -> dict[str, Any]:
     """A :class:`ModesSummary` as a plain dict (for JSON)."""
     return dataclasses.asdict(summary)
+
+
+def write_modes(scene: Scene | str | Path | None = None, *,
+                overrides: Mapping[str, Any] | Sequence[str] | None = None,
+                out: str | Path | None = None, plot: bool = True, vtk: bool = False,
+                n: int = 5, json_file: str | Path | None = None) -> tuple[Path, ...]:
+    """Mode-shape files of reed and retainer (``flapper modes --plot --vtk --json``).
+
+    Parameters
+    ----------
+    scene, overrides
+        As for :func:`run`.
+    out : str or Path, optional
+        Folder for the PNGs and the VTK file; default ``out/SCENE-modes`` (with the
+        overrides in the name, as for :func:`run`).
+    plot, vtk : bool
+        Write ``reed_modes.png`` / ``retainer_modes.png``, and ``modes.vtu``.
+    n : int
+        Modes per body in ``json_file``.
+    json_file : str or Path, optional
+        Also write :func:`modes` as JSON here.
+
+    Returns
+    -------
+    tuple of Path
+        Every file written.
+
+    Raises
+    ------
+    OutputError
+        A folder or file that cannot be written (before anything is computed).
+    """
+    from rom.output_paths import check_file_target
+
+    sc = _as_scene(scene, overrides)
+    folder = Path(out) if out is not None else default_out_dir(f"{sc.name}-modes", overrides)
+    if plot or vtk:
+        check_out_dir(folder, sc, overwrite=True)
+    if json_file is not None:
+        check_file_target(json_file, "--json")
+    files: list[Path] = []
+    if plot:
+        from rom.results.plots import plot_modes
+
+        files.extend(plot_modes(sc, folder))
+    if vtk:
+        from rom.results.vtk import write_modes_vtk
+
+        files.append(write_modes_vtk(sc, folder))
+    if json_file is not None:
+        from rom.atomic import write_json
+
+        files.append(write_json(json_file, modes_dict(modes(sc, n=n))))
+    return tuple(files)
+
+
+def show_table(path: str | Path, png: str | Path | None = None) -> tuple[str, Path]:
+    """Summary text and PNG of a lookup table (``flapper tables show``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The table; ``@tables/NAME.h5`` names a shipped table.
+    png : str or Path, optional
+        Plot file; default ``out/tables/NAME.png``.
+
+    Returns
+    -------
+    (str, Path)
+        The summary text and the PNG written.
+    """
+    from rom.output_paths import TABLE_PLOTS_DIR, check_file_target
+    from rom.tables.report import plot_table, table_summary
+    from rom.tables.table_file import read_table
+
+    src = resolve_table_path(path)
+    target = Path(png) if png is not None else TABLE_PLOTS_DIR / src.with_suffix(".png").name
+    check_file_target(target, "--png")
+    table = read_table(src, allow_unconverged=True)
+    return table_summary(table), plot_table(table, target)
+
+
+def trim_table(path: str | Path, out: str | Path) -> tuple[LookupTable, Path]:
+    """Keep the largest fully converged sub-grid of a table (``flapper tables trim``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The source table (kept); ``@tables/NAME.h5`` names a shipped table.
+    out : str or Path
+        The trimmed table file; must differ from the source.
+
+    Returns
+    -------
+    (LookupTable, Path)
+        The trimmed table and where it was written.
+    """
+    from rom.output_paths import check_file_target
+    from rom.tables.schema import TableError
+    from rom.tables.table_file import read_table, write_table
+    from rom.tables.trim import trim_table as _trim
+
+    src_path = resolve_table_path(path)
+    target = check_file_target(out, "--out")
+    if target.resolve() == src_path.resolve():
+        raise TableError(f"--out {target}: must differ from the source table (it is kept)")
+    table = _trim(read_table(src_path, allow_unconverged=True))
+    return table, write_table(target, table)
+
+
+def resolve_table_path(path: str | Path) -> Path:
+    """A table file name, with ``@tables/NAME`` meaning the shipped table NAME."""
+    from rom.resources import tables_dir
+    from rom.scene.model import SHIPPED_TABLES_PREFIX
+
+    text = str(path)
+    if text.startswith(SHIPPED_TABLES_PREFIX):
+        return tables_dir() / text[len(SHIPPED_TABLES_PREFIX):]
+    return Path(path)
 
 
 def build_table(scene: Scene | str | Path | None = None, *,

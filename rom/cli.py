@@ -20,9 +20,6 @@ from typing import Any
 from rom import __version__
 from rom.errors import SolveFailed, ToolMissing
 
-#: the folder written by commands that have no scene (``tables show``), beside the runs'
-TABLE_PLOTS_DIR = Path("out") / "tables"
-
 
 def _scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", nargs="?", default=None,
@@ -115,19 +112,9 @@ def cmd_modes(args: argparse.Namespace) -> int:
     else:
         print(f"  retainer stiffness at bore axis {k_ret:.4g} N/m "
               f"(thickness {t_ret * 1e3:.3f} mm), reed mass {m.reed_mass_kg * 1e3:.4f} g")
-    if args.plot:
-        from rom.results.plots import plot_modes
-
-        for p in plot_modes(scene, out):
-            print(f"  wrote {p}")
-    if args.vtk:
-        from rom.results.vtk import write_modes_vtk
-
-        print(f"  wrote {write_modes_vtk(scene, out)}")
-    if args.json:
-        from rom.atomic import write_json
-
-        write_json(args.json, api.modes_dict(m))
+    for f in api.write_modes(scene, out=out, plot=args.plot, vtk=args.vtk, n=args.n,
+                             json_file=args.json):
+        print(f"  wrote {f}")
     return 0
 
 
@@ -149,30 +136,20 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_tables_show(args: argparse.Namespace) -> int:
-    from rom.tables.report import plot_table, table_summary
-    from rom.tables.table_file import read_table
+    from rom.api import show_table
 
-    png = Path(args.png) if args.png else TABLE_PLOTS_DIR / Path(args.file).with_suffix(".png").name
-    from rom.output_paths import check_file_target
-
-    check_file_target(png, "--png")
-    table = read_table(args.file, allow_unconverged=True)
-    print(table_summary(table))
-    print(f"  plot: {plot_table(table, png)}")
+    text, png = show_table(args.file, args.png)
+    print(text)
+    print(f"  plot: {png}")
     return 0
 
 
 def cmd_tables_trim(args: argparse.Namespace) -> int:
-    from rom.tables.schema import TableError
-    from rom.tables.table_file import read_table, write_table
-    from rom.tables.trim import trim_table
+    from rom.api import resolve_table_path, trim_table
+    from rom.tables.table_file import read_table
 
-    src = read_table(args.file, allow_unconverged=True)
-    out = Path(args.out)
-    if out.resolve() == Path(args.file).resolve():
-        raise TableError(f"--out {out}: must differ from the source table (it is kept)")
-    table = trim_table(src)
-    write_table(out, table)
+    table, out = trim_table(args.file, args.out)
+    src = read_table(resolve_table_path(args.file), allow_unconverged=True)
     print(f"wrote {out}: {table.lift_m.size} of {src.lift_m.size} lifts, {table.dp_pa.size} of "
           f"{src.dp_pa.size} dp levels, all {table.converged.size} points converged")
     print(f"  {table.attrs['provenance'].split(';')[0]}")
@@ -311,8 +288,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("tables", help="lookup tables: build from a CFD batch, show, trim")
     tsub = p.add_subparsers(dest="tables_cmd", required=True)
     t = tsub.add_parser("show", help="print a summary of a table and write a PNG")
-    t.add_argument("file", help="table file (HDF5)")
-    t.add_argument("--png", help=f"plot file (default {TABLE_PLOTS_DIR}/TABLE.png)")
+    t.add_argument("file", help="table file (HDF5); @tables/NAME.h5 = a shipped table")
+    t.add_argument("--png", help="plot file (default out/tables/TABLE.png)")
     t.set_defaults(func=cmd_tables_show)
     t = tsub.add_parser("trim", help="keep a fully converged sub-grid of a table (greedy: "
                                      "whole lift rows and dp columns are dropped)")

@@ -21,6 +21,8 @@ from rom.scene import Scene, parse_override
 DEFAULT_OUT_ROOT = Path("out")
 #: the resolved scene a run folder was written for (guards against overwriting another's)
 SCENE_RECORD = "scene.json"
+#: the folder written by commands that have no scene (``tables show``), beside the runs'
+TABLE_PLOTS_DIR = DEFAULT_OUT_ROOT / "tables"
 _SLUG_MAX = 60
 
 

@@ -62,3 +62,21 @@ def test_bad_outputs_are_refused_before_running(tmp_path, capsys, args, message)
 
     assert re.search(message, captured.err), captured.err
     assert not (tmp_path / "o").exists()
+
+
+def test_python_api_writes_what_the_modes_and_tables_commands_write(tmp_path) -> None:
+    import rom
+
+    files = rom.write_modes("discharge-60bar", out=tmp_path / "m", vtk=True,
+                            json_file=tmp_path / "m.json")
+    assert sorted(f.name for f in files) == ["m.json", "modes.vtu", "reed_modes.png",
+                                             "retainer_modes.png"]
+    text, png = rom.show_table("@tables/reference_discharge.h5", tmp_path / "t.png")
+    assert png.is_file() and "alpha" in text
+    table, out = rom.trim_table("@tables/reference_discharge_flapper3d.h5", tmp_path / "t.h5")
+    assert out.is_file() and bool(table.converged.all())
+
+
+def test_a_bad_override_is_named_as_such(capsys) -> None:
+    assert main(["run", "--set", "reed.thickness_m=-1"]) == 2
+    assert capsys.readouterr().err.startswith("flapper: error: --set reed.thickness_m: ")

@@ -10,6 +10,9 @@ from rom.results.impacts import impact_counts
 from rom.results.oscillation import open_threshold_m, oscillation_intervals
 from rom.results.result import Result
 
+#: version of the summary's keys (``summary.json``); raised when a key changes meaning
+SUMMARY_SCHEMA_VERSION = 1
+
 # Run statistics passed through unchanged when the run recorded them (lists of text).
 _NOTES = ("extrapolation_notes", "table_mismatches")
 
@@ -44,6 +47,7 @@ def summary(res: Result) -> dict[str, Any]:
     iv = oscillation_intervals(res.t_s, res.lift_m, thr)
     st = res.stats
     out: dict[str, Any] = {
+        "schema_version": SUMMARY_SCHEMA_VERSION,
         "scene": res.scene.name,
         "model": res.model,
         "max_lift_m": float(res.lift_m[i_max]),

@@ -157,4 +157,8 @@ def load_scene(scene: str | Path | None = None,
     try:
         return scene_from_dict(data, base_dir=path.parent)
     except SceneError as exc:
-        raise SceneError(f"{path.name}: {exc}") from None
+        # say where the bad value came from: an override, or the file
+        keys = [f"{sec}.{k}" for sec, v in changes.items() if isinstance(v, dict) for k in v]
+        source = next((f"--set {k}" for k in keys if str(exc).startswith(f"{k} ")),
+                      path.name)
+        raise SceneError(f"{source}: {exc}") from None
