@@ -50,7 +50,9 @@ def _print_summary(s: dict[str, Any]) -> None:
         f"  integrator              {s['n_steps']} steps, error estimate"
         f" {s['integrator_error_estimate_m'] * 1e6:.3g} um,"
         f" max penetration {s['max_penetration_m'] * 1e6:.2f} um",
-        f"  wall time               {s['wall_time_s']:8.3f} s (transient core)",
+        f"  wall time               {s['wall_time_s']:8.3f} s (transient core)"
+        + (f", {s['compile_s']:.2f} s compiling or loading the kernel before it"
+           if s["compile_s"] > 0 else ""),
     ]
     print("\n".join(lines))
     for note in s.get("extrapolation_notes", []):

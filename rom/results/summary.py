@@ -63,6 +63,8 @@ def summary(res: Result) -> dict[str, Any]:
         "mass_kg": float(res.mass_kg[-1]),
         "max_dp_pa": float(np.max(res.dp_pa)),
         "wall_time_s": float(res.wall_time_s),
+        # compiling (or loading from numba's cache) the kernel, on a process's first run
+        "compile_s": float(res.stats.get("compile_s", 0.0)),
         "n_steps": int(st.get("n_steps", 0)),
         "integrator_error_estimate_m": float(st.get("integrator_error_estimate_m", 0.0)),
         "max_penetration_m": float(max(st.get("max_seat_penetration_m", 0.0),

@@ -68,6 +68,16 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
     from rom.transient import kernel as kn
 
     sc = asm.scene
+    compile_s = 0.0
+    if not kn.integrate.signatures:
+        # The first call in a process compiles the kernel (or loads it from numba's
+        # cache): a run of one output interval does that, so that wall_time_s is the
+        # integration alone and the compile time is reported apart from it.
+        t0 = time.perf_counter()
+        kn.integrate(asm.y0, 0.0, sc.run.output_interval_s, sc.run.output_interval_s,
+                     sc.run.rtol, asm.atol, sc.run.max_step_s, fixed_step_s, asm.par,
+                     asm.st, asm.fl, asm.gs, asm.src)
+        compile_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     t, y, aux, stats = kn.integrate(
         asm.y0, 0.0, sc.run.duration_s, sc.run.output_interval_s, sc.run.rtol, asm.atol,
@@ -113,6 +123,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
             "extrapolation_notes": extrapolation_notes(extrapolation, "accepted steps"),
             "table_mismatches": list(asm.table_mismatches),
             # a failed run raised above: "failed" is always False in a Result
+            "compile_s": compile_s,
             "min_step_s": float(stats[ly.S_HMIN]), "failed": bool(stats[ly.S_FAIL]),
             "projection_scale_min": float(asm.fluid.projection_scale.min()),
             "projection_scale_max": float(asm.fluid.projection_scale.max()),
