@@ -26,7 +26,7 @@ _EXPORTS = {
     "list_scenes": "rom.scene",
     "Result": "rom.results.result_file", "summary": "rom.results.summary",
     "write_result": "rom.results.result_file",
-    "simulate": "rom.api",
+    "simulate": "rom.api", "retainer_error_table": "rom.compare.retainer_error",
     "modes_summary": "rom.structure.bodies",
     "LookupTable": "rom.tables.schema", "TableError": "rom.tables.schema",
     "read_table": "rom.tables.table_file", "write_table": "rom.tables.table_file",

@@ -137,6 +137,27 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_retainer_error(args: argparse.Namespace) -> int:
+    from rom.compare.retainer_error import retainer_error_table, rows_as_dicts
+
+    if args.json:
+        from rom.output_paths import check_file_target
+
+        check_file_target(args.json, "--json")
+    rows = retainer_error_table(models=args.models)
+    print("error of neglecting the retainer deflection (flexible against rigid retainer)")
+    print(f"  {'test p / bar':>12s} {'model':>6s} {'x_ret,max / mm':>15s} "
+          f"{'dmdot_max / %':>14s} {'dmass 0.1 s / %':>16s}")
+    for r in rows:
+        print(f"  {r.test_pressure_bar:12g} {r.model:>6s} {r.x_ret_max_m * 1e3:15.4f} "
+              f"{r.dmdot_max_rel * 100:14.2f} {r.dmass_0p1s_rel * 100:16.2f}")
+    if args.json:
+        from rom.atomic import write_json
+
+        print(f"  wrote {write_json(args.json, rows_as_dicts(rows))}")
+    return 0
+
+
 def cmd_tables_show(args: argparse.Namespace) -> int:
     from rom.api import show_table
 
@@ -287,6 +308,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--reference-modes", type=int, default=None,
                    help="reed modes of the reference run (default 3x the scene's; 0 = all)")
     p.set_defaults(func=cmd_bench)
+    p = sub.add_parser("retainer-error",
+                       help="the published error estimate of neglecting the retainer "
+                            "deflection, at 10, 30, 60 and 120 bar")
+    p.add_argument("--json", help="write the rows as JSON (test_pressure_bar, model, "
+                                  "x_ret_max_m, dmdot_max_rel, dmass_0p1s_rel)")
+    p.add_argument("--models", nargs="+", default=["1d", "modal"], choices=["1d", "modal"],
+                   help="model levels (default both)")
+    p.set_defaults(func=cmd_retainer_error)
     p = sub.add_parser("tables", help="lookup tables: build from a CFD batch, show, trim")
     tsub = p.add_subparsers(dest="tables_cmd", required=True)
     t = tsub.add_parser("show", help="print a summary of a table and write a PNG")

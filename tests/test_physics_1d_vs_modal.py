@@ -94,7 +94,10 @@ def _lift_interp(fluid, table: np.ndarray, lift: float) -> float:
 @pytest.mark.slow
 def test_quasi_static_lift_agrees_within_the_1d_approximation(ramp_csv) -> None:
     base = {"source.kind": "prescribed", "source.csv": str(ramp_csv), "run.duration_s": T_END}
-    sc_1d = load_scene(None, {**base, "fidelity.model": "1d"})
+    # the reed's linear models are compared: without the published superposition of
+    # F_p / k_ret, which the modal model has no counterpart of without contact
+    sc_1d = load_scene(None, {**base, "fidelity.model": "1d",
+                              "fidelity.retainer_superposition": False})
     sc_m1 = load_scene(None, {**base, "fidelity.reed_modes": 1})
     res_1d, res_m1 = simulate(sc_1d), simulate(sc_m1)
     tail = res_1d.t_s > T_END - 0.01

@@ -11,9 +11,10 @@ modal ROM, by static contact solutions under a bore-axis load
 m the Rayleigh mass of the tangent static shape of the reed held where it lies
 on the retainer (k_t its bore stiffness), b = 2 zeta sqrt(k_t m) plus the squeeze
 film of the contact strips on the static shape (local maxima near seat and
-retainer). The retainer superposition adds x_ret while the reed rests on the
-retainer (x_v at x_max). Integrated, as published, with an implicit
-Runge-Kutta method for stiff systems (scipy's Radau IIA).
+retainer). As published, the retainer superposition adds x_ret = F_p / k_ret
+whenever a pressure force F_p acts (``fidelity.retainer = "rigid"`` or
+``fidelity.retainer_superposition = false`` switch it off). Integrated, as
+published, with an implicit Runge-Kutta method for stiff systems (scipy's Radau IIA).
 
 The source, gas tables, mass-flow law and lookup tables are those of the ROM.
 """
@@ -139,7 +140,11 @@ def simulate_1d(scene: Scene) -> Result:
     d_bore, a_bore = st.seat.bore_diameter_m, st.seat.bore_area_m2
     lam_hc = hunt_crossley_damping_s_m(scene)
     k_ret = scene.retainer.stiffness_n_m
-    superpose = scene.fidelity.retainer_superposition and scene.retainer.present
+    # The published superposition: the retainer deflects by F_p / k_ret whenever a pressure
+    # force acts, touching or not (the paper reports deflections at 10 and 30 bar, where
+    # the reed never reaches the retainer); a rigid retainer switches it off.
+    superpose = (scene.fidelity.retainer_superposition and scene.retainer.present
+                 and scene.fidelity.retainer == "flexible")
     form = scene.fidelity.mass_flow
     coef_tab = fluid.cd_nozzle if form == "nozzle" else fluid.alpha
     lg, dg = fluid.lift_grid_m, fluid.dp_grid_pa
@@ -167,7 +172,7 @@ def simulate_1d(scene: Scene) -> Result:
         m = float(np.interp(xq, prm.lift_m, prm.mass_kg))
         b = float(np.interp(xq, prm.lift_m, prm.damping_n_s_m))
         f_fluid = dp * bilinear_lookup(xq, abs(dp), lg, dg, fluid.force_per_pa)
-        x_ret = f_fluid / k_ret if (superpose and x >= prm.x_max_m and f_fluid > 0) else 0.0
+        x_ret = f_fluid / k_ret if (superpose and f_fluid > 0) else 0.0
         x_tot = x + x_ret
         a_flow = float(flow_area_m2(x_tot, d_bore, a_bore))
         mdot = 0.0

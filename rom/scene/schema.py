@@ -166,7 +166,10 @@ class FidelitySection:
     contact_points: int = _f(24, "contact points along the reed", lo=2, hi=2000)
     mass_flow: MassFlowLaw = _f("nozzle", "mass-flow law: real-gas nozzle with choking, or "
                                 "the published alpha*eps*sqrt(2 dp rho0)")
-    retainer_superposition: bool = _f(True, "1d model: add retainer deflection F/k_ret to lift")
+    retainer_superposition: bool = _f(True, "1d model: add the retainer deflection F_p/k_ret "
+                                      "to the lift whenever a pressure force acts (as "
+                                      "published; fidelity.retainer = rigid also switches "
+                                      "it off)")
 
 
 @dataclass(frozen=True)
