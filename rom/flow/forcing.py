@@ -42,7 +42,8 @@ class FluidGrids:
     modal_load : (nl, nd, n_modes) modal force per Pa of dp
     force_per_pa : (nl, nd) resultant reed force per Pa of dp, c_pv * A_bore
     cd_nozzle : (nl, nd) mdot / (A_flow * G_nozzle): coefficient of the real-gas nozzle form
-    alpha : (nl, nd) the table's alpha (published form)
+    alpha : (nl, nd) incompressible alpha = mdot / (A_flow eps sqrt(2 dp rho0)) of the
+        published law (the table's alpha over eps)
     projection_scale : (nl, nd) table force / planform integral of the distribution
     """
 
@@ -121,12 +122,17 @@ def build_fluid_grids(structure: Structure, table: LookupTable, gas: GasTables) 
             scale[i + 1, j] = s
             modal[i + 1, j] = s * (phi.T @ mesh.load_vector(q))
             force[i + 1, j] = target
-    # Coefficient of the real-gas nozzle form, rebuilt from the table's raw mass flow.
+    # The coefficient of each mass-flow law, rebuilt from the table's raw mass flow, so
+    # that both laws give the CFD's mass flow at the table's points. The published law,
+    # alpha * eps * sqrt(2 dp rho0), takes the incompressible alpha = mdot / (A eps
+    # sqrt(2 dp rho0)): the table's own alpha, mdot / (A sqrt(2 dp rho0)), already holds
+    # the compressibility, and multiplying it by eps again counted it twice.
     a_flow = np.asarray(flow_area_m2(table.lift_m, table.bore_diameter_m, a_bore))
     p0 = table.p1_pa + table.dp_pa
-    g = gas.flux(p0[None, :], np.full((1, m), table.p1_pa), form="nozzle")
-    cd = table.mdot_kg_s / (a_flow[:, None] * g)
+    p1 = np.full((1, m), table.p1_pa)
+    cd = table.mdot_kg_s / (a_flow[:, None] * gas.flux(p0[None, :], p1, form="nozzle"))
     cd = np.vstack([cd[:1], cd])
-    alpha = np.vstack([table.alpha[:1], table.alpha])
+    alpha = table.mdot_kg_s / (a_flow[:, None] * gas.flux(p0[None, :], p1, form="published"))
+    alpha = np.vstack([alpha[:1], alpha])
     lift = np.concatenate([[0.0], table.lift_m])
     return FluidGrids(lift, np.asarray(table.dp_pa, float), modal, force, cd, alpha, scale)
