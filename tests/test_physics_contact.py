@@ -137,13 +137,9 @@ def test_assembled_coefficients_are_long_strip_reynolds(default_asm) -> None:
     np.testing.assert_allclose(c_ret, mu * overlap**3 * st.contact_ds_m, rtol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "Over the bore the plate part of a strip is two lands of width B/2, one each side "
-    "of the bore, each venting into the bore and outwards: Reynolds gives "
-    "2 mu (B/2)^3 L = mu B^3 L / 4. simulate.assemble uses one strip of width "
-    "plate_fraction * width, mu B^3 L: 4x the squeeze force at the 10 bore strips of "
-    "the default scene (plate fraction 0.33-0.87)."))
 def test_bore_strips_are_two_lands(default_asm) -> None:
+    """Over the bore the plate part of a strip is two lands of width B/2, one each side of
+    the bore, each venting into the bore and outwards: Reynolds gives 2 mu (B/2)^3 L."""
     st = default_asm.structure
     mu = default_asm.gas.mu_pa_s
     split = (st.plate_fraction > 0.0) & (st.plate_fraction < 1.0)

@@ -64,7 +64,8 @@ def squeeze_film_coefficients(structure: Structure, mu_pa_s: float, seat: bool
     A long strip of width b at gap h moving at v carries a force per length of
     ``mu b^3 v / h^3``; per contact point the coefficient is ``mu b^3 ds`` (force
     = coefficient x v / h^3), with b the part of the reed width on the valve plate
-    (seat) or under the retainer.
+    (seat) or under the retainer. Where the bore splits the plate part into two
+    lands, each is such a strip of width b/2.
 
     Parameters
     ----------
@@ -83,7 +84,11 @@ def squeeze_film_coefficients(structure: Structure, mu_pa_s: float, seat: bool
     """
     st = structure
     plate = st.plate_fraction if seat else np.zeros_like(st.plate_fraction)
-    c_seat = mu_pa_s * (plate * st.contact_width_m) ** 3 * st.contact_ds_m
+    # Where the bore cuts a strip (0 < plate fraction < 1) the plate part is two lands of
+    # half that width, one each side of the bore (the reed is centred on it), each
+    # venting into the bore and outwards: Reynolds gives 2 mu (b/2)^3 = mu b^3 / 4.
+    lands = np.where((plate > 0.0) & (plate < 1.0), 0.25, 1.0)
+    c_seat = mu_pa_s * lands * (plate * st.contact_width_m) ** 3 * st.contact_ds_m
     c_ret = np.where(np.isfinite(st.retainer_gap_m),
                      mu_pa_s * np.minimum(st.contact_width_m, st.retainer_width_m) ** 3
                      * st.contact_ds_m, 0.0)
