@@ -133,12 +133,10 @@ TOL_QS = 2e-4
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "The 1D model's spring F_s(x) is tabulated for x >= 0 only and evaluated at "
-    "max(x, 0): below the seat plane the reed has no restoring force. With "
-    "contact.seat = false (free-oscillation: reed released from 0.2 mm) the 1D reed "
-    "crosses x = 0 and drifts to -4.15 mm in 20 ms instead of ringing at 400 Hz."))
 def test_1d_model_rings_in_the_free_oscillation_scene() -> None:
+    """Without a seat (free-oscillation) the 1D reed rings through x = 0: its spring is
+    linear below the seat plane as above it (it had no restoring force there and
+    drifted to -4.15 mm in 20 ms)."""
     sc = load_scene("free-oscillation", {"run.duration_s": 0.02, "fidelity.model": "1d",
                                          "contact.squeeze_film": False})
     res = simulate(sc)

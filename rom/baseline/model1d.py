@@ -148,6 +148,8 @@ def simulate_1d(scene: Scene) -> Result:
     form = scene.fidelity.mass_flow
     coef_tab = fluid.cd_nozzle if form == "nozzle" else fluid.alpha
     lg, dg = fluid.lift_grid_m, fluid.dp_grid_pa
+    k_linear = float((prm.spring_force_n[1] - prm.spring_force_n[0])
+                     / (prm.lift_m[1] - prm.lift_m[0]))  # the spring's slope at x = 0
 
     def pressures(t: float, y: np.ndarray) -> tuple[float, float]:
         if src.code == SourceCode.RIG:
@@ -167,8 +169,13 @@ def simulate_1d(scene: Scene) -> Result:
         if x > prm.x_max_m:
             fs += hunt_crossley_force(prm.end_stiffness, x - prm.x_max_m, lam_hc, v)
         elif x < 0.0:
-            f_seat = hunt_crossley_force(prm.seat_stiffness, -x, lam_hc, -v)
-            fs = -f_seat + float(np.interp(0.0, prm.lift_m, prm.spring_force_n))
+            # below the seat plane the reed is still the linear spring it is above it
+            # (F_s is tabulated for x >= 0 only); a seat, where there is one, adds its
+            # contact force
+            fs += k_linear * x
+            if prm.seat_stiffness > 0.0:
+                f_seat = hunt_crossley_force(prm.seat_stiffness, -x, lam_hc, -v)
+                fs -= f_seat
         m = float(np.interp(xq, prm.lift_m, prm.mass_kg))
         b = float(np.interp(xq, prm.lift_m, prm.damping_n_s_m))
         f_fluid = dp * bilinear_lookup(xq, abs(dp), lg, dg, fluid.force_per_pa)
