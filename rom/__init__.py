@@ -27,6 +27,7 @@ _EXPORTS = {
     "Result": "rom.results.result_file", "summary": "rom.results.summary",
     "write_result": "rom.results.result_file",
     "simulate": "rom.api", "retainer_error_table": "rom.compare.retainer_error",
+    "compare_with_reference": "rom.compare.against", "read_reference": "rom.compare.reference",
     "modes_summary": "rom.structure.bodies",
     "LookupTable": "rom.tables.schema", "TableError": "rom.tables.schema",
     "read_table": "rom.tables.table_file", "write_table": "rom.tables.table_file",

@@ -55,8 +55,9 @@ class RunOutput:
     files: tuple[Path, ...]
 
 
-def _as_scene(scene: Scene | str | Path | None,
-              overrides: Mapping[str, Any] | Sequence[str] | None) -> Scene:
+def as_scene(scene: Scene | str | Path | None,
+             overrides: Mapping[str, Any] | Sequence[str] | None) -> Scene:
+    """A scene from a Scene, a shipped name or a file, with overrides applied."""
     if isinstance(scene, Scene):
         if overrides:
             changes = (dict(overrides) if isinstance(overrides, Mapping)
@@ -125,7 +126,7 @@ def run(scene: Scene | str | Path | None = None, *,
     from rom.results.result_file import write_result
     from rom.results.summary import summary
 
-    sc = _as_scene(scene, overrides)
+    sc = as_scene(scene, overrides)
     out_dir: Path | None = None
     if write:
         out_dir = check_out_dir(Path(out) if out is not None
@@ -229,7 +230,7 @@ def modes(scene: Scene | str | Path | None = None, *,
 
     if n < 1:
         raise SceneError(f"-n {n}: allowed an integer >= 1 (modes per body)")
-    return modes_summary(_as_scene(scene, overrides), n)
+    return modes_summary(as_scene(scene, overrides), n)
 
 
 def modes_dict(summary: ModesSummary) -> dict[str, Any]:
@@ -269,7 +270,7 @@ def write_modes(scene: Scene | str | Path | None = None, *,
     """
     from rom.output_paths import check_file_target
 
-    sc = _as_scene(scene, overrides)
+    sc = as_scene(scene, overrides)
     folder = Path(out) if out is not None else default_out_dir(f"{sc.name}-modes", overrides)
     if plot or vtk:
         check_out_dir(folder, sc, overwrite=True)
@@ -384,4 +385,4 @@ def build_table(scene: Scene | str | Path | None = None, *,
     """
     from rom.cfd.batch.build import build_table as _build
 
-    return _build(_as_scene(scene, overrides), **options)
+    return _build(as_scene(scene, overrides), **options)

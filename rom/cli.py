@@ -18,15 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from rom import __version__
+from rom.cli_tables import add_tables_commands, scene_args
 from rom.errors import SolveFailed, ToolMissing
-
-
-def _scene_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scene", nargs="?", default=None,
-                   help="shipped scene name or TOML file (default: discharge-60bar)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a scene key, e.g. --set reed.thickness_m=0.3e-3 (repeatable; "
-                        "file names relative to the working directory)")
 
 
 def _freq_range(f: list[float]) -> str:
@@ -137,6 +130,37 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    import math
+
+    from rom.compare.against import compare_with_reference
+    from rom.scene import parse_override
+
+    units = dict(parse_override(u) for u in args.units)
+    done = compare_with_reference(args.scene, args.reference, overrides=args.overrides,
+                                  result=args.result, out=args.out, json_file=args.json,
+                                  lift_scale=args.lift_scale, units=units)
+    c = done.comparison
+
+    def pct(x: float) -> str:
+        return "n/a" if math.isnan(x) else f"{x * 100:+.2f} %"
+
+    def ms(x: float) -> str:
+        return "n/a" if math.isnan(x) else f"{x * 1e3:+.3f} ms"
+
+    print(f"ROM against reference {done.reference.name}")
+    print(f"  peak lift error          {pct(c.peak_lift_error_rel)}")
+    print(f"  lift RMS error / max     {pct(c.lift_rms_error_rel)}")
+    print(f"  opening, closing time    {ms(c.opening_time_error_s)}, {ms(c.closing_time_error_s)}")
+    print(f"  frequency per interval   {pct(c.interval_frequency_error_rel)} (RMS)")
+    print(f"  cumulative mass          {pct(c.mass_error_rel)}")
+    print(f"  wall time ROM, reference {c.rom_wall_s:.3f} s, "
+          + ("n/a" if math.isnan(c.reference_wall_s) else f"{c.reference_wall_s:.1f} s"))
+    for f in done.files:
+        print(f"  wrote {f}")
+    return 0
+
+
 def cmd_retainer_error(args: argparse.Namespace) -> int:
     from rom.compare.retainer_error import retainer_error_table, rows_as_dicts
 
@@ -158,130 +182,13 @@ def cmd_retainer_error(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_tables_show(args: argparse.Namespace) -> int:
-    from rom.api import show_table
-
-    text, png = show_table(args.file, args.png)
-    print(text)
-    print(f"  plot: {png}")
-    return 0
-
-
-def cmd_tables_trim(args: argparse.Namespace) -> int:
-    from rom.api import resolve_table_path, trim_table
-    from rom.tables.table_file import read_table
-
-    table, out = trim_table(args.file, args.out)
-    src = read_table(resolve_table_path(args.file), allow_unconverged=True)
-    print(f"wrote {out}: {table.lift_m.size} of {src.lift_m.size} lifts, {table.dp_pa.size} of "
-          f"{src.dp_pa.size} dp levels, all {table.converged.size} points converged")
-    print(f"  {table.attrs['provenance'].split(';')[0]}")
-    return 0
-
-
-def cmd_tables_build(args: argparse.Namespace) -> int:
-    from rom.api import build_table
-
-    built = build_table(
-        args.scene, overrides=args.overrides, case=args.case, lifts=args.lifts, dp=args.dp,
-        jobs=args.jobs, n_procs=args.np, slurm=args.slurm, resolution=args.resolution,
-        scheme=args.scheme, land_cells=args.land_cells, gap_cells=args.gap_cells,
-        turbulence=args.turbulence, max_iter=args.max_iter,
-        corner_cell_ratio=args.corner_cell_ratio, max_co=args.max_co,
-        n_outer_correctors=args.n_outer_correctors, wall_function=args.wall_function,
-        time_average_s=args.time_average_s, discard_s=args.discard_s,
-        time_average_max_co=args.time_average_max_co, timeout_s=args.timeout,
-        assemble_only=args.assemble_only, reevaluate=args.reevaluate,
-        retry_failed=args.retry_failed, rerun_errors=args.rerun_errors, name=args.name,
-        out=args.out, work=args.work)
-    print(f"wrote {built.table_path}: {built.n_converged} of {built.n_points} points converged")
-    return 0 if built.n_converged == built.n_points else 1
-
-
-def _tables_build_args(t: argparse.ArgumentParser) -> None:
-    from rom.cfd.settings import (
-        CASE_KINDS,
-        DEFAULT_SCHEME,
-        DEFAULT_TURBULENCE,
-        SCHEMES,
-        TURBULENCE_MODELS,
-        WALL_FUNCTIONS,
-    )
-
-    _scene_args(t)
-    t.add_argument("--case", default="axisymmetric", choices=CASE_KINDS)
-    t.add_argument("--lifts", required=True,
-                   help="lifts in m: a,b,c or geom:START:STOP:N (e.g. geom:2e-5:7e-4:12)")
-    t.add_argument("--dp", required=True, help="dp levels in Pa: a,b,c or geom:START:STOP:N")
-    t.add_argument("--jobs", type=int, default=1, help="cases run at once (default 1)")
-    t.add_argument("--np", type=int, default=1,
-                   help="MPI ranks per case (decomposePar simple, mpiexec; default 1 = serial)")
-    t.add_argument("--slurm", action="store_true",
-                   help="run every OpenFOAM command as a Slurm job (salloc/srun, through "
-                        "foamlib AsyncSlurmFoamCase); needs salloc on PATH")
-    t.add_argument("--resolution", type=int, default=1, help="mesh resolution factor")
-    t.add_argument("--scheme", default=DEFAULT_SCHEME, choices=list(SCHEMES),
-                   help="convection scheme (default upwind: the one that converges in the "
-                        "choked range; recorded in the table's provenance)")
-    t.add_argument("--land-cells", type=int, default=10,
-                   help="radial cells over the seat land (axisymmetric)")
-    t.add_argument("--corner-cell-ratio", type=float, default=None,
-                   help="axisymmetric: cells at the gap's entry and exit corners this "
-                        "fraction of the lift in size, graded to the land size (default: "
-                        "none, uniform land; the corner-refined batch uses 0.25)")
-    t.add_argument("--gap-cells", type=int, default=None,
-                   help="cells across the seat-reed gap (default: 8 axisymmetric, 6 flapper3d)")
-    t.add_argument("--turbulence", default=DEFAULT_TURBULENCE, choices=TURBULENCE_MODELS)
-    t.add_argument("--wall-function", default=None, choices=list(WALL_FUNCTIONS),
-                   help="wall treatment of nut: nutk (default; nutkWallFunction, no wall "
-                        "viscosity below y+ 11) or spalding (nutUSpaldingWallFunction, one "
-                        "law through the buffer layer)")
-    t.add_argument("--max-iter", type=int, default=None,
-                   help="LTS iterations per case at most (default 3000); runs stop earlier "
-                        "once converged")
-    t.add_argument("--max-co", type=float, default=None,
-                   help="LTS Courant number (default 0.5 axisymmetric; on corner-refined "
-                        "meshes the steady run does not converge at any setting tried, see "
-                        "--time-average-s)")
-    t.add_argument("--n-outer-correctors", type=int, default=None,
-                   help="PIMPLE outer correctors per LTS iteration (default 1)")
-    t.add_argument("--time-average-s", type=float, default=None,
-                   help="continue every unconverged steady case this long in physical time "
-                        "and use its window means if they drift < 0.5 %% and balance inlet "
-                        "and outlet within 0.5 %% (rom.cfd.time_average); default: off")
-    t.add_argument("--discard-s", type=float, default=None,
-                   help="start-up time left out of the time average (default a third)")
-    t.add_argument("--time-average-max-co", type=float, default=1.0,
-                   help="Courant number of the time-accurate continuation (default 1)")
-    t.add_argument("--timeout", type=float, default=1800.0,
-                   help="seconds per solver run (steady, and time average)")
-    t.add_argument("--assemble-only", action="store_true",
-                   help="run nothing: write the table from the finished cases, the others "
-                        "marked unconverged ('not run')")
-    t.add_argument("--reevaluate", action="store_true",
-                   help="judge finished unconverged cases again with the current convergence "
-                        "criteria (after a change of the criteria)")
-    t.add_argument("--retry-failed", action="store_true",
-                   help="rerun unconverged levels from the nearest converged higher dp level of "
-                        "the same lift (continuation downwards) or lower one, else from the "
-                        "same dp level of a neighbouring lift; never twice from the same "
-                        "start; earlier attempts are kept as CASE.unconverged[.N]")
-    t.add_argument("--rerun-errors", action="store_true",
-                   help="clear and rerun the cases that ended in an error (e.g. meshing, or "
-                        "a solver timeout), as a first run would")
-    t.add_argument("--name", help="table name (default SCENE-CASE)")
-    t.add_argument("--out", help="table file (default tables/NAME.h5)")
-    t.add_argument("--work", help="batch work folder (default runs/NAME); reruns resume")
-    t.set_defaults(func=cmd_tables_build)
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The ``flapper`` argument parser (every command and option)."""
     ap = argparse.ArgumentParser(prog="flapper", description="Reduced-order reed-valve FSI model")
     ap.add_argument("--version", action="version", version=f"flapper-rom {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("run", help="run a transient scene")
-    _scene_args(p)
+    scene_args(p)
     p.add_argument("--out", help="output folder (default out/SCENE, or out/SCENE+KEY=VALUE... "
                                  "with --set)")
     p.add_argument("--overwrite", action="store_true",
@@ -293,7 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="write no PNG plots")
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("modes", help="natural frequencies of reed and retainer")
-    _scene_args(p)
+    scene_args(p)
     p.add_argument("--json", help="write the frequencies as JSON")
     p.add_argument("-n", type=int, default=5, help="modes per body (default 5)")
     p.add_argument("--plot", action="store_true", help="draw the mode shapes (PNG)")
@@ -303,11 +210,27 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("scenes", help="list the shipped scenes")
     p.set_defaults(func=cmd_scenes)
     p = sub.add_parser("bench", help="time and error of the ROM against the 1D Radau baseline")
-    _scene_args(p)
+    scene_args(p)
     p.add_argument("--repeat", type=int, default=3, help="timed runs per model (>= 1)")
     p.add_argument("--reference-modes", type=int, default=None,
                    help="reed modes of the reference run (default 3x the scene's; 0 = all)")
     p.set_defaults(func=cmd_bench)
+    p = sub.add_parser("compare", help="a ROM run against a reference time series "
+                                       "(measurement or full FSI)")
+    p.add_argument("--scene", default=None, help="shipped scene name or TOML file")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene key (repeatable)")
+    p.add_argument("--reference", required=True,
+                   help="reference file (CSV with 'NAME [UNIT]' header, or HDF5) or the name "
+                        "of a shipped reference")
+    p.add_argument("--result", help="compare this result.h5 instead of running the scene")
+    p.add_argument("--lift-scale", type=float, default=1.0,
+                   help="factor on the reference's lifts (the published measurements: 0.83)")
+    p.add_argument("--units", action="append", default=[], metavar="QUANTITY=UNIT",
+                   help="unit of a column the file does not declare, e.g. lift=mm")
+    p.add_argument("--json", help="write the figures as JSON")
+    p.add_argument("--out", help="folder of the PNGs (default out/compare-SCENE-REFERENCE)")
+    p.set_defaults(func=cmd_compare)
     p = sub.add_parser("retainer-error",
                        help="the published error estimate of neglecting the retainer "
                             "deflection, at 10, 30, 60 and 120 bar")
@@ -316,19 +239,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--models", nargs="+", default=["1d", "modal"], choices=["1d", "modal"],
                    help="model levels (default both)")
     p.set_defaults(func=cmd_retainer_error)
-    p = sub.add_parser("tables", help="lookup tables: build from a CFD batch, show, trim")
-    tsub = p.add_subparsers(dest="tables_cmd", required=True)
-    t = tsub.add_parser("show", help="print a summary of a table and write a PNG")
-    t.add_argument("file", help="table file (HDF5); @tables/NAME.h5 = a shipped table")
-    t.add_argument("--png", help="plot file (default out/tables/TABLE.png)")
-    t.set_defaults(func=cmd_tables_show)
-    t = tsub.add_parser("trim", help="keep a fully converged sub-grid of a table (greedy: "
-                                     "whole lift rows and dp columns are dropped)")
-    t.add_argument("file", help="source table (HDF5, may hold unconverged points)")
-    t.add_argument("--out", required=True, help="trimmed table file")
-    t.set_defaults(func=cmd_tables_trim)
-    _tables_build_args(tsub.add_parser("build",
-                                       help="run a steady CFD batch and write a lookup table"))
+    add_tables_commands(sub)
     return ap
 
 

@@ -36,7 +36,8 @@ _ZOOM_DEFAULT_S = 12.0e-3
 _MODES_PLOTTED = 5
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
+    """matplotlib.pyplot on the Agg backend (imported on first use)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -45,10 +46,11 @@ def _pyplot() -> Any:
     return plt
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save_figure(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` as a PNG atomically and close it."""
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120, format="png")
-    _pyplot().close(fig)
+    pyplot().close(fig)
     return path
 
 
@@ -94,7 +96,7 @@ def _zoom_window(res: Result, opening: Intervals) -> tuple[float, float]:
 
 def _lift_figure(res: Result, baseline: Result | None, opening: Intervals) -> Figure:
     """Lift over the whole run, the opening zoomed, and the pressures."""
-    plt = _pyplot()
+    plt = pyplot()
     fig = plt.figure(figsize=(10, 10))
     grid = fig.add_gridspec(3, 1, height_ratios=[1.0, 0.8, 0.8])
     a1 = fig.add_subplot(grid[0])
@@ -127,7 +129,7 @@ def _lift_figure(res: Result, baseline: Result | None, opening: Intervals) -> Fi
 
 
 def _mass_flow_figure(res: Result, baseline: Result | None) -> Figure:
-    fig, a1 = _pyplot().subplots(figsize=(10, 4))
+    fig, a1 = pyplot().subplots(figsize=(10, 4))
     t_ms = res.t_s * 1e3
     a1.plot(t_ms, res.mdot_kg_s * 1e3, label="mass flow")
     if baseline is not None:
@@ -156,7 +158,7 @@ def _frequency_figure(res: Result, baseline: Result | None,
     opening, closing, t_max = _split(res)
     base = _split(baseline)[:2] if baseline is not None else None
     f_free, f_mounted = first_mode_hz
-    fig, axes = _pyplot().subplots(1, 2, figsize=(12, 4.5))
+    fig, axes = pyplot().subplots(1, 2, figsize=(12, 4.5))
     for k, (ax, what, own) in enumerate(zip(axes, ("opening", "closing"), (opening, closing),
                                             strict=True)):
         other = base[k] if base is not None else None
@@ -207,9 +209,9 @@ def plot_result(res: Result, out_dir: str | Path, baseline: Result | None = None
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     modes = first_mode_hz if first_mode_hz is not None else scene_first_mode_hz(res.scene)
-    return [_save(_lift_figure(res, baseline, _split(res)[0]), out / "lift_pressure.png"),
-            _save(_mass_flow_figure(res, baseline), out / "mass_flow.png"),
-            _save(_frequency_figure(res, baseline, modes), out / "frequency.png")]
+    return [save_figure(_lift_figure(res, baseline, _split(res)[0]), out / "lift_pressure.png"),
+            save_figure(_mass_flow_figure(res, baseline), out / "mass_flow.png"),
+            save_figure(_frequency_figure(res, baseline, modes), out / "frequency.png")]
 
 
 def _normalised(shape: np.ndarray) -> np.ndarray:
@@ -237,7 +239,7 @@ def plot_modes(scene: Scene, out_dir: str | Path) -> list[Path]:
     """
     from rom.structure.bodies import build_structure
 
-    plt = _pyplot()
+    plt = pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     st = build_structure(scene)
@@ -264,5 +266,5 @@ def plot_modes(scene: Scene, out_dir: str | Path) -> list[Path]:
         ax.set_title(f"{scene.name}: mode shapes of the {title}", fontsize=10)
         ax.legend(fontsize=8)
         fig.tight_layout()
-        paths.append(_save(fig, out / f"{name}_modes.png"))
+        paths.append(save_figure(fig, out / f"{name}_modes.png"))
     return paths

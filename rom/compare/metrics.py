@@ -1,0 +1,104 @@
+"""How far a ROM run is from a reference: lift, timing, oscillation frequency, mass.
+
+Every figure compares the two on the reference's time span (the common window):
+
+* ``peak_lift_error_rel``: (ROM max lift - reference max lift) / reference max lift;
+* ``lift_rms_error_rel``: RMS of the lift difference (ROM interpolated onto the
+  reference's times) over the reference's maximum lift;
+* ``opening_time_error_s`` / ``closing_time_error_s``: the difference of the first /
+  last time the lift exceeds the open threshold (1 % of the maximum mechanical lift);
+* ``interval_frequency_error_rel``: RMS of the relative difference of the oscillation
+  frequency per interval (:func:`rom.results.oscillation.oscillation_intervals`, the
+  run summary's analysis), each reference interval against the ROM interval nearest in
+  time; NaN where either has no interval;
+* ``mass_error_rel``: difference of the mass through the valve over the window, over
+  the reference's (needs the reference's mass flow; NaN without).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rom.compare.reference import Reference, ReferenceError
+from rom.results.oscillation import Intervals, oscillation_intervals
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The figures of :func:`compare` (module docstring); NaN where not defined."""
+
+    peak_lift_error_rel: float
+    lift_rms_error_rel: float
+    opening_time_error_s: float
+    closing_time_error_s: float
+    interval_frequency_error_rel: float
+    mass_error_rel: float
+    rom_wall_s: float
+    reference_wall_s: float
+
+
+def _crossings(t: np.ndarray, x: np.ndarray, threshold: float) -> tuple[float, float]:
+    above = np.flatnonzero(x > threshold)
+    if above.size == 0:
+        return float("nan"), float("nan")
+    return float(t[above[0]]), float(t[above[-1]])
+
+
+def matched_frequency_error(rom: Intervals, ref: Intervals) -> float:
+    """RMS relative error of each reference interval's frequency against the ROM
+    interval nearest in time (NaN when either has none)."""
+    if rom.t_s.size == 0 or ref.t_s.size == 0:
+        return float("nan")
+    k = np.abs(rom.t_s[None, :] - ref.t_s[:, None]).argmin(axis=1)
+    rel = rom.freq_hz[k] / ref.freq_hz - 1.0
+    return float(np.sqrt(np.mean(rel**2)))
+
+
+def compare(t_s: np.ndarray, lift_m: np.ndarray, mdot_kg_s: np.ndarray, reference: Reference,
+            *, open_threshold_m: float, rom_wall_s: float = float("nan")) -> Comparison:
+    """Compare a ROM time series with a reference (figures of the module docstring).
+
+    Parameters
+    ----------
+    t_s, lift_m, mdot_kg_s : numpy.ndarray
+        The ROM run's time [s], bore lift [m] and mass flow [kg/s].
+    reference : Reference
+    open_threshold_m : float
+        Lift above which the valve counts as open (for opening and closing times and
+        the oscillation intervals).
+    rom_wall_s : float
+        The ROM's wall time, reported beside the reference's.
+
+    Returns
+    -------
+    Comparison
+    """
+    ref = reference
+    window = (ref.t_s >= t_s[0]) & (ref.t_s <= t_s[-1])
+    if window.sum() < 2:
+        raise ReferenceError(f"reference {ref.name!r} covers {ref.t_s[0]:.6g}-{ref.t_s[-1]:.6g} s, "
+                         f"the run {t_s[0]:.6g}-{t_s[-1]:.6g} s: allowed overlapping times")
+    tr, xr = ref.t_s[window], ref.lift_m[window]
+    xm = np.interp(tr, t_s, lift_m)
+    peak_ref = float(np.max(xr))
+    peak = float(np.max(lift_m[(t_s >= tr[0]) & (t_s <= tr[-1])]))
+    open_m, close_m = _crossings(tr, xm, open_threshold_m)
+    open_r, close_r = _crossings(tr, xr, open_threshold_m)
+    # each series' own sampling for the interval analysis (the ROM's is uniform)
+    in_run = (t_s >= tr[0]) & (t_s <= tr[-1])
+    f_err = matched_frequency_error(
+        oscillation_intervals(t_s[in_run], lift_m[in_run], open_threshold_m),
+        oscillation_intervals(tr, xr, open_threshold_m))
+    mass_err = float("nan")
+    if ref.mdot_kg_s is not None:
+        m_ref = float(np.trapezoid(ref.mdot_kg_s[window], tr))
+        m_rom = float(np.trapezoid(np.interp(tr, t_s, mdot_kg_s), tr))
+        mass_err = (m_rom - m_ref) / m_ref if m_ref != 0 else float("nan")
+    return Comparison(
+        peak_lift_error_rel=(peak - peak_ref) / peak_ref,
+        lift_rms_error_rel=float(np.sqrt(np.mean((xm - xr) ** 2))) / peak_ref,
+        opening_time_error_s=open_m - open_r, closing_time_error_s=close_m - close_r,
+        interval_frequency_error_rel=f_err, mass_error_rel=mass_err, rom_wall_s=rom_wall_s,
+        reference_wall_s=float("nan") if ref.wall_time_s is None else ref.wall_time_s)

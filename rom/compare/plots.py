@@ -1,0 +1,76 @@
+"""PNG plots of a ROM run against a reference: lift overlay, frequency per interval,
+spectrograms of both."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from rom.compare.reference import Reference
+from rom.results.oscillation import oscillation_intervals
+from rom.results.plots import pyplot, save_figure
+
+#: window of the spectrograms: 4 periods of 2 kHz, near the opening oscillations' band
+SPECTROGRAM_WINDOW_S = 2e-3
+
+
+def plot_comparison(t_s: np.ndarray, lift_m: np.ndarray, reference: Reference,
+                    out_dir: str | Path, *, open_threshold_m: float, title: str) -> list[Path]:
+    """Write ``compare_lift.png``, ``compare_frequency.png`` and ``compare_spectrogram.png``.
+
+    Parameters
+    ----------
+    t_s, lift_m : numpy.ndarray
+        The ROM run.
+    reference : Reference
+    out_dir : str or Path
+    open_threshold_m : float
+        As for :func:`rom.compare.metrics.compare`.
+    title : str
+        Figure title (scene and reference names).
+
+    Returns
+    -------
+    list of Path
+    """
+    from scipy.signal import spectrogram
+
+    plt = pyplot()
+    out = Path(out_dir)
+    ref = reference
+    paths = []
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ax.plot(t_s * 1e3, lift_m * 1e3, label="ROM")
+    ax.plot(ref.t_s * 1e3, ref.lift_m * 1e3, "--", label=f"reference {ref.name}"
+            + (f" (lift x {ref.lift_scale:g})" if ref.lift_scale != 1.0 else ""))
+    ax.set(xlabel="t / ms", ylabel="lift at bore axis / mm", title=title)
+    ax.legend(fontsize=8)
+    paths.append(save_figure(fig, out / "compare_lift.png"))
+
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    for t, x, label, style in ((t_s, lift_m, "ROM", "o"), (ref.t_s, ref.lift_m, "reference",
+                                                            "x")):
+        iv = oscillation_intervals(t, x, open_threshold_m)
+        ax.plot(iv.t_s * 1e3, iv.freq_hz, style, label=f"{label} ({iv.t_s.size} intervals)")
+    ax.set(xlabel="t / ms", ylabel="frequency per interval / Hz", title=title)
+    ax.legend(fontsize=8)
+    paths.append(save_figure(fig, out / "compare_frequency.png"))
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
+    for ax, (t, x, label) in zip(axes, ((t_s, lift_m, "ROM"), (ref.t_s, ref.lift_m,
+                                                              f"reference {ref.name}")),
+                                 strict=True):
+        dt = float(np.median(np.diff(t)))
+        n = max(8, int(SPECTROGRAM_WINDOW_S / dt))
+        # linear detrend per window: the oscillation, not the lift's rise and fall
+        f, tt, sxx = spectrogram(x, fs=1.0 / dt, nperseg=min(n, x.size),
+                                 noverlap=min(n, x.size) // 2, detrend="linear")
+        db = 10 * np.log10(sxx + 1e-300)
+        ax.pcolormesh((tt + t[0]) * 1e3, f, db, shading="auto", vmin=db.max() - 80,
+                      vmax=db.max())
+        ax.set(xlabel="t / ms", title=label, ylim=(0, 6000))
+    axes[0].set_ylabel("frequency / Hz")
+    fig.suptitle(f"{title}: spectrogram of the lift (dB)")
+    paths.append(save_figure(fig, out / "compare_spectrogram.png"))
+    return paths
