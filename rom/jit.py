@@ -24,12 +24,14 @@ from pathlib import Path
 NUMBA_SOURCES = (
     "structure/area.py",
     "flow/flux.py",
+    "flow/volume_gas.py",
     "sources/codes.py",
     "sources/rig.py",
     "transient/contact.py",
     "transient/kernel.py",
     "transient/layout.py",
     "transient/lookup.py",
+    "transient/rig_kernel.py",
 )
 """Files (relative to the ``rom`` package) whose functions numba compiles or inlines."""
 

@@ -1,4 +1,4 @@
-"""The test-rig source reproduces the published maximum pressure differences."""
+"""The test-rig source: the calibrated 60 bar surge, and what it predicts elsewhere."""
 
 from __future__ import annotations
 
@@ -6,28 +6,30 @@ import pytest
 
 from rom import load_scene, simulate
 
-# valve_facts.md: test pressure -> max dp, and half a unit in the last quoted digit
-# of each published value (its stated precision). The rig has four fitted parameters
-# for four maxima and the 60 bar peak time (tools/calibrate_rig.py, with the CFD
-# table); the least-squares fit leaves residuals of -0.1/+0.5/-0.9/+0.5 %.
-PUBLISHED = [(10, 0.47, 0.005), (30, 1.4, 0.05), (60, 3.4, 0.05), (120, 7.6, 0.05)]
-
 
 @pytest.mark.calibration
-@pytest.mark.parametrize(("test_bar", "dp_bar", "half_digit"), PUBLISHED)
-def test_max_dp_matches_published(test_bar, dp_bar, half_digit):
-    """Calibration check: the rig was fitted to the published max dp 0.47/1.4/3.4/7.6 bar.
+def test_60bar_max_dp_and_peak_time_are_the_calibration_targets():
+    """Calibration check: the solenoid area and line volume were fitted (tools/calibrate_rig.py)
+    to the published 60 bar max dp 3.4 bar and a pressure peak at 27 ms.
 
-    Tolerance: the published values' own precision, half a unit in the last quoted
-    digit (1.1 / 3.6 / 1.5 / 0.66 %): a fit cannot be asked to match rounded data
-    better. The numerics add nothing visible: sampling the maximum every 5e-5 s
-    instead of 1e-5 s changes it by <= 6e-7, rtol 1e-8 instead of 1e-5 by <= 5e-11.
-    Measured: -0.06 / +0.49 / -0.93 / +0.53 %.
+    Tolerance: the published value's own precision, half a unit in its last quoted digit
+    (0.05 bar); the peak time to a fifth of a millisecond (the fit's tolerance; the output
+    is sampled every 5e-5 s).
     """
-    sc = load_scene(f"discharge-{test_bar}bar", {"run.duration_s": 0.04,
-                                                 "run.output_interval_s": 5e-5})
+    sc = load_scene("discharge-60bar", {"run.duration_s": 0.04, "run.output_interval_s": 5e-5})
     res = simulate(sc)
-    assert res.dp_pa.max() / 1e5 == pytest.approx(dp_bar, abs=half_digit)
+    assert res.dp_pa.max() / 1e5 == pytest.approx(3.4, abs=0.05)
+    assert float(res.t_s[res.dp_pa.argmax()]) == pytest.approx(0.027, abs=2e-4)
+
+
+def test_max_dp_rises_with_test_pressure():
+    """A prediction, not a fit: nothing in the rig depends on the test pressure, and more
+    supply pressure gives a higher chamber pressure (0.47/1.4/3.4/7.6 bar published; the
+    model's errors are in the README)."""
+    dp = [simulate(load_scene(f"discharge-{p}bar", {"run.duration_s": 0.04,
+                                                    "run.output_interval_s": 5e-5})).dp_pa.max()
+          for p in (10, 30, 60, 120)]
+    assert all(b > a for a, b in zip(dp, dp[1:], strict=False))
 
 
 def test_surge_starts_at_solenoid_opening():
@@ -46,3 +48,12 @@ def test_open_period_grows_with_test_pressure():
          for p in (10, 60)]
     assert d[1]["open_duration_s"] > d[0]["open_duration_s"]
     assert d[1]["mass_kg"] > d[0]["mass_kg"]
+
+
+def test_chamber_empties_after_the_solenoid_closes():
+    """The solenoid shuts at 107 ms: from then on the chamber only drains, so dp falls
+    monotonically (sampled every 1 ms, well above the reed's period)."""
+    res = simulate(load_scene(None, {"run.output_interval_s": 1e-4}))
+    after = res.dp_pa[(res.t_s >= 0.108)][::10]
+    assert (after[1:] < after[:-1]).all()
+    assert after[-1] < 0.05 * res.dp_pa.max()

@@ -18,6 +18,7 @@ from rom.sources.rig import solenoid_opening
 from rom.structure.area import bore_area_m2, flow_area_m2
 from rom.structure.geometry import SeatGeometry
 from rom.transient import kernel as kn
+from rom.transient import rig_kernel as rk
 
 D_BORE = 6e-3
 A_BORE = bore_area_m2(D_BORE)
@@ -46,7 +47,7 @@ def test_kernel_and_rig_use_the_same_solenoid_opening() -> None:
     t = np.concatenate([np.linspace(0.0, 0.12, 1201), [open_s, open_s + ramp_s,
                                                        open_s + dur_s + ramp_s]])
     py = np.array([solenoid_opening(float(ti), open_s, dur_s, ramp_s) for ti in t])
-    jit = np.array([kn.solenoid_opening_jit(float(ti), open_s, dur_s, ramp_s) for ti in t])
+    jit = np.array([rk.solenoid_opening_jit(float(ti), open_s, dur_s, ramp_s) for ti in t])
     np.testing.assert_array_equal(jit, py)
     assert py.min() == 0.0 and py.max() == 1.0
     # C1 ramps: half open at mid-ramp (sin^2(pi/4) = 1/2 to round-off: the phase

@@ -29,11 +29,17 @@ from scipy.integrate import Radau, solve_ivp
 
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
+from rom.flow.volume_gas import volume_state
 from rom.results.result import Result
 from rom.scene import Scene
 from rom.sources.arrays import source_arrays
 from rom.sources.codes import SourceCode
-from rom.sources.rig import effective_solenoid_area_m2, solenoid_opening, test_pressure_abs_pa
+from rom.sources.rig import (
+    energy_rates,
+    flux_scale,
+    solenoid_opening,
+    test_pressure_abs_pa,
+)
 from rom.structure.area import flow_area_m2
 from rom.structure.bodies import build_structure
 from rom.structure.statics import rayleigh_mass, solve_static, tangent_modes
@@ -43,7 +49,12 @@ from rom.transient.contact import (
     squeeze_film_coefficients,
 )
 from rom.transient.extrapolation import extrapolation_notes, sampled_extrapolation
-from rom.transient.inputs import check_scene_resources, initial_rig_masses, scene_gas_tables
+from rom.transient.inputs import (
+    check_scene_resources,
+    initial_rig_state,
+    scene_gas_tables,
+    scene_volume_gas,
+)
 from rom.transient.lookup import bilinear_lookup
 
 
@@ -136,7 +147,11 @@ def simulate_1d(scene: Scene) -> Result:
     s = scene.source
     p1 = scene.gas.ambient_pressure_pa
     p_test = test_pressure_abs_pa(scene)
-    a_sol = effective_solenoid_area_m2(scene)
+    a_sol = s.solenoid_area_m2
+    t_ref = scene.gas.temperature_k
+    rig = src.code == SourceCode.RIG
+    vg = scene_volume_gas(scene).arrays() if rig else None
+    r0 = initial_rig_state(scene) if rig else None
     d_bore, a_bore = st.seat.bore_diameter_m, st.seat.bore_area_m2
     lam_hc = hunt_crossley_damping_s_m(scene)
     k_ret = scene.retainer.stiffness_n_m
@@ -151,17 +166,26 @@ def simulate_1d(scene: Scene) -> Result:
     k_linear = float((prm.spring_force_n[1] - prm.spring_force_n[0])
                      / (prm.lift_m[1] - prm.lift_m[0]))  # the spring's slope at x = 0
 
-    def pressures(t: float, y: np.ndarray) -> tuple[float, float]:
-        if src.code == SourceCode.RIG:
-            return float(gas.pressure(y[2] / s.line_volume_m3)), float(
-                gas.pressure(y[3] / s.chamber_volume_m3))
+    outside = [0.0]  # the largest excursion of a rig state beyond its table (accepted or not)
+
+    def rig_states(y: np.ndarray) -> tuple[float, float, float, float]:
+        """p_line, T_line, p0, T_chamber from the rig's masses and energies."""
+        assert vg is not None
+        p_l, t_l, o_l = volume_state(*vg, y[2] / s.line_volume_m3, y[5] / y[2])
+        p_c, t_c, o_c = volume_state(*vg, y[3] / s.chamber_volume_m3, y[6] / y[3])
+        outside[0] = max(outside[0], o_l + o_c)
+        return p_l, t_l, p_c, t_c
+
+    def pressures(t: float, y: np.ndarray) -> tuple[float, float, float, float]:
+        if rig:
+            return rig_states(y)
         if src.code == SourceCode.TABLE:
-            return 0.0, float(np.interp(t, src.t_s, src.p0_pa))
-        return 0.0, p1
+            return 0.0, t_ref, float(np.interp(t, src.t_s, src.p0_pa)), t_ref
+        return 0.0, t_ref, p1, t_ref
 
     def evaluate(t: float, y: np.ndarray) -> dict[str, float]:
         x, v = y[0], y[1]
-        p_line, p0 = pressures(t, y)
+        p_line, t_line, p0, t_ch = pressures(t, y)
         dp = p0 - p1
         xq = min(max(x, 0.0), prm.lift_m[-1])
         fs = float(np.interp(xq, prm.lift_m, prm.spring_force_n))
@@ -185,9 +209,12 @@ def simulate_1d(scene: Scene) -> Result:
         mdot = 0.0
         if a_flow > 0 and dp != 0:
             mdot = (bilinear_lookup(xq, abs(dp), lg, dg, coef_tab) * a_flow
-                    * float(gas.flux(p0, p1, form=form)))
+                    * float(gas.flux(p0, p1, form=form))
+                    * (flux_scale(y[3] / s.chamber_volume_m3, float(gas.density(p0)))
+                       if (dp > 0 and rig) else 1.0))
         return {"x": x, "v": v, "acc": (f_fluid - b * v - fs) / m, "p0": p0, "dp": dp,
-                "p_line": p_line, "mdot": mdot, "x_ret": x_ret, "x_tot": x_tot,
+                "p_line": p_line, "t_line": t_line, "t_ch": t_ch, "mdot": mdot,
+                "x_ret": x_ret, "x_tot": x_tot,
                 "f_fluid": f_fluid, "f_seat": f_seat,
                 "f_ret": max(f_fluid, 0.0) if x >= prm.x_max_m else 0.0}
 
@@ -196,16 +223,30 @@ def simulate_1d(scene: Scene) -> Result:
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         reached[0] = max(reached[0], t)
         e = evaluate(t, y)
-        dm_line = dm_ch = 0.0
-        if src.code == SourceCode.RIG:
-            m_dec = s.decompression_area_m2 * float(gas.flux(p_test, e["p_line"]))
-            m_sol = a_sol * solenoid_opening(t, s.solenoid_open_s, s.solenoid_duration_s,
-                                      s.solenoid_ramp_s) * float(gas.flux(e["p_line"], e["p0"]))
-            dm_line, dm_ch = m_dec - m_sol, m_sol - e["mdot"]
-        return np.array([e["v"], e["acc"], dm_line, dm_ch, e["mdot"]])
+        dm_line = dm_ch = du_line = du_ch = 0.0
+        if rig:
+            assert r0 is not None
+            p_l, t_l, p_c, t_c = e["p_line"], e["t_line"], e["p0"], e["t_ch"]
+            rho_l, rho_c = y[2] / s.line_volume_m3, y[3] / s.chamber_volume_m3
+            m_dec = s.decompression_area_m2 * float(gas.flux(p_test, p_l))
+            if p_l > p_test:  # the supply is at the reference temperature
+                m_dec *= flux_scale(rho_l, float(gas.density(p_l)))
+            m_sol = (a_sol * solenoid_opening(t, s.solenoid_open_s, s.solenoid_duration_s,
+                                              s.solenoid_ramp_s) * float(gas.flux(p_l, p_c))
+                     * (flux_scale(rho_l, float(gas.density(p_l))) if p_l >= p_c
+                        else flux_scale(rho_c, float(gas.density(p_c)))))
+            h_l = y[5] / y[2] + p_l * s.line_volume_m3 / y[2]
+            h_c = y[6] / y[3] + p_c * s.chamber_volume_m3 / y[3]
+            dm_line, du_line, dm_ch, du_ch = energy_rates(
+                m_dec, m_sol, e["mdot"], r0.h_supply_j_kg, h_l, h_c, r0.h_ambient_j_kg,
+                s.line_heat_transfer_w_k * (t_ref - t_l),
+                s.chamber_heat_transfer_w_k * (t_ref - t_c))
+        return np.array([e["v"], e["acc"], dm_line, dm_ch, e["mdot"], du_line, du_ch])
 
     x0 = scene.initial.bore_lift_m
-    y0 = np.array([x0, scene.initial.bore_velocity_m_s, *initial_rig_masses(scene, gas), 0.0])
+    rig0 = ([r0.m_line_kg, r0.m_chamber_kg, 0.0, r0.u_line_j, r0.u_chamber_j]
+            if r0 is not None else [0.0] * 5)
+    y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0])
     t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,
                        scene.run.output_interval_s)
     t_eval = t_eval[t_eval <= scene.run.duration_s]
@@ -223,7 +264,8 @@ def simulate_1d(scene: Scene) -> Result:
             return ok, message
 
     sol = solve_ivp(rhs, (0.0, scene.run.duration_s), y0, method=CountingRadau, t_eval=t_eval,
-                    rtol=scene.run.rtol, atol=[scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12],
+                    rtol=scene.run.rtol, atol=[scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12,
+                                               1e-7, 1e-7],
                     max_step=scene.run.max_step_s * 10)
     wall = time.perf_counter() - t0
     where = (f"1D model ({scene.name}, scipy Radau): the integration reached "
@@ -235,7 +277,12 @@ def simulate_1d(scene: Scene) -> Result:
     if not np.isfinite(sol.y).all():
         raise SolveFailed(f"{where}, but its state is not finite: the solution diverged. "
                           f"Change {keys}")
+    outside[0] = 0.0  # judged on the solution's samples, not on trial stages
     ev = [evaluate(t, sol.y[:, i]) for i, t in enumerate(sol.t)]
+    if outside[0] > 0.0:
+        raise SolveFailed(f"{where}, but a rig volume's gas state left its equation-of-state "
+                          f"table (by {outside[0]:.3g} grid cells; rom.flow.volume_gas). Check "
+                          f"source.line_volume_m3, source.chamber_volume_m3 and the valve areas")
 
     def col(k: str) -> np.ndarray:
         return np.array([e[k] for e in ev])
@@ -252,7 +299,8 @@ def simulate_1d(scene: Scene) -> Result:
         retainer_deflection_m=col("x_ret"), p0_pa=col("p0"), dp_pa=col("dp"),
         mdot_kg_s=col("mdot"), mass_kg=sol.y[4], seat_force_n=col("f_seat"),
         retainer_force_n=col("f_ret"), fluid_force_n=col("f_fluid"),
-        line_pressure_pa=col("p_line"),
+        line_pressure_pa=col("p_line"), line_temperature_k=col("t_line"),
+        chamber_temperature_k=col("t_ch"),
         # one contact point, at the bore axis
         seat_contact_points=(col("f_seat") > 0.0).astype(np.int32),
         retainer_contact_points=(col("f_ret") > 0.0).astype(np.int32),

@@ -32,6 +32,9 @@ class Result:
         Retainer deflection at the bore axis [m].
     p0_pa, dp_pa, line_pressure_pa : numpy.ndarray
         Chamber pressure, pressure difference across the reed, rig line pressure [Pa].
+    line_temperature_k, chamber_temperature_k : numpy.ndarray
+        The rig's line and chamber gas temperatures [K] (``gas.temperature_k`` without
+        a rig).
     mdot_kg_s, mass_kg : numpy.ndarray
         Mass flow through the valve [kg/s] and its time integral [kg].
     seat_force_n, retainer_force_n, fluid_force_n : numpy.ndarray
@@ -64,6 +67,9 @@ class Result:
     retainer_force_n: np.ndarray
     fluid_force_n: np.ndarray
     line_pressure_pa: np.ndarray
+    #: the rig's gas temperatures (the gas temperature without a rig)
+    line_temperature_k: np.ndarray
+    chamber_temperature_k: np.ndarray
     #: most contact points touching the seat / retainer since the previous sample
     seat_contact_points: np.ndarray
     retainer_contact_points: np.ndarray

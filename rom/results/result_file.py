@@ -11,10 +11,13 @@ Attributes: ``schema_version`` (int), ``scene_json`` (the scene, every key),
 ``scene_base_dir``, ``summary_json``, ``stats_json``, ``model``, ``table_file``,
 ``table_sha256``, ``wall_time_s``, ``project_version``.
 
-Version 1 lacks the series ``seat_contact_points`` and ``retainer_contact_points``
-(read from the contact forces at the samples instead). Files written before the version
-attribute existed have the version 1 layout without ``schema_version``,
-``scene_base_dir`` and ``wall_time_s``; they are read as version 1.
+Version 2 lacks the rig temperatures ``line_temperature_k`` and ``chamber_temperature_k``
+(its rig was isothermal: they are read as ``gas.temperature_k``; its scene's
+``source.throttle_exponent``, a key since removed, is dropped and named in the stats'
+``legacy_keys_dropped``). Version 1 lacks the series ``seat_contact_points`` and
+``retainer_contact_points`` (read from the contact forces at the samples instead). Files
+written before the version attribute existed have the version 1 layout without
+``schema_version``, ``scene_base_dir`` and ``wall_time_s``; they are read as version 1.
 """
 
 from __future__ import annotations
@@ -37,16 +40,20 @@ __all__ = ["MODAL", "SCHEMA_VERSION", "SERIES", "ResultFileError", "read_result"
            "write_result"]
 
 #: layout version written by :func:`write_result`; :func:`read_result` reads 1..this
-#: (2: the per-sample contact-point counts; version 1 files get them from the forces)
-SCHEMA_VERSION: int = 2
+#: (2: the per-sample contact-point counts; version 1 files get them from the forces;
+#: 3: the rig's line and chamber temperatures)
+SCHEMA_VERSION: int = 3
 
 SERIES_V1 = ("t_s", "lift_m", "tip_lift_m", "retainer_deflection_m", "p0_pa", "dp_pa",
              "mdot_kg_s", "mass_kg", "seat_force_n", "retainer_force_n", "fluid_force_n",
              "line_pressure_pa")
-SERIES = (*SERIES_V1, "seat_contact_points", "retainer_contact_points")
+SERIES_V2 = (*SERIES_V1, "seat_contact_points", "retainer_contact_points")
+SERIES = (*SERIES_V2, "line_temperature_k", "chamber_temperature_k")
 MODAL = ("modal_reed", "modal_reed_velocity", "modal_retainer", "modal_retainer_velocity",
          "reed_omega_rad_s", "retainer_omega_rad_s")
 _REQUIRED_ATTRS = ("scene_json", "model")
+#: scene keys of version 2 files that no longer exist (the empirical solenoid throttling)
+_LEGACY_SOURCE_KEYS = ("throttle_exponent",)
 
 
 class ResultFileError(ValueError):
@@ -157,7 +164,7 @@ def read_result(path: str | os.PathLike[str]) -> Result:
         raise ResultFileError(f"{where}: not a readable HDF5 file ({exc})") from None
     with f:
         version = _schema_version(f, where)
-        names = SERIES if version >= 2 else SERIES_V1
+        names = SERIES if version >= 3 else SERIES_V2 if version == 2 else SERIES_V1
         missing = [f"series/{n}" for n in names if "series" not in f or n not in f["series"]]
         missing += [f"attribute {n}" for n in _REQUIRED_ATTRS if n not in f.attrs]
         if missing:
@@ -198,10 +205,19 @@ def read_result(path: str | os.PathLike[str]) -> Result:
         if modal[n].shape != shape:
             raise ResultFileError(f"{where}: modal/{n} has shape {modal[n].shape}: expected "
                                   f"{shape} (samples x modes)")
+    dropped = [f"source.{k}" for k in _LEGACY_SOURCE_KEYS
+               if k in scene_data.get("source", {}) and version < 3]
+    for key in dropped:
+        del scene_data["source"][key.split(".", 1)[1]]
+    if dropped:
+        stats = {**stats, "legacy_keys_dropped": dropped}
     try:
         scene = scene_from_dict(scene_data, base_dir=base_dir)
     except SceneError as exc:
         raise ResultFileError(f"{where}: the scene stored in the file does not validate: "
                               f"{exc}") from None
+    if version < 3:  # an isothermal rig: the gas temperature throughout
+        for n in ("line_temperature_k", "chamber_temperature_k"):
+            series[n] = np.full(n_t, scene.gas.temperature_k)
     return Result(scene=scene, model=model, **series, **modal, stats=stats,
                   table_sha256=sha, wall_time_s=wall)

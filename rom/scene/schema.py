@@ -106,7 +106,9 @@ class TablesSection:
 @dataclass(frozen=True)
 class GasSection:
     fluid: str = _f("Nitrogen", "CoolProp fluid name")
-    temperature_k: float = _f(293.15, "gas temperature (isothermal volumes)", lo=1.0, hi=2000.0)
+    temperature_k: float = _f(293.15, "gas temperature: supply, walls and the initial rig "
+                              "volumes; the stagnation temperature of the flux tables",
+                              lo=1.0, hi=2000.0)
     ambient_pressure_pa: float = _f(101325.0, "downstream (ambient) pressure p1",
                                     lo=0.0, lo_open=True)
 
@@ -121,11 +123,14 @@ class SourceSection:
     chamber_volume_m3: float = _f(20e-6, "test-rig: valve chamber volume", lo=0.0, lo_open=True)
     decompression_area_m2: float = _f(1.0e-6, "test-rig: effective flow area of the "
                                       "decompression valve", lo=0.0, lo_open=True)
-    solenoid_area_m2: float = _f(4.0e-6, "test-rig: effective flow area of the open solenoid",
+    solenoid_area_m2: float = _f(4.0e-6, "test-rig: effective flow area of the open solenoid "
+                                 "(an orifice: the same at every test pressure)",
                                  lo=0.0, lo_open=True)
-    throttle_exponent: float = _f(0.0, "test-rig: solenoid effective area scales as "
-                                  "(test_pressure / 60 bar)^exponent (empirical throttling of "
-                                  "the hand-set decompression valve)", lo=-3.0, hi=3.0)
+    line_heat_transfer_w_k: float = _f(0.0, "test-rig: wall heat transfer UA of the line "
+                                       "(0: adiabatic); the walls stay at gas.temperature_k",
+                                       lo=0.0)
+    chamber_heat_transfer_w_k: float = _f(0.0, "test-rig: wall heat transfer UA of the valve "
+                                          "chamber (0: adiabatic)", lo=0.0)
     solenoid_open_s: float = _f(0.006, "test-rig: time the solenoid opens", lo=0.0)
     solenoid_duration_s: float = _f(0.1, "test-rig: time the solenoid stays open",
                                     lo=0.0, lo_open=True)

@@ -15,13 +15,19 @@ import numpy as np
 from rom.flow.forcing import FluidGrids, build_fluid_grids
 from rom.scene import Scene
 from rom.sources.arrays import source_arrays
-from rom.sources.rig import effective_solenoid_area_m2, test_pressure_abs_pa
+from rom.sources.codes import SourceCode
+from rom.sources.rig import test_pressure_abs_pa
 from rom.structure.beam import static_solve
 from rom.structure.bodies import Structure, build_structure
 from rom.tables.schema import LookupTable
 from rom.transient import layout as ly
 from rom.transient.contact import hunt_crossley_damping_s_m, squeeze_film_coefficients
-from rom.transient.inputs import check_scene_resources, initial_rig_masses, scene_gas_tables
+from rom.transient.inputs import (
+    check_scene_resources,
+    initial_rig_state,
+    scene_gas_tables,
+    scene_volume_gas,
+)
 
 if TYPE_CHECKING:  # CoolProp and numba come with it: imported only when tables are built
     from rom.flow.gas_tables import GasTables
@@ -118,7 +124,7 @@ def assemble(scene: Scene) -> Assembled:
     par[ly.P_PTEST] = test_pressure_abs_pa(scene)
     par[ly.P_VLINE], par[ly.P_VCH] = s.line_volume_m3, s.chamber_volume_m3
     par[ly.P_ADEC] = s.decompression_area_m2
-    par[ly.P_ASOL] = effective_solenoid_area_m2(scene)
+    par[ly.P_ASOL] = s.solenoid_area_m2
     par[ly.P_TOPEN], par[ly.P_TDUR], par[ly.P_TRAMP] = (
         s.solenoid_open_s, s.solenoid_duration_s, s.solenoid_ramp_s)
     par[ly.P_HCLAM] = hunt_crossley_damping_s_m(scene)
@@ -126,6 +132,18 @@ def assemble(scene: Scene) -> Assembled:
     par[ly.P_MFORM] = 0.0 if scene.fidelity.mass_flow == "nozzle" else 1.0
     par[ly.P_ABORE] = st_.seat.bore_area_m2
     par[ly.P_DBORE] = st_.seat.bore_diameter_m
+    par[ly.P_TREF] = scene.gas.temperature_k
+    par[ly.P_UALINE] = s.line_heat_transfer_w_k
+    par[ly.P_UACH] = s.chamber_heat_transfer_w_k
+    rig = src_arr.code == SourceCode.RIG
+    if rig:
+        vg = scene_volume_gas(scene).arrays()
+        r0 = initial_rig_state(scene)
+        par[ly.P_HSUP], par[ly.P_HAMB] = r0.h_supply_j_kg, r0.h_ambient_j_kg
+        rig0 = [r0.m_line_kg, r0.m_chamber_kg, 0.0, r0.u_line_j, r0.u_chamber_j]
+    else:  # unused by the kernel without a rig; numba still needs arrays of the right rank
+        vg = (np.zeros(2), np.zeros(2), np.zeros((2, 2)), np.zeros((2, 2)))
+        rig0 = [0.0] * 5
     c64 = np.ascontiguousarray
     st = (c64(omega_r), zeta_r, c64(omega_t), zeta_t, c64(st_.phi_contact), c64(st_.phi_bore),
           c64(st_.phi_tip), c64(st_.psi_contact), c64(st_.psi_bore), k_seat, k_ret, gap,
@@ -133,11 +151,11 @@ def assemble(scene: Scene) -> Assembled:
     fl = (fluid.lift_grid_m, fluid.dp_grid_pa, c64(fluid.modal_load), c64(fluid.cd_nozzle),
           c64(fluid.alpha), c64(fluid.force_per_pa))
     gs = (np.array(gas.log_p_grid), np.array(gas.pr_grid), np.array(gas.G_nozzle),
-          np.array(gas.G_published), np.array(gas.rho_grid), np.array(gas.p_of_rho))
+          np.array(gas.G_published), np.array(gas.rho_grid), np.array(gas.p_of_rho),
+          *(np.array(a) for a in vg))
     src = (src_arr.t_s, src_arr.p0_pa)
     q0, qd0 = initial_modal_state(st_, scene.initial.bore_lift_m, scene.initial.bore_velocity_m_s)
-    m_line0, m_ch0 = initial_rig_masses(scene, gas)
-    y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), [m_line0, m_ch0, 0.0]])
+    y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), rig0])
     # Absolute tolerances in an energy norm: the deflection tolerance is mapped through
     # each mode's largest amplitude and scaled by omega_1/omega_j, velocities by omega_1.
     # Equal tolerances on all modes let a near-zero high mode sit where DP5's stability
@@ -154,7 +172,10 @@ def assemble(scene: Scene) -> Assembled:
         atol_rd = a_lift / amp_t * w1
     else:
         atol_r = atol_rd = np.zeros(0)
-    m_scale = 1e-6 * max(m_line0 + m_ch0, 1e-12)
-    atol = np.concatenate([atol_q, atol_qd, atol_r, atol_rd, [m_scale, m_scale, m_scale]])
+    m_scale = 1e-6 * max(rig0[0] + rig0[1], 1e-12)
+    # internal energy to the same relative accuracy: the mass scale times u of the gas
+    u_scale = m_scale * max(abs(rig0[3]) / max(rig0[0], 1e-30), 1e3) if rig else m_scale
+    atol = np.concatenate([atol_q, atol_qd, atol_r, atol_rd,
+                           [m_scale, m_scale, m_scale, u_scale, u_scale]])
     return Assembled(scene, st_, table, gas, fluid, par, st, fl, gs, src, y0, atol,
                      resources.table_mismatches)

@@ -27,6 +27,7 @@ from rom.tables.table_file import LookupTable, read_table
 
 if TYPE_CHECKING:  # CoolProp and numba come with it: imported only when tables are built
     from rom.flow.gas_tables import GasTables
+    from rom.flow.volume_gas import VolumeGas
 
 GEOMETRY_RTOL = 1e-9
 """Relative tolerance on table vs scene geometry: tables record the scene's floats
@@ -239,22 +240,68 @@ def scene_gas_tables(scene: Scene, table: LookupTable | None = None) -> GasTable
     return build_gas_tables(scene.gas.fluid, scene.gas.temperature_k, 0.5 * p1, 1.2 * p_hi)
 
 
-def initial_rig_masses(scene: Scene, gas: GasTables) -> tuple[float, float]:
-    """Gas masses in the rig's line and chamber at t = 0 [kg].
+def scene_volume_gas(scene: Scene) -> VolumeGas:
+    """Equation-of-state table of the rig's volumes (cached by its arguments).
 
-    The line holds gas at the test pressure, the chamber at the back pressure
-    (the solenoid is closed); both at ``gas.temperature_k``.
-
-    Parameters
-    ----------
-    scene : Scene
-    gas : GasTables
-        The run's gas tables (:func:`scene_gas_tables`).
-
-    Returns
-    -------
-    m_line, m_chamber : float
+    Densities from half the back pressure at 1.6 T to twice the supply's density;
+    temperatures from a quarter of the gas temperature (or just above the triple
+    point) to 1.6 times it: an adiabatic line emptying from 120 bar to the chamber
+    cools to about half the gas temperature, a chamber filled by gas at T heats
+    towards kappa T. A state beyond the table fails the run (it is not held).
     """
-    s = scene.source
-    return (float(gas.density(test_pressure_abs_pa(scene))) * s.line_volume_m3,
-            float(gas.density(scene.gas.ambient_pressure_pa)) * s.chamber_volume_m3)
+    import CoolProp
+
+    from rom.flow.fluid import make_state
+    from rom.flow.volume_gas import build_volume_gas
+
+    st = make_state(scene.gas.fluid)
+    t_gas = scene.gas.temperature_k
+    t_lo = max(0.25 * t_gas, 1.05 * st.Ttriple(), st.Tmin())
+    t_hi = min(1.6 * t_gas, st.Tmax())
+    st.update(CoolProp.PT_INPUTS, 0.5 * scene.gas.ambient_pressure_pa, t_hi)
+    rho_lo = st.rhomass()
+    st.update(CoolProp.PT_INPUTS, max(test_pressure_abs_pa(scene),
+                                      2.0 * scene.gas.ambient_pressure_pa), t_gas)
+    rho_hi = 2.0 * st.rhomass()
+    return build_volume_gas(scene.gas.fluid, float(rho_lo), float(rho_hi), float(t_lo),
+                            float(t_hi))
+
+
+@dataclass(frozen=True)
+class RigState:
+    """The rig's initial gas state and the enthalpies of supply and ambient.
+
+    Attributes
+    ----------
+    m_line_kg, u_line_j, m_chamber_kg, u_chamber_j : float
+        Mass [kg] and internal energy [J] of line and chamber at t = 0: the line at
+        the test pressure, the chamber at the back pressure (the solenoid is shut),
+        both at ``gas.temperature_k``.
+    h_supply_j_kg, h_ambient_j_kg : float
+        Specific enthalpy of the gas the decompression valve delivers (test
+        pressure, gas temperature) and of ambient gas [J/kg].
+    """
+
+    m_line_kg: float
+    u_line_j: float
+    m_chamber_kg: float
+    u_chamber_j: float
+    h_supply_j_kg: float
+    h_ambient_j_kg: float
+
+
+def initial_rig_state(scene: Scene) -> RigState:
+    """The rig's initial masses, energies and boundary enthalpies (CoolProp states)."""
+    import CoolProp
+
+    from rom.flow.fluid import make_state
+
+    st = make_state(scene.gas.fluid)
+    t_gas, s = scene.gas.temperature_k, scene.source
+    st.update(CoolProp.PT_INPUTS, test_pressure_abs_pa(scene), t_gas)
+    m_line = st.rhomass() * s.line_volume_m3
+    u_line, h_sup = m_line * st.umass(), st.hmass()
+    st.update(CoolProp.PT_INPUTS, scene.gas.ambient_pressure_pa, t_gas)
+    m_ch = st.rhomass() * s.chamber_volume_m3
+    return RigState(float(m_line), float(u_line), float(m_ch), float(m_ch * st.umass()),
+                    float(h_sup), float(st.hmass()))

@@ -15,20 +15,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from rom.flow.flux import flux_signed, pressure_from_density
+from rom.flow.flux import flux_signed
 from rom.jit import njit
 from rom.sources.codes import SourceCode
-from rom.sources.rig import solenoid_opening
 from rom.structure.area import flow_area_m2
 from rom.transient import layout as ly
 from rom.transient.contact import hunt_crossley_force
 from rom.transient.lookup import bilinear_weights, blend, grid_cell, table_excess
+from rom.transient.rig_kernel import chamber_flux_scale, rig_rates, rig_states
 
 # The formulas shared with the Python side, compiled for the kernel's scalars: one
 # definition each (rom.structure.area, rom.sources.rig, rom.transient.contact,
 # rom.transient.lookup), so both sides compute the same.
 flow_area_m2_jit = njit(cache=True)(flow_area_m2)
-solenoid_opening_jit = njit(cache=True)(solenoid_opening)
 hunt_crossley_force_jit = njit(cache=True)(hunt_crossley_force)
 grid_cell_jit = njit(cache=True)(grid_cell)
 bilinear_weights_jit = njit(cache=True)(bilinear_weights)
@@ -52,13 +51,15 @@ def _interp1(x, xp, fp):
 def rhs(t, y, par, st, fl, gs, src, dy, aux):
     """Time derivative of the state and the auxiliary outputs at (t, y).
 
-    State layout: ``[q (nr), qdot (nr), r (nt), rdot (nt), m_line, m_chamber, m_out]``.
+    State layout: ``[q (nr), qdot (nr), r (nt), rdot (nt), m_line, m_chamber, m_out,
+    U_line, U_chamber]`` (the rig's gas masses and internal energies; zero rates
+    without a rig).
     """
     omega_r, zeta_r, omega_t, zeta_t, phi_c, phi_b, phi_tip, psi_c, psi_b = (
         st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7], st[8])
     k_seat, k_ret, gap0, c_seat, c_ret = st[9], st[10], st[11], st[12], st[13]
     lift_grid, dp_grid, gm, cd_tab, alpha_tab, force_tab = fl[0], fl[1], fl[2], fl[3], fl[4], fl[5]
-    log_p, pr_grid, g_noz, g_pub, rho_grid, p_of_rho = gs[0], gs[1], gs[2], gs[3], gs[4], gs[5]
+    log_p, pr_grid, g_noz, g_pub = gs[0], gs[1], gs[2], gs[3]
     t_src, p_src = src[0], src[1]
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
@@ -75,9 +76,12 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
     # --- pressure source -------------------------------------------------
     kind = int(par[ly.P_SRC])
     p_line = 0.0
+    t_ref = par[ly.P_TREF]
+    t_line = t_ref
+    t_ch = t_ref
+    rig_out = 0.0
     if kind == SourceCode.RIG:
-        p_line = pressure_from_density(rho_grid, p_of_rho, y[ib] / par[ly.P_VLINE])
-        p0 = pressure_from_density(rho_grid, p_of_rho, y[ib + 1] / par[ly.P_VCH])
+        p_line, t_line, p0, t_ch, rig_out = rig_states(y, ib, par, gs)
     elif kind == SourceCode.TABLE:
         p0 = _interp1(t, t_src, p_src)
     else:
@@ -162,12 +166,16 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
     a_flow = flow_area_m2_jit(lift, par[ly.P_DBORE], par[ly.P_ABORE])
     mdot = 0.0
     if a_flow > 0.0 and dp != 0.0:
+        # the chamber's gas leaves in its own state; ambient gas (at the reference
+        # temperature) comes back on backflow
+        ts = chamber_flux_scale(y, ib, par, gs, p0) if (dp > 0.0 and kind == SourceCode.RIG) \
+            else 1.0
         if par[ly.P_MFORM] == 0.0:
             c = blend_jit(cd_tab, ix, idp, w00, w10, w01, w11)
-            mdot = c * a_flow * flux_signed(log_p, pr_grid, g_noz, p0, p1)
+            mdot = c * a_flow * flux_signed(log_p, pr_grid, g_noz, p0, p1) * ts
         else:
             c = blend_jit(alpha_tab, ix, idp, w00, w10, w01, w11)
-            mdot = c * a_flow * flux_signed(log_p, pr_grid, g_pub, p0, p1)
+            mdot = c * a_flow * flux_signed(log_p, pr_grid, g_pub, p0, p1) * ts
 
     # --- equations of motion ----------------------------------------------
     for j in range(nr):
@@ -178,15 +186,10 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
         dy[2 * nr + nt + j] = (fr[j] - 2.0 * zeta_t[j] * omega_t[j] * rd[j]
                                - omega_t[j] ** 2 * r[j])
     if kind == SourceCode.RIG:
-        m_dec = par[ly.P_ADEC] * flux_signed(log_p, pr_grid, g_noz, par[ly.P_PTEST], p_line)
-        m_sol = (par[ly.P_ASOL]
-                 * solenoid_opening_jit(t, par[ly.P_TOPEN], par[ly.P_TDUR], par[ly.P_TRAMP])
-                 * flux_signed(log_p, pr_grid, g_noz, p_line, p0))
-        dy[ib] = m_dec - m_sol
-        dy[ib + 1] = m_sol - mdot
+        rig_rates(t, y, ib, par, gs, p_line, t_line, p0, t_ch, mdot, dy)
     else:
-        dy[ib] = 0.0
-        dy[ib + 1] = 0.0
+        for m in (0, 1, 3, 4):
+            dy[ib + m] = 0.0
     dy[ib + 2] = mdot
 
     tip = 0.0
@@ -209,6 +212,9 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
     aux[ly.A_LIFT_BELOW] = lift_below
     aux[ly.A_LIFT_ABOVE] = lift_above
     aux[ly.A_DP_ABOVE] = dp_above
+    aux[ly.A_TLINE] = t_line
+    aux[ly.A_TCH] = t_ch
+    aux[ly.A_RIGOUT] = rig_out
 
 
 @njit(cache=True)
@@ -351,6 +357,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 seat_max[i_out] = max(seat_max[i_out], aux[ly.A_NSEAT])
                 ret_max[i_out] = max(ret_max[i_out], aux[ly.A_NRET])
             _count_extrapolation(aux, stats)
+            if aux[ly.A_RIGOUT] > stats[ly.S_RIGOUT]:
+                stats[ly.S_RIGOUT] = aux[ly.A_RIGOUT]
             if fixed_step <= 0:
                 fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
                 h = min(h * fac, h_max)
@@ -365,6 +373,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     # Auxiliary outputs at the samples (one more RHS evaluation each).
     dtmp = np.zeros(ny)
     for i in range(n_out):
+        if i >= i_out:  # not reached (the run gave up): zeros, no solution to evaluate
+            break
         if i > 0:
             rhs(t_out[i], y_out[i], par, st, fl, gs, src, dtmp, aux)
             aux_out[i] = aux

@@ -14,7 +14,8 @@ from __future__ import annotations
 # Scalar parameters, ``par``.
 P_NR, P_NT, P_NC, P_SRC, P_P1, P_PTEST, P_VLINE, P_VCH = 0, 1, 2, 3, 4, 5, 6, 7
 P_ADEC, P_ASOL, P_TOPEN, P_TDUR, P_TRAMP, P_HCLAM, P_HSQ, P_MFORM = 8, 9, 10, 11, 12, 13, 14, 15
-P_ABORE, P_DBORE, P_NPAR = 16, 17, 18
+P_ABORE, P_DBORE, P_TREF, P_HSUP, P_HAMB, P_UALINE, P_UACH = 16, 17, 18, 19, 20, 21, 22
+P_NPAR = 23
 
 # Auxiliary outputs (one row per sample). A_*_BELOW/ABOVE: how far the lift or |dp|
 # lies outside the fluid table's grid (0 inside), i.e. by how much the
@@ -24,7 +25,10 @@ A_PENSEAT, A_PENRET, A_NRET, A_PLINE, A_FFLUID, A_NSEAT = 8, 9, 10, 11, 12, 13
 A_LIFT_BELOW, A_LIFT_ABOVE, A_DP_ABOVE = 14, 15, 16
 # The most contact points touching seat / retainer at any accepted step since the previous
 # sample (and at the sample): a contact shorter than the output interval still shows.
-A_NSEAT_MAX, A_NRET_MAX, N_AUX = 17, 18, 19
+A_NSEAT_MAX, A_NRET_MAX = 17, 18
+# The rig's line and chamber temperatures, and how far outside its equation-of-state
+# table a rig volume's state lies (0 inside; rom.flow.volume_gas).
+A_TLINE, A_TCH, A_RIGOUT, N_AUX = 19, 20, 21, 22
 
 # Run counters, ``stats``. S_OOR counts accepted steps outside the table in any
 # direction; per bound, S_*_STEPS counts them and S_*_MAX keeps the largest excess.
@@ -34,4 +38,6 @@ S_NACC, S_NREJ, S_NRHS, S_ERRLIFT, S_MAXPEN_SEAT, S_MAXPEN_RET, S_IMP_SEAT, S_IM
     0, 1, 2, 3, 4, 5, 6, 7)
 S_OOR, S_HMIN, S_FAIL = 8, 9, 10
 S_LIFT_BELOW_STEPS, S_LIFT_BELOW_MAX, S_LIFT_ABOVE_STEPS, S_LIFT_ABOVE_MAX = 11, 12, 13, 14
-S_DP_ABOVE_STEPS, S_DP_ABOVE_MAX, S_TEND, S_HFAIL, N_STATS = 15, 16, 17, 18, 19
+S_DP_ABOVE_STEPS, S_DP_ABOVE_MAX, S_TEND, S_HFAIL = 15, 16, 17, 18
+# S_RIGOUT: the largest A_RIGOUT of any accepted step (> 0: the run failed).
+S_RIGOUT, N_STATS = 19, 20

@@ -39,6 +39,12 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
             f"{where} and gave up: the step size fell to {float(stats[ly.S_HFAIL]):.3g} s "
             f"after {int(stats[ly.S_NREJ])} rejected steps ({smallest}); the samples after "
             f"that are no solution. Change {_KEYS_TO_CHANGE}")
+    if stats[ly.S_RIGOUT] > 0.0:
+        raise SolveFailed(
+            f"{where}: a rig volume's gas state left its equation-of-state table "
+            f"(by {float(stats[ly.S_RIGOUT]):.3g} grid cells; rom.flow.volume_gas): the line "
+            f"or chamber became colder, hotter or denser than the rig model covers. Check "
+            f"source.line_volume_m3, source.chamber_volume_m3 and the valve areas")
     bad_y = ~np.isfinite(y).all(axis=1)
     bad_aux = ~np.isfinite(aux).all(axis=1)
     bad = bad_y | bad_aux
@@ -102,6 +108,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
         mdot_kg_s=aux[:, ly.A_MDOT], mass_kg=y[:, ib + 2], seat_force_n=aux[:, ly.A_FSEAT],
         retainer_force_n=aux[:, ly.A_FRET], fluid_force_n=aux[:, ly.A_FFLUID],
         line_pressure_pa=aux[:, ly.A_PLINE],
+        line_temperature_k=aux[:, ly.A_TLINE], chamber_temperature_k=aux[:, ly.A_TCH],
         seat_contact_points=aux[:, ly.A_NSEAT_MAX].astype(np.int32),
         retainer_contact_points=aux[:, ly.A_NRET_MAX].astype(np.int32),
         modal_reed=y[:, :nr], modal_reed_velocity=y[:, nr:2 * nr],
