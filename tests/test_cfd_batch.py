@@ -553,7 +553,7 @@ def test_status_is_recorded_and_an_unknown_one_refused(tmp_path, monkeypatch):
     ({"case": "wedge"}, r"--case 'wedge': allowed axisymmetric, flapper3d"),
     ({"discard_s": 1e-4}, r"--discard-s 0.0001: needs --time-average-s"),
     ({"time_average_s": 3e-4, "discard_s": 3e-4}, r"--time-average-s 0.0003.*discard_s"),
-    ({"resolution": 0}, r"resolution must be in 1..8, got 0"),
+    ({"resolution": 0}, r"resolution must be in \[0.25, 8\], got 0"),
 ])
 def test_build_table_refuses_bad_options_before_running(tmp_path, kw, match):
     from rom.cfd.batch.build import build_table

@@ -40,7 +40,10 @@ def _case(**kw: object) -> AxisymmetricCase:
         ("T0_K", math.nan),
         ("wedge_deg", 10.0),
         ("resolution", 0),
-        ("resolution", 1.5),
+        ("resolution", 0.2),
+        ("resolution", 9),
+        ("resolution", math.nan),
+        ("resolution", True),
         ("gap_cells", 2),
         ("reed_thickness_m", 0.0),
         ("rdt_smoothing", 0.0),
@@ -111,6 +114,47 @@ def test_corner_cells_scale_with_lift_and_resolution(ratio: float) -> None:
     # the growth from the corner stays within CORNER_GROWTH (1.15 per cell)
     land_q = one.grading_r[1][0][2] ** (1.0 / (one.n_r[1] // 2 - 1))
     assert 1.0 < land_q <= 1.15 + 1e-9
+
+
+@pytest.mark.parametrize("res", [0.5, 0.707])
+def test_fractional_resolution_coarsens_every_block(res: float) -> None:
+    """A mesh study's coarser meshes: every count is the resolution-1 count times the
+    factor rounded half up, the corner cells are exactly ``ratio * lift / res``, and the
+    slab's cells go as res**2 up to that rounding (half a cell on blocks of 2 to 20
+    cells; measured 0.98-1.07 of res**2 at 0.02-0.8 mm, default and 3.8 mm bores)."""
+    for lift in (0.02e-3, 0.1e-3, 0.7e-3):
+        one = mesh_layout(_case(lift_m=lift, corner_cell_ratio=0.25))
+        c = mesh_layout(_case(lift_m=lift, corner_cell_ratio=0.25, resolution=res))
+        assert c.n_z == {k: math.floor(n * res + 0.5) for k, n in one.n_z.items()}
+        assert c.corner_cell_m == pytest.approx(one.corner_cell_m / res, rel=1e-12)
+        assert 0.85 < c.n_cells / (one.n_cells * res**2) < 1.15
+    # an integer resolution is the earlier batches' mesh, and its provenance text too
+    assert mesh_layout(_case(resolution=2.0)) == mesh_layout(_case(resolution=2))
+    assert "resolution=1 " in _case(resolution=1.0).provenance()
+    assert "resolution=0.707 " in _case(resolution=0.707).provenance()
+
+
+@pytest.mark.openfoam
+@pytest.mark.parametrize(("lift_m", "res"), [(0.02e-3, 0.5), (0.7e-3, 0.707)])
+def test_fractional_resolution_meshes_with_openfoam(tmp_path: Path, lift_m: float,
+                                                    res: float) -> None:
+    """blockMesh, extrudeMesh and checkMesh accept the coarser meshes of a mesh study."""
+    import subprocess
+
+    from rom.cfd.checkmesh import parse_check_mesh
+    from rom.cfd.foam import openfoam_env
+
+    case = _case(lift_m=lift_m, corner_cell_ratio=0.25, resolution=res, scheme="upwind")
+    d = render_case(case, tmp_path / "case")
+    env = openfoam_env()
+    for cmd in (["blockMesh"], ["extrudeMesh"]):
+        done = subprocess.run(cmd, cwd=d, env=env, capture_output=True, text=True, check=False)
+        assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    done = subprocess.run(["checkMesh", "-constant"], cwd=d, env=env, capture_output=True,
+                          text=True, check=False)
+    result = parse_check_mesh(done.stdout, done.returncode)
+    assert result.ok, done.stdout[-3000:]
+    assert result.n_cells == mesh_layout(case).n_cells
 
 
 def test_corner_refinement_capped_at_the_land_cell() -> None:

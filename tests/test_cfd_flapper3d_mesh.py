@@ -86,7 +86,9 @@ def test_geometry_defaults_and_derived() -> None:
 
 
 @pytest.mark.parametrize(("kw", "name"), [({"resolution": 0}, "resolution"),
-                                          ({"resolution": 1.5}, "resolution"),
+                                          ({"resolution": 0.2}, "resolution"),
+                                          ({"resolution": 5}, "resolution"),
+                                          ({"resolution": "1"}, "resolution"),
                                           ({"gap_cells": 2}, "gap_cells")])
 def test_mesh_counts_validation(kw: dict[str, object], name: str) -> None:
     with pytest.raises(ValueError, match=name):
@@ -154,6 +156,26 @@ def test_cell_count_formula_and_euler_characteristic(mesh: tuple[float, PolyMesh
 
 def test_cell_count_resolution_2() -> None:
     assert predicted_n_cells(mesh_counts(2)) == 8 * predicted_n_cells(mesh_counts(1))
+
+
+@pytest.mark.parametrize("resolution", [0.5, 0.707])
+def test_fractional_resolution_mesh_is_closed_and_coarser(resolution: float) -> None:
+    """A mesh study's coarser meshes: every count is the resolution-1 count times the
+    factor rounded half up (so the O-grid's first and last sectors stay equal), the mesh
+    is watertight (Euler characteristic 1 as above) and its cells are those predicted."""
+    c, one = mesh_counts(resolution), mesh_counts(1)
+    assert c.n_sector[0] == c.n_sector[3]
+    assert c.n_land == math.floor(one.n_land * resolution + 0.5)
+    assert c.n_gap == math.floor(8 * resolution + 0.5)
+    m = _mesh(0.1e-3, resolution=resolution)  # type: ignore[arg-type]
+    assert m.n_cells == predicted_n_cells(c)
+    edges = np.sort(np.stack([m.faces, np.roll(m.faces, -1, axis=1)], axis=-1), axis=-1)
+    n_edges = np.unique(edges.reshape(-1, 2), axis=0).shape[0]
+    assert m.points.shape[0] - n_edges + m.faces.shape[0] - m.n_cells == 1
+    # cells go as resolution**3 up to the rounding of counts of 3 to 12 cells (at most
+    # half a cell each: a factor (1 +- 0.5/3)**3 at the very worst)
+    ratio = m.n_cells / predicted_n_cells(one) / resolution**3
+    assert (1 - 0.5 / 3) ** 3 < ratio < (1 + 0.5 / 3) ** 3
 
 
 def test_face_order_and_closed_cells(mesh: tuple[float, PolyMesh]) -> None:
@@ -284,11 +306,13 @@ def _need_checkmesh() -> None:
 
 
 @pytest.mark.openfoam
-@pytest.mark.parametrize("lift_m", [0.02e-3, 0.7e-3])
-def test_checkmesh_ok(tmp_path: Path, lift_m: float) -> None:
+@pytest.mark.parametrize(("lift_m", "resolution"), [(0.02e-3, 1), (0.7e-3, 1), (0.02e-3, 0.5),
+                                                    (0.7e-3, 0.707)])
+def test_checkmesh_ok(tmp_path: Path, lift_m: float, resolution: float) -> None:
     _need_checkmesh()
     case = tmp_path / "case"
-    info = write_mesh(GEOM, SHAPE_S_M, SHAPE_W * lift_m, case)
+    info = write_mesh(GEOM, SHAPE_S_M, SHAPE_W * lift_m, case,
+                      resolution=resolution)  # type: ignore[arg-type]
     result = check_mesh(case)  # as the runner runs it (foamlib), minimal system/ written
     assert result.ok, result.log[-3000:]
     assert result.n_cells == info.n_cells

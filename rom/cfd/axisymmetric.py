@@ -73,10 +73,12 @@ from rom.atomic import atomic_path
 from rom.cfd.axisymmetric_mesh import block_mesh_text, mesh_layout
 from rom.cfd.gas import check_fluid, fluid_note
 from rom.cfd.settings import (
+    MIN_RESOLUTION,
     CaseKind,
     SolverSettings,
     check_finite,
     check_int,
+    resolution_text,
     wall_function_note,
 )
 from rom.cfd.template import (
@@ -132,9 +134,11 @@ class AxisymmetricCase(SolverSettings):
         Downstream (ambient) pressure [Pa].
     T0_K : float
         Upstream total temperature and ambient temperature [K].
-    resolution : int
-        Mesh resolution factor, 1 = coarse (about 2k cells); cell counts scale linearly
-        in each direction.
+    resolution : float
+        Mesh resolution factor in [0.25, 8], 1 = the batches' mesh (about 2k cells
+        unrefined); cell counts scale linearly in each direction (rounded at a fractional
+        factor, :func:`rom.cfd.axisymmetric_mesh.scaled_count`), so cell size goes as
+        ``1 / resolution``.  Below 1: the coarser meshes of a mesh study.
     gap_cells : int
         Cells across the seat-disk gap at resolution 1 (``n_gap = gap_cells * resolution``),
         >= 4, the same at every lift.
@@ -179,7 +183,7 @@ class AxisymmetricCase(SolverSettings):
     p1_pa: float = 101325.0
     T0_K: float = 293.15
     fluid: str = "Nitrogen"
-    resolution: int = 1
+    resolution: float = 1
     gap_cells: int = 8
     wedge_deg: float = 5.0
     land_cells: int = 10
@@ -191,7 +195,8 @@ class AxisymmetricCase(SolverSettings):
     def __post_init__(self) -> None:
         for name in _REAL_FIELDS:
             check_finite(name, getattr(self, name))
-        for name in ("resolution", "gap_cells", "land_cells"):
+        check_finite("resolution", self.resolution, positive=False)
+        for name in ("gap_cells", "land_cells"):
             check_int(name, getattr(self, name))
         super().__post_init__()
         check_fluid(self.fluid)
@@ -204,8 +209,9 @@ class AxisymmetricCase(SolverSettings):
                 )
         if not 1.0e-6 <= self.lift_m <= 2.0e-3:
             raise ValueError(f"lift_m must be in [1e-6, 2e-3] m, got {self.lift_m!r}")
-        if not 1 <= self.resolution <= 8:
-            raise ValueError(f"resolution must be in 1..8, got {self.resolution!r}")
+        if not MIN_RESOLUTION <= self.resolution <= 8:
+            raise ValueError(f"resolution must be in [{MIN_RESOLUTION:g}, 8], got "
+                             f"{self.resolution!r}")
         if not 4 <= self.gap_cells <= 100:
             raise ValueError(f"gap_cells must be in 4..100, got {self.gap_cells!r}")
         if not 0.0 < self.wedge_deg <= 5.0:
@@ -243,7 +249,8 @@ class AxisymmetricCase(SolverSettings):
     def provenance(self) -> str:
         """One-line record of the numerical settings (for a table's ``provenance``)."""
         return (
-            self.solver_provenance(self.is_transonic) + f" resolution={self.resolution} "
+            self.solver_provenance(self.is_transonic)
+            + f" resolution={resolution_text(self.resolution)} "
             f"gap_cells={self.gap_cells} land_cells={self.land_cells} "
             f"max_iter={self.max_iter}"
             # only when set, so that provenance of unrefined cases (resume checks) stays

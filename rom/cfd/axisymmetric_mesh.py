@@ -10,7 +10,12 @@ along the whole dp chain 0.3 -> 7.6 bar) and alpha/c_pv at lift >= 0.265 mm chan
 
 The mesh is a blockMesh 2D slab extruded by ``extrudeMesh`` (``extrudeModel wedge``) into
 a wedge of ``wedge_deg`` about the y axis.  The gap rows have a fixed number of cells
-``n_gap = gap_cells * resolution`` at every lift; other counts scale with ``resolution``.
+``n_gap = gap_cells * resolution`` at every lift; other counts scale with ``resolution``
+(:func:`rom.cfd.settings.scaled_count`: exact at an integer resolution, rounded at a fractional one, e.g.
+the coarser meshes of a mesh study), and the sizes of the graded edges' first cells go
+as ``1 / resolution``.  So the slab's cells go as ``resolution**2`` and the
+representative cell size ``h = (slab area / cells)**(1/2)`` (Celik et al. 2008, 2D) as
+``1 / resolution``, up to the rounding of the counts.
 
 :func:`mesh_layout` is a pure function of the case; :func:`block_mesh_text` gives the
 template values of ``system/blockMeshDict``.
@@ -21,6 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
+
+from rom.cfd.settings import scaled_count
 
 if TYPE_CHECKING:
     from rom.cfd.axisymmetric import AxisymmetricCase
@@ -118,12 +125,13 @@ def _graded_count(first: float, length: float, growth: float) -> int:
     return math.ceil(math.log1p(length * (growth - 1.0) / first) / math.log(growth))
 
 
-def _mesh_graded(first1: float, length: float, base: int, res: int) -> tuple[int, float]:
+def _mesh_graded(first1: float, length: float, base: int, res: float) -> tuple[int, float]:
     """(cells, expansion ratio) of an edge with first cell ``first1 / res``.
 
     The count is found at resolution 1 (at least ``base``, growth <= CORNER_GROWTH) and
-    multiplied by ``res``, so a resolution series refines the same distribution."""
-    n = max(base, _graded_count(first1, length, CORNER_GROWTH)) * res
+    scaled by ``res`` (:func:`rom.cfd.settings.scaled_count`), so a resolution series refines the same
+    distribution."""
+    n = scaled_count(max(base, _graded_count(first1, length, CORNER_GROWTH)), res)
     return n, _expansion(first1 / res, length, n)
 
 
@@ -149,9 +157,9 @@ def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
     top = case.lift_m + case.reed_thickness_m
     r_m = (0.0, r_b, r_s, r_h, case.plenum_radius_m)
     z_m = (-case.bore_length_m, -case.recess_depth_m, 0.0, case.lift_m, top, case.plenum_height_m)
-    n_land = case.land_cells * res
+    n_land = scaled_count(case.land_cells, res)
     dx = (r_s - r_b) / n_land
-    n_out = 20 * res
+    n_out = scaled_count(20, res)
     dx1 = (r_s - r_b) / case.land_cells  # uniform land cell at resolution 1
     corner1 = dx1 if case.corner_cell_ratio is None else min(
         dx1, case.corner_cell_ratio * case.lift_m)
@@ -168,18 +176,20 @@ def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
         n_bore_z, q_bore_z = _mesh_graded(corner1, case.bore_length_m, 15, res)
         n_recess, q_recess = _mesh_graded(0.5 * corner1, case.recess_depth_m, 8, res)
     else:
-        n_bore_r, q_bore_r = 12 * res, _expansion(dx, r_b, 12 * res)
+        n_bore_r = scaled_count(12, res)
+        q_bore_r = _expansion(dx, r_b, n_bore_r)
         n_over, q_over = max(2, round((r_h - r_s) / dx)), 1.0
-        n_bore_z, q_bore_z = 15 * res, _expansion(dx, case.bore_length_m, 15 * res)
-        n_recess = 8 * res
+        n_bore_z = scaled_count(15, res)
+        q_bore_z = _expansion(dx, case.bore_length_m, n_bore_z)
+        n_recess = scaled_count(8, res)
         q_recess = _expansion(0.5 * dx, case.recess_depth_m, n_recess)
     n_r = (n_bore_r, n_land, n_over, n_out)
     n_z = {
         "bore": n_bore_z,
         "recess": n_recess,
-        "gap": case.gap_cells * res,
-        "thick": 4 * res,
-        "top": 20 * res,
+        "gap": scaled_count(case.gap_cells, res),
+        "thick": scaled_count(4, res),
+        "top": scaled_count(20, res),
     }
     # fine cells (about dx) next to the gap entry/exit, coarse far away
     grading_r = (

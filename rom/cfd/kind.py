@@ -52,8 +52,8 @@ class CfdCase(Protocol):
         ...
 
     @property
-    def resolution(self) -> int:
-        """Mesh resolution factor."""
+    def resolution(self) -> float:
+        """Mesh resolution factor (cell size goes as its inverse)."""
         ...
 
     @property

@@ -19,6 +19,7 @@ __all__ = [
     "DEFAULT_SCHEME",
     "DEFAULT_TURBULENCE",
     "DEFAULT_WALL_FUNCTION",
+    "MIN_RESOLUTION",
     "SCHEMES",
     "SECOND_ORDER_SCHEME",
     "TRANSONIC_RATIO",
@@ -32,6 +33,8 @@ __all__ = [
     "check_finite",
     "check_int",
     "check_wall_function",
+    "resolution_text",
+    "scaled_count",
     "wall_function_note",
 ]
 
@@ -124,6 +127,28 @@ def check_wall_function(value: object) -> None:
     if not isinstance(value, str) or value not in WALL_FUNCTIONS:
         raise ValueError(f"wall_function must be one of {sorted(WALL_FUNCTIONS)}, "
                          f"got {value!r}")
+
+
+MIN_RESOLUTION: float = 0.25
+"""Smallest mesh resolution factor of either case kind: the coarse end of a mesh study
+(2 cells across the gap of the axisymmetric case's 8)."""
+
+
+def resolution_text(resolution: float) -> str:
+    """A resolution factor as the provenance writes it: ``1``, ``2`` for integers (the
+    text of every earlier batch, so their cases resume), the float's repr otherwise
+    (``0.707``): two different meshes never share a text."""
+    value = float(resolution)
+    return str(int(value)) if value.is_integer() else repr(value)
+
+
+def scaled_count(n1: int, resolution: float) -> int:
+    """``n1`` cells of a mesh block at resolution 1, at ``resolution``: ``n1 * resolution``
+    rounded half up, at least 1.  Exactly ``n1 * resolution`` at an integer factor, so
+    integer-resolution meshes are those of earlier batches, cell for cell; at a
+    fractional one (a mesh study's coarser meshes) the rounding makes the refinement
+    ratio of a block differ from the factor by up to half a cell."""
+    return max(1, math.floor(n1 * resolution + 0.5))
 
 
 def wall_function_note(value: str) -> str:

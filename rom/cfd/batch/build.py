@@ -122,7 +122,7 @@ def build_table(
     jobs: int = 1,
     n_procs: int = 1,
     slurm: bool = False,
-    resolution: int = 1,
+    resolution: float = 1,
     scheme: Scheme = DEFAULT_SCHEME,
     land_cells: int = 10,
     gap_cells: int | None = None,

@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 __all__ = ["case_factory", "load_case"]
 
 
-def case_factory(kind: CaseKind, scene: Scene, *, resolution: int = 1,
+def case_factory(kind: CaseKind, scene: Scene, *, resolution: float = 1,
                  scheme: Scheme = DEFAULT_SCHEME, land_cells: int = 10,
                  gap_cells: int | None = None, turbulence: Turbulence = DEFAULT_TURBULENCE,
                  max_iter: int | None = None,

@@ -35,10 +35,13 @@ from rom.cfd.flapper3d.polymesh import write_mesh
 from rom.cfd.gas import check_fluid, fluid_note
 from rom.cfd.settings import (
     DEFAULT_SCHEME,
+    MIN_RESOLUTION,
     CaseKind,
     Scheme,
     SolverSettings,
+    check_finite,
     check_int,
+    resolution_text,
     wall_function_note,
 )
 from rom.cfd.template import read_template, rendered_case_dir, solver_values, write_template
@@ -110,8 +113,10 @@ class Flapper3DCase(SolverSettings):
     fluid : str
         CoolProp name of the gas, one of :data:`rom.cfd.gas.PERFECT_GASES`
         (``scene.gas.fluid``); default ``"Nitrogen"``.
-    resolution : int
-        Mesh resolution factor (1 = about 31k cells; 2 = about 8x).
+    resolution : float
+        Mesh resolution factor in [0.25, 4] (1 = about 31k cells; 2 = about 8x); counts
+        scale with it in all three directions (rounded at a fractional factor), cell size
+        goes as ``1 / resolution``.
     gap_cells : int
         Cells across the seat-reed gap at resolution 1.
     max_iter, max_co, transonic, n_correctors, rdt_smoothing, n_outer_correctors,
@@ -130,7 +135,7 @@ class Flapper3DCase(SolverSettings):
     p1_pa: float = 101325.0
     T0_K: float = 293.15
     fluid: str = "Nitrogen"
-    resolution: int = 1
+    resolution: float = 1
     gap_cells: int = 6
     scheme: Scheme = DEFAULT_SCHEME
 
@@ -138,8 +143,8 @@ class Flapper3DCase(SolverSettings):
     force_component: ClassVar[int] = 2
 
     def __post_init__(self) -> None:
-        for name in ("resolution", "gap_cells"):
-            check_int(name, getattr(self, name))
+        check_finite("resolution", self.resolution, positive=False)
+        check_int("gap_cells", self.gap_cells)
         super().__post_init__()
         check_fluid(self.fluid)
         for name in ("lift_m", "dp_pa", "p1_pa", "T0_K"):
@@ -157,8 +162,9 @@ class Flapper3DCase(SolverSettings):
         if abs(w_b - self.lift_m) > 1e-3 * self.lift_m:
             raise ValueError(f"shape_w_m gives {w_b!r} m at the bore axis; it must equal "
                              f"lift_m={self.lift_m!r} m (within 0.1 %)")
-        if not 1 <= self.resolution <= 4:
-            raise ValueError(f"resolution must be in 1..4, got {self.resolution!r}")
+        if not MIN_RESOLUTION <= self.resolution <= 4:
+            raise ValueError(f"resolution must be in [{MIN_RESOLUTION:g}, 4], got "
+                             f"{self.resolution!r}")
 
     # --- the interface the batch runner and post-processing use -----------------------
     @property
@@ -198,7 +204,7 @@ class Flapper3DCase(SolverSettings):
     def provenance(self) -> str:
         """One-line record of the numerical settings (for a table's ``provenance``)."""
         return (
-            self.solver_provenance(self.is_transonic) + f" flapper3d resolution={self.resolution} "
+            self.solver_provenance(self.is_transonic) + f" flapper3d resolution={resolution_text(self.resolution)} "
             f"gap_cells={self.gap_cells} max_iter={self.max_iter}; {REED_SHAPE_NOTE}"
             + wall_function_note(self.wall_function) + fluid_note(self.fluid)
         )

@@ -111,7 +111,7 @@ def _smoothstep(u: np.ndarray) -> np.ndarray:
     return u * u * (3.0 - 2.0 * u)
 
 
-def _layer_fractions(c: MeshCounts, g: Flapper3DGeometry, lift_m: float, res: int) -> list:
+def _layer_fractions(c: MeshCounts, g: Flapper3DGeometry, lift_m: float, res: float) -> list:
     """Node fractions (0 bottom .. 1 top) of the five layer groups."""
     nl = c.n_layers
     fine_bore = 0.125e-3 / res / (g.bore_length_m - g.recess_depth_m)
@@ -164,7 +164,7 @@ def build_mesh(
     shape_s_m: np.ndarray,
     shape_w_m: np.ndarray,
     *,
-    resolution: int = 1,
+    resolution: float = 1,
     gap_cells: int = 8,
 ) -> PolyMesh:
     """Build the polyMesh arrays (no file output); see :func:`write_mesh`."""

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rom.cfd.flapper3d.geometry import Flapper3DGeometry
+from rom.cfd.settings import MIN_RESOLUTION, scaled_count
 
 __all__ = [
     "BORE",
@@ -86,13 +87,14 @@ class MeshCounts:
         return self.n_layers["gap"]
 
 
-def mesh_counts(resolution: int = 1, gap_cells: int = 8) -> MeshCounts:
+def mesh_counts(resolution: float = 1, gap_cells: int = 8) -> MeshCounts:
     """Block cell counts at a resolution (pure function).
 
     Parameters
     ----------
-    resolution : int
-        1..4; every count is multiplied by it.
+    resolution : float
+        In [0.25, 4]; every count is multiplied by it (rounded half up at a fractional
+        factor, :func:`rom.cfd.settings.scaled_count`; exact at an integer one).
     gap_cells : int
         Cells across the gap at resolution 1, 4..40 (``n_gap = gap_cells * resolution``).
 
@@ -106,20 +108,25 @@ def mesh_counts(resolution: int = 1, gap_cells: int = 8) -> MeshCounts:
     ValueError
         If an argument is out of range.
     """
-    if isinstance(resolution, bool) or not isinstance(resolution, int) or not 1 <= resolution <= 4:
-        raise ValueError(f"resolution must be an int in 1..4, got {resolution!r}")
+    if (isinstance(resolution, bool) or not isinstance(resolution, int | float)
+            or not MIN_RESOLUTION <= resolution <= 4):
+        raise ValueError(f"resolution must be a number in [{MIN_RESOLUTION:g}, 4], got "
+                         f"{resolution!r}")
     if isinstance(gap_cells, bool) or not isinstance(gap_cells, int) or not 4 <= gap_cells <= 40:
         raise ValueError(f"gap_cells must be an int in 4..40, got {gap_cells!r}")
-    r = resolution
+
+    def n(n1: int) -> int:
+        return scaled_count(n1, resolution)
+
     return MeshCounts(
-        n_sector=(7 * r, 7 * r, 9 * r, 7 * r),
-        n_core_ring=6 * r,
-        n_land=8 * r,
-        n_over=4 * r,
-        n_out=10 * r,
-        n_neck=10 * r,
-        n_layers={"bore": 8 * r, "recess": 6 * r, "gap": gap_cells * r, "reed": 3 * r,
-                  "top": 12 * r},
+        n_sector=(n(7), n(7), n(9), n(7)),
+        n_core_ring=n(6),
+        n_land=n(8),
+        n_over=n(4),
+        n_out=n(10),
+        n_neck=n(10),
+        n_layers={"bore": n(8), "recess": n(6), "gap": n(gap_cells), "reed": n(3),
+                  "top": n(12)},
     )
 
 

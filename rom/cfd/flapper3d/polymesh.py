@@ -75,7 +75,7 @@ def write_mesh(
     shape_w_m: np.ndarray,
     case_dir: Path,
     *,
-    resolution: int = 1,
+    resolution: float = 1,
     gap_cells: int = 8,
 ) -> MeshInfo:
     """Write ``case_dir/constant/polyMesh`` of the flapper3d half model.
@@ -92,8 +92,9 @@ def write_mesh(
         (e.g. from ``rom.structure.statics.shape_at_lift``); interpolated by :func:`reed_lower_z`.
     case_dir : Path
         Case directory (created if needed).
-    resolution : int
-        1..4, scales the cell counts in every direction (32 138 cells at 1, 8x at 2).
+    resolution : float
+        0.25..4, scales the cell counts in every direction (32 138 cells at 1, 8x at 2;
+        rounded at a fractional factor).
     gap_cells : int
         Cells across the gap at resolution 1; ``n_gap = gap_cells * resolution``.
 
