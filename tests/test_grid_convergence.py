@@ -1,4 +1,4 @@
-"""rom.cfd.grid_convergence: observed order, Richardson extrapolation and GCI."""
+"""rom.grid_convergence: observed order, Richardson extrapolation and GCI."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from rom.cfd.grid_convergence import grid_convergence
+from rom.grid_convergence import grid_convergence
 
 
 def test_reproduces_the_worked_example_of_celik_2008() -> None:

@@ -38,10 +38,10 @@ from rom.cfd.batch.case_run import run_one
 from rom.cfd.batch.coefficients import flow_coefficients
 from rom.cfd.batch.factory import case_factory, load_case
 from rom.cfd.batch.records import CaseResult, CaseStatus, read_result
-from rom.cfd.grid_convergence import grid_convergence
 from rom.cfd.monitors import read_force_history, read_series
 from rom.cfd.settings import CASE_KINDS, DEFAULT_SCHEME, SCHEMES, WALL_FUNCTIONS
 from rom.cfd.time_average import run_time_averaged
+from rom.grid_convergence import grid_convergence
 from rom.scene import load_scene
 
 

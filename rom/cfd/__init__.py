@@ -9,6 +9,6 @@ Case set-up: :mod:`~rom.cfd.settings` (solver settings and choices), :mod:`~rom.
 :mod:`~rom.cfd.run` (the steady run),
 :mod:`~rom.cfd.time_average` with :mod:`~rom.cfd.averaging` (time-accurate
 continuation).  Evaluation: :mod:`~rom.cfd.monitors`, :mod:`~rom.cfd.convergence`,
-:mod:`~rom.cfd.post`, :mod:`~rom.cfd.grid_convergence`.  Batches and tables:
-:mod:`rom.cfd.batch`.
+:mod:`~rom.cfd.post` (three-mesh convergence: :mod:`rom.grid_convergence`).  Batches
+and tables: :mod:`rom.cfd.batch`.
 """

@@ -11,9 +11,9 @@ along the whole dp chain 0.3 -> 7.6 bar) and alpha/c_pv at lift >= 0.265 mm chan
 The mesh is a blockMesh 2D slab extruded by ``extrudeMesh`` (``extrudeModel wedge``) into
 a wedge of ``wedge_deg`` about the y axis.  The gap rows have a fixed number of cells
 ``n_gap = gap_cells * resolution`` at every lift; other counts scale with ``resolution``
-(:func:`rom.cfd.settings.scaled_count`: exact at an integer resolution, rounded at a fractional one, e.g.
-the coarser meshes of a mesh study), and the sizes of the graded edges' first cells go
-as ``1 / resolution``.  So the slab's cells go as ``resolution**2`` and the
+(:func:`rom.cfd.settings.scaled_count`: exact at an integer resolution, rounded at a
+fractional one, e.g. the coarser meshes of a mesh study), and the sizes of the graded
+edges' first cells go as ``1 / resolution``.  So the slab's cells go as ``resolution**2`` and the
 representative cell size ``h = (slab area / cells)**(1/2)`` (Celik et al. 2008, 2D) as
 ``1 / resolution``, up to the rounding of the counts.
 
@@ -129,8 +129,8 @@ def _mesh_graded(first1: float, length: float, base: int, res: float) -> tuple[i
     """(cells, expansion ratio) of an edge with first cell ``first1 / res``.
 
     The count is found at resolution 1 (at least ``base``, growth <= CORNER_GROWTH) and
-    scaled by ``res`` (:func:`rom.cfd.settings.scaled_count`), so a resolution series refines the same
-    distribution."""
+    scaled by ``res`` (:func:`rom.cfd.settings.scaled_count`), so a resolution series
+    refines the same distribution."""
     n = scaled_count(max(base, _graded_count(first1, length, CORNER_GROWTH)), res)
     return n, _expansion(first1 / res, length, n)
 

@@ -11,6 +11,18 @@ import numpy as np
 
 from rom.atomic import atomic_path
 from rom.tables.schema import LookupTable
+from rom.tables.uncertainty_schema import UNCERTAINTY_QUANTITIES, UncertaintyMethod
+
+# method groups of the summary line, in print order
+_METHOD_WORDS = (
+    (UncertaintyMethod.GCI, "GCI"),
+    (UncertaintyMethod.TWO_MESH, "two-mesh (two meshes only)"),
+    (UncertaintyMethod.TWO_MESH_DIVERGING, "two-mesh (diverging)"),
+    (UncertaintyMethod.TWO_MESH_OSCILLATORY, "two-mesh (oscillatory)"),
+    (UncertaintyMethod.TWO_MESH_OUT_OF_RANGE, "two-mesh (order > 20)"),
+    (UncertaintyMethod.TWO_MESH_EXACT, "two-mesh (round-off)"),
+    (UncertaintyMethod.NONE, "none"),
+)
 
 # Title font size, and the average character width of DejaVu Sans in em (0.6, with
 # margin for runs of wide letters): how many characters fit across 90 % of the figure.
@@ -64,7 +76,46 @@ def table_summary(table: LookupTable) -> str:
             else:
                 row += f"  {'':13s}{'not converged':>11s}"
         lines.append(row)
+    lines += uncertainty_summary(table, picks)
     return "\n".join(lines)
+
+
+def uncertainty_summary(table: LookupTable, picks: list[int]) -> list[str]:
+    """Lines on the table's mesh uncertainty: meshes, methods per quantity, the largest
+    relative band, and U / |value| [%] at the lifts ``picks`` (as the coefficients)."""
+    u = table.uncertainty
+    if u is None:
+        return ["  mesh uncertainty: none (no mesh study; a rerun of the table's "
+                "'flapper tables build' command with --mesh-study 0.707,0.5 adds it)"]
+    cells = u.n_cells[u.n_cells > 0]
+    res = ", ".join(f"{r:g}" for r in u.resolutions)
+    lines = [f"  mesh uncertainty: meshes at resolution {res} (table's first; "
+             f"{int(cells.min()) if cells.size else 0}..{int(cells.max()) if cells.size else 0}"
+             f" cells), formal order {u.formal_order:g}, safety factor "
+             f"{u.safety_factor_gci:g} (GCI) / {u.safety_factor_two_mesh:g} (two-mesh)"]
+    for q in UNCERTAINTY_QUANTITIES:
+        code = u.method[q]
+        counts = ", ".join(f"{word} {int((code == c).sum())}" for c, word in _METHOD_WORDS
+                           if (code == c).any())
+        rel = u.relative(q, getattr(table, q))
+        line = f"    {q}: {counts} points"
+        if np.isfinite(rel).any():
+            i, j = np.unravel_index(np.nanargmax(rel), rel.shape)
+            line += (f"; U/|{q}| median {np.nanmedian(rel) * 100:.2f} %, max "
+                     f"{rel[i, j] * 100:.2f} % (x = {table.lift_m[i] * 1e3:.3f} mm, dp = "
+                     f"{table.dp_pa[j] / 1e5:.2f} bar)")
+        lines.append(line)
+    lines.append("  U/|value| in %: dp/bar" + "".join(
+        f"  x={table.lift_m[i] * 1e3:6.3f} mm alpha c_pv" for i in picks))
+    rel_a, rel_c = (u.relative(q, getattr(table, q)) * 100 for q in ("alpha", "c_pv"))
+    for j in range(table.dp_pa.size):
+        row = f"  {'':16s}{table.dp_pa[j] / 1e5:6.2f}"
+        for i in picks:
+            a, c = rel_a[i, j], rel_c[i, j]
+            row += f"  {'':13s}" + (f"{a:5.2f} {c:5.2f}" if np.isfinite(a) or np.isfinite(c)
+                                    else f"{'none':>11s}")
+        lines.append(row)
+    return lines
 
 
 def _without_paths(text: str) -> str:

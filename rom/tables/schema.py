@@ -25,6 +25,14 @@ name               shape           meaning
                    (n, m, k, l)    ... at (``s_m``, ``y_m``) when ``y_m`` exists
 =================  ==============  ==============================================
 
+Optional group ``mesh_uncertainty`` (:class:`MeshUncertainty`, tables with a mesh study;
+a table without it reads with ``uncertainty = None``): per point and quantity (``alpha``,
+``c_pv``) the discretisation uncertainty ``<q>`` (n, m), its method ``<q>_method`` (n, m,
+int8, codes in :data:`UNCERTAINTY_METHODS`, also stored in its ``codes`` attribute), the
+observed order ``<q>_order`` (n, m) and the values on every mesh ``<q>_meshes`` (n, m, k),
+with ``n_cells`` and ``h_rel`` (n, m, k) of each mesh; every dataset carries ``units`` and
+``description`` attributes, the group ``resolutions`` and the method's constants.
+
 Attributes: ``schema_version`` (int), ``geometry`` (JSON object with at least
 ``bore_diameter_m`` and ``seat_outer_diameter_m``), ``gas`` (CoolProp fluid name),
 ``T0_K``, ``p1_pa`` (downstream pressure), ``solver``, ``openfoam_version``,
@@ -44,8 +52,20 @@ from typing import Any
 
 import numpy as np
 
+# the uncertainty record is a part of the schema, defined beside it (module size)
+from rom.tables.uncertainty_schema import (
+    UNCERTAINTY_METHODS,
+    UNCERTAINTY_QUANTITIES,
+    MeshUncertainty,
+    UncertaintyMethod,
+)
+
 __all__ = [
     "ARRAY_FIELDS",
+    "UNCERTAINTY_METHODS",
+    "UNCERTAINTY_QUANTITIES",
+    "MeshUncertainty",
+    "UncertaintyMethod",
     "AUTO_ATTRS",
     "DEFINITIONS",
     "FIELD_ATTRS",
@@ -214,6 +234,8 @@ class LookupTable:
         ``provenance``, ``def_*`` and any extras).  Values must be str, int, float or
         bool.  The writer fills in ``schema_version``, ``created_utc``,
         ``project_revision`` and the ``def_*`` texts if absent.
+    uncertainty : MeshUncertainty or None
+        Per-point mesh uncertainty of a mesh study; None = the table has none.
     path : Path or None
         File the table was read from, if any.
     file_sha256 : str or None
@@ -236,6 +258,7 @@ class LookupTable:
     T0_K: float
     p1_pa: float
     attrs: dict[str, Any] = field(default_factory=dict)
+    uncertainty: MeshUncertainty | None = None
     path: Path | None = None
     file_sha256: str | None = None
 

@@ -27,9 +27,17 @@ from rom.tables.schema import (
     ARRAY_FIELDS,
     REQUIRED_ATTRS,
     REQUIRED_DATASETS,
+    UNITS,
     LookupTable,
     TableError,
     file_sha256,
+)
+from rom.tables.uncertainty_schema import (
+    UNCERTAINTY_GROUP,
+    UNCERTAINTY_METHODS,
+    UNCERTAINTY_QUANTITIES,
+    MeshUncertainty,
+    uncertainty_datasets,
 )
 from rom.tables.validate import check_schema_version, validate_table
 
@@ -111,7 +119,63 @@ def write_table(path: str | os.PathLike[str], table: LookupTable) -> Path:
         f.attrs["pressure_axis"] = full.pressure_axis
         for key, value in full.attrs.items():
             f.attrs[key] = value
+        if full.uncertainty is not None:
+            _write_uncertainty(f, full.uncertainty)
     return path
+
+
+def _write_uncertainty(f: h5py.File, u: MeshUncertainty) -> None:
+    """The group :data:`UNCERTAINTY_GROUP`: every dataset with units and description."""
+    g = f.create_group(UNCERTAINTY_GROUP)
+    g.attrs["resolutions"] = json.dumps(list(u.resolutions))
+    g.attrs["quantities"] = json.dumps(list(UNCERTAINTY_QUANTITIES))
+    g.attrs["formal_order"] = u.formal_order
+    g.attrs["safety_factor_gci"] = u.safety_factor_gci
+    g.attrs["safety_factor_two_mesh"] = u.safety_factor_two_mesh
+    g.attrs["description"] = (
+        "per-point mesh uncertainty (rom.tables.uncertainty): three-mesh GCI, U = "
+        "safety_factor_gci |f2 - f1| / (r21**min(p, formal_order) - 1), else two-mesh, "
+        "U = safety_factor_two_mesh |f2 - f1| / (r21**formal_order - 1); r21 = h2 / h1")
+    data: dict[str, np.ndarray] = {"n_cells": u.n_cells, "h_rel": u.h_rel}
+    for q in UNCERTAINTY_QUANTITIES:
+        data.update({q: u.u[q], f"{q}_method": u.method[q], f"{q}_order": u.order[q],
+                     f"{q}_meshes": u.values[q]})
+    codes = json.dumps({str(int(k)): v for k, v in UNCERTAINTY_METHODS.items()})
+    for name, (units, description) in uncertainty_datasets(UNITS).items():
+        ds = g.create_dataset(name, data=data[name], fletcher32=True)
+        ds.attrs["units"] = units
+        ds.attrs["description"] = description
+        if name.endswith("_method"):
+            ds.attrs["codes"] = codes
+
+
+def _read_uncertainty(f: h5py.File, where: str) -> MeshUncertainty | None:
+    """The table's :class:`MeshUncertainty`, or None for a table without the group."""
+    if UNCERTAINTY_GROUP not in f:
+        return None
+    g = f[UNCERTAINTY_GROUP]
+    if not isinstance(g, h5py.Group):
+        raise TableError(f"{where}: {UNCERTAINTY_GROUP!r} is not a group")
+    names = uncertainty_datasets(UNITS)
+    missing = [n for n in names if n not in g]
+    missing += [a for a in ("resolutions", "formal_order", "safety_factor_gci",
+                            "safety_factor_two_mesh") if a not in g.attrs]
+    if missing:
+        raise TableError(f"{where}: group {UNCERTAINTY_GROUP!r} lacks {', '.join(missing)}")
+    try:
+        resolutions = json.loads(_plain(g.attrs["resolutions"]))
+    except (TypeError, json.JSONDecodeError) as exc:
+        raise TableError(f"{where}: {UNCERTAINTY_GROUP}/resolutions is not JSON: {exc}"
+                         ) from None
+    arr = {n: g[n][()] for n in names}
+    qs = UNCERTAINTY_QUANTITIES
+    return MeshUncertainty(
+        resolutions=tuple(resolutions), n_cells=arr["n_cells"], h_rel=arr["h_rel"],
+        values={q: arr[f"{q}_meshes"] for q in qs}, u={q: arr[q] for q in qs},
+        method={q: arr[f"{q}_method"] for q in qs}, order={q: arr[f"{q}_order"] for q in qs},
+        formal_order=float(_plain(g.attrs["formal_order"])),
+        safety_factor_gci=float(_plain(g.attrs["safety_factor_gci"])),
+        safety_factor_two_mesh=float(_plain(g.attrs["safety_factor_two_mesh"])))
 
 
 def _plain(value: Any) -> Any:
@@ -138,6 +202,7 @@ def _load(f: h5py.File, where: str) -> tuple[dict[str, Any], dict[str, Any]]:
             raise TableError(f"{where}: {name!r} is not a dataset")
     arrays: dict[str, Any] = {name: f[name][()] for name in REQUIRED_DATASETS}
     arrays["y_m"] = f["y_m"][()] if "y_m" in f else None
+    arrays["uncertainty"] = _read_uncertainty(f, where)
     return raw_attrs, arrays
 
 

@@ -89,5 +89,7 @@ def trim_table(table: LookupTable) -> LookupTable:
         table, lift_m=table.lift_m[rows], dp_pa=table.dp_pa[cols], alpha=table.alpha[ix],
         c_pv=table.c_pv[ix], mdot_kg_s=table.mdot_kg_s[ix], force_n=table.force_n[ix],
         converged=table.converged[ix], pressure_star=table.pressure_star[ix], attrs=attrs,
+        uncertainty=(None if table.uncertainty is None
+                     else table.uncertainty.subset(rows, cols)),
         path=None, file_sha256=None,
     )

@@ -30,6 +30,12 @@ from rom.tables.schema import (
     LookupTable,
     TableError,
 )
+from rom.tables.uncertainty_schema import (
+    UNCERTAINTY_GROUP,
+    UNCERTAINTY_METHODS,
+    UNCERTAINTY_QUANTITIES,
+    UncertaintyMethod,
+)
 
 __all__ = [
     "ALPHA_AREA_MARGIN",
@@ -319,6 +325,51 @@ def _check_converged(table: LookupTable) -> None:
     )
 
 
+def _check_uncertainty(table: LookupTable) -> None:
+    """The mesh uncertainty (if any) fits its table: shapes, codes, bands, fine values."""
+    u = table.uncertainty
+    if u is None:
+        return
+    where = f"{table.where}: {UNCERTAINTY_GROUP}"
+    res = u.resolutions
+    if (len(res) < 2 or not all(math.isfinite(r) and r > 0 for r in res)
+            or any(r >= res[0] for r in res[1:]) or len(set(res)) != len(res)):
+        raise _fail(where, f"resolutions {list(res)!r}: allowed the table's, then distinct "
+                    "smaller (coarser) ones")
+    for name in ("formal_order", "safety_factor_gci", "safety_factor_two_mesh"):
+        _check_positive_scalar(where, name, getattr(u, name))
+    n, m = table.converged.shape
+    k = len(res)
+    shapes = {"n_cells": u.n_cells, "h_rel": u.h_rel,
+              **{f"{q}_meshes": u.values[q] for q in UNCERTAINTY_QUANTITIES}}
+    for name, arr in shapes.items():
+        _check_shape(where, name, arr, (n, m, k))
+    for q in UNCERTAINTY_QUANTITIES:
+        for name, arr in ((q, u.u[q]), (f"{q}_method", u.method[q]),
+                          (f"{q}_order", u.order[q])):
+            _check_shape(where, name, arr, (n, m))
+        code = u.method[q]
+        if not np.isin(code, list(UNCERTAINTY_METHODS)).all():
+            bad = sorted(set(np.unique(code).tolist()) - set(UNCERTAINTY_METHODS))
+            raise _fail(where, f"{q}_method has unknown code(s) {bad}: allowed "
+                        f"{sorted(UNCERTAINTY_METHODS)}")
+        has = code != UncertaintyMethod.NONE
+        band = u.u[q]
+        if np.any(has & ~table.converged):
+            raise _fail(where, f"{q}: an estimate at an unconverged point")
+        if np.any(has & ~(np.isfinite(band) & (band >= 0))) or np.any(~has & ~np.isnan(band)):
+            raise _fail(where, f"{q}: allowed a finite uncertainty >= 0 where {q}_method is "
+                        "not 0, NaN where it is 0")
+        fine = u.values[q][..., 0]
+        value = np.asarray(getattr(table, q))
+        if not np.allclose(fine[has], value[has], rtol=1e-12, atol=0.0):
+            raise _fail(where, f"{q}_meshes[..., 0] differs from the table's {q}: the "
+                        "uncertainty belongs to another table")
+    h0 = u.h_rel[..., 0]
+    if not np.allclose(h0[np.isfinite(h0)], 1.0, rtol=1e-12):
+        raise _fail(where, "h_rel[..., 0] must be 1 (the table's own mesh)")
+
+
 def validate_table(table: LookupTable, *, allow_unconverged: bool = False) -> None:
     """Check a table against the schema and the physical bounds.
 
@@ -341,5 +392,6 @@ def validate_table(table: LookupTable, *, allow_unconverged: bool = False) -> No
     _check_attrs(table)
     _check_arrays(table)
     _check_physics(table)
+    _check_uncertainty(table)
     if not allow_unconverged:
         _check_converged(table)

@@ -204,7 +204,8 @@ class Flapper3DCase(SolverSettings):
     def provenance(self) -> str:
         """One-line record of the numerical settings (for a table's ``provenance``)."""
         return (
-            self.solver_provenance(self.is_transonic) + f" flapper3d resolution={resolution_text(self.resolution)} "
+            self.solver_provenance(self.is_transonic)
+            + f" flapper3d resolution={resolution_text(self.resolution)} "
             f"gap_cells={self.gap_cells} max_iter={self.max_iter}; {REED_SHAPE_NOTE}"
             + wall_function_note(self.wall_function) + fluid_note(self.fluid)
         )

@@ -1,5 +1,9 @@
 """Grid convergence of a scalar from three meshes: observed order, extrapolation, GCI.
 
+Pure arithmetic, shared by the mesh-study tool (``tools/mesh_independence.py``) and the
+tables' per-point uncertainty (:mod:`rom.tables.uncertainty`), so it imports nothing of
+the pipeline.
+
 The procedure of Celik et al. (2008), "Procedure for estimation and reporting of
 uncertainty due to discretization in CFD applications", J. Fluids Eng. 130, 078001,
 which builds on Roache's grid convergence index: from the values f1 (fine), f2, f3
