@@ -54,8 +54,16 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
         time_average_max_co=args.time_average_max_co, timeout_s=args.timeout,
         assemble_only=args.assemble_only, reevaluate=args.reevaluate,
         retry_failed=args.retry_failed, rerun_errors=args.rerun_errors, name=args.name,
-        out=args.out, work=args.work)
-    print(f"wrote {built.table_path}: {built.n_converged} of {built.n_points} points converged")
+        out=args.out, work=args.work, mesh_study=args.mesh_study)
+    print(f"wrote {built.table_path}: {built.n_converged} of {built.n_points} points converged"
+          f" (solver {built.core_hours:.2f} core-h)")
+    for res, n_conv, hours in zip(built.mesh_study, built.study_converged,
+                                  built.study_core_hours, strict=True):
+        print(f"  mesh study, resolution {res:g}: {n_conv} of {built.n_points} points "
+              f"converged (solver {hours:.2f} core-h)")
+    if built.mesh_study:
+        print(f"  mesh uncertainty of alpha and c_pv at {built.n_with_uncertainty} of "
+              f"{built.n_converged} converged points (flapper tables show for the methods)")
     return 0 if built.n_converged == built.n_points else 1
 
 
@@ -80,7 +88,13 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
     t.add_argument("--slurm", action="store_true",
                    help="run every OpenFOAM command as a Slurm job (salloc/srun, through "
                         "foamlib AsyncSlurmFoamCase); needs salloc on PATH")
-    t.add_argument("--resolution", type=int, default=1, help="mesh resolution factor")
+    t.add_argument("--resolution", type=float, default=1,
+                   help="mesh resolution factor (default 1; cell size goes as 1/resolution)")
+    t.add_argument("--mesh-study", default=None, metavar="R1,R2",
+                   help="coarser resolution factors, e.g. 0.707,0.5: after the table's batch, "
+                        "run the same points on these meshes in WORK/mesh_resR (same options, "
+                        "resumable; a larger study later reuses them) and store the per-point "
+                        "mesh uncertainty (three-mesh GCI, else two-mesh) in the table")
     t.add_argument("--scheme", default=DEFAULT_SCHEME, choices=list(SCHEMES),
                    help="convection scheme (default upwind: the one that converges in the "
                         "choked range; recorded in the table's provenance)")

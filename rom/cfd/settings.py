@@ -19,6 +19,7 @@ __all__ = [
     "DEFAULT_SCHEME",
     "DEFAULT_TURBULENCE",
     "DEFAULT_WALL_FUNCTION",
+    "FORMAL_ORDER",
     "MIN_RESOLUTION",
     "SCHEMES",
     "SECOND_ORDER_SCHEME",
@@ -58,6 +59,10 @@ DEFAULT_SCHEME: Scheme = "upwind"
 :func:`rom.cfd.batch.build.build_table`, :func:`rom.cfd.batch.factory.case_factory`) for
 both case kinds, and the class default of :class:`rom.cfd.flapper3d.case.Flapper3DCase`:
 first order, the scheme that converges in the choked range; every shipped table's."""
+
+FORMAL_ORDER: dict[Scheme, int] = {"linearUpwind": 2, "upwind": 1}
+"""Formal order of accuracy of each convection scheme (of the mesh uncertainty's two-mesh
+estimate and the cap of its observed order, :mod:`rom.tables.uncertainty`)."""
 
 SECOND_ORDER_SCHEME: Scheme = "linearUpwind"
 """Class default ``scheme`` of :class:`SolverSettings`, and so of

@@ -100,10 +100,10 @@ def uncertainty_summary(table: LookupTable, picks: list[int]) -> list[str]:
         rel = u.relative(q, getattr(table, q))
         line = f"    {q}: {counts} points"
         if np.isfinite(rel).any():
-            i, j = np.unravel_index(np.nanargmax(rel), rel.shape)
+            at = np.unravel_index(np.nanargmax(rel), rel.shape)
             line += (f"; U/|{q}| median {np.nanmedian(rel) * 100:.2f} %, max "
-                     f"{rel[i, j] * 100:.2f} % (x = {table.lift_m[i] * 1e3:.3f} mm, dp = "
-                     f"{table.dp_pa[j] / 1e5:.2f} bar)")
+                     f"{rel[at] * 100:.2f} % (x = {table.lift_m[at[0]] * 1e3:.3f} mm, dp = "
+                     f"{table.dp_pa[at[1]] / 1e5:.2f} bar)")
         lines.append(line)
     lines.append("  U/|value| in %: dp/bar" + "".join(
         f"  x={table.lift_m[i] * 1e3:6.3f} mm alpha c_pv" for i in picks))

@@ -6,7 +6,7 @@ import math
 import shutil
 import subprocess
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -15,13 +15,15 @@ from rom.atomic import can_write_in
 from rom.cfd.averaging import TimeAveraging
 from rom.cfd.batch.factory import case_factory
 from rom.cfd.batch.levels import check_levels, parse_levels
+from rom.cfd.batch.mesh_study import core_hours, mesh_study_dir, parse_mesh_study, study_uncertainty
 from rom.cfd.batch.metadata import table_metadata
-from rom.cfd.batch.records import BatchError
+from rom.cfd.batch.records import BatchError, CaseResult
 from rom.cfd.batch.scheduler import run_batch
 from rom.cfd.batch.table import assemble_table
 from rom.cfd.commands import SlurmMissing
 from rom.cfd.foam import openfoam_env
 from rom.cfd.gas import perfect_gas
+from rom.cfd.kind import CaseFactory
 from rom.cfd.settings import (
     DEFAULT_SCHEME,
     DEFAULT_TURBULENCE,
@@ -55,6 +57,14 @@ class BuiltTable:
         Of ``n_converged``, the points that are accepted time averages.
     openfoam_version : str
         The OpenFOAM version recorded in the table.
+    core_hours : float
+        Solver time of the table's cases [core-h].
+    mesh_study : tuple of float
+        Resolution factors of the mesh study (empty without one).
+    study_converged, study_core_hours : tuple
+        Per study mesh: converged points, and solver time [core-h].
+    n_with_uncertainty : int
+        Points with a mesh-uncertainty estimate of both alpha and c_pv.
     """
 
     table_path: Path
@@ -64,6 +74,11 @@ class BuiltTable:
     n_points: int
     n_time_averaged: int
     openfoam_version: str
+    core_hours: float = 0.0
+    mesh_study: tuple[float, ...] = ()
+    study_converged: tuple[int, ...] = ()
+    study_core_hours: tuple[float, ...] = ()
+    n_with_uncertainty: int = 0
 
     @property
     def all_converged(self) -> bool:
@@ -143,6 +158,7 @@ def build_table(
     name: str | None = None,
     out: str | Path | None = None,
     work: str | Path | None = None,
+    mesh_study: str | Sequence[float] | None = None,
     progress: bool = True,
 ) -> BuiltTable:
     """Run (or resume) the CFD batch of ``scene`` and write its lookup table.
@@ -189,6 +205,12 @@ max_co, n_outer_correctors, wall_function
         Table file; None = ``tables/<name>.h5``.
     work : str or Path or None
         Batch folder; None = ``runs/<name>`` (a rerun resumes it).
+    mesh_study : str or sequence of float or None
+        Coarser resolution factors (``"0.707,0.5"``): after the table's batch, the same
+        points run on each of these meshes in ``<work>/mesh_res<r>/`` with the same
+        options (:mod:`rom.cfd.batch.mesh_study`), and the table stores the per-point
+        uncertainty they give (:mod:`rom.tables.uncertainty`).  The table is written
+        before the study starts and again with the uncertainty at its end.
     progress : bool
         Show the progress bar.
 
@@ -203,7 +225,8 @@ max_co, n_outer_correctors, wall_function
         A bad option (named with its value and what is allowed: ``--np``, ``--jobs``,
         ``--timeout``, ``--out`` (a folder, or in a folder that is neither writable nor
         creatable), ``--lifts``, ``--dp``, ``--case``, ``--discard-s``,
-        ``--time-average-s``, ``--time-average-max-co``), a gas the cases cannot model
+        ``--time-average-s``, ``--time-average-max-co``, ``--mesh-study``), a gas the
+        cases cannot model
         (``gas.fluid``), or a work folder of another batch.
     ValueError
         A case setting out of range (named by the case's field, e.g. ``resolution``).
@@ -229,12 +252,17 @@ max_co, n_outer_correctors, wall_function
         perfect_gas(g.fluid, g.temperature_k, g.ambient_pressure_pa)
     except ValueError as exc:
         raise BatchError(str(exc)) from None
-    make_case = case_factory(case, scene, resolution=resolution, scheme=scheme,
-                             land_cells=land_cells, gap_cells=gap_cells,
-                             turbulence=turbulence, max_iter=max_iter,
-                             corner_cell_ratio=corner_cell_ratio, max_co=max_co,
-                             n_outer_correctors=n_outer_correctors,
-                             wall_function=wall_function)
+    study = () if mesh_study is None else parse_mesh_study(mesh_study, resolution)
+
+    def factory(res: float) -> CaseFactory:
+        return case_factory(case, scene, resolution=res, scheme=scheme,
+                            land_cells=land_cells, gap_cells=gap_cells,
+                            turbulence=turbulence, max_iter=max_iter,
+                            corner_cell_ratio=corner_cell_ratio, max_co=max_co,
+                            n_outer_correctors=n_outer_correctors,
+                            wall_function=wall_function)
+
+    make_case = factory(resolution)
     averaging = None
     if time_average_s is not None:
         discard = time_average_s / 3 if discard_s is None else discard_s
@@ -248,6 +276,9 @@ max_co, n_outer_correctors, wall_function
     work_dir = Path(work) if work else Path("runs") / table_name
     # every case is validated before anything starts
     first = [make_case(float(x), float(p)) for x in lifts_m for p in dps_pa][0]
+    study_cases = [(r, factory(r)) for r in study]
+    study_first = [[mk(float(x), float(p)) for x in lifts_m for p in dps_pa][0]
+                   for _, mk in study_cases]
     env = openfoam_env()
     if slurm and shutil.which("salloc") is None:
         raise SlurmMissing("--slurm: salloc is not on PATH; run on a Slurm login node or "
@@ -255,17 +286,41 @@ max_co, n_outer_correctors, wall_function
     print(f"CFD batch {table_name} ({case}): {lifts_m.size} lifts x {dps_pa.size} dp levels, "
           f"jobs {jobs}, np {n_procs}{', Slurm' if slurm else ''}, work folder {work_dir}",
           flush=True)
-    results = run_batch(make_case, lifts_m, dps_pa, work_dir, jobs=jobs, n_procs=n_procs,
-                        slurm=slurm, timeout_s=timeout_s, progress=progress,
-                        retry_failed=retry_failed, rerun_errors=rerun_errors,
-                        assemble_only=assemble_only, reevaluate=reevaluate,
-                        averaging=averaging)
+
+    def batch(mk: CaseFactory, folder: Path) -> list[list[CaseResult]]:
+        return run_batch(mk, lifts_m, dps_pa, folder, jobs=jobs, n_procs=n_procs,
+                         slurm=slurm, timeout_s=timeout_s, progress=progress,
+                         retry_failed=retry_failed, rerun_errors=rerun_errors,
+                         assemble_only=assemble_only, reevaluate=reevaluate,
+                         averaging=averaging)
+
+    results = batch(make_case, work_dir)
     version = openfoam_version(env)
     table = assemble_table(results, **table_metadata(first, scene, work_dir, version))
     write_table(out_path, table)
     n_averaged = sum(1 for i, row in enumerate(results) for j, r in enumerate(row)
                      if r.time_averaged and bool(table.converged[i, j]))
+    done = []
+    for (res, mk), case_1 in zip(study_cases, study_first, strict=True):
+        d = mesh_study_dir(work_dir, res)
+        print(f"mesh study: resolution {res:g} (table's {resolution:g}), work folder {d}",
+              flush=True)
+        res_r = batch(mk, d)
+        table_r = assemble_table(res_r, **table_metadata(case_1, scene, d, version))
+        write_table(d / "table.h5", table_r)
+        done.append((res, table_r, res_r))
+    n_unc = 0
+    if done:
+        unc = study_uncertainty(table, results, done, resolution=resolution, kind=case,
+                                scheme=scheme)
+        table = replace(table, uncertainty=unc)
+        write_table(out_path, table)
+        n_unc = int(np.sum((unc.method["alpha"] > 0) & (unc.method["c_pv"] > 0)))
     return BuiltTable(table_path=out_path, work_dir=work_dir, name=table_name,
                       n_converged=int(table.converged.sum()),
                       n_points=int(table.converged.size), n_time_averaged=n_averaged,
-                      openfoam_version=version)
+                      openfoam_version=version, core_hours=core_hours(results),
+                      mesh_study=study,
+                      study_converged=tuple(int(t.converged.sum()) for _, t, _ in done),
+                      study_core_hours=tuple(core_hours(r) for _, _, r in done),
+                      n_with_uncertainty=n_unc)
