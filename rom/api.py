@@ -14,6 +14,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+# the tables commands' functions are part of this API (rom.api.build_table, ...)
+from rom.api_tables import (  # noqa: F401 - re-exported
+    build_table,
+    resolve_table_path,
+    show_table,
+    trim_table,
+)
 from rom.output_paths import (
     SCENE_RECORD,
     OutputError,
@@ -22,13 +29,12 @@ from rom.output_paths import (
     default_out_dir,
     scene_record,
 )
-from rom.scene import Scene, SceneError, load_scene, parse_override
+from rom.scene import Scene, SceneError, as_scene
 
 if TYPE_CHECKING:
-    from rom.cfd.batch.build import BuiltTable
     from rom.results.result import Result
     from rom.structure.bodies import ModesSummary
-    from rom.tables.schema import LookupTable
+
 
 @dataclass(frozen=True)
 class RunOutput:
@@ -53,21 +59,6 @@ class RunOutput:
     summary: dict[str, Any]
     out_dir: Path | None
     files: tuple[Path, ...]
-
-
-def as_scene(scene: Scene | str | Path | None,
-             overrides: Mapping[str, Any] | Sequence[str] | None) -> Scene:
-    """A scene from a Scene, a shipped name or a file, with overrides applied."""
-    if isinstance(scene, Scene):
-        if overrides:
-            changes = (dict(overrides) if isinstance(overrides, Mapping)
-                       else dict(parse_override(o) for o in overrides))
-            return scene.with_changes(changes)
-        return scene
-    ov: dict[str, Any] | list[str] | None
-    ov = dict(overrides) if isinstance(overrides, Mapping) else (
-        list(overrides) if overrides else None)
-    return load_scene(scene, ov)
 
 
 def check_scene(scene: Scene) -> None:
@@ -290,99 +281,3 @@ def write_modes(scene: Scene | str | Path | None = None, *,
 
         files.append(write_json(json_file, modes_dict(modes(sc, n=n))))
     return tuple(files)
-
-
-def show_table(path: str | Path, png: str | Path | None = None) -> tuple[str, Path]:
-    """Summary text and PNG of a lookup table (``flapper tables show``).
-
-    Parameters
-    ----------
-    path : str or Path
-        The table; ``@tables/NAME.h5`` names a shipped table.
-    png : str or Path, optional
-        Plot file; default ``out/tables/NAME.png``.
-
-    Returns
-    -------
-    (str, Path)
-        The summary text and the PNG written.
-    """
-    from rom.output_paths import TABLE_PLOTS_DIR, check_file_target
-    from rom.tables.report import plot_table, table_summary
-    from rom.tables.table_file import read_table
-
-    src = resolve_table_path(path)
-    target = Path(png) if png is not None else TABLE_PLOTS_DIR / src.with_suffix(".png").name
-    check_file_target(target, "--png")
-    table = read_table(src, allow_unconverged=True)
-    return table_summary(table), plot_table(table, target)
-
-
-def trim_table(path: str | Path, out: str | Path) -> tuple[LookupTable, Path]:
-    """Keep the largest fully converged sub-grid of a table (``flapper tables trim``).
-
-    Parameters
-    ----------
-    path : str or Path
-        The source table (kept); ``@tables/NAME.h5`` names a shipped table.
-    out : str or Path
-        The trimmed table file; must differ from the source.
-
-    Returns
-    -------
-    (LookupTable, Path)
-        The trimmed table and where it was written.
-    """
-    from rom.output_paths import check_file_target
-    from rom.tables.schema import TableError
-    from rom.tables.table_file import read_table, write_table
-    from rom.tables.trim import trim_table as _trim
-
-    src_path = resolve_table_path(path)
-    target = check_file_target(out, "--out")
-    if target.resolve() == src_path.resolve():
-        raise TableError(f"--out {target}: must differ from the source table (it is kept)")
-    table = _trim(read_table(src_path, allow_unconverged=True))
-    return table, write_table(target, table)
-
-
-def resolve_table_path(path: str | Path) -> Path:
-    """A table file name, with ``@tables/NAME`` meaning the shipped table NAME."""
-    from rom.resources import tables_dir
-    from rom.scene.model import SHIPPED_TABLES_PREFIX
-
-    text = str(path)
-    if text.startswith(SHIPPED_TABLES_PREFIX):
-        return tables_dir() / text[len(SHIPPED_TABLES_PREFIX):]
-    return Path(path)
-
-
-def build_table(scene: Scene | str | Path | None = None, *,
-                overrides: Mapping[str, Any] | Sequence[str] | None = None,
-                **options: Any) -> BuiltTable:
-    """Run a steady CFD batch and write its lookup table (``flapper tables build``).
-
-    Parameters
-    ----------
-    scene, overrides
-        As for :func:`run`: the valve, gas and boundary pressures of the cases.
-    **options
-        The batch options of :func:`rom.cfd.batch.build.build_table` (``lifts``, ``dp``,
-        ``case``, ``jobs``, ``n_procs``, mesh and solver settings, ``time_average_s``,
-        ``retry_failed``, ``out``, ``work``, ...).
-
-    Returns
-    -------
-    BuiltTable
-        The table file, and how many of its points converged.
-
-    Raises
-    ------
-    BatchError, SceneError
-        A bad option or key, before any case runs.
-    rom.errors.ToolMissing
-        OpenFOAM (or Slurm, with ``slurm=True``) is not installed.
-    """
-    from rom.cfd.batch.build import build_table as _build
-
-    return _build(as_scene(scene, overrides), **options)

@@ -9,6 +9,7 @@ shipped scenes, ``extends`` chains and overrides. Shipped scenes live in
 from rom.scene.files import (
            DEFAULT_SCENE,
            SCENES_DIR,
+           as_scene,
            list_scenes,
            load_scene,
            parse_override,
@@ -17,5 +18,6 @@ from rom.scene.files import (
 from rom.scene.model import Scene, field_choices, scene_from_dict
 from rom.scene.schema import SECTIONS, SceneError
 
-__all__ = ["DEFAULT_SCENE", "SCENES_DIR", "SECTIONS", "Scene", "SceneError", "field_choices",
+__all__ = ["DEFAULT_SCENE", "SCENES_DIR", "SECTIONS", "Scene", "SceneError", "as_scene",
+           "field_choices",
            "list_scenes", "load_scene", "parse_override", "resolve_scene_path", "scene_from_dict"]

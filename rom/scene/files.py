@@ -10,6 +10,7 @@ scene file are relative to that file; file names given as overrides (``--set``, 
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -162,3 +163,18 @@ def load_scene(scene: str | Path | None = None,
         source = next((f"--set {k}" for k in keys if str(exc).startswith(f"{k} ")),
                       path.name)
         raise SceneError(f"{source}: {exc}") from None
+
+
+def as_scene(scene: Scene | str | Path | None,
+             overrides: Mapping[str, Any] | Sequence[str] | None) -> Scene:
+    """A scene from a Scene, a shipped name or a file, with overrides applied."""
+    if isinstance(scene, Scene):
+        if overrides:
+            changes = (dict(overrides) if isinstance(overrides, Mapping)
+                       else dict(parse_override(o) for o in overrides))
+            return scene.with_changes(changes)
+        return scene
+    ov: dict[str, Any] | list[str] | None
+    ov = dict(overrides) if isinstance(overrides, Mapping) else (
+        list(overrides) if overrides else None)
+    return load_scene(scene, ov)

@@ -17,13 +17,14 @@ value f1 gets an uncertainty U, absolute, in the quantity's unit:
   **two-mesh estimate** of the table's and the next finer converged mesh,
   ``U = Fs2 |f2 - f1| / (r21**p_f - 1)`` with the formal order p_f and Fs2 = 3: Roache's
   GCI where no order is observed ("if p is unreasonable one at least reverts to using
-  p_th and Fs = 3", Roache 2011, J. Fluids Eng. 133, 115501).  The project's own mesh
-  series bear the factor out (docs/cfd_tables.md, "Mesh of the shipped table across
-  lifts"): at 0.19 and 0.70 mm the resolution-3 values lie 1.5 to 2.1 times the
-  resolution 1 -> 2 change away from the resolution-1 values (0.7 to 1.25 times at
-  0.37 mm), which the bare change |f1 - f2| (factor 1 at r21 = 2) would not cover, and
-  resolution 3 is not the limit either.  The factor on |f1 - f2| is 3 at r21 = 2 and
-  first order, 7.2 at r21 = sqrt(2).
+  p_th and Fs = 3", Roache 2011, J. Fluids Eng. 133, 115501).  The project's own
+  resolution 1, 2, 3 series (docs/cfd_tables.md, "Mesh of the shipped table across
+  lifts") bear the factor out: where they converge monotonically, the extrapolated
+  limit lies 3.9 (alpha, 0.192 mm; order 0.33) and 3.1 (alpha, 0.70 mm; order 0.41)
+  times the resolution 1 -> 2 change away from the resolution-2 value, and 0.54 times
+  for c_pv at 0.367 mm (order 1.5); c_pv at 0.192 and 0.70 mm diverges.  The bare
+  change (factor 1) would understate the first two several times.  The factor on
+  |f1 - f2| is 3 at r21 = 2 and first order, 7.2 at r21 = sqrt(2) (a study at 0.707).
 
 The cell size of each mesh is Celik's representative ``h = (domain / N)**(1/d)`` from
 its cell count N (d = 2 for the axisymmetric slab, one cell thick; 3 for flapper3d): the
