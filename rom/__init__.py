@@ -19,7 +19,8 @@ __version__ = "0.1.0"
 
 # public name -> module that defines it
 _EXPORTS = {
-    "run": "rom.api", "RunOutput": "rom.api", "read_result": "rom.api", "modes": "rom.api",
+    "run": "rom.api", "RunOutput": "rom.api", "run_uncertainty": "rom.api",
+    "UncertaintyOutput": "rom.api", "read_result": "rom.api", "modes": "rom.api",
     "write_modes": "rom.api", "show_table": "rom.api", "trim_table": "rom.api",
     "build_table": "rom.api", "check_scene": "rom.api", "OutputError": "rom.output_paths",
     "Scene": "rom.scene", "SceneError": "rom.scene", "load_scene": "rom.scene",

@@ -34,6 +34,7 @@ from rom.scene import Scene, SceneError, as_scene
 if TYPE_CHECKING:
     from rom.results.result import Result
     from rom.structure.bodies import ModesSummary
+    from rom.tables.schema import LookupTable
 
 
 @dataclass(frozen=True)
@@ -143,6 +144,102 @@ def run(scene: Scene | str | Path | None = None, *,
 
         files.append(write_vtk_series(res, sc, out_dir))
     return RunOutput(sc, res, s, out_dir, tuple(files))
+
+
+@dataclass(frozen=True)
+class UncertaintyOutput:
+    """What :func:`run_uncertainty` produced.
+
+    Attributes
+    ----------
+    nominal : RunOutput
+        The run on the table as it is (its files as :func:`run` writes them).
+    band : dict
+        ``uncertainty.json``: the bands of max lift, peak mass flow, max dp and the
+        interval frequencies (:func:`rom.results.uncertainty_band.uncertainty_band`),
+        the runs' figures and the table's uncertainty digest.
+    files : tuple of Path
+        Every file written: the nominal run's, the shifted tables, ``uncertainty.json``.
+    """
+
+    nominal: RunOutput
+    band: dict[str, Any]
+    files: tuple[Path, ...]
+
+
+def check_uncertainty(scene: Scene) -> LookupTable:
+    """The scene's table, refused unless every converged point has a mesh uncertainty.
+
+    Raises
+    ------
+    TableError
+        Naming the table and what to run to add the uncertainty.
+    """
+    from rom.tables.perturb import check_uncertainty_usable, mesh_study_hint
+    from rom.transient.inputs import load_scene_table
+
+    table = load_scene_table(scene)
+    check_uncertainty_usable(table, mesh_study_hint(table))
+    return table
+
+
+def run_uncertainty(scene: Scene | str | Path | None = None, *,
+                    overrides: Mapping[str, Any] | Sequence[str] | None = None,
+                    out: str | Path | None = None, plots: bool | None = None,
+                    vtk: bool = False, overwrite: bool = False) -> UncertaintyOutput:
+    """Run a scene and the band its table's mesh uncertainty gives (``flapper run
+    --uncertainty``).
+
+    The nominal run writes what :func:`run` writes.  Then the scene runs on the table
+    shifted by ``(s_alpha, s_c_pv)`` in {-1, 0, 1}^2 times its per-point uncertainty
+    (alpha with the mass flow and so cd; c_pv with the force and so the pressure
+    distribution's resultant: :mod:`rom.tables.perturb`), eight runs; their tables go
+    to ``OUT/uncertainty/``, the bands (:mod:`rom.results.uncertainty_band`) to
+    ``OUT/uncertainty.json``.
+
+    Parameters
+    ----------
+    scene, overrides, out, plots, vtk, overwrite
+        As for :func:`run` (plots and VTK of the nominal run).
+
+    Returns
+    -------
+    UncertaintyOutput
+
+    Raises
+    ------
+    TableError
+        The scene's table has no mesh uncertainty (or lacks it at some converged point):
+        the message names the table and what to run to add it.  Raised before any run.
+    SceneError, OutputError, rom.errors.SolveFailed
+        As for :func:`run`.
+    """
+    from rom.atomic import write_json
+    from rom.results.summary import summary
+    from rom.results.uncertainty_band import GRID, band_record, run_name
+    from rom.tables.perturb import perturbed_table, uncertainty_digest
+    from rom.tables.table_file import write_table
+
+    sc = as_scene(scene, overrides)
+    table = check_uncertainty(sc)
+    nominal = run(sc, out=out, plots=plots, vtk=vtk, overwrite=overwrite)
+    assert nominal.out_dir is not None
+    files = list(nominal.files)
+    summaries = {(0, 0): nominal.summary}
+    tables = {"nominal": str(sc.tables_path())}
+    for shift in GRID:
+        if shift == (0, 0):
+            continue
+        path = write_table(nominal.out_dir / "uncertainty" / f"table_{run_name(shift)}.h5",
+                           perturbed_table(table, *shift))
+        files.append(path)
+        tables[run_name(shift)] = str(path)
+        summaries[shift] = summary(simulate(sc.with_changes({"tables.file": str(path.resolve())})))
+    band = band_record(summaries, scene=sc.name, table=str(sc.tables_path()),
+                       table_sha256=table.sha256(), digest=uncertainty_digest(table),
+                       table_files=tables)
+    files.append(write_json(nominal.out_dir / "uncertainty.json", band))
+    return UncertaintyOutput(nominal, band, tuple(files))
 
 
 def simulate(scene: Scene) -> Result:

@@ -1,6 +1,7 @@
 """``flapper`` command line: argument parsing and printing over :mod:`rom.api`.
 
     flapper run [SCENE] [--set K=V ...] [--out DIR] [--summary-json FILE] [--vtk]
+                [--uncertainty]
     flapper modes [SCENE] [--set K=V ...] [--json FILE] [--plot] [--vtk]
     flapper scenes
     flapper bench [SCENE] [--set K=V ...] [--repeat N]
@@ -54,6 +55,29 @@ def _print_summary(s: dict[str, Any]) -> None:
         print(f"  NOTE: table mismatch accepted (tables.accept_mismatch): {note}")
 
 
+def _print_band(band: dict[str, Any]) -> None:
+    """The bands of ``uncertainty.json`` (:func:`rom.api.run_uncertainty`)."""
+    o = band["outputs"]
+    print(f"mesh uncertainty of the table: {band['shifts']}")
+    for key, label, scale, unit in (("max_lift_m", "max lift at bore axis", 1e3, "mm"),
+                                    ("peak_mdot_kg_s", "peak mass flow", 1e3, "g/s"),
+                                    ("max_dp_pa", "max dp", 1e-5, "bar")):
+        b = o[key]
+        note = "" if b["extremes_at_corners"] else " (not monotone over the grid: a sample)"
+        print(f"  {label:22s} {b['nominal'] * scale:8.4f} {unit:3s} band "
+              f"{b['low'] * scale:.4f} .. {b['high'] * scale:.4f} {unit} "
+              f"({b['low_rel'] * 100:+.2f} / {b['high_rel'] * 100:+.2f} %){note}")
+    n_runs = len(band["runs"])
+    for phase in ("opening", "closing"):
+        rows = band[f"{phase}_intervals"]
+        print(f"  interval frequencies, {phase}: " + ("none" if not rows else
+                                                      f"{len(rows)} intervals of the nominal run"))
+        for r in rows:
+            seen = "" if r["n_runs"] == n_runs else f", in {r['n_runs']} of {n_runs} runs"
+            print(f"    {r['t_s'] * 1e3:7.2f} ms  {r['nominal_hz']:7.0f} Hz  band "
+                  f"{r['low_hz']:.0f} .. {r['high_hz']:.0f} Hz{seen}")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from rom import api, output_paths
     from rom.scene import load_scene
@@ -66,16 +90,27 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.vtk:
         output_paths.check_vtk(scene)
     api.check_scene(scene)
-    print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} ms) ...",
-          flush=True)
-    ran = api.run(scene, out=out, plots=False if args.no_plots else None, vtk=args.vtk,
-                  overwrite=args.overwrite)
+    plots = False if args.no_plots else None
+    if args.uncertainty:
+        api.check_uncertainty(scene)
+        print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} "
+              "ms) on its table and on the table shifted by its mesh uncertainty (9 runs) ...",
+              flush=True)
+        done = api.run_uncertainty(scene, out=out, plots=plots, vtk=args.vtk,
+                                   overwrite=args.overwrite)
+        ran = done.nominal
+    else:
+        print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} "
+              "ms) ...", flush=True)
+        ran = api.run(scene, out=out, plots=plots, vtk=args.vtk, overwrite=args.overwrite)
     if args.summary_json:
         from rom.atomic import write_json
 
         write_json(args.summary_json, ran.summary)
     _print_summary(ran.summary)
-    for f in ran.files:
+    if args.uncertainty:
+        _print_band(done.band)
+    for f in (done.files if args.uncertainty else ran.files):
         print(f"  wrote {f}")
     limit = scene.contact.penetration_tolerance_m
     if ran.summary["max_penetration_m"] > limit:
@@ -198,6 +233,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also write reed and retainer deflection over time as a VTK time "
                         "series (ParaView)")
     p.add_argument("--no-plots", action="store_true", help="write no PNG plots")
+    p.add_argument("--uncertainty", action="store_true",
+                   help="also run on the table shifted by its per-point mesh uncertainty "
+                        "(alpha and c_pv each -U, 0, +U: 9 runs) and report the bands of max "
+                        "lift, peak mass flow, max dp and the interval frequencies "
+                        "(OUT/uncertainty.json); needs a table built with --mesh-study")
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("modes", help="natural frequencies of reed and retainer")
     scene_args(p)
