@@ -11,7 +11,9 @@ import h5py
 import numpy as np
 import pytest
 
+from rom.grid_convergence import grid_convergence
 from rom.tables.provenance import completed
+from rom.tables.report import table_summary
 from rom.tables.schema import TableError
 from rom.tables.table_file import read_table, write_table
 from rom.tables.trim import trim_table
@@ -50,6 +52,8 @@ def test_gci_of_manufactured_data_recovers_order_and_bounds_the_exact_error(p, c
     assert order == pytest.approx(p, rel=1e-9)
     assert u == pytest.approx(SAFETY_FACTOR_GCI * abs(f[0] - f0), rel=1e-9)
     assert f[0] - u < f0 < f[0] + u  # the band holds the exact value
+    # the same series' Richardson extrapolation is the exact limit
+    assert grid_convergence(f, H).extrapolated == pytest.approx(f0, rel=1e-9)
 
 
 def test_order_above_the_formal_one_is_capped_so_the_band_only_widens() -> None:
@@ -212,3 +216,15 @@ def test_validation_refuses_an_uncertainty_that_does_not_fit(tmp_path, edit, mat
         validate_table(bad, allow_unconverged=True)
     with pytest.raises(TableError, match=match):
         write_table(tmp_path / "bad.h5", bad)
+
+
+def test_tables_show_summarises_the_uncertainty() -> None:
+    text = table_summary(table_with_uncertainty())
+    assert "mesh uncertainty: meshes at resolution 1, 0.707, 0.5" in text
+    assert "alpha: GCI 4, two-mesh (oscillatory) 1, none 1 points" in text
+    assert "c_pv: GCI 4, two-mesh (two meshes only) 1, none 1 points" in text
+    # the largest U / alpha: the oscillatory point's two-mesh estimate, 3 x 0.004 / (r - 1)
+    t = table_with_uncertainty()
+    u_osc = 3 * 0.004 / (SQRT2 - 1)
+    assert f"max {u_osc / t.alpha[0, 1] * 100:.2f} % (x = 0.100 mm, dp = 2.00 bar)" in text
+    assert "mesh uncertainty: none (no mesh study" in table_summary(small_table())
