@@ -26,6 +26,11 @@ def _freq_range(f: list[float]) -> str:
     return f"{min(f):.0f}-{max(f):.0f} Hz over {len(f)} intervals" if f else "none"
 
 
+def _phases(p: list[dict[str, Any]]) -> str:
+    return ", ".join(f"{q['name']} {q['start_s'] * 1e3:.1f}-{q['end_s'] * 1e3:.1f} ms"
+                     for q in p) or "none"
+
+
 def _print_summary(s: dict[str, Any]) -> None:
     lines = [
         f"scene {s['scene']} ({s['model']} model)",
@@ -38,6 +43,7 @@ def _print_summary(s: dict[str, Any]) -> None:
         f" (seat {s['seat_impacts']}, retainer {s['retainer_impacts']})",
         f"  oscillation, opening    {_freq_range(s['opening_interval_frequencies_hz'])}",
         f"  oscillation, closing    {_freq_range(s['closing_interval_frequencies_hz'])}",
+        f"  surge phases            {_phases(s['phases'])}",
         f"  peak mass flow          {s['peak_mdot_kg_s'] * 1e3:8.3f} g/s,"
         f" total mass {s['mass_kg'] * 1e3:.4f} g",
         f"  integrator              {s['n_steps']} steps, error estimate"

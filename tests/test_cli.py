@@ -13,7 +13,7 @@ from rom.results.result_file import read_result
 
 SUMMARY_KEYS = {"max_lift_m", "time_of_max_lift_s", "max_retainer_deflection_m",
                 "open_duration_s", "impacts", "interval_frequencies_hz", "interval_times_s",
-                "peak_mdot_kg_s", "mass_kg", "wall_time_s", "n_steps"}
+                "peak_mdot_kg_s", "mass_kg", "wall_time_s", "n_steps", "phases"}
 MODES_KEYS = {"reed_free_hz", "reed_mounted_hz", "retainer_hz"}
 
 
@@ -34,7 +34,12 @@ def test_run_writes_result_summary_and_plots(tmp_path, capsys):
         scene = json.loads(f.attrs["scene_json"])
         assert scene["run"]["duration_s"] == 0.02
         assert len(f.attrs["table_sha256"]) == 64
-    assert "max lift at bore axis" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "max lift at bore axis" in printed
+    # 20 ms of the 60 bar surge: no pressure peak inside the run, so no phase (iii) or
+    # (iv), and no return to the seat; the line is printed either way
+    assert all(set(p) == {"name", "start_s", "end_s"} for p in s["phases"])
+    assert "surge phases" in printed
 
 
 @pytest.mark.calibration

@@ -96,7 +96,8 @@ def _refined_peak_times(t_s: np.ndarray, y: np.ndarray, peaks: np.ndarray) -> np
 
 
 def oscillation_intervals(t_s: np.ndarray, lift_m: np.ndarray, threshold_m: float,
-                          min_amplitude_m: float = MIN_OSCILLATION_AMPLITUDE_M) -> Intervals:
+                          min_amplitude_m: float = MIN_OSCILLATION_AMPLITUDE_M,
+                          prominence_m: float = PEAK_PROMINENCE_M) -> Intervals:
     """Intervals between successive lift maxima that belong to an oscillation.
 
     Parameters
@@ -108,6 +109,9 @@ def oscillation_intervals(t_s: np.ndarray, lift_m: np.ndarray, threshold_m: floa
     min_amplitude_m : float, optional
         Smallest peak-to-trough amplitude (trough depth below the chord of the two
         maxima) of an interval that is kept; default :data:`MIN_OSCILLATION_AMPLITUDE_M`.
+    prominence_m : float, optional
+        Smallest prominence of a lift maximum; default :data:`PEAK_PROMINENCE_M`. A
+        noisy series needs a prominence above its noise, or noise maxima split intervals.
 
     Returns
     -------
@@ -116,7 +120,7 @@ def oscillation_intervals(t_s: np.ndarray, lift_m: np.ndarray, threshold_m: floa
     """
     if len(lift_m) < 3:
         return _empty()
-    peaks, _ = find_peaks(lift_m, prominence=PEAK_PROMINENCE_M)
+    peaks, _ = find_peaks(lift_m, prominence=prominence_m)
     peaks = peaks[lift_m[peaks] > threshold_m]  # find_peaks never returns the end samples
     if len(peaks) < 2:
         return _empty()

@@ -8,9 +8,13 @@ import numpy as np
 
 from rom.results.impacts import impact_counts
 from rom.results.oscillation import open_threshold_m, oscillation_intervals
+from rom.results.phases import run_phases
 from rom.results.result import Result
 
-#: version of the summary's keys (``summary.json``); raised when a key changes meaning
+#: version of the summary's keys (``summary.json``); raised when a key changes meaning or
+#: is removed, so a reader of version N can trust every key it knows. Adding a key is a
+#: minor change that keeps it: readers ignore keys they do not know (``compile_s`` and
+#: ``phases`` were added this way to version 1).
 SUMMARY_SCHEMA_VERSION = 1
 
 # Run statistics passed through unchanged when the run recorded them (lists of text).
@@ -37,7 +41,9 @@ def summary(res: Result) -> dict[str, Any]:
         from :mod:`rom.results.oscillation`: ``interval_frequencies_hz`` and
         ``interval_times_s`` hold every oscillation interval, and
         ``opening_interval_frequencies_hz`` / ``closing_interval_frequencies_hz``
-        the ones before / after the time of maximum lift.
+        the ones before / after the time of maximum lift. ``phases`` lists the surge
+        phases found (:mod:`rom.results.phases`), each ``{"name", "start_s", "end_s"}``
+        with ``name`` "i" ... "vi"; a phase not found is absent.
     """
     thr = open_threshold_m(res.scene)
     i_max = int(np.argmax(res.lift_m))
@@ -59,6 +65,7 @@ def summary(res: Result) -> dict[str, Any]:
         "interval_times_s": _floats(iv.t_s),
         "opening_interval_frequencies_hz": _floats(iv.before(t_max).freq_hz),
         "closing_interval_frequencies_hz": _floats(iv.after(t_max).freq_hz),
+        "phases": [p.as_dict() for p in run_phases(res)],
         "peak_mdot_kg_s": float(np.max(res.mdot_kg_s)),
         "mass_kg": float(res.mass_kg[-1]),
         "max_dp_pa": float(np.max(res.dp_pa)),
