@@ -240,6 +240,27 @@ def test_lying_needs_contact_and_the_bore_axis_on_the_retainer() -> None:
     assert {"iii", "iv"} <= {p.name for p in find_phases(near, CRIT)}
 
 
+def test_a_short_opening_transient_is_phase_i() -> None:
+    # As at 120 bar in the shipped runs: the opening oscillation at 2.5 kHz decays below e
+    # within a few intervals (knots 110, 80, 60, 45, 30, 15 um at 0.5 ms steps: 5
+    # intervals above e) and the reed then lies on the retainer from 9.5 ms; it leaves it
+    # at 50 ms and closes without oscillating. Phase (i) ends where the amplitude falls
+    # below e (by the knots, at 8.89 ms), within two periods plus e over the amplitude's
+    # rate there (30 um/ms). With only 3 intervals above e the trend test has one degree
+    # of freedom: then 1 % noise hides (i) in about a quarter of the draws (11 of 40).
+    mean = [(0, 0), (6.0, 0), (6.5, 0.56e-3), (9.2, 0.60e-3), (9.5, X_MAX), (50, X_MAX),
+            (51, 0.50e-3), (85, 0.10e-3), (85.5, 0), (160, 0)]
+    amp = [(0, 0), (6.499, 0), (6.5, 110e-6), (7.0, 80e-6), (7.5, 60e-6), (8.0, 45e-6),
+           (8.5, 30e-6), (9.0, 15e-6), (9.2, 0), (160, 0)]
+    s = _surge(mean, amp, [(0, 2500), (160, 2500)], lying=(9.5, 50.0), seat=(6.0, 85.5))
+    truth = {"i": (6.0, 8.5 + 0.5 * (30e-6 - E) / 15e-6, 2500, 30e-6 / 1e-3),
+             "iii": (9.5, 27.0, None, None), "iv": (27.0, 50.0, None, None),
+             "vi": (85.5, 160.0, None, None)}
+    _check(find_phases(s, CRIT), truth)
+    for seed in (1, 2, 3):
+        _check(find_phases(_noisy(s, seed), CRIT), truth)
+
+
 def test_oscillations_below_e_are_no_phases() -> None:
     # The 60 bar surge with every amplitude scaled to 0.9 e at most: no (i), (ii), (v)
     scale = 0.9 * E / 200e-6

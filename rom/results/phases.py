@@ -40,8 +40,8 @@ Measured quantities
   lift, and ``e / x_max`` (2.8 %) of the mean for frequency (a frequency reading taken to
   be reproducible like a lift reading, to 1 %: none is published).
 - The part of a run over which the amplitude falls (grows) is its leading part up to the
-  first interval from which no line fitted to the amplitudes over ``3 T1``, starting
-  within the next ``3 T1``, falls (grows) by ``e`` in ``3 T1``: where the change stops
+  first interval from which no line fitted to the amplitudes over ``3 T1`` (2 intervals
+  or more), starting within the next ``3 T1``, falls (grows) by ``e`` in ``3 T1``: where the change stops
   being measurable for a few periods (a change slower than ``e`` per ``3 T1``, 5 um/ms
   for the reference valve, is not one; one noisy window does not end it). Its end is
   located to within the time the amplitude takes to change by ``e``, plus the interval
@@ -231,7 +231,7 @@ def find_phases(series: PhaseSeries, criteria: PhaseCriteria) -> list[Phase]:
         return trend(iv.end[r], iv.freq[r], sign, e / c.max_lift_m * float(np.mean(iv.freq[r])))
 
     def leading(run: np.ndarray, sign: float) -> np.ndarray:
-        return leading_change(iv, run, sign, e, c.min_span_s, MIN_TREND_INTERVALS)
+        return leading_change(iv, run, sign, e, c.min_span_s)
 
     gap = c.max_lift_m + ret - lift
     lying = spans(t, (np.asarray(series.retainer_contact_points) > 0) & (gap <= e),

@@ -116,18 +116,19 @@ def fitted_trend(t_s: np.ndarray, y: np.ndarray, sign: float, min_change: float,
 
 
 def leading_change(iv: IntervalSet, run: np.ndarray, sign: float, min_change: float,
-                   window_s: float, min_points: int) -> np.ndarray:
+                   window_s: float) -> np.ndarray:
     """The leading part of ``run`` over which the amplitude changes with sign ``sign``.
 
     It ends at the first interval from which no line fitted to the amplitudes over a
-    window of ``window_s`` (at least ``min_points`` intervals), starting within the next
-    ``window_s``, changes that way by ``min_change`` in ``window_s``.
+    window of ``window_s`` (at least 2 intervals), starting within the next
+    ``window_s``, changes that way by ``min_change`` in ``window_s``. Whether the
+    leading part is a trend is for :func:`fitted_trend` to say.
     """
     st = iv.start[run]
     goes_on = np.zeros(run.size, dtype=bool)
     for k in range(run.size):
         w = run[(st >= st[k]) & (st <= iv.end[run[k]] + window_s)]
-        if w.size >= min_points:
+        if w.size >= 2:
             slope = np.polyfit(iv.end[w] - iv.end[w[0]], iv.amp[w], 1)[0]
             goes_on[k] = sign * slope * window_s >= min_change
     for k in range(run.size):
