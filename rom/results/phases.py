@@ -33,7 +33,11 @@ Measured quantities
 - Oscillation intervals: :func:`rom.results.oscillation.oscillation_intervals` on the
   low-passed lift, with maxima above ``e``, prominence ``e`` and peak-to-trough amplitude
   at least ``e``; each has a frequency, an amplitude and the mean lift over it. A run is
-  a sequence of intervals without a missing one between them.
+  a sequence of intervals without a missing one between them. The prominence is the
+  lift's own, so an oscillation of amplitude ``A`` on a lift that rises or falls by more
+  than ``A - e`` in half a period is not counted (a prominence of ``e / 2`` lets noise at
+  the 1 % level split intervals; maxima of a detrended lift include the corner where the
+  reed arrives on the retainer).
 - A trend of a quantity over intervals is a least-squares line through them, at least
   3 intervals, whose slope has the stated sign at one-sided significance 0.05 (t test of
   the slope), and whose fitted change over the intervals reaches ``e`` for amplitude and
@@ -41,11 +45,11 @@ Measured quantities
   be reproducible like a lift reading, to 1 %: none is published).
 - The part of a run over which the amplitude falls (grows) is its leading part up to the
   first interval from which no line fitted to the amplitudes over ``3 T1`` (2 intervals
-  or more), starting within the next ``3 T1``, falls (grows) by ``e`` in ``3 T1``: where the change stops
-  being measurable for a few periods (a change slower than ``e`` per ``3 T1``, 5 um/ms
-  for the reference valve, is not one; one noisy window does not end it). Its end is
-  located to within the time the amplitude takes to change by ``e``, plus the interval
-  that straddles it.
+  or more), starting within the next ``3 T1``, falls (grows) by ``e`` in ``3 T1``: where
+  the change stops being measurable for a few periods (a change slower than ``e`` per
+  ``3 T1``, 5 um/ms for the reference valve, is not one; one noisy window does not end
+  it). Its end is located to within the time the amplitude takes to change by ``e``,
+  plus the interval that straddles it.
 - Lift-off: the start of the first span of at least ``3 T1`` with lift above ``e``.
 - Lying on the retainer: retainer contact points touching and the bore-axis gap to the
   deflected retainer at most ``e``, continuously for at least ``3 T1``. Contact alone is
