@@ -54,8 +54,8 @@ Measured quantities
 - Lying on the retainer: retainer contact points touching and the bore-axis gap to the
   deflected retainer at most ``e``, continuously for at least ``3 T1``. Contact alone is
   not enough: a reed touching the retainer near its land with the bore axis well below
-  it has not its minimum bending length (the published 30 bar reed touches, but "never
-  lies fully on the retainer"). Detachment: the end of that span, before the series ends.
+  it has not its minimum bending length (at 10 and 30 bar the published reed "never lies
+  fully on the retainer"). Detachment: the end of that span, before the series ends.
 - On the seat: seat contact points touching, or the lift at most ``e`` (the model has
   no preload: under a residual dp the reed hovers at its static lift without a contact
   force).
