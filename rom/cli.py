@@ -107,6 +107,14 @@ def cmd_modes(args: argparse.Namespace) -> int:
     else:
         print(f"  retainer stiffness at bore axis {k_ret:.4g} N/m "
               f"(thickness {t_ret * 1e3:.3f} mm), reed mass {m.reed_mass_kg * 1e3:.4f} g")
+    l_c = scene.reed.clamp_effective_length_m
+    if m.clamp_free_n_m_rad is None:
+        print("  reed clamp rigid (reed.clamp_effective_length_m = 0)")
+    else:
+        mounted = ("" if m.clamp_mounted_n_m_rad is None
+                   else f", {m.clamp_mounted_n_m_rad:.4g} N m/rad at the end of the land")
+        print(f"  reed clamp l_c = {l_c * 1e3:.4g} mm: k_theta {m.clamp_free_n_m_rad:.4g} "
+              f"N m/rad at the valve-plate clamp{mounted}")
     for f in api.write_modes(scene, out=out, plot=args.plot, vtk=args.vtk, n=args.n,
                              json_file=args.json):
         print(f"  wrote {f}")

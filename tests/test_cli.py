@@ -39,14 +39,21 @@ def test_run_writes_result_summary_and_plots(tmp_path, capsys):
 
 @pytest.mark.calibration
 def test_modes_json(tmp_path):
-    """Calibration check: reed modes calibrated to the published FEA 400 Hz free, 829 Hz mounted."""
+    """Calibration check: reed modes calibrated to the published measured 366 Hz free (with
+    the compliant clamp), and with a rigid clamp to the FEA's 400 Hz free, 829 Hz mounted."""
     js = tmp_path / "m.json"
     assert main(["modes", "--json", str(js)]) == 0
     m = json.loads(js.read_text())
     assert MODES_KEYS <= set(m)
     # Calibration targets of the reference valve (valve_facts.md), 0.5 % as the issue asks.
+    assert m["reed_free_hz"][0] == pytest.approx(366.0, rel=5e-3)
+    assert m["clamp_free_n_m_rad"] > 0.0
+    rigid = tmp_path / "rigid.json"
+    assert main(["modes", "--json", str(rigid), "--set", "reed.clamp_effective_length_m=0"]) == 0
+    m = json.loads(rigid.read_text())
     assert m["reed_free_hz"][0] == pytest.approx(400.0, rel=5e-3)
     assert m["reed_mounted_hz"][0] == pytest.approx(829.0, rel=5e-3)
+    assert m["clamp_free_n_m_rad"] is None and m["clamp_mounted_n_m_rad"] is None
 
 
 def test_scenes_lists_default(capsys):

@@ -1,7 +1,8 @@
 """Physics tests for rom.structure.bodies and rom.structure.statics on the shipped reference valve.
 
-Calibration targets are the published figures (free reed 400 Hz FEA / 366 Hz
-measured, mounted reed 829 Hz FEA, retainer 3.2e5 N/m at the bore axis); the
+Calibration targets are the published figures (free reed 400 Hz FEA with a rigid
+clamp, 366 Hz measured with the compliant clamp, mounted reed 829 Hz FEA with a rigid
+clamp, retainer 3.2e5 N/m at the bore axis); the
 static tests compare the real planform against independent integration and the
 rigid-retainer contact against beam theory.
 """
@@ -14,7 +15,13 @@ import scipy.integrate
 
 from rom.scene import load_scene
 from rom.structure.beam import static_solve
-from rom.structure.bodies import build_structure, modes_summary, reed_body, retainer_body
+from rom.structure.bodies import (
+    build_structure,
+    clamp_stiffness_n_m_rad,
+    modes_summary,
+    reed_body,
+    retainer_body,
+)
 from rom.structure.geometry import ReedPlanform
 from rom.structure.statics import solve_static, tangent_modes
 
@@ -31,18 +38,30 @@ def rigid(scene):
     return sc, build_structure(sc)
 
 
+@pytest.fixture(scope="module")
+def rigid_clamp(scene):
+    """Rigid retainer and a rigid clamp (the beam theory of the 2/3 first contact)."""
+    sc = scene.with_changes({"fidelity.retainer": "rigid", "reed.clamp_effective_length_m": 0.0})
+    return sc, build_structure(sc)
+
+
 @pytest.mark.calibration
 def test_modes_summary_matches_published_calibration(scene) -> None:
-    """Calibration check: the scene was calibrated to these (reed free first mode 400 Hz
-    FEA, mounted 829 Hz FEA, retainer 3.2e5 N/m at the bore axis); not evidence of accuracy."""
+    """Calibration check: the scene was calibrated to these (with a rigid clamp, reed free
+    first mode 400 Hz FEA, mounted 829 Hz FEA; with the compliant clamp the free first mode
+    366 Hz measured; retainer 3.2e5 N/m at the bore axis); not evidence of accuracy."""
     ms = modes_summary(scene)
-    f_free = ms.reed_free_hz[0]
-    # Published: 366 Hz measured (with fluid added mass), 400 Hz FEA; the model is
-    # in vacuo, so it must lie in that band and hit the FEA value. 0.5 % is the
-    # calibration accuracy quoted in the scene file (computed 400.0 Hz).
-    assert 366.0 <= f_free <= 400.0 * 1.005
-    assert f_free == pytest.approx(400.0, rel=5e-3)
-    assert ms.reed_mounted_hz[0] == pytest.approx(829.0, rel=5e-3)
+    rigid = modes_summary(scene.with_changes({"reed.clamp_effective_length_m": 0.0}))
+    # 0.5 % is the calibration accuracy the issue asks for; the scene's rounded values
+    # give 366.00, 400.00 and 828.97 Hz (tools/calibrate_mount.py).
+    assert ms.reed_free_hz[0] == pytest.approx(366.0, rel=5e-3)
+    assert rigid.reed_free_hz[0] == pytest.approx(400.0, rel=5e-3)
+    assert rigid.reed_mounted_hz[0] == pytest.approx(829.0, rel=5e-3)
+    # The mounted mode with the compliant clamp is a prediction, not a target: it can
+    # only lie below the rigid clamp's (a softer constraint lowers every Rayleigh
+    # quotient's minimum).
+    assert ms.reed_mounted_hz[0] < rigid.reed_mounted_hz[0]
+    assert rigid.clamp_free_n_m_rad is None and ms.clamp_free_n_m_rad is not None
     # Retainer thickness is calibrated by the closed form P a^3/(3EI), which
     # Hermite elements reproduce exactly (the cubic is in the element space), so
     # only the linear solve's round-off separates them: a backward-stable solve
@@ -109,6 +128,9 @@ def test_tip_compliance_matches_unit_load_integral(scene, mounted: bool) -> None
     ei0 = r.youngs_modulus_pa * r.thickness_m**3 / 12.0
     length = r.free_length_m
     w_ref = _quad_planform(lambda s: (length - s) ** 2 / (ei0 * pf.width_m(s)), pf, clamp)
+    # The clamp's rotational spring carries the moment (L - s_c) at the clamp edge:
+    # (L - s_c)^2 / k_theta more (nothing for a rigid clamp).
+    w_ref += (length - clamp) ** 2 / clamp_stiffness_n_m_rad(scene, mounted=mounted)
     # The FE model integrates EI(s) with 4 Gauss points per element across the
     # neck/head kink and the sqrt-shaped tip. Sign (derived): a displacement FE
     # model is stiffer than the continuum (its compliance is a minimum of the
@@ -127,8 +149,8 @@ def _unit_bore_response(structure):
     return rows @ u, float(eb @ u)
 
 
-def test_first_retainer_contact_at_land_edge(rigid) -> None:
-    sc, st = rigid
+def test_first_retainer_contact_at_land_edge(rigid_clamp) -> None:
+    sc, st = rigid_clamp
     x_max = sc.retainer.lift_at_bore_m
     w_c, w_b = _unit_bore_response(st)
     # Linear until the first contact: the load at which point i touches is gap/w.
@@ -150,6 +172,33 @@ def test_first_retainer_contact_at_land_edge(rigid) -> None:
     assert above.active.any() and np.flatnonzero(above.active).min() == 0
 
 
+def test_compliant_clamp_touches_the_retainer_next_to_the_land_edge(rigid) -> None:
+    """The clamp spring turns the reed at the land edge, where the retainer leaves the land
+    tangentially (gap ~ (s - land)^2): the reed touches it first at the station next to
+    the land edge, long before the rigid clamp's 2/3 x_max (a continuum would touch at
+    once; the stations see the gap at ds / 2).
+
+    Closed form (Euler-Bernoulli): under a bore load P at arm a from the land edge the
+    reed at x < a deflects theta_0 x + P x^2 (3a - x) / (6 EI_neck), theta_0 = P a / k_theta:
+    only the neck (uniform) lies between land and station, so this is exact, and the
+    Hermite elements reproduce it (cubic between nodes), up to round-off.
+    """
+    sc, st = rigid
+    w_c, w_b = _unit_bore_response(st)
+    p_touch = st.retainer_gap_m / w_c
+    assert int(np.argmin(p_touch)) == 0
+    r = sc.reed
+    x1 = float(st.contact_s_m[0] - st.clamp_end_s_m)
+    arm = st.planform.bore_axis_s_m - st.clamp_end_s_m
+    ei = r.youngs_modulus_pa * r.neck_width_m * r.thickness_m**3 / 12.0
+    w1 = arm * x1 / clamp_stiffness_n_m_rad(sc) + x1**2 * (3 * arm - x1) / (6 * ei)
+    # round-off: the bore solve errs by ~eps cond(K) ~ 1e-16 * 1e9
+    assert p_touch[0] == pytest.approx(float(st.retainer_gap_m[0]) / w1, rel=1e-6)
+    ratio = float(p_touch[0]) * w_b / sc.retainer.lift_at_bore_m
+    assert ratio < 0.2, ratio  # measured 0.11, the rigid clamp's 0.665
+    assert solve_static(st, 1.01 * float(p_touch[0])).active[0]
+
+
 def test_small_load_is_linear_without_contact(rigid) -> None:
     _, st = rigid
     _, w_b = _unit_bore_response(st)
@@ -165,8 +214,9 @@ def test_wrapping_moves_outward_and_respects_retainer(rigid) -> None:
     rows = st.reed.rows(st.contact_s_m)
     eb = st.reed.rows(np.array([st.planform.bore_axis_s_m]))[0]
     free = np.setdiff1d(np.arange(st.reed.mesh.n_dof), st.reed.fixed)
-    # 1 N (no contact) .. 100 N (~5x the peak fluid force, c_pv A_bore 7.6 bar).
-    loads = np.geomspace(1.0, 100.0, 40)
+    # 0.05 N (no contact: the first station next to the land edge touches at 0.2 N)
+    # .. 100 N (~5x the peak fluid force, c_pv A_bore 7.6 bar).
+    loads = np.geomspace(0.05, 100.0, 50)
     outer, lifts = [], []
     for p in loads:
         s = solve_static(st, float(p))
@@ -199,7 +249,7 @@ def test_wrapping_moves_outward_and_respects_retainer(rigid) -> None:
 def test_tangent_frequency_rises_with_load_once_in_contact(rigid) -> None:
     sc, st = rigid
     f_mounted = modes_summary(sc, 1).reed_mounted_hz[0]
-    loads = np.geomspace(1.0, 30.0, 40)
+    loads = np.geomspace(0.05, 30.0, 50)
     f1, kt = [], []
     for p in loads:
         s = solve_static(st, float(p))

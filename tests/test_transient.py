@@ -155,7 +155,7 @@ def test_restitution_dissipates_only_at_impacts(scene) -> None:
 
 def test_fixed_step_convergence_order() -> None:
     # Contact-free smooth case: no retainer, reed released from 0.05 mm, run for
-    # 0.4 ms (< quarter period of the 400 Hz free reed, so it never reaches the
+    # 0.4 ms (< quarter period of the 366 Hz free reed, so it never reaches the
     # seat), two modes, dp = 0. The modes are then decoupled damped oscillators
     # with a closed-form solution.
     T = 4e-4
@@ -595,7 +595,7 @@ def test_1d_model_returns_same_fields(scene, default_run) -> None:
 
 
 def test_free_oscillation_scene_rings_at_the_free_reed_frequency():
-    """Manual excitation test (valve_facts: FEA 400 Hz): reed without retainer or plate.
+    """Manual excitation test (valve_facts: measured 366 Hz): reed without retainer or plate.
 
     The lift-maxima intervals of the released reed give its damped first frequency,
     f sqrt(1 - zeta^2) (0.02 % below f at zeta = 2 %). Tolerance: even with maxima

@@ -24,7 +24,7 @@ KEYS = ("run.rtol", "run.max_step_s", "contact.stiffness_n_m25")
 
 @pytest.fixture(scope="module")
 def short_asm():
-    """The default scene over 12 ms: lift-off and the first retainer contact (~8 ms)."""
+    """The default scene over 12 ms: lift-off and the first retainer contact (~7 ms)."""
     return assemble(load_scene("discharge-60bar").with_changes({"run.duration_s": 0.012}))
 
 

@@ -7,8 +7,8 @@ than the minimum clear time of the reed (:func:`min_clear_time_s`). Any other ne
 after a shorter clear spell, is contact chatter: contact points flickering while
 the reed wraps onto the surface, rings in its higher modes or rests on it at zero
 gap within the integrator's noise. The kernel's ``impacts_seat`` and
-``impacts_retainer`` statistics count every such flicker (13 in the default run,
-where this definition finds one impact: the reed reaching the retainer at 8 ms).
+``impacts_retainer`` statistics count every such flicker (9 in the default run,
+where this definition finds one impact: the reed reaching the retainer at 6.8 ms).
 
 The flags come from the sampled series (``run.output_interval_s``): a whole contact
 shorter than the output interval that falls between two samples is not seen.
@@ -25,15 +25,15 @@ from rom.scene import Scene
 
 # Minimum clear time between two impacts on one surface: a quarter of the reed's
 # mounted first-mode period (min_clear_time_s); for the reference reed
-# 0.25 / 829 Hz = 0.30 ms.
+# 0.25 / 729 Hz = 0.34 ms (its compliant clamp; 0.30 ms with a rigid one, 829 Hz).
 # Why: after an impact the reed body rebounds in its first mode (the mode that
 # carries the head's mass), and a first-mode flight that leaves the surface and
-# returns lasts half a period (0.60 ms for the reference reed) when the reed's rest
+# returns lasts half a period (0.69 ms for the reference reed) when the reed's rest
 # position is at the surface; a gas load pressing it back onto the surface by a
 # static deflection d shortens a flight of amplitude A to (pi - 2 asin(d / A)) / omega,
 # which is still longer than a quarter period for every rebound with A > sqrt(2) d.
 # Anything faster is no flight of the body: for the reference reed the second
-# mounted mode has a period of 0.16 ms (6.25 kHz), a Hunt-Crossley contact with the
+# mounted mode has a period of 0.18 ms (5.63 kHz), a Hunt-Crossley contact with the
 # default stiffness lasts ~10-20 us, and the default output interval is 10 us.
 CLEAR_TIME_PERIODS = 0.25
 """The minimum clear time in periods of the reed's mounted first mode."""

@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 # Time shown before the first and after the last opening oscillation in the zoomed
-# panel: a few periods of the first mode (829 Hz mounted: 1.2 ms), so lift-off and
+# panel: a few periods of the first mode (729 Hz mounted: 1.4 ms), so lift-off and
 # the settling are in view.
 _ZOOM_MARGIN_S = 1.0e-3
 # Zoom span when there is no opening oscillation: from lift-off, ten first-mode periods.

@@ -275,6 +275,12 @@ def _check_consistency(sc: Scene) -> None:
             f"reed.free_length_m = {r.free_length_m!r} is too short: the seat must lie "
             f"beyond the clamp, allowed > {0.5 * (r.head_diameter_m + v.seat_outer_diameter_m):g}"
         )
+    if r.clamp_effective_length_m > r.free_length_m:
+        raise SceneError(
+            f"reed.clamp_effective_length_m = {r.clamp_effective_length_m!r}: allowed 0 (rigid) "
+            f"to reed.free_length_m = {r.free_length_m!r}; beyond, the clamp would be softer "
+            "than the reed itself (k_theta < E I / L): a hinge, not a clamp"
+        )
     if ret.present and ret.land_length_m >= bore_s - 0.5 * v.seat_outer_diameter_m:
         raise SceneError(
             f"retainer.land_length_m = {ret.land_length_m!r}: the land must end before the "

@@ -50,6 +50,12 @@ class ReedSection:
                                    lo=0.0, hi=2.0)
     damping_ratio: float = _f(0.02, "modal damping ratio of every reed mode", lo=0.0, hi=1.0)
     elements: int = _f(40, "beam elements along the reed", lo=4, hi=2000)
+    clamp_effective_length_m: float = _f(
+        0.0, "effective clamp length l_c: the clamp resists the reed's slope at its edge with "
+        "a rotational spring k_theta = E I / l_c (E I of the reed there), as if the reed went "
+        "on l_c beyond a rigid clamp; it acts at the valve-plate clamp (s = 0) without a "
+        "retainer and at the end of the retainer land when mounted; 0 = rigid clamp",
+        lo=0.0)
 
 
 @dataclass(frozen=True)

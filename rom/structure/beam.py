@@ -10,6 +10,7 @@ Global DOF order is ``[w_0, theta_0, w_1, theta_1, ...]``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -92,15 +93,21 @@ class BeamMesh:
         wj = (le[:, None] * wg[None, :]).ravel()
         return elem, sg, wj
 
-    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
-        """Assemble global stiffness K and consistent mass M (unconstrained)."""
+    def matrices(self, from_s_m: float = -math.inf) -> tuple[np.ndarray, np.ndarray]:
+        """Assemble global stiffness K and consistent mass M (unconstrained).
+
+        Elements ending at or before ``from_s_m`` (inside a clamp) are left out.
+        """
         s = self.nodes_s_m
         xg, wg = np.polynomial.legendre.leggauss(N_GAUSS)
         xg = 0.5 * (xg + 1.0)
         wg = 0.5 * wg
         k = np.zeros((self.n_dof, self.n_dof))
         m = np.zeros_like(k)
-        for e in range(len(s) - 1):
+        first = 0
+        if math.isfinite(from_s_m):
+            first = max(int(np.searchsorted(s, from_s_m + 1e-12, side="right")) - 1, 0)
+        for e in range(first, len(s) - 1):
             le = s[e + 1] - s[e]
             n, b = hermite(xg, le)
             sg = s[e] + le * xg
@@ -155,6 +162,51 @@ def clamped_dofs(mesh: BeamMesh, clamp_end_s_m: float) -> np.ndarray:
     if len(nodes) == 0:
         raise ValueError(f"clamp end {clamp_end_s_m} m lies before the first node")
     return np.sort(np.concatenate([2 * nodes, 2 * nodes + 1]))
+
+
+def clamped_system(
+    mesh: BeamMesh, clamp_end_s_m: float, rotational_stiffness_n_m_rad: float = math.inf
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stiffness, mass and held DOFs of the beam clamped over ``s <= clamp_end_s_m``.
+
+    A rigid clamp (``rotational_stiffness_n_m_rad = inf``) holds every DOF of the
+    nodes in it (:func:`clamped_dofs`). A compliant clamp holds the deflection at its
+    edge and resists the edge slope ``theta`` with a rotational spring, moment
+    ``k_theta * theta``: the clamp's own compliance (the reed bending and bearing
+    inside a clamp that does not hold it perfectly at its edge). The beam inside
+    the clamp is held; its elements are left out of both matrices, since otherwise
+    the last one would tie the edge slope to the held nodes with its own stiffness,
+    about 4 EI / h, a second and much stiffer spring in parallel. Leaving them out
+    does not change the rigid case (all their DOFs are held).
+
+    Parameters
+    ----------
+    mesh : BeamMesh
+    clamp_end_s_m : float
+        Clamp edge in m; a compliant clamp needs a node there.
+    rotational_stiffness_n_m_rad : float
+        ``k_theta`` in N m/rad, ``>= 0``; ``inf`` is a rigid clamp, 0 a pin.
+
+    Returns
+    -------
+    k, m : ndarray
+        Global stiffness (with the clamp spring) and consistent mass.
+    fixed : ndarray
+        Indices of the held DOFs.
+    """
+    k_theta = float(rotational_stiffness_n_m_rad)
+    if not k_theta >= 0.0:
+        raise ValueError(f"rotational stiffness {k_theta!r} N m/rad: allowed >= 0 (inf: rigid)")
+    k, m = mesh.matrices(from_s_m=clamp_end_s_m)
+    fixed = clamped_dofs(mesh, clamp_end_s_m)
+    if math.isinf(k_theta):
+        return k, m, fixed
+    edge = int(fixed[-1]) // 2
+    if abs(mesh.nodes_s_m[edge] - clamp_end_s_m) > 1e-12:
+        raise ValueError(f"a compliant clamp needs a node at its edge {clamp_end_s_m!r} m; "
+                         f"the nearest node inside it is at {mesh.nodes_s_m[edge]!r} m")
+    k[2 * edge + 1, 2 * edge + 1] += k_theta
+    return k, m, fixed[fixed != 2 * edge + 1]
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,8 @@
 """Structural model of reed and retainer: finite elements, modes, contact points.
 
-The reed is a clamped beam with its real planform; the retainer a second beam
+The reed is a clamped beam with its real planform, its clamp either rigid or a
+rotational spring ``k_theta = E I / l_c`` at the clamp edge (``reed.clamp_effective_length_m``);
+the retainer a second beam
 with its own modes, clamped at the end of its land, whose thickness is
 calibrated so that its static stiffness at the bore axis equals the scene's
 ``retainer.stiffness_n_m``. The model keeps the full finite-element matrices
@@ -10,12 +12,13 @@ reduced; torsion would enter as a further DOF per node and is not modelled yet.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from rom.scene import Scene
-from rom.structure.beam import BeamMesh, Modes, clamped_dofs, solve_modes
+from rom.structure.beam import BeamMesh, Modes, clamped_dofs, clamped_system, solve_modes
 from rom.structure.geometry import ReedPlanform, RetainerProfile, SeatGeometry, bore_chord_fraction
 
 
@@ -140,11 +143,43 @@ def retainer_body(scene: Scene, n_modes: int | None) -> BeamBody:
     return BeamBody(mesh, k, m, fixed, solve_modes(k, m, fixed, n_modes))
 
 
-def reed_body(scene: Scene, n_modes: int | None, *, mounted: bool = True) -> BeamBody:
+def reed_clamp_end_s_m(scene: Scene, *, mounted: bool = True) -> float:
+    """Where the reed leaves its clamp: the land's end when mounted, else the valve-plate clamp."""
+    return scene.retainer.land_length_m if (mounted and scene.retainer.present) else 0.0
+
+
+def clamp_stiffness_n_m_rad(scene: Scene, *, mounted: bool = True) -> float:
+    """Rotational stiffness ``k_theta = E I(s_c) / l_c`` of the reed's clamp (inf: rigid).
+
+    ``l_c`` (``reed.clamp_effective_length_m``) is a property of the clamp, the reed's
+    ``E I`` at the clamp edge ``s_c`` one of the reed, so a thinner reed gets a softer
+    clamp: its own bending inside the clamp is what the spring stands for. The same
+    ``l_c`` holds at the end of the retainer land when mounted, where the reed leaves
+    the faces that hold it (land and valve plate) just as it leaves the valve-plate
+    clamp without a retainer; the valve-plate clamp then lies inside the held land and
+    its compliance no longer acts.
+    """
+    r = scene.reed
+    if r.clamp_effective_length_m == 0.0:
+        return math.inf
+    s_c = reed_clamp_end_s_m(scene, mounted=mounted)
+    pf = ReedPlanform(r.free_length_m, r.neck_width_m, r.head_diameter_m)
+    ei = r.youngs_modulus_pa * r.thickness_m**3 / 12.0 * float(pf.width_m(np.array(s_c)))
+    return ei / r.clamp_effective_length_m
+
+
+def reed_system(scene: Scene, *, mounted: bool = True
+                ) -> tuple[BeamMesh, np.ndarray, np.ndarray, np.ndarray]:
+    """Mesh, stiffness, mass and held DOFs of the reed on its clamp (see :func:`reed_body`)."""
     mesh = reed_mesh(scene)
-    k, m = mesh.matrices()
-    clamp = scene.retainer.land_length_m if (mounted and scene.retainer.present) else 0.0
-    fixed = clamped_dofs(mesh, clamp)
+    k, m, fixed = clamped_system(mesh, reed_clamp_end_s_m(scene, mounted=mounted),
+                                 clamp_stiffness_n_m_rad(scene, mounted=mounted))
+    return mesh, k, m, fixed
+
+
+def reed_body(scene: Scene, n_modes: int | None, *, mounted: bool = True) -> BeamBody:
+    """The reed as mounted (held by the retainer land) or free (valve-plate clamp only)."""
+    mesh, k, m, fixed = reed_system(scene, mounted=mounted)
     return BeamBody(mesh, k, m, fixed, solve_modes(k, m, fixed, n_modes))
 
 
@@ -194,13 +229,20 @@ class ModesSummary:
     """Natural frequencies a valve engineer checks first (Hz).
 
     reed_free_hz : reed clamped at the valve plate only, not held by the retainer
-        (the manual-excitation test; measured 366 Hz, FEA 400 Hz for the reference).
+        (the manual-excitation test; for the reference measured 366 Hz, FEA with a
+        rigid clamp 400 Hz).
     reed_mounted_hz : reed as mounted: the retainer land lies on it, its closed
-        contact linearised as a clamp that shortens the free length (FEA 829 Hz).
+        contact linearised as a clamp that shortens the free length (FEA with a rigid
+        clamp 829 Hz).
     retainer_hz : the retainer alone, clamped at its land (empty without a retainer).
     retainer_stiffness_n_m : static stiffness of the retainer model at the bore axis;
         None when the scene has no retainer (``retainer.present = false``).
     retainer_thickness_m : calibrated retainer thickness; None without a retainer.
+    reed_mass_kg : mass of the whole reed (free length).
+    clamp_free_n_m_rad, clamp_mounted_n_m_rad : rotational stiffness of the reed's
+        clamp at the valve-plate clamp and at the end of the retainer land; None for a
+        rigid clamp (``reed.clamp_effective_length_m = 0``), mounted also None without
+        a retainer.
     """
 
     reed_free_hz: list[float]
@@ -209,6 +251,8 @@ class ModesSummary:
     retainer_stiffness_n_m: float | None
     retainer_thickness_m: float | None
     reed_mass_kg: float
+    clamp_free_n_m_rad: float | None = None
+    clamp_mounted_n_m_rad: float | None = None
 
 
 def modes_summary(scene: Scene, n: int = 5) -> ModesSummary:
@@ -243,5 +287,11 @@ def modes_summary(scene: Scene, n: int = 5) -> ModesSummary:
         # No retainer: no stiffness or thickness to report (None, not nan, so
         # printers can say so and JSON stays valid).
         k_ret, ret_hz, t_ret = None, [], None
+    def finite(k: float) -> float | None:
+        return None if math.isinf(k) else k
+
+    k_free = finite(clamp_stiffness_n_m_rad(scene, mounted=False))
+    k_mounted = (finite(clamp_stiffness_n_m_rad(scene, mounted=True))
+                 if scene.retainer.present else None)
     return ModesSummary(free.modes.freq_hz.tolist(), mounted.modes.freq_hz.tolist(), ret_hz,
-                        k_ret, t_ret, reed_mass)
+                        k_ret, t_ret, reed_mass, k_free, k_mounted)

@@ -21,8 +21,7 @@ from rom.scene import Scene, SceneError
 from rom.sources.arrays import max_source_pressure_pa
 from rom.sources.prescribed import prescribed_csv_path, read_pressure_csv
 from rom.sources.rig import test_pressure_abs_pa
-from rom.structure.beam import clamped_dofs
-from rom.structure.bodies import reed_mesh
+from rom.structure.bodies import reed_system
 from rom.tables.table_file import LookupTable, read_table
 
 if TYPE_CHECKING:  # CoolProp and numba come with it: imported only when tables are built
@@ -150,9 +149,8 @@ def _check_fluid(scene: Scene) -> float:
 def _check_reed_modes(scene: Scene) -> None:
     """Refuse more reed modes than the mounted reed's mesh has free DOFs."""
     n = scene.fidelity.reed_modes
-    mesh = reed_mesh(scene)
-    clamp = scene.retainer.land_length_m if scene.retainer.present else 0.0
-    n_free = mesh.n_dof - len(clamped_dofs(mesh, clamp))
+    mesh, _, _, fixed = reed_system(scene, mounted=True)
+    n_free = mesh.n_dof - len(fixed)
     if n > n_free:
         raise SceneError(
             f"fidelity.reed_modes = {n}: the reed mesh (reed.elements = "
