@@ -135,9 +135,13 @@ def test_min_clear_time_is_a_quarter_of_the_runs_mounted_first_period() -> None:
     scene = load_scene("discharge-60bar")
     free_hz, mounted_hz = first_mode_hz(scene)
     assert mounted_hz is not None and mounted_hz > free_hz  # the land shortens the reed
-    # the reference reed is calibrated to 829 Hz mounted (FEA); the 1D model's result
-    # takes the scene's mounted mode
-    assert mounted_hz == pytest.approx(829.0, rel=0.01)
+    # the reference reed's mounted mode (predicted 729 Hz with its compliant clamp; 829 Hz,
+    # the FEA's calibration target, with a rigid one); the 1D model's result takes it
+    from rom.structure.bodies import modes_summary
+
+    assert mounted_hz == modes_summary(scene, 1).reed_mounted_hz[0]
+    rigid = scene.with_changes({"reed.clamp_effective_length_m": 0.0})
+    assert first_mode_hz(rigid)[1] == pytest.approx(829.0, rel=0.01)
     assert min_clear_time_s(_run_like(scene, model="1d")) == 0.25 / mounted_hz
     # a modal run takes its own first mode, as it ran mounted
     assert min_clear_time_s(_run_like(scene, [2 * np.pi * 1000.0])) == pytest.approx(

@@ -133,3 +133,16 @@ def test_clamp_length_range_is_checked(scene) -> None:
     # the rigid clamp and the largest allowed compliance are expressible
     scene.with_changes({"reed.clamp_effective_length_m": 0.0})
     scene.with_changes({"reed.clamp_effective_length_m": scene.reed.free_length_m})
+
+
+def test_reed_is_held_inside_the_clamp_but_turns_at_its_edge(scene) -> None:
+    # The Hermite element ending at the compliant clamp's edge would carry the edge
+    # slope into the clamp (a dip below the valve plate); inside the clamp the reed is
+    # held, so its deflection rows are zero there, and the edge slope is not.
+    body = reed_body(scene, 1, mounted=True)
+    land = scene.retainer.land_length_m
+    inside = np.linspace(0.0, land, 50)[:-1]
+    assert np.all(body.rows(inside) == 0.0)
+    edge = int(np.flatnonzero(np.isclose(body.mesh.nodes_s_m, land, rtol=0, atol=1e-12))[0])
+    slope = body.modes.phi[2 * edge + 1, 0]
+    assert abs(slope) > 0.0 and body.modes.phi[2 * edge, 0] == 0.0

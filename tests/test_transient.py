@@ -37,9 +37,14 @@ from rom.transient.simulate import run_assembled
 
 # Undamped, conservative contact (see module docstring); 0.2 mm initial bore lift
 # in the static bore-load shape, released at rest: the reed swings onto the seat
-# at ~1 m/s and chatters, and near the land edge also touches the retainer.
+# at ~1 m/s and chatters, and near the land edge also touches the retainer. Rigid
+# clamp: with the scene's compliant one the released shape already presses on the
+# retainer next to the land edge (it touches from 0.07 mm bore lift on), so the start
+# would not be contact-free; the clamp spring is part of K and of the modal energy
+# either way.
 CONSERVATIVE = {
     "source.kind": "free", "initial.bore_lift_m": 0.2e-3, "reed.damping_ratio": 0.0,
+    "reed.clamp_effective_length_m": 0.0,
     "retainer.damping_ratio": 0.0, "contact.squeeze_film": False, "contact.restitution": 1.0,
     "run.duration_s": 0.02,
 }
@@ -553,14 +558,17 @@ def test_default_scene_opens(default_run) -> None:
     json.dumps(s)  # JSON-serialisable as written by --summary-json
     assert len(s["interval_frequencies_hz"]) == len(s["interval_times_s"])
     # Mass conservation of the outflow: mass_kg is the integrated state d m/dt =
-    # mdot (a 5th-order quadrature along the trajectory); the trapezoid rule on the
-    # 1e-5 s samples is 2nd order, its error ~ (T_h - T_2h)/3 (Richardson, 1.5e-8).
-    # Bound |T_h - T_2h| = 3x that estimate (4.4e-8), leaving the next-order term and
-    # the integrator's own quadrature error. Measured -3.0e-9.
+    # mdot (a 5th-order quadrature along the trajectory; the same to 1e-10 relative
+    # at rtol 1e-7); the trapezoid rule on the 1e-5 s samples is 2nd order, its error
+    # on each pair of intervals ~ (T_h - T_2h)/3 there (Richardson). The errors of the
+    # oscillating mass flow have both signs, so the signed total can cancel (measured
+    # 4.5e-9 relative against an actual difference of 9.1e-9): the bound is the sum of
+    # the pairs' |T_h - T_2h| (3x the estimate; 5.3e-6 relative).
     m_int = scipy.integrate.trapezoid(res.mdot_kg_s, res.t_s)
-    m_2h = scipy.integrate.trapezoid(res.mdot_kg_s[::2], res.t_s[::2])
-    assert res.t_s.size % 2 == 1  # [::2] ends on the last sample
-    assert res.mass_kg[-1] == pytest.approx(m_int, abs=abs(m_int - m_2h))
+    assert res.t_s.size % 2 == 1  # the pairs end on the last sample
+    f, h = res.mdot_kg_s, res.scene.run.output_interval_s
+    pairs = 0.5 * h * np.abs(f[:-2:2] - 2 * f[1:-1:2] + f[2::2])
+    assert res.mass_kg[-1] == pytest.approx(m_int, abs=float(pairs.sum()))
 
 
 def test_result_hdf5_round_trip(default_run, tmp_path) -> None:

@@ -38,17 +38,28 @@ def _mesh_nodes(start: float, end: float, n_el: int, keep: list[float]) -> np.nd
 
 @dataclass(frozen=True)
 class BeamBody:
-    """One beam body with its mesh, matrices, constraints and modes."""
+    """One beam body with its mesh, matrices, constraints and modes.
+
+    ``clamp_end_s_m``: the body is held (zero deflection) over ``s < clamp_end_s_m``.
+    """
 
     mesh: BeamMesh
     k: np.ndarray
     m: np.ndarray
     fixed: np.ndarray
     modes: Modes
+    clamp_end_s_m: float = -math.inf
 
     def rows(self, s_m: np.ndarray) -> np.ndarray:
-        """Deflection rows on all DOFs at stations ``s_m``."""
-        return self.mesh.shape_rows(s_m)
+        """Deflection rows on all DOFs at stations ``s_m`` (zero inside the clamp).
+
+        Inside the clamp the body is held, but the Hermite interpolation of the element
+        ending at a compliant clamp's edge would carry the edge slope into it.
+        """
+        s = np.atleast_1d(np.asarray(s_m, dtype=float))
+        rows = self.mesh.shape_rows(s)
+        rows[s < self.clamp_end_s_m - 1e-12] = 0.0
+        return rows
 
 
 @dataclass(frozen=True)
@@ -180,7 +191,8 @@ def reed_system(scene: Scene, *, mounted: bool = True
 def reed_body(scene: Scene, n_modes: int | None, *, mounted: bool = True) -> BeamBody:
     """The reed as mounted (held by the retainer land) or free (valve-plate clamp only)."""
     mesh, k, m, fixed = reed_system(scene, mounted=mounted)
-    return BeamBody(mesh, k, m, fixed, solve_modes(k, m, fixed, n_modes))
+    return BeamBody(mesh, k, m, fixed, solve_modes(k, m, fixed, n_modes),
+                    reed_clamp_end_s_m(scene, mounted=mounted))
 
 
 def build_structure(scene: Scene) -> Structure:
