@@ -74,7 +74,12 @@ class RetainerProfile:
     With exponent 2 (constant curvature) a tip-loaded cantilever first touches
     the retainer at the land edge when its bore-axis lift reaches 2/3 of the
     maximum, the x/x_max ~ 0.68 at which the published 1D model's mass and
-    spring start to change; the reed then wraps outwards as load grows.
+    spring start to change; the reed then wraps outwards as load grows. On a
+    compliant clamp (``reed.clamp_effective_length_m > 0``, a rotational spring at
+    the end of the land) the reed turns at the land edge, where this gap starts
+    with zero slope, so it touches the retainer next to the edge at once (at the
+    first contact station's gap: 0.11 x_max for the reference valve) and that
+    contact holds it there as a further clamp.
     """
 
     land_length_m: float
