@@ -23,7 +23,10 @@ import pytest
 from rom import load_scene, simulate, summary
 
 DURATION = 0.03
-REED_MODES = [4, 6, 8, 12, 16]
+# Constant refinement ratio 2, as the criterion presumes (Roache): with mixed ratios
+# (4/6/8/12/16 before) a converging sequence can show a growing change only because a
+# step refines more than the one before it.
+REED_MODES = [4, 8, 16, 32]
 CONTACT_POINTS = [12, 24, 48, 96]
 FIRST_AMPLITUDE_M = 1e-4  # of the first opening oscillation (the lift plot's zoom panel)
 
@@ -53,8 +56,11 @@ def _assert_shrinking(values: list[float], floor: float, what: str) -> None:
 
 @pytest.mark.slow
 def test_converges_with_reed_modes() -> None:
-    """Measured (modes 4/6/8/12/16), first interval 1645.4/1610.0/1614.8/1614.8/1615.0
-    Hz (changes 35, 4.8, 0.055, 0.11 Hz, the last two below the noise floor)."""
+    """Measured (modes 4/8/16/32), first interval 2110.1/1638.8/1667.1/1667.1 Hz
+    (changes 471, 28.4, 0.04 Hz, the last below the noise floor): with the compliant
+    clamp the default 8 modes leave the first opening interval 1.7 % low (the reed held
+    on the retainer next to the land edge bends locally); the next intervals (0.1 and
+    0.4 %) and the max lift (660.22/660.26/660.26 um at 8/16/32) much less."""
     out = [_outputs({"fidelity.reed_modes": n}) for n in REED_MODES]
     floor_lift, floor_freq = _floors(out)
     _assert_shrinking([o[0] for o in out], floor_lift, "max lift vs reed modes")
@@ -63,9 +69,11 @@ def test_converges_with_reed_modes() -> None:
 
 @pytest.mark.slow
 def test_converges_with_contact_points() -> None:
-    """Measured (points 12/24/48/96): max lift 660.27/659.85/659.97/659.92 um
-    (changes 0.42, 0.12, 0.046 um); first interval 1610.7/1616.1/1619.7/1619.7 Hz
-    (changes 5.4, 3.6, 0.025 Hz)."""
+    """Measured (points 12/24/48/96): max lift 660.77/660.22/660.39/660.37 um
+    (changes 0.55, 0.17, 0.026 um); first interval 2030.5/1638.8/1625.4/1627.4 Hz
+    (changes 392, 13.3, 2.0 Hz: with the compliant clamp the first opening oscillation
+    depends on the station next to the land edge, where the reed touches the retainer
+    first; the default 24 points are 0.7 % above the 96 points' value)."""
     out = [_outputs({"fidelity.contact_points": n}) for n in CONTACT_POINTS]
     floor_lift, floor_freq = _floors(out)
     _assert_shrinking([o[0] for o in out], floor_lift, "max lift vs contact points")

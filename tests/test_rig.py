@@ -9,7 +9,8 @@ from rom import load_scene, simulate
 # valve_facts.md: test pressure -> max dp, and half a unit in the last quoted digit
 # of each published value (its stated precision). The rig has four fitted parameters
 # for four maxima and the 60 bar peak time (tools/calibrate_rig.py, with the CFD
-# table); the least-squares fit leaves residuals of -0.1/+0.5/-0.9/+0.5 %.
+# table and the compliant reed clamp); the least-squares fit leaves residuals of
+# +0.0/+0.5/-0.9/+0.6 %.
 PUBLISHED = [(10, 0.47, 0.005), (30, 1.4, 0.05), (60, 3.4, 0.05), (120, 7.6, 0.05)]
 
 
@@ -22,7 +23,7 @@ def test_max_dp_matches_published(test_bar, dp_bar, half_digit):
     digit (1.1 / 3.6 / 1.5 / 0.66 %): a fit cannot be asked to match rounded data
     better. The numerics add nothing visible: sampling the maximum every 5e-5 s
     instead of 1e-5 s changes it by <= 6e-7, rtol 1e-8 instead of 1e-5 by <= 5e-11.
-    Measured: -0.06 / +0.49 / -0.93 / +0.53 %.
+    Measured: +0.01 / +0.45 / -0.91 / +0.55 %.
     """
     sc = load_scene(f"discharge-{test_bar}bar", {"run.duration_s": 0.04,
                                                  "run.output_interval_s": 5e-5})
