@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -27,18 +28,25 @@ def test_reproduces_the_worked_example_of_celik_2008() -> None:
     lambda c: abs(c) > 1e-3), r21=st.floats(1.2, 3.0), r32=st.floats(1.2, 3.0))
 def test_exact_power_law_is_recovered(p: float, f0: float, c: float, r21: float,
                                       r32: float) -> None:
-    """f = f0 + c h^p on any three meshes: the order and the limit come back to round-off
-    of the root search (1e-7 relative is far above its 1e-12 tolerance and far
-    below any meaningful grid error)."""
+    """f = f0 + c h^p on any three meshes: the order and the limit come back to round-off.
+
+    The differences e21, e32 carry a rounding error of about eps |f| each, so their ratio
+    is known to eps |f| / min|e| relative and the order (the ratio's logarithm over
+    ln r21) to that over ln r21; 100x that, or 1e-7 (far above the root search's 1e-12),
+    whichever is larger. Hypothesis finds c h^p down to 1e-9 of f0, where the first term
+    is ~1e-6."""
     h = (0.01, 0.01 * r21, 0.01 * r21 * r32)
     values = tuple(f0 + c * x**p for x in h)
     res = grid_convergence(values, h)
     assert res.kind == "monotone"
-    assert res.order == pytest.approx(p, rel=1e-7)
-    assert res.extrapolated == pytest.approx(f0, rel=1e-7, abs=1e-9)
+    e_min = min(abs(values[1] - values[0]), abs(values[2] - values[1]))
+    rounding = np.finfo(float).eps * max(abs(v) for v in values) / e_min
+    tol = max(1e-7, 100.0 * rounding / math.log(r21))
+    assert res.order == pytest.approx(p, abs=tol * p)
+    assert res.extrapolated == pytest.approx(f0, rel=max(1e-7, tol), abs=1e-9)
     # the GCI band holds the true error of the fine value, with the 1.25 safety factor
     assert abs(values[0] - f0) / abs(values[0]) == pytest.approx(res.gci_fine / 1.25,
-                                                                  rel=1e-6)
+                                                                  rel=max(1e-6, 10 * tol))
 
 
 def test_steps_that_do_not_shrink_give_no_estimate() -> None:

@@ -11,7 +11,7 @@ and maximum lift comes with the pressure peak). The chamber volume and the
 decompression valve's area stay the scene's choices. The max dp at 10, 30 and 120
 bar are then predictions; the script prints their errors.
 
-    python tools/calibrate_rig.py [--scene discharge-60bar] [--no-fit]
+    python tools/calibrate_rig.py [--scene discharge-60bar] [--set KEY=VALUE] [--no-fit]
 """
 
 from __future__ import annotations
@@ -45,10 +45,16 @@ def surge_peak(scene, test_bar: float, a_sol: float, v_line: float,
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default="discharge-60bar")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="scene override before the fit (e.g. source.chamber_volume_m3=1e-5)")
     ap.add_argument("--no-fit", action="store_true",
                     help="only print the predictions of the scene's parameters")
     args = ap.parse_args(argv)
-    scene = load_scene(args.scene)
+    overrides = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        overrides[key] = float(value)
+    scene = load_scene(args.scene, overrides)
     s = scene.source
     x = np.log([s.solenoid_area_m2, s.line_volume_m3])
 
