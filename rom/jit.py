@@ -28,6 +28,7 @@ NUMBA_SOURCES = (
     "sources/rig.py",
     "transient/contact.py",
     "transient/kernel.py",
+    "transient/kernel_contact.py",
     "transient/layout.py",
     "transient/lookup.py",
 )

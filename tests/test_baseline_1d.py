@@ -1,11 +1,13 @@
-"""The 1D model's own consistency: its contacts as in the modal ROM."""
+"""The 1D model's own consistency: its contacts as in the modal ROM, and its impact law."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from rom import load_scene
-from rom.baseline.model1d import one_dof_parameters
+from rom.baseline.model1d import one_dof_parameters, simulate_1d
+from rom.transient.contact import restitution_chi
 
 
 def test_no_seat_means_no_seat_squeeze_film() -> None:
@@ -21,3 +23,51 @@ def test_no_seat_means_no_seat_squeeze_film() -> None:
     seated = scene.with_changes({"contact.seat": True, "contact.squeeze_film": True})
     b = one_dof_parameters(seated).damping_n_s_m
     assert b[0] > without.damping_n_s_m[0]
+
+
+# ---------------------------------------------------------------------------
+# the impact law in the 1D model: one seat impact
+# ---------------------------------------------------------------------------
+
+SPEEDS = [0.05, 0.1, 0.3, 0.5, 1.0, 1.5, 2.0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("e_t", [0.3, 0.7, 0.95])
+def test_1d_seat_impact_has_the_restitution_at_every_speed(e_t: float) -> None:
+    """The 1D reed, started on the seat plane moving in at v (no flow, no damping, no
+    film), rebounds with e at every speed: the onset event gives the law its v_in.
+
+    The law alone rebounds with e exactly (rom.transient.contact). Two things move it:
+    (1) below the seat the 1D reed keeps its linear spring k_lin x. Nondimensionalised
+    (D = (m v^2/k)^0.4, kappa = k_lin / (k D^0.5)) it adds -kappa delta to u', and
+    Q = G(u) + delta^2.5/2.5 changes over the impact by
+    dQ = kappa int delta [1/(1 + chi u_r) - 1/(1 + chi u_c)] d delta, between 0 and
+    kappa delta_max^2 / 2 [1/(1 - chi e) - 1/(1 + chi)] (u falls monotonically from 1
+    to -e, delta_max <= 1.25^0.4); at the exit G'(-e) = -e/(1 - chi e), so e grows by
+    dQ (1 - chi e)/e. (2) Radau's error: each accepted step keeps its local error below
+    atol_v + rtol |v| (the model's velocity atol is 1e-6 m/s), n_steps of them at most.
+    """
+    chi = restitution_chi(e_t)
+    base = load_scene("discharge-60bar", {"source.kind": "free", "reed.damping_ratio": 0.0,
+                                          "contact.squeeze_film": False,
+                                          "contact.restitution": e_t,
+                                          "run.rtol": 1e-10, "run.atol_lift_m": 1e-15})
+    prm = one_dof_parameters(base)
+    m0 = float(np.interp(0.0, prm.lift_m, prm.mass_kg))
+    k = prm.seat_stiffness
+    k_lin = (prm.spring_force_n[1] - prm.spring_force_n[0]) / (prm.lift_m[1] - prm.lift_m[0])
+    for v in SPEEDS:
+        d_scale = (m0 * v * v / k) ** 0.4
+        t_run = 10.0 * d_scale / v  # the contact lasts ~3.2 D / v
+        res = simulate_1d(base.with_changes({"initial.bore_velocity_m_s": -v,
+                                             "run.duration_s": t_run,
+                                             "run.output_interval_s": t_run / 20}))
+        (contact,) = res.stats["contacts"]
+        assert contact["surface"] == "seat" and contact["v_in_m_s"] == pytest.approx(v)
+        e = contact["v_out_m_s"] / contact["v_in_m_s"]
+        kappa = k_lin / (k * np.sqrt(d_scale))
+        spring = (kappa * 1.25 ** 0.8 / 2 * (1 / (1 - chi * e_t) - 1 / (1 + chi))
+                  * (1 - chi * e_t) / e_t)
+        radau = res.stats["n_steps"] * (1e-6 + 1e-10 * v) / v
+        assert -radau <= e - e_t <= spring + radau, (v, e - e_t, spring, radau)

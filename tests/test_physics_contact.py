@@ -16,28 +16,32 @@ Squeeze film (independent source: Reynolds lubrication equation)
     L = the strip length ``ds`` along the reed; below ``contact.squeeze_min_gap_m``
     it freezes h (a regularisation of the model, not physics).
 
-Hunt-Crossley impact (independent source: the closed-form solution of the law)
-    m d'' = -k d^1.5 (1 + lam d'), with penetration d and d'(0) = v_in. With
-    u = d' and m u du/dd = -k d^1.5 (1 + lam u), separation gives
-    int u / (1 + lam u) du = -(k/m) int d^1.5 dd; between entry and exit (d = 0
-    at both) the right side vanishes, so with x = lam v_in, y = lam v_out:
-        x - ln(1 + x) = -y - ln(1 - y)                  (exact, any m and k)
-    and e = y / x = 1 - (2/3) x + (4/9) x^2 - O(x^3) (series of both sides).
-    The scene sets lam = 3 (1 - e_t) / (2 v_ref) (Hunt & Crossley 1975, first
-    order in 1 - e_t), so at v_in = v_ref, x = 1.5 (1 - e_t) and
-        e - e_t = (1 - e_t)^2 - O((1 - e_t)^3)       (the next term is negative).
+Impact law (independent source: the nondimensional impact ODE integrated by scipy)
+    m d'' = -k d^1.5 (1 + chi d'/v_in), d'(0) = v_in: nondimensionalised
+    (rom.transient.contact) the restitution depends on chi alone, and
+    ``rom.transient.contact.restitution_chi`` inverts its exact closed form. The ODE
+    integrated independently (DOP853, tight tolerances) must return e; the kernel's
+    own single impacts must return e at every impact speed, within their
+    integration error.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
+from scipy.integrate import solve_ivp
 
 from rom import load_scene
+from rom.sources.codes import SourceCode
 from rom.transient import kernel as kn
+from rom.transient import kernel_contact as kc
 from rom.transient import layout as ly
 from rom.transient.assembly import assemble
+from rom.transient.contact import (
+    approach_speed_floor_coefficient,
+    resting_damping_ratio,
+    restitution_chi,
+)
 
 
 @pytest.fixture(scope="module")
@@ -46,29 +50,37 @@ def free_asm():
     return assemble(load_scene("free-oscillation"))
 
 
-def one_dof(asm, *, k_seat=0.0, c_seat=0.0, k_ret=0.0, c_ret=0.0, gap0=1.0, lam=0.0,
-            h_min=50e-6):
-    """Kernel inputs of one unit-mass mode with one contact point (phi = 1 everywhere)."""
+def one_dof(asm, *, k_seat=0.0, c_seat=0.0, k_ret=0.0, c_ret=0.0, gap0=1.0, chi=0.0,
+            h_min=50e-6, floor=True):
+    """Kernel inputs of one unit-mass mode with one contact point (phi = 1 everywhere).
+
+    The floor on the approach speed is the assembly's formula for this point's mass
+    (1 / phi^2 = 1 kg); ``floor=False`` removes it.
+    """
+    a_seat = approach_speed_floor_coefficient(chi, k_seat, 1.0) if floor else 0.0
+    a_ret = approach_speed_floor_coefficient(chi, k_ret, 1.0) if floor else 0.0
     st = (np.zeros(1), np.zeros(1), np.zeros(0), np.zeros(0), np.ones((1, 1)), np.ones(1),
           np.ones(1), np.zeros((1, 0)), np.zeros(0), np.array([float(k_seat)]),
           np.array([float(k_ret)]), np.array([float(gap0)]), np.array([float(c_seat)]),
-          np.array([float(c_ret)]))
+          np.array([float(c_ret)]), np.array([float(a_seat)]), np.array([float(a_ret)]))
     fl = list(asm.fl)
     fl[2] = np.ascontiguousarray(fl[2][:, :, :1])  # modal load of one mode (times dp = 0)
     par = asm.par.copy()
     par[ly.P_NR], par[ly.P_NT], par[ly.P_NC] = 1, 0, 1
-    par[ly.P_HCLAM] = lam
+    par[ly.P_CHI] = chi
     par[ly.P_HSQ] = h_min
-    assert int(par[ly.P_SRC]) == 0  # source kind "free": p0 = p1, no fluid load, no flow
+    assert int(par[ly.P_SRC]) == SourceCode.FREE  # p0 = p1, no fluid load, no flow
     return par, st, tuple(fl)
 
 
-def kernel_force(asm, q: float, qd: float, **kw) -> float:
-    """Generalised force on the unit modal mass (its acceleration) at gap q, speed qd."""
+def kernel_force(asm, q: float, qd: float, v_in: float = 0.0, **kw) -> float:
+    """Generalised force on the unit modal mass (its acceleration) at gap q, speed qd,
+    with ``v_in`` the approach speed in the contact memory (seat and retainer)."""
     par, st, fl = one_dof(asm, **kw)
     dy = np.zeros(5)
     aux = np.zeros(ly.N_AUX)
-    kn.rhs(0.0, np.array([q, qd, 0.0, 0.0, 0.0]), par, st, fl, asm.gs, asm.src, dy, aux)
+    vin = np.full((2, 1), float(v_in))
+    kn.rhs(0.0, np.array([q, qd, 0.0, 0.0, 0.0]), par, st, fl, asm.gs, asm.src, vin, dy, aux)
     return float(dy[1])
 
 
@@ -150,78 +162,171 @@ def test_bore_strips_are_two_lands(default_asm) -> None:
 
 
 # ---------------------------------------------------------------------------
-# Hunt-Crossley restitution of one impact
+# the impact law: restitution of one impact
 # ---------------------------------------------------------------------------
 
 K_HC = 1e6            # N/m^1.5 on a 1 kg modal mass: e is independent of k and m
-V_REF = 1.0
 SPEEDS = [0.05, 0.1, 0.3, 0.5, 1.0, 1.5, 2.0]
+RESTITUTIONS = [0.3, 0.7, 0.95]
 RTOL = 1e-11
 
 
-def hc_exact(x: float) -> float:
-    """Restitution of the Hunt-Crossley law from its closed form (x = lam v_in)."""
-    f = x - np.log1p(x)
-    y = brentq(lambda y: -y - np.log1p(-y) - f, 1e-300, 1.0 - 1e-15, xtol=1e-300, rtol=1e-15)
-    return y / x
+def ode_restitution(chi: float) -> float:
+    """Restitution of the nondimensional impact u' = -delta^1.5 (1 + chi u), delta' = u,
+    delta(0) = 0, u(0) = 1, integrated by scipy's DOP853 to the exit (delta = 0)."""
+    def f(t, z):
+        d = max(z[0], 0.0)
+        return [z[1], -d * np.sqrt(d) * (1.0 + chi * z[1])]
+
+    def leaves(t, z):
+        return z[0]
+
+    leaves.terminal, leaves.direction = True, -1
+    sol = solve_ivp(f, (0.0, 1e4), [0.0, 1.0], method="DOP853", rtol=1e-13, atol=1e-16,
+                    events=leaves, first_step=1e-6)
+    assert sol.status == 1, "the nondimensional mass did not leave the contact"
+    return float(-sol.y_events[0][0][1])
 
 
-def kernel_restitution(asm, e_target: float, v_in: float) -> tuple[float, int]:
-    """Exit over entry speed of one seat impact integrated by the kernel's DP5."""
-    lam = 1.5 * (1.0 - e_target) / V_REF  # exactly as simulate.assemble sets P_HCLAM
-    par, st, fl = one_dof(asm, k_seat=K_HC, lam=lam)
-    # Hertz contact time ~3.2 (m^2 / (k^2 v))^(1/5); run 1.5x that, the mass leaves.
+@pytest.mark.parametrize("e", [0.01, 0.05, 0.3, 0.5, 0.7, 0.9, 0.95, 0.999, 1.0])
+def test_chi_gives_the_restitution_by_independent_integration(e: float) -> None:
+    """restitution_chi solves the exact closed form; the impact ODE, integrated
+    independently, must rebound with e. DOP853 at rtol 1e-13 over its ~100-1000
+    steps: global error below 1e-10; 1e-9 allows the event location (to rtol)."""
+    assert ode_restitution(restitution_chi(e)) == pytest.approx(e, abs=1e-9)
+
+
+def test_flores_approximation_is_not_exact() -> None:
+    """The closed form Flores et al. give, chi = 8 (1 - e) / (5 e), is an approximation:
+    at e = 0.7 it rebounds at 0.68 (exact chi 0.635 against 0.686)."""
+    e = 0.7
+    assert abs(ode_restitution(8 * (1 - e) / (5 * e)) - e) > 0.01
+    assert restitution_chi(e) == pytest.approx(0.6348, abs=1e-4)
+
+
+def kernel_restitution(asm, e_target: float, v_in: float, *, floor: bool = True
+                       ) -> tuple[float, int]:
+    """Exit over entry speed of one seat impact integrated by the kernel's DP5.
+
+    The mass starts at the seat plane moving in at v_in (the contact memory takes
+    that speed), with no other force: after the impact its speed is constant."""
+    par, st, fl = one_dof(asm, k_seat=K_HC, chi=restitution_chi(e_target), floor=floor)
+    # Hertz contact time ~3.2 (m^2 / (k^2 v))^(1/5), longer with damping: run 3x that.
     t_c = 3.3 * (1.0 / (K_HC**2 * v_in)) ** 0.2
     y0 = np.array([0.0, -v_in, 0.0, 0.0, 0.0])
     atol = np.array([1e-13, 1e-12, 1.0, 1.0, 1.0])
-    _, y, _, stats = kn.integrate(y0, 0.0, 1.5 * t_c, 1.5 * t_c / 100, RTOL, atol, t_c / 50,
+    _, y, _, stats = kn.integrate(y0, 0.0, 3 * t_c, 3 * t_c / 100, RTOL, atol, t_c / 50,
                                   0.0, par, st, fl, asm.gs, asm.src)
-    if not (y[-1, 0] > 0.0 and y[-1, 1] > 0.0):  # not an AssertionError: see the xfail
-        raise RuntimeError(f"the mass did not leave the seat (v_in {v_in} m/s)")
+    assert y[-1, 0] > 0.0 and y[-1, 1] > 0.0, f"the mass did not leave the seat ({v_in} m/s)"
     return float(y[-1, 1] / v_in), int(stats[ly.S_NACC])
 
 
+@pytest.mark.parametrize("e_t", RESTITUTIONS)
 @pytest.mark.parametrize("v_in", SPEEDS)
-def test_kernel_impact_matches_hunt_crossley_closed_form(free_asm, v_in: float) -> None:
-    """The kernel implements the Hunt-Crossley law: its e equals the exact solution."""
-    e_t = 0.95
+def test_kernel_impact_has_the_restitution_at_every_speed(free_asm, e_t: float,
+                                                          v_in: float) -> None:
+    """The kernel's impact law rebounds with e at every impact speed."""
     e, n_steps = kernel_restitution(free_asm, e_t, v_in)
     # Global error of the speed <= steps * local error ~ n_steps * RTOL (~2e-9 for
-    # ~180 steps; measured <= 4e-9). 100x that covers the onset of contact, where
-    # d^1.5 has an unbounded second derivative and DP5 drops order for one step.
-    assert e == pytest.approx(hc_exact(1.5 * (1 - e_t) * v_in / V_REF),
-                              abs=100 * n_steps * RTOL)
+    # ~180 steps). 100x that covers the onset of contact, where d^1.5 has an unbounded
+    # second derivative and DP5 drops order for one step.
+    assert e == pytest.approx(e_t, abs=100 * n_steps * RTOL)
 
 
-def test_restitution_at_reference_speed_first_order_in_one_minus_e(free_asm) -> None:
-    """e_t = 0.95 at v_ref: the first-order law hits the target to O((1 - e_t)^2)."""
-    e_t = 0.95
-    e, _ = kernel_restitution(free_asm, e_t, V_REF)
-    # Derived above: 0 < e - e_t <= (1 - e_t)^2 = 2.5e-3 (measured 2.37e-3).
-    assert 0.0 < e - e_t <= (1.0 - e_t) ** 2
-
-
-@pytest.mark.parametrize("v_in", SPEEDS)
-def test_restitution_speed_dependence_first_order(free_asm, v_in: float) -> None:
-    """e_t = 0.95: with a fixed lam the law's own first-order target is
-    e(v) = 1 - (2/3) lam v = 1 - (1 - e_t) v / v_ref (Hunt-Crossley's linear
-    speed dependence); the remainder is +(4/9) x^2 - O(x^3), x = lam v."""
-    e_t = 0.95
-    e, _ = kernel_restitution(free_asm, e_t, v_in)
-    x = 1.5 * (1.0 - e_t) * v_in / V_REF
-    assert 0.0 < e - (1.0 - 2.0 / 3.0 * x) <= 4.0 / 9.0 * x**2
-
-
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "lam = 1.5 (1 - e)/v_ref is first order in 1 - e and fixed in speed: at the scene's "
-    "e = 0.7 one impact rebounds with e = 0.985/0.971/0.917/0.869/0.768/0.690/0.620 at "
-    "0.05/0.1/0.3/0.5/1/1.5/2 m/s (kernel DP5 = closed form to 1e-8). A law that gives "
-    "the scene's restitution at every impact speed will make this pass."))
 def test_scene_restitution_holds_at_every_impact_speed(free_asm) -> None:
+    """The scene's e = 0.7 at 0.05-2 m/s (the old law, lam = 1.5 (1 - e)/v_ref, gave
+    0.985 ... 0.620 over this range)."""
     e_t = load_scene().contact.restitution
     assert e_t == 0.7
-    got = {v: kernel_restitution(free_asm, e_t, v)[0] for v in SPEEDS}
-    # 0.02 absolute: the accuracy asked of a replacement law (a tenth of 1 - e_t,
-    # far above the 1e-8 integration error).
-    bad = {v: round(e, 4) for v, e in got.items() if abs(e - e_t) > 0.02}
-    assert not bad, f"restitution off the scene's {e_t} at v_in (m/s) -> e: {bad}"
+    for v in SPEEDS:
+        e, n_steps = kernel_restitution(free_asm, e_t, v)
+        assert e == pytest.approx(e_t, abs=100 * n_steps * RTOL), v
+
+
+@pytest.mark.parametrize("e_t", [0.05, *RESTITUTIONS, 1.0])
+def test_free_impact_never_reaches_the_floor(e_t: float) -> None:
+    """The bound of rom.transient.contact: at the undamped depth 1.25^0.4 D of a free
+    impact the floor is at most 0.456 v_in, for any mass, stiffness and speed."""
+    chi = restitution_chi(e_t)
+    for m, k, v in ((1.0, K_HC, 0.05), (2e-5, 1.5e9, 2.0), (1e-3, 3e10, 0.3)):
+        depth = 1.25 ** 0.4 * (m * v * v / k) ** 0.4
+        v_floor = float(approach_speed_floor_coefficient(chi, k, m)) * depth ** 1.25
+        assert v_floor <= 0.4565 * v * min(1.0, 2.0 * chi) + 1e-15
+
+
+def test_resting_contact_is_damped_at_zeta_max(free_asm) -> None:
+    """A contact point with no approach speed (v_in = 0, pressed after a slow approach):
+    its damping is zeta_max times the critical 2 sqrt(1.5 k d^0.5 m) at every
+    penetration (m = 1 kg), so the step it needs is the elastic contact's."""
+    e_t = 0.7
+    chi = restitution_chi(e_t)
+    for d in (1e-7, 1e-5, 1e-3):
+        f = [kernel_force(free_asm, -d, -rate, v_in=0.0, k_seat=K_HC, chi=chi)
+             for rate in (1e-6, -1e-6)]
+        c = (f[0] - f[1]) / 2e-6  # the law is linear in the rate: exact to round-off
+        assert c == pytest.approx(resting_damping_ratio(chi) * 2 * np.sqrt(1.5 * K_HC
+                                                                           * np.sqrt(d)),
+                                  rel=1e-6)
+
+
+def test_pressed_contact_does_not_collapse_the_step(free_asm) -> None:
+    """A unit mass pressed onto the seat by a constant 10 N, lying at its static
+    penetration after a slow approach (v_in = 1 um/s). Linearised there, the contact has
+    stiffness w_c^2 = 1.5 k d_s^0.5 and damping c = chi k d_s^1.5 / v_in = chi F / v_in:
+    without the floor c = 6.3e6 1/s, an overdamped pair whose fast eigenvalue -c bounds
+    DP5's step by 3.3 / c; with the floor the damping is zeta_max times critical and
+    the eigenvalues have |s| = w_c (70 rad/s)."""
+    e_t = 0.7
+    chi = restitution_chi(e_t)
+    f0 = 10.0
+    v_slow = 1e-6
+    t_end = 0.1
+    d_s = (f0 / K_HC) ** (2 / 3)               # static penetration, 4.6 mm
+    w_c = np.sqrt(1.5 * K_HC * np.sqrt(d_s))   # contact frequency there
+    counts = {}
+    for floor in (True, False):
+        par, st, fl = one_dof(free_asm, k_seat=K_HC, chi=chi, floor=floor)
+        par[ly.P_SRC] = SourceCode.TABLE
+        p1 = par[ly.P_P1]
+        fl = list(fl)
+        fl[2] = np.full_like(fl[2], -f0 / 1e5)  # modal load per Pa: 1e5 Pa -> -10 N
+        src = (np.array([0.0, 1.0]), np.array([p1 + 1e5, p1 + 1e5]))
+        y0 = np.array([-d_s, -v_slow, 0.0, 0.0, 0.0])
+        atol = np.array([1e-9, 1e-9, 1.0, 1.0, 1.0])
+        _, y, _, stats = kn.integrate(y0, 0.0, t_end, t_end / 10, 1e-6, atol, 1e-3, 0.0,
+                                      par, st, tuple(fl), free_asm.gs, src)
+        assert not stats[ly.S_FAIL]
+        assert y[-1, 0] == pytest.approx(-d_s, rel=1e-3)  # it stays where the load holds it
+        counts[floor] = stats[ly.S_NACC]
+    # With the floor: the step is DP5's for |s| = w_c, ~3.3 / w_c, or the largest step
+    # (1 ms) where that is smaller: allow twice that. Without it, at least t_end c / 3.3.
+    assert counts[True] <= 2 * t_end * max(w_c / 3.3, 1e3)
+    assert counts[False] >= t_end * chi * f0 / v_slow / 3.4
+
+
+def test_contact_memory_moves_only_as_the_law_says() -> None:
+    """kernel_contact.update_contact_memory, on one seat point (phi = 1): free at the end
+    of a step, the memory is the approach speed; a contact begun within the step takes
+    the speed where the quadratic from the step's start crosses the seat; a contact
+    lasting through the step keeps it."""
+    par = np.zeros(ly.P_NPAR)
+    par[ly.P_NR], par[ly.P_NT], par[ly.P_NC] = 1, 0, 1
+    unused = np.zeros(1)  # slots the memory does not read
+    st = (unused,) * 4 + (np.ones((1, 1)),) + (unused,) * 2 + (np.zeros((1, 0)), unused,
+                                                                np.array([1.0]), np.array([0.0]),
+                                                                np.array([1.0]))
+    vin = np.zeros((2, 1))
+    y = lambda w, wd: np.array([w, wd, 0.0, 0.0, 0.0])  # noqa: E731
+    dy = lambda a: np.array([0.0, a, 0.0, 0.0, 0.0])   # noqa: E731
+    assert not kc.update_contact_memory(y(2e-6, -0.3), dy(0.0), y(1e-6, -0.2), 1e-5, par, st,
+                                        vin)
+    assert vin[0, 0] == 0.2
+    # w(s) = 1e-6 - 0.3 s - 1e3 s^2 / 2 crosses 0 at s0; approach speed 0.3 + 1e3 s0
+    s0 = (-0.3 + np.sqrt(0.09 + 2e3 * 1e-6)) / 1e3
+    assert kc.update_contact_memory(y(1e-6, -0.3), dy(-1e3), y(-1e-6, -0.31), 1e-5, par, st,
+                                    vin)
+    assert vin[0, 0] == pytest.approx(0.3 + 1e3 * s0, rel=1e-12)
+    before = vin[0, 0]
+    assert not kc.update_contact_memory(y(-1e-6, -0.3), dy(-1e3), y(-2e-6, -0.01), 1e-5, par,
+                                        st, vin)
+    assert vin[0, 0] == before

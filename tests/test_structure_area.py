@@ -1,4 +1,4 @@
-"""One formula, one place: flow area, solenoid opening, Hunt-Crossley factor, source codes.
+"""One formula, one place: flow area, solenoid opening, source codes.
 
 Each shared formula is defined once and the kernel calls a numba compilation of
 the same function; these tests hold the copies to exact (bit) equality, since

@@ -2,7 +2,7 @@
 
 The modal coordinates are mass-normalised (``phi^T M phi = I``), so the
 mechanical energy of the reed and retainer is ``sum(qdot^2 + omega^2 q^2) / 2``
-(``Result.modal_*`` and ``Result.*_omega_rad_s``). Hunt-Crossley contact with
+(``Result.modal_*`` and ``Result.*_omega_rad_s``). The Hertz contact law with
 restitution 1 is the gradient of ``2/5 k delta^2.5``: with zero structural
 damping and no squeeze film the model is conservative, and between contacts
 (contact forces zero) the modal energy alone must stay constant.
@@ -127,9 +127,10 @@ def test_restitution_dissipates_only_at_impacts(scene) -> None:
     e = modal_energy(res)
     idx = np.flatnonzero(contact_free(res))
     ef = e[idx]
-    # Between two contact-free samples only contacts act (no damping), and
-    # Hunt-Crossley with e < 1 only removes energy. Allowed gain: the integration
-    # error, at most coherent_energy_bound relative to the current energy, whose
+    # Between two contact-free samples only contacts act (no damping), and the
+    # contact law with e < 1 only removes energy (its damping force opposes the
+    # penetration rate). Allowed gain: the integration error, at most
+    # coherent_energy_bound relative to the current energy, whose
     # amplitude is at least lift0 sqrt(min E / E0) (5 % of lift0 at the end):
     # 1.4e-4 for 3.5e5 steps. Measured largest gain 8.9e-9.
     gains = np.diff(ef) / ef[:-1]
@@ -381,7 +382,8 @@ def _rhs_at(asm, lift: float, p0: float) -> np.ndarray:
     src = (np.array([0.0, 1.0]), np.array([p0, p0]))
     dy = np.zeros_like(y)
     aux = np.zeros(ly.N_AUX)
-    kn.rhs(0.5, y, asm.par, asm.st, asm.fl, asm.gs, src, dy, aux)
+    vin = np.zeros((2, st.contact_s_m.size))  # contact memory (no point touches)
+    kn.rhs(0.5, y, asm.par, asm.st, asm.fl, asm.gs, src, vin, dy, aux)
     assert np.all(np.isfinite(dy))
     return aux
 

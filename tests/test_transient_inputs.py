@@ -15,7 +15,7 @@ from rom.api import simulate
 from rom.scene import SceneError, load_scene
 from rom.transient import layout as ly
 from rom.transient.assembly import assemble
-from rom.transient.contact import hunt_crossley_damping_s_m
+from rom.transient.contact import restitution_chi
 from rom.transient.inputs import check_scene_resources, table_scene_mismatches
 
 
@@ -168,8 +168,6 @@ def test_too_many_reed_modes_names_the_key() -> None:
 def test_kernel_parameters_come_from_the_shared_formulas() -> None:
     sc = load_scene()
     asm = assemble(sc)
-    assert asm.par[ly.P_HCLAM] == hunt_crossley_damping_s_m(sc)
-    assert hunt_crossley_damping_s_m(sc) == 1.5 * (1 - sc.contact.restitution) / \
-        sc.contact.reference_velocity_m_s
+    assert asm.par[ly.P_CHI] == restitution_chi(sc.contact.restitution)
     assert int(asm.par[ly.P_SRC]) == 2  # SourceCode.RIG
     assert np.isfinite(asm.par).all()

@@ -58,10 +58,11 @@ def test_the_kernel_counts_a_seat_penetration_as_inside_the_table() -> None:
     y[:nr], y[nr:2 * nr] = q, qd
     dy = np.zeros_like(y)
     aux = np.zeros(ly.N_AUX)
-    kn.rhs(0.0, y, asm.par, asm.st, asm.fl, asm.gs, asm.src, dy, aux)
+    vin = np.zeros((2, asm.structure.contact_s_m.size))  # no contact memory: none is touched
+    kn.rhs(0.0, y, asm.par, asm.st, asm.fl, asm.gs, asm.src, vin, dy, aux)
     assert aux[ly.A_LIFT] == pytest.approx(-1e-9, rel=1e-9)
     assert aux[ly.A_LIFT_BELOW] == 0.0
     fl = list(asm.fl)
     fl[0] = asm.fl[0] + 1e-6  # the same table with its lowest row at 1 um
-    kn.rhs(0.0, y, asm.par, asm.st, tuple(fl), asm.gs, asm.src, dy, aux)
+    kn.rhs(0.0, y, asm.par, asm.st, tuple(fl), asm.gs, asm.src, vin, dy, aux)
     assert aux[ly.A_LIFT_BELOW] == pytest.approx(1e-6 + 1e-9, rel=1e-9)

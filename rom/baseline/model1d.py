@@ -22,6 +22,7 @@ The source, gas tables, mass-flow law and lookup tables are those of the ROM.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,8 +39,9 @@ from rom.structure.area import flow_area_m2
 from rom.structure.bodies import build_structure
 from rom.structure.statics import rayleigh_mass, solve_static, tangent_modes
 from rom.transient.contact import (
-    hunt_crossley_damping_s_m,
-    hunt_crossley_force,
+    approach_speed_floor_coefficient,
+    contact_force,
+    scene_chi,
     squeeze_film_coefficients,
 )
 from rom.transient.extrapolation import extrapolation_notes, sampled_extrapolation
@@ -55,9 +57,9 @@ class OneDofParameters:
     spring_force_n: np.ndarray
     mass_kg: np.ndarray
     damping_n_s_m: np.ndarray
-    seat_stiffness: float      # Hunt-Crossley stiffness of the whole seat, N/m^1.5
+    seat_stiffness: float      # Hertz stiffness of the whole seat, N/m^1.5
     x_max_m: float
-    end_stiffness: float       # Hunt-Crossley stiffness beyond x_max, N/m^1.5
+    end_stiffness: float       # Hertz stiffness beyond x_max, N/m^1.5
 
 
 def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
@@ -116,7 +118,9 @@ def simulate_1d(scene: Scene) -> Result:
     :mod:`rom.transient.extrapolation`) and ``table_mismatches`` as the modal ROM's.
 
     ``stats["n_steps"]`` is the number of accepted Radau steps, ``n_rhs`` the
-    right-hand-side evaluations.
+    right-hand-side evaluations, ``contacts`` one entry per contact of the reed with
+    the seat or the retainer (``surface``, ``t_in_s``, ``v_in_m_s`` the approach speed
+    its impact law used, and where it ended ``t_out_s``, ``v_out_m_s``).
 
     Raises
     ------
@@ -138,7 +142,15 @@ def simulate_1d(scene: Scene) -> Result:
     p_test = test_pressure_abs_pa(scene)
     a_sol = effective_solenoid_area_m2(scene)
     d_bore, a_bore = st.seat.bore_diameter_m, st.seat.bore_area_m2
-    lam_hc = hunt_crossley_damping_s_m(scene)
+    # The impact law of the modal ROM (rom.transient.contact): chi from the restitution,
+    # v_in the speed at the onset of each contact (an event of the integration below),
+    # the floor's mass the 1D model's mass at the seat and at x_max.
+    chi = scene_chi(scene)
+    a_seat = float(approach_speed_floor_coefficient(
+        chi, prm.seat_stiffness, float(np.interp(0.0, prm.lift_m, prm.mass_kg))))
+    a_end = float(approach_speed_floor_coefficient(
+        chi, prm.end_stiffness, float(np.interp(prm.x_max_m, prm.lift_m, prm.mass_kg))))
+    v_in = {"seat": 0.0, "end": 0.0}  # approach speeds at the onset of the current contacts
     k_ret = scene.retainer.stiffness_n_m
     # The published superposition: the retainer deflects by F_p / k_ret whenever a pressure
     # force acts, touching or not (the paper reports deflections at 10 and 30 bar, where
@@ -167,14 +179,15 @@ def simulate_1d(scene: Scene) -> Result:
         fs = float(np.interp(xq, prm.lift_m, prm.spring_force_n))
         f_seat = 0.0
         if x > prm.x_max_m:
-            fs += hunt_crossley_force(prm.end_stiffness, x - prm.x_max_m, lam_hc, v)
+            fs += contact_force(prm.end_stiffness, x - prm.x_max_m, v, chi, v_in["end"],
+                                a_end)
         elif x < 0.0:
             # below the seat plane the reed is still the linear spring it is above it
             # (F_s is tabulated for x >= 0 only); a seat, where there is one, adds its
             # contact force
             fs += k_linear * x
             if prm.seat_stiffness > 0.0:
-                f_seat = hunt_crossley_force(prm.seat_stiffness, -x, lam_hc, -v)
+                f_seat = contact_force(prm.seat_stiffness, -x, -v, chi, v_in["seat"], a_seat)
                 fs -= f_seat
         m = float(np.interp(xq, prm.lift_m, prm.mass_kg))
         b = float(np.interp(xq, prm.lift_m, prm.damping_n_s_m))
@@ -222,9 +235,10 @@ def simulate_1d(scene: Scene) -> Result:
                 accepted[0] += 1
             return ok, message
 
-    sol = solve_ivp(rhs, (0.0, scene.run.duration_s), y0, method=CountingRadau, t_eval=t_eval,
-                    rtol=scene.run.rtol, atol=[scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12],
-                    max_step=scene.run.max_step_s * 10)
+    sol = _integrate_with_contact_events(
+        rhs, y0, t_eval, scene, CountingRadau, prm, v_in,
+        dict(rtol=scene.run.rtol, atol=[scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12],
+             max_step=scene.run.max_step_s * 10))
     wall = time.perf_counter() - t0
     where = (f"1D model ({scene.name}, scipy Radau): the integration reached "
              f"t = {reached[0]:.6g} s of run.duration_s = {scene.run.duration_s:.6g} s")
@@ -235,7 +249,10 @@ def simulate_1d(scene: Scene) -> Result:
     if not np.isfinite(sol.y).all():
         raise SolveFailed(f"{where}, but its state is not finite: the solution diverged. "
                           f"Change {keys}")
-    ev = [evaluate(t, sol.y[:, i]) for i, t in enumerate(sol.t)]
+    ev = []
+    for i, t in enumerate(sol.t):  # each sample with the approach speeds in use there
+        v_in["seat"], v_in["end"] = sol.v_in[:, i]
+        ev.append(evaluate(t, sol.y[:, i]))
 
     def col(k: str) -> np.ndarray:
         return np.array([e[k] for e in ev])
@@ -262,6 +279,7 @@ def simulate_1d(scene: Scene) -> Result:
         retainer_omega_rad_s=np.zeros(0),
         stats={"n_steps": accepted[0], "n_rhs": int(sol.nfev),
                "n_jacobian": int(sol.njev), "solver": "scipy Radau", "success": bool(sol.success),
+               "contacts": sol.contacts,
                "impacts_seat": impacts, "impacts_retainer": impacts_r,
                "setup_time_s": setup,
                "max_seat_penetration_m": float(max(0.0, -col("x").min())),
@@ -271,3 +289,102 @@ def simulate_1d(scene: Scene) -> Result:
                "table_mismatches": list(resources.table_mismatches)},
         table_sha256=table.file_sha256 or "", wall_time_s=wall,
     )
+
+
+@dataclass(frozen=True)
+class _Joined:
+    """scipy solutions between contact events, joined: samples, the approach speeds in
+    use at each (rows seat, end), the contacts, and scipy's counters and outcome."""
+
+    t: np.ndarray
+    y: np.ndarray
+    v_in: np.ndarray
+    contacts: list
+    nfev: int
+    njev: int
+    success: bool
+    message: str
+
+
+def _integrate_with_contact_events(rhs: Callable, y0: np.ndarray, t_eval: np.ndarray,
+                                   scene: Scene, method: type, prm: OneDofParameters,
+                                   v_in: dict[str, float], options: dict) -> _Joined:
+    """solve_ivp from contact onset to contact onset, with v_in known at each restart.
+
+    The impact law needs the approach speed at the onset of each contact: a terminal
+    event stops the integration where the reed reaches the seat (x = 0, downwards) or
+    x_max (upwards), ``v_in`` takes the speed there, and the integration restarts from
+    that state; a second event ends the contact (the reverse crossing). Returns the
+    joined solution (``t``, ``y``, ``nfev``, ``njev``, ``success``, ``message``) and
+    the contacts (see :func:`simulate_1d`).
+    """
+    seat = prm.seat_stiffness > 0.0
+    end = bool(np.isfinite(prm.x_max_m))
+
+    # The crossings are taken a thousandth of the lift tolerance inside the surface: a
+    # reed lying exactly on the seat plane (x = 0 at rest before the surge) is then no
+    # sequence of zero-length contacts, and v_in changes by a negligible a * 1e-3 atol / v.
+    eps = 1e-3 * scene.run.atol_lift_m
+
+    def at_seat(t: float, y: np.ndarray) -> float:
+        return float(y[0] + eps)
+
+    def at_end(t: float, y: np.ndarray) -> float:
+        return float(y[0] - prm.x_max_m - eps)
+
+    t_end = scene.run.duration_s
+    ts: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    vins: list[np.ndarray] = []
+    contacts: list[dict] = []
+    nfev = njev = 0
+    t0, y = 0.0, np.asarray(y0, dtype=float)
+    in_seat, in_end = seat and y[0] < 0.0, end and y[0] > prm.x_max_m
+    v_in["seat"], v_in["end"] = max(-y[1], 0.0), max(y[1], 0.0)
+    first = True
+    while True:
+        events, names = [], []
+        for name, fun, present, inside, onset in (("seat", at_seat, seat, in_seat, -1),
+                                                  ("end", at_end, end, in_end, 1)):
+            if present:
+                # the onset of a contact where out of it, its end where in it
+                fun = _event(fun, -onset if inside else onset)
+                events.append(fun)
+                names.append((name, inside))
+        te = t_eval[(t_eval >= t0) if first else (t_eval > t0)]
+        sol = solve_ivp(rhs, (t0, t_end), y, method=method, t_eval=te, events=events or None,
+                        **options)
+        ts.append(sol.t)
+        ys.append(sol.y)
+        vins.append(np.tile([[v_in["seat"]], [v_in["end"]]], (1, len(sol.t))))
+        nfev += int(sol.nfev)
+        njev += int(sol.njev)
+        first = False
+        if sol.status != 1:
+            break
+        k = next(i for i, te_ in enumerate(sol.t_events) if len(te_))
+        t0, y = float(sol.t_events[k][0]), np.array(sol.y_events[k][0], dtype=float)
+        name, inside = names[k]
+        surface = "seat" if name == "seat" else "retainer"
+        speed = -y[1] if name == "seat" else y[1]  # towards the surface: > 0
+        if inside:  # the contact ends
+            contacts[-1].update({"t_out_s": t0, "v_out_m_s": float(-speed)})
+        else:
+            v_in[name] = max(float(speed), 0.0)
+            contacts.append({"surface": surface, "t_in_s": t0, "v_in_m_s": v_in[name]})
+        if name == "seat":
+            in_seat = not inside
+        else:
+            in_end = not inside
+    return _Joined(np.concatenate(ts), np.concatenate(ys, axis=1), np.concatenate(vins, axis=1),
+                   contacts, nfev, njev, bool(sol.success), str(sol.message))
+
+
+def _event(fun: Callable, direction: int) -> Callable:
+    """A terminal solve_ivp event of ``fun`` crossing zero in ``direction``."""
+    def event(t: float, y: np.ndarray) -> float:
+        return fun(t, y)
+
+    event.terminal = True  # type: ignore[attr-defined]
+    event.direction = direction  # type: ignore[attr-defined]
+    return event

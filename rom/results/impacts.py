@@ -33,7 +33,7 @@ from rom.scene import Scene
 # static deflection d shortens a flight of amplitude A to (pi - 2 asin(d / A)) / omega,
 # which is still longer than a quarter period for every rebound with A > sqrt(2) d.
 # Anything faster is no flight of the body: for the reference reed the second
-# mounted mode has a period of 0.16 ms (6.25 kHz), a Hunt-Crossley contact with the
+# mounted mode has a period of 0.16 ms (6.25 kHz), a Hertz contact with the
 # default stiffness lasts ~10-20 us, and the default output interval is 10 us.
 CLEAR_TIME_PERIODS = 0.25
 """The minimum clear time in periods of the reed's mounted first mode."""

@@ -72,12 +72,11 @@ class RetainerSection:
 
 @dataclass(frozen=True)
 class ContactSection:
-    stiffness_n_m25: float = _f(2.4e12, "Hunt-Crossley stiffness per reed length, "
+    stiffness_n_m25: float = _f(2.4e12, "Hertz contact stiffness per reed length, "
                                 "force/length = k * delta^1.5", lo=0.0, lo_open=True)
-    restitution: float = _f(0.7, "coefficient of restitution at the reference speed",
-                            lo=0.0, hi=1.0, lo_open=True)
-    reference_velocity_m_s: float = _f(1.0, "impact speed at which the restitution holds",
-                                       lo=0.0, lo_open=True)
+    restitution: float = _f(0.7, "coefficient of restitution of an impact, at every impact "
+                            "speed (the contact damping is scaled by each contact's own "
+                            "approach speed)", lo=0.0, hi=1.0, lo_open=True)
     penetration_tolerance_m: float = _f(10e-6, "largest penetration accepted; "
                                         "a run exceeding it is flagged", lo=0.0, lo_open=True)
     seat: bool = _f(True, "false: no valve plate under the reed (free swing through the seat "

@@ -20,7 +20,11 @@ from rom.structure.beam import static_solve
 from rom.structure.bodies import Structure, build_structure
 from rom.tables.schema import LookupTable
 from rom.transient import layout as ly
-from rom.transient.contact import hunt_crossley_damping_s_m, squeeze_film_coefficients
+from rom.transient.contact import (
+    approach_speed_floor_coefficient,
+    scene_chi,
+    squeeze_film_coefficients,
+)
 from rom.transient.inputs import check_scene_resources, initial_rig_masses, scene_gas_tables
 
 if TYPE_CHECKING:  # CoolProp and numba come with it: imported only when tables are built
@@ -98,6 +102,14 @@ def assemble(scene: Scene) -> Assembled:
     has_ret = np.isfinite(st_.retainer_gap_m)
     k_ret = np.where(has_ret, c.stiffness_n_m25 * ds, 0.0)
     gap = np.where(has_ret, st_.retainer_gap_m, 1.0)
+    chi = scene_chi(scene)
+    # The floor on the approach speed uses each point's impulse mass in the kept
+    # modes, 1 / sum(phi^2) (reed and retainer in series for the retainer contact):
+    # the lightest the point can show, so the resting contact's damping bound holds.
+    inv_m_reed = np.sum(st_.phi_contact ** 2, axis=1)
+    inv_m_ret = inv_m_reed + np.sum(st_.psi_contact ** 2, axis=1)
+    a_seat = approach_speed_floor_coefficient(chi, k_seat, 1.0 / inv_m_reed)
+    a_ret = approach_speed_floor_coefficient(chi, k_ret, 1.0 / inv_m_ret)
     c_seat, c_ret = squeeze_film_coefficients(st_, gas.mu_pa_s if c.squeeze_film else 0.0,
                                               c.seat)
     reed_modes = st_.reed.modes
@@ -121,7 +133,7 @@ def assemble(scene: Scene) -> Assembled:
     par[ly.P_ASOL] = effective_solenoid_area_m2(scene)
     par[ly.P_TOPEN], par[ly.P_TDUR], par[ly.P_TRAMP] = (
         s.solenoid_open_s, s.solenoid_duration_s, s.solenoid_ramp_s)
-    par[ly.P_HCLAM] = hunt_crossley_damping_s_m(scene)
+    par[ly.P_CHI] = chi
     par[ly.P_HSQ] = c.squeeze_min_gap_m
     par[ly.P_MFORM] = 0.0 if scene.fidelity.mass_flow == "nozzle" else 1.0
     par[ly.P_ABORE] = st_.seat.bore_area_m2
@@ -129,7 +141,7 @@ def assemble(scene: Scene) -> Assembled:
     c64 = np.ascontiguousarray
     st = (c64(omega_r), zeta_r, c64(omega_t), zeta_t, c64(st_.phi_contact), c64(st_.phi_bore),
           c64(st_.phi_tip), c64(st_.psi_contact), c64(st_.psi_bore), k_seat, k_ret, gap,
-          c_seat, c_ret)
+          c_seat, c_ret, a_seat, a_ret)
     fl = (fluid.lift_grid_m, fluid.dp_grid_pa, c64(fluid.modal_load), c64(fluid.cd_nozzle),
           c64(fluid.alpha), c64(fluid.force_per_pa))
     gs = (np.array(gas.log_p_grid), np.array(gas.pr_grid), np.array(gas.G_nozzle),

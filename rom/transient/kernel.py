@@ -21,15 +21,14 @@ from rom.sources.codes import SourceCode
 from rom.sources.rig import solenoid_opening
 from rom.structure.area import flow_area_m2
 from rom.transient import layout as ly
-from rom.transient.contact import hunt_crossley_force
+from rom.transient.kernel_contact import contact_loads, init_contact_memory, update_contact_memory
 from rom.transient.lookup import bilinear_weights, blend, grid_cell, table_excess
 
 # The formulas shared with the Python side, compiled for the kernel's scalars: one
-# definition each (rom.structure.area, rom.sources.rig, rom.transient.contact,
-# rom.transient.lookup), so both sides compute the same.
+# definition each (rom.structure.area, rom.sources.rig, rom.transient.lookup; the
+# contact laws in rom.transient.kernel_contact), so both sides compute the same.
 flow_area_m2_jit = njit(cache=True)(flow_area_m2)
 solenoid_opening_jit = njit(cache=True)(solenoid_opening)
-hunt_crossley_force_jit = njit(cache=True)(hunt_crossley_force)
 grid_cell_jit = njit(cache=True)(grid_cell)
 bilinear_weights_jit = njit(cache=True)(bilinear_weights)
 blend_jit = njit(cache=True)(blend)
@@ -49,22 +48,19 @@ def _interp1(x, xp, fp):
 
 
 @njit(cache=True)
-def rhs(t, y, par, st, fl, gs, src, dy, aux):
+def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     """Time derivative of the state and the auxiliary outputs at (t, y).
 
-    State layout: ``[q (nr), qdot (nr), r (nt), rdot (nt), m_line, m_chamber, m_out]``.
+    State layout: ``[q (nr), qdot (nr), r (nt), rdot (nt), m_line, m_chamber, m_out]``;
+    ``vin`` is the contact memory (:mod:`rom.transient.kernel_contact`), read only.
     """
-    omega_r, zeta_r, omega_t, zeta_t, phi_c, phi_b, phi_tip, psi_c, psi_b = (
-        st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7], st[8])
-    k_seat, k_ret, gap0, c_seat, c_ret = st[9], st[10], st[11], st[12], st[13]
+    omega_r, zeta_r, omega_t, zeta_t, phi_b, phi_tip, psi_b = (
+        st[0], st[1], st[2], st[3], st[5], st[6], st[8])
     lift_grid, dp_grid, gm, cd_tab, alpha_tab, force_tab = fl[0], fl[1], fl[2], fl[3], fl[4], fl[5]
     log_p, pr_grid, g_noz, g_pub, rho_grid, p_of_rho = gs[0], gs[1], gs[2], gs[3], gs[4], gs[5]
     t_src, p_src = src[0], src[1]
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
-    nc = int(par[ly.P_NC])
-    lam = par[ly.P_HCLAM]
-    hmin3 = par[ly.P_HSQ] ** 3
     p1 = par[ly.P_P1]
     q = y[0:nr]
     qd = y[nr:2 * nr]
@@ -84,7 +80,7 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
         p0 = p1
     dp = p0 - p1
 
-    # --- kinematics at contact points -------------------------------------
+    # --- kinematics, contact and squeeze film at the contact points -------
     lift = 0.0
     for j in range(nr):
         lift += phi_b[j] * q[j]
@@ -93,60 +89,8 @@ def rhs(t, y, par, st, fl, gs, src, dy, aux):
         ret_b += psi_b[j] * r[j]
     fq = np.zeros(nr)
     fr = np.zeros(nt)
-    f_seat_tot = 0.0
-    f_ret_tot = 0.0
-    pen_seat = 0.0
-    pen_ret = 0.0
-    n_ret = 0
-    n_seat = 0
-    for i in range(nc):
-        w = 0.0
-        wd = 0.0
-        for j in range(nr):
-            w += phi_c[i, j] * q[j]
-            wd += phi_c[i, j] * qd[j]
-        v = 0.0
-        vd = 0.0
-        for j in range(nt):
-            v += psi_c[i, j] * r[j]
-            vd += psi_c[i, j] * rd[j]
-        f_reed = 0.0
-        f_on_ret = 0.0
-        # Seat: Hunt-Crossley, force only while pressing (no adhesion).
-        if w < 0.0 and k_seat[i] > 0.0:
-            d = -w
-            fc = hunt_crossley_force_jit(k_seat[i], d, lam, -wd)
-            if fc > 0.0:
-                f_reed += fc
-                f_seat_tot += fc
-            if d > pen_seat:
-                pen_seat = d
-            n_seat += 1
-        # Retainer contact: the gap closes when the reed rises above the deflected retainer.
-        if k_ret[i] > 0.0:
-            g = gap0[i] + v - w
-            if g < 0.0:
-                d = -g
-                fc = hunt_crossley_force_jit(k_ret[i], d, lam, wd - vd)
-                if fc > 0.0:
-                    f_reed -= fc
-                    f_on_ret += fc
-                    f_ret_tot += fc
-                if d > pen_ret:
-                    pen_ret = d
-                n_ret += 1
-            if c_ret[i] > 0.0:
-                h3 = g * g * g if g > par[ly.P_HSQ] else hmin3
-                fsq = c_ret[i] * (vd - wd) / h3
-                f_reed += fsq
-                f_on_ret -= fsq
-        if c_seat[i] > 0.0:
-            h3 = w * w * w if w > par[ly.P_HSQ] else hmin3
-            f_reed -= c_seat[i] * wd / h3
-        for j in range(nr):
-            fq[j] += phi_c[i, j] * f_reed
-        for j in range(nt):
-            fr[j] += psi_c[i, j] * f_on_ret
+    f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret = contact_loads(
+        y, par, st, vin, fq, fr)
 
     # --- quasi-steady fluid load and mass flow from the tables ------------
     adp = abs(dp)
@@ -277,10 +221,16 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     stats[ly.S_HMIN] = 1e300
     k = np.zeros((7, ny))
     aux = np.zeros(ly.N_AUX)
+    aux_s = np.zeros(ly.N_AUX)
+    dtmp = np.zeros(ny)
     ytmp = np.zeros(ny)
     y = y0.copy()
+    y_prev = y0.copy()
+    k_prev = np.zeros(ny)
     t = t0
-    rhs(t, y, par, st, fl, gs, src, k[0], aux)
+    vin = np.zeros((2, int(par[ly.P_NC])))
+    init_contact_memory(y, par, st, vin)
+    rhs(t, y, par, st, fl, gs, src, vin, k[0], aux)
     stats[ly.S_NRHS] += 1
     y_out[0] = y
     aux_out[0] = aux
@@ -298,7 +248,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 for jj in range(s):
                     acc += _A[s, jj] * k[jj, m]
                 ytmp[m] = y[m] + h * acc
-            rhs(t + _C[s] * h, ytmp, par, st, fl, gs, src, k[s], aux)
+            rhs(t + _C[s] * h, ytmp, par, st, fl, gs, src, vin, k[s], aux)
         stats[ly.S_NRHS] += 6
         for m in range(ny):
             ynew[m] = ytmp[m]  # stage 7 point is the 5th-order solution (FSAL)
@@ -315,7 +265,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 errlift += phi_b[m] * e
         err = np.sqrt(err / ny)
         if fixed_step > 0 or err <= 1.0:
-            # Hermite sampling of every output time inside the accepted step.
+            # Hermite sampling of every output time inside the accepted step; its
+            # outputs with the contact memory the step used (one RHS evaluation each).
             while i_out < n_out and t_out[i_out] <= t + h + 1e-15:
                 th = (t_out[i_out] - t) / h
                 h00 = 2 * th**3 - 3 * th**2 + 1
@@ -325,11 +276,21 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 for m in range(ny):
                     y_out[i_out, m] = (h00 * y[m] + h10 * h * k[0, m] + h01 * ynew[m]
                                        + h11 * h * k[6, m])
+                rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
+                aux_out[i_out] = aux_s
+                stats[ly.S_NRHS] += 1
                 i_out += 1
             t += h
             for m in range(ny):
+                y_prev[m] = y[m]
+                k_prev[m] = k[0, m]
                 y[m] = ynew[m]
                 k[0, m] = k[6, m]
+            # The contact memory moves only here, at an accepted step; where a
+            # contact began within the step the RHS at its end changes with it.
+            if update_contact_memory(y_prev, k_prev, y, h, par, st, vin):
+                rhs(t, y, par, st, fl, gs, src, vin, k[0], aux)
+                stats[ly.S_NRHS] += 1
             stats[ly.S_NACC] += 1
             stats[ly.S_ERRLIFT] += abs(errlift)
             if h < stats[ly.S_HMIN]:
@@ -362,12 +323,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 stats[ly.S_HFAIL] = h
                 break
     stats[ly.S_TEND] = t
-    # Auxiliary outputs at the samples (one more RHS evaluation each).
-    dtmp = np.zeros(ny)
     for i in range(n_out):
-        if i > 0:
-            rhs(t_out[i], y_out[i], par, st, fl, gs, src, dtmp, aux)
-            aux_out[i] = aux
         aux_out[i, ly.A_NSEAT_MAX] = max(seat_max[i], aux_out[i, ly.A_NSEAT])
         aux_out[i, ly.A_NRET_MAX] = max(ret_max[i], aux_out[i, ly.A_NRET])
     return t_out, y_out, aux_out, stats

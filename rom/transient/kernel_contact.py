@@ -1,0 +1,189 @@
+"""Compiled contact loads of the transient kernel, and the contact memory they read.
+
+Every contact point carries, for the seat and for the retainer, the approach speed
+v_in at the onset of its current contact (``vin[0, i]``, ``vin[1, i]``), which the
+impact law :func:`rom.transient.contact.contact_force` divides by. The memory is
+written only at accepted steps (:func:`update_contact_memory`), never in a stage: out
+of contact it follows the approach speed; at an accepted step that ends in a contact
+begun within it, it takes the approach speed at the crossing (second-order Taylor
+from the step's start, where the point was still free); while the contact lasts it is
+frozen. A rejected step leaves it untouched.
+"""
+
+from __future__ import annotations
+
+import math
+
+from rom.jit import njit
+from rom.transient import layout as ly
+from rom.transient.contact import contact_force
+
+contact_force_jit = njit(cache=True)(contact_force)
+
+
+@njit(cache=True)
+def point_kinematics(i, y, nr, nt, phi_c, psi_c):
+    """Reed deflection w, its rate, retainer deflection v and its rate at contact point i."""
+    w = 0.0
+    wd = 0.0
+    for j in range(nr):
+        w += phi_c[i, j] * y[j]
+        wd += phi_c[i, j] * y[nr + j]
+    v = 0.0
+    vd = 0.0
+    for j in range(nt):
+        v += psi_c[i, j] * y[2 * nr + j]
+        vd += psi_c[i, j] * y[2 * nr + nt + j]
+    return w, wd, v, vd
+
+
+@njit(cache=True)
+def point_accelerations(i, dy, nr, nt, phi_c, psi_c):
+    """Reed and retainer accelerations at contact point i from a state derivative."""
+    aw = 0.0
+    for j in range(nr):
+        aw += phi_c[i, j] * dy[nr + j]
+    av = 0.0
+    for j in range(nt):
+        av += psi_c[i, j] * dy[2 * nr + nt + j]
+    return aw, av
+
+
+@njit(cache=True)
+def crossing_approach_speed(g0, r0, a0, h):
+    """Approach speed where a gap g0 + r0 s + a0 s^2 / 2 (g0 >= 0) first reaches 0 in [0, h].
+
+    The step's start values (the point still free there) extrapolated to second
+    order; where that quadratic has no root in [0, h] (the contact force acted on
+    the rest of the step), the linear crossing time clipped to [0, h] is used.
+    """
+    s = -1.0
+    if a0 != 0.0:
+        disc = r0 * r0 - 2.0 * a0 * g0
+        if disc >= 0.0:
+            sq = math.sqrt(disc)
+            s1 = (-r0 - sq) / a0
+            s2 = (-r0 + sq) / a0
+            lo = min(s1, s2)
+            hi = max(s1, s2)
+            s = lo if lo >= 0.0 else hi
+    elif r0 < 0.0:
+        s = -g0 / r0
+    if s < 0.0 or s > h:
+        s = -g0 / r0 if r0 < 0.0 else 0.0
+        s = min(max(s, 0.0), h)
+    return -(r0 + a0 * s)
+
+
+@njit(cache=True)
+def init_contact_memory(y, par, st, vin):
+    """Approach speeds of every point at the initial state (0 where it moves away)."""
+    nr = int(par[ly.P_NR])
+    nt = int(par[ly.P_NT])
+    phi_c, psi_c = st[4], st[7]
+    for i in range(int(par[ly.P_NC])):
+        w, wd, v, vd = point_kinematics(i, y, nr, nt, phi_c, psi_c)
+        vin[0, i] = max(-wd, 0.0)
+        vin[1, i] = max(wd - vd, 0.0)
+
+
+@njit(cache=True)
+def update_contact_memory(y0, dy0, y1, h, par, st, vin):
+    """Update the memory after an accepted step from (y0, dy0) to y1 of size h.
+
+    Returns
+    -------
+    bool
+        True when a contact began within the step: the memory of a point that is in
+        contact changed, so the right-hand side at y1 must be evaluated again.
+    """
+    nr = int(par[ly.P_NR])
+    nt = int(par[ly.P_NT])
+    phi_c, psi_c, k_seat, k_ret, gap0 = st[4], st[7], st[9], st[10], st[11]
+    changed = False
+    for i in range(int(par[ly.P_NC])):
+        w1, wd1, v1, vd1 = point_kinematics(i, y1, nr, nt, phi_c, psi_c)
+        w0, wd0, v0, vd0 = point_kinematics(i, y0, nr, nt, phi_c, psi_c)
+        if k_seat[i] > 0.0:
+            if w1 >= 0.0:
+                vin[0, i] = max(-wd1, 0.0)
+            elif w0 >= 0.0:
+                aw, av = point_accelerations(i, dy0, nr, nt, phi_c, psi_c)
+                vin[0, i] = max(crossing_approach_speed(w0, wd0, aw, h), 0.0)
+                changed = True
+        if k_ret[i] > 0.0:
+            g1 = gap0[i] + v1 - w1
+            if g1 >= 0.0:
+                vin[1, i] = max(wd1 - vd1, 0.0)
+            else:
+                g0 = gap0[i] + v0 - w0
+                if g0 >= 0.0:
+                    aw, av = point_accelerations(i, dy0, nr, nt, phi_c, psi_c)
+                    vin[1, i] = max(crossing_approach_speed(g0, vd0 - wd0, av - aw, h), 0.0)
+                    changed = True
+    return changed
+
+
+@njit(cache=True)
+def contact_loads(y, par, st, vin, fq, fr):
+    """Add the contact and squeeze-film loads to the modal forces fq (reed), fr (retainer).
+
+    Returns
+    -------
+    f_seat, f_ret, pen_seat, pen_ret, n_seat, n_ret
+        Total contact force on seat and retainer [N], largest penetrations [m],
+        contact points touching each.
+    """
+    nr = int(par[ly.P_NR])
+    nt = int(par[ly.P_NT])
+    nc = int(par[ly.P_NC])
+    phi_c, psi_c = st[4], st[7]
+    k_seat, k_ret, gap0, c_seat, c_ret = st[9], st[10], st[11], st[12], st[13]
+    a_seat, a_ret = st[14], st[15]
+    chi = par[ly.P_CHI]
+    h_sq = par[ly.P_HSQ]
+    hmin3 = h_sq ** 3
+    f_seat_tot = 0.0
+    f_ret_tot = 0.0
+    pen_seat = 0.0
+    pen_ret = 0.0
+    n_seat = 0
+    n_ret = 0
+    for i in range(nc):
+        w, wd, v, vd = point_kinematics(i, y, nr, nt, phi_c, psi_c)
+        f_reed = 0.0
+        f_on_ret = 0.0
+        # Seat: force only while pressing (no adhesion).
+        if w < 0.0 and k_seat[i] > 0.0:
+            d = -w
+            fc = contact_force_jit(k_seat[i], d, -wd, chi, vin[0, i], a_seat[i])
+            f_reed += fc
+            f_seat_tot += fc
+            if d > pen_seat:
+                pen_seat = d
+            n_seat += 1
+        # Retainer contact: the gap closes when the reed rises above the deflected retainer.
+        if k_ret[i] > 0.0:
+            g = gap0[i] + v - w
+            if g < 0.0:
+                d = -g
+                fc = contact_force_jit(k_ret[i], d, wd - vd, chi, vin[1, i], a_ret[i])
+                f_reed -= fc
+                f_on_ret += fc
+                f_ret_tot += fc
+                if d > pen_ret:
+                    pen_ret = d
+                n_ret += 1
+            if c_ret[i] > 0.0:
+                h3 = g * g * g if g > h_sq else hmin3
+                fsq = c_ret[i] * (vd - wd) / h3
+                f_reed += fsq
+                f_on_ret -= fsq
+        if c_seat[i] > 0.0:
+            h3 = w * w * w if w > h_sq else hmin3
+            f_reed -= c_seat[i] * wd / h3
+        for j in range(nr):
+            fq[j] += phi_c[i, j] * f_reed
+        for j in range(nt):
+            fr[j] += psi_c[i, j] * f_on_ret
+    return f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret
