@@ -53,8 +53,8 @@ def _assert_shrinking(values: list[float], floor: float, what: str) -> None:
 
 @pytest.mark.slow
 def test_converges_with_reed_modes() -> None:
-    """Measured (modes 4/6/8/12/16), first interval 1645.4/1610.0/1614.8/1614.8/1615.0
-    Hz (changes 35, 4.8, 0.055, 0.11 Hz, the last two below the noise floor)."""
+    """Measured (modes 4/6/8/12/16), first interval 1648.3/1611.9/1616.4/1616.4/1616.5
+    Hz (changes 36, 4.5, 0.05, 0.11 Hz, the last two below the noise floor)."""
     out = [_outputs({"fidelity.reed_modes": n}) for n in REED_MODES]
     floor_lift, floor_freq = _floors(out)
     _assert_shrinking([o[0] for o in out], floor_lift, "max lift vs reed modes")
@@ -64,8 +64,10 @@ def test_converges_with_reed_modes() -> None:
 @pytest.mark.slow
 def test_converges_with_contact_points() -> None:
     """Measured (points 12/24/48/96): max lift 660.27/659.85/659.97/659.92 um
-    (changes 0.42, 0.12, 0.046 um); first interval 1610.7/1616.1/1619.7/1619.7 Hz
-    (changes 5.4, 3.6, 0.025 Hz)."""
+    (changes 0.42, 0.12, 0.046 um); first interval 1619.4/1616.4/1618.4/1616.8 Hz
+    (changes 3.1, 2.1, 1.6 Hz). With a floor on the contact's approach speed built on
+    each point's impulse mass (not a mass per length) the last change grew (2.1, 0.3,
+    2.3 Hz): the test caught the floor's dependence on the number of points."""
     out = [_outputs({"fidelity.contact_points": n}) for n in CONTACT_POINTS]
     floor_lift, floor_freq = _floors(out)
     _assert_shrinking([o[0] for o in out], floor_lift, "max lift vs contact points")

@@ -6,7 +6,7 @@ changed; moved since only by commits meant to change the model, each saying why:
 squeeze film over the bore as two lands (n_steps 71345 -> 71347, the printed figures
 unchanged); the impact law with the scene's restitution at every impact speed (its
 damping scaled by each contact's approach speed, floored for resting contact: n_steps
-71347 -> 63254, the printed figures unchanged).
+71347 -> 65491, the printed figures unchanged).
 """
 
 from __future__ import annotations
@@ -27,4 +27,4 @@ def test_default_run_figures_are_unchanged() -> None:
     assert s["peak_mdot_kg_s"] == pytest.approx(11.750e-3, abs=0.5e-6)
     assert s["mass_kg"] == pytest.approx(0.6609e-3, abs=0.5e-7)
     assert s["open_duration_s"] == pytest.approx(153.56e-3, abs=0.5e-5)
-    assert s["n_steps"] == 63254
+    assert s["n_steps"] == 65491

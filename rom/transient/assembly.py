@@ -103,12 +103,17 @@ def assemble(scene: Scene) -> Assembled:
     k_ret = np.where(has_ret, c.stiffness_n_m25 * ds, 0.0)
     gap = np.where(has_ret, st_.retainer_gap_m, 1.0)
     chi = scene_chi(scene)
-    # The floor on the approach speed uses each point's impulse mass in the kept
-    # modes, 1 / sum(phi^2) (reed and retainer in series for the retainer contact):
-    # the lightest the point can show, so the resting contact's damping bound holds.
-    inv_m_reed = np.sum(st_.phi_contact ** 2, axis=1)
-    inv_m_ret = inv_m_reed + np.sum(st_.psi_contact ** 2, axis=1)
-    a_seat = approach_speed_floor_coefficient(chi, k_seat, 1.0 / inv_m_reed)
+    # The floor on the approach speed takes each point's strip mass (its length ds of
+    # reed, in series with that of the retainer for the retainer contact): k / m per
+    # length, so a resting contact's damping per length does not change with the
+    # number of contact points (rom.transient.contact).
+    m_reed = (scene.reed.density_kg_m3 * scene.reed.thickness_m
+              * (1.0 + scene.reed.coating_mass_ratio) * st_.contact_width_m * ds)
+    inv_m_ret = 1.0 / m_reed
+    if st_.retainer is not None:
+        inv_m_ret = inv_m_ret + 1.0 / (scene.retainer.density_kg_m3 * scene.retainer.width_m
+                                       * st_.retainer_thickness_m * ds)
+    a_seat = approach_speed_floor_coefficient(chi, k_seat, m_reed)
     a_ret = approach_speed_floor_coefficient(chi, k_ret, 1.0 / inv_m_ret)
     c_seat, c_ret = squeeze_film_coefficients(st_, gas.mu_pa_s if c.squeeze_film else 0.0,
                                               c.seat)

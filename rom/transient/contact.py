@@ -26,28 +26,36 @@ Impact law (Flores et al. 2011; Hu & Guo 2015 use the same form)
 Floor on v_in (resting contact)
     A point pressed onto a surface by a load after a slow approach has a tiny
     v_in, so ``chi k d^1.5 / v_in`` would be a huge damping: an overdamped stiff
-    contact whose fast eigenvalue ``-c/m`` collapses an explicit step (the 60 bar run
-    took 57 times the steps without a floor). The law uses ``max(v_in, v_f(d))`` with
-    ``v_f(d) = a d^1.25``, ``a = chi sqrt(1.5 k / m) / (3 zeta_max)``
-    (:func:`approach_speed_floor_coefficient`): linearised at penetration d (contact
-    frequency ``omega_c^2 = 1.5 k d^0.5 / m``) the damping ``chi k d^1.5 / v_f(d)`` is
-    then ``zeta_max`` times the critical ``2 sqrt(1.5 k d^0.5 m)``. For damping ratios
-    up to 1 the linearised contact's eigenvalues stay on the circle ``|s| = omega_c`` of
-    the undamped contact, beyond it the fast one grows as ``2 zeta omega_c`` and sets the
-    step; ``zeta_max = max(1/2, chi)`` keeps clear of that edge (measured on the first
-    30 ms of the 60 bar run: zeta_max = 0.5 / 0.635 / 1 / 2 / 4 took 9374 / 9132 /
-    10702 / 22693 / 43912 steps, 5 / 8 / 290 / 616 / 1141 of them rejected).
+    contact whose fast eigenvalue ``-c/m`` collapses an explicit step (the first 30 ms
+    of the 60 bar run took 57 times the steps without a floor). The law uses
+    ``max(v_in, v_f(d))`` with ``v_f(d) = a d^1.25``,
+    ``a = chi sqrt(1.5 k / m) / (3 zeta_max)`` (:func:`approach_speed_floor_coefficient`):
+    linearised at penetration d (contact frequency ``omega_c^2 = 1.5 k d^0.5 / m``)
+    the damping ``chi k d^1.5 / v_f(d)`` is then ``zeta_max`` times the critical
+    ``2 sqrt(1.5 k d^0.5 m)``, with ``zeta_max = max(1/2, chi)``. For damping ratios
+    up to 1 the linearised contact's eigenvalues stay on the circle ``|s| = omega_c``
+    of the undamped contact; beyond it the fast one grows as ``2 zeta omega_c`` and
+    sets the step.
 
-    A free impact never reaches the floor: it penetrates at most ``delta = 1.25^0.4``
-    (the undamped depth), where ``v_f / v_in = chi sqrt(1.5) delta^1.25 / (3 zeta_max)
-    = 0.456 chi / zeta_max <= 0.456``, so every free impact of a point mass gets the
+    A free impact of a point mass m never reaches the floor: it penetrates at most
+    ``delta = 1.25^0.4`` (the undamped depth), where ``v_f / v_in = chi sqrt(1.5)
+    delta^1.25 / (3 zeta_max) = 0.456 chi / zeta_max <= 0.456``, so it gets the
     restitution e exactly, at any speed. Only a contact whose penetration a load holds
     beyond the impact's own depth (``d > D (2.45 zeta_max / chi)^0.8``) is damped at
-    ``zeta_max`` instead: no rebound if it rests, and a restitution between e and 1
-    if it is released. m is the point's mass; in the modal ROM its impulse mass
-    ``1 / sum(phi^2)`` over the kept modes, the lightest the point can show: an impact
-    whose effective mass is up to ``1 / 0.456^2 = 4.8`` times that still never reaches
-    the floor.
+    ``zeta_max`` instead: no rebound if it rests, a restitution between e and 1 if it
+    is released.
+
+    In the modal ROM m is the strip mass of the point (its length ds of reed, in
+    series with ds of retainer at the retainer), so k / m is a ratio per length and a
+    resting region's damping per length is independent of the number of contact
+    points (a point's impulse mass in the kept modes, ``1 / sum(phi^2)``, is not a
+    mass per length: it made that damping grow as sqrt(points)). The impulse mass is
+    1.4-3.8 strip masses at the default's points (the two next to the clamp
+    excepted), so a resting contact's damping ratio against it is ``zeta_max`` /
+    1.2-1.9 and the step is the elastic contact's; an impact whose effective mass is
+    below ``1 / 0.456^2 = 4.8`` strip masses (``(zeta_max / (0.456 chi))^2`` of them)
+    still never reaches the floor, a heavier one has its damping capped near its
+    deepest penetration (e above the scene's there).
 """
 
 from __future__ import annotations
