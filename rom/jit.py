@@ -29,6 +29,7 @@ NUMBA_SOURCES = (
     "sources/rig.py",
     "transient/contact.py",
     "transient/kernel.py",
+    "transient/kernel_contact.py",
     "transient/layout.py",
     "transient/lookup.py",
     "transient/rig_kernel.py",
