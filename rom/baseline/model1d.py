@@ -28,19 +28,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import Radau, solve_ivp
 
+from rom.baseline.rig_1d import Rig1D
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
-from rom.flow.volume_gas import volume_state
 from rom.results.result import Result
 from rom.scene import Scene
 from rom.sources.arrays import source_arrays
 from rom.sources.codes import SourceCode
-from rom.sources.rig import (
-    energy_rates,
-    flux_scale,
-    solenoid_opening,
-    test_pressure_abs_pa,
-)
 from rom.structure.area import flow_area_m2
 from rom.structure.bodies import build_structure
 from rom.structure.statics import rayleigh_mass, solve_static, tangent_modes
@@ -51,12 +45,7 @@ from rom.transient.contact import (
     squeeze_film_coefficients,
 )
 from rom.transient.extrapolation import extrapolation_notes, sampled_extrapolation
-from rom.transient.inputs import (
-    check_scene_resources,
-    initial_rig_state,
-    scene_gas_tables,
-    scene_volume_gas,
-)
+from rom.transient.inputs import check_scene_resources, scene_gas_tables
 from rom.transient.lookup import bilinear_lookup
 
 
@@ -148,14 +137,9 @@ def simulate_1d(scene: Scene) -> Result:
     fluid = build_fluid_grids(st, table, gas)
     prm = one_dof_parameters(scene)
     src = source_arrays(scene)
-    s = scene.source
     p1 = scene.gas.ambient_pressure_pa
-    p_test = test_pressure_abs_pa(scene)
-    a_sol = s.solenoid_area_m2
     t_ref = scene.gas.temperature_k
-    rig = src.code == SourceCode.RIG
-    vg = scene_volume_gas(scene).arrays() if rig else None
-    r0 = initial_rig_state(scene) if rig else None
+    rig = Rig1D(scene, gas) if src.code == SourceCode.RIG else None
     d_bore, a_bore = st.seat.bore_diameter_m, st.seat.bore_area_m2
     # The impact law of the modal ROM (rom.transient.contact): chi from the restitution,
     # v_in the speed at the onset of each contact (an event of the integration below),
@@ -178,19 +162,9 @@ def simulate_1d(scene: Scene) -> Result:
     k_linear = float((prm.spring_force_n[1] - prm.spring_force_n[0])
                      / (prm.lift_m[1] - prm.lift_m[0]))  # the spring's slope at x = 0
 
-    outside = [0.0]  # the largest excursion of a rig state beyond its table (accepted or not)
-
-    def rig_states(y: np.ndarray) -> tuple[float, float, float, float]:
-        """p_line, T_line, p0, T_chamber from the rig's masses and energies."""
-        assert vg is not None
-        p_l, t_l, o_l = volume_state(*vg, y[2] / s.line_volume_m3, y[5] / y[2])
-        p_c, t_c, o_c = volume_state(*vg, y[3] / s.chamber_volume_m3, y[6] / y[3])
-        outside[0] = max(outside[0], o_l + o_c)
-        return p_l, t_l, p_c, t_c
-
     def pressures(t: float, y: np.ndarray) -> tuple[float, float, float, float]:
-        if rig:
-            return rig_states(y)
+        if rig is not None:
+            return rig.states(y)
         if src.code == SourceCode.TABLE:
             return 0.0, t_ref, float(np.interp(t, src.t_s, src.p0_pa)), t_ref
         return 0.0, t_ref, p1, t_ref
@@ -223,8 +197,8 @@ def simulate_1d(scene: Scene) -> Result:
         if a_flow > 0 and dp != 0:
             mdot = (bilinear_lookup(xq, abs(dp), lg, dg, coef_tab) * a_flow
                     * float(gas.flux(p0, p1, form=form))
-                    * (flux_scale(y[3] / s.chamber_volume_m3, float(gas.density(p0)))
-                       if (dp > 0 and rig) else 1.0))
+                    * (rig.chamber_flux_scale(y, p0) if (dp > 0 and rig is not None)
+                       else 1.0))
         return {"x": x, "v": v, "acc": (f_fluid - b * v - fs) / m, "p0": p0, "dp": dp,
                 "p_line": p_line, "t_line": t_line, "t_ch": t_ch, "mdot": mdot,
                 "x_ret": x_ret, "x_tot": x_tot,
@@ -237,28 +211,13 @@ def simulate_1d(scene: Scene) -> Result:
         reached[0] = max(reached[0], t)
         e = evaluate(t, y)
         dm_line = dm_ch = du_line = du_ch = 0.0
-        if rig:
-            assert r0 is not None
-            p_l, t_l, p_c, t_c = e["p_line"], e["t_line"], e["p0"], e["t_ch"]
-            rho_l, rho_c = y[2] / s.line_volume_m3, y[3] / s.chamber_volume_m3
-            m_dec = s.decompression_area_m2 * float(gas.flux(p_test, p_l))
-            if p_l > p_test:  # the supply is at the reference temperature
-                m_dec *= flux_scale(rho_l, float(gas.density(p_l)))
-            m_sol = (a_sol * solenoid_opening(t, s.solenoid_open_s, s.solenoid_duration_s,
-                                              s.solenoid_ramp_s) * float(gas.flux(p_l, p_c))
-                     * (flux_scale(rho_l, float(gas.density(p_l))) if p_l >= p_c
-                        else flux_scale(rho_c, float(gas.density(p_c)))))
-            h_l = y[5] / y[2] + p_l * s.line_volume_m3 / y[2]
-            h_c = y[6] / y[3] + p_c * s.chamber_volume_m3 / y[3]
-            dm_line, du_line, dm_ch, du_ch = energy_rates(
-                m_dec, m_sol, e["mdot"], r0.h_supply_j_kg, h_l, h_c, r0.h_ambient_j_kg,
-                s.line_heat_transfer_w_k * (t_ref - t_l),
-                s.chamber_heat_transfer_w_k * (t_ref - t_c))
+        if rig is not None:
+            dm_line, du_line, dm_ch, du_ch = rig.rates(t, y, e["p_line"], e["t_line"], e["p0"],
+                                                       e["t_ch"], e["mdot"])
         return np.array([e["v"], e["acc"], dm_line, dm_ch, e["mdot"], du_line, du_ch])
 
     x0 = scene.initial.bore_lift_m
-    rig0 = ([r0.m_line_kg, r0.m_chamber_kg, 0.0, r0.u_line_j, r0.u_chamber_j]
-            if r0 is not None else [0.0] * 5)
+    rig0 = rig.initial() if rig is not None else [0.0] * 5
     y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0])
     t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,
                        scene.run.output_interval_s)
@@ -291,14 +250,15 @@ def simulate_1d(scene: Scene) -> Result:
     if not np.isfinite(sol.y).all():
         raise SolveFailed(f"{where}, but its state is not finite: the solution diverged. "
                           f"Change {keys}")
-    outside[0] = 0.0  # judged on the solution's samples, not on trial stages
+    if rig is not None:
+        rig.outside = 0.0  # judged on the solution's samples, not on trial stages
     ev = []
     for i, t in enumerate(sol.t):  # each sample with the approach speeds in use there
         v_in["seat"], v_in["end"] = sol.v_in[:, i]
         ev.append(evaluate(t, sol.y[:, i]))
-    if outside[0] > 0.0:
+    if rig is not None and rig.outside > 0.0:
         raise SolveFailed(f"{where}, but a rig volume's gas state left its equation-of-state "
-                          f"table (by {outside[0]:.3g} grid cells; rom.flow.volume_gas). Check "
+                          f"table (by {rig.outside:.3g} grid cells; rom.flow.volume_gas). Check "
                           f"source.line_volume_m3, source.chamber_volume_m3 and the valve areas")
 
     def col(k: str) -> np.ndarray:
