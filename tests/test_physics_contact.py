@@ -77,10 +77,11 @@ def kernel_force(asm, q: float, qd: float, v_in: float = 0.0, **kw) -> float:
     """Generalised force on the unit modal mass (its acceleration) at gap q, speed qd,
     with ``v_in`` the approach speed in the contact memory (seat and retainer)."""
     par, st, fl = one_dof(asm, **kw)
-    dy = np.zeros(5)
+    dy = np.zeros(7)  # q, qdot and the 5 rig slots (numba does not check bounds)
     aux = np.zeros(ly.N_AUX)
     vin = np.full((2, 1), float(v_in))
-    kn.rhs(0.0, np.array([q, qd, 0.0, 0.0, 0.0]), par, st, fl, asm.gs, asm.src, vin, dy, aux)
+    y = np.array([q, qd, 0.0, 0.0, 0.0, 0.0, 0.0])
+    kn.rhs(0.0, y, par, st, fl, asm.gs, asm.src, vin, dy, aux)
     return float(dy[1])
 
 
@@ -213,8 +214,8 @@ def kernel_restitution(asm, e_target: float, v_in: float, *, floor: bool = True
     par, st, fl = one_dof(asm, k_seat=K_HC, chi=restitution_chi(e_target), floor=floor)
     # Hertz contact time ~3.2 (m^2 / (k^2 v))^(1/5), longer with damping: run 3x that.
     t_c = 3.3 * (1.0 / (K_HC**2 * v_in)) ** 0.2
-    y0 = np.array([0.0, -v_in, 0.0, 0.0, 0.0])
-    atol = np.array([1e-13, 1e-12, 1.0, 1.0, 1.0])
+    y0 = np.array([0.0, -v_in, 0.0, 0.0, 0.0, 0.0, 0.0])  # q, qdot and the 5 rig slots
+    atol = np.array([1e-13, 1e-12, 1.0, 1.0, 1.0, 1.0, 1.0])
     _, y, _, stats = kn.integrate(y0, 0.0, 3 * t_c, 3 * t_c / 100, RTOL, atol, t_c / 50,
                                   0.0, par, st, fl, asm.gs, asm.src)
     assert y[-1, 0] > 0.0 and y[-1, 1] > 0.0, f"the mass did not leave the seat ({v_in} m/s)"
@@ -291,8 +292,8 @@ def test_pressed_contact_does_not_collapse_the_step(free_asm) -> None:
         fl = list(fl)
         fl[2] = np.full_like(fl[2], -f0 / 1e5)  # modal load per Pa: 1e5 Pa -> -10 N
         src = (np.array([0.0, 1.0]), np.array([p1 + 1e5, p1 + 1e5]))
-        y0 = np.array([-d_s, -v_slow, 0.0, 0.0, 0.0])
-        atol = np.array([1e-9, 1e-9, 1.0, 1.0, 1.0])
+        y0 = np.array([-d_s, -v_slow, 0.0, 0.0, 0.0, 0.0, 0.0])
+        atol = np.array([1e-9, 1e-9, 1.0, 1.0, 1.0, 1.0, 1.0])
         _, y, _, stats = kn.integrate(y0, 0.0, t_end, t_end / 10, 1e-6, atol, 1e-3, 0.0,
                                       par, st, tuple(fl), free_asm.gs, src)
         assert not stats[ly.S_FAIL]

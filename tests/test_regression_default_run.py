@@ -4,9 +4,11 @@ Not evidence of accuracy (the physics tests are): it holds the figures of the de
 scene to the digits ``flapper run`` prints. Set at 72848f2, before the package layout
 changed; moved since only by commits meant to change the model, each saying why: the
 squeeze film over the bore as two lands (n_steps 71345 -> 71347, the printed figures
-unchanged); the rig's energy balance with physical orifices, refitted on the 60 bar
-surge only (max lift 0.6598 -> 0.6605 mm, max dp 3.368 -> 3.400 bar, mass 0.6609 ->
-0.8679 g: the adiabatic chamber is colder and holds more gas; n_steps 73704).
+unchanged); since then, for issue 13: the rig's energy balance with physical orifices
+and a 10 cm^3 chamber, refitted on the 60 bar surge only; the compliant clamp; the impact
+law with the scene's restitution at every speed (max lift 0.6598 -> 0.6609 mm at 26.60 ms,
+max dp 3.368 -> 3.400 bar, peak mass flow 11.750 -> 12.120 g/s, mass 0.6609 -> 1.1739 g:
+the adiabatic chamber is colder and the reed returns to the seat; n_steps 59086).
 """
 
 from __future__ import annotations
@@ -20,11 +22,11 @@ from rom import load_scene, simulate, summary
 def test_default_run_figures_are_unchanged() -> None:
     s = summary(simulate(load_scene("discharge-60bar")))
     # half a unit of the last printed digit
-    assert s["max_lift_m"] == pytest.approx(0.6605e-3, abs=0.5e-7)
-    assert s["time_of_max_lift_s"] == pytest.approx(27.05e-3, abs=0.5e-5)
-    assert s["max_retainer_deflection_m"] == pytest.approx(0.0256e-3, abs=0.5e-7)
+    assert s["max_lift_m"] == pytest.approx(0.6609e-3, abs=0.5e-7)
+    assert s["time_of_max_lift_s"] == pytest.approx(26.60e-3, abs=0.5e-5)
+    assert s["max_retainer_deflection_m"] == pytest.approx(0.0262e-3, abs=0.5e-7)
     assert s["max_dp_pa"] == pytest.approx(3.400e5, abs=50.0)
-    assert s["peak_mdot_kg_s"] == pytest.approx(11.897e-3, abs=0.5e-6)
-    assert s["mass_kg"] == pytest.approx(0.8679e-3, abs=0.5e-7)
-    assert s["open_duration_s"] == pytest.approx(153.57e-3, abs=0.5e-5)
-    assert s["n_steps"] == 73704
+    assert s["peak_mdot_kg_s"] == pytest.approx(12.120e-3, abs=0.5e-6)
+    assert s["mass_kg"] == pytest.approx(1.1739e-3, abs=0.5e-7)
+    assert s["open_duration_s"] == pytest.approx(153.66e-3, abs=0.5e-5)
+    assert s["n_steps"] == 59086

@@ -31,15 +31,19 @@ T_OPEN_S = 0.006
 
 def surge_peak(scene, test_bar: float, a_sol: float, v_line: float,
                duration_s: float = 0.06) -> tuple[float, float]:
-    """Max dp [bar] and its time [s] of one test pressure."""
+    """Max dp [bar] and the time of the (2 ms averaged) pressure peak [s] of one test pressure."""
     sc = scene.with_changes({
         "source.test_pressure_bar": float(test_bar), "source.solenoid_area_m2": float(a_sol),
         "source.line_volume_m3": float(v_line),
         "run.duration_s": duration_s, "run.output_interval_s": 5e-5,
     })
     res = simulate(sc)
-    i = int(np.argmax(res.dp_pa))
-    return float(res.dp_pa[i]) / 1e5, float(res.t_s[i])
+    # the time of the pressure peak on dp averaged over 2 ms: with a small chamber dp
+    # oscillates with the reed while it opens, and the raw maximum jumps between swings
+    n = max(1, int(round(2e-3 / (res.t_s[1] - res.t_s[0]))))
+    smooth = np.convolve(res.dp_pa, np.ones(n) / n, mode="same")
+    i = int(np.argmax(smooth[: len(smooth) - n]))
+    return float(res.dp_pa.max()) / 1e5, float(res.t_s[i])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -363,7 +363,7 @@ def _integrate_with_contact_events(rhs: Callable, y0: np.ndarray, t_eval: np.nda
         sol = solve_ivp(rhs, (t0, t_end), y, method=method, t_eval=te, events=events or None,
                         **options)
         ts.append(sol.t)
-        ys.append(sol.y)
+        ys.append(sol.y.reshape(len(y), -1))  # scipy gives a 1-D empty y without samples
         vins.append(np.tile([[v_in["seat"]], [v_in["end"]]], (1, len(sol.t))))
         nfev += int(sol.nfev)
         njev += int(sol.njev)

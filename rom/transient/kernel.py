@@ -216,6 +216,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     """
     ny = y0.shape[0]
     nr = int(par[ly.P_NR])
+    # numba does not check bounds: a state of another layout would be written past its end
+    if ny != 2 * nr + 2 * int(par[ly.P_NT]) + 5 or atol.shape[0] != ny:
+        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 entries "
+                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber)")
     phi_b = st[5]
     n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
     t_out = t0 + dt_out * np.arange(n_out)
