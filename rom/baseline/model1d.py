@@ -362,8 +362,9 @@ def _integrate_with_contact_events(rhs: Callable, y0: np.ndarray, t_eval: np.nda
         te = t_eval[(t_eval >= t0) if first else (t_eval > t0)]
         sol = solve_ivp(rhs, (t0, t_end), y, method=method, t_eval=te, events=events or None,
                         **options)
-        ts.append(sol.t)
-        ys.append(sol.y.reshape(len(y), -1))  # scipy gives a 1-D empty y without samples
+        # without a sample in the segment scipy gives empty lists, not (n, 0) arrays
+        ts.append(np.asarray(sol.t, dtype=float))
+        ys.append(np.asarray(sol.y, dtype=float).reshape(len(y), -1))
         vins.append(np.tile([[v_in["seat"]], [v_in["end"]]], (1, len(sol.t))))
         nfev += int(sol.nfev)
         njev += int(sol.njev)
