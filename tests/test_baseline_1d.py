@@ -71,3 +71,15 @@ def test_1d_seat_impact_has_the_restitution_at_every_speed(e_t: float) -> None:
                   * (1 - chi * e_t) / e_t)
         radau = res.stats["n_steps"] * (1e-6 + 1e-10 * v) / v
         assert -radau <= e - e_t <= spring + radau, (v, e - e_t, spring, radau)
+
+
+@pytest.mark.slow
+def test_1d_run_whose_last_event_segment_has_no_sample() -> None:
+    """The 10 bar surge with a rigid retainer ends in a contact-event segment holding no
+    output sample (scipy then returns empty lists): the run joins it and completes."""
+    from rom import simulate
+
+    res = simulate(load_scene("discharge-10bar", {"fidelity.model": "1d",
+                                                  "fidelity.retainer": "rigid"}))
+    assert res.t_s.size == res.lift_m.size == res.mass_kg.size
+    assert res.t_s[-1] == pytest.approx(res.scene.run.duration_s)
