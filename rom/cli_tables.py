@@ -87,9 +87,10 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
     t.add_argument("--land-cells", type=int, default=10,
                    help="radial cells over the seat land (axisymmetric)")
     t.add_argument("--corner-cell-ratio", type=float, default=None,
-                   help="axisymmetric: cells at the gap's entry and exit corners this "
-                        "fraction of the lift in size, graded to the land size (default: "
-                        "none, uniform land; the corner-refined batch uses 0.25)")
+                   help="cells at the gap's entry (bore edge) and exit (seat edge) corners "
+                        "this fraction of the gap in size, graded to the land size "
+                        "(flapper3d: of the local gap under the bent reed; default: none, "
+                        "uniform land; the corner-refined axisymmetric batch uses 0.25)")
     t.add_argument("--gap-cells", type=int, default=None,
                    help="cells across the seat-reed gap (default: 8 axisymmetric, 6 flapper3d)")
     t.add_argument("--turbulence", default=DEFAULT_TURBULENCE, choices=TURBULENCE_MODELS)

@@ -53,8 +53,11 @@ def case_factory(kind: CaseKind, scene: Scene, *, resolution: int = 1,
         Bore, seat, reed planform and thickness, gas (``gas.fluid``, one of
         :data:`rom.cfd.gas.PERFECT_GASES`) and ambient state come from here.
     resolution, scheme, land_cells, gap_cells, turbulence, max_iter, corner_cell_ratio
-        Mesh and solver settings (``land_cells`` and ``corner_cell_ratio`` are axisymmetric
-        only; ``gap_cells`` and ``max_iter`` None = the case kind's default).  ``scheme``
+        Mesh and solver settings (``land_cells`` is axisymmetric only; ``corner_cell_ratio``
+        refines the gap's entry and exit corners of both kinds, see
+        :class:`rom.cfd.axisymmetric.AxisymmetricCase` and
+        :mod:`rom.cfd.flapper3d.corner`; ``gap_cells`` and ``max_iter`` None = the case
+        kind's default).  ``scheme``
         defaults to :data:`rom.cfd.settings.DEFAULT_SCHEME` for both kinds, ``turbulence``
         to :data:`rom.cfd.settings.DEFAULT_TURBULENCE`.
     max_co, n_outer_correctors
@@ -83,11 +86,10 @@ def case_factory(kind: CaseKind, scene: Scene, *, resolution: int = 1,
     given = {"gap_cells": gap_cells, "max_iter": max_iter, "max_co": max_co,
              "n_outer_correctors": n_outer_correctors, "wall_function": wall_function}
     extra: dict[str, Any] = {k: val for k, val in given.items() if val is not None}
+    if corner_cell_ratio is not None:
+        extra["corner_cell_ratio"] = corner_cell_ratio
     if kind == "axisymmetric":
         from rom.cfd.axisymmetric import AxisymmetricCase
-
-        if corner_cell_ratio is not None:
-            extra["corner_cell_ratio"] = corner_cell_ratio
 
         def make_axi(lift_m: float, dp_pa: float) -> AxisymmetricCase:
             return AxisymmetricCase(

@@ -30,6 +30,7 @@ from typing import ClassVar
 import numpy as np
 
 from rom.atomic import atomic_path
+from rom.cfd.flapper3d.corner import check_corner_ratio
 from rom.cfd.flapper3d.geometry import Flapper3DGeometry, reed_lower_z
 from rom.cfd.flapper3d.polymesh import write_mesh
 from rom.cfd.gas import check_fluid, fluid_note
@@ -111,7 +112,7 @@ class Flapper3DCase(SolverSettings):
         CoolProp name of the gas, one of :data:`rom.cfd.gas.PERFECT_GASES`
         (``scene.gas.fluid``); default ``"Nitrogen"``.
     resolution : int
-        Mesh resolution factor (1 = about 31k cells; 2 = about 8x).
+        Mesh resolution factor (1 = about 30k cells unrefined; 2 = 8x).
     gap_cells : int
         Cells across the seat-reed gap at resolution 1.
     max_iter, max_co, transonic, n_correctors, rdt_smoothing, n_outer_correctors,
@@ -120,6 +121,15 @@ class Flapper3DCase(SolverSettings):
     scheme : Scheme
         Convection scheme of U and h; default :data:`rom.cfd.settings.DEFAULT_SCHEME`
         (first order: the 3D runs converge with it).
+    corner_cell_ratio : float or None
+        Corner refinement (:mod:`rom.cfd.flapper3d.corner`), as the axisymmetric case's:
+        the cells on both sides of the bore edge (gap entry) and the seat edge (gap exit)
+        are this fraction of the local seat-reed gap in size (radially, and in the recess
+        layers half that), at most the uniform land cell, growing by at most 1.15 per
+        cell to it (at resolution 1); cell counts follow.  None (default) = uniform rings,
+        the mesh of every earlier flapper3d batch.  In [0.05, 4].  checkMesh's aspect
+        ratio limit (1000) holds while ratio x lift >= about 3.5 um (0.25 at 0.02 mm:
+        698), because the thinnest corner columns run up through the tall top layers.
     """
 
     lift_m: float
@@ -133,6 +143,7 @@ class Flapper3DCase(SolverSettings):
     resolution: int = 1
     gap_cells: int = 6
     scheme: Scheme = DEFAULT_SCHEME
+    corner_cell_ratio: float | None = None
 
     kind: ClassVar[CaseKind] = "flapper3d"
     force_component: ClassVar[int] = 2
@@ -142,6 +153,7 @@ class Flapper3DCase(SolverSettings):
             check_int(name, getattr(self, name))
         super().__post_init__()
         check_fluid(self.fluid)
+        check_corner_ratio(self.corner_cell_ratio)
         for name in ("lift_m", "dp_pa", "p1_pa", "T0_K"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
@@ -199,7 +211,11 @@ class Flapper3DCase(SolverSettings):
         """One-line record of the numerical settings (for a table's ``provenance``)."""
         return (
             self.solver_provenance(self.is_transonic) + f" flapper3d resolution={self.resolution} "
-            f"gap_cells={self.gap_cells} max_iter={self.max_iter}; {REED_SHAPE_NOTE}"
+            f"gap_cells={self.gap_cells} max_iter={self.max_iter}"
+            # only when set, so that unrefined cases keep their provenance (resume checks)
+            + ("" if self.corner_cell_ratio is None
+               else f" corner_cell_ratio={self.corner_cell_ratio:g}")
+            + f"; {REED_SHAPE_NOTE}"
             + wall_function_note(self.wall_function) + fluid_note(self.fluid)
         )
 
@@ -239,13 +255,14 @@ def render_case(case: Flapper3DCase, dest: Path) -> Path:
         write_template(_TEMPLATE_FILES, values, tmp)
         info = write_mesh(case.geometry, np.asarray(case.shape_s_m),
                           np.asarray(case.shape_w_m), tmp, resolution=case.resolution,
-                          gap_cells=case.gap_cells)
+                          gap_cells=case.gap_cells, corner_cell_ratio=case.corner_cell_ratio)
         record = {f.name: getattr(case, f.name) for f in fields(case) if f.name != "geometry"}
         record["geometry"] = {f.name: getattr(case.geometry, f.name)
                               for f in fields(case.geometry)}
         record.update(
             kind=case.kind, n_cells=info.n_cells, n_gap=info.n_gap,
-            smallest_gap_m=info.smallest_gap_m, transonic_used=case.is_transonic,
+            smallest_gap_m=info.smallest_gap_m, corner_cell_m=info.corner_cell_m,
+            transonic_used=case.is_transonic,
             provenance=case.provenance(), mesh_commands=[list(c) for c in info.commands],
         )
         with atomic_path(tmp / "case.json") as f:

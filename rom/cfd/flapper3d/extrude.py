@@ -45,15 +45,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rom.cfd.flapper3d.corner import corner_grading, refined_counts
 from rom.cfd.flapper3d.geometry import Flapper3DGeometry, reed_lower_z
+from rom.cfd.flapper3d.grading import RECESS_TOP_CELL_M, graded, graded_rows
 from rom.cfd.flapper3d.plan_mesh import (
     BORE,
     LAND,
     NECK,
     OVER,
     MeshCounts,
-    graded,
-    mesh_counts,
     plan_mesh,
     region_quads,
 )
@@ -111,16 +111,29 @@ def _smoothstep(u: np.ndarray) -> np.ndarray:
     return u * u * (3.0 - 2.0 * u)
 
 
-def _layer_fractions(c: MeshCounts, g: Flapper3DGeometry, lift_m: float, res: int) -> list:
-    """Node fractions (0 bottom .. 1 top) of the five layer groups."""
+def _layer_fractions(c: MeshCounts, g: Flapper3DGeometry, lift_m: float, res: int,
+                     gap_height_m: np.ndarray, depth_m: np.ndarray) -> list:
+    """Node fractions (0 bottom .. 1 top) of the five layer groups: one row for all plan
+    points, or (the corner-refined recess group) one row per point."""
     nl = c.n_layers
     fine_bore = 0.125e-3 / res / (g.bore_length_m - g.recess_depth_m)
-    fine_rec = 0.06e-3 / res / g.recess_depth_m
     top_len = g.top_height_m - lift_m - g.reed_thickness_m
     fine_top = 0.1e-3 / res / top_len
+    if c.corner is None:
+        recess = 1.0 - graded(nl["recess"], RECESS_TOP_CELL_M / res / g.recess_depth_m)[::-1]
+    else:
+        # the top cell is half the corner cell of the local gap height (z0 .. zw), so it
+        # varies with the gap cells above it: with one top cell for all points, the gap
+        # cells' centroids (shifted where the tilted reed makes their height vary along
+        # a cell) sat beside the recess cells' and the faces between them reached 58 deg
+        # of non-orthogonality at 0.02 mm; far from the seat (the fans) it is the
+        # unrefined cell
+        top = np.clip(0.5 * c.corner.ratio * gap_height_m / res, c.corner.recess_top_cell_m,
+                      RECESS_TOP_CELL_M / res)
+        recess = 1.0 - graded_rows(nl["recess"], top / depth_m)[:, ::-1]
     return [
         1.0 - graded(nl["bore"], fine_bore)[::-1],
-        1.0 - graded(nl["recess"], fine_rec)[::-1],
+        recess,
         np.linspace(0.0, 1.0, nl["gap"] + 1),
         np.linspace(0.0, 1.0, nl["reed"] + 1),
         graded(nl["top"], fine_top),
@@ -146,6 +159,8 @@ class PolyMesh:
         Cells; cells across the gap.
     smallest_gap_m, lift_m : float
         Smallest gap-layer height under the reed; w(x_b) [m].
+    counts : MeshCounts
+        The block counts (``counts.corner``: the corner refinement, None if unrefined).
     """
 
     points: np.ndarray  # (n, 3)
@@ -157,6 +172,7 @@ class PolyMesh:
     n_gap: int
     smallest_gap_m: float
     lift_m: float
+    counts: MeshCounts
 
 
 def build_mesh(
@@ -166,10 +182,13 @@ def build_mesh(
     *,
     resolution: int = 1,
     gap_cells: int = 8,
+    corner_cell_ratio: float | None = None,
 ) -> PolyMesh:
     """Build the polyMesh arrays (no file output); see :func:`write_mesh`."""
     g = geometry
-    c = mesh_counts(resolution, gap_cells)
+    grading = None if corner_cell_ratio is None else corner_grading(
+        g, shape_s_m, shape_w_m, corner_cell_ratio, resolution)
+    c = refined_counts(resolution, gap_cells, grading)
     plan = plan_mesh(g, c)
     pts2, quads, region = plan.points, plan.quads, plan.region
     n2, nq = pts2.shape[0], quads.shape[0]
@@ -219,7 +238,7 @@ def build_mesh(
         )
     if np.any(zw - z0 <= 0.0):
         raise ValueError("shape gives w(x) < 0 somewhere in the domain")
-    fr = _layer_fractions(c, g, lift, resolution)
+    fr = _layer_fractions(c, g, lift, resolution, zw - z0, z0 + g.recess_depth_m)
     bounds = [
         (np.full(n2, -g.bore_length_m), np.full(n2, -g.recess_depth_m)),
         (np.full(n2, -g.recess_depth_m), z0),
@@ -230,13 +249,14 @@ def build_mesh(
     z_levels = [bounds[0][0]]
     group_of_layer = []
     for gi, (f, (lo, hi)) in enumerate(zip(fr, bounds, strict=True)):
-        for k in range(1, f.size):
-            z_levels.append(hi if k == f.size - 1 else lo + f[k] * (hi - lo))
+        nk = f.shape[-1]
+        for k in range(1, nk):
+            z_levels.append(hi if k == nk - 1 else lo + f[..., k] * (hi - lo))
             group_of_layer.append(gi)
     z = np.stack(z_levels)  # (K + 1, n2)
     group = np.array(group_of_layer)
     n_layer = group.size
-    starts = np.cumsum([0] + [f.size - 1 for f in fr])  # first level of each group
+    starts = np.cumsum([0] + [f.shape[-1] - 1 for f in fr])  # first level of each group
 
     # cells (quad-major numbering)
     active = _ACTIVE[region[:, None], group[None, :]]  # (nq, K)
@@ -366,4 +386,5 @@ def build_mesh(
         n_gap=c.n_gap,
         smallest_gap_m=float(gap.min()),
         lift_m=lift,
+        counts=c,
     )

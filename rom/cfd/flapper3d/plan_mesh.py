@@ -21,32 +21,49 @@ square-ish core, rings bounded by the exact circles r_b, r_s, R_h, sector corner
 y = h meets the head circle; six blocks from the head circle to the box: R0, the corner
 block Rc, R1, L1, L2 and the neck block N, see the sketch).  Every quad belongs to one
 plan region (:data:`BORE`, :data:`LAND`, :data:`OVER`, :data:`NECK`, :data:`OUT`), which
-:mod:`rom.cfd.flapper3d.extrude` extrudes through its layer groups.
+:mod:`rom.cfd.flapper3d.extrude` extrudes through its layer groups.  The rings are
+uniform, or with ``MeshCounts.corner`` graded to the corner cells of
+:mod:`rom.cfd.flapper3d.corner` at r_b and r_s.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rom.cfd.flapper3d.geometry import Flapper3DGeometry
+from rom.cfd.flapper3d.grading import graded, hermite_nodes, ring_grid
+
+if TYPE_CHECKING:
+    from rom.cfd.flapper3d.corner import CornerGrading
 
 __all__ = [
     "BORE",
+    "CORE_FRACTION",
     "LAND",
+    "REFINED_CORE_FRACTION",
     "NECK",
     "OUT",
     "OVER",
     "MeshCounts",
     "PlanMesh",
-    "graded",
     "mesh_counts",
     "plan_mesh",
     "predicted_plan",
     "region_quads",
 ]
+
+CORE_FRACTION: float = 0.45
+"""Half side of the O-grid's square core, as a fraction of the bore radius."""
+REFINED_CORE_FRACTION: float = 0.25
+"""The same with corner refinement (``MeshCounts.corner``).  Then every bore-ring line has
+the many cells of the longest (0, 90, 180 deg, r_b (1 - f)); the lines to the core's
+corners (45 deg, r_b (1 - f sqrt 2)) are the shortest, and with f = 0.45 their innermost
+cells were a third of the core cells beside them: face skewness 1.5-2.35 at 0.02-0.7 mm
+(uniform mesh 0.72).  With f = 0.25 it is at most 0.83."""
 
 BORE, LAND, OVER, NECK, OUT = range(5)
 """Plan regions of the quads: bore and seat land (under the head), head overhang
@@ -70,6 +87,9 @@ class MeshCounts:
         Cells along the neck edge (x_min .. head).
     n_layers : dict of str to int
         Cells across the layer groups ``bore``, ``recess``, ``gap``, ``reed``, ``top``.
+    corner : CornerGrading or None
+        Corner refinement of the rings and recess layers
+        (:func:`rom.cfd.flapper3d.corner.refined_counts`); None = uniform rings.
     """
 
     n_sector: tuple[int, int, int, int]
@@ -79,6 +99,7 @@ class MeshCounts:
     n_out: int
     n_neck: int
     n_layers: dict[str, int]
+    corner: CornerGrading | None = None
 
     @property
     def n_gap(self) -> int:
@@ -148,53 +169,11 @@ def predicted_plan(counts: MeshCounts) -> tuple[int, int]:
     return f, f + 1 + (e_sym + e_box) // 2
 
 
-def graded(n: int, first: float) -> np.ndarray:
-    """Node fractions 0..1 of ``n`` geometric cells whose first cell is ``first`` (fraction)."""
-    if n * first >= 1.0 or n == 1:
-        return np.linspace(0.0, 1.0, n + 1)
-    lo, hi = 1.0, 2.0
-    while first * (hi**n - 1.0) / (hi - 1.0) < 1.0:
-        hi *= 2.0
-    for _ in range(200):
-        q = 0.5 * (lo + hi)
-        if first * (q**n - 1.0) / (q - 1.0) < 1.0:
-            lo = q
-        else:
-            hi = q
-    q = 0.5 * (lo + hi)
-    sizes = first * q ** np.arange(n)
-    f = np.concatenate(([0.0], np.cumsum(sizes)))
-    f /= f[-1]
-    f[-1] = 1.0
-    return f
-
-
 def _line(a: np.ndarray, b: np.ndarray, frac: np.ndarray) -> np.ndarray:
     """Points a + f (b - a) (exact at the ends; constant coordinates stay exact)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     out = a[None, :] + frac[:, None] * (b - a)[None, :]
-    out[0], out[-1] = a, b
-    return out
-
-
-def _hermite(
-    a: np.ndarray, b: np.ndarray, ta: float, tb: float, n: int, first: float
-) -> np.ndarray:
-    """``n`` geometric cells (first cell ``first`` [m] at a) along a cubic Hermite curve.
-
-    The curve leaves ``a`` at angle ``ta`` and arrives at ``b`` at angle ``tb`` [rad]."""
-    chord = float(np.linalg.norm(b - a))
-    da = chord * np.array([math.cos(ta), math.sin(ta)])
-    db = chord * np.array([math.cos(tb), math.sin(tb)])
-    t = np.linspace(0.0, 1.0, 2001)[:, None]
-    curve = (
-        (2 * t**3 - 3 * t**2 + 1) * a + (t**3 - 2 * t**2 + t) * da
-        + (-2 * t**3 + 3 * t**2) * b + (t**3 - t**2) * db
-    )
-    arc = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))))
-    target = graded(n, first / arc[-1]) * arc[-1]
-    out = np.stack([np.interp(target, arc, curve[:, 0]), np.interp(target, arc, curve[:, 1])], 1)
     out[0], out[-1] = a, b
     return out
 
@@ -273,7 +252,7 @@ def plan_mesh(g: Flapper3DGeometry, c: MeshCounts) -> PlanMesh:
     # O-grid core: a square [-a, a] x [0, a] about the bore axis whose upper-left corner
     # is moved down the side x = -a onto the neck-junction ray; the core edges are split
     # where the sector node rays cross them, so the bore-ring lines are radial
-    a_core = 0.45 * r_b
+    a_core = (CORE_FRACTION if c.corner is None else REFINED_CORE_FRACTION) * r_b
     centre = np.array([xb, 0.0])
     cc = np.array([
         [a_core, 0.0], [a_core, a_core], [0.0, a_core],
@@ -310,6 +289,13 @@ def plan_mesh(g: Flapper3DGeometry, c: MeshCounts) -> PlanMesh:
     f_core = 1.0 - graded(c.n_core_ring, dx_land / (r_b - a_core * math.sqrt(2.0)))[::-1]
     for k, n in enumerate(c.n_sector):
         inner, outer = chords[k], arc(r_b, k, n)
+        if c.corner is not None:  # each radial line graded to its own corner cells
+            th = np.linspace(theta[k], theta[k + 1], n + 1)
+            cb, cs = c.corner.cell_m(r_b, th), c.corner.cell_m(r_s, th)
+            blocks += [(ring_grid(inner, outer, None, cb, c.n_core_ring), BORE),
+                       (ring_grid(outer, arc(r_s, k, n), cb, cs, c.n_land), LAND),
+                       (ring_grid(arc(r_s, k, n), arc(r_h, k, n), cs, None, c.n_over), OVER)]
+            continue
         ring = inner[:, None, :] + f_core[None, :, None] * (outer - inner)[:, None, :]
         ring[:, -1] = outer
         blocks.append((ring, BORE))
@@ -328,7 +314,9 @@ def plan_mesh(g: Flapper3DGeometry, c: MeshCounts) -> PlanMesh:
     t90 = np.array([xb, y_max])
     t146 = np.array([g.neck_junction_x_m - 0.45 * (g.neck_junction_x_m - x_min), y_max])
     a_c, d_c, b0 = np.array([x_min, h]), np.array([x_min, y_max]), np.array([x_min, 0.0])
-    dx_over = (r_h - r_s) / c.n_over
+    # the outer blocks start at the unrefined overhang cell, refined or not
+    n_over0 = c.n_over if c.corner is None else mesh_counts(c.corner.resolution).n_over
+    dx_over = (r_h - r_s) / n_over0
 
     def ray(
         a: np.ndarray, b: np.ndarray, n: int, ta: float | None = None, tb: float | None = None
@@ -338,7 +326,7 @@ def plan_mesh(g: Flapper3DGeometry, c: MeshCounts) -> PlanMesh:
         length = float(np.linalg.norm(b - a))
         if ta is None or tb is None:
             return _line(a, b, graded(n, 1.2 * dx_over / length))
-        return _hermite(a, b, ta, tb, n, 1.2 * dx_over)
+        return hermite_nodes(a, b, ta, tb, n, 1.2 * dx_over)
 
     uni = np.linspace
     r_p0 = ray(p0, e0, c.n_out)

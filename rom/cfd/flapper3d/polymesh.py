@@ -32,6 +32,10 @@ class MeshInfo:
         ``smallest_gap_m / n_gap`` (uniform spacing across the gap).
     lift_m : float
         w(x_b), the lift at the bore axis [m].
+    corner_cell_m : tuple of float or None
+        Smallest and largest corner cell at r_b and r_s [m] (``corner_cell_ratio`` x the
+        local gap, capped at the land cell; :mod:`rom.cfd.flapper3d.corner`); None when
+        the mesh is not corner-refined.
     patches : tuple of str
         Patch names, in file order.
     commands : tuple of tuple of str
@@ -47,6 +51,7 @@ class MeshInfo:
     lift_m: float
     patches: tuple[str, ...]
     commands: tuple[tuple[str, ...], ...] = ()
+    corner_cell_m: tuple[float, float] | None = None
 
     @property
     def smallest_gap_cell_m(self) -> float:
@@ -77,6 +82,7 @@ def write_mesh(
     *,
     resolution: int = 1,
     gap_cells: int = 8,
+    corner_cell_ratio: float | None = None,
 ) -> MeshInfo:
     """Write ``case_dir/constant/polyMesh`` of the flapper3d half model.
 
@@ -96,6 +102,9 @@ def write_mesh(
         1..4, scales the cell counts in every direction (32 138 cells at 1, 8x at 2).
     gap_cells : int
         Cells across the gap at resolution 1; ``n_gap = gap_cells * resolution``.
+    corner_cell_ratio : float or None
+        Corner refinement at the bore and seat edges (:mod:`rom.cfd.flapper3d.corner`):
+        corner cells this fraction of the local gap; None = uniform rings.
 
     Returns
     -------
@@ -108,9 +117,8 @@ def write_mesh(
         If an argument is invalid, the shape makes the reed touch the seat or reach within
         1 mm of the box top.
     """
-    mesh = build_mesh(
-        geometry, shape_s_m, shape_w_m, resolution=resolution, gap_cells=gap_cells
-    )
+    mesh = build_mesh(geometry, shape_s_m, shape_w_m, resolution=resolution,
+                      gap_cells=gap_cells, corner_cell_ratio=corner_cell_ratio)
     pm = Path(case_dir) / "constant" / "polyMesh"
     pm.mkdir(parents=True, exist_ok=True)
     for old in pm.iterdir():
@@ -152,4 +160,5 @@ def write_mesh(
         lift_m=mesh.lift_m,
         patches=tuple(name for name, _ in PATCHES),
         commands=(),
+        corner_cell_m=None if mesh.counts.corner is None else mesh.counts.corner.extremes_m(),
     )
