@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--gap-cells", type=int, default=None,
                     help="cells across the gap at resolution 1 (default: the case's 8)")
     ap.add_argument("--corner-cell-ratio", type=float, default=None,
-                    help="lift-scaled corner refinement (AxisymmetricCase.corner_cell_ratio)")
+                    help="lift-scaled corner refinement (corner_cell_ratio of either case kind)")
     ap.add_argument("--lts-max-co", type=float, default=None,
                     help="Courant number of the steady LTS run (default: the case's 0.5; "
                     "the corner-refined mesh needs 0.2 with --n-outer-correctors 2)")
