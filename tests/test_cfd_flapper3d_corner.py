@@ -25,7 +25,7 @@ from rom.cfd.flapper3d.extrude import PolyMesh, build_mesh, predicted_n_cells
 from rom.cfd.flapper3d.geometry import Flapper3DGeometry, reed_lower_z
 from rom.cfd.flapper3d.grading import RECESS_TOP_CELL_M, tent_count, tent_sizes
 from rom.cfd.flapper3d.plan_mesh import LAND, MeshCounts, mesh_counts, plan_mesh
-from rom.cfd.flapper3d.polymesh import write_mesh
+from rom.cfd.flapper3d.polymesh import aspect_ratio, write_mesh
 from rom.scene import load_scene
 
 # the bending shape of tests/test_cfd_flapper3d_mesh.py (w / lift along the reed)
@@ -205,6 +205,32 @@ def test_no_corner_below_the_land_cell_gives_the_unrefined_mesh() -> None:
     assert np.array_equal(a.points, b.points) and np.array_equal(a.faces, b.faces)
 
 
+def test_aspect_ratio_of_a_flat_box() -> None:
+    """A 1 x 1 x 0.001 box: face-area sums 2 (z) over 0.002 (x, y) give 1000, checkMesh's
+    definition; the hydraulic ratio (2.004 / 6 / 0.001^(2/3) = 33.4) is smaller."""
+    x = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    pts = np.vstack([x, x + [0, 0, 1e-3]])
+    faces = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6],
+                      [3, 0, 4, 7]])
+    box = PolyMesh(points=pts, faces=faces, owner=np.zeros(6, int),
+                   neighbour=np.zeros(0, int), patch_sizes=(6,), n_cells=1, n_gap=1,
+                   smallest_gap_m=1e-3, lift_m=1e-3, counts=mesh_counts(1))
+    assert aspect_ratio(box) == pytest.approx([1000.0], rel=1e-12)
+
+
+def test_a_mesh_checkmesh_would_fail_is_refused(tmp_path: Path, monkeypatch) -> None:
+    """Above checkMesh's aspect ratio limit write_mesh raises (the limit lowered below the
+    uniform 0.02 mm mesh's 195 here, to keep the test small)."""
+    import rom.cfd.flapper3d.polymesh as pm
+
+    monkeypatch.setattr(pm, "MAX_ASPECT_RATIO", 150.0)
+    with pytest.raises(ValueError, match=r"aspect ratio 19\d > 150, which checkMesh fails"):
+        write_mesh(GEOM, SHAPE_S_M, SHAPE_W * LIFT, tmp_path / "c", gap_cells=6)
+    monkeypatch.setattr(pm, "MAX_ASPECT_RATIO", 1000.0)
+    info = write_mesh(GEOM, SHAPE_S_M, SHAPE_W * LIFT, tmp_path / "d", gap_cells=6)
+    assert 150.0 < info.max_aspect_ratio < 1000.0
+
+
 # ---------------------------------------------------------------- the case
 
 
@@ -264,3 +290,24 @@ def test_checkmesh_refined(tmp_path: Path, make_refined, lift_m: float) -> None:
     assert result.max_non_orthogonality_deg is not None
     assert result.max_non_orthogonality_deg < 45.0
     assert result.max_skewness is not None and result.max_skewness < 1.0
+
+
+def test_uniform_results_are_not_taken_for_refined_ones(tmp_path: Path, make_refined) -> None:
+    """A finished uniform case (the shipped table's batch) resumes an unrefined batch and
+    is refused by a refined one, and the other way round."""
+    from rom.cfd.batch.records import BatchError, CaseStatus, check_result, no_result
+
+    scene = load_scene("discharge-60bar")
+    uniform = case_factory("flapper3d", scene, max_iter=2500)(2e-4, 3e4)
+    refined_case = case_factory("flapper3d", scene, max_iter=2500,
+                                corner_cell_ratio=R)(2e-4, 3e4)
+    done_uniform = no_result(uniform, CaseStatus.UNCONVERGED, "unconverged", kind="flapper3d",
+                             provenance=uniform.provenance())
+    done_refined = no_result(refined_case, CaseStatus.UNCONVERGED, "unconverged",
+                             kind="flapper3d", provenance=refined_case.provenance())
+    check_result(done_uniform, uniform, tmp_path / "L00_dp00")
+    check_result(done_refined, refined_case, tmp_path / "L00_dp00")
+    with pytest.raises(BatchError, match="different batch.*corner_cell_ratio=0.25"):
+        check_result(done_uniform, refined_case, tmp_path / "L00_dp00")
+    with pytest.raises(BatchError, match="different batch"):
+        check_result(done_refined, uniform, tmp_path / "L00_dp00")

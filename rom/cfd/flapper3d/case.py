@@ -129,7 +129,8 @@ class Flapper3DCase(SolverSettings):
         cell to it (at resolution 1); cell counts follow.  None (default) = uniform rings,
         the mesh of every earlier flapper3d batch.  In [0.05, 4].  checkMesh's aspect
         ratio limit (1000) holds while ratio x lift >= about 3.5 um (0.25 at 0.02 mm:
-        698), because the thinnest corner columns run up through the tall top layers.
+        698), because the thinnest corner columns run up through the tall top layers;
+        below it rendering fails (:func:`rom.cfd.flapper3d.polymesh.write_mesh`).
     """
 
     lift_m: float

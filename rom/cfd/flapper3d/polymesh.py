@@ -10,10 +10,14 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.cfd.flapper3d.extrude import PATCHES, build_mesh
+from rom.cfd.flapper3d.extrude import PATCHES, PolyMesh, build_mesh
 from rom.cfd.flapper3d.geometry import Flapper3DGeometry
 
-__all__ = ["MeshInfo", "write_mesh"]
+__all__ = ["MAX_ASPECT_RATIO", "MeshInfo", "aspect_ratio", "write_mesh"]
+
+MAX_ASPECT_RATIO: float = 1000.0
+"""checkMesh's limit (v1912 ``primitiveMesh::checkClosedCells``): above it the mesh fails a
+check, so :func:`write_mesh` refuses such a mesh."""
 
 
 @dataclass(frozen=True)
@@ -36,6 +40,8 @@ class MeshInfo:
         Smallest and largest corner cell at r_b and r_s [m] (``corner_cell_ratio`` x the
         local gap, capped at the land cell; :mod:`rom.cfd.flapper3d.corner`); None when
         the mesh is not corner-refined.
+    max_aspect_ratio : float
+        Largest cell aspect ratio, as checkMesh reports it (:func:`aspect_ratio`).
     patches : tuple of str
         Patch names, in file order.
     commands : tuple of tuple of str
@@ -52,11 +58,50 @@ class MeshInfo:
     patches: tuple[str, ...]
     commands: tuple[tuple[str, ...], ...] = ()
     corner_cell_m: tuple[float, float] | None = None
+    max_aspect_ratio: float = float("nan")
 
     @property
     def smallest_gap_cell_m(self) -> float:
         """Smallest cell size across the gap [m]."""
         return self.smallest_gap_m / self.n_gap
+
+
+def aspect_ratio(mesh: PolyMesh) -> np.ndarray:
+    """Cell aspect ratios as checkMesh computes them (v1912 ``cellClosedness``).
+
+    The larger of the ratio of the largest to the smallest sum of |face area component|
+    over the three axes and the hydraulic ratio ``sum |S_f| / (6 V^(2/3))``; faces are
+    taken as planar quads (area from the diagonals, centre the vertex mean), which the
+    mesh's faces are to round-off.
+
+    Parameters
+    ----------
+    mesh : PolyMesh
+        The mesh.
+
+    Returns
+    -------
+    np.ndarray
+        (n_cells,) aspect ratios.
+    """
+    pts, f = mesh.points, mesh.faces
+    a = pts[f[:, 2]] - pts[f[:, 0]]
+    b = pts[f[:, 3]] - pts[f[:, 1]]
+    s = 0.5 * np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+                        a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                        a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+    centre = 0.25 * (pts[f[:, 0]] + pts[f[:, 1]] + pts[f[:, 2]] + pts[f[:, 3]])
+    ni, nc = mesh.neighbour.size, mesh.n_cells
+
+    def per_cell(v_own: np.ndarray, v_nei: np.ndarray) -> np.ndarray:
+        return (np.bincount(mesh.owner, v_own, minlength=nc)
+                + np.bincount(mesh.neighbour, v_nei, minlength=nc))
+
+    comp = np.stack([per_cell(np.abs(s[:, k]), np.abs(s[:ni, k])) for k in range(3)], 1)
+    flux = np.sum(s * centre, axis=1) / 3.0  # divergence theorem: V = sum S.x / 3
+    vol = per_cell(flux, -flux[:ni])
+    hydraulic = comp.sum(axis=1) / 6.0 / np.maximum(vol, 1e-300) ** (2.0 / 3.0)
+    return np.maximum(comp.max(axis=1) / comp.min(axis=1), hydraulic)
 
 
 def _header(cls: str, obj: str, note: str | None = None) -> str:
@@ -99,7 +144,8 @@ def write_mesh(
     case_dir : Path
         Case directory (created if needed).
     resolution : int
-        1..4, scales the cell counts in every direction (32 138 cells at 1, 8x at 2).
+        1..4, scales the cell counts in every direction (29 834 cells at 1 with 6 gap
+        cells, unrefined; 8x at 2).
     gap_cells : int
         Cells across the gap at resolution 1; ``n_gap = gap_cells * resolution``.
     corner_cell_ratio : float or None
@@ -115,10 +161,20 @@ def write_mesh(
     ------
     ValueError
         If an argument is invalid, the shape makes the reed touch the seat or reach within
-        1 mm of the box top.
+        1 mm of the box top, or a cell's aspect ratio exceeds :data:`MAX_ASPECT_RATIO`
+        (checkMesh would fail the mesh: corner cells too small for the tall cells above
+        and below them, corner_cell_ratio x lift below about 3.5 um).
     """
     mesh = build_mesh(geometry, shape_s_m, shape_w_m, resolution=resolution,
                       gap_cells=gap_cells, corner_cell_ratio=corner_cell_ratio)
+    worst = float(aspect_ratio(mesh).max())
+    if worst > MAX_ASPECT_RATIO:
+        raise ValueError(
+            f"the mesh has cells of aspect ratio {worst:.0f} > {MAX_ASPECT_RATIO:g}, which "
+            f"checkMesh fails (corner_cell_ratio={corner_cell_ratio!r} at lift "
+            f"{mesh.lift_m!r} m; the corner cells are too thin for the tall layers): use a "
+            "larger corner_cell_ratio"
+        )
     pm = Path(case_dir) / "constant" / "polyMesh"
     pm.mkdir(parents=True, exist_ok=True)
     for old in pm.iterdir():
@@ -161,4 +217,5 @@ def write_mesh(
         patches=tuple(name for name, _ in PATCHES),
         commands=(),
         corner_cell_m=None if mesh.counts.corner is None else mesh.counts.corner.extremes_m(),
+        max_aspect_ratio=worst,
     )
