@@ -214,7 +214,9 @@ def _validate(state: CoolProp.AbstractState, fluid: str, T0_K: float, p_min_pa: 
             raise ValueError(f"{name} must be an integer >= {lo}, got {val!r}")
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:
+def readonly_array(a: np.ndarray) -> np.ndarray:
+    """A C-contiguous float64, read-only copy (or view) of ``a``: tables shared through a
+    cache must not be edited in place."""
     a = np.ascontiguousarray(a, dtype=np.float64)
     a.setflags(write=False)
     return a
@@ -261,17 +263,17 @@ def _build_cached(fluid: str, T0_K: float, p_min_pa: float, p_max_pa: float,
     return GasTables(
         fluid=fluid,
         T0_K=T0_K,
-        log_p_grid=_readonly(log_p_grid),
-        pr_grid=_readonly(pr_grid),
-        G_nozzle=_readonly(G_nozzle),
-        G_published=_readonly(G_published),
-        rho_grid=_readonly(rho_grid),
-        p_of_rho=_readonly(p_of_rho),
-        rho_up=_readonly(rho_up),
+        log_p_grid=readonly_array(log_p_grid),
+        pr_grid=readonly_array(pr_grid),
+        G_nozzle=readonly_array(G_nozzle),
+        G_published=readonly_array(G_published),
+        rho_grid=readonly_array(rho_grid),
+        p_of_rho=readonly_array(p_of_rho),
+        rho_up=readonly_array(rho_up),
         kappa=float(kappa),
         mu_pa_s=float(mu),
-        pr_crit=_readonly(pr_crit),
-        kappa_up=_readonly(kappa_up),
+        pr_crit=readonly_array(pr_crit),
+        kappa_up=readonly_array(kappa_up),
     )
 
 

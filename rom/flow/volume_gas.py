@@ -26,6 +26,7 @@ import CoolProp
 import numpy as np
 
 from rom.flow.fluid import make_state
+from rom.flow.gas_tables import readonly_array
 from rom.jit import njit
 
 __all__ = ["VolumeGas", "build_volume_gas", "volume_state"]
@@ -73,12 +74,6 @@ class VolumeGas:
         return float(st.hmass())
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a, dtype=np.float64)
-    a.setflags(write=False)
-    return a
-
-
 @functools.lru_cache(maxsize=8)
 def build_volume_gas(fluid: str, rho_min: float, rho_max: float, t_min_k: float,
                      t_max_k: float, n_rho: int = 160, n_t: int = 161) -> VolumeGas:
@@ -119,7 +114,8 @@ def build_volume_gas(fluid: str, rho_min: float, rho_max: float, t_min_k: float,
             u[i, j] = st.umass()
     if not np.all(np.diff(u, axis=1) > 0.0):
         raise RuntimeError(f"{fluid}: u(T) is not increasing at fixed density on the grid")
-    return VolumeGas(fluid, _readonly(lr), _readonly(tg), _readonly(p), _readonly(u))
+    return VolumeGas(fluid, readonly_array(lr), readonly_array(tg), readonly_array(p),
+                     readonly_array(u))
 
 
 @njit(cache=True)
