@@ -1,11 +1,12 @@
-"""Compiled transient core: right-hand side and an adaptive Dormand-Prince 5(4) integrator.
+"""Compiled transient core: the loads on the modes (the nonlinear part of the right-hand side).
 
-Why this integrator: after modal truncation the stiffest parts are the contact
-penalty (tens of kHz while in contact) and the highest kept mode; an explicit
-embedded RK pair with error control takes large steps in flight and small ones
-through impacts, never factorises a Jacobian, and its embedded estimate is the
-error the integrator reports. Why numba: the loop runs ~1e4-1e5 steps of small
-dense algebra, where interpreter overhead would dominate by two orders.
+The state's time derivative splits into the linear modal oscillators (``qdot`` and
+``-2 zeta omega qdot - omega^2 q`` for every reed and retainer mode) and the rest:
+the modal forces of contact, squeeze film and gas, and the rig's rates. :func:`rhs`
+computes the rest only; the integrator (:mod:`rom.transient.expint`) integrates the
+oscillators exactly, so its step is not bound to the highest kept mode. Why numba:
+the loop runs ~1e4 steps of small dense algebra, where interpreter overhead would
+dominate by two orders.
 
 Everything here is a pure function of arrays; :mod:`rom.transient.assembly` packs
 them, :mod:`rom.transient.layout` names their slots.
@@ -49,24 +50,26 @@ def _interp1(x, xp, fp):
 
 @njit(cache=True)
 def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
-    """Time derivative of the state and the auxiliary outputs at (t, y).
+    """Nonlinear part of the time derivative at (t, y), and the auxiliary outputs.
 
     State layout: ``[q (nr), qdot (nr), r (nt), rdot (nt), m_line, m_chamber, m_out,
     U_line, U_chamber]`` (the rig's gas masses and internal energies; zero rates without
     a rig); ``vin`` is the contact memory (:mod:`rom.transient.kernel_contact`), read only.
+
+    ``dy`` receives the derivative without the modes' linear part: 0 in the slots of
+    ``q`` and ``r``, the modal forces (contact, squeeze film, gas; per unit modal mass)
+    in those of ``qdot`` and ``rdot``, the rig's full rates after them. The full
+    derivative is that plus ``(qdot, -2 zeta omega qdot - omega^2 q)`` per mode
+    (:func:`rom.transient.expint.full_rate`). Nothing is allocated here: the modal
+    forces are summed in ``dy`` itself.
     """
-    omega_r, zeta_r, omega_t, zeta_t, phi_b, phi_tip, psi_b = (
-        st[0], st[1], st[2], st[3], st[5], st[6], st[8])
+    phi_b, phi_tip, psi_b = st[5], st[6], st[8]
     lift_grid, dp_grid, gm, cd_tab, alpha_tab, force_tab = fl[0], fl[1], fl[2], fl[3], fl[4], fl[5]
     log_p, pr_grid, g_noz, g_pub = gs[0], gs[1], gs[2], gs[3]
     t_src, p_src = src[0], src[1]
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
     p1 = par[ly.P_P1]
-    q = y[0:nr]
-    qd = y[nr:2 * nr]
-    r = y[2 * nr:2 * nr + nt]
-    rd = y[2 * nr + nt:2 * nr + 2 * nt]
     ib = 2 * nr + 2 * nt
 
     # --- pressure source -------------------------------------------------
@@ -87,12 +90,15 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     # --- kinematics, contact and squeeze film at the contact points -------
     lift = 0.0
     for j in range(nr):
-        lift += phi_b[j] * q[j]
+        lift += phi_b[j] * y[j]
     ret_b = 0.0
     for j in range(nt):
-        ret_b += psi_b[j] * r[j]
-    fq = np.zeros(nr)
-    fr = np.zeros(nt)
+        ret_b += psi_b[j] * y[2 * nr + j]
+    # the modal forces are summed in place, in the rate slots of dy (views, no copy)
+    for j in range(ib):
+        dy[j] = 0.0
+    fq = dy[nr:2 * nr]
+    fr = dy[2 * nr + nt:ib]
     f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret = contact_loads(
         y, par, st, vin, fq, fr)
 
@@ -121,14 +127,7 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
             c = blend_jit(alpha_tab, ix, idp, w00, w10, w01, w11)
             mdot = c * a_flow * flux_signed(log_p, pr_grid, g_pub, p0, p1) * ts
 
-    # --- equations of motion ----------------------------------------------
-    for j in range(nr):
-        dy[j] = qd[j]
-        dy[nr + j] = fq[j] - 2.0 * zeta_r[j] * omega_r[j] * qd[j] - omega_r[j] ** 2 * q[j]
-    for j in range(nt):
-        dy[2 * nr + j] = rd[j]
-        dy[2 * nr + nt + j] = (fr[j] - 2.0 * zeta_t[j] * omega_t[j] * rd[j]
-                               - omega_t[j] ** 2 * r[j])
+    # --- the rig's rates (the modal forces are in dy already) ------------------
     if kind == SourceCode.RIG:
         rig_rates(t, y, ib, par, gs, p_line, t_line, p0, t_ch, mdot, dy)
     else:
@@ -138,7 +137,7 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
 
     tip = 0.0
     for j in range(nr):
-        tip += phi_tip[j] * q[j]
+        tip += phi_tip[j] * y[j]
     aux[ly.A_LIFT] = lift
     aux[ly.A_TIP] = tip
     aux[ly.A_RETB] = ret_b
@@ -162,7 +161,7 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
 
 
 @njit(cache=True)
-def _count_extrapolation(aux, stats):
+def count_extrapolation(aux, stats):
     """Add an accepted step's table extrapolation (``aux`` at its end) to ``stats``."""
     outside = False
     for a, n, mx in ((ly.A_LIFT_BELOW, ly.S_LIFT_BELOW_STEPS, ly.S_LIFT_BELOW_MAX),
@@ -175,167 +174,3 @@ def _count_extrapolation(aux, stats):
                 stats[mx] = aux[a]
     if outside:
         stats[ly.S_OOR] += 1
-
-
-# Dormand-Prince 5(4) tableau.
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
-_A = np.array([
-    [0, 0, 0, 0, 0, 0],
-    [1 / 5, 0, 0, 0, 0, 0],
-    [3 / 40, 9 / 40, 0, 0, 0, 0],
-    [44 / 45, -56 / 15, 32 / 9, 0, 0, 0],
-    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0, 0],
-    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0],
-    [35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
-])
-_B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0])
-_E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
-
-H_FLOOR_S = 1e-14
-"""A rejected step shrinking below this gives up the run (``S_FAIL``)."""
-
-
-@njit(cache=True)
-def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
-              par, st, fl, gs, src):
-    """Integrate from t0 to t1 and sample every ``dt_out``.
-
-    ``fixed_step > 0`` disables error control (used by the convergence-order
-    test); otherwise steps adapt so that the RMS of the embedded error,
-    weighted by ``atol + rtol*|y|``, stays below one.
-
-    Returns
-    -------
-    t_out, y_out, aux_out, stats
-        Samples, and the counters in the ``S_*`` slots. ``ly.S_ERRLIFT`` is the
-        sum over steps of the embedded local-error estimate of the bore-axis
-        lift: an estimate of the global error in lift (m). ``ly.S_TEND`` is the
-        time reached; when the step size fell below :data:`H_FLOOR_S`,
-        ``ly.S_FAIL`` is 1, ``ly.S_HFAIL`` that step, and the samples after
-        ``S_TEND`` are zeros (not a solution).
-    """
-    ny = y0.shape[0]
-    nr = int(par[ly.P_NR])
-    # numba does not check bounds: a state of another layout would be written past its end
-    if ny != 2 * nr + 2 * int(par[ly.P_NT]) + 5 or atol.shape[0] != ny:
-        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 entries "
-                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber)")
-    phi_b = st[5]
-    n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
-    t_out = t0 + dt_out * np.arange(n_out)
-    y_out = np.zeros((n_out, ny))
-    aux_out = np.zeros((n_out, ly.N_AUX))
-    seat_max = np.zeros(n_out)  # contact points since the previous sample
-    ret_max = np.zeros(n_out)
-    stats = np.zeros(ly.N_STATS)
-    stats[ly.S_HMIN] = 1e300
-    k = np.zeros((7, ny))
-    aux = np.zeros(ly.N_AUX)
-    aux_s = np.zeros(ly.N_AUX)
-    dtmp = np.zeros(ny)
-    ytmp = np.zeros(ny)
-    y = y0.copy()
-    y_prev = y0.copy()
-    k_prev = np.zeros(ny)
-    t = t0
-    vin = np.zeros((2, int(par[ly.P_NC])))
-    init_contact_memory(y, par, st, vin)
-    rhs(t, y, par, st, fl, gs, src, vin, k[0], aux)
-    stats[ly.S_NRHS] += 1
-    y_out[0] = y
-    aux_out[0] = aux
-    i_out = 1
-    h = fixed_step if fixed_step > 0 else min(h_max, 1e-6)
-    in_seat = aux[ly.A_NSEAT] > 0
-    in_ret = aux[ly.A_NRET] > 0
-    ynew = np.zeros(ny)
-    while t < t1 - 1e-15 * abs(t1) and i_out < n_out + 1:
-        if t + h > t1:
-            h = t1 - t
-        for s in range(1, 7):
-            for m in range(ny):
-                acc = 0.0
-                for jj in range(s):
-                    acc += _A[s, jj] * k[jj, m]
-                ytmp[m] = y[m] + h * acc
-            rhs(t + _C[s] * h, ytmp, par, st, fl, gs, src, vin, k[s], aux)
-        stats[ly.S_NRHS] += 6
-        for m in range(ny):
-            ynew[m] = ytmp[m]  # stage 7 point is the 5th-order solution (FSAL)
-        err = 0.0
-        errlift = 0.0
-        for m in range(ny):
-            e = 0.0
-            for s in range(7):
-                e += _E[s] * k[s, m]
-            e *= h
-            sc = atol[m] + rtol * max(abs(y[m]), abs(ynew[m]))
-            err += (e / sc) ** 2
-            if m < nr:
-                errlift += phi_b[m] * e
-        err = np.sqrt(err / ny)
-        if fixed_step > 0 or err <= 1.0:
-            # Hermite sampling of every output time inside the accepted step; its
-            # outputs with the contact memory the step used (one RHS evaluation each).
-            while i_out < n_out and t_out[i_out] <= t + h + 1e-15:
-                th = (t_out[i_out] - t) / h
-                h00 = 2 * th**3 - 3 * th**2 + 1
-                h10 = th**3 - 2 * th**2 + th
-                h01 = -2 * th**3 + 3 * th**2
-                h11 = th**3 - th**2
-                for m in range(ny):
-                    y_out[i_out, m] = (h00 * y[m] + h10 * h * k[0, m] + h01 * ynew[m]
-                                       + h11 * h * k[6, m])
-                rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
-                aux_out[i_out] = aux_s
-                stats[ly.S_NRHS] += 1
-                i_out += 1
-            t += h
-            for m in range(ny):
-                y_prev[m] = y[m]
-                k_prev[m] = k[0, m]
-                y[m] = ynew[m]
-                k[0, m] = k[6, m]
-            # The contact memory moves only here, at an accepted step; where a
-            # contact began within the step the RHS at its end changes with it.
-            if update_contact_memory(y_prev, k_prev, y, h, par, st, vin):
-                rhs(t, y, par, st, fl, gs, src, vin, k[0], aux)
-                stats[ly.S_NRHS] += 1
-            stats[ly.S_NACC] += 1
-            stats[ly.S_ERRLIFT] += abs(errlift)
-            if h < stats[ly.S_HMIN]:
-                stats[ly.S_HMIN] = h
-            # aux now holds the outputs at the accepted end point (last stage).
-            if aux[ly.A_PENSEAT] > stats[ly.S_MAXPEN_SEAT]:
-                stats[ly.S_MAXPEN_SEAT] = aux[ly.A_PENSEAT]
-            if aux[ly.A_PENRET] > stats[ly.S_MAXPEN_RET]:
-                stats[ly.S_MAXPEN_RET] = aux[ly.A_PENRET]
-            now_seat = aux[ly.A_NSEAT] > 0
-            now_ret = aux[ly.A_NRET] > 0
-            if now_seat and not in_seat:
-                stats[ly.S_IMP_SEAT] += 1
-            if now_ret and not in_ret:
-                stats[ly.S_IMP_RET] += 1
-            in_seat = now_seat
-            in_ret = now_ret
-            if i_out < n_out:  # the step ends before sample i_out: count it there
-                seat_max[i_out] = max(seat_max[i_out], aux[ly.A_NSEAT])
-                ret_max[i_out] = max(ret_max[i_out], aux[ly.A_NRET])
-            _count_extrapolation(aux, stats)
-            if aux[ly.A_RIGOUT] > stats[ly.S_RIGOUT]:
-                stats[ly.S_RIGOUT] = aux[ly.A_RIGOUT]
-            if fixed_step <= 0:
-                fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
-                h = min(h * fac, h_max)
-        else:
-            stats[ly.S_NREJ] += 1
-            h = h * max(0.2, 0.9 * err ** -0.2)
-            if h < H_FLOOR_S:
-                stats[ly.S_FAIL] = 1
-                stats[ly.S_HFAIL] = h
-                break
-    stats[ly.S_TEND] = t
-    for i in range(n_out):
-        aux_out[i, ly.A_NSEAT_MAX] = max(seat_max[i], aux_out[i, ly.A_NSEAT])
-        aux_out[i, ly.A_NRET_MAX] = max(ret_max[i], aux_out[i, ly.A_NRET])
-    return t_out, y_out, aux_out, stats

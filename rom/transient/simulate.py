@@ -71,7 +71,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
         sample holds a non-finite value: there is no result.
     """
     # numba is imported (and the kernel loaded from its cache) only when a run starts.
-    from rom.transient import kernel as kn
+    from rom.transient import expint as kn
 
     sc = asm.scene
     compile_s = 0.0

@@ -1,0 +1,393 @@
+"""Exponential Runge-Kutta integrator of the transient core: the modes exactly, the loads explicitly.
+
+Why: after modal truncation the linear oscillators ``q'' + 2 zeta omega q' + omega^2 q
+= f`` are the stiffest part (the highest kept reed mode at ~1e6 rad/s); an explicit
+method's step sits at their stability limit (``omega_max h ~ 2``) whatever the
+tolerance. Here every underdamped mode is written as one complex coordinate
+``z = q' - conj(lambda) q`` with ``lambda = -zeta omega + i omega sqrt(1 - zeta^2)``,
+which obeys ``z' = lambda z + f`` exactly (``lambda + conj(lambda) = -2 zeta omega``,
+``lambda conj(lambda) = omega^2``), and the variation-of-constants formula is
+integrated with the loads f (contact, squeeze film, gas; :func:`rom.transient.kernel.rhs`)
+as the only approximated part. The step then follows the loads' dynamics (impacts,
+forcing), not the modes': it is exact for free oscillations at any ``omega h``.
+
+Method: the five-stage exponential Runge-Kutta method of Hochbruck & Ostermann
+(2005, SIAM J. Numer. Anal. 43, eq. 5.19; Acta Numerica 2010, eq. 2.36), of stiff
+order 4 (order 4 uniformly in ``omega h``), nodes ``c = 0, 1/2, 1/2, 1, 1/2``. Its
+output weights are the exponential quadrature of the quadratic through the loads at
+``c = 0, 1/2 (stage 5), 1``; the same quadratic integrated to ``theta h`` is the dense
+output (:func:`_dense`), exact at ``theta = 1``. Error estimate: against the weights
+``(b1, 2 phi2 - 4 phi3, 2 phi2 - 4 phi3, b4, 0)`` (the fourth-order ETDRK4-B weights
+of Krogstad 2005 on these stages), a third-order solution; the difference is
+``h (2 phi2 - 4 phi3) (2 f5 - f2 - f3)``, an O(h^4) local error estimate (a 4(3) pair,
+step control with exponent 1/4 and local extrapolation). Components without an
+oscillator (the rig's gas states, and any mode with ``omega sqrt(1 - zeta^2) = 0``,
+whose linear part is then added to its loads) are integrated by the same formulas at
+``lambda = 0``, where the method is a classical fourth-order Runge-Kutta method.
+
+Subnormal floats: a decayed mode's coordinates are flushed to zero once they are
+below ``FLUSH_REL`` times their absolute tolerance (arithmetic on subnormal floats is
+~100 times slower, and a long run's damped high modes reach them).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rom.jit import njit
+from rom.transient import layout as ly
+from rom.transient.kernel import count_extrapolation, rhs
+from rom.transient.kernel_contact import init_contact_memory, update_contact_memory
+
+H_FLOOR_S = 1e-14
+"""A rejected step shrinking below this gives up the run (``S_FAIL``)."""
+
+FLUSH_REL = 1e-150
+"""A modal coordinate below this times its absolute tolerance is set to zero."""
+
+# 1/k! for the Taylor series of phi_3 (k = 3 ... 20): at |x| < 1 the truncation
+# error is below 1/21! ~ 2e-20 relative to phi_3 >= 1/6 e^-1.
+_INV_FACT = np.array([1.0 / math.factorial(k) for k in range(3, 21)])
+
+
+@njit(cache=True)
+def phi_functions(x):
+    """``exp(x), phi_1(x), phi_2(x), phi_3(x)`` of a complex x.
+
+    ``phi_k(x) = sum_n x^n / (n + k)!``: below ``|x| = 1`` from the series of phi_3
+    and the exact recurrence ``phi_{k-1} = 1/(k-1)! + x phi_k`` (no cancellation);
+    above it from ``phi_{k+1} = (phi_k - 1/k!) / x``, which loses at most a factor
+    ``1 / |x|^3 <= 1`` of relative accuracy.
+    """
+    if abs(x) < 1.0:
+        p3 = 0.0 + 0.0j
+        for k in range(_INV_FACT.shape[0] - 1, -1, -1):
+            p3 = p3 * x + _INV_FACT[k]
+        p2 = 0.5 + x * p3
+        p1 = 1.0 + x * p2
+        e = 1.0 + x * p1
+        return e, p1, p2, p3
+    e = np.exp(x)
+    p1 = (e - 1.0) / x
+    p2 = (p1 - 1.0) / x
+    p3 = (p2 - 0.5) / x
+    return e, p1, p2, p3
+
+
+@njit(cache=True)
+def mode_tables(par, st):
+    """Per mode (reed then retainer): lambda, the slots of q and qdot, omega, zeta, and
+    whether it is integrated as an oscillator (``Im lambda > 0``)."""
+    nr = int(par[ly.P_NR])
+    nt = int(par[ly.P_NT])
+    nm = nr + nt
+    lam = np.zeros(nm, dtype=np.complex128)
+    iq = np.zeros(nm, dtype=np.int64)
+    iv = np.zeros(nm, dtype=np.int64)
+    om = np.zeros(nm)
+    ze = np.zeros(nm)
+    osc = np.zeros(nm, dtype=np.bool_)
+    for m in range(nm):
+        if m < nr:
+            om[m], ze[m], iq[m], iv[m] = st[0][m], st[1][m], m, nr + m
+        else:
+            j = m - nr
+            om[m], ze[m], iq[m], iv[m] = st[2][j], st[3][j], 2 * nr + j, 2 * nr + nt + j
+        wd = om[m] * math.sqrt(max(1.0 - ze[m] * ze[m], 0.0))
+        lam[m] = complex(-ze[m] * om[m], wd)
+        osc[m] = wd > 0.0
+    return lam, iq, iv, om, ze, osc
+
+
+@njit(cache=True)
+def full_rate(y, n, nm, iq, iv, om, ze, osc, out):
+    """The full time derivative from the loads ``n`` (:func:`rom.transient.kernel.rhs`)."""
+    for i in range(y.shape[0]):
+        out[i] = n[i]
+    for m in range(nm):
+        if osc[m]:
+            out[iq[m]] = y[iv[m]]
+            out[iv[m]] = n[iv[m]] - 2.0 * ze[m] * om[m] * y[iv[m]] - om[m] ** 2 * y[iq[m]]
+
+
+@njit(cache=True)
+def _loads(t, y, par, st, fl, gs, src, vin, n, aux, nm, iq, iv, om, ze, osc):
+    """:func:`rom.transient.kernel.rhs`, with the linear part of the non-oscillator modes
+    moved into their loads (they are integrated at lambda = 0)."""
+    rhs(t, y, par, st, fl, gs, src, vin, n, aux)
+    for m in range(nm):
+        if not osc[m]:
+            n[iq[m]] = y[iv[m]]
+            n[iv[m]] += -2.0 * ze[m] * om[m] * y[iv[m]] - om[m] ** 2 * y[iq[m]]
+
+
+@njit(cache=True)
+def _coefficients(h, lam, osc, cf):
+    """The method's weights at step h: ``cf[m] = (e^{X/2}, e^X, a21, a31, a32, a41, a42,
+    a51, a52, a54, b1, b4, b5, d)`` with ``X = h lambda_m`` (the a's and b's without
+    their factor h; ``a43 = a42``, ``a53 = a52``; d: the error estimate's weight)."""
+    for m in range(lam.shape[0]):
+        if osc[m]:
+            eh, p1h, p2h, p3h = phi_functions(0.5 * h * lam[m])
+            e1, p1, p2, p3 = phi_functions(h * lam[m])
+        else:
+            eh, p1h, p2h, p3h = 1.0 + 0.0j, 1.0 + 0.0j, 0.5 + 0.0j, 1.0 / 6.0 + 0.0j
+            e1, p1, p2, p3 = eh, p1h, p2h, p3h
+        a52 = 0.5 * p2h - p3 + 0.25 * p2 - 0.5 * p3h
+        a54 = 0.25 * p2h - a52
+        cf[m, 0] = eh
+        cf[m, 1] = e1
+        cf[m, 2] = 0.5 * p1h
+        cf[m, 3] = 0.5 * p1h - p2h
+        cf[m, 4] = p2h
+        cf[m, 5] = p1 - 2.0 * p2
+        cf[m, 6] = p2
+        cf[m, 7] = 0.5 * p1h - 2.0 * a52 - a54
+        cf[m, 8] = a52
+        cf[m, 9] = a54
+        cf[m, 10] = p1 - 3.0 * p2 + 4.0 * p3
+        cf[m, 11] = -p2 + 4.0 * p3
+        cf[m, 12] = 4.0 * p2 - 8.0 * p3
+        cf[m, 13] = 2.0 * p2 - 4.0 * p3
+
+
+# The same weights at lambda = 0 (the components without an oscillator).
+_R_A21, _R_A31, _R_A32, _R_A41, _R_A42 = 0.5, 0.0, 0.5, 0.0, 0.5
+_R_A51, _R_A52, _R_A54 = 0.25, 0.125, 0.0
+_R_B1, _R_B4, _R_B5, _R_D = 1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0, 1.0 / 3.0
+
+
+@njit(cache=True)
+def _to_state(z, m, lam, iq, iv, y):
+    """Write q and qdot of mode m from its complex coordinate z."""
+    q = z.imag / lam[m].imag
+    y[iq[m]] = q
+    y[iv[m]] = z.real + lam[m].real * q
+
+
+@njit(cache=True)
+def _stage(s, h, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp):
+    """State of stage s (2 ... 5) from the step's start and the loads of the earlier stages."""
+    for m in range(lam.shape[0]):
+        if not osc[m]:
+            continue
+        f1, f2, f3, f4 = nst[0, iv[m]], nst[1, iv[m]], nst[2, iv[m]], nst[3, iv[m]]
+        if s == 2:
+            z = cf[m, 0] * z0[m] + h * cf[m, 2] * f1
+        elif s == 3:
+            z = cf[m, 0] * z0[m] + h * (cf[m, 3] * f1 + cf[m, 4] * f2)
+        elif s == 4:
+            z = cf[m, 1] * z0[m] + h * (cf[m, 5] * f1 + cf[m, 6] * (f2 + f3))
+        else:
+            z = cf[m, 0] * z0[m] + h * (cf[m, 7] * f1 + cf[m, 8] * (f2 + f3) + cf[m, 9] * f4)
+        _to_state(z, m, lam, iq, iv, ytmp)
+    for k in range(rest.shape[0]):
+        i = rest[k]
+        if s == 2:
+            ytmp[i] = y[i] + h * _R_A21 * nst[0, i]
+        elif s == 3:
+            ytmp[i] = y[i] + h * (_R_A31 * nst[0, i] + _R_A32 * nst[1, i])
+        elif s == 4:
+            ytmp[i] = y[i] + h * (_R_A41 * nst[0, i] + _R_A42 * (nst[1, i] + nst[2, i]))
+        else:
+            ytmp[i] = y[i] + h * (_R_A51 * nst[0, i] + _R_A52 * (nst[1, i] + nst[2, i])
+                                  + _R_A54 * nst[3, i])
+
+
+@njit(cache=True)
+def _dense(theta, h, y, z0, nst, lam, iq, iv, osc, rest, out):
+    """The dense output at ``t + theta h`` (module docstring), into ``out``."""
+    for m in range(lam.shape[0]):
+        if not osc[m]:
+            continue
+        v = iv[m]
+        f1, f4, f5 = nst[0, v], nst[3, v], nst[4, v]
+        a = 4.0 * f5 - 3.0 * f1 - f4
+        b = 2.0 * f1 - 4.0 * f5 + 2.0 * f4
+        e, p1, p2, p3 = phi_functions(theta * h * lam[m])
+        z = e * z0[m] + theta * h * (p1 * f1 + theta * p2 * a + 2.0 * theta * theta * p3 * b)
+        _to_state(z, m, lam, iq, iv, out)
+    for k in range(rest.shape[0]):
+        i = rest[k]
+        f1, f4, f5 = nst[0, i], nst[3, i], nst[4, i]
+        a = 4.0 * f5 - 3.0 * f1 - f4
+        b = 2.0 * f1 - 4.0 * f5 + 2.0 * f4
+        out[i] = y[i] + theta * h * (f1 + theta * (0.5 * a + theta * b / 3.0))
+
+
+@njit(cache=True)
+def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
+              par, st, fl, gs, src):
+    """Integrate from t0 to t1 and sample every ``dt_out``.
+
+    ``fixed_step > 0`` disables error control (used by the convergence-order
+    test); otherwise steps adapt so that the RMS of the embedded error,
+    weighted by ``atol + rtol*|y|``, stays below one.
+
+    Returns
+    -------
+    t_out, y_out, aux_out, stats
+        Samples, and the counters in the ``S_*`` slots. ``ly.S_ERRLIFT`` is the
+        sum over steps of the embedded local-error estimate of the bore-axis
+        lift: an estimate of the global error in lift (m). ``ly.S_TEND`` is the
+        time reached; when the step size fell below :data:`H_FLOOR_S`,
+        ``ly.S_FAIL`` is 1, ``ly.S_HFAIL`` that step, and the samples after
+        ``S_TEND`` are zeros (not a solution).
+    """
+    ny = y0.shape[0]
+    nr = int(par[ly.P_NR])
+    # numba does not check bounds: a state of another layout would be written past its end
+    if ny != 2 * nr + 2 * int(par[ly.P_NT]) + 5 or atol.shape[0] != ny:
+        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 entries "
+                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber)")
+    phi_b = st[5]
+    lam, iq, iv, om, ze, osc = mode_tables(par, st)
+    nm = lam.shape[0]
+    in_osc = np.zeros(ny, dtype=np.bool_)
+    for m in range(nm):
+        if osc[m]:
+            in_osc[iq[m]] = True
+            in_osc[iv[m]] = True
+    rest = np.flatnonzero(~in_osc)
+    n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
+    t_out = t0 + dt_out * np.arange(n_out)
+    y_out = np.zeros((n_out, ny))
+    aux_out = np.zeros((n_out, ly.N_AUX))
+    seat_max = np.zeros(n_out)  # contact points since the previous sample
+    ret_max = np.zeros(n_out)
+    stats = np.zeros(ly.N_STATS)
+    stats[ly.S_HMIN] = 1e300
+    nst = np.zeros((5, ny))  # the loads at the five stages
+    cf = np.zeros((nm, 14), dtype=np.complex128)
+    z0 = np.zeros(nm, dtype=np.complex128)
+    aux = np.zeros(ly.N_AUX)
+    aux_s = np.zeros(ly.N_AUX)
+    dtmp = np.zeros(ny)
+    ytmp = np.zeros(ny)
+    ynew = np.zeros(ny)
+    k0 = np.zeros(ny)  # full derivative at the step's start (the contact memory's)
+    y = y0.copy()
+    t = t0
+    vin = np.zeros((2, int(par[ly.P_NC])))
+    init_contact_memory(y, par, st, vin)
+    _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc)
+    stats[ly.S_NRHS] += 1
+    y_out[0] = y
+    aux_out[0] = aux
+    i_out = 1
+    h = fixed_step if fixed_step > 0 else min(h_max, 1e-6)
+    h_cf = -1.0
+    in_seat = aux[ly.A_NSEAT] > 0
+    in_ret = aux[ly.A_NRET] > 0
+    while t < t1 - 1e-15 * abs(t1) and i_out < n_out + 1:
+        h_step = h
+        if t + h_step > t1:
+            h_step = t1 - t
+        if h_step != h_cf:
+            _coefficients(h_step, lam, osc, cf)
+            h_cf = h_step
+        for m in range(nm):
+            if osc[m]:
+                z0[m] = complex(y[iv[m]] - lam[m].real * y[iq[m]], lam[m].imag * y[iq[m]])
+        for s in range(2, 6):
+            _stage(s, h_step, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp)
+            tc = t + (1.0 if s == 4 else 0.5) * h_step
+            _loads(tc, ytmp, par, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv, om, ze,
+                   osc)
+        stats[ly.S_NRHS] += 4
+        # the fourth-order solution and the error estimate
+        err = 0.0
+        errlift = 0.0
+        for m in range(nm):
+            if not osc[m]:
+                continue
+            v = iv[m]
+            f1, f2, f3, f4, f5 = nst[0, v], nst[1, v], nst[2, v], nst[3, v], nst[4, v]
+            z = cf[m, 1] * z0[m] + h_step * (cf[m, 10] * f1 + cf[m, 11] * f4 + cf[m, 12] * f5)
+            _to_state(z, m, lam, iq, iv, ynew)
+            ez = h_step * cf[m, 13] * (2.0 * f5 - f2 - f3)
+            eq = ez.imag / lam[m].imag
+            ev = ez.real + lam[m].real * eq
+            sq = atol[iq[m]] + rtol * max(abs(y[iq[m]]), abs(ynew[iq[m]]))
+            sv = atol[v] + rtol * max(abs(y[v]), abs(ynew[v]))
+            err += (eq / sq) ** 2 + (ev / sv) ** 2
+            if m < nr:
+                errlift += phi_b[m] * eq
+        for k in range(rest.shape[0]):
+            i = rest[k]
+            ynew[i] = y[i] + h_step * (_R_B1 * nst[0, i] + _R_B4 * nst[3, i]
+                                       + _R_B5 * nst[4, i])
+            e = h_step * _R_D * (2.0 * nst[4, i] - nst[1, i] - nst[2, i])
+            sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+            err += (e / sc) ** 2
+            if i < nr:
+                errlift += phi_b[i] * e
+        err = np.sqrt(err / ny)
+        if fixed_step > 0 or err <= 1.0:
+            # dense output at every sample inside the accepted step; its outputs with
+            # the contact memory the step used (one evaluation of the loads each)
+            while i_out < n_out and t_out[i_out] <= t + h_step + 1e-15:
+                theta = min((t_out[i_out] - t) / h_step, 1.0)
+                _dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
+                rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
+                aux_out[i_out] = aux_s
+                stats[ly.S_NRHS] += 1
+                i_out += 1
+            full_rate(y, nst[0], nm, iq, iv, om, ze, osc, k0)
+            for i in range(ny):
+                yi = ynew[i]
+                if abs(yi) < FLUSH_REL * atol[i]:
+                    yi = 0.0
+                ynew[i] = y[i]  # ynew now holds the step's start (the memory needs it)
+                y[i] = yi
+            t += h_step
+            # The contact memory moves only here, at an accepted step; the loads at the
+            # new point (the next step's first stage) are evaluated with it.
+            update_contact_memory(ynew, k0, y, h_step, par, st, vin)
+            _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc)
+            stats[ly.S_NRHS] += 1
+            stats[ly.S_NACC] += 1
+            stats[ly.S_ERRLIFT] += abs(errlift)
+            if h_step < stats[ly.S_HMIN]:
+                stats[ly.S_HMIN] = h_step
+            # aux now holds the outputs at the accepted end point.
+            if aux[ly.A_PENSEAT] > stats[ly.S_MAXPEN_SEAT]:
+                stats[ly.S_MAXPEN_SEAT] = aux[ly.A_PENSEAT]
+            if aux[ly.A_PENRET] > stats[ly.S_MAXPEN_RET]:
+                stats[ly.S_MAXPEN_RET] = aux[ly.A_PENRET]
+            now_seat = aux[ly.A_NSEAT] > 0
+            now_ret = aux[ly.A_NRET] > 0
+            if now_seat and not in_seat:
+                stats[ly.S_IMP_SEAT] += 1
+            if now_ret and not in_ret:
+                stats[ly.S_IMP_RET] += 1
+            in_seat = now_seat
+            in_ret = now_ret
+            if i_out < n_out:  # the step ends before sample i_out: count it there
+                seat_max[i_out] = max(seat_max[i_out], aux[ly.A_NSEAT])
+                ret_max[i_out] = max(ret_max[i_out], aux[ly.A_NRET])
+            count_extrapolation(aux, stats)
+            if aux[ly.A_RIGOUT] > stats[ly.S_RIGOUT]:
+                stats[ly.S_RIGOUT] = aux[ly.A_RIGOUT]
+            if fixed_step <= 0:
+                fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.25))
+                # a growth below 20 % keeps the step (and its weights, ~2 nm complex
+                # exponentials): it changes the next error by less than 2.1x (h^4)
+                if fac < 1.0 or fac > 1.2:
+                    h = min(h * fac, h_max)
+                elif h > h_max:
+                    h = h_max
+        else:
+            stats[ly.S_NREJ] += 1
+            h = h_step * max(0.2, 0.9 * err ** -0.25)
+            if h < H_FLOOR_S:
+                stats[ly.S_FAIL] = 1
+                stats[ly.S_HFAIL] = h
+                break
+    stats[ly.S_TEND] = t
+    for i in range(n_out):
+        aux_out[i, ly.A_NSEAT_MAX] = max(seat_max[i], aux_out[i, ly.A_NSEAT])
+        aux_out[i, ly.A_NRET_MAX] = max(ret_max[i], aux_out[i, ly.A_NRET])
+    return t_out, y_out, aux_out, stats
