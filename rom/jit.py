@@ -135,5 +135,20 @@ PATH_FREE_CACHE = _install_path_free_locator()
 
 from numba import njit  # noqa: E402  (after NUMBA_CACHE_DIR is set)
 
-__all__ = ["NUMBA_SOURCES", "PATH_FREE_CACHE", "configure_numba_cache", "njit",
+
+def kernel_njit(func):
+    """``njit(cache=True)`` without reference counting, for the transient kernel's inner loop.
+
+    numba's reference counting (its runtime, NRT) increments and decrements a counter
+    for every array taken out of a tuple, sliced or passed on; in the kernel's
+    right-hand side that was ~60 % of its time (2.8 us against 1.0 us per call on the
+    default scene). A function compiled this way (numba's ``_nrt=False``) must not
+    allocate (no ``np.zeros``, no array results; numba refuses to compile it
+    otherwise) and may only work on arrays its caller holds, which every kernel
+    function but the top-level integrator does.
+    """
+    return njit(cache=True, _nrt=False)(func)
+
+
+__all__ = ["NUMBA_SOURCES", "PATH_FREE_CACHE", "configure_numba_cache", "kernel_njit", "njit",
            "numba_cache_dir", "sources_key"]

@@ -32,9 +32,10 @@ def test_the_sources_numba_compiles_are_listed() -> None:
     for path in root.rglob("*.py"):
         text = path.read_text()
         rel = path.relative_to(root).as_posix()
-        if re.search(r"@njit|njit\(", text) and rel != "jit.py":
+        if re.search(r"@(kernel_)?njit|njit\(", text) and rel != "jit.py":
             assert rel in jit.NUMBA_SOURCES, rel
-            assert "from rom.jit import njit" in text, rel
+            assert re.search(r"from rom\.jit import (kernel_njit, )?njit|"
+                             r"from rom\.jit import kernel_njit", text), rel
             assert "from numba import" not in text, rel
 
 

@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from rom.jit import njit
+from rom.jit import kernel_njit, njit
 from rom.transient import layout as ly
 from rom.transient.kernel import count_extrapolation, rhs
 from rom.transient.kernel_contact import init_contact_memory, update_contact_memory
@@ -52,7 +52,7 @@ FLUSH_REL = 1e-150
 _INV_FACT = np.array([1.0 / math.factorial(k) for k in range(3, 21)])
 
 
-@njit(cache=True)
+@kernel_njit
 def phi_functions(x):
     """``exp(x), phi_1(x), phi_2(x), phi_3(x)`` of a complex x.
 
@@ -101,7 +101,7 @@ def mode_tables(par, st):
     return lam, iq, iv, om, ze, osc
 
 
-@njit(cache=True)
+@kernel_njit
 def full_rate(y, n, nm, iq, iv, om, ze, osc, out):
     """The full time derivative from the loads ``n`` (:func:`rom.transient.kernel.rhs`)."""
     for i in range(y.shape[0]):
@@ -112,7 +112,7 @@ def full_rate(y, n, nm, iq, iv, om, ze, osc, out):
             out[iv[m]] = n[iv[m]] - 2.0 * ze[m] * om[m] * y[iv[m]] - om[m] ** 2 * y[iq[m]]
 
 
-@njit(cache=True)
+@kernel_njit
 def _loads(t, y, par, st, fl, gs, src, vin, n, aux, nm, iq, iv, om, ze, osc):
     """:func:`rom.transient.kernel.rhs`, with the linear part of the non-oscillator modes
     moved into their loads (they are integrated at lambda = 0)."""
@@ -123,7 +123,7 @@ def _loads(t, y, par, st, fl, gs, src, vin, n, aux, nm, iq, iv, om, ze, osc):
             n[iv[m]] += -2.0 * ze[m] * om[m] * y[iv[m]] - om[m] ** 2 * y[iq[m]]
 
 
-@njit(cache=True)
+@kernel_njit
 def _coefficients(h, lam, osc, cf):
     """The method's weights at step h: ``cf[m] = (e^{X/2}, e^X, a21, a31, a32, a41, a42,
     a51, a52, a54, b1, b4, b5, d)`` with ``X = h lambda_m`` (the a's and b's without
@@ -159,7 +159,7 @@ _R_A51, _R_A52, _R_A54 = 0.25, 0.125, 0.0
 _R_B1, _R_B4, _R_B5, _R_D = 1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0, 1.0 / 3.0
 
 
-@njit(cache=True)
+@kernel_njit
 def _to_state(z, m, lam, iq, iv, y):
     """Write q and qdot of mode m from its complex coordinate z."""
     q = z.imag / lam[m].imag
@@ -167,7 +167,7 @@ def _to_state(z, m, lam, iq, iv, y):
     y[iv[m]] = z.real + lam[m].real * q
 
 
-@njit(cache=True)
+@kernel_njit
 def _stage(s, h, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp):
     """State of stage s (2 ... 5) from the step's start and the loads of the earlier stages."""
     for m in range(lam.shape[0]):
@@ -196,7 +196,7 @@ def _stage(s, h, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp):
                                   + _R_A54 * nst[3, i])
 
 
-@njit(cache=True)
+@kernel_njit
 def _dense(theta, h, y, z0, nst, lam, iq, iv, osc, rest, out):
     """The dense output at ``t + theta h`` (module docstring), into ``out``."""
     for m in range(lam.shape[0]):

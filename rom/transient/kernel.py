@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from rom.flow.flux import flux_signed
-from rom.jit import njit
+from rom.jit import kernel_njit
 from rom.sources.codes import SourceCode
 from rom.structure.area import flow_area_m2
 from rom.transient import layout as ly
@@ -29,14 +29,14 @@ from rom.transient.rig_kernel import chamber_flux_scale, rig_rates, rig_states
 # definition each (rom.structure.area, rom.transient.lookup; the rig in
 # rom.transient.rig_kernel; the
 # contact laws in rom.transient.kernel_contact), so both sides compute the same.
-flow_area_m2_jit = njit(cache=True)(flow_area_m2)
-grid_cell_jit = njit(cache=True)(grid_cell)
-bilinear_weights_jit = njit(cache=True)(bilinear_weights)
-blend_jit = njit(cache=True)(blend)
-table_excess_jit = njit(cache=True)(table_excess)
+flow_area_m2_jit = kernel_njit(flow_area_m2)
+grid_cell_jit = kernel_njit(grid_cell)
+bilinear_weights_jit = kernel_njit(bilinear_weights)
+blend_jit = kernel_njit(blend)
+table_excess_jit = kernel_njit(table_excess)
 
 
-@njit(cache=True)
+@kernel_njit
 def _interp1(x, xp, fp):
     n = xp.shape[0]
     if x <= xp[0]:
@@ -48,7 +48,7 @@ def _interp1(x, xp, fp):
     return fp[i] * (1.0 - w) + fp[i + 1] * w
 
 
-@njit(cache=True)
+@kernel_njit
 def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     """Nonlinear part of the time derivative at (t, y), and the auxiliary outputs.
 
@@ -160,7 +160,7 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     aux[ly.A_RIGOUT] = rig_out
 
 
-@njit(cache=True)
+@kernel_njit
 def count_extrapolation(aux, stats):
     """Add an accepted step's table extrapolation (``aux`` at its end) to ``stats``."""
     outside = False

@@ -14,14 +14,14 @@ from __future__ import annotations
 
 import math
 
-from rom.jit import njit
+from rom.jit import kernel_njit
 from rom.transient import layout as ly
 from rom.transient.contact import contact_force
 
-contact_force_jit = njit(cache=True)(contact_force)
+contact_force_jit = kernel_njit(contact_force)
 
 
-@njit(cache=True)
+@kernel_njit
 def point_kinematics(i, y, nr, nt, phi_c, psi_c):
     """Reed deflection w, its rate, retainer deflection v and its rate at contact point i."""
     w = 0.0
@@ -37,7 +37,7 @@ def point_kinematics(i, y, nr, nt, phi_c, psi_c):
     return w, wd, v, vd
 
 
-@njit(cache=True)
+@kernel_njit
 def point_accelerations(i, dy, nr, nt, phi_c, psi_c):
     """Reed and retainer accelerations at contact point i from a state derivative."""
     aw = 0.0
@@ -49,7 +49,7 @@ def point_accelerations(i, dy, nr, nt, phi_c, psi_c):
     return aw, av
 
 
-@njit(cache=True)
+@kernel_njit
 def crossing_approach_speed(g0, r0, a0, h):
     """Approach speed where a gap g0 + r0 s + a0 s^2 / 2 (g0 >= 0) first reaches 0 in [0, h].
 
@@ -75,7 +75,7 @@ def crossing_approach_speed(g0, r0, a0, h):
     return -(r0 + a0 * s)
 
 
-@njit(cache=True)
+@kernel_njit
 def init_contact_memory(y, par, st, vin):
     """Approach speeds of every point at the initial state (0 where it moves away)."""
     nr = int(par[ly.P_NR])
@@ -87,7 +87,7 @@ def init_contact_memory(y, par, st, vin):
         vin[1, i] = max(wd - vd, 0.0)
 
 
-@njit(cache=True)
+@kernel_njit
 def update_contact_memory(y0, dy0, y1, h, par, st, vin):
     """Update the memory after an accepted step from (y0, dy0) to y1 of size h.
 
@@ -124,7 +124,7 @@ def update_contact_memory(y0, dy0, y1, h, par, st, vin):
     return changed
 
 
-@njit(cache=True)
+@kernel_njit
 def contact_loads(y, par, st, vin, fq, fr):
     """Add the contact and squeeze-film loads to the modal forces fq (reed), fr (retainer).
 

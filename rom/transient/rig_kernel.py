@@ -10,22 +10,22 @@ from __future__ import annotations
 
 from rom.flow.flux import density_from_pressure, flux_signed
 from rom.flow.volume_gas import volume_state
-from rom.jit import njit
+from rom.jit import kernel_njit
 from rom.sources.rig import energy_rates, flux_scale, solenoid_opening
 from rom.transient import layout as ly
 
-solenoid_opening_jit = njit(cache=True)(solenoid_opening)
-energy_rates_jit = njit(cache=True)(energy_rates)
-flux_scale_jit = njit(cache=True)(flux_scale)
+solenoid_opening_jit = kernel_njit(solenoid_opening)
+energy_rates_jit = kernel_njit(energy_rates)
+flux_scale_jit = kernel_njit(flux_scale)
 
 
-@njit(cache=True)
+@kernel_njit
 def chamber_flux_scale(y, ib, par, gs, p0):
     """:func:`rom.sources.rig.flux_scale` of the chamber's gas (the reed valve's upstream)."""
     return flux_scale_jit(y[ib + 1] / par[ly.P_VCH], density_from_pressure(gs[4], gs[5], p0))
 
 
-@njit(cache=True)
+@kernel_njit
 def rig_states(y, ib, par, gs):
     """``p_line, T_line, p0, T_chamber, outside`` from the rig's masses and energies.
 
@@ -42,7 +42,7 @@ def rig_states(y, ib, par, gs):
     return p_line, t_line, p0, t_ch, out_l + out_c
 
 
-@njit(cache=True)
+@kernel_njit
 def rig_rates(t, y, ib, par, gs, p_line, t_line, p0, t_ch, mdot, dy):
     """Write the rates of ``m_line, m_chamber, U_line, U_chamber`` into ``dy``.
 
