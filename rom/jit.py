@@ -28,6 +28,7 @@ NUMBA_SOURCES = (
     "sources/codes.py",
     "sources/rig.py",
     "transient/contact.py",
+    "transient/contact_step.py",
     "transient/expint.py",
     "transient/kernel.py",
     "transient/kernel_contact.py",

@@ -1,7 +1,7 @@
 """Physics tests of the kernel's contact laws against independent analytic results.
 
 Both laws are exercised through the compiled kernel itself (``kernel.rhs`` and
-``kernel.integrate``) on a one-mode, one-contact-point system: a unit modal
+``expint.integrate``) on a one-mode, one-contact-point system: a unit modal
 mass whose coordinate *is* the gap (``phi = 1``), no spring, no damping, no
 flow (``source.kind = "free"`` gives dp = 0, so every table term is zero).
 
@@ -33,6 +33,7 @@ from scipy.integrate import solve_ivp
 
 from rom import load_scene
 from rom.sources.codes import SourceCode
+from rom.transient import expint
 from rom.transient import kernel as kn
 from rom.transient import kernel_contact as kc
 from rom.transient import layout as ly
@@ -207,7 +208,7 @@ def test_flores_approximation_is_not_exact() -> None:
 
 def kernel_restitution(asm, e_target: float, v_in: float, *, floor: bool = True
                        ) -> tuple[float, int]:
-    """Exit over entry speed of one seat impact integrated by the kernel's DP5.
+    """Exit over entry speed of one seat impact integrated by the kernel's integrator.
 
     The mass starts at the seat plane moving in at v_in (the contact memory takes
     that speed), with no other force: after the impact its speed is constant."""
@@ -216,7 +217,7 @@ def kernel_restitution(asm, e_target: float, v_in: float, *, floor: bool = True
     t_c = 3.3 * (1.0 / (K_HC**2 * v_in)) ** 0.2
     y0 = np.array([0.0, -v_in, 0.0, 0.0, 0.0, 0.0, 0.0])  # q, qdot and the 5 rig slots
     atol = np.array([1e-13, 1e-12, 1.0, 1.0, 1.0, 1.0, 1.0])
-    _, y, _, stats = kn.integrate(y0, 0.0, 3 * t_c, 3 * t_c / 100, RTOL, atol, t_c / 50,
+    _, y, _, stats = expint.integrate(y0, 0.0, 3 * t_c, 3 * t_c / 100, RTOL, atol, t_c / 50,
                                   0.0, par, st, fl, asm.gs, asm.src)
     assert y[-1, 0] > 0.0 and y[-1, 1] > 0.0, f"the mass did not leave the seat ({v_in} m/s)"
     return float(y[-1, 1] / v_in), int(stats[ly.S_NACC])
@@ -230,7 +231,7 @@ def test_kernel_impact_has_the_restitution_at_every_speed(free_asm, e_t: float,
     e, n_steps = kernel_restitution(free_asm, e_t, v_in)
     # Global error of the speed <= steps * local error ~ n_steps * RTOL (~2e-9 for
     # ~180 steps). 100x that covers the onset of contact, where d^1.5 has an unbounded
-    # second derivative and DP5 drops order for one step.
+    # second derivative and the integrator drops order for one step.
     assert e == pytest.approx(e_t, abs=100 * n_steps * RTOL)
 
 
@@ -275,7 +276,8 @@ def test_pressed_contact_does_not_collapse_the_step(free_asm) -> None:
     penetration after a slow approach (v_in = 1 um/s). Linearised there, the contact has
     stiffness w_c^2 = 1.5 k d_s^0.5 and damping c = chi k d_s^1.5 / v_in = chi F / v_in:
     without the floor c = 6.3e6 1/s, an overdamped pair whose fast eigenvalue -c bounds
-    DP5's step by 3.3 / c; with the floor the damping is zeta_max times critical and
+    the step by 2.79 / c (the integrator is classical RK4 for a mode without stiffness,
+    omega = 0: its stability interval on the negative real axis is [-2.785, 0]); with the floor the damping is zeta_max times critical and
     the eigenvalues have |s| = w_c (70 rad/s)."""
     e_t = 0.7
     chi = restitution_chi(e_t)
@@ -294,13 +296,14 @@ def test_pressed_contact_does_not_collapse_the_step(free_asm) -> None:
         src = (np.array([0.0, 1.0]), np.array([p1 + 1e5, p1 + 1e5]))
         y0 = np.array([-d_s, -v_slow, 0.0, 0.0, 0.0, 0.0, 0.0])
         atol = np.array([1e-9, 1e-9, 1.0, 1.0, 1.0, 1.0, 1.0])
-        _, y, _, stats = kn.integrate(y0, 0.0, t_end, t_end / 10, 1e-6, atol, 1e-3, 0.0,
+        _, y, _, stats = expint.integrate(y0, 0.0, t_end, t_end / 10, 1e-6, atol, 1e-3, 0.0,
                                       par, st, tuple(fl), free_asm.gs, src)
         assert not stats[ly.S_FAIL]
         assert y[-1, 0] == pytest.approx(-d_s, rel=1e-3)  # it stays where the load holds it
         counts[floor] = stats[ly.S_NACC]
-    # With the floor: the step is DP5's for |s| = w_c, ~3.3 / w_c, or the largest step
-    # (1 ms) where that is smaller: allow twice that. Without it, at least t_end c / 3.3.
+    # With the floor: the step is the stability bound for |s| = w_c, ~2.8 / w_c, or the
+    # largest step (1 ms) where that is smaller: allow twice that (3.3 / w_c, the bound
+    # of the DP5 used before, is inside it). Without it, at least t_end c / 2.79.
     assert counts[True] <= 2 * t_end * max(w_c / 3.3, 1e3)
     assert counts[False] >= t_end * chi * f0 / v_slow / 3.4
 

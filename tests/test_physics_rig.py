@@ -15,7 +15,7 @@ Independent statements:
   within its documented 2.5 % of CoolProp's isentropic nozzle at the rig's states.
 
 The Result does not hold the masses and energies, so the tests run the kernel
-directly (``kernel.integrate`` on the assembled scene).
+directly (``expint.integrate`` on the assembled scene).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from rom.flow.gas_tables import build_gas_tables
 from rom.flow.nozzle_rows import nozzle_flux_row
 from rom.flow.volume_gas import build_volume_gas, volume_state
 from rom.sources.rig import flux_scale
-from rom.transient import kernel as kn
+from rom.transient import expint as kn
 from rom.transient import layout as ly
 from rom.transient.assembly import assemble
 

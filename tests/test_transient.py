@@ -29,6 +29,8 @@ from rom.results.summary import summary
 from rom.scene import SCENES_DIR, load_scene
 from rom.structure.beam import static_solve
 from rom.structure.bodies import build_structure
+from rom.sources.codes import SourceCode
+from rom.transient import expint as kn_int
 from rom.transient import kernel as kn
 from rom.transient import layout as ly
 from rom.transient.assembly import assemble, initial_modal_state
@@ -159,11 +161,13 @@ def test_restitution_dissipates_only_at_impacts(scene) -> None:
 # ---------------------------------------------------------------------------
 
 
-def test_fixed_step_convergence_order() -> None:
-    # Contact-free smooth case: no retainer, reed released from 0.05 mm, run for
-    # 0.4 ms (< quarter period of the 366 Hz free reed, so it never reaches the
-    # seat), two modes, dp = 0. The modes are then decoupled damped oscillators
-    # with a closed-form solution.
+def test_free_modes_are_exact_at_any_step() -> None:
+    """The integrator solves the linear modal oscillators exactly (rom.transient.expint):
+    with no load at all (no retainer, dp = 0, released in the air) a fixed step of
+    omega_2 h = 37 (DP5's stability limit is 3.3) reproduces the closed-form damped
+    oscillation to round-off. Round-off: each step multiplies z by exp(h lambda) (a
+    relative error of a few ulp) and converts between z and (q, qdot) (cond ~ 2): after
+    20 steps <= ~100 ulp of the 50 um lift, i.e. 2.2e-14 relative; 1e-12 allows it 45x."""
     T = 4e-4
     sc = load_scene(None, {"source.kind": "free", "initial.bore_lift_m": 0.05e-3,
                            "retainer.present": False, "contact.squeeze_film": False,
@@ -174,33 +178,95 @@ def test_fixed_step_convergence_order() -> None:
     w = st.reed.modes.omega_rad_s
     z = sc.reed.damping_ratio
     q0, qd0 = initial_modal_state(st, sc.initial.bore_lift_m, 0.0)
-
-    def exact_lift(t: np.ndarray) -> np.ndarray:
-        wd = w * math.sqrt(1 - z * z)
-        tt = t[:, None]
-        q = np.exp(-z * w * tt) * (q0 * np.cos(wd * tt) + (qd0 + z * w * q0) / wd
-                                   * np.sin(wd * tt))
-        return q @ st.phi_bore
-
-    errs = []
-    for h in (2e-5, 1e-5):
+    wd = w * math.sqrt(1 - z * z)
+    for h in (2e-5, 2e-4):
         res = run_assembled(asm, fixed_step_s=h)
         assert res.stats["impacts_seat"] == 0 and np.all(res.seat_force_n == 0.0)
-        # Samples every 4e-5 s coincide with step ends for both h, so they are
-        # step values, not dense-output interpolants.
-        errs.append(np.abs(res.lift_m - exact_lift(res.t_s)).max())
+        tt = res.t_s[:, None]
+        q = np.exp(-z * w * tt) * (q0 * np.cos(wd * tt) + (qd0 + z * w * q0) / wd
+                                   * np.sin(wd * tt))
+        err = np.abs(res.lift_m - q @ st.phi_bore).max()
+        assert err < 1e-12 * sc.initial.bore_lift_m, (h, w[-1] * h, err)
+
+
+# One mode (2 kHz, zeta 1 %) under the nonlinear squeeze film of a retainer strip
+# (force -c qdot / (G - q)^3, gap 0.5 ... 1.5 mm, film damping ratio 0.05 ... 0.4):
+# smooth, with no closed form, so the reference is an independent integrator.
+_W = 2 * math.pi * 2000.0
+_G = 1e-3
+_C = 0.1 * _W * _G**3
+_T = 1e-3
+
+
+def _film_oscillator(omegas: list[float], phis: list[float]):
+    """Kernel inputs of unit-mass modes sharing one retainer-film point (no contact: the
+    gap never closes), driven by nothing but the film; the free-oscillation scene's gas
+    and table arrays (dp = 0, no flow)."""
+    asm = assemble(load_scene("free-oscillation"))
+    n = len(omegas)
+    st = (np.array(omegas), np.full(n, 0.01), np.zeros(0), np.zeros(0), np.array([phis]),
+          np.array(phis), np.array(phis), np.zeros((1, 0)), np.zeros(0), np.zeros(1),
+          np.ones(1), np.array([_G]), np.zeros(1), np.array([_C]), np.zeros(1), np.zeros(1))
+    fl = list(asm.fl)
+    fl[2] = np.ascontiguousarray(np.repeat(fl[2][:, :, :1], n, axis=2))  # times dp = 0
+    par = asm.par.copy()
+    par[ly.P_NR], par[ly.P_NT], par[ly.P_NC] = n, 0, 1
+    par[ly.P_HSQ] = 1e-6  # below every gap of the run: the film law is smooth
+    assert int(par[ly.P_SRC]) == SourceCode.FREE
+    return asm, par, st, tuple(fl)
+
+
+def _film_errors(omegas: list[float], phis: list[float], steps: tuple[int, ...]) -> np.ndarray:
+    asm, par, st, fl = _film_oscillator(omegas, phis)
+    n = len(omegas)
+    om, ph = np.array(omegas), np.array(phis)
+    q0 = np.zeros(n)
+    q0[0] = 0.5e-3
+
+    def f(_t, u):
+        q, v = u[:n], u[n:]
+        force = -_C * (ph @ v) / (_G - ph @ q) ** 3
+        return np.concatenate([v, ph * force - 2 * 0.01 * om * v - om**2 * q])
+
+    t_eval = np.linspace(0.0, _T, 11)
+    ref = scipy.integrate.solve_ivp(f, (0.0, _T), np.concatenate([q0, np.zeros(n)]),
+                                    method="DOP853", rtol=1e-13, atol=1e-20, t_eval=t_eval)
+    lift_ref = ph @ ref.y[:n]
+    y0 = np.concatenate([q0, np.zeros(n), np.zeros(5)])
+    errs = []
+    for n_steps in steps:
+        # samples every T/10 coincide with step ends: step values, not dense output
+        _, _, aux, stats = kn_int.integrate(y0, 0.0, _T, _T / 10, 1e-5, np.ones(y0.size), 1.0,
+                                            _T / n_steps, par, st, fl, asm.gs, asm.src)
+        assert stats[ly.S_NACC] == n_steps
+        errs.append(np.abs(aux[:, ly.A_LIFT] - lift_ref).max())
+    return np.array(errs)
+
+
+def test_fixed_step_convergence_order() -> None:
+    """The integrator's observed order is its theoretical 4 (Hochbruck & Ostermann 2005),
+    and stays 4 with a stiff mode at omega h >> 1 (stiff order 4).
+
+    Measured (steps 40/80): errors 1.9e-8 / 1.1e-9 m on a 0.5 mm swing (order 4.07;
+    DOP853's reference at rtol 1e-13 is ~1e-16 m, far below), and with the second mode at
+    100 omega (omega_2 h = 31 / 16) 1.9e-8 / 1.1e-9 (4.07)."""
+    steps = (40, 80)
+    errs = _film_errors([_W], [1.0], steps)
     order = math.log2(errs[0] / errs[1])
-    # omega_2 h = 0.37 / 0.19: asymptotic regime, errors 3.7e-14 / 1.1e-15 m
-    # (observed order 5.08) on a 27 um lift, far above round-off (~1e-20 m). DP5 is
-    # 5th order; the next term of the error is O(omega h) relative to the leading
-    # one, shifting the observed order by ~log2((1 + 0.37) / (1 + 0.19)) = 0.2. The
-    # band 5 +- 0.5 allows that and excludes 4 (e.g. propagating the embedded
-    # 4th-order solution) and 6.
-    assert 4.5 < order < 5.5, (errs, order)
-    # Discriminating bound, not an accuracy derivation: a wrong tableau coefficient
-    # leaves an O(omega h) = O(0.4) first-order error, i.e. >~ 1e-3 of the lift; the
-    # correct 5th-order scheme is 7e-10 of it here. 1e-8 separates the two.
-    assert errs[0] < 1e-8 * sc.initial.bore_lift_m
+    # omega h = 0.31 / 0.16: the next term of the error is O(omega h) relative to the
+    # leading one, shifting the observed order by ~log2((1 + 0.31) / (1 + 0.16)) = 0.18.
+    # The band 4 +- 0.5 allows that and excludes 3 (e.g. the embedded third-order
+    # solution propagated) and 5.
+    assert 3.5 < order < 4.5, (errs, order)
+    stiff = _film_errors([_W, 100 * _W], [1.0, 0.1], steps)
+    order_stiff = math.log2(stiff[0] / stiff[1])
+    assert 3.5 < order_stiff < 4.5, (stiff, order_stiff)
+    # Discriminating bound, not an accuracy derivation: the stiff mode (omega_2 h = 31,
+    # ten times beyond any explicit Runge-Kutta method's stability limit) must not spoil
+    # the error (stiff order: the error constant does not grow with omega_2 h); 2x the
+    # error without it allows for the film coupling, an unstable or order-reduced
+    # treatment of the mode would be orders of magnitude off.
+    assert stiff[1] < 2 * errs[1], (stiff, errs)
 
 
 # ---------------------------------------------------------------------------

@@ -16,11 +16,16 @@ Method: the five-stage exponential Runge-Kutta method of Hochbruck & Ostermann
 order 4 (order 4 uniformly in ``omega h``), nodes ``c = 0, 1/2, 1/2, 1, 1/2``. Its
 output weights are the exponential quadrature of the quadratic through the loads at
 ``c = 0, 1/2 (stage 5), 1``; the same quadratic integrated to ``theta h`` is the dense
-output (:func:`_dense`), exact at ``theta = 1``. Error estimate: against the weights
-``(b1, 2 phi2 - 4 phi3, 2 phi2 - 4 phi3, b4, 0)`` (the fourth-order ETDRK4-B weights
-of Krogstad 2005 on these stages), a third-order solution; the difference is
-``h (2 phi2 - 4 phi3) (2 f5 - f2 - f3)``, an O(h^4) local error estimate (a 4(3) pair,
-step control with exponent 1/4 and local extrapolation). Components without an
+output (:func:`_dense`), exact at ``theta = 1``. Error estimate: against the exponential
+trapezoidal rule on the same stages (weights ``phi1 - phi2`` at c = 0 and ``phi2`` at
+c = 1, second order), ``h (2 phi2 - 4 phi3) (2 f5 - f1 - f4)``: an O(h^3) estimate
+(step control with exponent 1/3, PI-controlled, and local extrapolation). It is
+pessimistic for smooth loads, but it sees a load that bends within the step (a contact
+beginning or ending) wherever it happens; the estimate from the third-order weights
+``(b1, 2 phi2 - 4 phi3, 2 phi2 - 4 phi3, b4, 0)`` compares the midpoint stages only and
+let an undamped elastic-contact run gain 4 % energy at rtol 1e-10 (1e-9 with this one).
+A contact that opens and closes between two stages is kept from being jumped over by
+:mod:`rom.transient.contact_step`. Components without an
 oscillator (the rig's gas states, and any mode with ``omega sqrt(1 - zeta^2) = 0``,
 whose linear part is then added to its loads) are integrated by the same formulas at
 ``lambda = 0``, where the method is a classical fourth-order Runge-Kutta method.
@@ -38,6 +43,7 @@ import numpy as np
 
 from rom.jit import kernel_njit, njit
 from rom.transient import layout as ly
+from rom.transient.contact_step import contact_step_limit
 from rom.transient.kernel import count_extrapolation, rhs
 from rom.transient.kernel_contact import init_contact_memory, update_contact_memory
 
@@ -153,6 +159,9 @@ def _coefficients(h, lam, osc, cf):
         cf[m, 13] = 2.0 * p2 - 4.0 * p3
 
 
+_EXPO = -1.0 / 3.0
+_PI_1, _PI_2 = -0.7 / 3.0, 0.4 / 3.0
+
 # The same weights at lambda = 0 (the components without an oscillator).
 _R_A21, _R_A31, _R_A32, _R_A41, _R_A42 = 0.5, 0.0, 0.5, 0.0, 0.5
 _R_A51, _R_A52, _R_A54 = 0.25, 0.125, 0.0
@@ -262,6 +271,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     nst = np.zeros((5, ny))  # the loads at the five stages
     cf = np.zeros((nm, 14), dtype=np.complex128)
     z0 = np.zeros(nm, dtype=np.complex128)
+    exc = np.zeros(nm)
+    # the deflection tolerance run.atol_lift_m that mode 1's atol stands for
+    # (rom.transient.assembly: atol_q[0] = atol_lift / max |phi_1| at points and bore)
+    pen_tol = atol[0] * max(np.abs(st[4][:, 0]).max(), abs(phi_b[0])) if nr > 0 else 0.0
     aux = np.zeros(ly.N_AUX)
     aux_s = np.zeros(ly.N_AUX)
     dtmp = np.zeros(ny)
@@ -279,10 +292,14 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     i_out = 1
     h = fixed_step if fixed_step > 0 else min(h_max, 1e-6)
     h_cf = -1.0
+    err_prev = 1.0
     in_seat = aux[ly.A_NSEAT] > 0
     in_ret = aux[ly.A_NRET] > 0
     while t < t1 - 1e-15 * abs(t1) and i_out < n_out + 1:
         h_step = h
+        if fixed_step <= 0:
+            h_step = contact_step_limit(h, y, nst[0], par, st, lam, iq, iv, osc, exc,
+                                        pen_tol)
         if t + h_step > t1:
             h_step = t1 - t
         if h_step != h_cf:
@@ -307,7 +324,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             f1, f2, f3, f4, f5 = nst[0, v], nst[1, v], nst[2, v], nst[3, v], nst[4, v]
             z = cf[m, 1] * z0[m] + h_step * (cf[m, 10] * f1 + cf[m, 11] * f4 + cf[m, 12] * f5)
             _to_state(z, m, lam, iq, iv, ynew)
-            ez = h_step * cf[m, 13] * (2.0 * f5 - f2 - f3)
+            ez = h_step * cf[m, 13] * (2.0 * f5 - f1 - f4)
             eq = ez.imag / lam[m].imag
             ev = ez.real + lam[m].real * eq
             sq = atol[iq[m]] + rtol * max(abs(y[iq[m]]), abs(ynew[iq[m]]))
@@ -319,7 +336,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             i = rest[k]
             ynew[i] = y[i] + h_step * (_R_B1 * nst[0, i] + _R_B4 * nst[3, i]
                                        + _R_B5 * nst[4, i])
-            e = h_step * _R_D * (2.0 * nst[4, i] - nst[1, i] - nst[2, i])
+            e = h_step * _R_D * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
             sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
             err += (e / sc) ** 2
             if i < nr:
@@ -372,16 +389,21 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             if aux[ly.A_RIGOUT] > stats[ly.S_RIGOUT]:
                 stats[ly.S_RIGOUT] = aux[ly.A_RIGOUT]
             if fixed_step <= 0:
-                fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.25))
+                # PI control (Gustafsson 1991; Hairer & Wanner IV.2): the previous
+                # error damps the step's oscillation where stability, not accuracy,
+                # sets it (a resting contact), which cut the rejected steps 12.6k -> 2.3k on the default scene
+                e_pi = max(err, 1e-4)
+                fac = min(5.0, max(0.2, 0.9 * e_pi ** _PI_1 * err_prev ** _PI_2))
+                err_prev = e_pi
                 # a growth below 20 % keeps the step (and its weights, ~2 nm complex
                 # exponentials): it changes the next error by less than 2.1x (h^4)
                 if fac < 1.0 or fac > 1.2:
-                    h = min(h * fac, h_max)
+                    h = min(h_step * fac, h_max)
                 elif h > h_max:
                     h = h_max
         else:
             stats[ly.S_NREJ] += 1
-            h = h_step * max(0.2, 0.9 * err ** -0.25)
+            h = h_step * max(0.2, 0.9 * err ** _EXPO)
             if h < H_FLOOR_S:
                 stats[ly.S_FAIL] = 1
                 stats[ly.S_HFAIL] = h

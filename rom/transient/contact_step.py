@@ -1,0 +1,96 @@
+"""A step may not jump over a contact: the step limit of the exponential integrator.
+
+The integrator (:mod:`rom.transient.expint`) solves the modes exactly, so in flight its
+step may span many periods of the high modes; it sees the loads at its stages only
+(``c = 0, 1/2, 1``). A contact point whose gap a fast mode closes and opens again
+between two stages would be passed through without a force (found by the undamped
+elastic-contact test: a near-clamp seat point touched for 2 us inside a 20 us step,
+and a later deep "missed" penetration released energy). So before every step each
+free contact point's gap is compared with a bound on how far the modes can move it
+within the step; where the bound reaches the gap by more than the deflection
+tolerance (``run.atol_lift_m``: a contact that shallow is below the run's resolution), the step is cut so that every mode
+that moves that point appreciably is resolved (``omega h <= 1``), as an explicit
+method would resolve it everywhere. Far from contact nothing changes.
+
+Bound of mode j's excursion in a step h under its present load f held constant: with
+``z = q' - conj(lambda) q`` the exact change is ``(e^{h lambda} - 1) (z + f / lambda)``
+(``h phi_1(h lambda) = (e^{h lambda} - 1) / lambda``), so q moves at most
+``|z + f / lambda| min(2, |lambda| h) / Im(lambda)``: the amplitude of the oscillation
+about the loaded equilibrium (a mode held still by its load moves little). A mode
+without an oscillator moves at most ``|q'| h + |f| h^2 / 2``. The loads change within
+the step; where that matters the stages see it (error control).
+"""
+
+from __future__ import annotations
+
+from rom.jit import kernel_njit
+from rom.transient import layout as ly
+
+OMEGA_H = 1.0
+"""A mode that may close a gap is resolved with ``omega h <= OMEGA_H`` (a sixth of a
+period between the stages at c = 0, 1/2, 1)."""
+
+SIGNIFICANT = 0.05
+"""A mode moves a point appreciably when its excursion bound there exceeds this
+fraction of the point's gap."""
+
+
+@kernel_njit
+def _excursion(m, h, y, n, lam, iq, iv, osc):
+    q = y[iq[m]]
+    v = y[iv[m]]
+    if not osc[m]:
+        return abs(v) * h + 0.5 * abs(n[iv[m]]) * h * h
+    z = complex(v - lam[m].real * q, lam[m].imag * q) + n[iv[m]] / lam[m]
+    return abs(z) / lam[m].imag * min(2.0, abs(lam[m]) * h)
+
+
+@kernel_njit
+def contact_step_limit(h, y, n, par, st, lam, iq, iv, osc, exc, pen_tol):
+    """The largest step <= h that cannot jump over a contact deeper than ``pen_tol``.
+
+    ``n``: the loads at y (:func:`rom.transient.kernel.rhs`); ``exc``: work array of
+    one entry per mode; ``pen_tol``: the deflection tolerance (a contact that could
+    only be missed by penetrating less than this is below the run's resolution).
+    """
+    nr = int(par[ly.P_NR])
+    nt = int(par[ly.P_NT])
+    phi_c, psi_c, k_seat, k_ret, gap0 = st[4], st[7], st[9], st[10], st[11]
+    for m in range(nr + nt):
+        exc[m] = _excursion(m, h, y, n, lam, iq, iv, osc)
+    h_lim = h
+    for i in range(int(par[ly.P_NC])):
+        w = 0.0
+        for j in range(nr):
+            w += phi_c[i, j] * y[j]
+        v = 0.0
+        for j in range(nt):
+            v += psi_c[i, j] * y[2 * nr + j]
+        for side in range(2):
+            if side == 0:
+                if k_seat[i] <= 0.0:
+                    continue
+                g = w
+            else:
+                if k_ret[i] <= 0.0:
+                    continue
+                g = gap0[i] + v - w
+            if g <= 0.0:
+                continue  # in contact: the stages see its force
+            reach = 0.0
+            for j in range(nr):
+                reach += abs(phi_c[i, j]) * exc[j]
+            if side == 1:
+                for j in range(nt):
+                    reach += abs(psi_c[i, j]) * exc[nr + j]
+            if reach < g + pen_tol:
+                continue
+            # this point may touch within h: resolve every mode that moves it appreciably
+            for j in range(nr + nt):
+                a = abs(phi_c[i, j]) if j < nr else (abs(psi_c[i, j - nr]) if side == 1
+                                                     else 0.0)
+                if a * exc[j] > SIGNIFICANT * g and osc[j]:
+                    lm = abs(lam[j])
+                    if lm * h_lim > OMEGA_H:
+                        h_lim = OMEGA_H / lm
+    return h_lim
