@@ -30,6 +30,7 @@ NUMBA_SOURCES = (
     "transient/contact.py",
     "transient/contact_step.py",
     "transient/expint.py",
+    "transient/expint_steps.py",
     "transient/kernel.py",
     "transient/kernel_contact.py",
     "transient/layout.py",

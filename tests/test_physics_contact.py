@@ -276,8 +276,10 @@ def test_pressed_contact_does_not_collapse_the_step(free_asm) -> None:
     penetration after a slow approach (v_in = 1 um/s). Linearised there, the contact has
     stiffness w_c^2 = 1.5 k d_s^0.5 and damping c = chi k d_s^1.5 / v_in = chi F / v_in:
     without the floor c = 6.3e6 1/s, an overdamped pair whose fast eigenvalue -c bounds
-    the step by 2.79 / c (the integrator is classical RK4 for a mode without stiffness,
-    omega = 0: its stability interval on the negative real axis is [-2.785, 0]); with the floor the damping is zeta_max times critical and
+    the step by 2.79 / c (for a mode without stiffness, omega = 0, the integrator is a
+    fourth-order Runge-Kutta method with classical RK4's stability polynomial: its
+    interval on the negative real axis is [-2.785, 0]); with the floor the damping is
+    zeta_max times critical and
     the eigenvalues have |s| = w_c (70 rad/s)."""
     e_t = 0.7
     chi = restitution_chi(e_t)

@@ -27,9 +27,9 @@ from rom.results.result import Result
 from rom.results.result_file import SERIES, read_result, write_result
 from rom.results.summary import summary
 from rom.scene import SCENES_DIR, load_scene
+from rom.sources.codes import SourceCode
 from rom.structure.beam import static_solve
 from rom.structure.bodies import build_structure
-from rom.sources.codes import SourceCode
 from rom.transient import expint as kn_int
 from rom.transient import kernel as kn
 from rom.transient import layout as ly

@@ -8,9 +8,10 @@ elastic-contact test: a near-clamp seat point touched for 2 us inside a 20 us st
 and a later deep "missed" penetration released energy). So before every step each
 free contact point's gap is compared with a bound on how far the modes can move it
 within the step; where the bound reaches the gap by more than the deflection
-tolerance (``run.atol_lift_m``: a contact that shallow is below the run's resolution), the step is cut so that every mode
-that moves that point appreciably is resolved (``omega h <= 1``), as an explicit
-method would resolve it everywhere. Far from contact nothing changes.
+tolerance (``run.atol_lift_m``: a contact that shallow is below the run's
+resolution), the step is cut so that every mode that moves that point appreciably
+is resolved (``omega h <= 1``), as an explicit method would resolve it everywhere.
+Far from contact nothing changes.
 
 Bound of mode j's excursion in a step h under its present load f held constant: with
 ``z = q' - conj(lambda) q`` the exact change is ``(e^{h lambda} - 1) (z + f / lambda)``

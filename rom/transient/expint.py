@@ -1,4 +1,4 @@
-"""Exponential Runge-Kutta integrator of the transient core: the modes exactly, the loads explicitly.
+"""Exponential Runge-Kutta integrator of the transient core: modes exactly, loads explicitly.
 
 Why: after modal truncation the linear oscillators ``q'' + 2 zeta omega q' + omega^2 q
 = f`` are the stiffest part (the highest kept reed mode at ~1e6 rad/s); an explicit
@@ -11,24 +11,26 @@ integrated with the loads f (contact, squeeze film, gas; :func:`rom.transient.ke
 as the only approximated part. The step then follows the loads' dynamics (impacts,
 forcing), not the modes': it is exact for free oscillations at any ``omega h``.
 
-Method: the five-stage exponential Runge-Kutta method of Hochbruck & Ostermann
-(2005, SIAM J. Numer. Anal. 43, eq. 5.19; Acta Numerica 2010, eq. 2.36), of stiff
-order 4 (order 4 uniformly in ``omega h``), nodes ``c = 0, 1/2, 1/2, 1, 1/2``. Its
-output weights are the exponential quadrature of the quadratic through the loads at
-``c = 0, 1/2 (stage 5), 1``; the same quadratic integrated to ``theta h`` is the dense
-output (:func:`_dense`), exact at ``theta = 1``. Error estimate: against the exponential
-trapezoidal rule on the same stages (weights ``phi1 - phi2`` at c = 0 and ``phi2`` at
-c = 1, second order), ``h (2 phi2 - 4 phi3) (2 f5 - f1 - f4)``: an O(h^3) estimate
-(step control with exponent 1/3, PI-controlled, and local extrapolation). It is
-pessimistic for smooth loads, but it sees a load that bends within the step (a contact
-beginning or ending) wherever it happens; the estimate from the third-order weights
-``(b1, 2 phi2 - 4 phi3, 2 phi2 - 4 phi3, b4, 0)`` compares the midpoint stages only and
-let an undamped elastic-contact run gain 4 % energy at rtol 1e-10 (1e-9 with this one).
-A contact that opens and closes between two stages is kept from being jumped over by
-:mod:`rom.transient.contact_step`. Components without an
-oscillator (the rig's gas states, and any mode with ``omega sqrt(1 - zeta^2) = 0``,
-whose linear part is then added to its loads) are integrated by the same formulas at
-``lambda = 0``, where the method is a classical fourth-order Runge-Kutta method.
+Method: the five-stage exponential Runge-Kutta method of Hochbruck & Ostermann (2005,
+SIAM J. Numer. Anal. 43, eq. 5.19; Acta Numerica 2010, eq. 2.36), of stiff order 4
+(order 4 uniformly in ``omega h``), nodes ``c = 0, 1/2, 1/2, 1, 1/2``. Its output
+weights are the exponential quadrature of the quadratic through the loads at ``c = 0,
+1/2 (stage 5), 1``; the same quadratic integrated to ``theta h`` is the dense output
+(:func:`rom.transient.expint_steps.dense`), exact at ``theta = 1``. Error estimate:
+against the exponential trapezoidal rule on the same stages (weights ``phi1 - phi2`` at
+c = 0 and ``phi2`` at c = 1, second order), the difference ``h (2 phi2 - 4 phi3) (2 f5 -
+f1 - f4)``: an O(h^3) estimate (step control with exponent 1/3, PI-controlled, and local
+extrapolation). It is pessimistic for smooth loads, but it sees a load that bends within
+the step (a contact beginning or ending) wherever it happens; the estimate from the
+third-order weights ``(b1, 2 phi2 - 4 phi3, 2 phi2 - 4 phi3, b4, 0)`` compares the
+midpoint stages only and let an undamped elastic-contact run gain 4 % energy at rtol
+1e-10 (1e-9 with this one). A contact that opens and closes between two stages is kept
+from being jumped over by :mod:`rom.transient.contact_step`.
+
+Components without an oscillator (the rig's gas states, and any mode with ``omega sqrt(1
+- zeta^2) = 0``, whose linear part is then added to its loads) are integrated by the
+same formulas at ``lambda = 0``, where the method is a classical fourth-order Runge-
+Kutta method.
 
 Subnormal floats: a decayed mode's coordinates are flushed to zero once they are
 below ``FLUSH_REL`` times their absolute tolerance (arithmetic on subnormal floats is
@@ -44,6 +46,16 @@ import numpy as np
 from rom.jit import kernel_njit, njit
 from rom.transient import layout as ly
 from rom.transient.contact_step import contact_step_limit
+from rom.transient.expint_steps import (
+    R_B1,
+    R_B4,
+    R_B5,
+    R_D,
+    coefficients,
+    dense,
+    stage,
+    to_state,
+)
 from rom.transient.kernel import count_extrapolation, rhs
 from rom.transient.kernel_contact import init_contact_memory, update_contact_memory
 
@@ -53,34 +65,8 @@ H_FLOOR_S = 1e-14
 FLUSH_REL = 1e-150
 """A modal coordinate below this times its absolute tolerance is set to zero."""
 
-# 1/k! for the Taylor series of phi_3 (k = 3 ... 20): at |x| < 1 the truncation
-# error is below 1/21! ~ 2e-20 relative to phi_3 >= 1/6 e^-1.
-_INV_FACT = np.array([1.0 / math.factorial(k) for k in range(3, 21)])
-
-
-@kernel_njit
-def phi_functions(x):
-    """``exp(x), phi_1(x), phi_2(x), phi_3(x)`` of a complex x.
-
-    ``phi_k(x) = sum_n x^n / (n + k)!``: below ``|x| = 1`` from the series of phi_3
-    and the exact recurrence ``phi_{k-1} = 1/(k-1)! + x phi_k`` (no cancellation);
-    above it from ``phi_{k+1} = (phi_k - 1/k!) / x``, which loses at most a factor
-    ``1 / |x|^3 <= 1`` of relative accuracy.
-    """
-    if abs(x) < 1.0:
-        p3 = 0.0 + 0.0j
-        for k in range(_INV_FACT.shape[0] - 1, -1, -1):
-            p3 = p3 * x + _INV_FACT[k]
-        p2 = 0.5 + x * p3
-        p1 = 1.0 + x * p2
-        e = 1.0 + x * p1
-        return e, p1, p2, p3
-    e = np.exp(x)
-    p1 = (e - 1.0) / x
-    p2 = (p1 - 1.0) / x
-    p3 = (p2 - 0.5) / x
-    return e, p1, p2, p3
-
+_EXPO = -1.0 / 3.0
+_PI_1, _PI_2 = -0.7 / 3.0, 0.4 / 3.0
 
 @njit(cache=True)
 def mode_tables(par, st):
@@ -127,103 +113,6 @@ def _loads(t, y, par, st, fl, gs, src, vin, n, aux, nm, iq, iv, om, ze, osc):
         if not osc[m]:
             n[iq[m]] = y[iv[m]]
             n[iv[m]] += -2.0 * ze[m] * om[m] * y[iv[m]] - om[m] ** 2 * y[iq[m]]
-
-
-@kernel_njit
-def _coefficients(h, lam, osc, cf):
-    """The method's weights at step h: ``cf[m] = (e^{X/2}, e^X, a21, a31, a32, a41, a42,
-    a51, a52, a54, b1, b4, b5, d)`` with ``X = h lambda_m`` (the a's and b's without
-    their factor h; ``a43 = a42``, ``a53 = a52``; d: the error estimate's weight)."""
-    for m in range(lam.shape[0]):
-        if osc[m]:
-            eh, p1h, p2h, p3h = phi_functions(0.5 * h * lam[m])
-            e1, p1, p2, p3 = phi_functions(h * lam[m])
-        else:
-            eh, p1h, p2h, p3h = 1.0 + 0.0j, 1.0 + 0.0j, 0.5 + 0.0j, 1.0 / 6.0 + 0.0j
-            e1, p1, p2, p3 = eh, p1h, p2h, p3h
-        a52 = 0.5 * p2h - p3 + 0.25 * p2 - 0.5 * p3h
-        a54 = 0.25 * p2h - a52
-        cf[m, 0] = eh
-        cf[m, 1] = e1
-        cf[m, 2] = 0.5 * p1h
-        cf[m, 3] = 0.5 * p1h - p2h
-        cf[m, 4] = p2h
-        cf[m, 5] = p1 - 2.0 * p2
-        cf[m, 6] = p2
-        cf[m, 7] = 0.5 * p1h - 2.0 * a52 - a54
-        cf[m, 8] = a52
-        cf[m, 9] = a54
-        cf[m, 10] = p1 - 3.0 * p2 + 4.0 * p3
-        cf[m, 11] = -p2 + 4.0 * p3
-        cf[m, 12] = 4.0 * p2 - 8.0 * p3
-        cf[m, 13] = 2.0 * p2 - 4.0 * p3
-
-
-_EXPO = -1.0 / 3.0
-_PI_1, _PI_2 = -0.7 / 3.0, 0.4 / 3.0
-
-# The same weights at lambda = 0 (the components without an oscillator).
-_R_A21, _R_A31, _R_A32, _R_A41, _R_A42 = 0.5, 0.0, 0.5, 0.0, 0.5
-_R_A51, _R_A52, _R_A54 = 0.25, 0.125, 0.0
-_R_B1, _R_B4, _R_B5, _R_D = 1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0, 1.0 / 3.0
-
-
-@kernel_njit
-def _to_state(z, m, lam, iq, iv, y):
-    """Write q and qdot of mode m from its complex coordinate z."""
-    q = z.imag / lam[m].imag
-    y[iq[m]] = q
-    y[iv[m]] = z.real + lam[m].real * q
-
-
-@kernel_njit
-def _stage(s, h, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp):
-    """State of stage s (2 ... 5) from the step's start and the loads of the earlier stages."""
-    for m in range(lam.shape[0]):
-        if not osc[m]:
-            continue
-        f1, f2, f3, f4 = nst[0, iv[m]], nst[1, iv[m]], nst[2, iv[m]], nst[3, iv[m]]
-        if s == 2:
-            z = cf[m, 0] * z0[m] + h * cf[m, 2] * f1
-        elif s == 3:
-            z = cf[m, 0] * z0[m] + h * (cf[m, 3] * f1 + cf[m, 4] * f2)
-        elif s == 4:
-            z = cf[m, 1] * z0[m] + h * (cf[m, 5] * f1 + cf[m, 6] * (f2 + f3))
-        else:
-            z = cf[m, 0] * z0[m] + h * (cf[m, 7] * f1 + cf[m, 8] * (f2 + f3) + cf[m, 9] * f4)
-        _to_state(z, m, lam, iq, iv, ytmp)
-    for k in range(rest.shape[0]):
-        i = rest[k]
-        if s == 2:
-            ytmp[i] = y[i] + h * _R_A21 * nst[0, i]
-        elif s == 3:
-            ytmp[i] = y[i] + h * (_R_A31 * nst[0, i] + _R_A32 * nst[1, i])
-        elif s == 4:
-            ytmp[i] = y[i] + h * (_R_A41 * nst[0, i] + _R_A42 * (nst[1, i] + nst[2, i]))
-        else:
-            ytmp[i] = y[i] + h * (_R_A51 * nst[0, i] + _R_A52 * (nst[1, i] + nst[2, i])
-                                  + _R_A54 * nst[3, i])
-
-
-@kernel_njit
-def _dense(theta, h, y, z0, nst, lam, iq, iv, osc, rest, out):
-    """The dense output at ``t + theta h`` (module docstring), into ``out``."""
-    for m in range(lam.shape[0]):
-        if not osc[m]:
-            continue
-        v = iv[m]
-        f1, f4, f5 = nst[0, v], nst[3, v], nst[4, v]
-        a = 4.0 * f5 - 3.0 * f1 - f4
-        b = 2.0 * f1 - 4.0 * f5 + 2.0 * f4
-        e, p1, p2, p3 = phi_functions(theta * h * lam[m])
-        z = e * z0[m] + theta * h * (p1 * f1 + theta * p2 * a + 2.0 * theta * theta * p3 * b)
-        _to_state(z, m, lam, iq, iv, out)
-    for k in range(rest.shape[0]):
-        i = rest[k]
-        f1, f4, f5 = nst[0, i], nst[3, i], nst[4, i]
-        a = 4.0 * f5 - 3.0 * f1 - f4
-        b = 2.0 * f1 - 4.0 * f5 + 2.0 * f4
-        out[i] = y[i] + theta * h * (f1 + theta * (0.5 * a + theta * b / 3.0))
 
 
 @njit(cache=True)
@@ -303,13 +192,13 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
         if t + h_step > t1:
             h_step = t1 - t
         if h_step != h_cf:
-            _coefficients(h_step, lam, osc, cf)
+            coefficients(h_step, lam, osc, cf)
             h_cf = h_step
         for m in range(nm):
             if osc[m]:
                 z0[m] = complex(y[iv[m]] - lam[m].real * y[iq[m]], lam[m].imag * y[iq[m]])
         for s in range(2, 6):
-            _stage(s, h_step, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp)
+            stage(s, h_step, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp)
             tc = t + (1.0 if s == 4 else 0.5) * h_step
             _loads(tc, ytmp, par, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv, om, ze,
                    osc)
@@ -321,9 +210,9 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             if not osc[m]:
                 continue
             v = iv[m]
-            f1, f2, f3, f4, f5 = nst[0, v], nst[1, v], nst[2, v], nst[3, v], nst[4, v]
+            f1, f4, f5 = nst[0, v], nst[3, v], nst[4, v]
             z = cf[m, 1] * z0[m] + h_step * (cf[m, 10] * f1 + cf[m, 11] * f4 + cf[m, 12] * f5)
-            _to_state(z, m, lam, iq, iv, ynew)
+            to_state(z, m, lam, iq, iv, ynew)
             ez = h_step * cf[m, 13] * (2.0 * f5 - f1 - f4)
             eq = ez.imag / lam[m].imag
             ev = ez.real + lam[m].real * eq
@@ -334,9 +223,9 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 errlift += phi_b[m] * eq
         for k in range(rest.shape[0]):
             i = rest[k]
-            ynew[i] = y[i] + h_step * (_R_B1 * nst[0, i] + _R_B4 * nst[3, i]
-                                       + _R_B5 * nst[4, i])
-            e = h_step * _R_D * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
+            ynew[i] = y[i] + h_step * (R_B1 * nst[0, i] + R_B4 * nst[3, i]
+                                       + R_B5 * nst[4, i])
+            e = h_step * R_D * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
             sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
             err += (e / sc) ** 2
             if i < nr:
@@ -347,7 +236,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             # the contact memory the step used (one evaluation of the loads each)
             while i_out < n_out and t_out[i_out] <= t + h_step + 1e-15:
                 theta = min((t_out[i_out] - t) / h_step, 1.0)
-                _dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
+                dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
                 rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
                 aux_out[i_out] = aux_s
                 stats[ly.S_NRHS] += 1
@@ -391,7 +280,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             if fixed_step <= 0:
                 # PI control (Gustafsson 1991; Hairer & Wanner IV.2): the previous
                 # error damps the step's oscillation where stability, not accuracy,
-                # sets it (a resting contact), which cut the rejected steps 12.6k -> 2.3k on the default scene
+                # sets it (a resting contact): rejected steps 12.6k -> 2.3k on the
+                # default scene
                 e_pi = max(err, 1e-4)
                 fac = min(5.0, max(0.2, 0.9 * e_pi ** _PI_1 * err_prev ** _PI_2))
                 err_prev = e_pi

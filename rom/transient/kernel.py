@@ -21,7 +21,7 @@ from rom.jit import kernel_njit
 from rom.sources.codes import SourceCode
 from rom.structure.area import flow_area_m2
 from rom.transient import layout as ly
-from rom.transient.kernel_contact import contact_loads, init_contact_memory, update_contact_memory
+from rom.transient.kernel_contact import contact_loads
 from rom.transient.lookup import bilinear_weights, blend, grid_cell, table_excess
 from rom.transient.rig_kernel import chamber_flux_scale, rig_rates, rig_states
 
