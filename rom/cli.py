@@ -4,7 +4,7 @@
                 [--uncertainty]
     flapper modes [SCENE] [--set K=V ...] [--json FILE] [--plot] [--vtk]
     flapper scenes
-    flapper bench [SCENE] [--set K=V ...] [--repeat N]
+    flapper bench [SCENE] [--set K=V ...] [--repeat N] [--json FILE]
     flapper tables build|show|trim ...
 
 Nothing heavy is imported at start-up (``flapper --help`` stays well under a
@@ -174,8 +174,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from rom.compare.bench import run_bench
     from rom.scene import load_scene
 
-    run_bench(load_scene(args.scene, args.overrides), repeat=args.repeat,
-              reference_modes=args.reference_modes)
+    if args.json:
+        from rom import output_paths
+
+        output_paths.check_file_target(args.json, "--json")
+    rows = run_bench(load_scene(args.scene, args.overrides), repeat=args.repeat,
+                     reference_modes=args.reference_modes)
+    if args.json:
+        from rom.atomic import write_json
+
+        print(f"  wrote {write_json(args.json, rows['figures'])}")
     return 0
 
 
@@ -268,6 +276,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeat", type=int, default=3, help="timed runs per model (>= 1)")
     p.add_argument("--reference-modes", type=int, default=None,
                    help="reed modes of the reference run (default 3x the scene's; 0 = all)")
+    p.add_argument("--json", help="write rom_wall_s, baseline_1d_radau_wall_s, "
+                   "rom_lift_rms_error_rel (and the reference's figures) as JSON")
     p.set_defaults(func=cmd_bench)
     p = sub.add_parser("compare", help="a ROM run against a reference time series "
                                        "(measurement or full FSI)")

@@ -128,6 +128,26 @@ def test_energy_bounded_with_shipped_tolerances() -> None:
     assert res.lift_m.max() < 1.05 * res.lift_m[0], res.lift_m.max() / res.lift_m[0]
 
 
+def test_energy_conserved_at_the_shipped_tolerances() -> None:
+    """Same undamped elastic run at the shipped rtol 1e-5 and atol_lift_m 1e-9.
+
+    Requirement, not a measured value: issue 15 asks the energy balance to close to
+    1e-3 of the peak energy at the default tolerance; here, with no source of energy
+    or dissipation, that is the drift of the modal energy between contact-free samples
+    (the contact's strain energy is zero there). Measured 4.2e-4 after ~1100 impacts
+    in 5.0e4 steps (DP5 before: diverged to 3.8e12 m at rtol 1e-3, issue 15). The lift
+    bound is the energy bound of test_energy_conserved_elastic_contact with that drift.
+    """
+    res = simulate(load_scene(None, CONSERVATIVE))
+    assert res.stats["impacts_seat"] > 50
+    e = modal_energy(res)
+    free = contact_free(res)
+    assert free.sum() > 0.5 * free.size
+    drift = (e[free].max() - e[free].min()) / e[0]
+    assert drift < 1e-3, drift
+    assert res.lift_m.max() <= res.lift_m[0] * math.sqrt(1 + 1e-3)
+
+
 def test_restitution_dissipates_only_at_impacts(scene) -> None:
     sc = load_scene(None, {**CONSERVATIVE, **TIGHT, "contact.restitution": 0.7})
     res = simulate(sc)

@@ -1,7 +1,7 @@
 """A failed solve is an error, never a result: both model levels raise SolveFailed.
 
 The modal kernel gives up when its step size falls below its floor
-(``kernel.H_FLOOR_S``); made to fail here by a NaN in its inputs, which makes
+(``expint.H_FLOOR_S``); made to fail here by a NaN in its inputs, which makes
 every step's error estimate NaN (never accepted). With error control off
 (fixed step) the NaN is accepted instead and the outputs are not finite, the
 other failure. The 1D model fails when scipy's Radau reports ``success=False``.
@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rom import load_scene
+from rom import load_scene, simulate
 from rom.errors import SolveFailed
 from rom.transient.assembly import assemble
 from rom.transient.simulate import run_assembled
@@ -119,3 +119,26 @@ def test_1d_reports_accepted_steps(short_1d_scene) -> None:
     # Radau takes several RHS evaluations per accepted step (Newton iterations and
     # the finite-difference Jacobian): accepted steps are fewer than evaluations.
     assert 0 < st["n_steps"] < st["n_rhs"]
+
+
+@pytest.mark.slow
+def test_decayed_modes_are_flushed_not_subnormal() -> None:
+    """Issue 15: a long free oscillation slowed down threefold once its damped high modes
+    fell into subnormal floats (~100x slower arithmetic). The integrator flushes a modal
+    coordinate to zero below 1e-150 of its absolute tolerance (rom.transient.expint),
+    so after 4 s (mode 2 decays as exp(-zeta omega_2 t) = exp(-1.1e3), far below the
+    smallest normal float 2.2e-308) no state is subnormal, and the step count grows
+    linearly with the duration (both runs take the largest step in free flight)."""
+    counts = []
+    for duration in (2.0, 4.0):
+        sc = load_scene("free-oscillation", {"run.duration_s": duration,
+                                             "run.output_interval_s": 1e-3})
+        res = simulate(sc)
+        modal = np.concatenate([res.modal_reed, res.modal_reed_velocity], axis=1)
+        tiny = (modal != 0.0) & (np.abs(modal) < np.finfo(float).tiny)
+        assert not tiny.any(), f"subnormal modal coordinates after {duration} s"
+        counts.append(res.stats["n_steps"])
+    # free flight at run.max_step_s: n = T / h_max + a few steps at the start
+    h_max = load_scene("free-oscillation").run.max_step_s
+    for duration, n in zip((2.0, 4.0), counts, strict=True):
+        assert duration / h_max <= n <= duration / h_max + 50, (duration, n)
