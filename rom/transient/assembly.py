@@ -175,9 +175,11 @@ def assemble(scene: Scene) -> Assembled:
     y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), rig0])
     # Absolute tolerances in an energy norm: the deflection tolerance is mapped through
     # each mode's largest amplitude and scaled by omega_1/omega_j, velocities by omega_1.
-    # Equal tolerances on all modes let a near-zero high mode sit where DP5's stability
-    # function exceeds 1 on the imaginary axis (omega h > ~1) and grow unnoticed in an
-    # undamped run; weighting by the modal energy closes that hole.
+    # Equal tolerances on all modes let a near-zero high mode sit where an explicit
+    # method's stability function exceeds 1 on the imaginary axis and grow unnoticed in
+    # an undamped run (DP5, used before rom.transient.expint); weighting by the modal
+    # energy closes that hole, and it is the natural norm of the modes' energy.
+    # rom.transient.expint reads atol_q[0] * amp_r[0] back as atol_lift_m.
     a_lift = scene.run.atol_lift_m
     amp_r = np.maximum(np.abs(st_.phi_contact).max(axis=0), np.abs(st_.phi_bore))
     w1 = omega_r[0]
