@@ -707,3 +707,28 @@ def test_free_oscillation_scene_rings_at_the_free_reed_frequency():
     f_free = modes_summary(sc, 1).reed_free_hz[0]
     f_damped = f_free * math.sqrt(1 - sc.reed.damping_ratio**2)
     assert np.median(f) == pytest.approx(f_damped, rel=f_free * sc.run.output_interval_s)
+
+
+def test_phi_functions_against_their_integrals() -> None:
+    """phi_k(x) = int_0^1 exp((1 - s) x) s^(k-1) / (k-1)! ds (Hochbruck & Ostermann 2010,
+    eq. 2.10), by composite Gauss-Legendre (10 panels of 40 points): for |x| <= 60 the
+    integrand is entire and varies by at most e^6 per panel, where the degree-79 rule's
+    error is below 1e-16 relative (large-n rules carry ~1e-14 errors in their nodes).
+    Allowed: 1e-13 relative, the recurrence above |x| = 1 losing at most 1/|x|^3 <= 1
+    of a few ulp per operation, the series below it exact to 2e-17 (its truncation)."""
+    from rom.transient.expint_steps import phi_functions
+
+    sg, wg = np.polynomial.legendre.leggauss(40)
+    edges = np.linspace(0.0, 1.0, 11)
+    s = (0.5 * (sg[None, :] + 1.0) * 0.1 + edges[:-1, None]).ravel()
+    w = np.tile(0.05 * wg, 10)
+    rng = np.random.default_rng(15)
+    for mag in (1e-3, 0.01, 0.1, 0.3, 0.9, 1.0, 1.1, 3.0, 20.0, 60.0):
+        for _ in range(5):
+            x = mag * np.exp(1j * rng.uniform(0.5 * np.pi, 1.5 * np.pi))  # Re x <= 0
+            x = complex(-abs(x.real) * 0.1, x.imag) if rng.uniform() < 0.5 else complex(x)
+            got = phi_functions(x)
+            ref = [np.exp(x)] + [np.sum(w * np.exp((1 - s) * x) * s ** (k - 1))
+                                 / math.factorial(k - 1) for k in (1, 2, 3)]
+            for k in range(4):
+                assert abs(got[k] - ref[k]) <= 1e-13 * abs(ref[k]), (x, k, got[k], ref[k])

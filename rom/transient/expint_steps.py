@@ -27,9 +27,12 @@ def phi_functions(x):
     above it from ``phi_{k+1} = (phi_k - 1/k!) / x``, which loses at most a factor
     ``1 / |x|^3 <= 1`` of relative accuracy.
     """
-    if abs(x) < 1.0:
+    a = abs(x)
+    if a < 1.0:
+        # terms of the series kept: |x|^N / (N + 3)! < 2e-17 (1e-16 of phi_3 >= 1/6 e^-1)
+        n_terms = 7 if a < 1.0 / 64.0 else (10 if a < 0.125 else (14 if a < 0.5 else 18))
         p3 = 0.0 + 0.0j
-        for k in range(INV_FACT.shape[0] - 1, -1, -1):
+        for k in range(n_terms - 1, -1, -1):
             p3 = p3 * x + INV_FACT[k]
         p2 = 0.5 + x * p3
         p1 = 1.0 + x * p2
