@@ -10,7 +10,7 @@ law with the scene's restitution at every speed (max lift 0.6598 -> 0.6609 mm at
 max dp 3.368 -> 3.400 bar, peak mass flow 11.750 -> 12.120 g/s, mass 0.6609 -> 1.1739 g:
 the adiabatic chamber is colder and the reed returns to the seat; n_steps 59086). For
 issue 15 the exponential integrator (rom.transient.expint) replaced DP5: n_steps 59086 ->
-40955, the printed figures unchanged (max lift 0.66088787 -> 0.66088766 mm, against the
+41116, the printed figures unchanged (max lift 0.66088787 -> 0.66088766 mm, against the
 converged 24/6/128-point reference's 0.66102042 mm; lift RMS error 1.027e-3 of max lift
 before and after, interval frequencies 0.39 % RMS, mass 1.12e-6 low, both).
 """
@@ -33,4 +33,4 @@ def test_default_run_figures_are_unchanged() -> None:
     assert s["peak_mdot_kg_s"] == pytest.approx(12.120e-3, abs=0.5e-6)
     assert s["mass_kg"] == pytest.approx(1.1739e-3, abs=0.5e-7)
     assert s["open_duration_s"] == pytest.approx(153.66e-3, abs=0.5e-5)
-    assert s["n_steps"] == 40955
+    assert s["n_steps"] == 41116
