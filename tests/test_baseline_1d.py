@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rom import load_scene
-from rom.baseline.model1d import one_dof_parameters, simulate_1d
+from rom.baseline.model1d import lumped_film, one_dof_parameters, simulate_1d
 from rom.transient.contact import restitution_chi
 
 
@@ -71,3 +71,31 @@ def test_1d_seat_impact_has_the_restitution_at_every_speed(e_t: float) -> None:
                   * (1 - chi * e_t) / e_t)
         radau = res.stats["n_steps"] * (1e-6 + 1e-10 * v) / v
         assert -radau <= e - e_t <= spring + radau, (v, e - e_t, spring, radau)
+
+
+def test_1d_film_is_the_damping_of_b_at_slow_motion() -> None:
+    """The 1D model's films (one Maxwell element each for seat and retainer, lumped on
+    the static shape) have b(x)'s film part as their slow-motion damping: at every lift
+    of the grid, structural damping + seat + retainer film damping = b(x)."""
+    scene = load_scene()
+    prm = one_dof_parameters(scene)
+    h_f = scene.contact.penetration_tolerance_m
+    p1 = scene.gas.ambient_pressure_pa
+    for x, b, b_struct in zip(prm.lift_m, prm.damping_n_s_m, prm.structural_damping_n_s_m,
+                              strict=True):
+        c_s, k_s, c_r, k_r = lumped_film(prm, float(x), h_f, p1)
+        assert b_struct + c_s + c_r == pytest.approx(b, rel=1e-9)
+        assert k_s > 0.0 and k_r > 0.0
+
+
+def test_1d_damping_has_the_published_shape() -> None:
+    """valve_facts.md: b(x) has local maxima near the seat (x/x_max ~ 0) and the retainer
+    (~ 1), the seat one smaller. With the films growing to the contact tolerance both
+    ends rise above the middle (a qualitative check of the published shape)."""
+    prm = one_dof_parameters(load_scene())
+    r = prm.lift_m / prm.x_max_m
+    b = prm.damping_n_s_m
+    middle = b[(r > 0.3) & (r < 0.5)].max()
+    seat, ret = b[r < 0.01].max(), b[r > 0.99].max()
+    assert seat > 10 * middle and ret > 10 * middle
+    assert seat < ret

@@ -1,20 +1,9 @@
-"""Physics tests of the kernel's contact laws against independent analytic results.
+"""Physics tests of the kernel's impact law against independent results.
 
-Both laws are exercised through the compiled kernel itself (``kernel.rhs`` and
-``kernel.integrate``) on a one-mode, one-contact-point system: a unit modal
-mass whose coordinate *is* the gap (``phi = 1``), no spring, no damping, no
-flow (``source.kind = "free"`` gives dp = 0, so every table term is zero).
-
-Squeeze film (independent source: Reynolds lubrication equation)
-    A rigid plate of width B (the direction in which the gas escapes) and length
-    L >> B approaching a flat at speed -hdot across a film h, with ambient
-    pressure at both long edges: d/dx(h^3/(12 mu) dp/dx) = hdot gives
-    p(x) = 6 mu hdot (x^2 - B^2/4) / h^3 and the resultant
-    F = -mu B^3 L hdot / h^3 (Hamrock, Fundamentals of Fluid Film Lubrication,
-    ch. 8; the long-strip limit). The kernel applies that law per contact strip:
-    B = the strip's width over the plate (seat) or its overlap with the retainer,
-    L = the strip length ``ds`` along the reed; below ``contact.squeeze_min_gap_m``
-    it freezes h (a regularisation of the model, not physics).
+The law is exercised through the compiled kernel itself (``kernel.rhs`` and
+``kernel.integrate``) on the one-mode, one-contact-point system of
+``kernel_harness`` (a unit modal mass whose coordinate is the gap, no flow). The
+squeeze film's tests are in ``test_physics_squeeze_film.py``.
 
 Impact law (independent source: the nondimensional impact ODE integrated by scipy)
     m d'' = -k d^1.5 (1 + chi d'/v_in), d'(0) = v_in: nondimensionalised
@@ -29,10 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from kernel_harness import kernel_force, one_dof, pressed
 from scipy.integrate import solve_ivp
 
 from rom import load_scene
-from rom.sources.codes import SourceCode
 from rom.transient import kernel as kn
 from rom.transient import kernel_contact as kc
 from rom.transient import layout as ly
@@ -48,117 +37,6 @@ from rom.transient.contact import (
 def free_asm():
     """Assembled free-oscillation scene: its gas and table arrays feed the 1-DOF kernel."""
     return assemble(load_scene("free-oscillation"))
-
-
-def one_dof(asm, *, k_seat=0.0, c_seat=0.0, k_ret=0.0, c_ret=0.0, gap0=1.0, chi=0.0,
-            h_min=50e-6, floor=True):
-    """Kernel inputs of one unit-mass mode with one contact point (phi = 1 everywhere).
-
-    The floor on the approach speed is the assembly's formula for this point's mass
-    (1 / phi^2 = 1 kg); ``floor=False`` removes it.
-    """
-    a_seat = approach_speed_floor_coefficient(chi, k_seat, 1.0) if floor else 0.0
-    a_ret = approach_speed_floor_coefficient(chi, k_ret, 1.0) if floor else 0.0
-    st = (np.zeros(1), np.zeros(1), np.zeros(0), np.zeros(0), np.ones((1, 1)), np.ones(1),
-          np.ones(1), np.zeros((1, 0)), np.zeros(0), np.array([float(k_seat)]),
-          np.array([float(k_ret)]), np.array([float(gap0)]), np.array([float(c_seat)]),
-          np.array([float(c_ret)]), np.array([float(a_seat)]), np.array([float(a_ret)]))
-    fl = list(asm.fl)
-    fl[2] = np.ascontiguousarray(fl[2][:, :, :1])  # modal load of one mode (times dp = 0)
-    par = asm.par.copy()
-    par[ly.P_NR], par[ly.P_NT], par[ly.P_NC] = 1, 0, 1
-    par[ly.P_CHI] = chi
-    par[ly.P_HSQ] = h_min
-    assert int(par[ly.P_SRC]) == SourceCode.FREE  # p0 = p1, no fluid load, no flow
-    return par, st, tuple(fl)
-
-
-def kernel_force(asm, q: float, qd: float, v_in: float = 0.0, **kw) -> float:
-    """Generalised force on the unit modal mass (its acceleration) at gap q, speed qd,
-    with ``v_in`` the approach speed in the contact memory (seat and retainer)."""
-    par, st, fl = one_dof(asm, **kw)
-    dy = np.zeros(5)
-    aux = np.zeros(ly.N_AUX)
-    vin = np.full((2, 1), float(v_in))
-    kn.rhs(0.0, np.array([q, qd, 0.0, 0.0, 0.0]), par, st, fl, asm.gs, asm.src, vin, dy, aux)
-    return float(dy[1])
-
-
-# ---------------------------------------------------------------------------
-# squeeze film
-# ---------------------------------------------------------------------------
-
-MU = 1.8e-5           # Pa s, nitrogen at room temperature
-B_STRIP = 5e-3        # m, the neck width (flow escapes across it)
-L_STRIP = 0.6e-3      # m, one contact strip along the reed
-H_MIN = 50e-6
-
-
-def reynolds_long_strip(mu, b, length, h, hdot):
-    """Force on the plate of a long strip squeeze film (positive = pushes the plate away)."""
-    return -mu * b**3 * length * hdot / h**3
-
-
-@pytest.mark.parametrize("h", [60e-6, 0.1e-3, 0.2e-3, 0.4e-3, 0.64e-3])
-@pytest.mark.parametrize("hdot", [-0.5, 0.2])
-def test_seat_squeeze_film_is_reynolds_long_strip(free_asm, h: float, hdot: float) -> None:
-    c = MU * B_STRIP**3 * L_STRIP  # the coefficient simulate.assemble builds (checked below)
-    f = kernel_force(free_asm, h, hdot, c_seat=c, h_min=H_MIN)
-    # Same closed form evaluated in floating point: only round-off separates them.
-    assert f == pytest.approx(reynolds_long_strip(MU, B_STRIP, L_STRIP, h, hdot), rel=1e-12)
-
-
-@pytest.mark.parametrize("g", [60e-6, 0.1e-3, 0.3e-3])
-def test_retainer_squeeze_film_is_reynolds_long_strip(free_asm, g: float) -> None:
-    # Gap to the retainer g = gap0 - w; the reed approaching the retainer (w' > 0)
-    # closes the film (g' = -w'), so the film pushes the reed back down.
-    c = MU * B_STRIP**3 * L_STRIP
-    gap0, w, wd = 0.64e-3, 0.64e-3 - g, 0.3
-    f = kernel_force(free_asm, w, wd, k_ret=1.0, c_ret=c, gap0=gap0, h_min=H_MIN)
-    assert f == pytest.approx(-reynolds_long_strip(MU, B_STRIP, L_STRIP, g, -wd), rel=1e-9)
-
-
-def test_squeeze_film_frozen_below_min_gap(free_asm) -> None:
-    # Model regularisation (not Reynolds): below squeeze_min_gap_m the film force
-    # is that at the minimum gap, so contact stays finite.
-    c = MU * B_STRIP**3 * L_STRIP
-    f_min = kernel_force(free_asm, H_MIN * 1.000001, -0.5, c_seat=c, h_min=H_MIN)
-    for h in (1e-6, 20e-6, 0.5 * H_MIN):
-        assert kernel_force(free_asm, h, -0.5, c_seat=c, h_min=H_MIN) == pytest.approx(
-            f_min, rel=1e-5)
-
-
-@pytest.fixture(scope="module")
-def default_asm():
-    return assemble(load_scene())
-
-
-def test_assembled_coefficients_are_long_strip_reynolds(default_asm) -> None:
-    """On the neck every strip lies wholly on the plate (one strip of the reed width)
-    and under the retainer (overlap = min of both widths): the assembled
-    coefficients must be Reynolds' mu B^3 L there."""
-    st = default_asm.structure
-    mu = default_asm.gas.mu_pa_s
-    c_seat, c_ret = default_asm.st[12], default_asm.st[13]
-    whole = st.plate_fraction == 1.0
-    assert whole.sum() >= 10
-    np.testing.assert_allclose(c_seat[whole],
-                               mu * st.contact_width_m[whole] ** 3 * st.contact_ds_m[whole],
-                               rtol=1e-12)
-    overlap = np.minimum(st.contact_width_m, st.retainer_width_m)
-    np.testing.assert_allclose(c_ret, mu * overlap**3 * st.contact_ds_m, rtol=1e-12)
-
-
-def test_bore_strips_are_two_lands(default_asm) -> None:
-    """Over the bore the plate part of a strip is two lands of width B/2, one each side of
-    the bore, each venting into the bore and outwards: Reynolds gives 2 mu (B/2)^3 L."""
-    st = default_asm.structure
-    mu = default_asm.gas.mu_pa_s
-    split = (st.plate_fraction > 0.0) & (st.plate_fraction < 1.0)
-    assert split.sum() >= 5
-    b = st.plate_fraction[split] * st.contact_width_m[split]
-    np.testing.assert_allclose(default_asm.st[12][split],
-                               2.0 * mu * (0.5 * b) ** 3 * st.contact_ds_m[split], rtol=1e-6)
 
 
 # ---------------------------------------------------------------------------
@@ -213,8 +91,8 @@ def kernel_restitution(asm, e_target: float, v_in: float, *, floor: bool = True
     par, st, fl = one_dof(asm, k_seat=K_HC, chi=restitution_chi(e_target), floor=floor)
     # Hertz contact time ~3.2 (m^2 / (k^2 v))^(1/5), longer with damping: run 3x that.
     t_c = 3.3 * (1.0 / (K_HC**2 * v_in)) ** 0.2
-    y0 = np.array([0.0, -v_in, 0.0, 0.0, 0.0])
-    atol = np.array([1e-13, 1e-12, 1.0, 1.0, 1.0])
+    y0 = np.array([0.0, -v_in, 0.0, 0.0, 0.0, 0.0, 0.0])
+    atol = np.array([1e-13, 1e-12, 1.0, 1.0, 1.0, 1.0, 1.0])
     _, y, _, stats = kn.integrate(y0, 0.0, 3 * t_c, 3 * t_c / 100, RTOL, atol, t_c / 50,
                                   0.0, par, st, fl, asm.gs, asm.src)
     assert y[-1, 0] > 0.0 and y[-1, 1] > 0.0, f"the mass did not leave the seat ({v_in} m/s)"
@@ -286,15 +164,11 @@ def test_pressed_contact_does_not_collapse_the_step(free_asm) -> None:
     counts = {}
     for floor in (True, False):
         par, st, fl = one_dof(free_asm, k_seat=K_HC, chi=chi, floor=floor)
-        par[ly.P_SRC] = SourceCode.TABLE
-        p1 = par[ly.P_P1]
-        fl = list(fl)
-        fl[2] = np.full_like(fl[2], -f0 / 1e5)  # modal load per Pa: 1e5 Pa -> -10 N
-        src = (np.array([0.0, 1.0]), np.array([p1 + 1e5, p1 + 1e5]))
-        y0 = np.array([-d_s, -v_slow, 0.0, 0.0, 0.0])
-        atol = np.array([1e-9, 1e-9, 1.0, 1.0, 1.0])
+        par, fl, src = pressed(free_asm, par, fl, -f0)
+        y0 = np.array([-d_s, -v_slow, 0.0, 0.0, 0.0, 0.0, 0.0])
+        atol = np.array([1e-9, 1e-9, 1.0, 1.0, 1.0, 1.0, 1.0])
         _, y, _, stats = kn.integrate(y0, 0.0, t_end, t_end / 10, 1e-6, atol, 1e-3, 0.0,
-                                      par, st, tuple(fl), free_asm.gs, src)
+                                      par, st, fl, free_asm.gs, src)
         assert not stats[ly.S_FAIL]
         assert y[-1, 0] == pytest.approx(-d_s, rel=1e-3)  # it stays where the load holds it
         counts[floor] = stats[ly.S_NACC]
@@ -316,8 +190,8 @@ def test_contact_memory_moves_only_as_the_law_says() -> None:
                                                                 np.array([1.0]), np.array([0.0]),
                                                                 np.array([1.0]))
     vin = np.zeros((2, 1))
-    y = lambda w, wd: np.array([w, wd, 0.0, 0.0, 0.0])  # noqa: E731
-    dy = lambda a: np.array([0.0, a, 0.0, 0.0, 0.0])   # noqa: E731
+    y = lambda w, wd: np.array([w, wd, 0.0, 0.0, 0.0, 0.0, 0.0])  # noqa: E731
+    dy = lambda a: np.array([0.0, a, 0.0, 0.0, 0.0, 0.0, 0.0])   # noqa: E731
     assert not kc.update_contact_memory(y(2e-6, -0.3), dy(0.0), y(1e-6, -0.2), 1e-5, par, st,
                                         vin)
     assert vin[0, 0] == 0.2

@@ -70,7 +70,7 @@ def _balance_tolerance(t, mdec, rtol, throughput):
 
 def test_line_plus_chamber_mass_balance_in_kernel_states(rig_run) -> None:
     sc, asm, t, y, aux, stats = rig_run
-    ib = y.shape[1] - 3
+    ib = 2 * asm.structure.n_reed_modes + 2 * asm.structure.n_retainer_modes  # rig masses
     m_line, m_ch, m_out = y[:, ib], y[:, ib + 1], y[:, ib + 2]
     mdec = _supply(asm, aux[:, ly.A_PLINE])
     supplied = scipy.integrate.cumulative_trapezoid(mdec, t, initial=0.0)
@@ -105,7 +105,7 @@ def test_mass_balance_from_result_series(rig_run) -> None:
     # The kernel's pressure is the linear interpolation p(rho) of the table the
     # density comes from, so the round trip rho(p(rho)) returns the state (measured
     # 3e-16 relative); 1e-9 allows a table inversion accurate to solver tolerance.
-    ib = y.shape[1] - 3
+    ib = 2 * asm.structure.n_reed_modes + 2 * asm.structure.n_retainer_modes  # rig masses
     np.testing.assert_allclose(m_line, y[:, ib], rtol=1e-9)
     np.testing.assert_allclose(m_ch, y[:, ib + 1], rtol=1e-9)
     mdec = _supply(asm, res.line_pressure_pa)

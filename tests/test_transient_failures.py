@@ -78,9 +78,10 @@ def short_1d_scene():
 
 
 def test_1d_failure_raises_with_the_solver_message(short_1d_scene, monkeypatch) -> None:
+    import rom.baseline.events as ev
     import rom.baseline.model1d as m1
 
-    real = m1.solve_ivp
+    real = ev.solve_ivp
 
     def failing(*args, **kwargs):
         sol = real(*args, **kwargs)
@@ -88,7 +89,7 @@ def test_1d_failure_raises_with_the_solver_message(short_1d_scene, monkeypatch) 
         sol.message = "Required step size is less than spacing between numbers."
         return sol
 
-    monkeypatch.setattr(m1, "solve_ivp", failing)
+    monkeypatch.setattr(ev, "solve_ivp", failing)
     with pytest.raises(SolveFailed) as exc:
         m1.simulate_1d(short_1d_scene)
     msg = str(exc.value)
@@ -98,16 +99,17 @@ def test_1d_failure_raises_with_the_solver_message(short_1d_scene, monkeypatch) 
 
 
 def test_1d_non_finite_state_raises(short_1d_scene, monkeypatch) -> None:
+    import rom.baseline.events as ev
     import rom.baseline.model1d as m1
 
-    real = m1.solve_ivp
+    real = ev.solve_ivp
 
     def diverged(*args, **kwargs):
         sol = real(*args, **kwargs)
         sol.y[0, -1] = np.inf
         return sol
 
-    monkeypatch.setattr(m1, "solve_ivp", diverged)
+    monkeypatch.setattr(ev, "solve_ivp", diverged)
     with pytest.raises(SolveFailed, match="not finite"):
         m1.simulate_1d(short_1d_scene)
 

@@ -11,7 +11,11 @@ modal ROM, by static contact solutions under a bore-axis load
 m the Rayleigh mass of the tangent static shape of the reed held where it lies
 on the retainer (k_t its bore stiffness), b = 2 zeta sqrt(k_t m) plus the squeeze
 film of the contact strips on the static shape (local maxima near seat and
-retainer). As published, the retainer superposition adds x_ret = F_p / k_ret
+retainer). The films act as in the modal ROM (:mod:`rom.transient.contact`): one
+Maxwell element each for seat and retainer, its damping b's film part and its gas
+spring the strips' ``p_a A / h`` summed on the static shape (:func:`lumped_film`),
+whose force is a state; b(x) is the films' low-squeeze-number limit. As published,
+the retainer superposition adds x_ret = F_p / k_ret
 whenever a pressure force F_p acts (``fidelity.retainer = "rigid"`` or
 ``fidelity.retainer_superposition = false`` switch it off). Integrated, as
 published, with an implicit Runge-Kutta method for stiff systems (scipy's Radau IIA).
@@ -22,12 +26,12 @@ The source, gas tables, mass-flow law and lookup tables are those of the ROM.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import Radau, solve_ivp
+from scipy.integrate import Radau
 
+from rom.baseline.events import integrate_with_contact_events
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
 from rom.results.result import Result
@@ -42,6 +46,7 @@ from rom.transient.contact import (
     approach_speed_floor_coefficient,
     contact_force,
     scene_chi,
+    squeeze_film_areas,
     squeeze_film_coefficients,
 )
 from rom.transient.extrapolation import extrapolation_notes, sampled_extrapolation
@@ -56,10 +61,13 @@ class OneDofParameters:
     lift_m: np.ndarray
     spring_force_n: np.ndarray
     mass_kg: np.ndarray
-    damping_n_s_m: np.ndarray
+    damping_n_s_m: np.ndarray  # b(x): structural + the squeeze films' Reynolds damping
     seat_stiffness: float      # Hertz stiffness of the whole seat, N/m^1.5
     x_max_m: float
     end_stiffness: float       # Hertz stiffness beyond x_max, N/m^1.5
+    structural_damping_n_s_m: np.ndarray  # 2 zeta sqrt(k_t m), the part of b(x) not film
+    strip_shape: np.ndarray    # (n_lift, nc): contact-strip deflection per bore lift
+    film_strips: tuple         # (c_seat, c_ret, area_seat, area_ret, retainer_gap_m), (nc,) each
 
 
 def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
@@ -77,12 +85,13 @@ def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
     st = build_structure(rigid)
     x_max = scene.retainer.lift_at_bore_m if scene.retainer.present else np.inf
     loads = np.concatenate([[0.0], np.geomspace(1e-2, 1e3, n_lift)])
-    lifts, forces, masses, damps = [], [], [], []
+    lifts, forces, masses, damps, structural, shapes = [], [], [], [], [], []
     zeta = scene.reed.damping_ratio
     gas_mu = scene_gas_tables(scene).mu_pa_s if scene.contact.squeeze_film else 0.0
-    hmin = scene.contact.squeeze_min_gap_m
+    hmin = scene.contact.penetration_tolerance_m
     c = scene.contact
     c_seat, c_ret = squeeze_film_coefficients(st, gas_mu, c.seat)
+    area_seat, area_ret = squeeze_film_areas(st, c.seat)
     for p in loads:
         s = solve_static(st, max(p, 1e-6))
         _, kt = tangent_modes(st, s)
@@ -99,6 +108,8 @@ def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
         forces.append(p)
         masses.append(m)
         damps.append(2 * zeta * np.sqrt(kt * m) + b_sq)
+        structural.append(2 * zeta * np.sqrt(kt * m))
+        shapes.append(shape)
         if s.lift_m > 0.9995 * x_max:
             break
     lift_arr = np.array(lifts)
@@ -108,7 +119,38 @@ def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
     head = np.abs(st.contact_s_m - st.planform.bore_axis_s_m) <= 0.5 * st.seat.bore_diameter_m
     k_end = c.stiffness_n_m25 * float(np.sum(st.contact_ds_m[head]))
     return OneDofParameters(lift_arr[order], np.array(forces)[order], np.array(masses)[order],
-                            np.array(damps)[order], k_seat, float(x_max), k_end)
+                            np.array(damps)[order], k_seat, float(x_max), k_end,
+                            np.array(structural)[order], np.array(shapes)[order],
+                            (c_seat, c_ret, area_seat, area_ret, st.retainer_gap_m))
+
+
+def lumped_film(prm: OneDofParameters, x: float, h_floor_m: float, p_a: float
+                ) -> tuple[float, float, float, float]:
+    """Squeeze films of the 1D model at bore lift x, on the static shape there.
+
+    Each strip's Reynolds damping ``c / h^3`` and gas spring ``p_a A / h``
+    (:mod:`rom.transient.contact`, the gap held at ``h_floor_m`` below it) times the
+    square of its deflection per bore lift, summed over the strips.
+
+    Returns
+    -------
+    c_seat, k_seat, c_ret, k_ret : float
+        Damping [N s/m] and spring [N/m] of the seat film and of the retainer film.
+    """
+    xq = min(max(x, 0.0), float(prm.lift_m[-1]))
+    i = int(np.clip(np.searchsorted(prm.lift_m, xq) - 1, 0, len(prm.lift_m) - 2))
+    w = (xq - prm.lift_m[i]) / (prm.lift_m[i + 1] - prm.lift_m[i])
+    shape = (1.0 - w) * prm.strip_shape[i] + w * prm.strip_shape[i + 1]
+    c_s, c_r, a_s, a_r, gap = prm.film_strips
+    s2 = shape * shape
+    h = np.maximum(shape * xq, h_floor_m)
+    out = [float(np.sum(c_s * s2 / h**3)), float(np.sum(p_a * a_s * s2 / h))]
+    if np.isfinite(gap).all():
+        h = np.maximum(gap - shape * xq, h_floor_m)
+        out += [float(np.sum(c_r * s2 / h**3)), float(np.sum(p_a * a_r * s2 / h))]
+    else:
+        out += [0.0, 0.0]
+    return out[0], out[1], out[2], out[3]
 
 
 def simulate_1d(scene: Scene) -> Result:
@@ -162,6 +204,8 @@ def simulate_1d(scene: Scene) -> Result:
     lg, dg = fluid.lift_grid_m, fluid.dp_grid_pa
     k_linear = float((prm.spring_force_n[1] - prm.spring_force_n[0])
                      / (prm.lift_m[1] - prm.lift_m[0]))  # the spring's slope at x = 0
+    h_floor = scene.contact.penetration_tolerance_m
+    f_atol = scene.run.atol_lift_m * k_linear
 
     def pressures(t: float, y: np.ndarray) -> tuple[float, float]:
         if src.code == SourceCode.RIG:
@@ -190,7 +234,12 @@ def simulate_1d(scene: Scene) -> Result:
                 f_seat = contact_force(prm.seat_stiffness, -x, -v, chi, v_in["seat"], a_seat)
                 fs -= f_seat
         m = float(np.interp(xq, prm.lift_m, prm.mass_kg))
-        b = float(np.interp(xq, prm.lift_m, prm.damping_n_s_m))
+        b = float(np.interp(xq, prm.lift_m, prm.structural_damping_n_s_m))
+        # The films as in the modal ROM, one Maxwell element each (rom.transient.contact):
+        # force states y[5] (seat, pushing up) and y[6] (retainer, pushing down).
+        c_fs, k_fs, c_fr, k_fr = lumped_film(prm, x, h_floor, p1)
+        dfs = (-c_fs * v - y[5]) * k_fs / c_fs if c_fs > 0.0 else 0.0
+        dfr = (c_fr * v - y[6]) * k_fr / c_fr if c_fr > 0.0 else 0.0
         f_fluid = dp * bilinear_lookup(xq, abs(dp), lg, dg, fluid.force_per_pa)
         x_ret = f_fluid / k_ret if (superpose and f_fluid > 0) else 0.0
         x_tot = x + x_ret
@@ -199,7 +248,8 @@ def simulate_1d(scene: Scene) -> Result:
         if a_flow > 0 and dp != 0:
             mdot = (bilinear_lookup(xq, abs(dp), lg, dg, coef_tab) * a_flow
                     * float(gas.flux(p0, p1, form=form)))
-        return {"x": x, "v": v, "acc": (f_fluid - b * v - fs) / m, "p0": p0, "dp": dp,
+        return {"x": x, "v": v, "acc": (f_fluid - b * v - fs + y[5] - y[6]) / m,
+                "dfs": dfs, "dfr": dfr, "p0": p0, "dp": dp,
                 "p_line": p_line, "mdot": mdot, "x_ret": x_ret, "x_tot": x_tot,
                 "f_fluid": f_fluid, "f_seat": f_seat,
                 "f_ret": max(f_fluid, 0.0) if x >= prm.x_max_m else 0.0}
@@ -215,10 +265,11 @@ def simulate_1d(scene: Scene) -> Result:
             m_sol = a_sol * solenoid_opening(t, s.solenoid_open_s, s.solenoid_duration_s,
                                       s.solenoid_ramp_s) * float(gas.flux(e["p_line"], e["p0"]))
             dm_line, dm_ch = m_dec - m_sol, m_sol - e["mdot"]
-        return np.array([e["v"], e["acc"], dm_line, dm_ch, e["mdot"]])
+        return np.array([e["v"], e["acc"], dm_line, dm_ch, e["mdot"], e["dfs"], e["dfr"]])
 
     x0 = scene.initial.bore_lift_m
-    y0 = np.array([x0, scene.initial.bore_velocity_m_s, *initial_rig_masses(scene, gas), 0.0])
+    y0 = np.array([x0, scene.initial.bore_velocity_m_s, *initial_rig_masses(scene, gas), 0.0,
+                   0.0, 0.0])
     t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,
                        scene.run.output_interval_s)
     t_eval = t_eval[t_eval <= scene.run.duration_s]
@@ -235,9 +286,11 @@ def simulate_1d(scene: Scene) -> Result:
                 accepted[0] += 1
             return ok, message
 
-    sol = _integrate_with_contact_events(
-        rhs, y0, t_eval, scene, CountingRadau, prm, v_in,
-        dict(rtol=scene.run.rtol, atol=[scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12],
+    sol = integrate_with_contact_events(
+        rhs, y0, t_eval, scene, CountingRadau, prm.seat_stiffness > 0.0, prm.x_max_m, v_in,
+        # a film force's tolerance: the force that deflects the bore by the lift tolerance
+        dict(rtol=scene.run.rtol, atol=[scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12,
+                                        f_atol, f_atol],
              max_step=scene.run.max_step_s * 10))
     wall = time.perf_counter() - t0
     where = (f"1D model ({scene.name}, scipy Radau): the integration reached "
@@ -289,102 +342,3 @@ def simulate_1d(scene: Scene) -> Result:
                "table_mismatches": list(resources.table_mismatches)},
         table_sha256=table.file_sha256 or "", wall_time_s=wall,
     )
-
-
-@dataclass(frozen=True)
-class _Joined:
-    """scipy solutions between contact events, joined: samples, the approach speeds in
-    use at each (rows seat, end), the contacts, and scipy's counters and outcome."""
-
-    t: np.ndarray
-    y: np.ndarray
-    v_in: np.ndarray
-    contacts: list
-    nfev: int
-    njev: int
-    success: bool
-    message: str
-
-
-def _integrate_with_contact_events(rhs: Callable, y0: np.ndarray, t_eval: np.ndarray,
-                                   scene: Scene, method: type, prm: OneDofParameters,
-                                   v_in: dict[str, float], options: dict) -> _Joined:
-    """solve_ivp from contact onset to contact onset, with v_in known at each restart.
-
-    The impact law needs the approach speed at the onset of each contact: a terminal
-    event stops the integration where the reed reaches the seat (x = 0, downwards) or
-    x_max (upwards), ``v_in`` takes the speed there, and the integration restarts from
-    that state; a second event ends the contact (the reverse crossing). Returns the
-    joined solution (``t``, ``y``, ``nfev``, ``njev``, ``success``, ``message``) and
-    the contacts (see :func:`simulate_1d`).
-    """
-    seat = prm.seat_stiffness > 0.0
-    end = bool(np.isfinite(prm.x_max_m))
-
-    # The crossings are taken a thousandth of the lift tolerance inside the surface: a
-    # reed lying exactly on the seat plane (x = 0 at rest before the surge) is then no
-    # sequence of zero-length contacts, and v_in changes by a negligible a * 1e-3 atol / v.
-    eps = 1e-3 * scene.run.atol_lift_m
-
-    def at_seat(t: float, y: np.ndarray) -> float:
-        return float(y[0] + eps)
-
-    def at_end(t: float, y: np.ndarray) -> float:
-        return float(y[0] - prm.x_max_m - eps)
-
-    t_end = scene.run.duration_s
-    ts: list[np.ndarray] = []
-    ys: list[np.ndarray] = []
-    vins: list[np.ndarray] = []
-    contacts: list[dict] = []
-    nfev = njev = 0
-    t0, y = 0.0, np.asarray(y0, dtype=float)
-    in_seat, in_end = seat and y[0] < 0.0, end and y[0] > prm.x_max_m
-    v_in["seat"], v_in["end"] = max(-y[1], 0.0), max(y[1], 0.0)
-    first = True
-    while True:
-        events, names = [], []
-        for name, fun, present, inside, onset in (("seat", at_seat, seat, in_seat, -1),
-                                                  ("end", at_end, end, in_end, 1)):
-            if present:
-                # the onset of a contact where out of it, its end where in it
-                fun = _event(fun, -onset if inside else onset)
-                events.append(fun)
-                names.append((name, inside))
-        te = t_eval[(t_eval >= t0) if first else (t_eval > t0)]
-        sol = solve_ivp(rhs, (t0, t_end), y, method=method, t_eval=te, events=events or None,
-                        **options)
-        ts.append(sol.t)
-        ys.append(sol.y)
-        vins.append(np.tile([[v_in["seat"]], [v_in["end"]]], (1, len(sol.t))))
-        nfev += int(sol.nfev)
-        njev += int(sol.njev)
-        first = False
-        if sol.status != 1:
-            break
-        k = next(i for i, te_ in enumerate(sol.t_events) if len(te_))
-        t0, y = float(sol.t_events[k][0]), np.array(sol.y_events[k][0], dtype=float)
-        name, inside = names[k]
-        surface = "seat" if name == "seat" else "retainer"
-        speed = -y[1] if name == "seat" else y[1]  # towards the surface: > 0
-        if inside:  # the contact ends
-            contacts[-1].update({"t_out_s": t0, "v_out_m_s": float(-speed)})
-        else:
-            v_in[name] = max(float(speed), 0.0)
-            contacts.append({"surface": surface, "t_in_s": t0, "v_in_m_s": v_in[name]})
-        if name == "seat":
-            in_seat = not inside
-        else:
-            in_end = not inside
-    return _Joined(np.concatenate(ts), np.concatenate(ys, axis=1), np.concatenate(vins, axis=1),
-                   contacts, nfev, njev, bool(sol.success), str(sol.message))
-
-
-def _event(fun: Callable, direction: int) -> Callable:
-    """A terminal solve_ivp event of ``fun`` crossing zero in ``direction``."""
-    def event(t: float, y: np.ndarray) -> float:
-        return fun(t, y)
-
-    event.terminal = True  # type: ignore[attr-defined]
-    event.direction = direction  # type: ignore[attr-defined]
-    return event

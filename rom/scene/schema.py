@@ -77,13 +77,15 @@ class ContactSection:
     restitution: float = _f(0.7, "coefficient of restitution of an impact, at every impact "
                             "speed (the contact damping is scaled by each contact's own "
                             "approach speed)", lo=0.0, hi=1.0, lo_open=True)
-    penetration_tolerance_m: float = _f(10e-6, "largest penetration accepted; "
-                                        "a run exceeding it is flagged", lo=0.0, lo_open=True)
+    penetration_tolerance_m: float = _f(10e-6, "largest penetration accepted (a run exceeding "
+                                        "it is flagged), and the gap down to which the "
+                                        "squeeze film grows (held below it)",
+                                        lo=0.0, lo_open=True)
     seat: bool = _f(True, "false: no valve plate under the reed (free swing through the seat "
                     "plane, as in a manual excitation test of the bare reed)")
-    squeeze_film: bool = _f(True, "viscous squeeze-film damping near seat and retainer")
-    squeeze_min_gap_m: float = _f(50e-6, "gap below which the squeeze film stops growing",
-                                  lo=0.0, lo_open=True)
+    squeeze_film: bool = _f(True, "gas squeeze film between reed and seat and between reed "
+                            "and retainer (compressible: a damper at large gaps, a gas spring "
+                            "at small; it grows down to penetration_tolerance_m)")
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ from rom.transient import layout as ly
 from rom.transient.contact import (
     approach_speed_floor_coefficient,
     scene_chi,
+    squeeze_film_areas,
     squeeze_film_coefficients,
 )
 from rom.transient.inputs import check_scene_resources, initial_rig_masses, scene_gas_tables
@@ -117,6 +118,7 @@ def assemble(scene: Scene) -> Assembled:
     a_ret = approach_speed_floor_coefficient(chi, k_ret, 1.0 / inv_m_ret)
     c_seat, c_ret = squeeze_film_coefficients(st_, gas.mu_pa_s if c.squeeze_film else 0.0,
                                               c.seat)
+    area_seat, area_ret = squeeze_film_areas(st_, c.seat)
     reed_modes = st_.reed.modes
     omega_r = reed_modes.omega_rad_s
     zeta_r = np.full(nr, scene.reed.damping_ratio)
@@ -139,14 +141,17 @@ def assemble(scene: Scene) -> Assembled:
     par[ly.P_TOPEN], par[ly.P_TDUR], par[ly.P_TRAMP] = (
         s.solenoid_open_s, s.solenoid_duration_s, s.solenoid_ramp_s)
     par[ly.P_CHI] = chi
-    par[ly.P_HSQ] = c.squeeze_min_gap_m
+    # The film grows down to the contact tolerance; its relaxation time is held at
+    # least 1 / (highest kept modal frequency) (rom.transient.contact).
+    par[ly.P_HSQ] = c.penetration_tolerance_m
+    par[ly.P_TAUMIN] = 1.0 / max(float(omega_r.max()), float(omega_t.max()) if nt else 0.0)
     par[ly.P_MFORM] = 0.0 if scene.fidelity.mass_flow == "nozzle" else 1.0
     par[ly.P_ABORE] = st_.seat.bore_area_m2
     par[ly.P_DBORE] = st_.seat.bore_diameter_m
     c64 = np.ascontiguousarray
     st = (c64(omega_r), zeta_r, c64(omega_t), zeta_t, c64(st_.phi_contact), c64(st_.phi_bore),
           c64(st_.phi_tip), c64(st_.psi_contact), c64(st_.psi_bore), k_seat, k_ret, gap,
-          c_seat, c_ret, a_seat, a_ret)
+          c_seat, c_ret, a_seat, a_ret, area_seat, area_ret)
     fl = (fluid.lift_grid_m, fluid.dp_grid_pa, c64(fluid.modal_load), c64(fluid.cd_nozzle),
           c64(fluid.alpha), c64(fluid.force_per_pa))
     gs = (np.array(gas.log_p_grid), np.array(gas.pr_grid), np.array(gas.G_nozzle),
@@ -154,7 +159,7 @@ def assemble(scene: Scene) -> Assembled:
     src = (src_arr.t_s, src_arr.p0_pa)
     q0, qd0 = initial_modal_state(st_, scene.initial.bore_lift_m, scene.initial.bore_velocity_m_s)
     m_line0, m_ch0 = initial_rig_masses(scene, gas)
-    y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), [m_line0, m_ch0, 0.0]])
+    y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), [m_line0, m_ch0, 0.0], np.zeros(2 * nc)])
     # Absolute tolerances in an energy norm: the deflection tolerance is mapped through
     # each mode's largest amplitude and scaled by omega_1/omega_j, velocities by omega_1.
     # Equal tolerances on all modes let a near-zero high mode sit where DP5's stability
@@ -172,6 +177,12 @@ def assemble(scene: Scene) -> Assembled:
     else:
         atol_r = atol_rd = np.zeros(0)
     m_scale = 1e-6 * max(m_line0 + m_ch0, 1e-12)
-    atol = np.concatenate([atol_q, atol_qd, atol_r, atol_rd, [m_scale, m_scale, m_scale]])
+    # A film force's tolerance is the force that deflects its point statically by the
+    # lift tolerance (the point's compliance in the kept modes, reed and retainer in
+    # series for the retainer film).
+    comp_seat = np.sum(st_.phi_contact ** 2 / omega_r ** 2, axis=1)
+    comp_ret = comp_seat + (np.sum(st_.psi_contact ** 2 / omega_t ** 2, axis=1) if nt else 0.0)
+    atol = np.concatenate([atol_q, atol_qd, atol_r, atol_rd, [m_scale, m_scale, m_scale],
+                           a_lift / comp_seat, a_lift / comp_ret])
     return Assembled(scene, st_, table, gas, fluid, par, st, fl, gs, src, y0, atol,
                      resources.table_mismatches)

@@ -56,6 +56,41 @@ Floor on v_in (resting contact)
     below ``1 / 0.456^2 = 4.8`` strip masses (``(zeta_max / (0.456 chi))^2`` of them)
     still never reaches the floor, a heavier one has its damping capped near its
     deepest penetration (e above the scene's there).
+
+Squeeze film (per contact strip: width W across which the gas escapes, length L = ds)
+    Incompressible, Reynolds' long strip gives ``F = c v / h^3``, ``c = mu W^3 L``
+    (Hamrock, Fundamentals of Fluid Film Lubrication, ch. 8), v the closing speed.
+    Below about 50 um the gas is compressed before it escapes: the linearised
+    isothermal Reynolds equation (the gap's heat diffusion time h^2 / alpha is 5 us at
+    10 um, against periods of 0.3 ms) for a harmonic gap change dh gives
+    ``F = -(p_a W L / h) (1 - tanh(z) / z) dh``, ``z = sqrt(i sigma) / 2``, squeeze
+    number ``sigma = 12 mu omega W^2 / (p_a h^2)`` (Griffin, Richardson & Yamanami 1966;
+    Blech 1983 for plates): for small sigma Reynolds' damper, for large sigma the
+    trapped gas spring ``p_a W L / h``, the film turning from damper to spring near
+    sigma = 10. The time-domain form here is one Maxwell element, that spring
+    ``k = p_a A / h`` (A = W L) in series with that damper, a film-force state with
+    ``dF/dt = (c v / h^3 - F) / tau``, ``tau = c / (k h^3) = mu W^2 / (p_a h^2)``
+    (:func:`film_force_rate`; Veijola et al. 1995 sum such elements): exact in both
+    limits, within 18 % of ``1 - tanh(z)/z`` in magnitude at every sigma (worst at
+    sigma = 35). p_a is the ambient pressure p1, around the reed neck and the retainer;
+    the seat lands next to the bore have a higher mean pressure while dp > 0, so a
+    smaller sigma there: p1 overstates their compressibility.
+
+    The damping grows towards contact down to ``h_f = contact.penetration_tolerance_m``
+    (10 um) and is held there below it (c, k, tau at h_f: the force stays bounded). Why
+    that gap and not contact (h = 0), where the flat-film law diverges: the model
+    places the surfaces only to within the penetration it accepts (the contact
+    springs overlap by up to that); the reed's flatness and tilt across a strip are
+    not resolved below it; and the published b(x) has local maxima near seat and
+    retainer, not an unbounded growth. Above h_f the continuum film holds: nitrogen's
+    mean free path at 1 bar is 65 nm, Kn <= 0.0065, slip (mu / (1 + 9.638 Kn^1.159),
+    Veijola et al. 1995) changes mu by at most 3 %.
+
+    Where the gap is large, tau falls as 1/h^2 and the film state would be the
+    stiffest part of the system; tau is held at least ``tau_min = 1 / omega_max``,
+    the highest kept modal frequency, which bounds the explicit step already. That
+    only lags the film force by omega tau_min (1.9 % at 3 kHz for 8 reed modes) where
+    tau < tau_min, i.e. where the film is a pure damper (sigma < 12 omega / omega_max).
 """
 
 from __future__ import annotations
@@ -223,3 +258,54 @@ def squeeze_film_coefficients(structure: Structure, mu_pa_s: float, seat: bool
                      mu_pa_s * np.minimum(st.contact_width_m, st.retainer_width_m) ** 3
                      * st.contact_ds_m, 0.0)
     return c_seat, c_ret
+
+
+def squeeze_film_areas(structure: Structure, seat: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Film areas ``A = W L`` of the contact strips at seat and retainer [m^2].
+
+    The same widths as :func:`squeeze_film_coefficients` (the plate part of the reed
+    width, its overlap with the retainer), times ``ds``; 0 where there is no film.
+    """
+    st = structure
+    plate = st.plate_fraction if seat else np.zeros_like(st.plate_fraction)
+    a_seat = plate * st.contact_width_m * st.contact_ds_m
+    a_ret = np.where(np.isfinite(st.retainer_gap_m),
+                     np.minimum(st.contact_width_m, st.retainer_width_m) * st.contact_ds_m, 0.0)
+    return a_seat, a_ret
+
+
+def film_force_rate(c: float, area: float, p_a: float, h: float, h_floor: float,
+                    tau_min: float, closing_speed: float, force: float) -> float:
+    """Rate of the film force of one strip, ``(c v / h^3 - F) / tau`` (module docstring).
+
+    Parameters
+    ----------
+    c : float
+        Reynolds coefficient ``mu W^3 L`` [N s m] (:func:`squeeze_film_coefficients`);
+        0: no film, rate 0.
+    area : float
+        Film area ``W L`` [m^2] (:func:`squeeze_film_areas`).
+    p_a : float
+        Ambient pressure of the film [Pa].
+    h : float
+        Gap [m]; below ``h_floor`` the film is that at ``h_floor``.
+    h_floor : float
+        Gap down to which the film grows [m].
+    tau_min : float
+        Smallest relaxation time [s].
+    closing_speed : float
+        Rate at which the gap closes [m/s] (``-dh/dt``).
+    force : float
+        Film force [N] (> 0: pushes the surfaces apart).
+
+    Returns
+    -------
+    float
+        dF/dt [N/s].
+    """
+    if c <= 0.0:
+        return 0.0
+    he = max(h, h_floor)
+    damping = c / (he * he * he)
+    tau = max(damping * he / (p_a * area), tau_min)
+    return (damping * closing_speed - force) / tau

@@ -51,7 +51,8 @@ def _interp1(x, xp, fp):
 def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     """Time derivative of the state and the auxiliary outputs at (t, y).
 
-    State layout: ``[q (nr), qdot (nr), r (nt), rdot (nt), m_line, m_chamber, m_out]``;
+    State layout: ``[q (nr), qdot (nr), r (nt), rdot (nt), m_line, m_chamber, m_out,
+    F_seat_film (nc), F_retainer_film (nc)]``;
     ``vin`` is the contact memory (:mod:`rom.transient.kernel_contact`), read only.
     """
     omega_r, zeta_r, omega_t, zeta_t, phi_b, phi_tip, psi_b = (
@@ -90,7 +91,7 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     fq = np.zeros(nr)
     fr = np.zeros(nt)
     f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret = contact_loads(
-        y, par, st, vin, fq, fr)
+        y, par, st, vin, fq, fr, dy)
 
     # --- quasi-steady fluid load and mass flow from the tables ------------
     adp = abs(dp)
@@ -195,8 +196,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     """Integrate from t0 to t1 and sample every ``dt_out``.
 
     ``fixed_step > 0`` disables error control (used by the convergence-order
-    test); otherwise steps adapt so that the RMS of the embedded error,
-    weighted by ``atol + rtol*|y|``, stays below one.
+    test); otherwise steps adapt so that the embedded error, weighted by
+    ``atol + rtol*|y|``, has a root sum of squares below ``sqrt(n_core)``, n_core the
+    number of states before the film forces (the RMS over those when the films err
+    nothing).
 
     Returns
     -------
@@ -210,6 +213,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     """
     ny = y0.shape[0]
     nr = int(par[ly.P_NR])
+    # The error is the RMS over the mechanical and rig states; the film forces after
+    # them add their weighted errors without diluting the others' (the norm the
+    # tolerances had before the films were states).
+    n_core = 2 * nr + 2 * int(par[ly.P_NT]) + 3
     phi_b = st[5]
     n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
     t_out = t0 + dt_out * np.arange(n_out)
@@ -263,7 +270,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             err += (e / sc) ** 2
             if m < nr:
                 errlift += phi_b[m] * e
-        err = np.sqrt(err / ny)
+        err = np.sqrt(err / n_core)
         if fixed_step > 0 or err <= 1.0:
             # Hermite sampling of every output time inside the accepted step; its
             # outputs with the contact memory the step used (one RHS evaluation each).

@@ -1,4 +1,8 @@
-"""Compiled contact loads of the transient kernel, and the contact memory they read.
+"""Compiled contact and squeeze-film loads of the transient kernel, and the contact memory.
+
+The film force of each strip at seat and retainer is a state (after the rig's masses:
+``y[ib + 3 + i]`` seat, ``y[ib + 3 + nc + i]`` retainer, ``ib = 2 nr + 2 nt``) whose
+rate :func:`rom.transient.contact.film_force_rate` gives.
 
 Every contact point carries, for the seat and for the retainer, the approach speed
 v_in at the onset of its current contact (``vin[0, i]``, ``vin[1, i]``), which the
@@ -16,9 +20,10 @@ import math
 
 from rom.jit import njit
 from rom.transient import layout as ly
-from rom.transient.contact import contact_force
+from rom.transient.contact import contact_force, film_force_rate
 
 contact_force_jit = njit(cache=True)(contact_force)
+film_force_rate_jit = njit(cache=True)(film_force_rate)
 
 
 @njit(cache=True)
@@ -125,8 +130,9 @@ def update_contact_memory(y0, dy0, y1, h, par, st, vin):
 
 
 @njit(cache=True)
-def contact_loads(y, par, st, vin, fq, fr):
-    """Add the contact and squeeze-film loads to the modal forces fq (reed), fr (retainer).
+def contact_loads(y, par, st, vin, fq, fr, dy):
+    """Add the contact and squeeze-film loads to the modal forces fq (reed), fr (retainer),
+    and write the film forces' rates into dy.
 
     Returns
     -------
@@ -137,12 +143,14 @@ def contact_loads(y, par, st, vin, fq, fr):
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
     nc = int(par[ly.P_NC])
+    iff = 2 * nr + 2 * nt + 3
     phi_c, psi_c = st[4], st[7]
     k_seat, k_ret, gap0, c_seat, c_ret = st[9], st[10], st[11], st[12], st[13]
-    a_seat, a_ret = st[14], st[15]
+    a_seat, a_ret, area_seat, area_ret = st[14], st[15], st[16], st[17]
     chi = par[ly.P_CHI]
-    h_sq = par[ly.P_HSQ]
-    hmin3 = h_sq ** 3
+    h_f = par[ly.P_HSQ]
+    tau_min = par[ly.P_TAUMIN]
+    p_a = par[ly.P_P1]
     f_seat_tot = 0.0
     f_ret_tot = 0.0
     pen_seat = 0.0
@@ -151,8 +159,10 @@ def contact_loads(y, par, st, vin, fq, fr):
     n_ret = 0
     for i in range(nc):
         w, wd, v, vd = point_kinematics(i, y, nr, nt, phi_c, psi_c)
-        f_reed = 0.0
-        f_on_ret = 0.0
+        f_seat_film = y[iff + i]
+        f_ret_film = y[iff + nc + i]
+        f_reed = f_seat_film - f_ret_film  # the films push the surfaces apart
+        f_on_ret = f_ret_film
         # Seat: force only while pressing (no adhesion).
         if w < 0.0 and k_seat[i] > 0.0:
             d = -w
@@ -162,26 +172,21 @@ def contact_loads(y, par, st, vin, fq, fr):
             if d > pen_seat:
                 pen_seat = d
             n_seat += 1
+        dy[iff + i] = film_force_rate_jit(c_seat[i], area_seat[i], p_a, w, h_f, tau_min, -wd,
+                                          f_seat_film)
         # Retainer contact: the gap closes when the reed rises above the deflected retainer.
-        if k_ret[i] > 0.0:
-            g = gap0[i] + v - w
-            if g < 0.0:
-                d = -g
-                fc = contact_force_jit(k_ret[i], d, wd - vd, chi, vin[1, i], a_ret[i])
-                f_reed -= fc
-                f_on_ret += fc
-                f_ret_tot += fc
-                if d > pen_ret:
-                    pen_ret = d
-                n_ret += 1
-            if c_ret[i] > 0.0:
-                h3 = g * g * g if g > h_sq else hmin3
-                fsq = c_ret[i] * (vd - wd) / h3
-                f_reed += fsq
-                f_on_ret -= fsq
-        if c_seat[i] > 0.0:
-            h3 = w * w * w if w > h_sq else hmin3
-            f_reed -= c_seat[i] * wd / h3
+        g = gap0[i] + v - w
+        if g < 0.0 and k_ret[i] > 0.0:
+            d = -g
+            fc = contact_force_jit(k_ret[i], d, wd - vd, chi, vin[1, i], a_ret[i])
+            f_reed -= fc
+            f_on_ret += fc
+            f_ret_tot += fc
+            if d > pen_ret:
+                pen_ret = d
+            n_ret += 1
+        dy[iff + nc + i] = film_force_rate_jit(c_ret[i], area_ret[i], p_a, g, h_f, tau_min,
+                                               wd - vd, f_ret_film)
         for j in range(nr):
             fq[j] += phi_c[i, j] * f_reed
         for j in range(nt):

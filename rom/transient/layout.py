@@ -15,7 +15,8 @@ from __future__ import annotations
 P_NR, P_NT, P_NC, P_SRC, P_P1, P_PTEST, P_VLINE, P_VCH = 0, 1, 2, 3, 4, 5, 6, 7
 # P_CHI: the impact law's damping factor chi (rom.transient.contact.restitution_chi).
 P_ADEC, P_ASOL, P_TOPEN, P_TDUR, P_TRAMP, P_CHI, P_HSQ, P_MFORM = 8, 9, 10, 11, 12, 13, 14, 15
-P_ABORE, P_DBORE, P_NPAR = 16, 17, 18
+# P_HSQ: the gap down to which the squeeze film grows; P_TAUMIN: its least relaxation time.
+P_ABORE, P_DBORE, P_TAUMIN, P_NPAR = 16, 17, 18, 19
 
 # Auxiliary outputs (one row per sample). A_*_BELOW/ABOVE: how far the lift or |dp|
 # lies outside the fluid table's grid (0 inside), i.e. by how much the

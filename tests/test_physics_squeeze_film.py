@@ -1,0 +1,261 @@
+"""Physics tests of the squeeze film (rom.transient.contact) through the compiled kernel.
+
+Independent sources:
+
+Reynolds' long strip, incompressible (Hamrock, Fundamentals of Fluid Film Lubrication,
+ch. 8). A rigid plate of width B (the direction the gas escapes in) and length L >> B at
+gap h closing at speed v: ``d/dx(h^3/(12 mu) dp/dx) = dh/dt`` gives
+``p = 6 mu v (B^2/4 - x^2) / h^3`` and the force ``F = mu B^3 L v / h^3``. A plate
+pressed by a constant force F0 and slow enough for its inertia to be negligible then
+follows ``1/h^2 = 1/h0^2 + 2 F0 t / (mu B^3 L)`` (closed form).
+
+The compressible long strip (Griffin, Richardson & Yamanami 1966). The linearised
+isothermal Reynolds equation for a harmonic gap change gives the dynamic stiffness
+``F / (-dh) = (p_a B L / h) (1 - tanh(z) / z)``, ``z = sqrt(i sigma) / 2``, squeeze number
+``sigma = 12 mu omega B^2 / (p_a h^2)``: Reynolds' damper for small sigma, the gas spring
+``p_a B L / h`` for large.
+
+The kernel's film is one Maxwell element per strip (that damper in series with that
+spring): its harmonic response is ``k i omega tau / (1 + i omega tau)``, ``tau = c / k``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from kernel_harness import I_F_RET, I_F_SEAT, kernel_rates, one_dof, pressed
+
+from rom import load_scene
+from rom.transient import kernel as kn
+from rom.transient import layout as ly
+from rom.transient.assembly import assemble
+
+MU = 1.8e-5           # Pa s, nitrogen at room temperature
+B_STRIP = 5e-3        # m, the neck width (flow escapes across it)
+L_STRIP = 0.6e-3      # m, one contact strip along the reed
+C_STRIP = MU * B_STRIP**3 * L_STRIP
+A_STRIP = B_STRIP * L_STRIP
+H_FLOOR = 10e-6
+
+
+@pytest.fixture(scope="module")
+def free_asm():
+    """Assembled free-oscillation scene: its gas and table arrays feed the 1-DOF kernel."""
+    return assemble(load_scene("free-oscillation"))
+
+
+def exact_strip(sigma: np.ndarray) -> np.ndarray:
+    """``1 - tanh(z)/z``: the compressible long strip's dynamic stiffness over p_a B L / h."""
+    z = np.sqrt(1j * np.asarray(sigma, dtype=float)) / 2
+    return 1 - np.tanh(z) / z
+
+
+def maxwell(sigma: np.ndarray) -> np.ndarray:
+    """The one-element film's dynamic stiffness over p_a B L / h: omega tau = sigma / 12."""
+    s = 1j * np.asarray(sigma, dtype=float) / 12
+    return s / (1 + s)
+
+
+# ---------------------------------------------------------------------------
+# the film's force and its rate at one state
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("h", [15e-6, 60e-6, 0.2e-3, 0.64e-3])
+@pytest.mark.parametrize("v", [-0.5, 0.2])
+def test_slow_film_is_reynolds_long_strip(free_asm, h: float, v: float) -> None:
+    """At the state's fixed point (the slowly moving film) the seat film's force on the
+    reed is Reynolds' mu B^3 L v / h^3 (v the closing speed -dh/dt), and it does not
+    change; the reed feels it pushing it away from the seat."""
+    f = C_STRIP * v / h**3
+    dy = kernel_rates(free_asm, h, -v, f_seat=f, c_seat=C_STRIP, area_seat=A_STRIP,
+                      h_floor=H_FLOOR)
+    # the rate is (c v/h^3 - F) / tau: round-off of F over tau >= tau_min = 1e-9 s
+    assert dy[I_F_SEAT] == pytest.approx(0.0, abs=1e-12 * abs(f) / 1e-9)
+    assert dy[1] == pytest.approx(f, rel=1e-12)
+
+
+@pytest.mark.parametrize("g", [15e-6, 0.1e-3, 0.3e-3])
+def test_slow_retainer_film_pushes_the_reed_away(free_asm, g: float) -> None:
+    """Gap to the retainer g = gap0 - w: the reed rising (w' > 0) closes it, the film
+    pushes the reed back down with Reynolds' force."""
+    gap0, w, wd = 0.64e-3, 0.64e-3 - g, 0.3
+    f = C_STRIP * wd / g**3
+    dy = kernel_rates(free_asm, w, wd, f_ret=f, c_ret=C_STRIP, area_ret=A_STRIP, gap0=gap0,
+                      h_floor=H_FLOOR)
+    assert dy[I_F_RET] == pytest.approx(0.0, abs=1e-12 * abs(f) / 1e-9)
+    assert dy[1] == pytest.approx(-f, rel=1e-9)
+
+
+def test_film_is_held_below_the_floor(free_asm) -> None:
+    """Below the floor gap the film's damper, spring and relaxation time are those at the
+    floor: its force rate, for any state, is bounded by that at the floor."""
+    kw = dict(c_seat=C_STRIP, area_seat=A_STRIP, h_floor=H_FLOOR)
+    at_floor = kernel_rates(free_asm, H_FLOOR, -0.5, f_seat=0.01, **kw)[I_F_SEAT]
+    for h in (5e-6, 1e-7, 0.0, -2e-6):
+        assert kernel_rates(free_asm, h, -0.5, f_seat=0.01, **kw)[I_F_SEAT] == at_floor
+
+
+def test_film_relaxes_with_its_time_constant(free_asm) -> None:
+    """Away from its fixed point the film force relaxes at 1/tau, tau = mu B^2 / (p_a h^2)
+    (the damper over the gas spring p_a B L / h), or tau_min where that is smaller."""
+    p_a = free_asm.par[ly.P_P1]
+    for h, tau_min in ((20e-6, 1e-9), (0.5e-3, 1e-6)):
+        tau = max(MU * B_STRIP**2 / (p_a * h**2), tau_min)
+        dy = kernel_rates(free_asm, h, 0.0, f_seat=0.02, c_seat=C_STRIP, area_seat=A_STRIP,
+                          h_floor=H_FLOOR, tau_min=tau_min)
+        assert dy[I_F_SEAT] == pytest.approx(-0.02 / tau, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------
+# integrated: a plate pressed towards the wall, and a harmonic gap
+# ---------------------------------------------------------------------------
+
+
+def test_plate_under_constant_force_follows_reynolds(free_asm) -> None:
+    """A unit mass pressed onto the seat by F0 = 1 N through an incompressible film
+    (huge film area: tau held at tau_min) from 50 to 25 um. Inertia is a first-order
+    correction: with the inertialess speed u0 = -F0 h^3 / c the decelerating mass needs
+    m du0/dt = 3 m F0^2 h^5 / c^2 more film force, so d(1/h^2)/dt = (2 F0/c)(1 + 3 eps(h)),
+    eps = m F0 h^5 / c^2 <= eps0 = eps(h0) = 1e-3: the kernel's 1/h^2 - 1/h0^2 lies above
+    the closed form by a fraction between 0 and 3 eps0 (started at the first-order speed,
+    no transient). The film state lags c v/h^3 by tau_min d(c v/h^3)/dt, and c v/h^3 ~ F0
+    (1 + 3 eps) changes by 15 eps F0 |dh/dt| / h: a 1e-7 fraction at tau_min = 10 us."""
+    f0, h0, eps0 = 1.0, 50e-6, 1e-3
+    c = np.sqrt(f0 * h0**5 / eps0)
+    par, st, fl = one_dof(free_asm, c_seat=c, area_seat=1e12, h_floor=1e-7, tau_min=1e-5)
+    par, fl, src = pressed(free_asm, par, fl, -f0)
+    t_end = c / (2 * f0) * (1 / (0.5 * h0) ** 2 - 1 / h0**2)
+    u0 = -f0 * h0**3 / c * (1 + 3 * eps0)
+    y0 = np.array([h0, u0, 0.0, 0.0, 0.0, c * -u0 / h0**3, 0.0])
+    atol = np.array([1e-15, 1e-12, 1.0, 1.0, 1.0, 1e-12, 1.0])
+    t, y, _, stats = kn.integrate(y0, 0.0, t_end, t_end / 8, 1e-10, atol, 1e-3, 0.0, par, st,
+                                  fl, free_asm.gs, src)
+    assert not stats[ly.S_FAIL]
+    rel = (1 / y[1:, 0] ** 2 - 1 / h0**2) / (2 * f0 * t[1:] / c) - 1
+    assert np.all(rel > 0.0) and np.all(rel < 3 * eps0), rel
+    assert y[-1, 0] == pytest.approx(0.5 * h0, rel=3 * eps0)
+
+
+def harmonic_film(free_asm, sigma: float) -> tuple[complex, float, float]:
+    """The retainer film's dynamic stiffness (over p_a A / h0) under a harmonic gap.
+
+    A unit mass on its modal spring (1 kHz) oscillates by 1e-4 h0 about a rigid retainer
+    at h0 = 10 um; the film is tiny (A = 1e-13 m^2: spring 1e-3 N/m, damping ratio below
+    1e-8), so it does not move the mass. After 20 relaxation times the film force is fit
+    to a x + b x' + const over 10 periods (x the closing displacement): Z = (a + i omega b) h0 /
+    (p_a A). Returns Z, and the Reynolds damping c/h0^3 and gas spring p_a A / h0.
+    """
+    p_a = free_asm.par[ly.P_P1]
+    omega = 2 * np.pi * 1e3
+    h0, area = 10e-6, 1e-13
+    tau = sigma / (12 * omega)
+    c = tau * p_a * area * h0**2   # tau = (c / h^3) / (p_a A / h)
+    par, st, fl = one_dof(free_asm, c_ret=c, area_ret=area, gap0=h0, h_floor=1e-7,
+                          tau_min=1e-9, omega=omega)
+    period = 2 * np.pi / omega
+    n_per = int(np.ceil(20 * tau / period)) + 10
+    t_end = n_per * period
+    amp = 1e-4 * h0
+    y0 = np.array([amp, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    atol = np.array([1e-17, 1e-14, 1.0, 1.0, 1.0, 1.0, 1e-20])
+    t, y, _, stats = kn.integrate(y0, 0.0, t_end, period / 64, 1e-10, atol, period / 200, 0.0,
+                                  par, st, fl, free_asm.gs, free_asm.src)
+    assert not stats[ly.S_FAIL]
+    last = np.zeros(t.size, dtype=bool)
+    last[-640:] = True  # 10 whole periods of 64 samples: the harmonics are orthogonal
+    # closing displacement w and speed, and a constant: the gap-dependent coefficients
+    # give the force a mean of order dh / h (it must not leak into the fit)
+    basis = np.column_stack([y[last, 0], y[last, 1], np.ones(last.sum())])
+    (a, b, _), *_ = np.linalg.lstsq(basis, y[last, 6], rcond=None)
+    k = p_a * area / h0
+    return complex(a, omega * b) / k, c / h0**3, k
+
+
+@pytest.mark.parametrize("sigma", [0.1, 3.0, 12.0, 35.0, 1000.0])
+def test_harmonic_film_is_the_maxwell_element(free_asm, sigma: float) -> None:
+    """The kernel's film under a harmonic gap responds as its one Maxwell element:
+    Z = i w tau / (1 + i w tau), w tau = sigma / 12. The fit's errors: the film's
+    coefficients vary with the gap by dh / h = 1e-4 over the cycle, which moves the
+    fundamental at second order (1e-8); the start transient is e^-20 = 2e-9; DP5 at rtol
+    1e-10. 1e-6 of |Z| is 100 times the largest."""
+    z, _, _ = harmonic_film(free_asm, sigma)
+    assert abs(z - maxwell(sigma)) <= 1e-6 * abs(maxwell(sigma))
+
+
+def test_harmonic_film_limits(free_asm) -> None:
+    """Against the exact long strip: at sigma = 0.1 the film is Reynolds' damper (the
+    Maxwell element's damping is c / (1 + (sigma/12)^2), its spring (sigma/12)^2 of the
+    damping's; the exact strip's damping differs from Reynolds' by 1e-4 there); at
+    sigma = 1000 the gas spring p_a A / h (Maxwell: within (12/sigma)^2 = 1.4e-4; the exact
+    strip's spring is 1 - 2/sqrt(2 sigma) = 0.955 of it, its damping falls as
+    sigma^-1.5)."""
+    z, c_rey, k = harmonic_film(free_asm, 0.1)
+    omega = 2 * np.pi * 1e3
+    assert z.imag * k / omega == pytest.approx(c_rey, rel=(0.1 / 12) ** 2 + 1e-6)
+    assert z.imag * k / omega == pytest.approx(c_rey * exact_strip(0.1).imag / (0.1 / 12),
+                                               rel=2e-4)
+    z, _, _ = harmonic_film(free_asm, 1000.0)
+    assert z.real == pytest.approx(1.0, rel=(12 / 1000) ** 2 + 1e-6)
+    assert exact_strip(1000.0).real == pytest.approx(1 - 2 / np.sqrt(2 * 1000), rel=1e-3)
+
+
+def test_one_element_film_is_within_18_percent_of_the_exact_strip() -> None:
+    """The claim in rom.transient.contact: exact in both limits, within 18 % of the exact
+    compressible long strip in magnitude at every squeeze number (worst near 35)."""
+    sigma = np.geomspace(1e-3, 1e5, 4001)
+    err = np.abs(maxwell(sigma) - exact_strip(sigma)) / np.abs(exact_strip(sigma))
+    assert err.max() < 0.18
+    assert 20 < sigma[np.argmax(err)] < 50
+    assert err[0] < 1e-3 and err[-1] < 0.02
+
+
+# ---------------------------------------------------------------------------
+# what the assembly builds
+# ---------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def default_asm():
+    return assemble(load_scene())
+
+
+def test_assembled_coefficients_are_long_strip_reynolds(default_asm) -> None:
+    """On the neck every strip lies wholly on the plate (one strip of the reed width)
+    and under the retainer (overlap = min of both widths): the assembled
+    coefficients must be Reynolds' mu B^3 L there, the areas B L."""
+    st = default_asm.structure
+    mu = default_asm.gas.mu_pa_s
+    c_seat, c_ret, area_seat, area_ret = (default_asm.st[12], default_asm.st[13],
+                                          default_asm.st[16], default_asm.st[17])
+    whole = st.plate_fraction == 1.0
+    assert whole.sum() >= 10
+    np.testing.assert_allclose(c_seat[whole],
+                               mu * st.contact_width_m[whole] ** 3 * st.contact_ds_m[whole],
+                               rtol=1e-12)
+    np.testing.assert_allclose(area_seat, st.plate_fraction * st.contact_width_m
+                               * st.contact_ds_m, rtol=1e-12)
+    overlap = np.minimum(st.contact_width_m, st.retainer_width_m)
+    np.testing.assert_allclose(c_ret, mu * overlap**3 * st.contact_ds_m, rtol=1e-12)
+    np.testing.assert_allclose(area_ret, overlap * st.contact_ds_m, rtol=1e-12)
+
+
+def test_bore_strips_are_two_lands(default_asm) -> None:
+    """Over the bore the plate part of a strip is two lands of width B/2, one each side of
+    the bore, each venting into the bore and outwards: Reynolds gives 2 mu (B/2)^3 L."""
+    st = default_asm.structure
+    mu = default_asm.gas.mu_pa_s
+    split = (st.plate_fraction > 0.0) & (st.plate_fraction < 1.0)
+    assert split.sum() >= 5
+    b = st.plate_fraction[split] * st.contact_width_m[split]
+    np.testing.assert_allclose(default_asm.st[12][split],
+                               2.0 * mu * (0.5 * b) ** 3 * st.contact_ds_m[split], rtol=1e-6)
+
+
+def test_film_floor_and_relaxation_bound_come_from_the_scene(default_asm) -> None:
+    """The film grows down to contact.penetration_tolerance_m; its relaxation time is held
+    at least 1 / (the highest kept modal frequency)."""
+    sc, st = default_asm.scene, default_asm.structure
+    assert default_asm.par[ly.P_HSQ] == sc.contact.penetration_tolerance_m
+    w_max = max(st.reed.modes.omega_rad_s.max(), st.retainer.modes.omega_rad_s.max())
+    assert default_asm.par[ly.P_TAUMIN] == pytest.approx(1.0 / w_max, rel=1e-12)
