@@ -192,15 +192,15 @@ def test_contact_memory_moves_only_as_the_law_says() -> None:
     vin = np.zeros((2, 1))
     y = lambda w, wd: np.array([w, wd, 0.0, 0.0, 0.0, 0.0, 0.0])  # noqa: E731
     dy = lambda a: np.array([0.0, a, 0.0, 0.0, 0.0, 0.0, 0.0])   # noqa: E731
-    assert not kc.update_contact_memory(y(2e-6, -0.3), dy(0.0), y(1e-6, -0.2), 1e-5, par, st,
-                                        vin)
-    assert vin[0, 0] == 0.2
-    # w(s) = 1e-6 - 0.3 s - 1e3 s^2 / 2 crosses 0 at s0; approach speed 0.3 + 1e3 s0
-    s0 = (-0.3 + np.sqrt(0.09 + 2e3 * 1e-6)) / 1e3
-    assert kc.update_contact_memory(y(1e-6, -0.3), dy(-1e3), y(-1e-6, -0.31), 1e-5, par, st,
-                                    vin)
-    assert vin[0, 0] == pytest.approx(0.3 + 1e3 * s0, rel=1e-12)
+    kin = np.zeros((4, 1))
+    kc.init_contact_memory(y(2e-6, -0.3), par, st, vin, kin)
+    assert vin[0, 0] == 0.3 and kin[0, 0] == 2e-6 and kin[1, 0] == -0.3
+    assert not kc.update_contact_memory(kin, dy(0.0), y(1e-6, -0.2), 1e-5, par, st, vin)
+    assert vin[0, 0] == 0.2 and kin[0, 0] == 1e-6  # kin follows the accepted state
+    # w(s) = 1e-6 - 0.2 s - 1e3 s^2 / 2 crosses 0 at s0; approach speed 0.2 + 1e3 s0
+    s0 = (-0.2 + np.sqrt(0.04 + 2e3 * 1e-6)) / 1e3
+    assert kc.update_contact_memory(kin, dy(-1e3), y(-1e-6, -0.21), 1e-5, par, st, vin)
+    assert vin[0, 0] == pytest.approx(0.2 + 1e3 * s0, rel=1e-12)
     before = vin[0, 0]
-    assert not kc.update_contact_memory(y(-1e-6, -0.3), dy(-1e3), y(-2e-6, -0.01), 1e-5, par,
-                                        st, vin)
+    assert not kc.update_contact_memory(kin, dy(-1e3), y(-2e-6, -0.01), 1e-5, par, st, vin)
     assert vin[0, 0] == before

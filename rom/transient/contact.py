@@ -27,7 +27,7 @@ Floor on v_in (resting contact)
     A point pressed onto a surface by a load after a slow approach has a tiny
     v_in, so ``chi k d^1.5 / v_in`` would be a huge damping: an overdamped stiff
     contact whose fast eigenvalue ``-c/m`` collapses an explicit step (the first 30 ms
-    of the 60 bar run took 57 times the steps without a floor). The law uses
+    of the 60 bar run took 62 times the steps without a floor). The law uses
     ``max(v_in, v_f(d))`` with ``v_f(d) = a d^1.25``,
     ``a = chi sqrt(1.5 k / m) / (3 zeta_max)`` (:func:`approach_speed_floor_coefficient`):
     linearised at penetration d (contact frequency ``omega_c^2 = 1.5 k d^0.5 / m``)
@@ -214,11 +214,13 @@ def contact_force(k: float, delta: float, delta_rate: float, chi: float, v_in: f
     float
         The force pushing the bodies apart [N]; 0 where the law would pull (no adhesion).
     """
-    d15 = delta * math.sqrt(delta)
-    v = max(v_in, floor_coef * delta ** 1.25)
-    fc = k * d15
-    if v > 0.0:
-        fc += fc * chi * delta_rate / v
+    root = math.sqrt(delta)
+    fc = k * delta * root
+    if chi > 0.0:
+        # d^1.25 by square roots: a power call here was a fifth of a step's cost
+        v = max(v_in, floor_coef * delta * math.sqrt(root))
+        if v > 0.0:
+            fc += fc * chi * delta_rate / v
     return fc if fc > 0.0 else 0.0
 
 

@@ -232,11 +232,11 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     dtmp = np.zeros(ny)
     ytmp = np.zeros(ny)
     y = y0.copy()
-    y_prev = y0.copy()
     k_prev = np.zeros(ny)
     t = t0
     vin = np.zeros((2, int(par[ly.P_NC])))
-    init_contact_memory(y, par, st, vin)
+    kin = np.zeros((4, int(par[ly.P_NC])))  # the contact points at the last accepted state
+    init_contact_memory(y, par, st, vin, kin)
     rhs(t, y, par, st, fl, gs, src, vin, k[0], aux)
     stats[ly.S_NRHS] += 1
     y_out[0] = y
@@ -289,13 +289,12 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 i_out += 1
             t += h
             for m in range(ny):
-                y_prev[m] = y[m]
                 k_prev[m] = k[0, m]
                 y[m] = ynew[m]
                 k[0, m] = k[6, m]
             # The contact memory moves only here, at an accepted step; where a
             # contact began within the step the RHS at its end changes with it.
-            if update_contact_memory(y_prev, k_prev, y, h, par, st, vin):
+            if update_contact_memory(kin, k_prev, y, h, par, st, vin):
                 rhs(t, y, par, st, fl, gs, src, vin, k[0], aux)
                 stats[ly.S_NRHS] += 1
             stats[ly.S_NACC] += 1

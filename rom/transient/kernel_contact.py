@@ -22,11 +22,13 @@ from rom.jit import njit
 from rom.transient import layout as ly
 from rom.transient.contact import contact_force, film_force_rate
 
-contact_force_jit = njit(cache=True)(contact_force)
-film_force_rate_jit = njit(cache=True)(film_force_rate)
+# Inlined (numba IR) into the kernel's loops: as calls, the contact loads (which take
+# the whole tuple of structure arrays) doubled the cost of a step.
+contact_force_jit = njit(cache=True, inline="always")(contact_force)
+film_force_rate_jit = njit(cache=True, inline="always")(film_force_rate)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def point_kinematics(i, y, nr, nt, phi_c, psi_c):
     """Reed deflection w, its rate, retainer deflection v and its rate at contact point i."""
     w = 0.0
@@ -81,8 +83,9 @@ def crossing_approach_speed(g0, r0, a0, h):
 
 
 @njit(cache=True)
-def init_contact_memory(y, par, st, vin):
-    """Approach speeds of every point at the initial state (0 where it moves away)."""
+def init_contact_memory(y, par, st, vin, kin):
+    """Approach speeds of every point at the initial state (0 where it moves away), and
+    its kinematics ``kin`` (rows w, w', v, v') for :func:`update_contact_memory`."""
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
     phi_c, psi_c = st[4], st[7]
@@ -90,11 +93,14 @@ def init_contact_memory(y, par, st, vin):
         w, wd, v, vd = point_kinematics(i, y, nr, nt, phi_c, psi_c)
         vin[0, i] = max(-wd, 0.0)
         vin[1, i] = max(wd - vd, 0.0)
+        kin[0, i], kin[1, i], kin[2, i], kin[3, i] = w, wd, v, vd
 
 
 @njit(cache=True)
-def update_contact_memory(y0, dy0, y1, h, par, st, vin):
-    """Update the memory after an accepted step from (y0, dy0) to y1 of size h.
+def update_contact_memory(kin, dy0, y1, h, par, st, vin):
+    """Update the memory after an accepted step of size h from a state with point
+    kinematics ``kin`` (rows w, w', v, v') and derivative dy0 to y1; ``kin`` becomes
+    y1's.
 
     Returns
     -------
@@ -108,7 +114,8 @@ def update_contact_memory(y0, dy0, y1, h, par, st, vin):
     changed = False
     for i in range(int(par[ly.P_NC])):
         w1, wd1, v1, vd1 = point_kinematics(i, y1, nr, nt, phi_c, psi_c)
-        w0, wd0, v0, vd0 = point_kinematics(i, y0, nr, nt, phi_c, psi_c)
+        w0, wd0, v0, vd0 = kin[0, i], kin[1, i], kin[2, i], kin[3, i]
+        kin[0, i], kin[1, i], kin[2, i], kin[3, i] = w1, wd1, v1, vd1
         if k_seat[i] > 0.0:
             if w1 >= 0.0:
                 vin[0, i] = max(-wd1, 0.0)
@@ -129,7 +136,7 @@ def update_contact_memory(y0, dy0, y1, h, par, st, vin):
     return changed
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def contact_loads(y, par, st, vin, fq, fr, dy):
     """Add the contact and squeeze-film loads to the modal forces fq (reed), fr (retainer),
     and write the film forces' rates into dy.
