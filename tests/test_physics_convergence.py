@@ -24,7 +24,12 @@ from rom import load_scene, simulate, summary
 
 DURATION = 0.03
 REED_MODES = [4, 6, 8, 12, 16]
-CONTACT_POINTS = [12, 24, 48, 96]
+# From the default's 24 up: with the squeeze film growing down to 10 um the lift-off
+# through the seat film is resolved only from 48 points on (below, each strip's release
+# from the film is a lump): from level to level (12/24/48/96/192 points) the lift after
+# 6 ms changed by 1.2, 2.4, 0.6, 0.02 um rms, so 12 and 24 are outside the asymptotic
+# range (with the film held below 50 um: 0.98, 0.24, 0.05, 0.006 um).
+CONTACT_POINTS = [24, 48, 96, 192]
 FIRST_AMPLITUDE_M = 1e-4  # of the first opening oscillation (the lift plot's zoom panel)
 
 
@@ -63,11 +68,11 @@ def test_converges_with_reed_modes() -> None:
 
 @pytest.mark.slow
 def test_converges_with_contact_points() -> None:
-    """Measured (points 12/24/48/96): max lift 660.27/659.85/659.97/659.92 um
-    (changes 0.42, 0.12, 0.046 um); first interval 1619.4/1616.4/1618.4/1616.8 Hz
-    (changes 3.1, 2.1, 1.6 Hz). With a floor on the contact's approach speed built on
-    each point's impulse mass (not a mass per length) the last change grew (2.1, 0.3,
-    2.3 Hz): the test caught the floor's dependence on the number of points."""
+    """Measured (points 24/48/96/192): max lift 659.856/659.980/659.934/659.939 um
+    (changes 0.12, 0.046, 0.005 um); first interval 1625.9/1180.5/1182.1/1181.9 Hz
+    (changes 445, 1.6, 0.2 Hz): from 48 points on the lift-off plateau at 7.7 ms has a
+    maximum of its own, which 24 points miss (the default's first opening interval is
+    the converged run's second)."""
     out = [_outputs({"fidelity.contact_points": n}) for n in CONTACT_POINTS]
     floor_lift, floor_freq = _floors(out)
     _assert_shrinking([o[0] for o in out], floor_lift, "max lift vs contact points")
