@@ -27,7 +27,7 @@ DURATION = 0.03
 # (4/6/8/12/16 before) a converging sequence can show a growing change only because a
 # step refines more than the one before it.
 REED_MODES = [4, 8, 16, 32]
-CONTACT_POINTS = [12, 24, 48, 96]
+CONTACT_POINTS = [24, 48, 96, 192]
 FIRST_AMPLITUDE_M = 1e-4  # of the first opening oscillation (the lift plot's zoom panel)
 
 
@@ -69,11 +69,11 @@ def test_converges_with_reed_modes() -> None:
 
 @pytest.mark.slow
 def test_converges_with_contact_points() -> None:
-    """Measured (points 12/24/48/96): max lift 660.77/660.22/660.39/660.37 um
-    (changes 0.55, 0.17, 0.026 um); first interval 2030.5/1638.8/1625.4/1627.4 Hz
-    (changes 392, 13.3, 2.0 Hz: with the compliant clamp the first opening oscillation
-    depends on the station next to the land edge, where the reed touches the retainer
-    first; the default 24 points are 0.7 % above the 96 points' value)."""
+    """Measured before the rig with the energy balance (issue13-contact, points
+    24/48/96/192): max lift 659.856/659.980/659.934/659.939 um (changes 0.12, 0.046,
+    0.005 um); first interval 1625.9/1180.5/1182.1/1181.9 Hz (changes 445, 1.6, 0.2 Hz):
+    from 48 points on the lift-off plateau at 7.7 ms has a maximum of its own, which 24
+    points miss. On main's rig: measured in the next commit."""
     out = [_outputs({"fidelity.contact_points": n}) for n in CONTACT_POINTS]
     floor_lift, floor_freq = _floors(out)
     _assert_shrinking([o[0] for o in out], floor_lift, "max lift vs contact points")

@@ -81,8 +81,8 @@ def _quadrature_tolerance(t, rate, throughput):
 
 def test_line_plus_chamber_mass_balance(rig_run) -> None:
     sc, asm, t, y, aux = rig_run
-    ib = y.shape[1] - 5
-    m_line, m_ch, m_out = y[:, ib], y[:, ib + 1], y[:, ib + 2]
+    ib = ly.rig_start(asm.structure.n_reed_modes, asm.structure.n_retainer_modes)
+    m_line, m_ch, m_out = y[:, ib + ly.Y_MLINE], y[:, ib + ly.Y_MCH], y[:, ib + ly.Y_MOUT]
     mdec = _supply(asm, aux[:, ly.A_PLINE])
     supplied = scipy.integrate.cumulative_trapezoid(mdec, t, initial=0.0)
     residual = (m_line - m_line[0]) + (m_ch - m_ch[0]) - (supplied - m_out)
@@ -99,8 +99,8 @@ def test_line_plus_chamber_mass_balance(rig_run) -> None:
 def test_line_plus_chamber_energy_balance(rig_run) -> None:
     """First law of the two volumes: only the supply's and the reed's enthalpy flows count."""
     sc, asm, t, y, aux = rig_run
-    ib = y.shape[1] - 5
-    m_ch, u_line, u_ch = y[:, ib + 1], y[:, ib + 3], y[:, ib + 4]
+    ib = ly.rig_start(asm.structure.n_reed_modes, asm.structure.n_retainer_modes)
+    m_ch, u_line, u_ch = y[:, ib + ly.Y_MCH], y[:, ib + ly.Y_ULINE], y[:, ib + ly.Y_UCH]
     h_ch = (u_ch + aux[:, ly.A_P0] * sc.source.chamber_volume_m3) / m_ch
     inflow = _supply(asm, aux[:, ly.A_PLINE]) * asm.par[ly.P_HSUP]
     # the chamber's gas leaves through the reed; ambient gas comes back on backflow

@@ -8,7 +8,10 @@ unchanged); since then, for issue 13: the rig's energy balance with physical ori
 and a 10 cm^3 chamber, refitted on the 60 bar surge only; the compliant clamp; the impact
 law with the scene's restitution at every speed (max lift 0.6598 -> 0.6609 mm at 26.60 ms,
 max dp 3.368 -> 3.400 bar, peak mass flow 11.750 -> 12.120 g/s, mass 0.6609 -> 1.1739 g:
-the adiabatic chamber is colder and the reed returns to the seat; n_steps 59086).
+the adiabatic chamber is colder and the reed returns to the seat; n_steps 59086); the
+compressible squeeze film per strip growing down to the contact tolerance (10 um, was
+held below 50 um), merged onto that rig: time of max lift 26.60 -> 26.75 ms, open
+duration 153.66 -> 153.54 ms, n_steps 59086 -> 59270, the other printed figures unchanged.
 """
 
 from __future__ import annotations
@@ -23,10 +26,10 @@ def test_default_run_figures_are_unchanged() -> None:
     s = summary(simulate(load_scene("discharge-60bar")))
     # half a unit of the last printed digit
     assert s["max_lift_m"] == pytest.approx(0.6609e-3, abs=0.5e-7)
-    assert s["time_of_max_lift_s"] == pytest.approx(26.60e-3, abs=0.5e-5)
+    assert s["time_of_max_lift_s"] == pytest.approx(26.75e-3, abs=0.5e-5)
     assert s["max_retainer_deflection_m"] == pytest.approx(0.0262e-3, abs=0.5e-7)
     assert s["max_dp_pa"] == pytest.approx(3.400e5, abs=50.0)
     assert s["peak_mdot_kg_s"] == pytest.approx(12.120e-3, abs=0.5e-6)
     assert s["mass_kg"] == pytest.approx(1.1739e-3, abs=0.5e-7)
-    assert s["open_duration_s"] == pytest.approx(153.66e-3, abs=0.5e-5)
-    assert s["n_steps"] == 59086
+    assert s["open_duration_s"] == pytest.approx(153.54e-3, abs=0.5e-5)
+    assert s["n_steps"] == 59270

@@ -3,7 +3,7 @@
 Split from :mod:`rom.transient.kernel` so that each file holds one idea; the
 formulas themselves are :mod:`rom.sources.rig` (shared with the 1D model) and
 :mod:`rom.flow.volume_gas`. State slots after the structure's (``ib``): ``m_line,
-m_chamber, m_out, U_line, U_chamber``.
+m_chamber, m_out, U_line, U_chamber`` (``ly.Y_*``, :mod:`rom.transient.layout`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,8 @@ flux_scale_jit = njit(cache=True)(flux_scale)
 @njit(cache=True)
 def chamber_flux_scale(y, ib, par, gs, p0):
     """:func:`rom.sources.rig.flux_scale` of the chamber's gas (the reed valve's upstream)."""
-    return flux_scale_jit(y[ib + 1] / par[ly.P_VCH], density_from_pressure(gs[4], gs[5], p0))
+    return flux_scale_jit(y[ib + ly.Y_MCH] / par[ly.P_VCH],
+                          density_from_pressure(gs[4], gs[5], p0))
 
 
 @njit(cache=True)
@@ -33,12 +34,13 @@ def rig_states(y, ib, par, gs):
     gas (the run fails).
     """
     vg_lr, vg_t, vg_u, vg_lp = gs[6], gs[7], gs[8], gs[9]
-    if not (y[ib] > 0.0 and y[ib + 1] > 0.0):  # an emptied volume (or NaN): no gas state
+    m_l, m_c = y[ib + ly.Y_MLINE], y[ib + ly.Y_MCH]
+    if not (m_l > 0.0 and m_c > 0.0):  # an emptied volume (or NaN): no gas state
         return 0.0, 0.0, 0.0, 0.0, 1.0
-    p_line, t_line, out_l = volume_state(vg_lr, vg_t, vg_u, vg_lp, y[ib] / par[ly.P_VLINE],
-                                         y[ib + 3] / y[ib])
-    p0, t_ch, out_c = volume_state(vg_lr, vg_t, vg_u, vg_lp, y[ib + 1] / par[ly.P_VCH],
-                                   y[ib + 4] / y[ib + 1])
+    p_line, t_line, out_l = volume_state(vg_lr, vg_t, vg_u, vg_lp, m_l / par[ly.P_VLINE],
+                                         y[ib + ly.Y_ULINE] / m_l)
+    p0, t_ch, out_c = volume_state(vg_lr, vg_t, vg_u, vg_lp, m_c / par[ly.P_VCH],
+                                   y[ib + ly.Y_UCH] / m_c)
     return p_line, t_line, p0, t_ch, out_l + out_c
 
 
@@ -54,8 +56,9 @@ def rig_rates(t, y, ib, par, gs, p_line, t_line, p0, t_ch, mdot, dy):
     log_p, pr_grid, g_noz, rho_grid, p_of_rho = gs[0], gs[1], gs[2], gs[4], gs[5]
     t_ref = par[ly.P_TREF]
     p_test = par[ly.P_PTEST]
-    rho_line = y[ib] / par[ly.P_VLINE]
-    rho_ch = y[ib + 1] / par[ly.P_VCH]
+    m_l, m_c = y[ib + ly.Y_MLINE], y[ib + ly.Y_MCH]
+    rho_line = m_l / par[ly.P_VLINE]
+    rho_ch = m_c / par[ly.P_VCH]
     # the supply is at the reference temperature: its flux needs no scaling
     m_dec = par[ly.P_ADEC] * flux_signed(log_p, pr_grid, g_noz, p_test, p_line)
     if p_line > p_test:
@@ -67,12 +70,12 @@ def rig_rates(t, y, ib, par, gs, p_line, t_line, p0, t_ch, mdot, dy):
         m_sol *= flux_scale_jit(rho_line, density_from_pressure(rho_grid, p_of_rho, p_line))
     else:
         m_sol *= flux_scale_jit(rho_ch, density_from_pressure(rho_grid, p_of_rho, p0))
-    h_line = (y[ib + 3] + p_line * par[ly.P_VLINE]) / y[ib]
-    h_ch = (y[ib + 4] + p0 * par[ly.P_VCH]) / y[ib + 1]
+    h_line = (y[ib + ly.Y_ULINE] + p_line * par[ly.P_VLINE]) / m_l
+    h_ch = (y[ib + ly.Y_UCH] + p0 * par[ly.P_VCH]) / m_c
     dml, dul, dmc, duc = energy_rates_jit(
         m_dec, m_sol, mdot, par[ly.P_HSUP], h_line, h_ch, par[ly.P_HAMB],
         par[ly.P_UALINE] * (t_ref - t_line), par[ly.P_UACH] * (t_ref - t_ch))
-    dy[ib] = dml
-    dy[ib + 1] = dmc
-    dy[ib + 3] = dul
-    dy[ib + 4] = duc
+    dy[ib + ly.Y_MLINE] = dml
+    dy[ib + ly.Y_MCH] = dmc
+    dy[ib + ly.Y_ULINE] = dul
+    dy[ib + ly.Y_UCH] = duc
