@@ -11,7 +11,11 @@ max dp 3.368 -> 3.400 bar, peak mass flow 11.750 -> 12.120 g/s, mass 0.6609 -> 1
 the adiabatic chamber is colder and the reed returns to the seat; n_steps 59086); the
 compressible squeeze film per strip growing down to the contact tolerance (10 um, was
 held below 50 um), merged onto that rig: time of max lift 26.60 -> 26.75 ms, open
-duration 153.66 -> 153.54 ms, n_steps 59086 -> 59270, the other printed figures unchanged.
+duration 153.66 -> 153.54 ms, n_steps 59086 -> 59270, the other printed figures
+unchanged; 48 contact points (were 24) and the rig refitted with them (solenoid area
+8.614e-7 -> 8.616e-7 m^2): max lift 0.6609 -> 0.6610 mm at 26.75 -> 26.74 ms, peak mass
+flow 12.120 -> 12.123 g/s, mass 1.1739 -> 1.1742 g, open 153.54 -> 153.52 ms, n_steps
+59270 -> 59087 (retainer deflection 0.0262 mm, max dp 3.400 bar unchanged).
 """
 
 from __future__ import annotations
@@ -25,11 +29,11 @@ from rom import load_scene, simulate, summary
 def test_default_run_figures_are_unchanged() -> None:
     s = summary(simulate(load_scene("discharge-60bar")))
     # half a unit of the last printed digit
-    assert s["max_lift_m"] == pytest.approx(0.6609e-3, abs=0.5e-7)
-    assert s["time_of_max_lift_s"] == pytest.approx(26.75e-3, abs=0.5e-5)
+    assert s["max_lift_m"] == pytest.approx(0.6610e-3, abs=0.5e-7)
+    assert s["time_of_max_lift_s"] == pytest.approx(26.74e-3, abs=0.5e-5)
     assert s["max_retainer_deflection_m"] == pytest.approx(0.0262e-3, abs=0.5e-7)
     assert s["max_dp_pa"] == pytest.approx(3.400e5, abs=50.0)
-    assert s["peak_mdot_kg_s"] == pytest.approx(12.120e-3, abs=0.5e-6)
-    assert s["mass_kg"] == pytest.approx(1.1739e-3, abs=0.5e-7)
-    assert s["open_duration_s"] == pytest.approx(153.54e-3, abs=0.5e-5)
-    assert s["n_steps"] == 59270
+    assert s["peak_mdot_kg_s"] == pytest.approx(12.123e-3, abs=0.5e-6)
+    assert s["mass_kg"] == pytest.approx(1.1742e-3, abs=0.5e-7)
+    assert s["open_duration_s"] == pytest.approx(153.52e-3, abs=0.5e-5)
+    assert s["n_steps"] == 59087
