@@ -93,7 +93,12 @@ def _lift_interp(fluid, table: np.ndarray, lift: float) -> float:
 
 @pytest.mark.slow
 def test_quasi_static_lift_agrees_within_the_1d_approximation(ramp_csv) -> None:
-    base = {"source.kind": "prescribed", "source.csv": str(ramp_csv), "run.duration_s": T_END}
+    # A rigid clamp: with the compliant one the loaded reed leaves the land edge at a slope
+    # and rises into the retainer's tangential gap (~ s^2) just past it at any lift, so a
+    # contact point close enough to the land edge touches (48 points: the first, 0.15 mm
+    # from it, at 0.14 um gap); with a rigid clamp the first contact is at 2/3 x_max.
+    base = {"source.kind": "prescribed", "source.csv": str(ramp_csv), "run.duration_s": T_END,
+            "reed.clamp_effective_length_m": 0.0}
     # the reed's linear models are compared: without the published superposition of
     # F_p / k_ret, which the modal model has no counterpart of without contact
     sc_1d = load_scene(None, {**base, "fidelity.model": "1d",
@@ -126,9 +131,9 @@ def test_quasi_static_lift_agrees_within_the_1d_approximation(ramp_csv) -> None:
 # relative amplitude ~ 1 / (omega T_ramp) = 1e-2 decaying with 2 % damping over
 # 20 ms (e^-2 = 0.13), plus squeeze-film damping; its mean over the 10 ms tail
 # (8 periods) is a fraction ~1 / (2 pi 8) of that amplitude: ~3e-5; the
-# integrators' rtol is 1e-5. 2e-4 covers both with margin. Measured: each model's
-# tail mean is its own static equilibrium to 2e-6, and x_m1 / x_1D = 0.998083
-# against the predicted R = 0.998083 (difference 4e-7).
+# integrators' rtol is 1e-5. 2e-4 covers both with margin. Measured (rigid clamp, 48
+# contact points): each model's tail mean is its own static equilibrium to 3e-12, and
+# x_m1 / x_1D = 0.998083 against the predicted R = 0.998083 (difference 5e-12).
 TOL_QS = 2e-4
 
 

@@ -60,11 +60,11 @@ def _assert_shrinking(values: list[float], floor: float, what: str) -> None:
 
 @pytest.mark.slow
 def test_converges_with_reed_modes() -> None:
-    """Measured (modes 4/8/16/32), first interval 2110.1/1638.8/1667.1/1667.1 Hz
-    (changes 471, 28.4, 0.04 Hz, the last below the noise floor): with the compliant
-    clamp the default 8 modes leave the first opening interval 1.7 % low (the reed held
-    on the retainer next to the land edge bends locally); the next intervals (0.1 and
-    0.4 %) and the max lift (660.22/660.26/660.26 um at 8/16/32) much less."""
+    """Measured (modes 4/8/16/32, 48 contact points, with the squeeze film), first
+    interval 1877.7/1848.9/1843.9/1843.9 Hz (changes 28.8, 5.0, 0.004 Hz, the last below
+    the noise floor): with the compliant clamp the default 8 modes leave the first opening
+    interval 0.3 % high (the reed held on the retainer next to the land edge bends
+    locally); max lift 659.73/661.04/661.04/661.04 um (changes 1.3, 0.009, 0.0004 um)."""
     out = [_outputs({"fidelity.reed_modes": n}) for n in REED_MODES]
     floor_lift, floor_freq = _floors(out)
     _assert_shrinking([o[0] for o in out], floor_lift, "max lift vs reed modes")
