@@ -233,9 +233,17 @@ def test_wrapping_moves_outward_and_respects_retainer(rigid) -> None:
         outer.append(np.flatnonzero(s.active).max() if s.active.any() else -1)
         lifts.append(s.lift_m)
     lifts = np.array(lifts)
-    # Bore lift never exceeds the retainer's lift at the bore axis (1e-9 m is
-    # round-off-level slack on a 0.64 mm lift).
-    assert np.all(lifts <= x_max + 1e-9), lifts.max() - x_max
+    # Bore lift never exceeds the retainer's lift at the bore axis by more than the
+    # contact discretisation allows: contact is enforced at the contact points only, and
+    # the bore axis lies between two of them, where the reed (a beam, bending less than a
+    # chord) rises above the retainer's profile by at most the sagitta of the profile's
+    # chord over one spacing, kappa ds^2 / 8 (kappa the profile's largest curvature, its
+    # second difference over the points; 0.14 um at 48 points). 1e-9 m: round-off slack.
+    ds = st.contact_ds_m
+    assert np.ptp(ds) <= 1e-12 * ds[0]  # the points are evenly spaced
+    kappa = np.abs(np.diff(st.retainer_gap_m, 2)).max() / ds[0] ** 2
+    sagitta = kappa * ds[0] ** 2 / 8
+    assert np.all(lifts <= x_max + sagitta + 1e-9), (lifts.max() - x_max, sagitta)
     assert np.all(np.diff(lifts) > 0)  # stiffening, but the reed still rises
     outer = np.array(outer)
     assert outer[0] == -1 and outer[-1] > 10
