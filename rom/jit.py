@@ -138,7 +138,7 @@ PATH_FREE_CACHE = _install_path_free_locator()
 from numba import njit  # noqa: E402  (after NUMBA_CACHE_DIR is set)
 
 
-def kernel_njit(func):
+def kernel_njit(func=None, **options):
     """``njit(cache=True)`` without reference counting, for the transient kernel's inner loop.
 
     numba's reference counting (its runtime, NRT) increments and decrements a counter
@@ -147,9 +147,13 @@ def kernel_njit(func):
     default scene). A function compiled this way (numba's ``_nrt=False``) must not
     allocate (no ``np.zeros``, no array results; numba refuses to compile it
     otherwise) and may only work on arrays its caller holds, which every kernel
-    function but the top-level integrator does.
+    function but the top-level integrator does. ``options`` go to numba's ``njit``
+    (``kernel_njit(inline="always")`` as a decorator factory).
     """
-    return njit(cache=True, _nrt=False)(func)
+    def wrap(f):
+        return njit(cache=True, _nrt=False, **options)(f)
+
+    return wrap(func) if func is not None else wrap
 
 
 __all__ = ["NUMBA_SOURCES", "PATH_FREE_CACHE", "configure_numba_cache", "kernel_njit", "njit",

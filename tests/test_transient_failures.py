@@ -71,6 +71,41 @@ def test_non_finite_outputs_raise(short_asm) -> None:
         run_assembled(_with_zeta(short_asm, np.nan), fixed_step_s=1e-6)
 
 
+def _integrate(asm, y0, atol, st):
+    from rom.transient import expint as kn
+
+    return kn.integrate(y0, 0.0, 1e-4, 1e-4, 1e-6, atol, 1e-5, 0.0, asm.par, st, asm.fl,
+                        asm.gs, asm.src)
+
+
+def test_kernel_refuses_a_state_of_another_layout(short_asm) -> None:
+    """numba does not check bounds: the kernel refuses a state, tolerances or structure
+    arrays that do not fit the layout of rom.transient.layout (the rig-only layout of
+    before the film states, and states of one contact point more or less)."""
+    from rom.transient import layout as ly
+
+    asm = short_asm
+    par = asm.par
+    nr, nt, nc = int(par[ly.P_NR]), int(par[ly.P_NT]), int(par[ly.P_NC])
+    n = ly.state_size(nr, nt, nc)
+    assert asm.y0.shape == asm.atol.shape == (n,)
+    t, y, _, stats = _integrate(asm, asm.y0, asm.atol, asm.st)  # the assembly's fits
+    assert y.shape[1] == n and not stats[ly.S_FAIL]
+    layout = "2 nr \\+ 2 nt \\+ 5 \\+ 2 nc"
+    for m in (n - 2 * nc, n - 2, n + 2):  # without the films; one point less or more
+        y0 = np.zeros(m)
+        y0[:min(m, n)] = asm.y0[:min(m, n)]
+        with pytest.raises(ValueError, match=layout):
+            _integrate(asm, y0, np.ones(m), asm.st)
+    with pytest.raises(ValueError, match=layout):
+        _integrate(asm, asm.y0, asm.atol[:-1], asm.st)
+    for k in (4, 12, 17):  # the contact modes, a film coefficient, the film areas
+        st = list(asm.st)
+        st[k] = st[k][:-1]
+        with pytest.raises(ValueError, match="contact points"):
+            _integrate(asm, asm.y0, asm.atol, tuple(st))
+
+
 @pytest.fixture()
 def short_1d_scene():
     return load_scene("discharge-60bar").with_changes(
@@ -78,9 +113,10 @@ def short_1d_scene():
 
 
 def test_1d_failure_raises_with_the_solver_message(short_1d_scene, monkeypatch) -> None:
+    import rom.baseline.events as ev
     import rom.baseline.model1d as m1
 
-    real = m1.solve_ivp
+    real = ev.solve_ivp
 
     def failing(*args, **kwargs):
         sol = real(*args, **kwargs)
@@ -88,7 +124,7 @@ def test_1d_failure_raises_with_the_solver_message(short_1d_scene, monkeypatch) 
         sol.message = "Required step size is less than spacing between numbers."
         return sol
 
-    monkeypatch.setattr(m1, "solve_ivp", failing)
+    monkeypatch.setattr(ev, "solve_ivp", failing)
     with pytest.raises(SolveFailed) as exc:
         m1.simulate_1d(short_1d_scene)
     msg = str(exc.value)
@@ -98,16 +134,17 @@ def test_1d_failure_raises_with_the_solver_message(short_1d_scene, monkeypatch) 
 
 
 def test_1d_non_finite_state_raises(short_1d_scene, monkeypatch) -> None:
+    import rom.baseline.events as ev
     import rom.baseline.model1d as m1
 
-    real = m1.solve_ivp
+    real = ev.solve_ivp
 
     def diverged(*args, **kwargs):
         sol = real(*args, **kwargs)
         sol.y[0, -1] = np.inf
         return sol
 
-    monkeypatch.setattr(m1, "solve_ivp", diverged)
+    monkeypatch.setattr(ev, "solve_ivp", diverged)
     with pytest.raises(SolveFailed, match="not finite"):
         m1.simulate_1d(short_1d_scene)
 

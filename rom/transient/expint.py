@@ -56,7 +56,13 @@ from rom.transient.expint_steps import (
     stage,
     to_state,
 )
-from rom.transient.kernel import count_extrapolation, rhs
+from rom.transient.kernel import (
+    count_extrapolation,
+    film_start_jit,
+    rhs,
+    state_size_jit,
+    structure_fits,
+)
 from rom.transient.kernel_contact import init_contact_memory, update_contact_memory
 
 H_FLOOR_S = 1e-14
@@ -121,8 +127,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     """Integrate from t0 to t1 and sample every ``dt_out``.
 
     ``fixed_step > 0`` disables error control (used by the convergence-order
-    test); otherwise steps adapt so that the RMS of the embedded error,
-    weighted by ``atol + rtol*|y|``, stays below one.
+    test); otherwise steps adapt so that the embedded error, weighted by
+    ``atol + rtol*|y|``, has a root sum of squares below ``sqrt(n_core)``, n_core the
+    number of states before the film forces (the RMS over those when the films err
+    nothing).
 
     Returns
     -------
@@ -137,9 +145,19 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     ny = y0.shape[0]
     nr = int(par[ly.P_NR])
     # numba does not check bounds: a state of another layout would be written past its end
-    if ny != 2 * nr + 2 * int(par[ly.P_NT]) + 5 or atol.shape[0] != ny:
-        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 entries "
-                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber)")
+    nt = int(par[ly.P_NT])
+    nc = int(par[ly.P_NC])
+    if ny != state_size_jit(nr, nt, nc) or atol.shape[0] != ny:
+        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 + 2 nc entries "
+                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber, "
+                         "the seat and retainer film forces; rom.transient.layout)")
+    if not structure_fits(st, nr, nt, nc):
+        raise ValueError("integrate: the structure arrays do not have nr reed modes, nt "
+                         "retainer modes and nc contact points (par's P_NR, P_NT, P_NC)")
+    # The error is the RMS over the mechanical and rig states; the film forces after
+    # them add their weighted errors without diluting the others' (the norm the
+    # tolerances had before the films were states).
+    n_core = film_start_jit(nr, nt)
     phi_b = st[5]
     lam, iq, iv, om, ze, osc = mode_tables(par, st)
     nm = lam.shape[0]
@@ -173,7 +191,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     y = y0.copy()
     t = t0
     vin = np.zeros((2, int(par[ly.P_NC])))
-    init_contact_memory(y, par, st, vin)
+    kin = np.zeros((4, int(par[ly.P_NC])))  # the contact points at the last accepted state
+    init_contact_memory(y, par, st, vin, kin)
     _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc)
     stats[ly.S_NRHS] += 1
     y_out[0] = y
@@ -230,7 +249,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             err += (e / sc) ** 2
             if i < nr:
                 errlift += phi_b[i] * e
-        err = np.sqrt(err / ny)
+        err = np.sqrt(err / n_core)
         if fixed_step > 0 or err <= 1.0:
             # dense output at every sample inside the accepted step; its outputs with
             # the contact memory the step used (one evaluation of the loads each)
@@ -246,12 +265,11 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 yi = ynew[i]
                 if abs(yi) < FLUSH_REL * atol[i]:
                     yi = 0.0
-                ynew[i] = y[i]  # ynew now holds the step's start (the memory needs it)
                 y[i] = yi
             t += h_step
             # The contact memory moves only here, at an accepted step; the loads at the
             # new point (the next step's first stage) are evaluated with it.
-            update_contact_memory(ynew, k0, y, h_step, par, st, vin)
+            update_contact_memory(kin, k0, y, h_step, par, st, vin)
             _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc)
             stats[ly.S_NRHS] += 1
             stats[ly.S_NACC] += 1

@@ -2,11 +2,11 @@
 
 The state's time derivative splits into the linear modal oscillators (``qdot`` and
 ``-2 zeta omega qdot - omega^2 q`` for every reed and retainer mode) and the rest:
-the modal forces of contact, squeeze film and gas, and the rig's rates. :func:`rhs`
-computes the rest only; the integrator (:mod:`rom.transient.expint`) integrates the
-oscillators exactly, so its step is not bound to the highest kept mode. Why numba:
-the loop runs ~1e4 steps of small dense algebra, where interpreter overhead would
-dominate by two orders.
+the modal forces of contact, squeeze film and gas, and the rates of the rig and the
+film states. :func:`rhs` computes the rest only; the integrator
+(:mod:`rom.transient.expint`) integrates the oscillators exactly, so its step is not
+bound to the highest kept mode. Why numba: the loop runs ~1e4 steps of small dense
+algebra, where interpreter overhead would dominate by two orders.
 
 Everything here is a pure function of arrays; :mod:`rom.transient.assembly` packs
 them, :mod:`rom.transient.layout` names their slots.
@@ -26,14 +26,17 @@ from rom.transient.lookup import bilinear_weights, blend, grid_cell, table_exces
 from rom.transient.rig_kernel import chamber_flux_scale, rig_rates, rig_states
 
 # The formulas shared with the Python side, compiled for the kernel's scalars: one
-# definition each (rom.structure.area, rom.transient.lookup; the rig in
-# rom.transient.rig_kernel; the
-# contact laws in rom.transient.kernel_contact), so both sides compute the same.
+# definition each (rom.structure.area, rom.transient.lookup, the state's blocks in
+# rom.transient.layout; the rig in rom.transient.rig_kernel; the contact laws in
+# rom.transient.kernel_contact), so both sides compute the same.
 flow_area_m2_jit = kernel_njit(flow_area_m2)
 grid_cell_jit = kernel_njit(grid_cell)
 bilinear_weights_jit = kernel_njit(bilinear_weights)
 blend_jit = kernel_njit(blend)
 table_excess_jit = kernel_njit(table_excess)
+rig_start_jit = kernel_njit(ly.rig_start)
+film_start_jit = kernel_njit(ly.film_start)
+state_size_jit = kernel_njit(ly.state_size)
 
 
 @kernel_njit
@@ -53,15 +56,17 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     """Nonlinear part of the time derivative at (t, y), and the auxiliary outputs.
 
     State layout: ``[q (nr), qdot (nr), r (nt), rdot (nt), m_line, m_chamber, m_out,
-    U_line, U_chamber]`` (the rig's gas masses and internal energies; zero rates without
-    a rig); ``vin`` is the contact memory (:mod:`rom.transient.kernel_contact`), read only.
+    U_line, U_chamber, F_seat_film (nc), F_retainer_film (nc)]`` (the rig's gas masses
+    and internal energies, zero rates without a rig; the strips' film forces; slots in
+    :mod:`rom.transient.layout`); ``vin`` is the contact memory
+    (:mod:`rom.transient.kernel_contact`), read only.
 
     ``dy`` receives the derivative without the modes' linear part: 0 in the slots of
     ``q`` and ``r``, the modal forces (contact, squeeze film, gas; per unit modal mass)
-    in those of ``qdot`` and ``rdot``, the rig's full rates after them. The full
-    derivative is that plus ``(qdot, -2 zeta omega qdot - omega^2 q)`` per mode
-    (:func:`rom.transient.expint.full_rate`). Nothing is allocated here: the modal
-    forces are summed in ``dy`` itself.
+    in those of ``qdot`` and ``rdot``, the full rates of the rig and film states after
+    them. The full derivative is that plus ``(qdot, -2 zeta omega qdot - omega^2 q)``
+    per mode (:func:`rom.transient.expint.full_rate`). Nothing is allocated here: the
+    modal forces are summed in ``dy`` itself.
     """
     phi_b, phi_tip, psi_b = st[5], st[6], st[8]
     lift_grid, dp_grid, gm, cd_tab, alpha_tab, force_tab = fl[0], fl[1], fl[2], fl[3], fl[4], fl[5]
@@ -70,7 +75,7 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
     p1 = par[ly.P_P1]
-    ib = 2 * nr + 2 * nt
+    ib = rig_start_jit(nr, nt)
 
     # --- pressure source -------------------------------------------------
     kind = int(par[ly.P_SRC])
@@ -95,12 +100,12 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     for j in range(nt):
         ret_b += psi_b[j] * y[2 * nr + j]
     # the modal forces are summed in place, in the rate slots of dy (views, no copy)
-    for j in range(ib):
+    for j in range(2 * nr + 2 * nt):
         dy[j] = 0.0
     fq = dy[nr:2 * nr]
-    fr = dy[2 * nr + nt:ib]
+    fr = dy[2 * nr + nt:2 * nr + 2 * nt]
     f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret = contact_loads(
-        y, par, st, vin, fq, fr)
+        y, par, st, vin, fq, fr, dy)
 
     # --- quasi-steady fluid load and mass flow from the tables ------------
     adp = abs(dp)
@@ -127,13 +132,14 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
             c = blend_jit(alpha_tab, ix, idp, w00, w10, w01, w11)
             mdot = c * a_flow * flux_signed(log_p, pr_grid, g_pub, p0, p1) * ts
 
-    # --- the rig's rates (the modal forces are in dy already) ------------------
+    # --- equations of motion ----------------------------------------------
+    # --- the rates of the rig (the modal forces are in dy already) ------------
     if kind == SourceCode.RIG:
         rig_rates(t, y, ib, par, gs, p_line, t_line, p0, t_ch, mdot, dy)
     else:
-        for m in (0, 1, 3, 4):
+        for m in (ly.Y_MLINE, ly.Y_MCH, ly.Y_ULINE, ly.Y_UCH):
             dy[ib + m] = 0.0
-    dy[ib + 2] = mdot
+    dy[ib + ly.Y_MOUT] = mdot
 
     tip = 0.0
     for j in range(nr):
@@ -174,3 +180,24 @@ def count_extrapolation(aux, stats):
                 stats[mx] = aux[a]
     if outside:
         stats[ly.S_OOR] += 1
+
+
+@kernel_njit
+def structure_fits(st, nr, nt, nc):
+    """Whether every structure array of ``st`` has nr reed modes, nt retainer modes and
+    nc contact points (the assembly's tuple, :func:`rom.transient.assembly.assemble`)."""
+    if st[0].shape[0] != nr or st[1].shape[0] != nr or st[5].shape[0] != nr:
+        return False
+    if st[6].shape[0] != nr or st[2].shape[0] != nt or st[3].shape[0] != nt:
+        return False
+    if st[8].shape[0] != nt:
+        return False
+    if st[4].shape[0] != nc or st[4].shape[1] != nr:
+        return False
+    if st[7].shape[0] != nc or st[7].shape[1] != nt:
+        return False
+    # one per contact point: k_seat, k_ret, gap0, c_seat, c_ret, a_seat, a_ret and the
+    # film areas (a tuple of mixed ranks is indexed by constants only)
+    return (st[9].shape[0] == nc and st[10].shape[0] == nc and st[11].shape[0] == nc
+            and st[12].shape[0] == nc and st[13].shape[0] == nc and st[14].shape[0] == nc
+            and st[15].shape[0] == nc and st[16].shape[0] == nc and st[17].shape[0] == nc)
