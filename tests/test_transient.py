@@ -209,13 +209,15 @@ def test_free_modes_are_exact_at_any_step() -> None:
         assert err < 1e-12 * sc.initial.bore_lift_m, (h, w[-1] * h, err)
 
 
-# One mode (2 kHz, zeta 1 %) under the nonlinear squeeze film of a retainer strip
-# (force -c qdot / (G - q)^3, gap 0.5 ... 1.5 mm, film damping ratio 0.05 ... 0.4):
+# One mode (2 kHz, zeta 1 %) under the nonlinear squeeze film of a retainer strip (its
+# force F relaxes to c qdot / (G - q)^3 with tau = (c / h^3) h / (p_a A), gap 0.5 ...
+# 1.5 mm, film damping ratio 0.05 ... 0.4, tau ~ 1e-4 s against a 5e-4 s period):
 # smooth, with no closed form, so the reference is an independent integrator.
 _W = 2 * math.pi * 2000.0
 _G = 1e-3
 _C = 0.1 * _W * _G**3
 _T = 1e-3
+_AREA = 0.1  # m^2: a nominal film area that sets tau ~ 1e-4 s (h / tau <= 0.25)
 
 
 def _film_oscillator(omegas: list[float], phis: list[float]):
@@ -226,12 +228,14 @@ def _film_oscillator(omegas: list[float], phis: list[float]):
     n = len(omegas)
     st = (np.array(omegas), np.full(n, 0.01), np.zeros(0), np.zeros(0), np.array([phis]),
           np.array(phis), np.array(phis), np.zeros((1, 0)), np.zeros(0), np.zeros(1),
-          np.ones(1), np.array([_G]), np.zeros(1), np.array([_C]), np.zeros(1), np.zeros(1))
+          np.ones(1), np.array([_G]), np.zeros(1), np.array([_C]), np.zeros(1), np.zeros(1),
+          np.ones(1), np.array([_AREA]))
     fl = list(asm.fl)
     fl[2] = np.ascontiguousarray(np.repeat(fl[2][:, :, :1], n, axis=2))  # times dp = 0
     par = asm.par.copy()
     par[ly.P_NR], par[ly.P_NT], par[ly.P_NC] = n, 0, 1
     par[ly.P_HSQ] = 1e-6  # below every gap of the run: the film law is smooth
+    par[ly.P_TAUMIN] = 1e-9  # below every tau of the run
     assert int(par[ly.P_SRC]) == SourceCode.FREE
     return asm, par, st, tuple(fl)
 
@@ -243,16 +247,22 @@ def _film_errors(omegas: list[float], phis: list[float], steps: tuple[int, ...])
     q0 = np.zeros(n)
     q0[0] = 0.5e-3
 
+    p_a = par[ly.P_P1]
+
     def f(_t, u):
-        q, v = u[:n], u[n:]
-        force = -_C * (ph @ v) / (_G - ph @ q) ** 3
-        return np.concatenate([v, ph * force - 2 * 0.01 * om * v - om**2 * q])
+        q, v, film = u[:n], u[n:2 * n], u[2 * n]
+        gap = _G - ph @ q
+        damping = _C / gap**3
+        tau = max(damping * gap / (p_a * _AREA), 1e-9)
+        return np.concatenate([v, -ph * film - 2 * 0.01 * om * v - om**2 * q,
+                               [(damping * (ph @ v) - film) / tau]])
 
     t_eval = np.linspace(0.0, _T, 11)
-    ref = scipy.integrate.solve_ivp(f, (0.0, _T), np.concatenate([q0, np.zeros(n)]),
+    ref = scipy.integrate.solve_ivp(f, (0.0, _T), np.concatenate([q0, np.zeros(n + 1)]),
                                     method="DOP853", rtol=1e-13, atol=1e-20, t_eval=t_eval)
     lift_ref = ph @ ref.y[:n]
-    y0 = np.concatenate([q0, np.zeros(n), np.zeros(5)])
+    y0 = np.zeros(ly.state_size(n, 0, 1))
+    y0[:n] = q0
     errs = []
     for n_steps in steps:
         # samples every T/10 coincide with step ends: step values, not dense output
@@ -267,14 +277,17 @@ def test_fixed_step_convergence_order() -> None:
     """The integrator's observed order is its theoretical 4 (Hochbruck & Ostermann 2005),
     and stays 4 with a stiff mode at omega h >> 1 (stiff order 4).
 
-    Measured (steps 40/80): errors 1.9e-8 / 1.1e-9 m on a 0.5 mm swing (order 4.07;
+    Measured (steps 40/80): errors 4.1e-9 / 2.4e-10 m on a 0.5 mm swing (order 4.06;
     DOP853's reference at rtol 1e-13 is ~1e-16 m, far below), and with the second mode at
-    100 omega (omega_2 h = 31 / 16) 1.9e-8 / 1.1e-9 (4.07)."""
+    100 omega (omega_2 h = 31 / 16) the same to 3 digits (4.06). The film force is a state
+    (rom.transient.contact.film_force_rate) with h / tau <= 0.25, integrated at lambda = 0:
+    that part is a classical fourth-order method, also in the asymptotic regime."""
     steps = (40, 80)
     errs = _film_errors([_W], [1.0], steps)
     order = math.log2(errs[0] / errs[1])
-    # omega h = 0.31 / 0.16: the next term of the error is O(omega h) relative to the
-    # leading one, shifting the observed order by ~log2((1 + 0.31) / (1 + 0.16)) = 0.18.
+    # omega h = 0.31 / 0.16 (h / tau <= 0.25): the next term of the error is O(omega h)
+    # relative to the leading one, shifting the observed order by
+    # ~log2((1 + 0.31) / (1 + 0.16)) = 0.18.
     # The band 4 +- 0.5 allows that and excludes 3 (e.g. the embedded third-order
     # solution propagated) and 5.
     assert 3.5 < order < 4.5, (errs, order)
