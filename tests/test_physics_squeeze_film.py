@@ -177,7 +177,7 @@ def test_harmonic_film_is_the_maxwell_element(free_asm, sigma: float) -> None:
     """The kernel's film under a harmonic gap responds as its one Maxwell element:
     Z = i w tau / (1 + i w tau), w tau = sigma / 12. The fit's errors: the film's
     coefficients vary with the gap by dh / h = 1e-4 over the cycle, which moves the
-    fundamental at second order (1e-8); the start transient is e^-20 = 2e-9; DP5 at rtol
+    fundamental at second order (1e-8); the start transient is e^-20 = 2e-9; the integrator at rtol
     1e-10. 1e-6 of |Z| is 100 times the largest."""
     z, _, _ = harmonic_film(free_asm, sigma)
     assert abs(z - maxwell(sigma)) <= 1e-6 * abs(maxwell(sigma))

@@ -277,11 +277,13 @@ def test_fixed_step_convergence_order() -> None:
     """The integrator's observed order is its theoretical 4 (Hochbruck & Ostermann 2005),
     and stays 4 with a stiff mode at omega h >> 1 (stiff order 4).
 
-    Measured (steps 40/80): errors 4.1e-9 / 2.4e-10 m on a 0.5 mm swing (order 4.06;
+    Measured (steps 40/80): errors 8.0e-10 / 4.7e-11 m on a 0.5 mm swing (order 4.09;
     DOP853's reference at rtol 1e-13 is ~1e-16 m, far below), and with the second mode at
-    100 omega (omega_2 h = 31 / 16) the same to 3 digits (4.06). The film force is a state
-    (rom.transient.contact.film_force_rate) with h / tau <= 0.25, integrated at lambda = 0:
-    that part is a classical fourth-order method, also in the asymptotic regime."""
+    100 omega (omega_2 h = 31 / 16) the same to 3 digits (4.09). The film force is a state
+    (rom.transient.contact.film_force_rate) with h / tau <= 0.25; its relaxation -1/tau,
+    frozen at each step's start, is its exact linear part (a real lambda), the rest of its
+    rate (and tau's variation within the step) is in its loads: the method's stiff order 4
+    holds for it as for the modes."""
     steps = (40, 80)
     errs = _film_errors([_W], [1.0], steps)
     order = math.log2(errs[0] / errs[1])

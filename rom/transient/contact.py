@@ -309,5 +309,19 @@ def film_force_rate(c: float, area: float, p_a: float, h: float, h_floor: float,
         return 0.0
     he = max(h, h_floor)
     damping = c / (he * he * he)
+    # the expression of film_relaxation_time (numba compiles each function alone)
     tau = max(damping * he / (p_a * area), tau_min)
     return (damping * closing_speed - force) / tau
+
+
+def film_relaxation_time(c: float, area: float, p_a: float, h: float, h_floor: float,
+                         tau_min: float) -> float:
+    """Relaxation time ``tau = (c / h^3) / (p_a A / h)`` of a strip's film force [s].
+
+    The arguments are those of :func:`film_force_rate`, which divides by it; the
+    integrator takes ``-1 / tau`` as the film force's linear rate
+    (:mod:`rom.transient.expint`). Only meaningful for ``c > 0``.
+    """
+    he = max(h, h_floor)
+    damping = c / (he * he * he)
+    return max(damping * he / (p_a * area), tau_min)

@@ -30,7 +30,11 @@ from being jumped over by :mod:`rom.transient.contact_step`.
 Components without an oscillator (the rig's gas states, and any mode with ``omega sqrt(1
 - zeta^2) = 0``, whose linear part is then added to its loads) are integrated by the
 same formulas at ``lambda = 0``, where the method is a classical fourth-order Runge-
-Kutta method.
+Kutta method. The squeeze-film forces, ``F' = (c v / h^3 - F) / tau(h)``, have the
+real lambda ``-1 / tau`` evaluated at the step's start and frozen over it
+(:func:`rom.transient.kernel_contact.film_rates`), the rest of their rate (``c v / (tau
+h^3)`` and tau's change within the step) in their loads: their relaxation, down to
+``tau_min``, then does not bound the step either (default scene: 59053 -> 37846 steps).
 
 Subnormal floats: a decayed mode's coordinates are flushed to zero once they are
 below ``FLUSH_REL`` times their absolute tolerance (arithmetic on subnormal floats is
@@ -52,8 +56,11 @@ from rom.transient.expint_steps import (
     R_B5,
     R_D,
     coefficients,
+    coefficients_real,
     dense,
+    dense_film,
     stage,
+    stage_film,
     to_state,
 )
 from rom.transient.kernel import (
@@ -63,7 +70,7 @@ from rom.transient.kernel import (
     state_size_jit,
     structure_fits,
 )
-from rom.transient.kernel_contact import init_contact_memory, update_contact_memory
+from rom.transient.kernel_contact import film_rates, init_contact_memory, update_contact_memory
 
 H_FLOOR_S = 1e-14
 """A rejected step shrinking below this gives up the run (``S_FAIL``)."""
@@ -100,10 +107,12 @@ def mode_tables(par, st):
 
 
 @kernel_njit
-def full_rate(y, n, nm, iq, iv, om, ze, osc, out):
-    """The full time derivative from the loads ``n`` (:func:`rom.transient.kernel.rhs`)."""
+def full_rate(y, n, nm, iq, iv, om, ze, osc, f0, lam_f, out):
+    """The full time derivative from the loads ``n`` (:func:`_loads`)."""
     for i in range(y.shape[0]):
         out[i] = n[i]
+    for k in range(lam_f.shape[0]):
+        out[f0 + k] += lam_f[k] * y[f0 + k]
     for m in range(nm):
         if osc[m]:
             out[iq[m]] = y[iv[m]]
@@ -111,10 +120,13 @@ def full_rate(y, n, nm, iq, iv, om, ze, osc, out):
 
 
 @kernel_njit
-def _loads(t, y, par, st, fl, gs, src, vin, n, aux, nm, iq, iv, om, ze, osc):
+def _loads(t, y, par, st, fl, gs, src, vin, n, aux, nm, iq, iv, om, ze, osc, f0, lam_f):
     """:func:`rom.transient.kernel.rhs`, with the linear part of the non-oscillator modes
-    moved into their loads (they are integrated at lambda = 0)."""
+    moved into their loads (they are integrated at lambda = 0) and the film forces'
+    frozen linear part ``lam_f F`` taken out of theirs."""
     rhs(t, y, par, st, fl, gs, src, vin, n, aux)
+    for k in range(lam_f.shape[0]):
+        n[f0 + k] -= lam_f[k] * y[f0 + k]
     for m in range(nm):
         if not osc[m]:
             n[iq[m]] = y[iv[m]]
@@ -166,6 +178,13 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
         if osc[m]:
             in_osc[iq[m]] = True
             in_osc[iv[m]] = True
+    # the film forces relax at -1/tau (down to tau_min, 1e-7 s and less): that rate,
+    # frozen at each step's start, is their linear part, integrated exactly like the
+    # modes' (real lambda); the rest of their rate is in their loads
+    for i in range(n_core, ny):
+        in_osc[i] = True
+    lam_f = np.zeros(ny - n_core)
+    cff = np.zeros((ny - n_core, 14))
     rest = np.flatnonzero(~in_osc)
     n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
     t_out = t0 + dt_out * np.arange(n_out)
@@ -193,7 +212,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     vin = np.zeros((2, int(par[ly.P_NC])))
     kin = np.zeros((4, int(par[ly.P_NC])))  # the contact points at the last accepted state
     init_contact_memory(y, par, st, vin, kin)
-    _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc)
+    film_rates(y, par, st, lam_f)
+    _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core, lam_f)
     stats[ly.S_NRHS] += 1
     y_out[0] = y
     aux_out[0] = aux
@@ -213,14 +233,16 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
         if h_step != h_cf:
             coefficients(h_step, lam, osc, cf)
             h_cf = h_step
+        coefficients_real(h_step, lam_f, cff)  # lam_f moves with every accepted step
         for m in range(nm):
             if osc[m]:
                 z0[m] = complex(y[iv[m]] - lam[m].real * y[iq[m]], lam[m].imag * y[iq[m]])
         for s in range(2, 6):
             stage(s, h_step, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp)
+            stage_film(s, h_step, y, n_core, nst, cff, ytmp)
             tc = t + (1.0 if s == 4 else 0.5) * h_step
             _loads(tc, ytmp, par, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv, om, ze,
-                   osc)
+                   osc, n_core, lam_f)
         stats[ly.S_NRHS] += 4
         # the fourth-order solution and the error estimate
         err = 0.0
@@ -249,6 +271,13 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             err += (e / sc) ** 2
             if i < nr:
                 errlift += phi_b[i] * e
+        for k in range(lam_f.shape[0]):
+            i = n_core + k
+            ynew[i] = cff[k, 1] * y[i] + h_step * (cff[k, 10] * nst[0, i] + cff[k, 11] * nst[3, i]
+                                                   + cff[k, 12] * nst[4, i])
+            e = h_step * cff[k, 13] * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
+            sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+            err += (e / sc) ** 2
         err = np.sqrt(err / n_core)
         if fixed_step > 0 or err <= 1.0:
             # dense output at every sample inside the accepted step; its outputs with
@@ -256,11 +285,12 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             while i_out < n_out and t_out[i_out] <= t + h_step + 1e-15:
                 theta = min((t_out[i_out] - t) / h_step, 1.0)
                 dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
+                dense_film(theta, h_step, y, n_core, nst, lam_f, y_out[i_out])
                 rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
                 aux_out[i_out] = aux_s
                 stats[ly.S_NRHS] += 1
                 i_out += 1
-            full_rate(y, nst[0], nm, iq, iv, om, ze, osc, k0)
+            full_rate(y, nst[0], nm, iq, iv, om, ze, osc, n_core, lam_f, k0)
             for i in range(ny):
                 yi = ynew[i]
                 if abs(yi) < FLUSH_REL * atol[i]:
@@ -270,7 +300,9 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             # The contact memory moves only here, at an accepted step; the loads at the
             # new point (the next step's first stage) are evaluated with it.
             update_contact_memory(kin, k0, y, h_step, par, st, vin)
-            _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc)
+            film_rates(y, par, st, lam_f)
+            _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core,
+                   lam_f)
             stats[ly.S_NRHS] += 1
             stats[ly.S_NACC] += 1
             stats[ly.S_ERRLIFT] += abs(errlift)

@@ -46,6 +46,47 @@ def phi_functions(x):
 
 
 @kernel_njit
+def phi_functions_real(x):
+    """:func:`phi_functions` of a real x (the film forces' real lambdas)."""
+    a = abs(x)
+    if a < 1.0:
+        n_terms = 7 if a < 1.0 / 64.0 else (10 if a < 0.125 else (14 if a < 0.5 else 18))
+        p3 = 0.0
+        for k in range(n_terms - 1, -1, -1):
+            p3 = p3 * x + INV_FACT[k]
+        p2 = 0.5 + x * p3
+        p1 = 1.0 + x * p2
+        e = 1.0 + x * p1
+        return e, p1, p2, p3
+    e = math.exp(x)
+    p1 = (e - 1.0) / x
+    p2 = (p1 - 1.0) / x
+    p3 = (p2 - 0.5) / x
+    return e, p1, p2, p3
+
+
+@kernel_njit(inline="always")
+def _weights(cf, m, eh, p1h, p2h, p3h, e1, p1, p2, p3):
+    """Row m of the weights from the phi functions at h lambda / 2 and h lambda."""
+    a52 = 0.5 * p2h - p3 + 0.25 * p2 - 0.5 * p3h
+    a54 = 0.25 * p2h - a52
+    cf[m, 0] = eh
+    cf[m, 1] = e1
+    cf[m, 2] = 0.5 * p1h
+    cf[m, 3] = 0.5 * p1h - p2h
+    cf[m, 4] = p2h
+    cf[m, 5] = p1 - 2.0 * p2
+    cf[m, 6] = p2
+    cf[m, 7] = 0.5 * p1h - 2.0 * a52 - a54
+    cf[m, 8] = a52
+    cf[m, 9] = a54
+    cf[m, 10] = p1 - 3.0 * p2 + 4.0 * p3
+    cf[m, 11] = -p2 + 4.0 * p3
+    cf[m, 12] = 4.0 * p2 - 8.0 * p3
+    cf[m, 13] = 2.0 * p2 - 4.0 * p3
+
+
+@kernel_njit
 def coefficients(h, lam, osc, cf):
     """The method's weights at step h: ``cf[m] = (e^{X/2}, e^X, a21, a31, a32, a41, a42,
     a51, a52, a54, b1, b4, b5, d)`` with ``X = h lambda_m`` (the a's and b's without
@@ -57,22 +98,16 @@ def coefficients(h, lam, osc, cf):
         else:
             eh, p1h, p2h, p3h = 1.0 + 0.0j, 1.0 + 0.0j, 0.5 + 0.0j, 1.0 / 6.0 + 0.0j
             e1, p1, p2, p3 = eh, p1h, p2h, p3h
-        a52 = 0.5 * p2h - p3 + 0.25 * p2 - 0.5 * p3h
-        a54 = 0.25 * p2h - a52
-        cf[m, 0] = eh
-        cf[m, 1] = e1
-        cf[m, 2] = 0.5 * p1h
-        cf[m, 3] = 0.5 * p1h - p2h
-        cf[m, 4] = p2h
-        cf[m, 5] = p1 - 2.0 * p2
-        cf[m, 6] = p2
-        cf[m, 7] = 0.5 * p1h - 2.0 * a52 - a54
-        cf[m, 8] = a52
-        cf[m, 9] = a54
-        cf[m, 10] = p1 - 3.0 * p2 + 4.0 * p3
-        cf[m, 11] = -p2 + 4.0 * p3
-        cf[m, 12] = 4.0 * p2 - 8.0 * p3
-        cf[m, 13] = 2.0 * p2 - 4.0 * p3
+        _weights(cf, m, eh, p1h, p2h, p3h, e1, p1, p2, p3)
+
+
+@kernel_njit
+def coefficients_real(h, lam_f, cff):
+    """:func:`coefficients` of the film forces, whose lambdas are real (``cff`` real)."""
+    for k in range(lam_f.shape[0]):
+        eh, p1h, p2h, p3h = phi_functions_real(0.5 * h * lam_f[k])
+        e1, p1, p2, p3 = phi_functions_real(h * lam_f[k])
+        _weights(cff, k, eh, p1h, p2h, p3h, e1, p1, p2, p3)
 
 
 # The same weights at lambda = 0 (the components without an oscillator).
@@ -137,3 +172,32 @@ def dense(theta, h, y, z0, nst, lam, iq, iv, osc, rest, out):
         a = 4.0 * f5 - 3.0 * f1 - f4
         b = 2.0 * f1 - 4.0 * f5 + 2.0 * f4
         out[i] = y[i] + theta * h * (f1 + theta * (0.5 * a + theta * b / 3.0))
+
+
+@kernel_njit
+def stage_film(s, h, y, f0, nst, cff, ytmp):
+    """:func:`stage` of the film forces ``y[f0 + k]`` (real lambdas, weights ``cff``)."""
+    for k in range(cff.shape[0]):
+        i = f0 + k
+        f1, f2, f3, f4 = nst[0, i], nst[1, i], nst[2, i], nst[3, i]
+        if s == 2:
+            ytmp[i] = cff[k, 0] * y[i] + h * cff[k, 2] * f1
+        elif s == 3:
+            ytmp[i] = cff[k, 0] * y[i] + h * (cff[k, 3] * f1 + cff[k, 4] * f2)
+        elif s == 4:
+            ytmp[i] = cff[k, 1] * y[i] + h * (cff[k, 5] * f1 + cff[k, 6] * (f2 + f3))
+        else:
+            ytmp[i] = cff[k, 0] * y[i] + h * (cff[k, 7] * f1 + cff[k, 8] * (f2 + f3)
+                                             + cff[k, 9] * f4)
+
+
+@kernel_njit
+def dense_film(theta, h, y, f0, nst, lam_f, out):
+    """:func:`dense` of the film forces ``y[f0 + k]`` (real lambdas ``lam_f``)."""
+    for k in range(lam_f.shape[0]):
+        i = f0 + k
+        f1, f4, f5 = nst[0, i], nst[3, i], nst[4, i]
+        a = 4.0 * f5 - 3.0 * f1 - f4
+        b = 2.0 * f1 - 4.0 * f5 + 2.0 * f4
+        e, p1, p2, p3 = phi_functions_real(theta * h * lam_f[k])
+        out[i] = e * y[i] + theta * h * (p1 * f1 + theta * p2 * a + 2.0 * theta * theta * p3 * b)

@@ -20,12 +20,13 @@ import math
 
 from rom.jit import kernel_njit
 from rom.transient import layout as ly
-from rom.transient.contact import contact_force, film_force_rate
+from rom.transient.contact import contact_force, film_force_rate, film_relaxation_time
 
 # Inlined (numba IR) into the kernel's loops: as calls, the contact loads (which take
 # the whole tuple of structure arrays) doubled the cost of a step.
 contact_force_jit = kernel_njit(inline="always")(contact_force)
 film_force_rate_jit = kernel_njit(inline="always")(film_force_rate)
+film_relaxation_time_jit = kernel_njit(inline="always")(film_relaxation_time)
 film_start_jit = kernel_njit(inline="always")(ly.film_start)
 
 
@@ -200,3 +201,31 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
         for j in range(nt):
             fr[j] += psi_c[i, j] * f_on_ret
     return f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret
+
+
+@kernel_njit
+def film_rates(y, par, st, lam_f):
+    """The film forces' linear rates ``lam_f = -1 / tau`` at state y (0 without a film).
+
+    ``lam_f[i]`` is the seat strip i's, ``lam_f[nc + i]`` the retainer's; the integrator
+    freezes them over a step (:mod:`rom.transient.expint`), the loads keep the rest of
+    :func:`rom.transient.contact.film_force_rate`.
+    """
+    nr = int(par[ly.P_NR])
+    nt = int(par[ly.P_NT])
+    nc = int(par[ly.P_NC])
+    phi_c, psi_c = st[4], st[7]
+    gap0, c_seat, c_ret, area_seat, area_ret = st[11], st[12], st[13], st[16], st[17]
+    h_f = par[ly.P_HSQ]
+    tau_min = par[ly.P_TAUMIN]
+    p_a = par[ly.P_P1]
+    for i in range(nc):
+        w, _, v, _ = point_kinematics(i, y, nr, nt, phi_c, psi_c)
+        lam_f[i] = 0.0
+        lam_f[nc + i] = 0.0
+        if c_seat[i] > 0.0:
+            lam_f[i] = -1.0 / film_relaxation_time_jit(c_seat[i], area_seat[i], p_a, w, h_f,
+                                                       tau_min)
+        if c_ret[i] > 0.0:
+            lam_f[nc + i] = -1.0 / film_relaxation_time_jit(c_ret[i], area_ret[i], p_a,
+                                                            gap0[i] + v - w, h_f, tau_min)
