@@ -25,14 +25,17 @@ from rom.transient.lookup import bilinear_weights, blend, grid_cell, table_exces
 from rom.transient.rig_kernel import chamber_flux_scale, rig_rates, rig_states
 
 # The formulas shared with the Python side, compiled for the kernel's scalars: one
-# definition each (rom.structure.area, rom.transient.lookup; the rig in
-# rom.transient.rig_kernel; the
-# contact laws in rom.transient.kernel_contact), so both sides compute the same.
+# definition each (rom.structure.area, rom.transient.lookup, the state's blocks in
+# rom.transient.layout; the rig in rom.transient.rig_kernel; the contact laws in
+# rom.transient.kernel_contact), so both sides compute the same.
 flow_area_m2_jit = njit(cache=True)(flow_area_m2)
 grid_cell_jit = njit(cache=True)(grid_cell)
 bilinear_weights_jit = njit(cache=True)(bilinear_weights)
 blend_jit = njit(cache=True)(blend)
 table_excess_jit = njit(cache=True)(table_excess)
+rig_start_jit = njit(cache=True)(ly.rig_start)
+film_start_jit = njit(cache=True)(ly.film_start)
+state_size_jit = njit(cache=True)(ly.state_size)
 
 
 @njit(cache=True)
@@ -52,8 +55,10 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     """Time derivative of the state and the auxiliary outputs at (t, y).
 
     State layout: ``[q (nr), qdot (nr), r (nt), rdot (nt), m_line, m_chamber, m_out,
-    U_line, U_chamber]`` (the rig's gas masses and internal energies; zero rates without
-    a rig); ``vin`` is the contact memory (:mod:`rom.transient.kernel_contact`), read only.
+    U_line, U_chamber, F_seat_film (nc), F_retainer_film (nc)]`` (the rig's gas masses
+    and internal energies, zero rates without a rig; the strips' film forces; slots in
+    :mod:`rom.transient.layout`); ``vin`` is the contact memory
+    (:mod:`rom.transient.kernel_contact`), read only.
     """
     omega_r, zeta_r, omega_t, zeta_t, phi_b, phi_tip, psi_b = (
         st[0], st[1], st[2], st[3], st[5], st[6], st[8])
@@ -67,7 +72,7 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     qd = y[nr:2 * nr]
     r = y[2 * nr:2 * nr + nt]
     rd = y[2 * nr + nt:2 * nr + 2 * nt]
-    ib = 2 * nr + 2 * nt
+    ib = rig_start_jit(nr, nt)
 
     # --- pressure source -------------------------------------------------
     kind = int(par[ly.P_SRC])
@@ -94,7 +99,7 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     fq = np.zeros(nr)
     fr = np.zeros(nt)
     f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret = contact_loads(
-        y, par, st, vin, fq, fr)
+        y, par, st, vin, fq, fr, dy)
 
     # --- quasi-steady fluid load and mass flow from the tables ------------
     adp = abs(dp)
@@ -132,9 +137,9 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     if kind == SourceCode.RIG:
         rig_rates(t, y, ib, par, gs, p_line, t_line, p0, t_ch, mdot, dy)
     else:
-        for m in (0, 1, 3, 4):
+        for m in (ly.Y_MLINE, ly.Y_MCH, ly.Y_ULINE, ly.Y_UCH):
             dy[ib + m] = 0.0
-    dy[ib + 2] = mdot
+    dy[ib + ly.Y_MOUT] = mdot
 
     tip = 0.0
     for j in range(nr):
@@ -177,6 +182,27 @@ def _count_extrapolation(aux, stats):
         stats[ly.S_OOR] += 1
 
 
+@njit(cache=True)
+def _structure_fits(st, nr, nt, nc):
+    """Whether every structure array of ``st`` has nr reed modes, nt retainer modes and
+    nc contact points (the assembly's tuple, :func:`rom.transient.assembly.assemble`)."""
+    if st[0].shape[0] != nr or st[1].shape[0] != nr or st[5].shape[0] != nr:
+        return False
+    if st[6].shape[0] != nr or st[2].shape[0] != nt or st[3].shape[0] != nt:
+        return False
+    if st[8].shape[0] != nt:
+        return False
+    if st[4].shape[0] != nc or st[4].shape[1] != nr:
+        return False
+    if st[7].shape[0] != nc or st[7].shape[1] != nt:
+        return False
+    # one per contact point: k_seat, k_ret, gap0, c_seat, c_ret, a_seat, a_ret and the
+    # film areas (a tuple of mixed ranks is indexed by constants only)
+    return (st[9].shape[0] == nc and st[10].shape[0] == nc and st[11].shape[0] == nc
+            and st[12].shape[0] == nc and st[13].shape[0] == nc and st[14].shape[0] == nc
+            and st[15].shape[0] == nc and st[16].shape[0] == nc and st[17].shape[0] == nc)
+
+
 # Dormand-Prince 5(4) tableau.
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
 _A = np.array([
@@ -201,8 +227,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     """Integrate from t0 to t1 and sample every ``dt_out``.
 
     ``fixed_step > 0`` disables error control (used by the convergence-order
-    test); otherwise steps adapt so that the RMS of the embedded error,
-    weighted by ``atol + rtol*|y|``, stays below one.
+    test); otherwise steps adapt so that the embedded error, weighted by
+    ``atol + rtol*|y|``, has a root sum of squares below ``sqrt(n_core)``, n_core the
+    number of states before the film forces (the RMS over those when the films err
+    nothing).
 
     Returns
     -------
@@ -216,10 +244,21 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     """
     ny = y0.shape[0]
     nr = int(par[ly.P_NR])
-    # numba does not check bounds: a state of another layout would be written past its end
-    if ny != 2 * nr + 2 * int(par[ly.P_NT]) + 5 or atol.shape[0] != ny:
-        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 entries "
-                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber)")
+    nt = int(par[ly.P_NT])
+    nc = int(par[ly.P_NC])
+    # numba does not check bounds: a state or a structure array of another layout
+    # would be read or written past its end
+    if ny != state_size_jit(nr, nt, nc) or atol.shape[0] != ny:
+        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 + 2 nc entries "
+                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber, "
+                         "the seat and retainer film forces; rom.transient.layout)")
+    if not _structure_fits(st, nr, nt, nc):
+        raise ValueError("integrate: the structure arrays do not have nr reed modes, nt "
+                         "retainer modes and nc contact points (par's P_NR, P_NT, P_NC)")
+    # The error is the RMS over the mechanical and rig states; the film forces after
+    # them add their weighted errors without diluting the others' (the norm the
+    # tolerances had before the films were states).
+    n_core = film_start_jit(nr, nt)
     phi_b = st[5]
     n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
     t_out = t0 + dt_out * np.arange(n_out)
@@ -235,11 +274,11 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     dtmp = np.zeros(ny)
     ytmp = np.zeros(ny)
     y = y0.copy()
-    y_prev = y0.copy()
     k_prev = np.zeros(ny)
     t = t0
     vin = np.zeros((2, int(par[ly.P_NC])))
-    init_contact_memory(y, par, st, vin)
+    kin = np.zeros((4, int(par[ly.P_NC])))  # the contact points at the last accepted state
+    init_contact_memory(y, par, st, vin, kin)
     rhs(t, y, par, st, fl, gs, src, vin, k[0], aux)
     stats[ly.S_NRHS] += 1
     y_out[0] = y
@@ -273,7 +312,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             err += (e / sc) ** 2
             if m < nr:
                 errlift += phi_b[m] * e
-        err = np.sqrt(err / ny)
+        err = np.sqrt(err / n_core)
         if fixed_step > 0 or err <= 1.0:
             # Hermite sampling of every output time inside the accepted step; its
             # outputs with the contact memory the step used (one RHS evaluation each).
@@ -292,13 +331,12 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 i_out += 1
             t += h
             for m in range(ny):
-                y_prev[m] = y[m]
                 k_prev[m] = k[0, m]
                 y[m] = ynew[m]
                 k[0, m] = k[6, m]
             # The contact memory moves only here, at an accepted step; where a
             # contact began within the step the RHS at its end changes with it.
-            if update_contact_memory(y_prev, k_prev, y, h, par, st, vin):
+            if update_contact_memory(kin, k_prev, y, h, par, st, vin):
                 rhs(t, y, par, st, fl, gs, src, vin, k[0], aux)
                 stats[ly.S_NRHS] += 1
             stats[ly.S_NACC] += 1

@@ -2,8 +2,10 @@
 
 The numba kernel (:mod:`rom.transient.kernel`) takes its scalar parameters, its
 per-sample outputs and its run counters as plain float arrays; these constants
-name the slots. They live apart from the kernel so that assembling the inputs and
-reading the outputs does not import numba.
+name the slots, and the functions at the end place the state vector's blocks (the
+kernel compiles them, so that every side counts the slots here). They live apart
+from the kernel so that assembling the inputs and reading the outputs does not
+import numba.
 
 numba freezes these numbers into the compiled kernel; its on-disk cache
 (:mod:`rom.jit`) is keyed to this file's text too, so a change here recompiles.
@@ -15,8 +17,17 @@ from __future__ import annotations
 P_NR, P_NT, P_NC, P_SRC, P_P1, P_PTEST, P_VLINE, P_VCH = 0, 1, 2, 3, 4, 5, 6, 7
 # P_CHI: the impact law's damping factor chi (rom.transient.contact.restitution_chi).
 P_ADEC, P_ASOL, P_TOPEN, P_TDUR, P_TRAMP, P_CHI, P_HSQ, P_MFORM = 8, 9, 10, 11, 12, 13, 14, 15
+# P_HSQ: the gap down to which the squeeze film grows; P_TAUMIN: its least relaxation time.
 P_ABORE, P_DBORE, P_TREF, P_HSUP, P_HAMB, P_UALINE, P_UACH = 16, 17, 18, 19, 20, 21, 22
-P_NPAR = 23
+P_TAUMIN, P_NPAR = 23, 24
+
+# The state ``y``, with nr reed modes, nt retainer modes and nc contact points:
+#   [0, rig_start)                 q (nr), qdot (nr), r (nt), rdot (nt): the structure;
+#   rig_start + Y_*                the rig's gas: masses [kg] and internal energies [J]
+#                                  (m_out: the mass through the reed valve);
+#   film_start + i, + nc + i       the squeeze-film force [N] of contact strip i at the
+#                                  seat, at the retainer.
+Y_MLINE, Y_MCH, Y_MOUT, Y_ULINE, Y_UCH, N_RIG = 0, 1, 2, 3, 4, 5
 
 # Auxiliary outputs (one row per sample). A_*_BELOW/ABOVE: how far the lift or |dp|
 # lies outside the fluid table's grid (0 inside), i.e. by how much the
@@ -42,3 +53,18 @@ S_LIFT_BELOW_STEPS, S_LIFT_BELOW_MAX, S_LIFT_ABOVE_STEPS, S_LIFT_ABOVE_MAX = 11,
 S_DP_ABOVE_STEPS, S_DP_ABOVE_MAX, S_TEND, S_HFAIL = 15, 16, 17, 18
 # S_RIGOUT: the largest A_RIGOUT of any accepted step (> 0: the run failed).
 S_RIGOUT, N_STATS = 19, 20
+
+
+def rig_start(nr: int, nt: int) -> int:
+    """Index of the rig's first state (``m_line``)."""
+    return 2 * nr + 2 * nt
+
+
+def film_start(nr: int, nt: int) -> int:
+    """Index of the first film force (seat strip 0); the retainer's follow after nc."""
+    return 2 * nr + 2 * nt + N_RIG
+
+
+def state_size(nr: int, nt: int, nc: int) -> int:
+    """Number of states of a run with nr reed modes, nt retainer modes, nc points."""
+    return 2 * nr + 2 * nt + N_RIG + 2 * nc

@@ -91,7 +91,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
     wall = time.perf_counter() - t0
     _check_solved(sc, t, y, aux, stats)
     nr, nt = asm.structure.n_reed_modes, asm.structure.n_retainer_modes
-    ib = 2 * nr + 2 * nt
+    ib = ly.rig_start(nr, nt)
     lift_grid, dp_grid = asm.fluid.lift_grid_m, asm.fluid.dp_grid_pa
     extrapolation = extrapolation_record(
         {"lift_low": int(stats[ly.S_LIFT_BELOW_STEPS]),
@@ -105,7 +105,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
     return Result(
         scene=sc, model="modal", t_s=t, lift_m=aux[:, ly.A_LIFT], tip_lift_m=aux[:, ly.A_TIP],
         retainer_deflection_m=aux[:, ly.A_RETB], p0_pa=aux[:, ly.A_P0], dp_pa=aux[:, ly.A_DP],
-        mdot_kg_s=aux[:, ly.A_MDOT], mass_kg=y[:, ib + 2], seat_force_n=aux[:, ly.A_FSEAT],
+        mdot_kg_s=aux[:, ly.A_MDOT], mass_kg=y[:, ib + ly.Y_MOUT], seat_force_n=aux[:, ly.A_FSEAT],
         retainer_force_n=aux[:, ly.A_FRET], fluid_force_n=aux[:, ly.A_FFLUID],
         line_pressure_pa=aux[:, ly.A_PLINE],
         line_temperature_k=aux[:, ly.A_TLINE], chamber_temperature_k=aux[:, ly.A_TCH],
