@@ -86,6 +86,23 @@ def test_file_of_the_previous_layout_reads_as_version_1(scene, tmp_path) -> None
     assert back.wall_time_s == 0.5
 
 
+@pytest.mark.parametrize(("section", "key", "value", "version"), [
+    ("source", "throttle_exponent", 0.394, 2),  # the pre-energy-balance rig
+    ("contact", "squeeze_min_gap_m", 5e-5, 3),  # the film before it grew to contact
+])
+def test_a_removed_scene_key_is_dropped_and_named(scene, tmp_path, section, key, value,
+                                                   version) -> None:
+    path = write_result(tmp_path / "old.h5", synthetic_result(scene))
+    with h5py.File(path, "a") as fh:
+        data = json.loads(fh.attrs["scene_json"])
+        data[section][key] = value
+        fh.attrs["scene_json"] = json.dumps(data)
+        fh.attrs["schema_version"] = version
+    back = read_result(path)
+    assert back.stats["legacy_keys_dropped"] == [f"{section}.{key}"]
+    assert back.scene.to_dict() == scene.to_dict()
+
+
 @pytest.mark.parametrize("version", [SCHEMA_VERSION + 1, 0, "1"])
 def test_unknown_schema_version_is_a_clear_error(scene, tmp_path, version) -> None:
     path = write_result(tmp_path / "new.h5", synthetic_result(scene))

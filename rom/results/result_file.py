@@ -14,10 +14,13 @@ Attributes: ``schema_version`` (int), ``scene_json`` (the scene, every key),
 Version 2 lacks the rig temperatures ``line_temperature_k`` and ``chamber_temperature_k``
 (its rig was isothermal: they are read as ``gas.temperature_k``; its scene's
 ``source.throttle_exponent``, a key since removed, is dropped and named in the stats'
-``legacy_keys_dropped``). Version 1 lacks the series ``seat_contact_points`` and
-``retainer_contact_points`` (read from the contact forces at the samples instead). Files
-written before the version attribute existed have the version 1 layout without
-``schema_version``, ``scene_base_dir`` and ``wall_time_s``; they are read as version 1.
+``legacy_keys_dropped``). Version 3 files written before the compressible squeeze film
+carry ``contact.squeeze_min_gap_m``, dropped the same way (the film then ended at that
+gap; the file's series are what that code computed). Version 1 lacks the series
+``seat_contact_points`` and ``retainer_contact_points`` (read from the contact forces at
+the samples instead). Files written before the version attribute existed have the
+version 1 layout without ``schema_version``, ``scene_base_dir`` and ``wall_time_s``; they
+are read as version 1.
 """
 
 from __future__ import annotations
@@ -53,7 +56,9 @@ MODAL = ("modal_reed", "modal_reed_velocity", "modal_retainer", "modal_retainer_
          "reed_omega_rad_s", "retainer_omega_rad_s")
 _REQUIRED_ATTRS = ("scene_json", "model")
 #: scene keys of version 2 files that no longer exist (the empirical solenoid throttling)
-_LEGACY_SOURCE_KEYS = ("throttle_exponent",)
+#: scene keys since removed: (section, key). A file that has one was written by the code
+#: before the removal; the key is dropped on reading and named in ``legacy_keys_dropped``.
+_LEGACY_KEYS = (("source", "throttle_exponent"), ("contact", "squeeze_min_gap_m"))
 
 
 class ResultFileError(ValueError):
@@ -205,10 +210,10 @@ def read_result(path: str | os.PathLike[str]) -> Result:
         if modal[n].shape != shape:
             raise ResultFileError(f"{where}: modal/{n} has shape {modal[n].shape}: expected "
                                   f"{shape} (samples x modes)")
-    dropped = [f"source.{k}" for k in _LEGACY_SOURCE_KEYS
-               if k in scene_data.get("source", {}) and version < 3]
+    dropped = [f"{sec}.{k}" for sec, k in _LEGACY_KEYS if k in scene_data.get(sec, {})]
     for key in dropped:
-        del scene_data["source"][key.split(".", 1)[1]]
+        sec, k = key.split(".", 1)
+        del scene_data[sec][k]
     if dropped:
         stats = {**stats, "legacy_keys_dropped": dropped}
     try:
