@@ -33,6 +33,7 @@ _EXPORTS = {
     "LookupTable": "rom.tables.schema", "TableError": "rom.tables.schema",
     "read_table": "rom.tables.table_file", "write_table": "rom.tables.table_file",
     "SolveFailed": "rom.errors", "ToolMissing": "rom.errors",
+    "sweep": "rom.api", "SweepOutput": "rom.api", "SweepError": "rom.sweeps",
 }
 
 __all__ = [*sorted(_EXPORTS), "__version__"]

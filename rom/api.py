@@ -1,9 +1,9 @@
 """The Python API: what each ``flapper`` command does, as functions.
 
 ``flapper run`` is :func:`run`, ``flapper modes`` is :func:`modes`, ``flapper
-tables build`` is :func:`build_table`; :func:`read_result` reads back what
-:func:`run` wrote. The command line in :mod:`rom.cli` only parses arguments,
-calls these and prints what they return.
+tables build`` is :func:`build_table`, ``flapper sweep`` is :func:`sweep`;
+:func:`read_result` reads back what :func:`run` wrote. The command line in
+:mod:`rom.cli` only parses arguments, calls these and prints what they return.
 """
 
 from __future__ import annotations
@@ -30,6 +30,9 @@ from rom.output_paths import (
     scene_record,
 )
 from rom.scene import Scene, SceneError, as_scene
+
+# flapper sweep: many scenes on all cores or a Dask cluster (rom.sweeps)
+from rom.sweeps import SweepOutput, sweep  # noqa: F401 - re-exported
 
 if TYPE_CHECKING:
     from rom.results.result import Result

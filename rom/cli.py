@@ -6,6 +6,8 @@
     flapper scenes
     flapper bench [SCENE] [--set K=V ...] [--repeat N]
     flapper tables build|show|trim ...
+    flapper sweep [SCENE] [--grid KEY=V1,V2,... ...] [--list FILE] [--jobs N] --out FILE
+                  [--scheduler ADDRESS]
 
 Nothing heavy is imported at start-up (``flapper --help`` stays well under a
 second): each command imports what it uses.
@@ -19,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from rom import __version__
+from rom.cli_sweep import add_sweep_command
 from rom.cli_tables import add_tables_commands, scene_args
 from rom.errors import SolveFailed, ToolMissing
 
@@ -294,6 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="model levels (default both)")
     p.set_defaults(func=cmd_retainer_error)
     add_tables_commands(sub)
+    add_sweep_command(sub)
     return ap
 
 

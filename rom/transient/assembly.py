@@ -27,6 +27,7 @@ from rom.transient.contact import (
     squeeze_film_coefficients,
 )
 from rom.transient.inputs import (
+    SceneResources,
     check_scene_resources,
     initial_rig_state,
     scene_gas_tables,
@@ -96,10 +97,36 @@ def assemble(scene: Scene) -> Assembled:
         expensive is built.
     """
     resources = check_scene_resources(scene)
-    table = resources.table
     st_ = build_structure(scene)
-    gas = scene_gas_tables(scene, table)
-    fluid = build_fluid_grids(st_, table, gas)
+    gas = scene_gas_tables(scene, resources.table)
+    return assemble_from(scene, resources, st_, gas, build_fluid_grids(st_, resources.table, gas))
+
+
+def assemble_from(scene: Scene, resources: SceneResources, st_: Structure, gas: GasTables,
+                  fluid: FluidGrids) -> Assembled:
+    """The kernel's arrays from parts built beforehand (:func:`assemble` builds them).
+
+    A sweep (:mod:`rom.sweeps.setup_cache`) builds the parts once for every scene that
+    shares their inputs and passes them here; they must be what :func:`assemble` would
+    build for ``scene``.
+
+    Parameters
+    ----------
+    scene : Scene
+    resources : SceneResources
+        :func:`rom.transient.inputs.check_scene_resources` of ``scene``.
+    st_ : Structure
+        :func:`rom.structure.bodies.build_structure` of ``scene``.
+    gas : GasTables
+        :func:`rom.transient.inputs.scene_gas_tables` of ``scene`` and its table.
+    fluid : FluidGrids
+        :func:`rom.flow.forcing.build_fluid_grids` of the three above.
+
+    Returns
+    -------
+    Assembled
+    """
+    table = resources.table
     c = scene.contact
     nr, nt, nc = st_.n_reed_modes, st_.n_retainer_modes, len(st_.contact_s_m)
     ds = st_.contact_ds_m
