@@ -87,6 +87,21 @@ def line_load_star(structure: Structure, table: LookupTable, p_star: np.ndarray)
 
 def build_fluid_grids(structure: Structure, table: LookupTable, gas: GasTables) -> FluidGrids:
     """Project every table distribution onto the reed modes (see module docstring)."""
+    return fluid_grids_from(structure, table, gas, projected_loads(structure, table))
+
+
+def projected_loads(structure: Structure, table: LookupTable
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The table's distributions as modal loads: the costly part of the fluid grids.
+
+    It needs no gas properties, so a sweep over the source pressure (whose gas tables
+    differ) reuses it (:mod:`rom.sweeps.setup_cache`).
+
+    Returns
+    -------
+    modal_load, force_per_pa, projection_scale : numpy.ndarray
+        As in :class:`FluidGrids`.
+    """
     mesh = structure.reed.mesh
     phi = structure.reed.modes.phi
     _, sg, wj = mesh.gauss_points()
@@ -122,6 +137,23 @@ def build_fluid_grids(structure: Structure, table: LookupTable, gas: GasTables) 
             scale[i + 1, j] = s
             modal[i + 1, j] = s * (phi.T @ mesh.load_vector(q))
             force[i + 1, j] = target
+    return modal, force, scale
+
+
+def fluid_grids_from(structure: Structure, table: LookupTable, gas: GasTables,
+                     loads: tuple[np.ndarray, np.ndarray, np.ndarray]) -> FluidGrids:
+    """The fluid grids from :func:`projected_loads` and the gas tables' flow coefficients.
+
+    Parameters
+    ----------
+    structure, table, gas
+        As for :func:`build_fluid_grids`.
+    loads : tuple of numpy.ndarray
+        :func:`projected_loads` of ``structure`` and ``table``.
+    """
+    modal, force, scale = loads
+    a_bore = structure.seat.bore_area_m2
+    m = table.dp_pa.size
     # The coefficient of each mass-flow law, rebuilt from the table's raw mass flow, so
     # that both laws give the CFD's mass flow at the table's points. The published law,
     # alpha * eps * sqrt(2 dp rho0), takes the incompressible alpha = mdot / (A eps

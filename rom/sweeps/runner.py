@@ -51,7 +51,8 @@ class SweepOutput:
     out : Path
         The table written.
     rows : tuple of dict
-        Every finished row of the plan, in plan order (the table's figures per row).
+        Every finished row of the plan, in plan order, as the table holds it (column ->
+        value: :mod:`rom.sweeps.table`).
     n_planned, n_ran, n_resumed, n_failed : int
         Rows in the plan; run now; found finished in ``out`` and not run again; with
         ``status = "failed"`` (of all finished rows).
@@ -241,7 +242,7 @@ def run_rows(rows: Sequence[SweepRow], out: str | Path, *, jobs: int | None = No
         raise SolveFailed(f"{len(lost)} of {len(pending)} scenes did not finish: their worker "
                           f"died ({lost[0]}); the finished rows are in {table.path}: run the "
                           "same sweep again to resume")
-    done = tuple(table.rows[i] for i in sorted(table.rows))
+    done = tuple(table.table_rows())
     return SweepOutput(table.path, done, len(rows), len(pending), n_resumed,
                        sum(1 for d in done if d["status"] != "ok"), elapsed, write_s)
 

@@ -4,13 +4,15 @@ A modal run's setup is the resource checks with the lookup table read
 (:func:`rom.transient.inputs.check_scene_resources`), the structure (FE mesh, modes,
 contact points: :func:`rom.structure.bodies.build_structure`), the gas tables
 (:func:`rom.transient.inputs.scene_gas_tables`, cached by its own arguments) and the
-fluid grids (the table's pressure distributions projected on the modes:
-:func:`rom.flow.forcing.build_fluid_grids`).  Each is kept here under a key made of
-the scene keys its builder reads (:data:`STRUCTURE_SECTIONS` less
-:data:`STRUCTURE_UNREAD`, :data:`RESOURCE_SECTIONS`), plus the table file's path, size
-and modification time; tests/test_sweep_cache.py builds each from a scene whose other
-sections and keys raise on any access, so a builder that starts reading another key
-fails the test instead of silently reusing a stale part.  Only the arithmetic of
+fluid grids: the table's pressure distributions projected on the modes
+(:func:`rom.flow.forcing.projected_loads`, the costly part, independent of the gas) and
+the flow coefficients on the gas tables (:func:`rom.flow.forcing.fluid_grids_from`).
+Each is kept here under a key made of the scene keys its builder reads
+(:data:`STRUCTURE_SECTIONS` less :data:`STRUCTURE_UNREAD`, :data:`RESOURCE_SECTIONS`),
+plus the table file's path, size and modification time.  tests/test_sweep_cache.py
+builds each from a scene whose other sections and keys raise on any access, so a
+builder that starts reading another key fails the test instead of silently reusing a
+stale part.  Only the arithmetic of
 :func:`rom.transient.assembly.assemble_from` runs for every scene.
 """
 
@@ -116,6 +118,7 @@ class SetupCache:
     def __init__(self) -> None:
         self.resources = _Lru()
         self.structures = _Lru()
+        self.loads = _Lru()
         self.fluids = _Lru()
 
     def check(self, scene: Scene) -> SceneResources:
@@ -141,7 +144,7 @@ class SetupCache:
 
     def assemble(self, scene: Scene) -> tuple[Assembled, SetupTiming]:
         """The scene assembled from cached parts, and where the time went."""
-        from rom.flow.forcing import build_fluid_grids
+        from rom.flow.forcing import fluid_grids_from, projected_loads
         from rom.transient.assembly import assemble_from
         from rom.transient.inputs import scene_gas_tables
 
@@ -152,8 +155,10 @@ class SetupCache:
         t2 = time.perf_counter()
         gas = scene_gas_tables(scene, res.table)  # lru-cached by its arguments
         t3 = time.perf_counter()
-        fkey = (self.structure_key(scene), _table_stamp(scene), _gas_key(gas))
-        fluid: FluidGrids = self.fluids.get(fkey, lambda: build_fluid_grids(st, res.table, gas))
+        lkey = (self.structure_key(scene), _table_stamp(scene))
+        loads = self.loads.get(lkey, lambda: projected_loads(st, res.table))
+        fluid: FluidGrids = self.fluids.get((*lkey, _gas_key(gas)),
+                                            lambda: fluid_grids_from(st, res.table, gas, loads))
         t4 = time.perf_counter()
         asm = assemble_from(scene, res, st, gas, fluid)
         t5 = time.perf_counter()

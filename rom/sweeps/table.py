@@ -174,6 +174,11 @@ class SweepTable:
         self._fh.flush()
         os.fsync(self._fh.fileno())
 
+    def table_rows(self) -> list[dict[str, Any]]:
+        """The finished rows as the table holds them (every column), in plan order."""
+        cols = columns(self.plan, list(self.rows.values()))
+        return [{k: v[i] for k, v in cols.items()} for i in range(len(cols["index"]))]
+
     def write(self, *, final: bool = False) -> Path:
         """Replace the table with every finished row; ``final`` also drops the journal."""
         cols = columns(self.plan, list(self.rows.values()))
