@@ -37,6 +37,8 @@ __all__ = ["SweepOutput", "default_jobs", "plan_sweep", "run_rows", "sweep"]
 #: what an executor yields per row: the row, its result (None if its worker died), why
 _Rows = Generator[tuple[SweepRow, dict[str, Any] | None, str], None, None]
 
+#: seconds to wait for a Dask scheduler to answer
+CONNECT_TIMEOUT_S = 30.0
 #: seconds between rewrites of the table while a sweep runs (the journal holds every
 #: finished row in between)
 WRITE_EVERY_S = 10.0
@@ -166,7 +168,7 @@ def _dask(rows: list[SweepRow], address: str
     from rom.sweeps.worker import run_row, warm_up
 
     try:
-        client = Client(address, timeout=30)
+        client = Client(address, timeout=CONNECT_TIMEOUT_S)
     except (OSError, TimeoutError, ValueError) as exc:
         raise SweepError(f"--scheduler {address!r}: no Dask scheduler answers there "
                          f"({exc}); allowed the address of a running scheduler, e.g. "
