@@ -247,3 +247,40 @@ def test_two_jobs_give_the_same_rows_as_one(done, tmp_path) -> None:
     assert two.n_ran == 4 and two.n_failed == 0
     for a, b in zip(done.rows, two.rows, strict=True):
         _same_figures(a, b)
+
+
+@pytest.mark.slow
+def test_a_killed_sweep_loses_only_its_running_scenes(tmp_path) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "k.h5"
+    grid = [SHORT, "contact.restitution=0.4,0.5,0.6,0.7,0.8,0.9"]
+    argv = [sys.executable, "-m", "rom.cli", "sweep", *(a for g in grid for a in ("--grid", g)),
+            "--jobs", "2", "--out", str(out), "--no-progress"]
+    # its own process group: the kill takes the pool's workers with it, as a Ctrl-\\ or
+    # the batch system's kill would
+    proc = subprocess.Popen(argv, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    journal = journal_path(out)
+    t0 = time.monotonic()
+    try:
+        while time.monotonic() - t0 < 300:
+            if journal.exists() and len(journal.read_text().splitlines()) >= 3:
+                break  # the header and two finished rows
+            assert proc.poll() is None, "the sweep ended before it could be killed"
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    lines = journal.read_text().splitlines()
+    before = {json.loads(x)["index"]: json.loads(x) for x in lines[1:] if x.endswith("}")}
+    assert 2 <= len(before) < 6
+    again = rom.sweep(grid=grid, out=out, jobs=1, progress=False)
+    assert again.n_resumed == len(before) and again.n_ran == 6 - len(before)
+    assert [r["status"] for r in again.rows] == ["ok"] * 6
+    for i, row in before.items():
+        assert again.rows[i]["wall_s"] == row["wall_s"]  # kept, not run again
