@@ -17,26 +17,35 @@ def _mean(rows: list[dict[str, Any]], key: str) -> float:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from rom.sweeps.runner import plan_sweep, run_rows
+    from rom.sweeps.runner import check_jobs, plan_sweep, run_rows
     from rom.sweeps.table import check_out_file
     from rom.transient.inputs import check_scene_resources
 
     out, _ = check_out_file(args.out)
+    jobs = check_jobs(args.jobs)
     rows = plan_sweep(args.scene, grid=args.grid, list_file=args.list)
     check_scene_resources(rows[0].scene)
-    where = (f"on the Dask cluster at {args.scheduler}" if args.scheduler
-             else f"on {args.jobs or 'all'} {'job' if args.jobs == 1 else 'jobs'}")
+    if args.scheduler:
+        where = f"on the Dask cluster at {args.scheduler}"
+        if args.jobs is not None:
+            where += f" (--jobs {args.jobs} ignored: the cluster's workers set the parallelism)"
+    else:
+        where = f"on {jobs} {'job' if jobs == 1 else 'jobs'}"
     print(f"sweep of {len(rows)} scenes {where} into {out} ...", flush=True)
-    done = run_rows(rows, out, jobs=args.jobs, scheduler=args.scheduler,
+    done = run_rows(rows, out, jobs=jobs, scheduler=args.scheduler,
                     progress=not args.no_progress, rerun_failed=args.rerun_failed)
-    ran = [r for r in done.rows if r["status"] == "ok"]
+    now = set(done.ran)
+    ran = [r for r in done.rows if r["status"] == "ok" and r["index"] in now]
     print(f"  {done.n_ran} scenes run in {done.elapsed_s:.2f} s "
           f"({done.scenes_per_s:.3g} scenes/s, workers' start included), "
           f"{done.n_resumed} finished before")
     if ran:
-        print(f"  per scene (mean of the ok rows): setup {_mean(ran, 'setup_s'):.3f} s, "
+        print(f"  per scene (mean of the ok rows run now): setup {_mean(ran, 'setup_s'):.3f} s, "
               f"core {_mean(ran, 'core_s'):.3f} s, summary {_mean(ran, 'summary_s'):.3f} s, "
-              f"all {_mean(ran, 'wall_s'):.3f} s; writing {done.write_s:.3f} s in all")
+              f"all {_mean(ran, 'wall_s'):.3f} s (CPU {_mean(ran, 'cpu_s'):.3f} s)")
+    warm = sum(float(r["warm_s"]) for r in done.rows if r["index"] in now)
+    print(f"  workers' warm-up {warm:.2f} s (summed over workers, in the rows' warm_s), "
+          f"writing the table {done.write_s:.3f} s")
     print(f"  wrote {done.out} ({len(done.rows)} rows)")
     if done.n_failed:
         print(f"flapper: {done.n_failed} of {len(done.rows)} scenes failed (status failed, "

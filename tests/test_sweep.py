@@ -23,7 +23,8 @@ from rom.sweeps.worker import FIGURES
 
 SHORT = "run.duration_s=0.012"
 #: the columns that depend on the machine and its load, not on the scene
-TIMING = {"core_s", "setup_s", "summary_s", "wall_s", "compile_s", "worker"}
+TIMING = {"core_s", "setup_s", "summary_s", "wall_s", "cpu_s", "compile_s", "warm_s",
+          "worker"}
 
 
 def _same_figures(a: dict, b: dict) -> None:

@@ -19,7 +19,8 @@ distributed = pytest.importorskip("distributed", reason="Dask distributed is not
                                   "(pip install 'flapper-rom[cluster]')")
 
 GRID = ["run.duration_s=0.012", "contact.restitution=0.5,0.7,0.9"]
-TIMING = {"core_s", "setup_s", "summary_s", "wall_s", "compile_s", "worker"}
+TIMING = {"core_s", "setup_s", "summary_s", "wall_s", "cpu_s", "compile_s", "warm_s",
+          "worker"}
 
 
 @pytest.mark.slow

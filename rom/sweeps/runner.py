@@ -32,7 +32,7 @@ from rom.sweeps.plan import (
 )
 from rom.sweeps.table import SweepTable, check_out_file
 
-__all__ = ["SweepOutput", "default_jobs", "plan_sweep", "run_rows", "sweep"]
+__all__ = ["SweepOutput", "check_jobs", "default_jobs", "plan_sweep", "run_rows", "sweep"]
 
 #: what an executor yields per row: the row, its result (None if its worker died), why
 _Rows = Generator[tuple[SweepRow, dict[str, Any] | None, str], None, None]
@@ -62,6 +62,8 @@ class SweepOutput:
         Wall time of running the rows now (workers' start and warm-up included).
     write_s : float
         Of that, the time spent writing the journal and the table.
+    ran : tuple of int
+        The indices of the rows run now.
     """
 
     out: Path
@@ -72,6 +74,7 @@ class SweepOutput:
     n_failed: int
     elapsed_s: float
     write_s: float
+    ran: tuple[int, ...] = ()
 
     @property
     def scenes_per_s(self) -> float:
@@ -85,6 +88,21 @@ def default_jobs() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
+
+
+def check_jobs(jobs: int | None) -> int:
+    """The number of worker processes: ``jobs``, or every core for None.
+
+    Raises
+    ------
+    SweepError
+        Not an integer >= 1.
+    """
+    if jobs is None:
+        return default_jobs()
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise SweepError(f"--jobs {jobs!r}: allowed an integer >= 1")
+    return jobs
 
 
 def plan_sweep(scene: Scene | str | Path | None = None, *,
@@ -196,10 +214,7 @@ def run_rows(rows: Sequence[SweepRow], out: str | Path, *, jobs: int | None = No
     """Run (or resume) validated rows into ``out``; see :func:`sweep`."""
     from tqdm import tqdm
 
-    if jobs is None:
-        jobs = default_jobs()
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise SweepError(f"--jobs {jobs!r}: allowed an integer >= 1")
+    jobs = check_jobs(jobs)
     rows = list(rows)
     table = SweepTable(out, rows, plan_fingerprint(rows))
     table.load()
@@ -210,6 +225,7 @@ def run_rows(rows: Sequence[SweepRow], out: str | Path, *, jobs: int | None = No
     bar = tqdm(total=len(rows), initial=n_resumed, desc="scenes", unit="scene",
                disable=not progress)
     lost: list[str] = []
+    n_bad = 0
     t0 = time.perf_counter()
     write_s = 0.0
     last_write = t0
@@ -232,6 +248,8 @@ def run_rows(rows: Sequence[SweepRow], out: str | Path, *, jobs: int | None = No
                 write_s += time.perf_counter() - tw
                 bar.update(1)
                 if row["status"] != "ok":
+                    n_bad += 1
+                    bar.set_postfix_str(f"{n_bad} failed")
                     bar.write(f"  row {r.index} ({r.overrides_json()}) failed: {row['error']}")
     finally:
         bar.close()
@@ -246,7 +264,8 @@ def run_rows(rows: Sequence[SweepRow], out: str | Path, *, jobs: int | None = No
                           "same sweep again to resume")
     done = tuple(table.table_rows())
     return SweepOutput(table.path, done, len(rows), len(pending), n_resumed,
-                       sum(1 for d in done if d["status"] != "ok"), elapsed, write_s)
+                       sum(1 for d in done if d["status"] != "ok"), elapsed, write_s,
+                       tuple(r.index for r in pending))
 
 
 def sweep(scene: Scene | str | Path | None = None, *,
@@ -302,6 +321,7 @@ def sweep(scene: Scene | str | Path | None = None, *,
         rerun to resume).
     """
     check_out_file(out)
+    check_jobs(jobs)
     rows = plan_sweep(scene, grid=grid, list_file=list_file, override_sets=override_sets)
     from rom.transient.inputs import check_scene_resources
 

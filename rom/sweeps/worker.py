@@ -36,7 +36,7 @@ _PLAIN = (
 #: row failed or has no such interval)
 FIGURES = (*(c for c, _ in _PLAIN), "n_intervals", "first_interval_frequency_hz",
            "last_interval_frequency_hz", "phases", "core_s", "setup_s", "summary_s",
-           "wall_s", "compile_s")
+           "wall_s", "cpu_s", "compile_s", "warm_s")
 
 _STATE: dict[str, Any] = {"cache": None, "warm": False}
 
@@ -58,6 +58,14 @@ def warm_up(scene: Scene | None) -> float:
     if _STATE["warm"]:
         return 0.0
     t0 = time.perf_counter()
+    try:
+        return _warm(scene, t0)
+    finally:
+        # reported with the first row this worker runs (the table's warm_s)
+        _STATE["warm_s"] = time.perf_counter() - t0
+
+
+def _warm(scene: Scene | None, t0: float) -> float:
     # what every row imports (scipy.signal for the summary's peaks takes ~1 s)
     import rom.results.summary  # noqa: F401
     import rom.transient.simulate  # noqa: F401
@@ -89,7 +97,7 @@ def failed_row(index: int, key: str, error: str, wall_s: float = math.nan) -> di
     for c in ("impacts", "seat_impacts", "retainer_impacts", "n_steps", "n_intervals"):
         row[c] = -1
     row.update(index=index, key=key, phases="", wall_s=wall_s, status="failed", error=error,
-               worker=_worker_name())
+               worker=_worker_name(), warm_s=_STATE.pop("warm_s", 0.0))
     return row
 
 
@@ -114,11 +122,15 @@ def run_row(index: int, key: str, scene: Scene) -> dict[str, Any]:
         ``index``, ``key``, the :data:`FIGURES`, ``status`` ("ok" or "failed"),
         ``error`` ("" when ok, else ``"TYPE: message"``) and ``worker`` (host:pid).
         ``setup_s`` is the assembly (0 for the parts a previous row built), ``core_s``
-        the transient core, ``summary_s`` the summary figures, ``wall_s`` all of the row.
+        the transient core, ``summary_s`` the summary figures, ``wall_s`` all of the row;
+        ``cpu_s`` the CPU time of the row in this process (what the row costs a core,
+        whatever else the machine runs); ``warm_s`` the worker's warm-up
+        (:func:`warm_up`) on its first row, else 0.
     """
     t0 = time.perf_counter()
     if not _STATE["warm"]:
         warm_up(scene)
+    c0 = time.process_time()
     try:
         from rom.results.summary import summary
         from rom.transient.simulate import run_assembled
@@ -138,10 +150,14 @@ def run_row(index: int, key: str, scene: Scene) -> dict[str, Any]:
         s = summary(res)
         t3 = time.perf_counter()
     except Exception as exc:  # noqa: BLE001 - any error of one scene is that row's result
-        return failed_row(index, key, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+        bad = failed_row(index, key, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+        bad["cpu_s"] = time.process_time() - c0
+        return bad
     row = _figures(s)
     if scene.fidelity.model == "1d":
         row["core_s"] = t2 - t1
     row.update(index=index, key=key, setup_s=setup_s, summary_s=t3 - t2,
-               wall_s=time.perf_counter() - t0, status="ok", error="", worker=_worker_name())
+               wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0, status="ok",
+               error="", worker=_worker_name(),
+               warm_s=_STATE.pop("warm_s", 0.0))
     return row
