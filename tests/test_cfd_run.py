@@ -35,9 +35,11 @@ def test_bad_n_procs_and_timeout(tmp_path: Path) -> None:
 
 
 def test_slurm_without_slurm_is_clear(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("PATH", "/usr/bin:/bin")
-    if shutil.which("salloc"):
-        pytest.skip("this machine has Slurm")
+    # no Slurm, also where tools/test.sh installed it (OpenFOAM, beside it in /usr/bin,
+    # stays visible: it is checked first)
+    which = shutil.which
+    monkeypatch.setattr(shutil, "which", lambda cmd, *a, **k: None if cmd == "salloc"
+                        else which(cmd, *a, **k))
     case = render_case(AxisymmetricCase(lift_m=2e-4, dp_pa=3e4), tmp_path / "c")
     with pytest.raises(SlurmMissing, match="salloc is not on PATH"):
         run_case(case, timeout_s=10, slurm=True)

@@ -200,11 +200,28 @@ def test_resume_after_a_partial_file_runs_only_the_rest(done, tmp_path) -> None:
     with open(journal_path(out), "a") as fh:
         fh.write(json.dumps(done.rows[3])[:40])
     again = rom.sweep(grid=GRID, out=out, jobs=1, progress=False)
-    assert again.n_resumed == 2 and again.n_ran == 2
+    # interrupted again after its first row: the torn line was cut, the new row is
+    # readable, and the table of what is done was written on the way out
+    with pytest.MonkeyPatch.context() as monkey:
+        monkey.setattr(SweepTable, "add", _add_then_interrupt(SweepTable.add))
+        with pytest.raises(KeyboardInterrupt):
+            rom.sweep(grid=GRID, out=out, jobs=1, progress=False)
+    assert [r["index"] for r in read_table_rows(out)[1]] == [0, 1, 2]
+    lines = journal_path(out).read_text().splitlines()
+    assert [json.loads(x)["index"] for x in lines[1:]] == [2, 1]
+    again = rom.sweep(grid=GRID, out=out, jobs=1, progress=False)
+    assert again.n_resumed == 3 and again.n_ran == 1
     assert again.rows[0] == done.rows[0] and again.rows[2] == done.rows[2]  # not rerun
     for a, b in zip(done.rows, again.rows, strict=True):
         _same_figures(a, b)
     assert not journal_path(out).exists()
+
+
+def _add_then_interrupt(add):
+    def wrapped(self, row):
+        add(self, row)
+        raise KeyboardInterrupt  # a Ctrl-C right after the row reached the journal
+    return wrapped
 
 
 def test_a_changed_grid_with_the_same_out_is_refused(done) -> None:

@@ -148,14 +148,20 @@ class SweepTable:
             check_plan(self.path, attrs.get("plan_fingerprint"), self.fingerprint)
             self.rows.update({int(d["index"]): d for d in rows})
         if self.journal.exists():
-            lines = self.journal.read_text().splitlines()
-            head = json.loads(lines[0]) if lines else {}
+            data = self.journal.read_bytes()
+            # a killed run may have torn its last line: cut it off (that row reruns), so
+            # that the rows appended now start on a line of their own
+            whole = data[:data.rfind(b"\n") + 1]
+            if len(whole) != len(data):
+                os.truncate(self.journal, len(whole))
+            lines = whole.decode().splitlines()
+            if not lines:  # killed before its header was complete: no rows in it
+                self.journal.unlink()
+                lines = []
+            head = json.loads(lines[0]) if lines else {"plan_fingerprint": self.fingerprint}
             check_plan(self.journal, head.get("plan_fingerprint"), self.fingerprint)
             for line in lines[1:]:
-                try:
-                    d = json.loads(line)
-                except json.JSONDecodeError:
-                    continue  # the last line of a killed run may be torn: that row reruns
+                d = json.loads(line)
                 self.rows[int(d["index"])] = d
         for i, d in self.rows.items():
             if keys.get(i) != d["key"]:  # cannot happen with an equal fingerprint
