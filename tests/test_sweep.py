@@ -199,9 +199,8 @@ def test_resume_after_a_partial_file_runs_only_the_rest(done, tmp_path) -> None:
     part.close()
     with open(journal_path(out), "a") as fh:
         fh.write(json.dumps(done.rows[3])[:40])
-    again = rom.sweep(grid=GRID, out=out, jobs=1, progress=False)
-    # interrupted again after its first row: the torn line was cut, the new row is
-    # readable, and the table of what is done was written on the way out
+    # resumed and interrupted again after its first row: the torn line was cut, the new
+    # row is readable, and the table of what is done was written on the way out
     with pytest.MonkeyPatch.context() as monkey:
         monkey.setattr(SweepTable, "add", _add_then_interrupt(SweepTable.add))
         with pytest.raises(KeyboardInterrupt):

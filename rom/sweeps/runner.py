@@ -155,8 +155,7 @@ def _local(rows: list[SweepRow]) -> _Rows:
         yield r, run_row(r.index, r.key, r.scene), ""
 
 
-def _pool(rows: list[SweepRow], jobs: int
-          ) -> _Rows:
+def _pool(rows: list[SweepRow], jobs: int) -> _Rows:
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -176,8 +175,7 @@ def _pool(rows: list[SweepRow], jobs: int
             ex.shutdown(wait=True, cancel_futures=True)
 
 
-def _dask(rows: list[SweepRow], address: str
-          ) -> _Rows:
+def _dask(rows: list[SweepRow], address: str) -> _Rows:
     try:
         from distributed import Client, as_completed
     except ImportError:
