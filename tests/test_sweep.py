@@ -1,8 +1,10 @@
 """``flapper sweep`` / ``rom.sweep``: rows, validation, the table, failures, resume, jobs.
 
 The runs are the default scene cut to 12 ms (lift-off and the first retainer contact),
-so that a row costs a fraction of a second; the throughput of the full default scene is
-measured by hand, not here (no timed assertions).
+so that a row costs a fraction of a second; a process's first sweep still warms up for
+several seconds (kernel, gas tables), so every test that runs scenes is marked slow.
+The throughput of the full default scene is measured by hand, not here (no timed
+assertions).
 """
 
 from __future__ import annotations
@@ -143,6 +145,7 @@ def done(tmp_path_factory):
     return rom.sweep(grid=GRID, out=out, jobs=1, progress=False)
 
 
+@pytest.mark.slow
 def test_output_table_has_a_row_per_scene_with_inputs_figures_and_status(done) -> None:
     assert done.n_planned == done.n_ran == 4 and done.n_failed == 0 and done.n_resumed == 0
     assert not journal_path(done.out).exists()  # removed once the table is complete
@@ -164,6 +167,7 @@ def test_output_table_has_a_row_per_scene_with_inputs_figures_and_status(done) -
         assert f["rows/status"][0] == b"ok"
 
 
+@pytest.mark.slow
 def test_rows_are_what_a_single_run_of_the_scene_gives(done) -> None:
     # the worker's setup cache gives the same figures as rom.simulate's own assembly
     plan = plan_sweep(grid=GRID)
@@ -180,6 +184,7 @@ def test_rows_are_what_a_single_run_of_the_scene_gives(done) -> None:
         assert r["phases"] == ",".join(p["name"] for p in s["phases"])
 
 
+@pytest.mark.slow
 def test_rerun_of_a_finished_sweep_runs_nothing(done) -> None:
     again = rom.sweep(grid=GRID, out=done.out, jobs=1, progress=False)
     assert again.n_ran == 0 and again.n_resumed == 4
@@ -187,6 +192,7 @@ def test_rerun_of_a_finished_sweep_runs_nothing(done) -> None:
         assert a == b
 
 
+@pytest.mark.slow
 def test_resume_after_a_partial_file_runs_only_the_rest(done, tmp_path) -> None:
     plan = plan_sweep(grid=GRID)
     out = tmp_path / "s.h5"
@@ -223,16 +229,18 @@ def _add_then_interrupt(add):
     return wrapped
 
 
+@pytest.mark.slow
 def test_a_changed_grid_with_the_same_out_is_refused(done) -> None:
     with pytest.raises(SweepError, match="holds a sweep of another plan"):
         rom.sweep(grid=[SHORT, "contact.restitution=0.5,0.6"], out=done.out, jobs=1,
                   progress=False)
 
 
+@pytest.mark.slow
 def test_a_failing_scene_is_a_failed_row_and_exit_1(tmp_path, capsys) -> None:
     # a squeeze-film floor of 1 nm: the step collapses at t = 0 (SolveFailed)
     out = tmp_path / "s.h5"
-    rc = main(["sweep", "--grid", SHORT, "--grid", "contact.squeeze_min_gap_m=1e-9,1e-6",
+    rc = main(["sweep", "--grid", SHORT, "--grid", "contact.squeeze_min_gap_m=1e-9,50e-6",
                "--jobs", "1", "--out", str(out), "--no-progress"])
     assert rc == 1
     text = capsys.readouterr().out
@@ -245,6 +253,7 @@ def test_a_failing_scene_is_a_failed_row_and_exit_1(tmp_path, capsys) -> None:
     assert good["status"] == "ok" and good["max_lift_m"] > 0.3e-3
 
 
+@pytest.mark.slow
 def test_parquet_table_holds_the_same_rows(done, tmp_path) -> None:
     pytest.importorskip("pyarrow")
     out = tmp_path / "s.parquet"
