@@ -238,17 +238,18 @@ def test_a_changed_grid_with_the_same_out_is_refused(done) -> None:
 
 @pytest.mark.slow
 def test_a_failing_scene_is_a_failed_row_and_exit_1(tmp_path, capsys) -> None:
-    # a squeeze-film floor of 1 nm: the step collapses at t = 0 (SolveFailed)
+    # the second row's valve is not the one the table was built for: its resource check
+    # (done up front for the first row only) fails in the worker, a failed row
     out = tmp_path / "s.h5"
-    rc = main(["sweep", "--grid", SHORT, "--grid", "contact.squeeze_min_gap_m=1e-9,50e-6",
+    rc = main(["sweep", "--grid", SHORT, "--grid", "valve.bore_diameter_m=6e-3,3.8e-3",
                "--jobs", "1", "--out", str(out), "--no-progress"])
     assert rc == 1
     text = capsys.readouterr().out
     assert "1 of 2 scenes failed" in text
     _, rows = read_table_rows(out)
-    bad, good = rows
-    assert bad["status"] == "failed" and bad["error"].startswith("SolveFailed: modal ROM")
-    assert "gave up" in bad["error"]
+    good, bad = rows
+    assert bad["status"] == "failed" and "valve.bore_diameter_m" in bad["error"]
+    assert "accept_mismatch" in bad["error"]
     assert math.isnan(bad["max_lift_m"]) and bad["n_steps"] == -1
     assert good["status"] == "ok" and good["max_lift_m"] > 0.3e-3
 
