@@ -7,8 +7,11 @@ kernel then only interpolates, through the ``@numba.njit`` functions of
 :mod:`rom.flow.flux` that take the raw arrays as arguments. The flux rows
 themselves are computed in :mod:`rom.flow.nozzle_rows`.
 
-CoolProp and numba are imported with this module: import it only where tables
-are built or used (a run), not on the import path of ``rom`` or the CLI.
+numba is imported with this module, CoolProp only when a table is built: the
+tables are kept on disk (:mod:`rom.disk_cache`, keyed by fluid, temperature,
+pressure range, grid, this builder's code and CoolProp's version), so a run that
+finds them there never loads CoolProp. Import it only where tables are built or used
+(a run), not on the import path of ``rom`` or the CLI.
 
 Model assumptions
 -----------------
@@ -30,14 +33,15 @@ import functools
 import math
 import numbers
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-import CoolProp
 import numpy as np
 
-from rom.flow.fluid import make_state
+from rom import disk_cache
 from rom.flow.flux import fill_density, fill_flux, fill_pressure
-from rom.flow.nozzle_rows import nozzle_flux_row, published_flux_row
+
+if TYPE_CHECKING:
+    import CoolProp
 
 __all__ = ["FluxForm", "GasTables", "build_gas_tables"]
 
@@ -181,8 +185,9 @@ class GasTables:
         return float(out) if out.ndim == 0 else out
 
 
-def _validate(state: CoolProp.AbstractState, fluid: str, T0_K: float, p_min_pa: float,
-              p_max_pa: float, n_p: int, n_pr: int, n_rho: int) -> None:
+def _check_arguments(T0_K: float, p_min_pa: float, p_max_pa: float, n_p: int, n_pr: int,
+                     n_rho: int) -> None:
+    """The checks that need no equation of state (made before the cache is asked)."""
     for name, val in (("T0_K", T0_K), ("p_min_pa", p_min_pa), ("p_max_pa", p_max_pa)):
         if not (isinstance(val, numbers.Real) and math.isfinite(val) and val > 0.0):
             raise ValueError(f"{name} must be a finite positive number, got {val!r}")
@@ -190,6 +195,17 @@ def _validate(state: CoolProp.AbstractState, fluid: str, T0_K: float, p_min_pa: 
         raise ValueError(
             f"p_min_pa must be < p_max_pa, got p_min_pa={p_min_pa!r}, p_max_pa={p_max_pa!r}"
         )
+    for name, val, lo in (("n_p", n_p, 2), ("n_pr", n_pr, 3), ("n_rho", n_rho, 2)):
+        if not (isinstance(val, numbers.Integral) and val >= lo):
+            raise ValueError(f"{name} must be an integer >= {lo}, got {val!r}")
+
+
+def _validate_eos(state: CoolProp.AbstractState, fluid: str, T0_K: float,
+                  p_max_pa: float) -> None:
+    """The checks against the equation of state (made before a table is built; a table
+    on disk was built, so it passed them with the same arguments)."""
+    import CoolProp
+
     t_lo, t_hi = state.Tmin(), state.Tmax()
     if not (t_lo <= T0_K <= t_hi):
         raise ValueError(
@@ -209,9 +225,6 @@ def _validate(state: CoolProp.AbstractState, fluid: str, T0_K: float, p_min_pa: 
                 f"{p_sat:.6g} Pa; p_max_pa must be < p_sat/1.2 = {p_sat / 1.2:.6g} Pa "
                 f"(the table extends to 1.2 p_max)"
             )
-    for name, val, lo in (("n_p", n_p, 2), ("n_pr", n_pr, 3), ("n_rho", n_rho, 2)):
-        if not (isinstance(val, numbers.Integral) and val >= lo):
-            raise ValueError(f"{name} must be an integer >= {lo}, got {val!r}")
 
 
 def readonly_array(a: np.ndarray) -> np.ndarray:
@@ -222,10 +235,25 @@ def readonly_array(a: np.ndarray) -> np.ndarray:
     return a
 
 
-@functools.lru_cache(maxsize=16)
-def _build_cached(fluid: str, T0_K: float, p_min_pa: float, p_max_pa: float,
-                  n_p: int, n_pr: int, n_rho: int) -> GasTables:
+BUILDER_SOURCES = ("flow/gas_tables.py", "flow/nozzle_rows.py", "flow/fluid.py",
+                   "disk_cache.py")
+"""The files whose code makes the tables: part of the disk cache's key."""
+BUILDER_LIBRARIES = ("CoolProp", "fluids", "scipy")
+"""Libraries the tables' values come from (their versions are part of the key)."""
+_ARRAYS = ("log_p_grid", "pr_grid", "G_nozzle", "G_published", "rho_grid", "p_of_rho",
+           "rho_up", "pr_crit", "kappa_up")
+
+
+def _build_arrays(fluid: str, T0_K: float, p_min_pa: float, p_max_pa: float,
+                  n_p: int, n_pr: int, n_rho: int) -> dict[str, Any]:
+    """The tables from CoolProp (the expensive part: ~1.4e4 flashes with the defaults)."""
+    import CoolProp
+
+    from rom.flow.fluid import make_state
+    from rom.flow.nozzle_rows import nozzle_flux_row, published_flux_row
+
     state = make_state(fluid)
+    _validate_eos(state, fluid, T0_K, p_max_pa)
 
     log_p_grid = np.linspace(math.log(p_min_pa), math.log(p_max_pa), n_p)
     pr_grid = np.linspace(0.0, 1.0, n_pr)
@@ -259,22 +287,29 @@ def _build_cached(fluid: str, T0_K: float, p_min_pa: float, p_max_pa: float,
     kappa = state.cpmass() / state.cvmass()
     state.update(CoolProp.PT_INPUTS, 101325.0, T0_K)
     mu = state.viscosity()
+    return {"log_p_grid": log_p_grid, "pr_grid": pr_grid, "G_nozzle": G_nozzle,
+            "G_published": G_published, "rho_grid": rho_grid, "p_of_rho": p_of_rho,
+            "rho_up": rho_up, "pr_crit": pr_crit, "kappa_up": kappa_up,
+            "kappa": float(kappa), "mu_pa_s": float(mu)}
 
-    return GasTables(
-        fluid=fluid,
-        T0_K=T0_K,
-        log_p_grid=readonly_array(log_p_grid),
-        pr_grid=readonly_array(pr_grid),
-        G_nozzle=readonly_array(G_nozzle),
-        G_published=readonly_array(G_published),
-        rho_grid=readonly_array(rho_grid),
-        p_of_rho=readonly_array(p_of_rho),
-        rho_up=readonly_array(rho_up),
-        kappa=float(kappa),
-        mu_pa_s=float(mu),
-        pr_crit=readonly_array(pr_crit),
-        kappa_up=readonly_array(kappa_up),
-    )
+
+def gas_tables_key(fluid: str, T0_K: float, p_min_pa: float, p_max_pa: float,
+                   n_p: int, n_pr: int, n_rho: int) -> str:
+    """The disk cache's key of one set of tables (:func:`rom.disk_cache.key_of`)."""
+    return disk_cache.key_of(
+        "gas-tables", {"fluid": fluid, "T0_K": T0_K, "p_min_pa": p_min_pa,
+                       "p_max_pa": p_max_pa, "n_p": n_p, "n_pr": n_pr, "n_rho": n_rho},
+        BUILDER_SOURCES, BUILDER_LIBRARIES)
+
+
+@functools.lru_cache(maxsize=16)
+def _build_cached(fluid: str, T0_K: float, p_min_pa: float, p_max_pa: float,
+                  n_p: int, n_pr: int, n_rho: int) -> GasTables:
+    args = (fluid, T0_K, p_min_pa, p_max_pa, n_p, n_pr, n_rho)
+    v = disk_cache.cached(gas_tables_key(*args), lambda: _build_arrays(*args))
+    return GasTables(fluid=fluid, T0_K=T0_K,
+                     **{n: readonly_array(v[n]) for n in _ARRAYS},  # type: ignore[arg-type]
+                     kappa=float(v["kappa"]), mu_pa_s=float(v["mu_pa_s"]))  # type: ignore[arg-type]
 
 
 def build_gas_tables(fluid: str, T0_K: float, p_min_pa: float, p_max_pa: float, *,
@@ -312,9 +347,10 @@ def build_gas_tables(fluid: str, T0_K: float, p_min_pa: float, p_max_pa: float, 
     Notes
     -----
     Build time with the defaults is ~1-2 s (about 1.5e4 CoolProp PS flashes),
-    dominated by the nozzle rows; later calls hit the cache.
+    dominated by the nozzle rows; later calls in the process hit the memory cache, later
+    processes the disk cache (:mod:`rom.disk_cache`; the equation-of-state checks above
+    are made when a table is built, so an entry on disk has passed them).
     """
-    state = make_state(fluid)
-    _validate(state, fluid, T0_K, p_min_pa, p_max_pa, n_p, n_pr, n_rho)
+    _check_arguments(T0_K, p_min_pa, p_max_pa, n_p, n_pr, n_rho)
     return _build_cached(fluid, float(T0_K), float(p_min_pa), float(p_max_pa),
                          int(n_p), int(n_pr), int(n_rho))

@@ -13,7 +13,10 @@ interpolates ``ln p`` with the same weights (the enthalpy is ``u + p / rho``). O
 the grid nodes it is CoolProp's state; between them the error is second order in
 the spacings (measured in the tests).
 
-Imports CoolProp and numba: import it where a run is assembled, not at start-up.
+Imports numba (the kernel compiles :func:`volume_state`); CoolProp only when a table
+is built: tables are kept on disk (:mod:`rom.disk_cache`, keyed by fluid, ranges,
+grid, this builder's code and CoolProp's version). Import it where a run is
+assembled, not at start-up.
 """
 
 from __future__ import annotations
@@ -22,10 +25,9 @@ import functools
 import math
 from dataclasses import dataclass
 
-import CoolProp
 import numpy as np
 
-from rom.flow.fluid import make_state
+from rom import disk_cache
 from rom.flow.gas_tables import readonly_array
 from rom.jit import njit
 
@@ -63,15 +65,62 @@ class VolumeGas:
 
     def u_of(self, p_pa: float, temperature_k: float) -> float:
         """Specific internal energy at (p, T) from CoolProp [J/kg] (initial states)."""
+        import CoolProp
+
+        from rom.flow.fluid import make_state
+
         st = make_state(self.fluid)
         st.update(CoolProp.PT_INPUTS, p_pa, temperature_k)
         return float(st.umass())
 
     def h_of(self, p_pa: float, temperature_k: float) -> float:
         """Specific enthalpy at (p, T) from CoolProp [J/kg] (the supply's enthalpy)."""
+        import CoolProp
+
+        from rom.flow.fluid import make_state
+
         st = make_state(self.fluid)
         st.update(CoolProp.PT_INPUTS, p_pa, temperature_k)
         return float(st.hmass())
+
+
+BUILDER_SOURCES = ("flow/volume_gas.py", "flow/fluid.py", "disk_cache.py")
+"""The files whose code makes the table: part of the disk cache's key."""
+
+
+def _tabulate(fluid: str, rho_min: float, rho_max: float, t_min_k: float, t_max_k: float,
+              n_rho: int, n_t: int) -> dict[str, np.ndarray]:
+    import CoolProp
+
+    from rom.flow.fluid import make_state
+
+    st = make_state(fluid)
+    if not (st.Tmin() <= t_min_k < t_max_k <= st.Tmax()):
+        raise ValueError(f"temperature range [{t_min_k!r}, {t_max_k!r}] K must lie inside "
+                         f"the {fluid} equation of state's [{st.Tmin():.6g}, {st.Tmax():.6g}] K")
+    lr = np.linspace(math.log(rho_min), math.log(rho_max), n_rho)
+    tg = np.linspace(t_min_k, t_max_k, n_t)
+    p = np.empty((n_rho, n_t))
+    u = np.empty((n_rho, n_t))
+    for i, x in enumerate(lr):
+        rho = math.exp(x)
+        for j, t in enumerate(tg):
+            st.update(CoolProp.DmassT_INPUTS, rho, t)
+            p[i, j] = math.log(st.p())
+            u[i, j] = st.umass()
+    if not np.all(np.diff(u, axis=1) > 0.0):
+        raise RuntimeError(f"{fluid}: u(T) is not increasing at fixed density on the grid")
+    return {"log_rho_grid": lr, "t_grid_k": tg, "log_p": p, "u_j_kg": u}
+
+
+def volume_gas_key(fluid: str, rho_min: float, rho_max: float, t_min_k: float,
+                   t_max_k: float, n_rho: int = 160, n_t: int = 161) -> str:
+    """The disk cache's key of one table (:func:`rom.disk_cache.key_of`)."""
+    return disk_cache.key_of(
+        "volume-gas", {"fluid": fluid, "rho_min": float(rho_min), "rho_max": float(rho_max),
+                       "t_min_k": float(t_min_k), "t_max_k": float(t_max_k),
+                       "n_rho": int(n_rho), "n_t": int(n_t)},
+        BUILDER_SOURCES, ("CoolProp",))
 
 
 @functools.lru_cache(maxsize=8)
@@ -94,28 +143,20 @@ def build_volume_gas(fluid: str, rho_min: float, rho_max: float, t_min_k: float,
     ------
     ValueError
         A range that is empty or outside the equation of state, naming it.
+
+    Notes
+    -----
+    Identical arguments give the same object in a process and the same arrays, bit
+    for bit, from the disk cache in later processes (the equation-of-state range is
+    checked when the table is built: an entry on disk passed that check).
     """
     if not (0.0 < rho_min < rho_max and math.isfinite(rho_max)):
         raise ValueError(f"density range must satisfy 0 < rho_min < rho_max, got "
                          f"[{rho_min!r}, {rho_max!r}] kg/m^3")
-    st = make_state(fluid)
-    if not (st.Tmin() <= t_min_k < t_max_k <= st.Tmax()):
-        raise ValueError(f"temperature range [{t_min_k!r}, {t_max_k!r}] K must lie inside "
-                         f"the {fluid} equation of state's [{st.Tmin():.6g}, {st.Tmax():.6g}] K")
-    lr = np.linspace(math.log(rho_min), math.log(rho_max), n_rho)
-    tg = np.linspace(t_min_k, t_max_k, n_t)
-    p = np.empty((n_rho, n_t))
-    u = np.empty((n_rho, n_t))
-    for i, x in enumerate(lr):
-        rho = math.exp(x)
-        for j, t in enumerate(tg):
-            st.update(CoolProp.DmassT_INPUTS, rho, t)
-            p[i, j] = math.log(st.p())
-            u[i, j] = st.umass()
-    if not np.all(np.diff(u, axis=1) > 0.0):
-        raise RuntimeError(f"{fluid}: u(T) is not increasing at fixed density on the grid")
-    return VolumeGas(fluid, readonly_array(lr), readonly_array(tg), readonly_array(p),
-                     readonly_array(u))
+    args = (fluid, rho_min, rho_max, t_min_k, t_max_k, n_rho, n_t)
+    v = disk_cache.cached(volume_gas_key(*args), lambda: _tabulate(*args))
+    return VolumeGas(fluid, *(readonly_array(v[n])  # type: ignore[arg-type]
+                              for n in ("log_rho_grid", "t_grid_k", "log_p", "u_j_kg")))
 
 
 @njit(cache=True)

@@ -58,12 +58,12 @@ def same_fluid(a: str, b: str) -> bool:
 
     Names CoolProp does not know are compared as they are written.
     """
-    from rom.flow.fluid import canonical_fluid_name
+    from rom.flow.eos_cache import canonical_name
 
     if a == b:
         return True
     try:
-        return canonical_fluid_name(a) == canonical_fluid_name(b)
+        return canonical_name(a) == canonical_name(b)
     except ValueError:
         return False
 
@@ -132,19 +132,19 @@ def load_scene_table(scene: Scene) -> LookupTable:
 
 def _check_fluid(scene: Scene) -> float:
     """Check ``gas.fluid`` and ``gas.temperature_k``; return the EOS's highest pressure."""
-    from rom.flow.fluid import make_state
+    from rom.flow.eos_cache import eos_limits
 
     g = scene.gas
     try:
-        state = make_state(g.fluid)
+        lim = eos_limits(g.fluid)
     except ValueError as exc:
         raise SceneError(f"gas.fluid = {g.fluid!r}: allowed a CoolProp fluid name ({exc})"
                          ) from None
-    t_lo, t_hi = state.Tmin(), state.Tmax()
+    t_lo, t_hi = lim.t_min_k, lim.t_max_k
     if not t_lo <= g.temperature_k <= t_hi:
         raise SceneError(f"gas.temperature_k = {g.temperature_k!r} is outside the range of "
                          f"the {g.fluid} equation of state: allowed {t_lo:.6g} to {t_hi:.6g} K")
-    return float(state.pmax())
+    return lim.p_max_pa
 
 
 def _check_reed_modes(scene: Scene) -> None:
@@ -247,20 +247,18 @@ def scene_volume_gas(scene: Scene) -> VolumeGas:
     cools to about half the gas temperature, a chamber filled by gas at T heats
     towards kappa T. A state beyond the table fails the run (it is not held).
     """
-    import CoolProp
-
-    from rom.flow.fluid import make_state
+    from rom.flow.eos_cache import eos_limits, eos_points
     from rom.flow.volume_gas import build_volume_gas
 
-    st = make_state(scene.gas.fluid)
+    lim = eos_limits(scene.gas.fluid)
     t_gas = scene.gas.temperature_k
-    t_lo = max(0.25 * t_gas, 1.05 * st.Ttriple(), st.Tmin())
-    t_hi = min(1.6 * t_gas, st.Tmax())
-    st.update(CoolProp.PT_INPUTS, 0.5 * scene.gas.ambient_pressure_pa, t_hi)
-    rho_lo = st.rhomass()
-    st.update(CoolProp.PT_INPUTS, max(test_pressure_abs_pa(scene),
-                                      2.0 * scene.gas.ambient_pressure_pa), t_gas)
-    rho_hi = 2.0 * st.rhomass()
+    t_lo = max(0.25 * t_gas, 1.05 * lim.t_triple_k, lim.t_min_k)
+    t_hi = min(1.6 * t_gas, lim.t_max_k)
+    states = eos_points(scene.gas.fluid, (
+        (0.5 * scene.gas.ambient_pressure_pa, t_hi),
+        (max(test_pressure_abs_pa(scene), 2.0 * scene.gas.ambient_pressure_pa), t_gas)))
+    rho_lo = states[0, 0]
+    rho_hi = 2.0 * states[1, 0]
     return build_volume_gas(scene.gas.fluid, float(rho_lo), float(rho_hi), float(t_lo),
                             float(t_hi))
 
@@ -289,17 +287,16 @@ class RigState:
 
 
 def initial_rig_state(scene: Scene) -> RigState:
-    """The rig's initial masses, energies and boundary enthalpies (CoolProp states)."""
-    import CoolProp
+    """The rig's initial masses, energies and boundary enthalpies (CoolProp states,
+    through :func:`rom.flow.eos_cache.eos_points`)."""
+    from rom.flow.eos_cache import eos_points
 
-    from rom.flow.fluid import make_state
-
-    st = make_state(scene.gas.fluid)
     t_gas, s = scene.gas.temperature_k, scene.source
-    st.update(CoolProp.PT_INPUTS, test_pressure_abs_pa(scene), t_gas)
-    m_line = st.rhomass() * s.line_volume_m3
-    u_line, h_sup = m_line * st.umass(), st.hmass()
-    st.update(CoolProp.PT_INPUTS, scene.gas.ambient_pressure_pa, t_gas)
-    m_ch = st.rhomass() * s.chamber_volume_m3
-    return RigState(float(m_line), float(u_line), float(m_ch), float(m_ch * st.umass()),
-                    float(h_sup), float(st.hmass()))
+    (rho_l, u_l, h_sup), (rho_c, u_c, h_amb) = eos_points(
+        scene.gas.fluid, ((test_pressure_abs_pa(scene), t_gas),
+                          (scene.gas.ambient_pressure_pa, t_gas)))
+    m_line = float(rho_l) * s.line_volume_m3
+    u_line = m_line * float(u_l)
+    m_ch = float(rho_c) * s.chamber_volume_m3
+    return RigState(float(m_line), float(u_line), float(m_ch), float(m_ch * float(u_c)),
+                    float(h_sup), float(h_amb))
