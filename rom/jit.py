@@ -25,6 +25,7 @@ NUMBA_SOURCES = (
     "structure/area.py",
     "flow/flux.py",
     "flow/volume_gas.py",
+    "results/signal_tools.py",
     "sources/codes.py",
     "sources/rig.py",
     "transient/contact.py",

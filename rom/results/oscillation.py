@@ -13,8 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import find_peaks
 
+from rom.results.signal_tools import prominent_peaks
 from rom.scene import Scene
 
 # Lift maxima closer than this (in lift) to their neighbouring minima are ripple,
@@ -120,8 +120,8 @@ def oscillation_intervals(t_s: np.ndarray, lift_m: np.ndarray, threshold_m: floa
     """
     if len(lift_m) < 3:
         return _empty()
-    peaks, _ = find_peaks(lift_m, prominence=prominence_m)
-    peaks = peaks[lift_m[peaks] > threshold_m]  # find_peaks never returns the end samples
+    peaks = prominent_peaks(lift_m, prominence_m)
+    peaks = peaks[lift_m[peaks] > threshold_m]  # never the end samples
     if len(peaks) < 2:
         return _empty()
     tp = _refined_peak_times(t_s, lift_m, peaks)

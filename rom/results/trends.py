@@ -12,10 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import butter, sosfiltfilt
-from scipy.stats import linregress
 
 from rom.results.oscillation import oscillation_intervals
+from rom.results.signal_tools import butter_lowpass_sos, slope_p_value, sosfiltfilt
 
 
 @dataclass(frozen=True)
@@ -37,10 +36,10 @@ def lowpass(t_s: np.ndarray, y: np.ndarray, cutoff_hz: float) -> np.ndarray:
     fs = 1.0 / (t_s[1] - t_s[0])
     if cutoff_hz >= 0.5 * fs:
         return np.asarray(y, dtype=float)
-    sos = butter(4, cutoff_hz, fs=fs, output="sos")
+    sos, zi = butter_lowpass_sos(4, cutoff_hz, fs)
     if y.size <= 3 * (2 * len(sos) + 1):  # sosfiltfilt's default padding
         return np.asarray(y, dtype=float)
-    return np.asarray(sosfiltfilt(sos, y), dtype=float)
+    return sosfiltfilt(sos, zi, y)
 
 
 def spans(t_s: np.ndarray, mask: np.ndarray, max_break_s: float, min_length_s: float
@@ -109,10 +108,10 @@ def fitted_trend(t_s: np.ndarray, y: np.ndarray, sign: float, min_change: float,
     ``min_points``, and changes by at least ``min_change`` from first to last time."""
     if t_s.size < min_points or np.ptp(y) == 0:
         return False
-    fit = linregress(t_s, y)
-    s = sign * float(fit.slope)
+    slope, p_value = slope_p_value(t_s, y)
+    s = sign * slope
     return bool(s > 0 and s * (t_s[-1] - t_s[0]) >= min_change
-                and 0.5 * float(fit.pvalue) < significance)
+                and 0.5 * p_value < significance)
 
 
 def leading_change(iv: IntervalSet, run: np.ndarray, sign: float, min_change: float,
