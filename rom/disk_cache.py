@@ -33,7 +33,6 @@ import sys
 from collections.abc import Callable, Iterable, Mapping
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Union
 
 import numpy as np
 
@@ -47,9 +46,9 @@ CACHE_ENV = "FLAPPER_CACHE_DIR"
 FORMAT = 1
 """Layout of an entry; part of every key, so a new layout never reads an old file."""
 
-Value = Union[np.ndarray, float, int, str]
+Value = np.ndarray | float | int | str
 """What an entry holds per name: an array (any numeric dtype), a number or a text."""
-KeyField = Union[str, int, float, bool]
+KeyField = str | int | float | bool
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 _META = "__meta__"
@@ -186,7 +185,7 @@ def store(key: str, values: Mapping[str, Value]) -> Path | None:
     path = entry_path(key)
     try:
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **payload)
+            np.savez(fh, **payload)  # type: ignore[arg-type]
     except OSError:
         return None  # no cache: the value was built and is returned all the same
     return path

@@ -6,21 +6,21 @@ Runs what ``flapper run`` runs (``rom.cli.cmd_run``: the pre-run checks, then
 ``rom.api.run``), with timers wrapped around the functions each phase is made of, looked
 up by name where they are called, so the run itself is not changed. Writes one JSON
 object to stdout: ``phases`` (name to ``wall_s`` and ``cpu_s``, the process's CPU time,
-which a loaded machine disturbs less), ``total_s`` and ``total_cpu_s`` (from interpreter
-start-up). A marker line
-``PHASE <name>`` goes to stderr where each phase starts: with ``-X importtime`` the
-caller attributes each import to the phase that triggered it.
+which a loaded machine disturbs less) and ``total_cpu_s``. A marker line ``PHASE
+<name>`` goes to stderr where each phase starts: with ``-X importtime`` the caller
+attributes each import to the phase that triggered it.
 
 Phases: ``imports`` (the module-level imports of the CLI and of every module whose
-functions the run calls; what those functions import when called counts in their phase), ``checks`` (scene
-file, table, fluid and output checks before "running ..."), ``structure`` (beam meshes,
-modes, mounting), ``gas tables`` (flux and p(rho) tables), ``volume gas`` (the rig's
-equation-of-state table and initial states), ``fluid grids`` (table distributions
-projected on the modes), ``assembly`` (the rest of putting the kernel's arrays
-together), ``transient core`` (the kernel call: loading or compiling it, then
-integrating), ``result`` (the kernel's output checked and packed), ``summary``,
-``HDF5`` (result.h5), ``JSON`` (summary.json, scene.json) and ``plots`` (PNGs). A
-function a revision does not have is not timed (its time stays in the phase around it).
+functions the run calls; what those functions import when called counts in their
+phase), ``checks`` (scene file, table, fluid and output checks before "running ..."),
+``structure`` (beam meshes, modes, mounting), ``gas tables`` (flux and p(rho) tables),
+``volume gas`` (the rig's equation-of-state table and initial states), ``fluid grids``
+(table distributions projected on the modes), ``assembly`` (the rest of putting the
+kernel's arrays together), ``transient core`` (the kernel call: loading or compiling
+it, then integrating), ``result`` (the kernel's output checked and packed),
+``summary``, ``HDF5`` (result.h5), ``JSON`` (summary.json, scene.json) and ``plots``
+(PNGs). A function a revision does not have is not timed (its time stays in the phase
+around it).
 """
 
 from __future__ import annotations
@@ -95,8 +95,10 @@ def main(argv: list[str]) -> int:
     scene_name, out = argv[0], Path(argv[1])
     plots = "--no-plots" not in argv
     _enter("imports")
-    from rom import cli  # noqa: F401  (what `flapper` imports before it parses)
-    from rom import api
+    from rom import (
+        api,
+        cli,  # noqa: F401  (what `flapper` imports before it parses)
+    )
     # where each phase's functions are called (the name the caller looks up)
     for module, attr, phase in (
             ("rom.api", "check_scene", "checks"),
@@ -116,8 +118,8 @@ def main(argv: list[str]) -> int:
     from rom.transient import kernel
     kernel.integrate = _timed("transient core", kernel.integrate)
     _leave()  # module-level imports of everything the run calls, numba's with the kernel
-    from rom.scene import load_scene
     from rom.output_paths import check_out_dir
+    from rom.scene import load_scene
 
     _enter("checks")
     scene = load_scene(scene_name)

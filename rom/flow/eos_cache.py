@@ -63,7 +63,7 @@ def eos_limits(fluid: str) -> EosLimits:
     """
     key = disk_cache.key_of("eos-limits", {"fluid": fluid}, _SOURCES, _LIBRARIES)
     v = disk_cache.cached(key, lambda: _limits_now(fluid))
-    return EosLimits(**{f: float(v[f]) for f in  # type: ignore[arg-type]
+    return EosLimits(**{f: float(v[f]) for f in
                         ("t_min_k", "t_max_k", "p_max_pa", "t_triple_k", "t_critical_k")})
 
 

@@ -309,7 +309,7 @@ def _build_cached(fluid: str, T0_K: float, p_min_pa: float, p_max_pa: float,
     v = disk_cache.cached(gas_tables_key(*args), lambda: _build_arrays(*args))
     return GasTables(fluid=fluid, T0_K=T0_K,
                      **{n: readonly_array(v[n]) for n in _ARRAYS},  # type: ignore[arg-type]
-                     kappa=float(v["kappa"]), mu_pa_s=float(v["mu_pa_s"]))  # type: ignore[arg-type]
+                     kappa=float(v["kappa"]), mu_pa_s=float(v["mu_pa_s"]))
 
 
 def build_gas_tables(fluid: str, T0_K: float, p_min_pa: float, p_max_pa: float, *,

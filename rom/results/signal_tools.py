@@ -20,6 +20,8 @@ compares them with scipy's on random and real series):
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from rom import disk_cache
@@ -166,7 +168,8 @@ def slope_p_value(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     if n < 2 or np.amax(x) == np.amin(x):
         raise ValueError(f"need at least 2 points with distinct x, got {n}")
     tiny = 1.0e-20
-    ssxm, ssxym, _, ssym = np.cov(x, y, bias=1).flat
+    ssxm, ssxym, _, ssym = np.cov(x, y, bias=True).flat  # scipy passes bias=1: the same
+    r: Any
     if ssxm == 0.0 or ssym == 0.0:
         r = np.asarray(np.nan if ssxym == 0 else 0.0)[()]
     else:
