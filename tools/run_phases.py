@@ -107,6 +107,7 @@ def main(argv: list[str]) -> int:
             ("rom.transient.assembly", "scene_volume_gas", "volume gas"),
             ("rom.transient.assembly", "initial_rig_state", "volume gas"),
             ("rom.transient.assembly", "build_fluid_grids", "fluid grids"),
+            ("rom.transient.assembly", "cached_fluid_grids", "fluid grids"),
             ("rom.transient.simulate", "assemble", "assembly"),
             ("rom.transient.simulate", "run_assembled", "result"),
             ("rom.results.summary", "summary", "summary"),

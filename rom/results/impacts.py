@@ -72,13 +72,13 @@ def first_mode_hz(scene: Scene) -> tuple[float, float | None]:
     -------
     free_hz, mounted_hz : float, float or None
         Mounted is None without a retainer (the reed is then not clamped by a land:
-        the free mode is the mode it has).
+        the free mode is the mode it has). From
+        :func:`rom.structure.bodies.modes_summary`, through the disk cache
+        (:func:`rom.transient.setup_cache.cached_first_mode_hz`).
     """
-    from rom.structure.bodies import modes_summary
+    from rom.transient.setup_cache import cached_first_mode_hz
 
-    m = modes_summary(scene, 1)
-    mounted = m.reed_mounted_hz[0] if scene.retainer.present else None
-    return m.reed_free_hz[0], mounted
+    return cached_first_mode_hz(scene)
 
 
 def min_clear_time_s(res: Result) -> float:

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rom.flow.forcing import FluidGrids, build_fluid_grids
+from rom.flow.forcing import FluidGrids
 from rom.scene import Scene
 from rom.sources.arrays import source_arrays
 from rom.sources.codes import SourceCode
@@ -21,17 +21,14 @@ from rom.structure.beam import static_solve
 from rom.structure.bodies import Structure, build_structure
 from rom.tables.schema import LookupTable
 from rom.transient import layout as ly
-from rom.transient.contact import (
-    approach_speed_floor_coefficient,
-    scene_chi,
-    squeeze_film_coefficients,
-)
+from rom.transient.contact import approach_speed_floor_coefficient, squeeze_film_coefficients
 from rom.transient.inputs import (
     check_scene_resources,
     initial_rig_state,
     scene_gas_tables,
     scene_volume_gas,
 )
+from rom.transient.setup_cache import cached_chi, cached_fluid_grids
 
 if TYPE_CHECKING:  # CoolProp and numba come with it: imported only when tables are built
     from rom.flow.gas_tables import GasTables
@@ -99,7 +96,7 @@ def assemble(scene: Scene) -> Assembled:
     table = resources.table
     st_ = build_structure(scene)
     gas = scene_gas_tables(scene, table)
-    fluid = build_fluid_grids(st_, table, gas)
+    fluid = cached_fluid_grids(scene, st_, table, gas)
     c = scene.contact
     nr, nt, nc = st_.n_reed_modes, st_.n_retainer_modes, len(st_.contact_s_m)
     ds = st_.contact_ds_m
@@ -108,7 +105,7 @@ def assemble(scene: Scene) -> Assembled:
     has_ret = np.isfinite(st_.retainer_gap_m)
     k_ret = np.where(has_ret, c.stiffness_n_m25 * ds, 0.0)
     gap = np.where(has_ret, st_.retainer_gap_m, 1.0)
-    chi = scene_chi(scene)
+    chi = cached_chi(scene)
     # The floor on the approach speed takes each point's strip mass (its length ds of
     # reed, in series with that of the retainer for the retainer contact): k / m per
     # length, so a resting contact's damping per length does not change with the
