@@ -13,9 +13,10 @@ from rom.flow.forcing import build_fluid_grids
 from rom.results.impacts import first_mode_hz
 from rom.scene import load_scene
 from rom.structure.bodies import build_structure, modes_summary
+from rom.structure.modes_cache import cached_first_mode_hz
 from rom.transient.contact import scene_chi
 from rom.transient.inputs import load_scene_table, scene_gas_tables
-from rom.transient.setup_cache import cached_chi, cached_first_mode_hz, cached_fluid_grids
+from rom.transient.setup_cache import cached_chi, cached_fluid_grids
 
 FIELDS = ("lift_grid_m", "dp_grid_pa", "modal_load", "force_per_pa", "cd_nozzle", "alpha",
           "projection_scale")

@@ -74,9 +74,9 @@ def first_mode_hz(scene: Scene) -> tuple[float, float | None]:
         Mounted is None without a retainer (the reed is then not clamped by a land:
         the free mode is the mode it has). From
         :func:`rom.structure.bodies.modes_summary`, through the disk cache
-        (:func:`rom.transient.setup_cache.cached_first_mode_hz`).
+        (:func:`rom.structure.modes_cache.cached_first_mode_hz`).
     """
-    from rom.transient.setup_cache import cached_first_mode_hz
+    from rom.structure.modes_cache import cached_first_mode_hz
 
     return cached_first_mode_hz(scene)
 

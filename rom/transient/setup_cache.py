@@ -4,29 +4,23 @@ After the gas tables (:mod:`rom.flow.gas_tables`), a warm ``flapper run`` spent 
 time outside the kernel projecting the table's pressure distributions onto the modes
 (:func:`rom.flow.forcing.build_fluid_grids`, about 0.4 s), importing scipy.optimize to
 turn the restitution into the contact's damping factor
-(:func:`rom.transient.contact.restitution_chi`) and solving the free and mounted reed's
-first modes again for the plots (:func:`rom.results.impacts.first_mode_hz`). Each is a
-pure function of the scene's structural sections, the table's content and the gas
-tables, so it goes through :mod:`rom.disk_cache` like them, keyed by those inputs,
-the code that computes it and the libraries it calls.
-
-The structural part of a key is every key of the sections the structure can depend
-on (:data:`STRUCTURAL_SECTIONS`): more than the computation reads, so a change
-anywhere in them misses; ``run``, ``outputs``, ``initial`` and ``source`` are left
-out (they do not reach the structure, the table or the modes).
+(:func:`rom.transient.contact.restitution_chi`); the plots' first modes are in
+:mod:`rom.structure.modes_cache`. Each is a pure function of the scene's structural
+sections (:func:`rom.structure.modes_cache.structural_key`), the table's content and
+the gas tables, so it goes through :mod:`rom.disk_cache` like them, keyed by those
+inputs, the code that computes it and the libraries it calls.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
-import json
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rom import disk_cache
 from rom.scene import Scene
+from rom.structure.modes_cache import STRUCTURE_SOURCES, structural_key
 
 if TYPE_CHECKING:
     from rom.flow.forcing import FluidGrids
@@ -34,20 +28,11 @@ if TYPE_CHECKING:
     from rom.structure.bodies import Structure
     from rom.tables.schema import LookupTable
 
-__all__ = ["STRUCTURAL_SECTIONS", "cached_chi", "cached_first_mode_hz", "cached_fluid_grids"]
+__all__ = ["cached_chi", "cached_fluid_grids"]
 
-STRUCTURAL_SECTIONS = ("valve", "reed", "retainer", "contact", "fidelity")
-"""Scene sections whose every key is part of the keys below."""
-_STRUCTURE_SOURCES = ("structure/area.py", "structure/beam.py", "structure/bodies.py",
-                      "structure/geometry.py", "structure/mounting.py", "scene/schema.py",
-                      "scene/model.py", "transient/setup_cache.py", "disk_cache.py")
+_STRUCTURE_SOURCES = (*STRUCTURE_SOURCES, "transient/setup_cache.py")
 _FLUID_GRID_FIELDS = ("lift_grid_m", "dp_grid_pa", "modal_load", "force_per_pa", "cd_nozzle",
                       "alpha", "projection_scale")
-
-
-def _sections(scene: Scene, names: tuple[str, ...]) -> str:
-    return json.dumps({s: dataclasses.asdict(getattr(scene, s)) for s in names},
-                      sort_keys=True, default=str)
 
 
 def _gas_digest(gas: GasTables) -> str:
@@ -65,7 +50,7 @@ def cached_fluid_grids(scene: Scene, structure: Structure, table: LookupTable,
                        gas: GasTables) -> FluidGrids:
     """:func:`rom.flow.forcing.build_fluid_grids`, from disk when it was built before.
 
-    Keyed by the scene's :data:`STRUCTURAL_SECTIONS` (the structure is built from them),
+    Keyed by the scene's structural sections (the structure is built from them),
     the table file's SHA-256, a SHA-256 of the gas tables' arrays (their values enter
     through the flux) and the code of the structure and forcing modules. A table without a file
     hash (made in memory) is not cached.
@@ -76,7 +61,7 @@ def cached_fluid_grids(scene: Scene, structure: Structure, table: LookupTable,
         return build_fluid_grids(structure, table, gas)
     key = disk_cache.key_of(
         "fluid-grids",
-        {"scene": _sections(scene, STRUCTURAL_SECTIONS), "table_sha256": table.file_sha256,
+        {"scene": structural_key(scene), "table_sha256": table.file_sha256,
          "gas_sha256": _gas_digest(gas)},
         (*_STRUCTURE_SOURCES, "flow/forcing.py", "flow/gas_tables.py", "flow/flux.py",
          "tables/schema.py", "tables/table_file.py", "tables/validate.py"), ("scipy",))
@@ -102,21 +87,3 @@ def cached_chi(scene: Scene) -> float:
                             ("transient/contact.py", "transient/setup_cache.py",
                              "disk_cache.py"), ("scipy",))
     return float(disk_cache.cached(key, build)["chi"])
-
-
-def cached_first_mode_hz(scene: Scene) -> tuple[float, float | None]:
-    """:func:`rom.results.impacts.first_mode_hz` (free and mounted first reed mode [Hz]),
-    from disk when it was solved before."""
-    def build() -> dict[str, float | str]:
-        from rom.structure.bodies import modes_summary
-
-        m = modes_summary(scene, 1)
-        mounted = m.reed_mounted_hz[0] if scene.retainer.present else None
-        return {"free_hz": float(m.reed_free_hz[0]),
-                "mounted_hz": "none" if mounted is None else float(mounted)}
-
-    key = disk_cache.key_of("first-mode", {"scene": _sections(scene, STRUCTURAL_SECTIONS)},
-                            _STRUCTURE_SOURCES, ("scipy",))
-    v = disk_cache.cached(key, build)
-    mounted = v["mounted_hz"]
-    return float(v["free_hz"]), None if mounted == "none" else float(mounted)
