@@ -170,6 +170,29 @@ def cmd_scenes(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_cache(args: argparse.Namespace) -> int:
+    from rom import disk_cache
+    from rom.jit import configure_numba_cache
+
+    numba_dir = configure_numba_cache()  # the folder a run would use
+
+    if args.clear:
+        print(f"removed {disk_cache.clear()} entries from {disk_cache.cache_root() / 'data'}")
+        return 0
+    files = disk_cache.entries()
+    size = sum(f.stat().st_size for f in files)
+    print(f"set-up cache   {disk_cache.cache_root() / 'data'} ({disk_cache.CACHE_ENV} overrides)")
+    print(f"  {len(files)} entries, {size / 1e6:.2f} MB")
+    kinds: dict[str, int] = {}
+    for f in files:
+        kind = f.name.rsplit("-", 1)[0]
+        kinds[kind] = kinds.get(kind, 0) + 1
+    for kind, n in sorted(kinds.items()):
+        print(f"  {kind:22s}{n:4d}")
+    print(f"compiled code  {numba_dir} (NUMBA_CACHE_DIR overrides)")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from rom.compare.bench import run_bench
     from rom.scene import load_scene
@@ -263,6 +286,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_modes)
     p = sub.add_parser("scenes", help="list the shipped scenes")
     p.set_defaults(func=cmd_scenes)
+    p = sub.add_parser("cache", help="where the set-up cache (gas tables, ...) is, and its size")
+    p.add_argument("--clear", action="store_true", help="delete every set-up cache entry")
+    p.set_defaults(func=cmd_cache)
     p = sub.add_parser("bench", help="time and error of the ROM against the 1D Radau baseline")
     scene_args(p)
     p.add_argument("--repeat", type=int, default=3, help="timed runs per model (>= 1)")

@@ -38,8 +38,8 @@ import numpy as np
 
 from rom.atomic import atomic_path
 
-__all__ = ["CACHE_ENV", "FORMAT", "Value", "cache_root", "cached", "entry_path", "key_of",
-           "load", "source_digest", "store"]
+__all__ = ["CACHE_ENV", "FORMAT", "Value", "cache_root", "cached", "clear", "entries",
+           "entry_path", "key_of", "load", "source_digest", "store"]
 
 CACHE_ENV = "FLAPPER_CACHE_DIR"
 """Environment variable naming the cache folder (overrides the user cache folder)."""
@@ -203,3 +203,18 @@ def cached(key: str, build: Callable[[], Mapping[str, Value]]) -> dict[str, Valu
     values = dict(build())
     store(key, values)
     return values
+
+
+def entries() -> list[Path]:
+    """Every entry file in the cache folder (any key, any version), sorted by name."""
+    folder = cache_root() / "data"
+    return sorted(folder.glob("*.npz")) if folder.is_dir() else []
+
+
+def clear() -> int:
+    """Delete every entry (the next run rebuilds what it needs); returns how many."""
+    n = 0
+    for path in entries():
+        path.unlink(missing_ok=True)
+        n += 1
+    return n

@@ -237,3 +237,15 @@ def test_eos_values_are_coolprops(cache: Path) -> None:
     lim = eos_cache.eos_limits("Nitrogen")
     assert (lim.t_min_k, lim.t_max_k, lim.p_max_pa) == (st.Tmin(), st.Tmax(), st.pmax())
     assert eos_cache.canonical_name("N2") == "Nitrogen"
+
+
+def test_flapper_cache_lists_and_clears(cache: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from rom.cli import main
+
+    gas_tables.build_gas_tables(**SMALL)
+    assert main(["cache"]) == 0
+    out = capsys.readouterr().out
+    assert str(cache / "data") in out and "1 entries" in out and "gas-tables" in out
+    assert main(["cache", "--clear"]) == 0
+    assert "removed 1 entries" in capsys.readouterr().out
+    assert disk_cache.entries() == []
