@@ -24,7 +24,9 @@ only costs the rebuild, it never fails a run.
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib.util
 import json
 import math
 import os
@@ -80,7 +82,25 @@ def source_digest(files: Iterable[str]) -> str:
     return h.hexdigest()
 
 
+@functools.lru_cache(maxsize=None)
 def _library_version(name: str) -> str:
+    """The installed version of distribution ``name`` (importing nothing).
+
+    ``importlib.metadata.version`` scans every distribution on the path (tens of ms,
+    paid for every key); the ``.dist-info`` folder beside the package, found with
+    ``find_spec``, names the version directly. Other layouts fall back to the scan.
+    """
+    spec = importlib.util.find_spec(name) if name.isidentifier() else None
+    if spec is not None and spec.origin:
+        pkg_dir = Path(spec.origin).parent
+        site = pkg_dir.parent if spec.submodule_search_locations else pkg_dir
+        want = name.lower().replace("-", "_")
+        found = [d.name[:-len(".dist-info")].split("-", 1)
+                 for d in site.glob("*.dist-info")
+                 if d.name.lower().replace("-", "_").startswith(want + "_")]
+        versions = {v for n, v in found if n.lower().replace("-", "_") == want}
+        if len(versions) == 1:
+            return versions.pop()
     try:
         return version(name)
     except PackageNotFoundError:

@@ -249,3 +249,11 @@ def test_flapper_cache_lists_and_clears(cache: Path, capsys: pytest.CaptureFixtu
     assert main(["cache", "--clear"]) == 0
     assert "removed 1 entries" in capsys.readouterr().out
     assert disk_cache.entries() == []
+
+
+@pytest.mark.parametrize("name", ["CoolProp", "fluids", "scipy", "numpy", "numba"])
+def test_library_versions_are_the_installed_ones(name: str) -> None:
+    from importlib.metadata import version
+
+    assert disk_cache._library_version(name) == version(name)
+    assert disk_cache._library_version("no-such-distribution-xyz") == "not installed"
