@@ -82,7 +82,7 @@ def source_digest(files: Iterable[str]) -> str:
     return h.hexdigest()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _library_version(name: str) -> str:
     """The installed version of distribution ``name`` (importing nothing).
 
