@@ -105,20 +105,3 @@ def test_the_default_run_is_the_same_from_the_cache(cache: Path) -> None:
     for x, y in zip((*a.st, *a.fl, *a.gs, a.par, a.y0, a.atol),
                     (*b.st, *b.fl, *b.gs, b.par, b.y0, b.atol), strict=True):
         assert np.asarray(x).tobytes() == np.asarray(y).tobytes()
-
-
-def test_cached_modes_are_the_solver_s(cache: Path) -> None:
-    """The run's structure takes its eigenpairs from the disk cache; they are what
-    scipy's eigh gives, bit for bit, and a calibration-style call (cache=False) writes
-    nothing."""
-    from rom.structure.bodies import reed_body, retainer_body
-
-    sc = load_scene("discharge-60bar")
-    for _ in range(2):  # a miss, then a hit
-        for cached, fresh in ((reed_body(sc, 8, cache=True), reed_body(sc, 8)),
-                              (retainer_body(sc, 3, cache=True), retainer_body(sc, 3))):
-            assert cached.modes.phi.tobytes() == fresh.modes.phi.tobytes()
-            assert cached.modes.omega_rad_s.tobytes() == fresh.modes.omega_rad_s.tobytes()
-    assert _kinds(cache, "eigh") == 2
-    reed_body(sc, 5)
-    assert _kinds(cache, "eigh") == 2

@@ -1,6 +1,6 @@
 """A run that finds its set-up in the disk cache imports none of the packages only that
-set-up needs (issue 15: CoolProp, scipy.signal, scipy.stats, scipy.optimize, scipy.linalg),
-and a run without plots no matplotlib. Structural, not timed: it checks sys.modules."""
+set-up needs (issue 15: CoolProp, scipy.signal, scipy.stats, scipy.optimize), and a run
+without plots no matplotlib. Structural, not timed: it checks sys.modules."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-NOT_ON_A_WARM_RUN = ("CoolProp", "scipy.signal", "scipy.stats", "scipy.optimize", "scipy.linalg",
-                     "fluids", "matplotlib")
+NOT_ON_A_WARM_RUN = ("CoolProp", "scipy.signal", "scipy.stats", "scipy.optimize", "fluids",
+                     "matplotlib")
 
 
 def _run(cache: Path, out: Path) -> list[str]:

@@ -10,14 +10,12 @@ Global DOF order is ``[w_0, theta_0, w_1, theta_1, ...]``.
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-
-from rom import disk_cache
+import scipy.linalg
 
 ArrayFn = Callable[[np.ndarray], np.ndarray]
 
@@ -231,37 +229,13 @@ class Modes:
         return self.omega_rad_s / (2 * np.pi)
 
 
-def _eigh(kf: np.ndarray, mf: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    import scipy.linalg
-
-    return scipy.linalg.eigh(kf, mf, subset_by_index=[0, n - 1])
-
-
-def _eigh_cached(kf: np.ndarray, mf: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_eigh` through the disk cache, keyed by the matrices' bytes (scipy's and
-    LAPACK's version with scipy's): a warm run neither solves nor imports scipy.linalg."""
-    h = hashlib.sha256()
-    for a in (kf, mf):
-        a = np.ascontiguousarray(a, dtype=np.float64)
-        h.update(f"{a.shape}\n".encode())
-        h.update(a.tobytes())
-    key = disk_cache.key_of("eigh", {"matrices_sha256": h.hexdigest(), "n": n},
-                            ("structure/beam.py", "disk_cache.py"), ("scipy",))
-    v = disk_cache.cached(key, lambda: dict(zip(("lam", "vec"), _eigh(kf, mf, n), strict=True)))
-    return np.asarray(v["lam"]), np.asarray(v["vec"])
-
-
 def solve_modes(
-    k: np.ndarray, m: np.ndarray, fixed: np.ndarray, n_modes: int | None = None, *,
-    cache: bool = False,
+    k: np.ndarray, m: np.ndarray, fixed: np.ndarray, n_modes: int | None = None
 ) -> Modes:
     """Generalised eigenproblem ``K phi = omega^2 M phi`` on the free DOFs.
 
     ``n_modes=None`` keeps all modes: the modal basis is then complete and the
     modal model is the unreduced finite-element model in other coordinates.
-    ``cache=True`` takes the eigenpairs from the disk cache (:mod:`rom.disk_cache`)
-    when the same matrices were solved before (bit for bit what the solver gives); the
-    run's structure uses it, calibration loops do not (they would fill it).
     """
     free = np.setdiff1d(np.arange(k.shape[0]), fixed)
     kf = k[np.ix_(free, free)]
@@ -270,7 +244,7 @@ def solve_modes(
     n = n_all if n_modes is None else int(n_modes)
     if not 1 <= n <= n_all:
         raise ValueError(f"n_modes={n_modes}: allowed 1..{n_all} (the free DOFs of the mesh)")
-    lam, vec = (_eigh_cached if cache else _eigh)(kf, mf, n)
+    lam, vec = scipy.linalg.eigh(kf, mf, subset_by_index=[0, n - 1])
     phi = np.zeros((k.shape[0], n))
     phi[free] = vec
     return Modes(np.sqrt(np.maximum(lam, 0.0)), phi)

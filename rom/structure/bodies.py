@@ -141,7 +141,7 @@ def retainer_thickness(scene: Scene) -> float:
     return float((12.0 * inertia / ret.width_m) ** (1.0 / 3.0))
 
 
-def retainer_body(scene: Scene, n_modes: int | None, *, cache: bool = False) -> BeamBody:
+def retainer_body(scene: Scene, n_modes: int | None) -> BeamBody:
     ret, r = scene.retainer, scene.reed
     t = retainer_thickness(scene)
     s_b = r.free_length_m - 0.5 * r.head_diameter_m
@@ -151,7 +151,7 @@ def retainer_body(scene: Scene, n_modes: int | None, *, cache: bool = False) -> 
     mesh = BeamMesh(nodes, lambda s: ei + 0.0 * s, lambda s: mu + 0.0 * s)
     k, m = mesh.matrices()
     fixed = clamped_dofs(mesh, ret.land_length_m)
-    return BeamBody(mesh, k, m, fixed, solve_modes(k, m, fixed, n_modes, cache=cache))
+    return BeamBody(mesh, k, m, fixed, solve_modes(k, m, fixed, n_modes))
 
 
 def reed_clamp_end_s_m(scene: Scene, *, mounted: bool = True) -> float:
@@ -188,12 +188,10 @@ def reed_system(scene: Scene, *, mounted: bool = True
     return mesh, k, m, fixed
 
 
-def reed_body(scene: Scene, n_modes: int | None, *, mounted: bool = True,
-              cache: bool = False) -> BeamBody:
-    """The reed as mounted (held by the retainer land) or free (valve-plate clamp only);
-    ``cache``: eigenpairs through the disk cache (:func:`rom.structure.beam.solve_modes`)."""
+def reed_body(scene: Scene, n_modes: int | None, *, mounted: bool = True) -> BeamBody:
+    """The reed as mounted (held by the retainer land) or free (valve-plate clamp only)."""
     mesh, k, m, fixed = reed_system(scene, mounted=mounted)
-    return BeamBody(mesh, k, m, fixed, solve_modes(k, m, fixed, n_modes, cache=cache),
+    return BeamBody(mesh, k, m, fixed, solve_modes(k, m, fixed, n_modes),
                     reed_clamp_end_s_m(scene, mounted=mounted))
 
 
@@ -202,7 +200,7 @@ def build_structure(scene: Scene) -> Structure:
     fid, ret, r, v = scene.fidelity, scene.retainer, scene.reed, scene.valve
     pf = ReedPlanform(r.free_length_m, r.neck_width_m, r.head_diameter_m)
     seat = SeatGeometry(v.bore_diameter_m, v.seat_outer_diameter_m)
-    reed = reed_body(scene, fid.reed_modes or None, cache=True)
+    reed = reed_body(scene, fid.reed_modes or None)
     clamp = ret.land_length_m if ret.present else 0.0
     nc = fid.contact_points
     ds = (r.free_length_m - clamp) / nc
@@ -217,7 +215,7 @@ def build_structure(scene: Scene) -> Structure:
                                   ret.profile_exponent)
         gap = profile.gap_m(sc)
         rigid = fid.retainer == "rigid"
-        body = None if rigid else retainer_body(scene, fid.retainer_modes or None, cache=True)
+        body = None if rigid else retainer_body(scene, fid.retainer_modes or None)
         t_ret = retainer_thickness(scene)
     else:
         profile, body, rigid, t_ret = None, None, True, float("nan")
