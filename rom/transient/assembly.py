@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rom.flow.forcing import FluidGrids, build_fluid_grids
+from rom.flow.forcing import FluidGrids
 from rom.scene import Scene
 from rom.sources.arrays import source_arrays
 from rom.sources.codes import SourceCode
@@ -23,7 +23,6 @@ from rom.tables.schema import LookupTable
 from rom.transient import layout as ly
 from rom.transient.contact import (
     approach_speed_floor_coefficient,
-    scene_chi,
     squeeze_film_areas,
     squeeze_film_coefficients,
 )
@@ -34,6 +33,7 @@ from rom.transient.inputs import (
     scene_gas_tables,
     scene_volume_gas,
 )
+from rom.transient.setup_cache import cached_chi, cached_fluid_grids
 
 if TYPE_CHECKING:  # CoolProp and numba come with it: imported only when tables are built
     from rom.flow.gas_tables import GasTables
@@ -100,7 +100,8 @@ def assemble(scene: Scene) -> Assembled:
     resources = check_scene_resources(scene)
     st_ = build_structure(scene)
     gas = scene_gas_tables(scene, resources.table)
-    return assemble_from(scene, resources, st_, gas, build_fluid_grids(st_, resources.table, gas))
+    return assemble_from(scene, resources, st_, gas,
+                         cached_fluid_grids(scene, st_, resources.table, gas))
 
 
 def assemble_from(scene: Scene, resources: SceneResources, st_: Structure, gas: GasTables,
@@ -136,7 +137,7 @@ def assemble_from(scene: Scene, resources: SceneResources, st_: Structure, gas: 
     has_ret = np.isfinite(st_.retainer_gap_m)
     k_ret = np.where(has_ret, c.stiffness_n_m25 * ds, 0.0)
     gap = np.where(has_ret, st_.retainer_gap_m, 1.0)
-    chi = scene_chi(scene)
+    chi = cached_chi(scene)
     # The floor on the approach speed takes each point's strip mass (its length ds of
     # reed, in series with that of the retainer for the retainer contact): k / m per
     # length, so a resting contact's damping per length does not change with the
