@@ -30,6 +30,7 @@ NUMBA_SOURCES = (
     "transient/contact.py",
     "transient/kernel.py",
     "transient/kernel_contact.py",
+    "transient/kernel_exponential.py",
     "transient/layout.py",
     "transient/lookup.py",
     "transient/rig_kernel.py",

@@ -190,6 +190,8 @@ _A = np.array([
 ])
 _B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0])
 _E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+#: the tableau for the other integrator built on it (rom.transient.kernel_exponential)
+DP_C, DP_A, DP_B, DP_E = _C, _A, _B, _E
 
 H_FLOOR_S = 1e-14
 """A rejected step shrinking below this gives up the run (``S_FAIL``)."""

@@ -56,8 +56,17 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
             f"{smallest}): the solution diverged. Change {_KEYS_TO_CHANGE}")
 
 
-def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
+INTEGRATORS = ("dp5", "exponential")
+"""``dp5``: the explicit kernel (:mod:`rom.transient.kernel`); ``exponential``: every modal
+oscillator integrated exactly, DP5 on the loads (:mod:`rom.transient.kernel_exponential`),
+for all finite-element modes (the full-order reference)."""
+
+
+def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
+                  integrator: str = "dp5") -> Result:
     """Integrate an assembled scene; ``fixed_step_s > 0`` switches error control off.
+
+    ``integrator`` is one of :data:`INTEGRATORS` (``Result.stats["integrator"]`` says which).
 
     Besides the integrator counters, ``Result.stats`` holds ``extrapolation`` (see
     :mod:`rom.transient.extrapolation`), the same as sentences in
@@ -70,8 +79,20 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
         The integrator gave up (its step fell below the kernel's floor) or a
         sample holds a non-finite value: there is no result.
     """
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator = {integrator!r}: allowed {', '.join(INTEGRATORS)}")
     # numba is imported (and the kernel loaded from its cache) only when a run starts.
-    from rom.transient import kernel as kn
+    if integrator == "dp5":
+        from rom.transient import kernel as kn
+    else:
+        from rom.transient import kernel_exponential as kn
+
+        zeta = np.concatenate([asm.st[1], asm.st[3]])
+        if zeta.size and not float(zeta.max()) < 1.0:
+            raise ValueError(f"integrator 'exponential' needs underdamped modes: "
+                             f"reed.damping_ratio = {asm.scene.reed.damping_ratio!r}, "
+                             f"retainer.damping_ratio = {asm.scene.retainer.damping_ratio!r}; "
+                             "allowed < 1")
 
     sc = asm.scene
     compile_s = 0.0
@@ -118,6 +139,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
         retainer_omega_rad_s=(asm.structure.retainer.modes.omega_rad_s
                               if asm.structure.retainer is not None else np.zeros(0)),
         stats={
+            "integrator": integrator,
             "n_steps": int(stats[ly.S_NACC]), "n_rejected": int(stats[ly.S_NREJ]),
             "n_rhs": int(stats[ly.S_NRHS]),
             "integrator_error_estimate_m": float(stats[ly.S_ERRLIFT]),
