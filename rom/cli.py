@@ -4,7 +4,7 @@
                 [--uncertainty]
     flapper modes [SCENE] [--set K=V ...] [--json FILE] [--plot] [--vtk]
     flapper scenes
-    flapper bench [SCENE] [--set K=V ...] [--repeat N]
+    flapper bench [SCENE] [--set K=V ...] [--repeat N] [--json FILE] [--png FILE]
     flapper tables build|show|trim ...
 
 Nothing heavy is imported at start-up (``flapper --help`` stays well under a
@@ -171,11 +171,17 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from rom.compare.bench import run_bench
+    from rom import api
+    from rom.output_paths import check_file_target
     from rom.scene import load_scene
 
-    run_bench(load_scene(args.scene, args.overrides), repeat=args.repeat,
-              reference_modes=args.reference_modes)
+    scene = load_scene(args.scene, args.overrides)
+    if args.json:
+        check_file_target(args.json, "--json")
+    png = Path(args.png) if args.png else Path("out") / f"bench-{scene.name}.png"
+    check_file_target(png, "--png")
+    api.check_scene(scene)
+    api.bench(scene, repeat=args.repeat, json_file=args.json, png=png)
     return 0
 
 
@@ -263,11 +269,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_modes)
     p = sub.add_parser("scenes", help="list the shipped scenes")
     p.set_defaults(func=cmd_scenes)
-    p = sub.add_parser("bench", help="time and error of the ROM against the 1D Radau baseline")
+    p = sub.add_parser("bench", help="work precision: wall time and error of the ROM at "
+                                     "several fidelities and of the 1D model, against the "
+                                     "full-order reference")
     scene_args(p)
-    p.add_argument("--repeat", type=int, default=3, help="timed runs per model (>= 1)")
-    p.add_argument("--reference-modes", type=int, default=None,
-                   help="reed modes of the reference run (default 3x the scene's; 0 = all)")
+    p.add_argument("--repeat", type=int, default=1,
+                   help="timed runs per fidelity after a warm-up run (>= 1; the best counts)")
+    p.add_argument("--json", help="write the figures as JSON (rom_wall_s, "
+                                  "baseline_1d_radau_wall_s, full_order_wall_s, "
+                                  "rom_lift_rms_error_rel, points, ...)")
+    p.add_argument("--png", help="the work-precision plot (default out/bench-SCENE.png)")
     p.set_defaults(func=cmd_bench)
     p = sub.add_parser("compare", help="a ROM run against a reference time series "
                                        "(measurement or full FSI)")

@@ -1,96 +1,250 @@
-"""Work-precision benchmark: ROM and the published 1D baseline in one process.
+"""Work-precision bench: every model level's wall time against its error, in one process.
 
-Times the transient core of each model level (best of ``repeat``; setup and
-JIT compilation excluded and reported separately), and measures error against a
-reference: the modal ROM at 10x tighter tolerance with three times the reed
-modes (``reference_modes=0``: all modes, the unreduced finite-element model,
-~300x slower). Errors are the maximum lift error over the run and the error of
-the total mass, side by side with run time.
+The scene runs at several fidelities (reed modes, retainer modes, contact points,
+integrator tolerances, the published 1D model), each timed (the transient core,
+best of ``repeat``; setup and JIT compilation excluded) and compared with the
+full-order reference (:mod:`rom.compare.full_order`) by
+:func:`rom.compare.metrics.compare`. The reference is the shipped file for the
+scene when its provenance matches the scene and the code, else it is computed here
+(minutes); the output says which. A point is on the front when no other point is
+both faster and closer to the reference in lift (RMS lift error over max lift).
 """
 
 from __future__ import annotations
 
-import time
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from rom.results.summary import summary
+from rom.compare.full_order import (
+    DEFAULT_SETTINGS,
+    FullOrderSettings,
+    provenance_matches,
+    reference_file_name,
+    run_full_order,
+)
+from rom.compare.full_order_convergence import as_reference
+from rom.compare.metrics import compare
+from rom.compare.reference import Reference, read_reference
+from rom.results.oscillation import open_threshold_m
 from rom.scene import Scene
-from rom.transient.assembly import assemble
-from rom.transient.simulate import run_assembled
+
+#: the fidelities besides the scene's own: (name, scene overrides)
+POINTS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("reed modes 2", {"fidelity.reed_modes": 2}),
+    ("reed modes 4", {"fidelity.reed_modes": 4}),
+    ("reed modes 6", {"fidelity.reed_modes": 6}),
+    ("reed modes 12", {"fidelity.reed_modes": 12}),
+    ("reed modes 16", {"fidelity.reed_modes": 16}),
+    ("retainer modes 1", {"fidelity.retainer_modes": 1}),
+    ("retainer modes 6", {"fidelity.retainer_modes": 6}),
+    ("contact points 12", {"fidelity.contact_points": 12}),
+    ("contact points 48", {"fidelity.contact_points": 48}),
+    ("rtol x 10", {"run.rtol": 10.0, "run.atol_lift_m": 10.0}),
+    ("rtol / 10", {"run.rtol": 0.1, "run.atol_lift_m": 0.1}),
+    ("1D model (Radau)", {"fidelity.model": "1d"}),
+)
+"""``run.rtol`` and ``run.atol_lift_m`` values are factors on the scene's."""
 
 
-def _lift_error(ref_t: np.ndarray, ref_x: np.ndarray, t: np.ndarray, x: np.ndarray) -> float:
-    return float(np.max(np.abs(np.interp(ref_t, t, x) - ref_x)))
+@dataclass(frozen=True)
+class BenchPoint:
+    """One fidelity's wall time and errors against the full-order reference."""
+
+    name: str
+    settings: dict[str, Any]
+    wall_s: float
+    lift_rms_error_rel: float
+    peak_lift_error_rel: float
+    interval_frequency_error_rel: float
+    mass_error_rel: float
+    on_front: bool = False
 
 
-def run_bench(scene: Scene, repeat: int = 3, reference_modes: int | None = None
-              ) -> dict[str, dict[str, float]]:
-    """Time both model levels and measure their error against the reference; print a table.
+@dataclass(frozen=True)
+class BenchOutput:
+    """What :func:`run_bench` measured (``as_dict`` is the JSON)."""
+
+    scene: str
+    points: tuple[BenchPoint, ...]
+    full_order_wall_s: float
+    reference_source: str
+    default_position: str
+    files: tuple[Path, ...]
+
+    def point(self, name: str) -> BenchPoint:
+        return next(p for p in self.points if p.name == name)
+
+    def as_dict(self) -> dict[str, Any]:
+        d = self.point("default")
+        return {
+            "scene": self.scene, "rom_wall_s": d.wall_s,
+            "baseline_1d_radau_wall_s": self.point("1D model (Radau)").wall_s,
+            "full_order_wall_s": self.full_order_wall_s,
+            "rom_lift_rms_error_rel": d.lift_rms_error_rel,
+            "rom_peak_lift_error_rel": d.peak_lift_error_rel,
+            "rom_interval_frequency_error_rel": d.interval_frequency_error_rel,
+            "rom_mass_error_rel": d.mass_error_rel,
+            "full_order_over_rom_wall": self.full_order_wall_s / d.wall_s,
+            "reference_source": self.reference_source,
+            "default_position": self.default_position,
+            "points": [dataclasses.asdict(p) for p in self.points],
+        }
+
+
+def _settings(scene: Scene) -> dict[str, Any]:
+    f, r = scene.fidelity, scene.run
+    return {"model": f.model, "reed_modes": f.reed_modes, "retainer_modes": f.retainer_modes,
+            "contact_points": f.contact_points, "rtol": r.rtol, "atol_lift_m": r.atol_lift_m}
+
+
+def _overrides(scene: Scene, changes: dict[str, Any]) -> dict[str, Any]:
+    out = dict(changes)
+    for key, value in (("run.rtol", scene.run.rtol), ("run.atol_lift_m", scene.run.atol_lift_m)):
+        if key in out:
+            out[key] = out[key] * value
+    return out
+
+
+def _timed(scene: Scene, repeat: int) -> tuple[Any, float]:
+    """The result and the best transient-core wall time of ``repeat`` runs (after a warm run)."""
+    from rom.api import simulate
+
+    res = simulate(scene)  # compiles or loads the kernel; not timed
+    best = math.inf
+    for _ in range(repeat):
+        res = simulate(scene)
+        best = min(best, res.wall_time_s)
+    return res, best
+
+
+def pareto_front(wall_s: Sequence[float], error: Sequence[float]) -> list[bool]:
+    """True for each point that no other point beats in both wall time and error."""
+    w = np.asarray(wall_s, dtype=float)
+    e = np.asarray(error, dtype=float)
+    out = []
+    for i in range(w.size):
+        dominated = np.any((w <= w[i]) & (e <= e[i]) & ((w < w[i]) | (e < e[i])))
+        out.append(bool(np.isfinite(e[i]) and not dominated))
+    return out
+
+
+def bench_reference(scene: Scene, settings: FullOrderSettings = DEFAULT_SETTINGS,
+                    progress: bool = True) -> tuple[Reference, float, str]:
+    """The full-order reference of ``scene``: the shipped file if it matches, else computed.
+
+    Returns
+    -------
+    reference, wall_s, source
+        ``source`` says which, and why a shipped file was not used.
+    """
+    from rom.resources import tables_dir
+
+    path = tables_dir() / "reference" / reference_file_name(scene.name)
+    ok, why = provenance_matches(path, scene, settings)
+    if ok:
+        ref = read_reference(path)
+        return ref, float(ref.wall_time_s or math.nan), f"shipped file {path.name}"
+    if progress:
+        print(f"  full-order reference: computing it ({why})", flush=True)
+    run = run_full_order(scene, settings)
+    return as_reference(run), run.result.wall_time_s, f"computed in this process ({why})"
+
+
+def run_bench(scene: Scene, repeat: int = 1, *, json_file: str | Path | None = None,
+              png: str | Path | None = None,
+              points: Sequence[tuple[str, dict[str, Any]]] = POINTS,
+              settings: FullOrderSettings = DEFAULT_SETTINGS,
+              quiet: bool = False) -> BenchOutput:
+    """Run every fidelity and the full-order reference; print and return the figures.
 
     Parameters
     ----------
     scene : Scene
-    repeat : int, optional
-        Timed runs per model level (the best counts); at least 1.
-    reference_modes : int, optional
-        Reed modes of the reference run; default three times the scene's, 0 = all.
+        Its own fidelity is the point ``default``.
+    repeat : int
+        Timed runs per fidelity after a warm-up run (the best counts); >= 1.
+    json_file, png : str or Path, optional
+        Write :meth:`BenchOutput.as_dict` as JSON; the work-precision PNG.
+    points : sequence of (name, overrides)
+        The fidelities besides the default (:data:`POINTS`).
+    settings : FullOrderSettings
+        The reference's fidelity.
+    quiet : bool
+        Print nothing.
 
     Returns
     -------
-    dict
-        Per model level ``time_s``, ``lift_err_m``, ``mass_err_rel``, ``steps``; and
-        ``ratio`` with ``radau_over_rom``.
+    BenchOutput
 
     Raises
     ------
     ValueError
         ``repeat`` is not an integer >= 1.
     rom.errors.SolveFailed
-        Any of the runs (timed, reference or 1D) failed: propagated, nothing is printed
-        for a failed solve.
+        A run failed (nothing is reported for a failed solve).
     """
     if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
         raise ValueError(f"repeat = {repeat!r}: must be an integer >= 1 (timed runs per "
                          "model level, the best counts)")
-    from rom.baseline.model1d import simulate_1d
+    say = (lambda s: None) if quiet else (lambda s: print(s, flush=True))
+    say(f"bench {scene.name}: {scene.run.duration_s * 1e3:g} ms simulated, best of {repeat}")
+    ref, ref_wall, source = bench_reference(scene, settings, progress=not quiet)
+    say(f"  reference: full order ({source}), {ref_wall:.1f} s")
+    thr = open_threshold_m(scene)
+    rows = []
+    for name, changes in (("default", {}), *points):
+        sc = scene.with_changes(_overrides(scene, changes)) if changes else scene
+        res, wall = _timed(sc, repeat)
+        c = compare(res.t_s, res.lift_m, res.mdot_kg_s, ref, open_threshold_m=thr)
+        rows.append(BenchPoint(name, _settings(sc), wall, c.lift_rms_error_rel,
+                               c.peak_lift_error_rel, c.interval_frequency_error_rel,
+                               c.mass_error_rel))
+    front = pareto_front([p.wall_s for p in rows], [p.lift_rms_error_rel for p in rows])
+    pts = tuple(dataclasses.replace(p, on_front=f) for p, f in zip(rows, front, strict=True))
+    position = default_position(pts)
+    files: list[Path] = []
+    out = BenchOutput(scene.name, pts, ref_wall, source, position, ())
+    say(f"  {'fidelity':20s} {'wall/s':>8s} {'RMS lift':>9s} {'peak':>8s} {'freq':>8s} "
+        f"{'mass':>8s} front")
+    for p in pts:
+        say(f"  {p.name:20s} {p.wall_s:8.3f} {_pct(p.lift_rms_error_rel)} "
+            f"{_pct(p.peak_lift_error_rel)} {_pct(p.interval_frequency_error_rel)} "
+            f"{_pct(p.mass_error_rel)} {'*' if p.on_front else ''}")
+    d = out.point("default")
+    say(f"  full order {ref_wall:.1f} s = {ref_wall / d.wall_s:.0f} x the default ROM's "
+        f"{d.wall_s:.3f} s; 1D Radau {out.point('1D model (Radau)').wall_s:.3f} s")
+    say(f"  default: {position}")
+    if png is not None:
+        from rom.compare.plots import plot_work_precision
 
-    t0 = time.perf_counter()
-    asm = assemble(scene)
-    setup_rom = time.perf_counter() - t0
-    res = run_assembled(asm)  # compile / warm; not timed
-    rom_times = []
-    for _ in range(repeat):
-        res = run_assembled(asm)
-        rom_times.append(res.wall_time_s)
-    if reference_modes is None:
-        reference_modes = 3 * asm.structure.n_reed_modes
-    ref_scene = scene.with_changes({"run.rtol": scene.run.rtol / 10,
-                                    "fidelity.reed_modes": reference_modes,
-                                    "run.atol_lift_m": scene.run.atol_lift_m / 10})
-    ref = run_assembled(assemble(ref_scene))
-    one_d = scene.with_changes({"fidelity.model": "1d"})
-    r1 = simulate_1d(one_d)
-    d_times = [r1.wall_time_s]
-    for _ in range(repeat - 1):
-        r1 = simulate_1d(one_d)
-        d_times.append(r1.wall_time_s)
-    rows: dict[str, dict[str, float]] = {}
-    for name, r, tt in (("modal ROM", res, min(rom_times)), ("1D Radau", r1, min(d_times))):
-        rows[name] = {
-            "time_s": tt,
-            "lift_err_m": _lift_error(ref.t_s, ref.lift_m, r.t_s, r.lift_m),
-            "mass_err_rel": abs(r.mass_kg[-1] / ref.mass_kg[-1] - 1.0),
-            "steps": summary(r)["n_steps"],
-        }
-    print(f"bench {scene.name}: {scene.run.duration_s * 1e3:g} ms simulated, best of {repeat}; "
-          f"reference = modal ROM, {ref.modal_reed.shape[1]} reed modes, rtol/10 "
-          f"({ref.wall_time_s:.2f} s); ROM setup {setup_rom:.2f} s")
-    print(f"  {'model':12s} {'time/s':>8s} {'max lift err/um':>16s} {'mass err':>9s} {'steps':>7s}")
-    for name, row in rows.items():
-        print(f"  {name:12s} {row['time_s']:8.3f} {row['lift_err_m'] * 1e6:16.2f} "
-              f"{row['mass_err_rel'] * 100:8.2f}% {row['steps']:7d}")
-    ratio = rows["1D Radau"]["time_s"] / rows["modal ROM"]["time_s"]
-    print(f"  speed ratio 1D Radau / modal ROM = {ratio:.2f} (>1: the ROM is faster)")
-    rows["ratio"] = {"radau_over_rom": ratio}
-    return rows
+        files.append(plot_work_precision(pts, Path(png), title=f"{scene.name}: error against "
+                                         f"the full-order reference ({source.split(' (')[0]})"))
+    if json_file is not None:
+        from rom.atomic import write_json
+
+        files.append(write_json(json_file, out.as_dict()))
+    for f in files:
+        say(f"  wrote {f}")
+    return dataclasses.replace(out, files=tuple(files))
+
+
+def _pct(x: float) -> str:
+    return "     n/a" if math.isnan(x) else f"{x * 100:7.3f}%"
+
+
+def default_position(points: Sequence[BenchPoint]) -> str:
+    """Where the default sits relative to the front, in a sentence."""
+    d = next(p for p in points if p.name == "default")
+    if d.on_front:
+        faster = [p.name for p in points if p.on_front and p.wall_s < d.wall_s]
+        return ("on the front (no fidelity is both faster and more accurate); faster "
+                f"points on the front: {', '.join(faster) or 'none'}")
+    better = [p.name for p in points if p.wall_s <= d.wall_s
+              and p.lift_rms_error_rel <= d.lift_rms_error_rel and p is not d]
+    return f"off the front: dominated by {', '.join(better)}"

@@ -1,9 +1,11 @@
 """PNG plots of a ROM run against a reference: lift overlay, frequency per interval,
-spectrograms of both."""
+spectrograms of both; the bench's work-precision plot."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -74,3 +76,36 @@ def plot_comparison(t_s: np.ndarray, lift_m: np.ndarray, reference: Reference,
     fig.suptitle(f"{title}: spectrogram of the lift (dB)")
     paths.append(save_figure(fig, out / "compare_spectrogram.png"))
     return paths
+
+
+def plot_work_precision(points: Sequence[Any], path: Path, *, title: str) -> Path:
+    """Error against wall time, log-log, one marker per fidelity, the default marked.
+
+    Parameters
+    ----------
+    points : sequence of :class:`rom.compare.bench.BenchPoint`
+        Each with ``name``, ``wall_s``, ``lift_rms_error_rel`` and ``on_front``.
+    path : Path
+        The PNG.
+    title : str
+
+    Returns
+    -------
+    Path
+    """
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8, 6))
+    front = sorted((p for p in points if p.on_front), key=lambda p: p.wall_s)
+    ax.plot([p.wall_s for p in front], [p.lift_rms_error_rel for p in front], "-",
+            color="0.7", label="front (no point faster and more accurate)")
+    for p in points:
+        is_default = p.name == "default"
+        ax.plot(p.wall_s, p.lift_rms_error_rel, "*" if is_default else "o",
+                ms=16 if is_default else 6, color="C3" if is_default else "C0")
+        ax.annotate(p.name, (p.wall_s, p.lift_rms_error_rel), fontsize=7,
+                    xytext=(4, 3), textcoords="offset points")
+    ax.set(xscale="log", yscale="log", xlabel="wall time of the transient core / s",
+           ylabel="RMS lift error / max lift (against the full-order reference)", title=title)
+    ax.title.set_fontsize(9)
+    ax.legend(fontsize=8)
+    return save_figure(fig, path)

@@ -10,6 +10,7 @@ module.
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -82,11 +83,10 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
     if integrator not in INTEGRATORS:
         raise ValueError(f"integrator = {integrator!r}: allowed {', '.join(INTEGRATORS)}")
     # numba is imported (and the kernel loaded from its cache) only when a run starts.
-    if integrator == "dp5":
-        from rom.transient import kernel as kn
-    else:
-        from rom.transient import kernel_exponential as kn
+    from rom.transient import kernel, kernel_exponential
 
+    kn: Any = kernel if integrator == "dp5" else kernel_exponential
+    if integrator == "exponential":
         zeta = np.concatenate([asm.st[1], asm.st[3]])
         if zeta.size and not float(zeta.max()) < 1.0:
             raise ValueError(f"integrator 'exponential' needs underdamped modes: "
