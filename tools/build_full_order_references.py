@@ -49,7 +49,7 @@ def main() -> None:
         r = run.result
         print(f"[{i}/{len(args.scenes)}] {name}: wrote {path} ({path.stat().st_size / 1e3:.0f} "
               f"kB): max lift {r.lift_m.max() * 1e3:.4f} mm, {r.stats['n_steps']} steps, "
-              f"{r.wall_time_s:.1f} s", flush=True)
+              f"{r.wall_time_s:.1f} s wall, {run.provenance['cpu_time_s']:.1f} s CPU", flush=True)
     print(f"done in {time.perf_counter() - t_all:.0f} s", flush=True)
 
 
