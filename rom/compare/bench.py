@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,6 +60,7 @@ class BenchPoint:
     name: str
     settings: dict[str, Any]
     wall_s: float
+    cpu_s: float
     lift_rms_error_rel: float
     peak_lift_error_rel: float
     interval_frequency_error_rel: float
@@ -111,16 +113,21 @@ def _overrides(scene: Scene, changes: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _timed(scene: Scene, repeat: int) -> tuple[Any, float]:
-    """The result and the best transient-core wall time of ``repeat`` runs (after a warm run)."""
+def _timed(scene: Scene, repeat: int) -> tuple[Any, float, float]:
+    """The result, the best transient-core wall time of ``repeat`` runs (after a warm run)
+    and the CPU time of that run (setup included: on a shared machine the wall time
+    follows the load, the CPU time much less)."""
     from rom.api import simulate
 
     res = simulate(scene)  # compiles or loads the kernel; not timed
-    best = math.inf
+    best, cpu = math.inf, math.inf
     for _ in range(repeat):
+        c0 = time.process_time()
         res = simulate(scene)
-        best = min(best, res.wall_time_s)
-    return res, best
+        c1 = time.process_time() - c0
+        if res.wall_time_s < best:
+            best, cpu = res.wall_time_s, c1
+    return res, best, cpu
 
 
 def pareto_front(wall_s: Sequence[float], error: Sequence[float]) -> list[bool]:
@@ -200,9 +207,9 @@ def run_bench(scene: Scene, repeat: int = 1, *, json_file: str | Path | None = N
     rows = []
     for name, changes in (("default", {}), *points):
         sc = scene.with_changes(_overrides(scene, changes)) if changes else scene
-        res, wall = _timed(sc, repeat)
+        res, wall, cpu = _timed(sc, repeat)
         c = compare(res.t_s, res.lift_m, res.mdot_kg_s, ref, open_threshold_m=thr)
-        rows.append(BenchPoint(name, _settings(sc), wall, c.lift_rms_error_rel,
+        rows.append(BenchPoint(name, _settings(sc), wall, cpu, c.lift_rms_error_rel,
                                c.peak_lift_error_rel, c.interval_frequency_error_rel,
                                c.mass_error_rel))
     front = pareto_front([p.wall_s for p in rows], [p.lift_rms_error_rel for p in rows])
@@ -210,10 +217,10 @@ def run_bench(scene: Scene, repeat: int = 1, *, json_file: str | Path | None = N
     position = default_position(pts)
     files: list[Path] = []
     out = BenchOutput(scene.name, pts, ref_wall, source, position, ())
-    say(f"  {'fidelity':20s} {'wall/s':>8s} {'RMS lift':>9s} {'peak':>8s} {'freq':>8s} "
-        f"{'mass':>8s} front")
+    say(f"  {'fidelity':20s} {'wall/s':>8s} {'CPU/s':>7s} {'RMS lift':>9s} {'peak':>8s} "
+        f"{'freq':>8s} {'mass':>8s} front")
     for p in pts:
-        say(f"  {p.name:20s} {p.wall_s:8.3f} {_pct(p.lift_rms_error_rel)} "
+        say(f"  {p.name:20s} {p.wall_s:8.3f} {p.cpu_s:7.3f} {_pct(p.lift_rms_error_rel)} "
             f"{_pct(p.peak_lift_error_rel)} {_pct(p.interval_frequency_error_rel)} "
             f"{_pct(p.mass_error_rel)} {'*' if p.on_front else ''}")
     d = out.point("default")
