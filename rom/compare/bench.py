@@ -26,6 +26,7 @@ from rom.compare.full_order import (
     DEFAULT_SETTINGS,
     FullOrderSettings,
     provenance_matches,
+    read_provenance,
     reference_file_name,
     run_full_order,
 )
@@ -75,6 +76,7 @@ class BenchOutput:
     scene: str
     points: tuple[BenchPoint, ...]
     full_order_wall_s: float
+    full_order_cpu_s: float
     reference_source: str
     default_position: str
     files: tuple[Path, ...]
@@ -88,6 +90,7 @@ class BenchOutput:
             "scene": self.scene, "rom_wall_s": d.wall_s,
             "baseline_1d_radau_wall_s": self.point("1D model (Radau)").wall_s,
             "full_order_wall_s": self.full_order_wall_s,
+            "full_order_cpu_s": self.full_order_cpu_s, "rom_cpu_s": d.cpu_s,
             "rom_lift_rms_error_rel": d.lift_rms_error_rel,
             "rom_peak_lift_error_rel": d.peak_lift_error_rel,
             "rom_interval_frequency_error_rel": d.interval_frequency_error_rel,
@@ -142,13 +145,14 @@ def pareto_front(wall_s: Sequence[float], error: Sequence[float]) -> list[bool]:
 
 
 def bench_reference(scene: Scene, settings: FullOrderSettings = DEFAULT_SETTINGS,
-                    progress: bool = True) -> tuple[Reference, float, str]:
+                    progress: bool = True) -> tuple[Reference, float, float, str]:
     """The full-order reference of ``scene``: the shipped file if it matches, else computed.
 
     Returns
     -------
-    reference, wall_s, source
-        ``source`` says which, and why a shipped file was not used.
+    reference, wall_s, cpu_s, source
+        The integration's wall and CPU time; ``source`` says which, and why a shipped
+        file was not used.
     """
     from rom.resources import tables_dir
 
@@ -156,11 +160,13 @@ def bench_reference(scene: Scene, settings: FullOrderSettings = DEFAULT_SETTINGS
     ok, why = provenance_matches(path, scene, settings)
     if ok:
         ref = read_reference(path)
-        return ref, float(ref.wall_time_s or math.nan), f"shipped file {path.name}"
+        cpu = float(read_provenance(path).get("cpu_time_s", math.nan))
+        return ref, float(ref.wall_time_s or math.nan), cpu, f"shipped file {path.name}"
     if progress:
         print(f"  full-order reference: computing it ({why})", flush=True)
     run = run_full_order(scene, settings)
-    return as_reference(run), run.result.wall_time_s, f"computed in this process ({why})"
+    return (as_reference(run), run.result.wall_time_s, float(run.provenance["cpu_time_s"]),
+            f"computed in this process ({why})")
 
 
 def run_bench(scene: Scene, repeat: int = 1, *, json_file: str | Path | None = None,
@@ -201,8 +207,8 @@ def run_bench(scene: Scene, repeat: int = 1, *, json_file: str | Path | None = N
                          "model level, the best counts)")
     say = (lambda s: None) if quiet else (lambda s: print(s, flush=True))
     say(f"bench {scene.name}: {scene.run.duration_s * 1e3:g} ms simulated, best of {repeat}")
-    ref, ref_wall, source = bench_reference(scene, settings, progress=not quiet)
-    say(f"  reference: full order ({source}), {ref_wall:.1f} s")
+    ref, ref_wall, ref_cpu, source = bench_reference(scene, settings, progress=not quiet)
+    say(f"  reference: full order ({source}), {ref_wall:.1f} s wall, {ref_cpu:.1f} s CPU")
     thr = open_threshold_m(scene)
     rows = []
     for name, changes in (("default", {}), *points):
@@ -216,7 +222,7 @@ def run_bench(scene: Scene, repeat: int = 1, *, json_file: str | Path | None = N
     pts = tuple(dataclasses.replace(p, on_front=f) for p, f in zip(rows, front, strict=True))
     position = default_position(pts)
     files: list[Path] = []
-    out = BenchOutput(scene.name, pts, ref_wall, source, position, ())
+    out = BenchOutput(scene.name, pts, ref_wall, ref_cpu, source, position, ())
     say(f"  {'fidelity':20s} {'wall/s':>8s} {'CPU/s':>7s} {'RMS lift':>9s} {'peak':>8s} "
         f"{'freq':>8s} {'mass':>8s} front")
     for p in pts:
@@ -225,7 +231,8 @@ def run_bench(scene: Scene, repeat: int = 1, *, json_file: str | Path | None = N
             f"{_pct(p.mass_error_rel)} {'*' if p.on_front else ''}")
     d = out.point("default")
     say(f"  full order {ref_wall:.1f} s = {ref_wall / d.wall_s:.0f} x the default ROM's "
-        f"{d.wall_s:.3f} s; 1D Radau {out.point('1D model (Radau)').wall_s:.3f} s")
+        f"{d.wall_s:.3f} s wall (CPU: {ref_cpu:.1f} s, {ref_cpu / d.cpu_s:.0f} x); 1D Radau "
+        f"{out.point('1D model (Radau)').wall_s:.3f} s")
     say(f"  default: {position}")
     if png is not None:
         from rom.compare.plots import plot_work_precision
