@@ -118,15 +118,24 @@ def _overrides(scene: Scene, changes: dict[str, Any]) -> dict[str, Any]:
 
 def _timed(scene: Scene, repeat: int) -> tuple[Any, float, float]:
     """The result, the best transient-core wall time of ``repeat`` runs (after a warm run)
-    and the CPU time of that run (setup included: on a shared machine the wall time
-    follows the load, the CPU time much less)."""
+    and the CPU time of that run (on a shared machine the wall time follows the load, the
+    CPU time much less): the modal ROM's integration alone, as for the full order; the 1D
+    model's run with its setup (it has no separate one)."""
     from rom.api import simulate
 
-    res = simulate(scene)  # compiles or loads the kernel; not timed
+    if scene.fidelity.model == "modal":
+        from rom.transient.assembly import assemble
+        from rom.transient.simulate import run_assembled
+
+        asm = assemble(scene)
+        run: Any = lambda: run_assembled(asm)  # noqa: E731
+    else:
+        run = lambda: simulate(scene)  # noqa: E731
+    res = run()  # compiles or loads the kernel; not timed
     best, cpu = math.inf, math.inf
     for _ in range(repeat):
         c0 = time.process_time()
-        res = simulate(scene)
+        res = run()
         c1 = time.process_time() - c0
         if res.wall_time_s < best:
             best, cpu = res.wall_time_s, c1
