@@ -182,6 +182,7 @@ def run_full_order(scene: Scene, settings: FullOrderSettings = DEFAULT_SETTINGS
 
     fo = full_order_scene(scene, settings)
     prov = expected_provenance(scene, settings)
+    commit = git_commit()  # of the code that runs, before the tree can change under it
     t0 = time.perf_counter()
     asm = assemble(fo)
     setup_s = time.perf_counter() - t0
@@ -190,7 +191,7 @@ def run_full_order(scene: Scene, settings: FullOrderSettings = DEFAULT_SETTINGS
     # on a shared machine the wall time depends on the load; the CPU time much less
     cpu_s = time.process_time() - cpu0
     prov.update({
-        "commit": git_commit(), "wall_time_s": res.wall_time_s, "cpu_time_s": cpu_s,
+        "commit": commit, "wall_time_s": res.wall_time_s, "cpu_time_s": cpu_s,
         "compile_s": res.stats["compile_s"], "setup_s": setup_s,
         "n_steps": res.stats["n_steps"], "reed_dofs": int(asm.structure.n_reed_modes),
         "retainer_dofs": int(asm.structure.n_retainer_modes),
