@@ -32,7 +32,6 @@ from rom.output_paths import (
 from rom.scene import Scene, SceneError, as_scene
 
 if TYPE_CHECKING:
-    from rom.compare.bench import BenchOutput
     from rom.results.result import Result
     from rom.structure.bodies import ModesSummary
     from rom.tables.schema import LookupTable
@@ -272,19 +271,6 @@ def simulate(scene: Scene) -> Result:
     from rom.transient.simulate import simulate_modal
 
     return simulate_modal(scene)
-
-
-def bench(scene: Scene | str | Path | None = None, *, repeat: int = 1,
-          json_file: str | Path | None = None, png: str | Path | None = None,
-          quiet: bool = False) -> BenchOutput:
-    """``flapper bench``: the work-precision bench against the full-order reference.
-
-    See :func:`rom.compare.bench.run_bench` (the fidelities, the reference's source,
-    the JSON keys); returns its :class:`~rom.compare.bench.BenchOutput`.
-    """
-    from rom.compare.bench import run_bench
-
-    return run_bench(as_scene(scene, None), repeat, json_file=json_file, png=png, quiet=quiet)
 
 
 def read_result(path: str | Path) -> Result:

@@ -172,6 +172,7 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from rom import api
+    from rom.compare.bench import run_bench
     from rom.output_paths import check_file_target
     from rom.scene import load_scene
 
@@ -181,7 +182,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     png = Path(args.png) if args.png else Path("out") / f"bench-{scene.name}.png"
     check_file_target(png, "--png")
     api.check_scene(scene)
-    api.bench(scene, repeat=args.repeat, json_file=args.json, png=png)
+    run_bench(scene, repeat=args.repeat, json_file=args.json, png=png)
     return 0
 
 

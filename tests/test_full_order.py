@@ -118,10 +118,10 @@ def test_rom_error_against_full_order_falls_as_reed_modes_are_added() -> None:
 
 @pytest.mark.slow
 def test_bench_json_has_the_keys(tmp_path) -> None:
-    from rom import api
+    from rom.compare.bench import run_bench
 
     scene = load_scene("discharge-60bar").with_changes({"run.duration_s": 0.008})
-    out = api.bench(scene, json_file=tmp_path / "b.json", png=tmp_path / "b.png", quiet=True)
+    out = run_bench(scene, json_file=tmp_path / "b.json", png=tmp_path / "b.png", quiet=True)
     d = json.loads((tmp_path / "b.json").read_text())
     for key in ("rom_wall_s", "baseline_1d_radau_wall_s", "full_order_wall_s",
                 "rom_lift_rms_error_rel", "points"):

@@ -8,6 +8,10 @@ full-order reference (:mod:`rom.compare.full_order`) by
 scene when its provenance matches the scene and the code, else it is computed here
 (minutes); the output says which. A point is on the front when no other point is
 both faster and closer to the reference in lift (RMS lift error over max lift).
+
+The Python API of ``flapper bench`` is :func:`run_bench` (as ``flapper compare``'s is
+:func:`rom.compare.against.compare_with_reference`): ``rom.api`` cannot offer it, since
+the comparison stage imports ``rom.api`` (``tests/test_layout.py``: no stage cycles).
 """
 
 from __future__ import annotations
@@ -121,8 +125,6 @@ def _timed(scene: Scene, repeat: int) -> tuple[Any, float, float]:
     and the CPU time of that run (on a shared machine the wall time follows the load, the
     CPU time much less): the modal ROM's integration alone, as for the full order; the 1D
     model's run with its setup (it has no separate one)."""
-    from rom.api import simulate
-
     if scene.fidelity.model == "modal":
         from rom.transient.assembly import assemble
         from rom.transient.simulate import run_assembled
@@ -130,7 +132,9 @@ def _timed(scene: Scene, repeat: int) -> tuple[Any, float, float]:
         asm = assemble(scene)
         run: Any = lambda: run_assembled(asm)  # noqa: E731
     else:
-        run = lambda: simulate(scene)  # noqa: E731
+        from rom.baseline.model1d import simulate_1d
+
+        run = lambda: simulate_1d(scene)  # noqa: E731
     res = run()  # compiles or loads the kernel; not timed
     best, cpu = math.inf, math.inf
     for _ in range(repeat):
