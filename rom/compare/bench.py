@@ -9,6 +9,11 @@ scene when its provenance matches the scene and the code, else it is computed he
 (minutes); the output says which. A point is on the front when no other point is
 both faster and closer to the reference in lift (RMS lift error over max lift).
 
+"Faster" is by CPU time, printed beside the wall time: the kernels are single-threaded,
+so on an idle machine their CPU time is their wall time, while on a shared one the wall
+time follows the load (on 2 cores shared with a CFD batch the same run's wall time
+varied by 2x between points, its CPU time by a few percent).
+
 The Python API of ``flapper bench`` is :func:`run_bench` (as ``flapper compare``'s is
 :func:`rom.compare.against.compare_with_reference`): ``rom.api`` cannot offer it, since
 the comparison stage imports ``rom.api`` (``tests/test_layout.py``: no stage cycles).
@@ -231,7 +236,7 @@ def run_bench(scene: Scene, repeat: int = 1, *, json_file: str | Path | None = N
         rows.append(BenchPoint(name, _settings(sc), wall, cpu, c.lift_rms_error_rel,
                                c.peak_lift_error_rel, c.interval_frequency_error_rel,
                                c.mass_error_rel))
-    front = pareto_front([p.wall_s for p in rows], [p.lift_rms_error_rel for p in rows])
+    front = pareto_front([p.cpu_s for p in rows], [p.lift_rms_error_rel for p in rows])
     pts = tuple(dataclasses.replace(p, on_front=f) for p, f in zip(rows, front, strict=True))
     position = default_position(pts)
     files: list[Path] = []
@@ -269,9 +274,11 @@ def default_position(points: Sequence[BenchPoint]) -> str:
     """Where the default sits relative to the front, in a sentence."""
     d = next(p for p in points if p.name == "default")
     if d.on_front:
-        faster = [p.name for p in points if p.on_front and p.wall_s < d.wall_s]
-        return ("on the front (no fidelity is both faster and more accurate); faster "
-                f"points on the front: {', '.join(faster) or 'none'}")
-    better = [p.name for p in points if p.wall_s <= d.wall_s
-              and p.lift_rms_error_rel <= d.lift_rms_error_rel and p is not d]
+        faster = [p.name for p in points if p.on_front and p.cpu_s < d.cpu_s]
+        return ("on the front (no fidelity is both faster in CPU time and more accurate); "
+                f"faster points on the front: {', '.join(faster) or 'none'}")
+    better = [f"{p.name} ({p.lift_rms_error_rel / d.lift_rms_error_rel:.2f} x the error, "
+              f"{p.cpu_s / d.cpu_s:.2f} x the CPU time)" for p in points
+              if p.cpu_s <= d.cpu_s and p.lift_rms_error_rel <= d.lift_rms_error_rel
+              and p is not d]
     return f"off the front: dominated by {', '.join(better)}"

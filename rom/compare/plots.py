@@ -79,12 +79,13 @@ def plot_comparison(t_s: np.ndarray, lift_m: np.ndarray, reference: Reference,
 
 
 def plot_work_precision(points: Sequence[Any], path: Path, *, title: str) -> Path:
-    """Error against wall time, log-log, one marker per fidelity, the default marked.
+    """Error against CPU time (the wall time of an idle machine: the kernels are single-
+    threaded), log-log, one marker per fidelity, the default marked.
 
     Parameters
     ----------
     points : sequence of :class:`rom.compare.bench.BenchPoint`
-        Each with ``name``, ``wall_s``, ``lift_rms_error_rel`` and ``on_front``.
+        Each with ``name``, ``cpu_s``, ``lift_rms_error_rel`` and ``on_front``.
     path : Path
         The PNG.
     title : str
@@ -95,16 +96,17 @@ def plot_work_precision(points: Sequence[Any], path: Path, *, title: str) -> Pat
     """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 6))
-    front = sorted((p for p in points if p.on_front), key=lambda p: p.wall_s)
-    ax.plot([p.wall_s for p in front], [p.lift_rms_error_rel for p in front], "-",
+    front = sorted((p for p in points if p.on_front), key=lambda p: p.cpu_s)
+    ax.plot([p.cpu_s for p in front], [p.lift_rms_error_rel for p in front], "-",
             color="0.7", label="front (no point faster and more accurate)")
     for p in points:
         is_default = p.name == "default"
-        ax.plot(p.wall_s, p.lift_rms_error_rel, "*" if is_default else "o",
+        ax.plot(p.cpu_s, p.lift_rms_error_rel, "*" if is_default else "o",
                 ms=16 if is_default else 6, color="C3" if is_default else "C0")
-        ax.annotate(p.name, (p.wall_s, p.lift_rms_error_rel), fontsize=7,
+        ax.annotate(p.name, (p.cpu_s, p.lift_rms_error_rel), fontsize=7,
                     xytext=(4, 3), textcoords="offset points")
-    ax.set(xscale="log", yscale="log", xlabel="wall time of the transient core / s",
+    ax.set(xscale="log", yscale="log",
+           xlabel="CPU time of the transient core / s (single-threaded: idle-machine wall time)",
            ylabel="RMS lift error / max lift (against the full-order reference)", title=title)
     ax.title.set_fontsize(9)
     ax.legend(fontsize=8)
