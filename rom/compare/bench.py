@@ -65,7 +65,8 @@ POINTS: tuple[tuple[str, dict[str, Any]], ...] = (
 
 @dataclass(frozen=True)
 class BenchPoint:
-    """One fidelity's wall time and errors against the full-order reference."""
+    """One fidelity's wall and CPU time, errors against the full-order reference, and its
+    accepted steps (a cost that does not depend on the machine's load)."""
 
     name: str
     settings: dict[str, Any]
@@ -75,6 +76,7 @@ class BenchPoint:
     peak_lift_error_rel: float
     interval_frequency_error_rel: float
     mass_error_rel: float
+    n_steps: int = 0
     on_front: bool = False
 
 
@@ -235,7 +237,7 @@ def run_bench(scene: Scene, repeat: int = 1, *, json_file: str | Path | None = N
         c = compare(res.t_s, res.lift_m, res.mdot_kg_s, ref, open_threshold_m=thr)
         rows.append(BenchPoint(name, _settings(sc), wall, cpu, c.lift_rms_error_rel,
                                c.peak_lift_error_rel, c.interval_frequency_error_rel,
-                               c.mass_error_rel))
+                               c.mass_error_rel, int(res.stats.get("n_steps", 0))))
     front = pareto_front([p.cpu_s for p in rows], [p.lift_rms_error_rel for p in rows])
     pts = tuple(dataclasses.replace(p, on_front=f) for p, f in zip(rows, front, strict=True))
     position = default_position(pts)
