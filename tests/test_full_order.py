@@ -163,3 +163,21 @@ def test_shipped_full_order_reference_is_current(name: str) -> None:
     ok, why = provenance_matches(tables_dir() / "reference" / reference_file_name(name),
                                  load_scene(name))
     assert ok, why
+
+
+@pytest.mark.slow
+def test_exponential_integrator_agrees_with_dp5_within_their_error_estimates() -> None:
+    """The same 8-mode ROM through both kernels over a 60 bar opening (12 ms, impacts on
+    the retainer included): the lift differs by no more than the sum of the two
+    integrators' own global error estimates (sum of the local lift error estimates)."""
+    from rom.transient.assembly import assemble
+    from rom.transient.simulate import run_assembled
+
+    scene = load_scene("discharge-60bar").with_changes({"run.duration_s": 0.012})
+    asm = assemble(scene)
+    a = run_assembled(asm)
+    b = run_assembled(asm, integrator="exponential")
+    assert b.stats["integrator"] == "exponential"
+    bound = (a.stats["integrator_error_estimate_m"] + b.stats["integrator_error_estimate_m"])
+    assert np.abs(a.lift_m - b.lift_m).max() <= bound
+    assert bound < 1e-3 * a.lift_m.max()  # and the bound says something
