@@ -237,9 +237,13 @@ def _vid(i: int, j: int, front: int) -> int:
     return front * 30 + j * 5 + i
 
 
-def block_mesh_text(layout: MeshLayout) -> dict[str, str]:
+def block_mesh_text(layout: MeshLayout, *, merge_reed: bool = False) -> dict[str, str]:
     """Vertices, blocks and boundary text of the slab blockMeshDict (template values
-    ``vertices``, ``blocks``, ``boundary``)."""
+    ``vertices``, ``blocks``, ``boundary``).
+
+    ``merge_reed``: one wall patch ``reed`` for the whole disk instead of ``reedLower``,
+    ``reedRim`` and ``reedUpper`` (a moving rigid body needs all its faces in one patch:
+    OpenFOAM's ``sixDoFRigidBodyDisplacement`` makes a separate body of each patch)."""
     verts = []
     for front, zc in ((0, -_SLAB_DEPTH_M), (1, 0.0)):
         for j, z in enumerate(layout.z_m):
@@ -304,6 +308,12 @@ def block_mesh_text(layout: MeshLayout) -> dict[str, str]:
         ("reedLower", "wall", side([((i, 3), (i + 1, 3)) for i in range(3)])),
         ("reedRim", "wall", side([((3, 3), (3, 4))])),
         ("reedUpper", "wall", side([((i, 4), (i + 1, 4)) for i in range(3)])),
+    ]
+    if merge_reed:
+        reed = [p for p in patches if p[0].startswith("reed")]
+        patches = [p for p in patches if not p[0].startswith("reed")]
+        patches.append(("reed", "wall", "\n".join(p[2] for p in reed)))
+    patches += [
         ("axis", "empty", side([((0, 0), (0, 2)), ((0, 2), (0, 3)), ((0, 4), (0, 5))])),
         ("front", "patch", planes(1)),
         ("back", "patch", planes(0)),

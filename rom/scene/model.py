@@ -20,6 +20,7 @@ from rom.scene.schema import (
     GasSection,
     InitialSection,
     OutputsSection,
+    RigidDiskSection,
     ReedSection,
     RetainerSection,
     RunSection,
@@ -60,7 +61,8 @@ class Scene:
     name, description : str
     base_dir : Path
         Folder of the scene file (relative file names in it are relative to this).
-    valve, reed, retainer, contact, tables, gas, source, initial, run, fidelity, outputs
+    valve, reed, retainer, contact, tables, gas, source, initial, run, fidelity, outputs,
+    rigid_disk
         One frozen section each (:mod:`rom.scene.schema` documents every key, its
         unit, default and allowed range).
     """
@@ -79,6 +81,7 @@ class Scene:
     run: RunSection
     fidelity: FidelitySection
     outputs: OutputsSection
+    rigid_disk: RigidDiskSection
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (the TOML content with every default filled in)."""

@@ -25,7 +25,7 @@ def _f(default: Any, doc: str, *, lo: float | None = None, hi: float | None = No
 
 
 SourceKind = Literal["test_rig", "prescribed", "surge", "free"]
-StructuralModel = Literal["modal", "1d"]
+StructuralModel = Literal["modal", "1d", "rigid_disk"]
 RetainerModel = Literal["flexible", "rigid"]
 MassFlowLaw = Literal["nozzle", "published"]
 
@@ -183,6 +183,23 @@ class FidelitySection:
 
 
 @dataclass(frozen=True)
+class RigidDiskSection:
+    """The valve as a rigid disk on a linear spring (``fidelity.model = "rigid_disk"``):
+    the body of the OpenFOAM FSI reference (:mod:`rom.cfd.fsi`), whose ROM is
+    :mod:`rom.baseline.rigid_disk`."""
+
+    mass_kg: float = _f(1.2405e-4, "mass of the disk (default: the 9 mm x 0.25 mm steel "
+                        "reed head, 7800 kg/m3)", lo=0.0, lo_open=True, hi=1.0)
+    stiffness_n_m: float = _f(2.0e4, "stiffness of the linear spring on the disk",
+                              lo=0.0, lo_open=True, hi=1e9)
+    rest_lift_m: float = _f(0.15e-3, "lift at which the spring exerts no force",
+                            lo=0.0, hi=2.0e-3)
+    min_lift_m: float = _f(2.0e-5, "smallest lift the run may reach (the FSI mesh keeps its "
+                           "gap layers only above it): a run going below fails",
+                           lo=0.0, lo_open=True, hi=2.0e-3)
+
+
+@dataclass(frozen=True)
 class OutputsSection:
     plots: bool = _f(True, "write PNG plots")
     modal_coordinates: bool = _f(True, "store modal coordinates in the result file")
@@ -192,7 +209,7 @@ SECTIONS: dict[str, type] = {
     "valve": ValveSection, "reed": ReedSection, "retainer": RetainerSection,
     "contact": ContactSection, "tables": TablesSection, "gas": GasSection,
     "source": SourceSection, "initial": InitialSection, "run": RunSection,
-    "fidelity": FidelitySection, "outputs": OutputsSection,
+    "fidelity": FidelitySection, "outputs": OutputsSection, "rigid_disk": RigidDiskSection,
 }
 
 

@@ -1,0 +1,62 @@
+"""Run the OpenFOAM FSI reference (rigid disk on a spring) and its time-step and mesh study.
+
+    PYTHONPATH=$PWD nice -n 5 python tools/fsi_study.py [--levels base,dt,mesh] [--work runs/fsi]
+
+Each level is rendered once into WORK/LEVEL and run to the end (resumable: a rerun
+continues an unfinished level from its last written time and skips finished ones);
+progress goes to stdout, one line per step.  The base level's reference file goes to
+tables/reference/openfoam-fsi-disk.h5 and every level's to WORK/LEVEL/reference.h5; the
+convergence table (lift amplitude, frequency, damping ratio, mean mass flow of each level
+against the base) is printed and written to WORK/convergence.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from rom.cfd.fsi.case import render_case
+from rom.cfd.fsi.history import oscillation_figures, read_history, write_reference
+from rom.cfd.fsi.levels import LEVELS, fsi_case
+from rom.cfd.fsi.run import run_fsi_case
+from rom.scene import load_scene
+
+REFERENCE = Path("tables/reference/openfoam-fsi-disk.h5")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scene", default="fsi-disk")
+    ap.add_argument("--levels", default=",".join(LEVELS))
+    ap.add_argument("--work", default="runs/fsi")
+    ap.add_argument("--timeout", type=float, default=None, help="seconds per solver start")
+    args = ap.parse_args(argv)
+    scene = load_scene(args.scene)
+    work = Path(args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    figures = {}
+    for name in args.levels.split(","):
+        case = fsi_case(scene, name)
+        folder = work / name
+        if not (folder / "system").is_dir():
+            render_case(case, folder)
+        t0 = time.time()
+        run = run_fsi_case(folder, timeout_s=args.timeout,
+                           progress=lambda s: print(time.strftime("%H:%M:%S"), s, flush=True))
+        print(f"{name}: done, solver CPU {run.cpu_time_s:.0f} s, wall {run.clock_time_s:.0f} s "
+              f"({time.time() - t0:.0f} s this call)", flush=True)
+        hist = read_history(folder)
+        write_reference(hist, folder / "reference.h5")
+        if name == "base":
+            write_reference(hist, REFERENCE)
+        figures[name] = oscillation_figures(hist)
+        print(name, json.dumps(figures[name]), flush=True)
+    (work / "convergence.json").write_text(json.dumps(figures, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
