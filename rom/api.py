@@ -246,7 +246,9 @@ def simulate(scene: Scene) -> Result:
     """Integrate a scene with the model level it asks for (``fidelity.model``).
 
     The one place that picks the model: ``"modal"`` is the modal ROM
-    (:mod:`rom.transient`), ``"1d"`` the published 1-DOF model (:mod:`rom.baseline`).
+    (:mod:`rom.transient`), ``"1d"`` the published 1-DOF model (:mod:`rom.baseline`),
+    ``"rigid_disk"`` the quasi-steady disk on a spring of the FSI reference
+    (:mod:`rom.baseline.rigid_disk`).
     Writes nothing; :func:`run` also writes the result, summary and plots.
 
     Parameters
@@ -268,6 +270,10 @@ def simulate(scene: Scene) -> Result:
         from rom.baseline.model1d import simulate_1d
 
         return simulate_1d(scene)
+    if scene.fidelity.model == "rigid_disk":
+        from rom.baseline.rigid_disk import simulate_rigid_disk
+
+        return simulate_rigid_disk(scene)
     from rom.transient.simulate import simulate_modal
 
     return simulate_modal(scene)

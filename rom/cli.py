@@ -203,6 +203,18 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(f"  opening, closing time    {ms(c.opening_time_error_s)}, {ms(c.closing_time_error_s)}")
     print(f"  frequency per interval   {pct(c.interval_frequency_error_rel)} (RMS)")
     print(f"  cumulative mass          {pct(c.mass_error_rel)}")
+
+    def hz(x: float) -> str:
+        return "n/a" if math.isnan(x) else f"{x:.1f} Hz"
+
+    def num(x: float) -> str:
+        return "n/a" if math.isnan(x) else f"{x:.4f}"
+
+    print(f"  damped frequency         {hz(c.frequency_hz_rom)} against "
+          f"{hz(c.frequency_hz_reference)} ({pct(c.frequency_error_rel)})")
+    print(f"  damping ratio            {num(c.damping_ratio_rom)} against "
+          f"{num(c.damping_ratio_reference)} ({num(c.damping_ratio_error)})")
+    print(f"  fluid force RMS / mean   {pct(c.force_rms_error_rel)}")
     print(f"  wall time ROM, reference {c.rom_wall_s:.3f} s, "
           + ("n/a" if math.isnan(c.reference_wall_s) else f"{c.reference_wall_s:.1f} s"))
     for f in done.files:

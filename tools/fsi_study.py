@@ -37,7 +37,9 @@ def main(argv: list[str] | None = None) -> int:
     scene = load_scene(args.scene)
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
-    figures = {}
+    table = work / "convergence.json"
+    # levels run by other invocations (in parallel) are kept
+    figures = json.loads(table.read_text()) if table.is_file() else {}
     for name in args.levels.split(","):
         case = fsi_case(scene, name)
         folder = work / name
@@ -52,9 +54,10 @@ def main(argv: list[str] | None = None) -> int:
         write_reference(hist, folder / "reference.h5")
         if name == "base":
             write_reference(hist, REFERENCE)
+        figures = json.loads(table.read_text()) if table.is_file() else {}
         figures[name] = oscillation_figures(hist)
         print(name, json.dumps(figures[name]), flush=True)
-    (work / "convergence.json").write_text(json.dumps(figures, indent=2) + "\n")
+        table.write_text(json.dumps(figures, indent=2) + "\n")
     return 0
 
 

@@ -99,7 +99,7 @@ def compare_with_reference(
         res = api.simulate(sc)
     thr = open_threshold_m(sc)
     cmp = compare(res.t_s, res.lift_m, res.mdot_kg_s, ref, open_threshold_m=thr,
-                  rom_wall_s=res.wall_time_s)
+                  rom_wall_s=res.wall_time_s, force_n=res.fluid_force_n)
     files: list[Path] = []
     if plots:
         from rom.compare.plots import plot_comparison

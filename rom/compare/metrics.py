@@ -12,7 +12,15 @@ Every figure compares the two on the reference's time span (the common window):
   run summary's analysis), each reference interval against the ROM interval nearest in
   time; NaN where either has no interval;
 * ``mass_error_rel``: difference of the mass through the valve over the window, over
-  the reference's (needs the reference's mass flow; NaN without).
+  the reference's (needs the reference's mass flow; NaN without): on one window, also
+  the relative error of the mean mass flow;
+* ``frequency_hz_rom`` / ``frequency_hz_reference`` and ``damping_ratio_rom`` /
+  ``damping_ratio_reference``: the damped frequency and the damping ratio of the lift
+  oscillation of each over the window (:func:`damped_oscillation`: the logarithmic
+  decrement of the swings between successive extrema), ``frequency_error_rel`` and
+  ``damping_ratio_error`` (ROM minus reference, absolute) between them;
+* ``force_rms_error_rel``: RMS of the difference of the fluid force on the valve over
+  the reference's mean force (needs the reference's force and the ROM's; NaN without).
 """
 
 from __future__ import annotations
@@ -37,6 +45,13 @@ class Comparison:
     mass_error_rel: float
     rom_wall_s: float
     reference_wall_s: float
+    frequency_hz_rom: float = float("nan")
+    frequency_hz_reference: float = float("nan")
+    frequency_error_rel: float = float("nan")
+    damping_ratio_rom: float = float("nan")
+    damping_ratio_reference: float = float("nan")
+    damping_ratio_error: float = float("nan")
+    force_rms_error_rel: float = float("nan")
 
 
 def _crossings(t: np.ndarray, x: np.ndarray, threshold: float) -> tuple[float, float]:
@@ -57,7 +72,8 @@ def matched_frequency_error(rom: Intervals, ref: Intervals) -> float:
 
 
 def compare(t_s: np.ndarray, lift_m: np.ndarray, mdot_kg_s: np.ndarray, reference: Reference,
-            *, open_threshold_m: float, rom_wall_s: float = float("nan")) -> Comparison:
+            *, open_threshold_m: float, rom_wall_s: float = float("nan"),
+            force_n: np.ndarray | None = None) -> Comparison:
     """Compare a ROM time series with a reference (figures of the module docstring).
 
     Parameters
@@ -70,6 +86,8 @@ def compare(t_s: np.ndarray, lift_m: np.ndarray, mdot_kg_s: np.ndarray, referenc
         the oscillation intervals).
     rom_wall_s : float
         The ROM's wall time, reported beside the reference's.
+    force_n : numpy.ndarray, optional
+        The ROM's fluid force on the valve [N], for ``force_rms_error_rel``.
 
     Returns
     -------
@@ -96,12 +114,24 @@ def compare(t_s: np.ndarray, lift_m: np.ndarray, mdot_kg_s: np.ndarray, referenc
         m_ref = float(np.trapezoid(ref.mdot_kg_s[window], tr))
         m_rom = float(np.trapezoid(np.interp(tr, t_s, mdot_kg_s), tr))
         mass_err = (m_rom - m_ref) / m_ref if m_ref != 0 else float("nan")
+    force_err = float("nan")
+    if ref.force_n is not None and force_n is not None:
+        f_ref = ref.force_n[window]
+        df = np.interp(tr, t_s, force_n) - f_ref
+        force_err = float(np.sqrt(np.mean(df**2)) / abs(np.mean(f_ref)))
+    osc_m = damped_oscillation(t_s[in_run], lift_m[in_run])
+    osc_r = damped_oscillation(tr, xr)
     return Comparison(
         peak_lift_error_rel=(peak - peak_ref) / peak_ref,
         lift_rms_error_rel=float(np.sqrt(np.mean((xm - xr) ** 2))) / peak_ref,
         opening_time_error_s=open_m - open_r, closing_time_error_s=close_m - close_r,
         interval_frequency_error_rel=f_err, mass_error_rel=mass_err, rom_wall_s=rom_wall_s,
-        reference_wall_s=float("nan") if ref.wall_time_s is None else ref.wall_time_s)
+        reference_wall_s=float("nan") if ref.wall_time_s is None else ref.wall_time_s,
+        frequency_hz_rom=osc_m.frequency_hz, frequency_hz_reference=osc_r.frequency_hz,
+        frequency_error_rel=osc_m.frequency_hz / osc_r.frequency_hz - 1.0,
+        damping_ratio_rom=osc_m.damping_ratio, damping_ratio_reference=osc_r.damping_ratio,
+        damping_ratio_error=osc_m.damping_ratio - osc_r.damping_ratio,
+        force_rms_error_rel=force_err)
 
 
 @dataclass(frozen=True)

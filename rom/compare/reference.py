@@ -1,7 +1,9 @@
 """External references: measured or full-FSI time series to compare a ROM run with.
 
 A reference is a CSV or HDF5 file of time series: time and the lift at the bore axis,
-optionally the retainer lift, p0, dp and the mass flow. Units are declared with the
+optionally the retainer lift, p0, dp, the mass flow through the valve (``mdot``; a
+full-FSI case may add the flow out of its domain, ``mdot_outlet``), the valve's velocity
+and the fluid force on it. Units are declared with the
 data, so nothing is guessed:
 
 * CSV: a header of ``NAME [UNIT]`` columns, e.g. ``t [ms], lift [mm], mdot [g/s]``;
@@ -9,7 +11,7 @@ data, so nothing is guessed:
 * HDF5: one 1-D dataset per quantity (``t``, ``lift``, ...), its unit in the
   dataset's ``units`` attribute (or in ``units``).
 
-``lift_scale`` multiplies the lift (and the retainer lift) as read: the published
+``lift_scale`` multiplies the lift (the retainer lift and the velocity) as read: the published
 measurements were scaled by 0.83 to remove the vibrometer's misalignment.
 """
 
@@ -33,6 +35,9 @@ QUANTITIES: dict[str, tuple[bool, dict[str, float]]] = {
     "p0": (False, {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "bar": 1e5}),
     "dp": (False, {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "bar": 1e5}),
     "mdot": (False, {"kg/s": 1.0, "g/s": 1e-3}),
+    "mdot_outlet": (False, {"kg/s": 1.0, "g/s": 1e-3}),
+    "velocity": (False, {"m/s": 1.0, "mm/s": 1e-3}),
+    "force": (False, {"N": 1.0, "mN": 1e-3}),
 }
 _HEADER = re.compile(r"^\s*([A-Za-z_0-9]+)\s*(?:\[\s*([^\]]+?)\s*\])?\s*$")
 
@@ -53,6 +58,9 @@ class Reference:
         Strictly increasing time [s] and lift at the bore axis [m].
     retainer_lift_m, p0_pa, dp_pa, mdot_kg_s : numpy.ndarray or None
         The optional series, on ``t_s``.
+    mdot_outlet_kg_s, velocity_m_s, force_n : numpy.ndarray or None
+        Optional series of a full-FSI reference: mass flow out of its domain, valve
+        velocity, fluid force on the valve.
     lift_scale : float
         The factor applied to the lifts as read.
     wall_time_s : float or None
@@ -69,6 +77,9 @@ class Reference:
     mdot_kg_s: np.ndarray | None = None
     lift_scale: float = 1.0
     wall_time_s: float | None = None
+    mdot_outlet_kg_s: np.ndarray | None = None
+    velocity_m_s: np.ndarray | None = None
+    force_n: np.ndarray | None = None
 
 
 def _factor(where: str, quantity: str, unit: str | None) -> float:
@@ -182,10 +193,12 @@ def read_reference(path: str | Path, *, units: Mapping[str, str] | None = None,
         i = int(np.argmax(np.diff(t) <= 0)) if t.size >= 2 else 0
         raise ReferenceError(f"{p}: column 't' must increase strictly; row {i + 2} of data "
                              "does not")
-    for q in ("lift", "retainer_lift"):
+    for q in ("lift", "retainer_lift", "velocity"):
         if q in series:
             series[q] = series[q] * lift_scale
     return Reference(
         name=p.stem, t_s=t, lift_m=series["lift"], retainer_lift_m=series.get("retainer_lift"),
         p0_pa=series.get("p0"), dp_pa=series.get("dp"), mdot_kg_s=series.get("mdot"),
-        lift_scale=float(lift_scale), wall_time_s=wall)
+        lift_scale=float(lift_scale), wall_time_s=wall,
+        mdot_outlet_kg_s=series.get("mdot_outlet"), velocity_m_s=series.get("velocity"),
+        force_n=series.get("force"))

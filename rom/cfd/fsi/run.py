@@ -10,6 +10,7 @@ commands run under ``nice`` (the machine is shared), with the environment of
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import time
@@ -92,11 +93,23 @@ def is_finished(case_dir: Path) -> bool:
         t >= _end_time(case_dir) * (1.0 - 1e-9))
 
 
+def _running_pid(case_dir: Path) -> int | None:
+    """The pid in the case's ``solver.pid`` if that process is alive."""
+    try:
+        pid = int((case_dir / "solver.pid").read_text())
+        os.kill(pid, 0)
+    except (OSError, ValueError):
+        return None
+    return pid
+
+
 def _run(cmd: list[str], case_dir: Path, log: Path, env: dict[str, str], nice: int,
          timeout_s: float | None) -> int:
     with log.open("w") as fh:
         proc = subprocess.Popen(["nice", "-n", str(nice), *cmd], cwd=case_dir, env=env,
                                 stdout=fh, stderr=subprocess.STDOUT)
+        # a second runner on this folder would start a second solver on the same times
+        (case_dir / "solver.pid").write_text(str(proc.pid))
         try:
             return proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
@@ -150,6 +163,10 @@ def run_fsi_case(case_dir: Path, *, nice: int = 5, timeout_s: float | None = Non
             say(f"{case_dir.name}: {cmd}")
             if _run([cmd], case_dir, log, env, nice, None) != 0:
                 raise SolveFailed(f"{case_dir}: {cmd} failed:\n{_tail(log)}")
+    busy = _running_pid(case_dir)
+    if busy is not None:
+        raise SolveFailed(f"{case_dir}: a command is already running in it (pid {busy}, "
+                          "solver.pid); wait for it to end")
     if not is_finished(case_dir):
         n = len(solver_logs(case_dir))
         log = case_dir / (f"log.{_SOLVER}" + (f".{n}" if n else ""))
