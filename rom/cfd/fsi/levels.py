@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rom.cfd.axisymmetric import AxisymmetricCase
 from rom.cfd.batch.factory import case_factory
 from rom.cfd.fsi.case import FsiDiskCase
 from rom.scene import Scene, SceneError
@@ -96,6 +97,7 @@ def fsi_case(scene: Scene, level: str | FsiLevel = "base") -> FsiDiskCase:
         raise SceneError("initial.bore_velocity_m_s must be 0 for the FSI case (at rest)")
     make = case_factory("axisymmetric", scene, resolution=lvl.resolution)
     base = make(x0, step_dp_pa(scene))
+    assert isinstance(base, AxisymmetricCase)  # the "axisymmetric" factory's kind
     return FsiDiskCase(base=base, disk_mass_kg=rd.mass_kg,
                        spring_stiffness_n_m=rd.stiffness_n_m,
                        end_time_s=scene.run.duration_s, max_co=lvl.max_co,

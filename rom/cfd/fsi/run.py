@@ -90,7 +90,7 @@ def is_finished(case_dir: Path) -> bool:
     last = logs[-1].read_text(errors="replace").rstrip().splitlines()
     t = latest_time(Path(case_dir))
     return bool(last) and last[-1].strip() == "End" and t is not None and (
-        t >= _end_time(case_dir) * (1.0 - 1e-9))
+        float(t) >= _end_time(case_dir) * (1.0 - 1e-9))
 
 
 def _running_pid(case_dir: Path) -> int | None:
