@@ -27,13 +27,38 @@ from rom.scene import load_scene
 REFERENCE = Path("tables/reference/openfoam-fsi-disk.h5")
 
 
+def markdown_table(figures: dict[str, dict[str, float]]) -> str:
+    """Each level's figures and their change against the base level (markdown)."""
+    base = figures["base"]
+    keys = [("first_swing_m", "first swing / um", 1e6), ("frequency_hz", "frequency / Hz", 1.0),
+            ("damping_ratio", "damping ratio", 1.0), ("mean_mdot_kg_s", "mean mdot / (g/s)", 1e3),
+            ("mean_lift_m", "mean lift / um", 1e6)]
+    head = ("| level | resolution, max Co | cells | steps | CPU / s | wall / s | "
+            + " | ".join(label for _, label, _ in keys) + " |")
+    rows = [head, "|" + "---|" * (6 + len(keys))]
+    for name, f in figures.items():
+        lvl = LEVELS.get(name)
+        setting = f"{lvl.resolution:g}, {lvl.max_co:g}" if lvl else "?"
+        cells = [f"{f[k] * scale:.4g}" + ("" if name == "base" else
+                                          f" ({(f[k] / base[k] - 1) * 100:+.2f} %)")
+                 for k, _, scale in keys]
+        rows.append(f"| {name} | {setting} | {f['n_cells']} | {f['n_steps']} | "
+                    f"{f['cpu_time_s']:.0f} | {f['wall_time_s']:.0f} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default="fsi-disk")
     ap.add_argument("--levels", default=",".join(LEVELS))
     ap.add_argument("--work", default="runs/fsi")
     ap.add_argument("--timeout", type=float, default=None, help="seconds per solver start")
+    ap.add_argument("--table", action="store_true",
+                    help="run nothing: print the convergence table (markdown) of WORK")
     args = ap.parse_args(argv)
+    if args.table:
+        print(markdown_table(json.loads((Path(args.work) / "convergence.json").read_text())))
+        return 0
     scene = load_scene(args.scene)
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)

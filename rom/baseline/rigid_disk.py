@@ -19,7 +19,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853, solve_ivp
 
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
@@ -101,8 +101,19 @@ def simulate_rigid_disk(scene: Scene) -> Result:
     t_eval = t_eval[t_eval <= run.duration_s]
     y0 = np.array([scene.initial.bore_lift_m, scene.initial.bore_velocity_m_s, 0.0])
     setup = time.perf_counter() - t_setup
+    accepted = [0]
+
+    class CountingDOP853(DOP853):
+        """scipy's DOP853, counting accepted steps (a successful ``_step_impl`` is one)."""
+
+        def _step_impl(self) -> tuple[bool, str | None]:
+            ok, message = super()._step_impl()
+            if ok:
+                accepted[0] += 1
+            return ok, message
+
     t0 = time.perf_counter()
-    sol = solve_ivp(rhs, (0.0, run.duration_s), y0, method="DOP853", t_eval=t_eval,
+    sol = solve_ivp(rhs, (0.0, run.duration_s), y0, method=CountingDOP853, t_eval=t_eval,
                     rtol=run.rtol, atol=[run.atol_lift_m, 1e-6, 1e-12],
                     max_step=run.max_step_s)
     wall = time.perf_counter() - t0
@@ -135,7 +146,7 @@ def simulate_rigid_disk(scene: Scene) -> Result:
         modal_reed=np.zeros((n, 0)), modal_reed_velocity=np.zeros((n, 0)),
         modal_retainer=np.zeros((n, 0)), modal_retainer_velocity=np.zeros((n, 0)),
         reed_omega_rad_s=np.zeros(0), retainer_omega_rad_s=np.zeros(0),
-        stats={"n_rhs": int(sol.nfev), "solver": "scipy DOP853", "success": True,
+        stats={"n_steps": accepted[0], "n_rhs": int(sol.nfev), "solver": "scipy DOP853", "success": True,
                "setup_time_s": setup, "max_velocity_m_s": float(np.abs(v).max()),
                "extrapolation": extrapolation,
                "extrapolation_notes": extrapolation_notes(extrapolation, "output samples"),

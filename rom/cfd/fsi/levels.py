@@ -34,10 +34,12 @@ LEVELS: dict[str, FsiLevel] = {
     "base": FsiLevel(resolution=1.0, max_co=2.0),
     "dt": FsiLevel(resolution=1.0, max_co=1.0),       # time step halved
     "mesh": FsiLevel(resolution=0.7, max_co=2.0),     # cells 0.7x in each direction
+    "fine": FsiLevel(resolution=1.4, max_co=2.0),     # cells 1.4x in each direction
 }
 """The reference (``base``: the steady tables' mesh, resolution 1) and its study: the
-time step halved (Courant number 1), and a coarser mesh (the steady batch's mesh-study
-resolution 0.7)."""
+time step halved (Courant number 1), a coarser mesh (resolution 0.7, the steady batch's
+mesh-study level) and a finer one (1.4), so that the mesh study has three levels at a
+constant refinement ratio of about 1.4."""
 
 
 def step_dp_pa(scene: Scene) -> float:

@@ -126,7 +126,7 @@ def _tail(log: Path, n: int = 15) -> str:
     return "\n".join(log.read_text(errors="replace").splitlines()[-n:])
 
 
-def run_fsi_case(case_dir: Path, *, nice: int = 5, timeout_s: float | None = None,
+def run_fsi_case(case_dir: Path, *, nice: int = 0, timeout_s: float | None = None,
                  progress: Callable[[str], None] | None = None) -> FsiRun:
     """Mesh (if not meshed) and solve (from the latest written time) a rendered FSI case.
 
@@ -135,7 +135,8 @@ def run_fsi_case(case_dir: Path, *, nice: int = 5, timeout_s: float | None = Non
     case_dir : Path
         A case written by :func:`rom.cfd.fsi.case.render_case`.
     nice : int
-        ``nice`` increment of every command.
+        ``nice`` increment of every command on top of the caller's niceness (0: run
+        as nice as the caller; start the study with ``nice -n 5`` on a shared machine).
     timeout_s : float, optional
         Wall-clock limit of this solver start; the solver is stopped at it (the run
         resumes from its last written time when called again).
