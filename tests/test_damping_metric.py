@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rom.compare.metrics import damped_oscillation, turning_points
+from rom.results.oscillation import damped_oscillation, turning_points
 
 
 def _damped(zeta: float, f_n: float, t: np.ndarray, offset: float = 3e-4,

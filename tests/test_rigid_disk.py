@@ -39,7 +39,7 @@ def test_static_balance_holds(scene) -> None:
 def test_step_response_oscillates_undamped(scene) -> None:
     """The quasi-steady force depends on lift alone: the motion is conservative, so the
     swings neither grow nor decay (to the integrator's rtol 1e-5, far below 1e-3)."""
-    from rom.compare.metrics import damped_oscillation
+    from rom.results.oscillation import damped_oscillation
 
     res = api.simulate(scene.with_changes({"run.duration_s": 2e-3}))
     osc = damped_oscillation(res.t_s, res.lift_m)

@@ -68,8 +68,9 @@ def test_relative_file_given_with_set_is_relative_to_the_working_directory(
 
 
 def test_literal_choices_are_the_allowed_values() -> None:
-    assert field_choices("fidelity", "model") == ("modal", "1d")
-    with pytest.raises(SceneError, match=r"fidelity.model = 'fem': allowed modal \| 1d"):
+    assert field_choices("fidelity", "model") == ("modal", "1d", "rigid_disk")
+    with pytest.raises(SceneError,
+                       match=r"fidelity.model = 'fem': allowed modal \| 1d \| rigid_disk"):
         load_scene(None, {"fidelity.model": "fem"})
 
 

@@ -30,7 +30,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from rom.compare.reference import Reference, ReferenceError
-from rom.results.oscillation import Intervals, oscillation_intervals
+from rom.results.oscillation import (
+    DampedOscillation,
+    Intervals,
+    damped_oscillation,
+    oscillation_intervals,
+    turning_points,
+)
+
+__all__ = ["Comparison", "DampedOscillation", "compare", "damped_oscillation",
+           "matched_frequency_error", "turning_points"]
 
 
 @dataclass(frozen=True)
@@ -133,76 +142,3 @@ def compare(t_s: np.ndarray, lift_m: np.ndarray, mdot_kg_s: np.ndarray, referenc
         damping_ratio_error=osc_m.damping_ratio - osc_r.damping_ratio,
         force_rms_error_rel=force_err)
 
-
-@dataclass(frozen=True)
-class DampedOscillation:
-    """A decaying oscillation measured from its extrema (:func:`damped_oscillation`).
-
-    Attributes
-    ----------
-    frequency_hz : float
-        Damped frequency, from the mean spacing of the extrema (half periods).
-    damping_ratio : float
-        zeta from the logarithmic decrement of the swings between successive extrema.
-    first_swing_m : float
-        The first swing (extremum to next extremum): twice the first amplitude.
-    n_extrema : int
-        Extrema used; frequency and damping are NaN below 3.
-    """
-
-    frequency_hz: float
-    damping_ratio: float
-    first_swing_m: float
-    n_extrema: int
-
-
-def turning_points(x: np.ndarray, hysteresis: float) -> np.ndarray:
-    """Indices of the interior extrema of ``x``, ignoring reversals smaller than
-    ``hysteresis`` (so that ripple on a swing is no extremum)."""
-    out: list[int] = []
-    i_ext, direction = 0, 0
-    for i in range(1, x.size):
-        if direction >= 0 and x[i] >= x[i_ext] or direction <= 0 and x[i] <= x[i_ext]:
-            if direction == 0 and x[i] != x[i_ext]:
-                direction = 1 if x[i] > x[i_ext] else -1
-            i_ext = i
-        elif abs(x[i] - x[i_ext]) > hysteresis:
-            out.append(i_ext)
-            direction, i_ext = -direction, i
-    return np.array(out, dtype=int)
-
-
-def damped_oscillation(t_s: np.ndarray, x: np.ndarray, *,
-                       hysteresis_rel: float = 0.01) -> DampedOscillation:
-    """Frequency and damping ratio of a decaying oscillation, from its extrema.
-
-    For ``x = c + A exp(-sigma t) cos(omega_d t + phi)`` successive extrema are half a
-    damped period apart and their swings ``|x_k - x_(k+1)|`` shrink by
-    ``q = exp(-sigma pi / omega_d)`` each, whatever the offset ``c``: the
-    logarithmic decrement per period is ``delta = -2 ln q`` (fitted by least squares
-    over all swings) and ``zeta = delta / sqrt(4 pi^2 + delta^2)``.
-
-    Parameters
-    ----------
-    t_s, x : numpy.ndarray
-        Times and signal.
-    hysteresis_rel : float
-        Reversals smaller than this fraction of the signal's range are ripple.
-
-    Returns
-    -------
-    DampedOscillation
-    """
-    x = np.asarray(x, dtype=float)
-    idx = turning_points(x, hysteresis_rel * float(np.ptp(x)))
-    nan = float("nan")
-    if idx.size < 3:
-        swing = float(abs(x[idx[1]] - x[idx[0]])) if idx.size == 2 else nan
-        return DampedOscillation(nan, nan, swing, int(idx.size))
-    te, xe = np.asarray(t_s, dtype=float)[idx], x[idx]
-    swings = np.abs(np.diff(xe))
-    freq = 1.0 / (2.0 * float(np.mean(np.diff(te))))
-    slope = float(np.polyfit(np.arange(swings.size), np.log(swings), 1)[0])
-    delta = -2.0 * slope
-    zeta = delta / float(np.sqrt(4.0 * np.pi**2 + delta**2))
-    return DampedOscillation(freq, zeta, float(swings[0]), int(idx.size))

@@ -257,6 +257,11 @@ def _check_memory(sc: Scene) -> None:
 def _check_consistency(sc: Scene) -> None:
     _check_memory(sc)
     v, r, ret, run = sc.valve, sc.reed, sc.retainer, sc.run
+    if sc.fidelity.model == "rigid_disk" and sc.source.kind != "prescribed":
+        raise SceneError(
+            f"fidelity.model = 'rigid_disk' needs source.kind = 'prescribed' (p0(t) from "
+            f"source.csv), got source.kind = {sc.source.kind!r}"
+        )
     if v.seat_outer_diameter_m <= v.bore_diameter_m:
         raise SceneError(
             f"valve.seat_outer_diameter_m = {v.seat_outer_diameter_m!r} must exceed "

@@ -226,9 +226,9 @@ def write_reference(hist: FsiHistory, path: Path) -> Path:
 
 def oscillation_figures(hist: FsiHistory) -> dict[str, float]:
     """The figures the time-step and mesh study compares: first swing, damped frequency
-    and damping ratio of the lift (:func:`rom.compare.metrics.damped_oscillation`), mean
+    and damping ratio of the lift (:func:`rom.results.oscillation.damped_oscillation`), mean
     lift and mean inlet mass flow over the run, peak lift, cost."""
-    from rom.compare.metrics import damped_oscillation
+    from rom.results.oscillation import damped_oscillation
 
     osc = damped_oscillation(hist.t_s, hist.lift_m)
     t = hist.t_s
