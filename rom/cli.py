@@ -188,7 +188,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     units = dict(parse_override(u) for u in args.units)
     done = compare_with_reference(args.scene, args.reference, overrides=args.overrides,
                                   result=args.result, out=args.out, json_file=args.json,
-                                  lift_scale=args.lift_scale, units=units)
+                                  lift_scale=args.lift_scale, units=units,
+                                  t_from_s=args.t_from)
     c = done.comparison
 
     def pct(x: float) -> str:
@@ -292,6 +293,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--result", help="compare this result.h5 instead of running the scene")
     p.add_argument("--lift-scale", type=float, default=1.0,
                    help="factor on the reference's lifts (the published measurements: 0.83)")
+    p.add_argument("--from", dest="t_from", type=float, default=None, metavar="T_S",
+                   help="compare from this time on [s] (e.g. past a start-up transient); "
+                        "default: the whole reference")
     p.add_argument("--units", action="append", default=[], metavar="QUANTITY=UNIT",
                    help="unit of a column the file does not declare, e.g. lift=mm")
     p.add_argument("--json", help="write the figures as JSON")

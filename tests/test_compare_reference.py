@@ -132,3 +132,18 @@ def test_compare_command_against_a_run_of_the_same_scene(tmp_path, capsys) -> No
         "compare_frequency.png", "compare_lift.png", "compare_spectrogram.png"]
     assert main(["compare", "--reference", "no-such-reference"]) == 2
     assert "neither a file nor a shipped reference" in capsys.readouterr().err
+
+
+def test_reference_from_cuts_every_series() -> None:
+    from rom.compare.reference import reference_from
+
+    t = np.linspace(0.0, 1e-3, 11)
+    ref = Reference(name="r", t_s=t, lift_m=t * 2, mdot_kg_s=t * 3, force_n=t * 4,
+                    wall_time_s=5.0)
+    cut = reference_from(ref, 5e-4)
+    np.testing.assert_array_equal(cut.t_s, t[5:])
+    np.testing.assert_array_equal(cut.lift_m, 2 * t[5:])
+    np.testing.assert_array_equal(cut.force_n, 4 * t[5:])
+    assert cut.p0_pa is None and cut.wall_time_s == 5.0
+    with pytest.raises(ReferenceError, match="nothing to compare from"):
+        reference_from(ref, 2e-3)

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from rom.compare.metrics import Comparison, compare
-from rom.compare.reference import Reference, ReferenceError, read_reference
+from rom.compare.reference import Reference, ReferenceError, read_reference, reference_from
 from rom.results.oscillation import open_threshold_m
 from rom.scene import Scene
 
@@ -53,7 +53,8 @@ def compare_with_reference(
         overrides: Mapping[str, Any] | Sequence[str] | None = None,
         result: str | Path | None = None, out: str | Path | None = None,
         json_file: str | Path | None = None, lift_scale: float = 1.0,
-        units: Mapping[str, str] | None = None, plots: bool = True) -> ComparisonOutput:
+        units: Mapping[str, str] | None = None, plots: bool = True,
+        t_from_s: float | None = None) -> ComparisonOutput:
     """Run the ROM on a scene (or read a result file) and compare it with a reference.
 
     Parameters
@@ -74,6 +75,8 @@ def compare_with_reference(
         As for :func:`rom.compare.reference.read_reference`.
     plots : bool
         Write the overlay PNGs and spectrograms.
+    t_from_s : float, optional
+        Compare from this time on (the reference's samples before it are left out).
 
     Returns
     -------
@@ -88,6 +91,8 @@ def compare_with_reference(
     from rom.output_paths import DEFAULT_OUT_ROOT, check_file_target, check_out_dir
 
     ref = read_reference(resolve_reference(reference), units=units, lift_scale=lift_scale)
+    if t_from_s is not None:
+        ref = reference_from(ref, t_from_s)
     res = api.read_result(result) if result is not None else None
     sc = res.scene if res is not None else api.as_scene(scene, overrides)
     folder = Path(out) if out is not None else DEFAULT_OUT_ROOT / f"compare-{sc.name}-{ref.name}"

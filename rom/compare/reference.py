@@ -202,3 +202,22 @@ def read_reference(path: str | Path, *, units: Mapping[str, str] | None = None,
         lift_scale=float(lift_scale), wall_time_s=wall,
         mdot_outlet_kg_s=series.get("mdot_outlet"), velocity_m_s=series.get("velocity"),
         force_n=series.get("force"))
+
+
+def reference_from(ref: Reference, t_from_s: float) -> Reference:
+    """The reference from ``t_from_s`` on (every series cut alike).
+
+    Raises
+    ------
+    ReferenceError
+        Fewer than two samples are left.
+    """
+    import dataclasses
+
+    keep = ref.t_s >= t_from_s
+    if keep.sum() < 2:
+        raise ReferenceError(f"reference {ref.name!r} ends at {ref.t_s[-1]:.6g} s: nothing to "
+                             f"compare from {t_from_s:.6g} s; allowed an earlier time")
+    cut = {f.name: getattr(ref, f.name)[keep] for f in dataclasses.fields(ref)
+           if isinstance(getattr(ref, f.name), np.ndarray)}
+    return dataclasses.replace(ref, **cut)
