@@ -44,7 +44,8 @@ def markdown_table(figures: dict[str, dict[str, float]]) -> str:
                  for k, _, scale in keys]
         rows.append(f"| {name} | {setting} | {f['n_cells']} | {f['n_steps']} | "
                     f"{f['cpu_time_s']:.0f} | {f['wall_time_s']:.0f} | " + " | ".join(cells) + " |")
-    return "\n".join(rows)
+    t_end = {f"{f.get('t_end_s', float('nan')) * 1e3:.3g}" for f in figures.values()}
+    return "\n".join(rows) + f"\n\nwindow: 0 to {', '.join(sorted(t_end))} ms"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -55,9 +56,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--timeout", type=float, default=None, help="seconds per solver start")
     ap.add_argument("--table", action="store_true",
                     help="run nothing: print the convergence table (markdown) of WORK")
+    ap.add_argument("--until", type=float, default=None, metavar="T_S",
+                    help="with --table: every level's figures up to this time, read from its "
+                         "case folder (levels still running included: one common window)")
     args = ap.parse_args(argv)
     if args.table:
-        print(markdown_table(json.loads((Path(args.work) / "convergence.json").read_text())))
+        if args.until is None:
+            figs = json.loads((Path(args.work) / "convergence.json").read_text())
+        else:
+            figs = {name: oscillation_figures(read_history(Path(args.work) / name), args.until)
+                    for name in args.levels.split(",") if (Path(args.work) / name).is_dir()}
+        print(markdown_table(figs))
         return 0
     scene = load_scene(args.scene)
     work = Path(args.work)

@@ -224,21 +224,23 @@ def write_reference(hist: FsiHistory, path: Path) -> Path:
     return path
 
 
-def oscillation_figures(hist: FsiHistory) -> dict[str, float]:
+def oscillation_figures(hist: FsiHistory, t_end_s: float | None = None) -> dict[str, float]:
     """The figures the time-step and mesh study compares: first swing, damped frequency
     and damping ratio of the lift (:func:`rom.results.oscillation.damped_oscillation`), mean
-    lift and mean inlet mass flow over the run, peak lift, cost."""
+    lift and mean inlet mass flow over the run (or up to ``t_end_s``: levels compared over
+    one window), peak lift, cost."""
     from rom.results.oscillation import damped_oscillation
 
-    osc = damped_oscillation(hist.t_s, hist.lift_m)
-    t = hist.t_s
+    keep = hist.t_s <= (hist.t_s[-1] if t_end_s is None else t_end_s)
+    t, lift, mdot = hist.t_s[keep], hist.lift_m[keep], hist.mdot_in_kg_s[keep]
+    osc = damped_oscillation(t, lift)
     span = t[-1] - t[0]
     return {
         "first_swing_m": osc.first_swing_m, "frequency_hz": osc.frequency_hz,
         "damping_ratio": osc.damping_ratio, "n_extrema": osc.n_extrema,
-        "peak_lift_m": float(hist.lift_m.max()),
-        "mean_lift_m": float(np.trapezoid(hist.lift_m, t) / span),
-        "mean_mdot_kg_s": float(np.trapezoid(hist.mdot_in_kg_s, t) / span),
+        "peak_lift_m": float(lift.max()), "t_end_s": float(t[-1]),
+        "mean_lift_m": float(np.trapezoid(lift, t) / span),
+        "mean_mdot_kg_s": float(np.trapezoid(mdot, t) / span),
         "n_cells": int(hist.record["n_cells"]), "n_steps": int(t.size),
         "cpu_time_s": hist.cpu_time_s, "wall_time_s": hist.wall_time_s,
     }
