@@ -54,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--levels", default=",".join(LEVELS))
     ap.add_argument("--work", default="runs/fsi")
     ap.add_argument("--timeout", type=float, default=None, help="seconds per solver start")
+    ap.add_argument("--end-time", type=float, default=None, metavar="T_S",
+                    help="simulate this long instead of the scene's run.duration_s")
     ap.add_argument("--table", action="store_true",
                     help="run nothing: print the convergence table (markdown) of WORK")
     ap.add_argument("--until", type=float, default=None, metavar="T_S",
@@ -69,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
         print(markdown_table(figs))
         return 0
     scene = load_scene(args.scene)
+    if args.end_time is not None:
+        scene = scene.with_changes({"run.duration_s": args.end_time})
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     table = work / "convergence.json"

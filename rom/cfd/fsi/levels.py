@@ -35,11 +35,12 @@ LEVELS: dict[str, FsiLevel] = {
     "dt": FsiLevel(resolution=1.0, max_co=1.0),       # time step halved
     "mesh": FsiLevel(resolution=0.7, max_co=2.0),     # cells 0.7x in each direction
     "fine": FsiLevel(resolution=1.4, max_co=2.0),     # cells 1.4x in each direction
+    "finer": FsiLevel(resolution=2.0, max_co=2.0),    # cells 2x in each direction
 }
 """The reference (``base``: the steady tables' mesh, resolution 1) and its study: the
 time step halved (Courant number 1), a coarser mesh (resolution 0.7, the steady batch's
-mesh-study level) and a finer one (1.4), so that the mesh study has three levels at a
-constant refinement ratio of about 1.4."""
+mesh-study level) and finer ones (1.4, 2), so that the mesh study has levels at a
+constant refinement ratio of about 1.4 (``finer`` was run over the first 1 ms only)."""
 
 
 def step_dp_pa(scene: Scene) -> float:
