@@ -164,8 +164,9 @@ def fsi_template_values(case: FsiDiskCase) -> dict[str, str]:
     r_h = 0.5 * base.head_diameter_m
     # a solid disk's inertia about a diameter; rotation is locked, any valid value works
     inertia = case.disk_mass_kg * frac * (0.25 * r_h**2 + base.reed_thickness_m**2 / 12.0)
-    # first step: a small fraction of the acoustic time of one gap cell, grown by
-    # adjustTimeStep; the largest step a tenth of a natural period at most
+    # first step: a thousandth of the acoustic time of one gap cell, grown by
+    # adjustTimeStep; the largest step a hundredth of the natural period (before the
+    # pressure wave sets the gas moving the flow's Courant number does not limit it)
     gap_cell = base.lift_m / mesh_layout(base).n_gap
     values.update({
         "sector_fraction": f"{frac:.6g}",
