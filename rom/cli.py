@@ -221,7 +221,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     units = dict(parse_override(u) for u in args.units)
     done = compare_with_reference(args.scene, args.reference, overrides=args.overrides,
                                   result=args.result, out=args.out, json_file=args.json,
-                                  lift_scale=args.lift_scale, units=units)
+                                  lift_scale=args.lift_scale, units=units,
+                                  t_from_s=args.t_from)
     c = done.comparison
 
     def pct(x: float) -> str:
@@ -236,6 +237,18 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(f"  opening, closing time    {ms(c.opening_time_error_s)}, {ms(c.closing_time_error_s)}")
     print(f"  frequency per interval   {pct(c.interval_frequency_error_rel)} (RMS)")
     print(f"  cumulative mass          {pct(c.mass_error_rel)}")
+
+    def hz(x: float) -> str:
+        return "n/a" if math.isnan(x) else f"{x:.1f} Hz"
+
+    def num(x: float) -> str:
+        return "n/a" if math.isnan(x) else f"{x:.4f}"
+
+    print(f"  damped frequency         {hz(c.frequency_hz_rom)} against "
+          f"{hz(c.frequency_hz_reference)} ({pct(c.frequency_error_rel)})")
+    print(f"  damping ratio            {num(c.damping_ratio_rom)} against "
+          f"{num(c.damping_ratio_reference)} ({num(c.damping_ratio_error)})")
+    print(f"  fluid force RMS / mean   {pct(c.force_rms_error_rel)}")
     print(f"  wall time ROM, reference {c.rom_wall_s:.3f} s, "
           + ("n/a" if math.isnan(c.reference_wall_s) else f"{c.reference_wall_s:.1f} s"))
     for f in done.files:
@@ -321,6 +334,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--result", help="compare this result.h5 instead of running the scene")
     p.add_argument("--lift-scale", type=float, default=1.0,
                    help="factor on the reference's lifts (the published measurements: 0.83)")
+    p.add_argument("--from", dest="t_from", type=float, default=None, metavar="T_S",
+                   help="compare from this time on [s] (e.g. past a start-up transient); "
+                        "default: the whole reference")
     p.add_argument("--units", action="append", default=[], metavar="QUANTITY=UNIT",
                    help="unit of a column the file does not declare, e.g. lift=mm")
     p.add_argument("--json", help="write the figures as JSON")

@@ -22,6 +22,7 @@ from rom.scene.schema import (
     OutputsSection,
     ReedSection,
     RetainerSection,
+    RigidDiskSection,
     RunSection,
     SceneError,
     SourceSection,
@@ -60,7 +61,8 @@ class Scene:
     name, description : str
     base_dir : Path
         Folder of the scene file (relative file names in it are relative to this).
-    valve, reed, retainer, contact, tables, gas, source, initial, run, fidelity, outputs
+    valve, reed, retainer, contact, tables, gas, source, initial, run, fidelity, outputs,
+    rigid_disk
         One frozen section each (:mod:`rom.scene.schema` documents every key, its
         unit, default and allowed range).
     """
@@ -79,6 +81,7 @@ class Scene:
     run: RunSection
     fidelity: FidelitySection
     outputs: OutputsSection
+    rigid_disk: RigidDiskSection
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (the TOML content with every default filled in)."""
@@ -254,6 +257,11 @@ def _check_memory(sc: Scene) -> None:
 def _check_consistency(sc: Scene) -> None:
     _check_memory(sc)
     v, r, ret, run = sc.valve, sc.reed, sc.retainer, sc.run
+    if sc.fidelity.model == "rigid_disk" and sc.source.kind != "prescribed":
+        raise SceneError(
+            f"fidelity.model = 'rigid_disk' needs source.kind = 'prescribed' (p0(t) from "
+            f"source.csv), got source.kind = {sc.source.kind!r}"
+        )
     if v.seat_outer_diameter_m <= v.bore_diameter_m:
         raise SceneError(
             f"valve.seat_outer_diameter_m = {v.seat_outer_diameter_m!r} must exceed "
