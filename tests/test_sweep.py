@@ -311,3 +311,19 @@ def test_a_killed_sweep_loses_only_its_running_scenes(tmp_path) -> None:
     assert [r["status"] for r in again.rows] == ["ok"] * 6
     for i, row in before.items():
         assert again.rows[i]["wall_s"] == row["wall_s"]  # kept, not run again
+
+
+@pytest.mark.slow
+def test_a_rigid_disk_scene_runs_its_own_model(tmp_path) -> None:
+    # the worker picks the model as rom.api.simulate does: the rigid disk's max lift,
+    # not a modal run of a reed the scene does not describe
+    from rom.scene import load_scene
+
+    out = tmp_path / "d.h5"
+    rc = main(["sweep", "fsi-disk", "--grid", "rigid_disk.stiffness_n_m=2.0e4", "--jobs", "1",
+               "--out", str(out), "--no-progress"])
+    assert rc == 0
+    _, rows = read_table_rows(out)
+    direct = rom.summary(rom.simulate(load_scene("fsi-disk")))
+    assert rows[0]["status"] == "ok"
+    assert rows[0]["max_lift_m"] == pytest.approx(direct["max_lift_m"], rel=1e-12)

@@ -142,6 +142,11 @@ def run_row(index: int, key: str, scene: Scene) -> dict[str, Any]:
             _cache().check(scene)  # as rom.api.simulate: the resources first
             res = simulate_1d(scene)
             setup_s = math.nan  # the 1D model's setup is inside its run
+        elif scene.fidelity.model == "rigid_disk":  # as rom.api.simulate
+            from rom.baseline.rigid_disk import simulate_rigid_disk
+
+            res = simulate_rigid_disk(scene)
+            setup_s = math.nan
         else:
             asm, timing = _cache().assemble(scene)
             setup_s = timing.total_s
@@ -154,7 +159,7 @@ def run_row(index: int, key: str, scene: Scene) -> dict[str, Any]:
         bad["cpu_s"] = time.process_time() - c0
         return bad
     row = _figures(s)
-    if scene.fidelity.model == "1d":
+    if scene.fidelity.model in ("1d", "rigid_disk"):
         row["core_s"] = t2 - t1
     row.update(index=index, key=key, setup_s=setup_s, summary_s=t3 - t2,
                wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0, status="ok",
