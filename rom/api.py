@@ -1,9 +1,9 @@
 """The Python API: what each ``flapper`` command does, as functions.
 
 ``flapper run`` is :func:`run`, ``flapper modes`` is :func:`modes`, ``flapper
-tables build`` is :func:`build_table`; :func:`read_result` reads back what
-:func:`run` wrote. The command line in :mod:`rom.cli` only parses arguments,
-calls these and prints what they return.
+tables build`` is :func:`build_table`, ``flapper sweep`` is :func:`sweep`;
+:func:`read_result` reads back what :func:`run` wrote. The command line in
+:mod:`rom.cli` only parses arguments, calls these and prints what they return.
 """
 
 from __future__ import annotations
@@ -30,6 +30,9 @@ from rom.output_paths import (
     scene_record,
 )
 from rom.scene import Scene, SceneError, as_scene
+
+# flapper sweep: many scenes on all cores or a Dask cluster (rom.sweeps)
+from rom.sweeps import SweepOutput, sweep  # noqa: F401 - re-exported
 
 if TYPE_CHECKING:
     from rom.results.result import Result
@@ -246,7 +249,9 @@ def simulate(scene: Scene) -> Result:
     """Integrate a scene with the model level it asks for (``fidelity.model``).
 
     The one place that picks the model: ``"modal"`` is the modal ROM
-    (:mod:`rom.transient`), ``"1d"`` the published 1-DOF model (:mod:`rom.baseline`).
+    (:mod:`rom.transient`), ``"1d"`` the published 1-DOF model (:mod:`rom.baseline`),
+    ``"rigid_disk"`` the quasi-steady disk on a spring of the FSI reference
+    (:mod:`rom.baseline.rigid_disk`).
     Writes nothing; :func:`run` also writes the result, summary and plots.
 
     Parameters
@@ -268,6 +273,10 @@ def simulate(scene: Scene) -> Result:
         from rom.baseline.model1d import simulate_1d
 
         return simulate_1d(scene)
+    if scene.fidelity.model == "rigid_disk":
+        from rom.baseline.rigid_disk import simulate_rigid_disk
+
+        return simulate_rigid_disk(scene)
     from rom.transient.simulate import simulate_modal
 
     return simulate_modal(scene)

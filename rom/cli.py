@@ -4,8 +4,10 @@
                 [--uncertainty]
     flapper modes [SCENE] [--set K=V ...] [--json FILE] [--plot] [--vtk]
     flapper scenes
-    flapper bench [SCENE] [--set K=V ...] [--repeat N] [--json FILE]
+    flapper bench [SCENE] [--set K=V ...] [--repeat N] [--json FILE] [--png FILE]
     flapper tables build|show|trim ...
+    flapper sweep [SCENE] [--grid KEY=V1,V2,... ...] [--list FILE] [--jobs N] --out FILE
+                  [--scheduler ADDRESS]
 
 Nothing heavy is imported at start-up (``flapper --help`` stays well under a
 second): each command imports what it uses.
@@ -19,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from rom import __version__
+from rom.cli_sweep import add_sweep_command
 from rom.cli_tables import add_tables_commands, scene_args
 from rom.errors import SolveFailed, ToolMissing
 
@@ -170,20 +173,42 @@ def cmd_scenes(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_cache(args: argparse.Namespace) -> int:
+    from rom import disk_cache
+    from rom.jit import configure_numba_cache
+
+    numba_dir = configure_numba_cache()  # the folder a run would use
+
+    if args.clear:
+        print(f"removed {disk_cache.clear()} entries from {disk_cache.cache_root() / 'data'}")
+        return 0
+    files = disk_cache.entries()
+    size = sum(f.stat().st_size for f in files)
+    print(f"set-up cache   {disk_cache.cache_root() / 'data'} ({disk_cache.CACHE_ENV} overrides)")
+    print(f"  {len(files)} entries, {size / 1e6:.2f} MB")
+    kinds: dict[str, int] = {}
+    for f in files:
+        kind = f.name.rsplit("-", 1)[0]
+        kinds[kind] = kinds.get(kind, 0) + 1
+    for kind, n in sorted(kinds.items()):
+        print(f"  {kind:22s}{n:4d}")
+    print(f"compiled code  {numba_dir} (NUMBA_CACHE_DIR overrides)")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
+    from rom import api
     from rom.compare.bench import run_bench
+    from rom.output_paths import check_file_target
     from rom.scene import load_scene
 
+    scene = load_scene(args.scene, args.overrides)
     if args.json:
-        from rom import output_paths
-
-        output_paths.check_file_target(args.json, "--json")
-    rows = run_bench(load_scene(args.scene, args.overrides), repeat=args.repeat,
-                     reference_modes=args.reference_modes)
-    if args.json:
-        from rom.atomic import write_json
-
-        print(f"  wrote {write_json(args.json, rows['figures'])}")
+        check_file_target(args.json, "--json")
+    png = Path(args.png) if args.png else Path("out") / f"bench-{scene.name}.png"
+    check_file_target(png, "--png")
+    api.check_scene(scene)
+    run_bench(scene, repeat=args.repeat, json_file=args.json, png=png)
     return 0
 
 
@@ -196,7 +221,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     units = dict(parse_override(u) for u in args.units)
     done = compare_with_reference(args.scene, args.reference, overrides=args.overrides,
                                   result=args.result, out=args.out, json_file=args.json,
-                                  lift_scale=args.lift_scale, units=units)
+                                  lift_scale=args.lift_scale, units=units,
+                                  t_from_s=args.t_from)
     c = done.comparison
 
     def pct(x: float) -> str:
@@ -211,6 +237,18 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(f"  opening, closing time    {ms(c.opening_time_error_s)}, {ms(c.closing_time_error_s)}")
     print(f"  frequency per interval   {pct(c.interval_frequency_error_rel)} (RMS)")
     print(f"  cumulative mass          {pct(c.mass_error_rel)}")
+
+    def hz(x: float) -> str:
+        return "n/a" if math.isnan(x) else f"{x:.1f} Hz"
+
+    def num(x: float) -> str:
+        return "n/a" if math.isnan(x) else f"{x:.4f}"
+
+    print(f"  damped frequency         {hz(c.frequency_hz_rom)} against "
+          f"{hz(c.frequency_hz_reference)} ({pct(c.frequency_error_rel)})")
+    print(f"  damping ratio            {num(c.damping_ratio_rom)} against "
+          f"{num(c.damping_ratio_reference)} ({num(c.damping_ratio_error)})")
+    print(f"  fluid force RMS / mean   {pct(c.force_rms_error_rel)}")
     print(f"  wall time ROM, reference {c.rom_wall_s:.3f} s, "
           + ("n/a" if math.isnan(c.reference_wall_s) else f"{c.reference_wall_s:.1f} s"))
     for f in done.files:
@@ -271,13 +309,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_modes)
     p = sub.add_parser("scenes", help="list the shipped scenes")
     p.set_defaults(func=cmd_scenes)
-    p = sub.add_parser("bench", help="time and error of the ROM against the 1D Radau baseline")
+    p = sub.add_parser("cache", help="where the set-up cache (gas tables, ...) is, and its size")
+    p.add_argument("--clear", action="store_true", help="delete every set-up cache entry")
+    p.set_defaults(func=cmd_cache)
+    p = sub.add_parser("bench", help="work precision: wall time and error of the ROM at "
+                                     "several fidelities and of the 1D model, against the "
+                                     "full-order reference")
     scene_args(p)
-    p.add_argument("--repeat", type=int, default=3, help="timed runs per model (>= 1)")
-    p.add_argument("--reference-modes", type=int, default=None,
-                   help="reed modes of the reference run (default 3x the scene's; 0 = all)")
-    p.add_argument("--json", help="write rom_wall_s, baseline_1d_radau_wall_s, "
-                   "rom_lift_rms_error_rel (and the reference's figures) as JSON")
+    p.add_argument("--repeat", type=int, default=1,
+                   help="timed runs per fidelity after a warm-up run (>= 1; the best counts)")
+    p.add_argument("--json", help="write the figures as JSON (rom_wall_s, "
+                                  "baseline_1d_radau_wall_s, full_order_wall_s, "
+                                  "rom_lift_rms_error_rel, points, ...)")
+    p.add_argument("--png", help="the work-precision plot (default out/bench-SCENE.png)")
     p.set_defaults(func=cmd_bench)
     p = sub.add_parser("compare", help="a ROM run against a reference time series "
                                        "(measurement or full FSI)")
@@ -290,6 +334,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--result", help="compare this result.h5 instead of running the scene")
     p.add_argument("--lift-scale", type=float, default=1.0,
                    help="factor on the reference's lifts (the published measurements: 0.83)")
+    p.add_argument("--from", dest="t_from", type=float, default=None, metavar="T_S",
+                   help="compare from this time on [s] (e.g. past a start-up transient); "
+                        "default: the whole reference")
     p.add_argument("--units", action="append", default=[], metavar="QUANTITY=UNIT",
                    help="unit of a column the file does not declare, e.g. lift=mm")
     p.add_argument("--json", help="write the figures as JSON")
@@ -304,6 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="model levels (default both)")
     p.set_defaults(func=cmd_retainer_error)
     add_tables_commands(sub)
+    add_sweep_command(sub)
     return ap
 
 

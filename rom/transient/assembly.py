@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rom.flow.forcing import FluidGrids, build_fluid_grids
+from rom.flow.forcing import FluidGrids
 from rom.scene import Scene
 from rom.sources.arrays import source_arrays
 from rom.sources.codes import SourceCode
@@ -23,16 +23,17 @@ from rom.tables.schema import LookupTable
 from rom.transient import layout as ly
 from rom.transient.contact import (
     approach_speed_floor_coefficient,
-    scene_chi,
     squeeze_film_areas,
     squeeze_film_coefficients,
 )
 from rom.transient.inputs import (
+    SceneResources,
     check_scene_resources,
     initial_rig_state,
     scene_gas_tables,
     scene_volume_gas,
 )
+from rom.transient.setup_cache import cached_chi, cached_fluid_grids
 
 if TYPE_CHECKING:  # CoolProp and numba come with it: imported only when tables are built
     from rom.flow.gas_tables import GasTables
@@ -97,10 +98,37 @@ def assemble(scene: Scene) -> Assembled:
         expensive is built.
     """
     resources = check_scene_resources(scene)
-    table = resources.table
     st_ = build_structure(scene)
-    gas = scene_gas_tables(scene, table)
-    fluid = build_fluid_grids(st_, table, gas)
+    gas = scene_gas_tables(scene, resources.table)
+    return assemble_from(scene, resources, st_, gas,
+                         cached_fluid_grids(scene, st_, resources.table, gas))
+
+
+def assemble_from(scene: Scene, resources: SceneResources, st_: Structure, gas: GasTables,
+                  fluid: FluidGrids) -> Assembled:
+    """The kernel's arrays from parts built beforehand (:func:`assemble` builds them).
+
+    A sweep (:mod:`rom.sweeps.setup_cache`) builds the parts once for every scene that
+    shares their inputs and passes them here; they must be what :func:`assemble` would
+    build for ``scene``.
+
+    Parameters
+    ----------
+    scene : Scene
+    resources : SceneResources
+        :func:`rom.transient.inputs.check_scene_resources` of ``scene``.
+    st_ : Structure
+        :func:`rom.structure.bodies.build_structure` of ``scene``.
+    gas : GasTables
+        :func:`rom.transient.inputs.scene_gas_tables` of ``scene`` and its table.
+    fluid : FluidGrids
+        :func:`rom.flow.forcing.build_fluid_grids` of the three above.
+
+    Returns
+    -------
+    Assembled
+    """
+    table = resources.table
     c = scene.contact
     nr, nt, nc = st_.n_reed_modes, st_.n_retainer_modes, len(st_.contact_s_m)
     ds = st_.contact_ds_m
@@ -109,7 +137,7 @@ def assemble(scene: Scene) -> Assembled:
     has_ret = np.isfinite(st_.retainer_gap_m)
     k_ret = np.where(has_ret, c.stiffness_n_m25 * ds, 0.0)
     gap = np.where(has_ret, st_.retainer_gap_m, 1.0)
-    chi = scene_chi(scene)
+    chi = cached_chi(scene)
     # The floor on the approach speed takes each point's strip mass (its length ds of
     # reed, in series with that of the retainer for the retainer contact): k / m per
     # length, so a resting contact's damping per length does not change with the

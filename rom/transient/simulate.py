@@ -59,6 +59,9 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
 def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
     """Integrate an assembled scene; ``fixed_step_s > 0`` switches error control off.
 
+    The integrator is :mod:`rom.transient.expint` (``Result.stats["integrator"]``
+    says so), for the ROM and the full-order reference alike.
+
     Besides the integrator counters, ``Result.stats`` holds ``extrapolation`` (see
     :mod:`rom.transient.extrapolation`), the same as sentences in
     ``extrapolation_notes``, and ``table_mismatches`` (the accepted table/scene
@@ -118,6 +121,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
         retainer_omega_rad_s=(asm.structure.retainer.modes.omega_rad_s
                               if asm.structure.retainer is not None else np.zeros(0)),
         stats={
+            "integrator": "exponential",
             "n_steps": int(stats[ly.S_NACC]), "n_rejected": int(stats[ly.S_NREJ]),
             "n_rhs": int(stats[ly.S_NRHS]),
             "integrator_error_estimate_m": float(stats[ly.S_ERRLIFT]),

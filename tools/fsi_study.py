@@ -1,0 +1,103 @@
+"""Run the OpenFOAM FSI reference (rigid disk on a spring) and its time-step and mesh study.
+
+    PYTHONPATH=$PWD nice -n 5 python tools/fsi_study.py [--levels base,dt,mesh] [--work runs/fsi]
+
+Each level is rendered once into WORK/LEVEL and run to the end (resumable: a rerun
+continues an unfinished level from its last written time and skips finished ones);
+progress goes to stdout, one line per step.  The base level's reference file goes to
+tables/reference/openfoam-fsi-disk.h5 and every level's to WORK/LEVEL/reference.h5; the
+convergence table (lift amplitude, frequency, damping ratio, mean mass flow of each level
+against the base) is printed and written to WORK/convergence.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from rom.cfd.fsi.case import render_case
+from rom.cfd.fsi.history import oscillation_figures, read_history, write_reference
+from rom.cfd.fsi.levels import LEVELS, fsi_case
+from rom.cfd.fsi.run import run_fsi_case
+from rom.scene import load_scene
+
+REFERENCE = Path("tables/reference/openfoam-fsi-disk.h5")
+
+
+def markdown_table(figures: dict[str, dict[str, float]]) -> str:
+    """Each level's figures and their change against the base level (markdown)."""
+    base = figures["base"]
+    keys = [("first_swing_m", "first swing / um", 1e6), ("frequency_hz", "frequency / Hz", 1.0),
+            ("damping_ratio", "damping ratio", 1.0), ("mean_mdot_kg_s", "mean mdot / (g/s)", 1e3),
+            ("mean_lift_m", "mean lift / um", 1e6)]
+    head = ("| level | resolution, max Co | cells | steps | CPU / s | wall / s | "
+            + " | ".join(label for _, label, _ in keys) + " |")
+    rows = [head, "|" + "---|" * (6 + len(keys))]
+    for name, f in figures.items():
+        lvl = LEVELS.get(name)
+        setting = f"{lvl.resolution:g}, {lvl.max_co:g}" if lvl else "?"
+        cells = [f"{f[k] * scale:.4g}" + ("" if name == "base" else
+                                          f" ({(f[k] / base[k] - 1) * 100:+.2f} %)")
+                 for k, _, scale in keys]
+        rows.append(f"| {name} | {setting} | {f['n_cells']} | {f['n_steps']} | "
+                    f"{f['cpu_time_s']:.0f} | {f['wall_time_s']:.0f} | " + " | ".join(cells) + " |")
+    t_end = {f"{f.get('t_end_s', float('nan')) * 1e3:.3g}" for f in figures.values()}
+    return "\n".join(rows) + f"\n\nwindow: 0 to {', '.join(sorted(t_end))} ms"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scene", default="fsi-disk")
+    ap.add_argument("--levels", default=",".join(LEVELS))
+    ap.add_argument("--work", default="runs/fsi")
+    ap.add_argument("--timeout", type=float, default=None, help="seconds per solver start")
+    ap.add_argument("--end-time", type=float, default=None, metavar="T_S",
+                    help="simulate this long instead of the scene's run.duration_s")
+    ap.add_argument("--table", action="store_true",
+                    help="run nothing: print the convergence table (markdown) of WORK")
+    ap.add_argument("--until", type=float, default=None, metavar="T_S",
+                    help="with --table: every level's figures up to this time, read from its "
+                         "case folder (levels still running included: one common window)")
+    args = ap.parse_args(argv)
+    if args.table:
+        if args.until is None:
+            figs = json.loads((Path(args.work) / "convergence.json").read_text())
+        else:
+            figs = {name: oscillation_figures(read_history(Path(args.work) / name), args.until)
+                    for name in args.levels.split(",") if (Path(args.work) / name).is_dir()}
+        print(markdown_table(figs))
+        return 0
+    scene = load_scene(args.scene)
+    if args.end_time is not None:
+        scene = scene.with_changes({"run.duration_s": args.end_time})
+    work = Path(args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    table = work / "convergence.json"
+    # levels run by other invocations (in parallel) are kept
+    figures = json.loads(table.read_text()) if table.is_file() else {}
+    for name in args.levels.split(","):
+        case = fsi_case(scene, name)
+        folder = work / name
+        if not (folder / "system").is_dir():
+            render_case(case, folder)
+        t0 = time.time()
+        run = run_fsi_case(folder, timeout_s=args.timeout,
+                           progress=lambda s: print(time.strftime("%H:%M:%S"), s, flush=True))
+        print(f"{name}: done, solver CPU {run.cpu_time_s:.0f} s, wall {run.clock_time_s:.0f} s "
+              f"({time.time() - t0:.0f} s this call)", flush=True)
+        hist = read_history(folder)
+        write_reference(hist, folder / "reference.h5")
+        if name == "base":
+            write_reference(hist, REFERENCE)
+        figures = json.loads(table.read_text()) if table.is_file() else {}
+        figures[name] = oscillation_figures(hist)
+        print(name, json.dumps(figures[name]), flush=True)
+        table.write_text(json.dumps(figures, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
