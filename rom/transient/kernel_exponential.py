@@ -33,7 +33,7 @@ import numpy as np
 
 from rom.jit import njit
 from rom.transient import layout as ly
-from rom.transient.kernel import H_FLOOR_S, rhs
+from rom.transient.kernel import H_FLOOR_S, film_start_jit, rhs, state_size_jit
 from rom.transient.kernel_contact import init_contact_memory, update_contact_memory
 
 #: below this |z| the phi functions are summed as series (no cancellation)
@@ -256,9 +256,14 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     ny = y0.shape[0]
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
-    if ny != 2 * nr + 2 * nt + 5 or atol.shape[0] != ny:
-        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 entries "
-                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber)")
+    # numba does not check bounds: a state of another layout would be read past its end
+    if ny != state_size_jit(nr, nt, int(par[ly.P_NC])) or atol.shape[0] != ny:
+        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 + 2 nc entries "
+                         "(modes, their rates, the rig's five, the seat and retainer film "
+                         "forces; rom.transient.layout)")
+    # the explicit kernel's norm: RMS over the mechanical and rig states, the film forces
+    # adding their weighted errors without diluting the others'
+    n_core = film_start_jit(nr, nt)
     nm = nr + nt
     lam = np.empty(nm, dtype=np.complex128)
     wd = np.empty(nm)
@@ -290,7 +295,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     y = y0.copy()
     t = t0
     vin = np.zeros((2, int(par[ly.P_NC])))
-    init_contact_memory(y, par, st, vin)
+    kin = np.zeros((4, int(par[ly.P_NC])))  # the contact points at the last accepted state
+    init_contact_memory(y, par, st, vin, kin)
     rhs(t, y, par, st, fl, gs, src, vin, dy0, aux)
     nonlinear_part(y, dy0, par, st, n0)
     stats[ly.S_NRHS] += 1
@@ -324,11 +330,11 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             err += (e / sc) ** 2
             if m < nr:
                 errlift += phi_b[m] * e
-        err = math.sqrt(err / ny)
+        err = math.sqrt(err / n_core)
         if fixed_step > 0 or err <= 1.0:
             rhs(t + h, y_two, par, st, fl, gs, src, vin, dy, aux)
             stats[ly.S_NRHS] += 1
-            if update_contact_memory(y, dy0, y_two, h, par, st, vin):
+            if update_contact_memory(kin, dy0, y_two, h, par, st, vin):
                 rhs(t + h, y_two, par, st, fl, gs, src, vin, dy, aux)
                 stats[ly.S_NRHS] += 1
             t = t_out[i_out] if to_sample else t + h
