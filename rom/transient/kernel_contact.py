@@ -200,3 +200,28 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
         for j in range(nt):
             fr[j] += psi_c[i, j] * f_on_ret
     return f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret
+
+
+@njit(cache=True)
+def film_relaxation_rates(y, par, st, lam_f):
+    """The film forces' linear coefficients ``-1 / tau`` at the state y into ``lam_f``
+    (seat strips, then retainer strips; 0 where a strip has no film).
+
+    The rate ``(c v / h^3 - F) / tau`` is linear in F: its value at ``v = 0, F = 1`` is
+    that coefficient, so it comes from :func:`rom.transient.contact.film_force_rate`
+    itself and the law has one definition (the exponential integrator freezes it over
+    a step, :mod:`rom.transient.kernel_exponential`).
+    """
+    nr = int(par[ly.P_NR])
+    nt = int(par[ly.P_NT])
+    nc = int(par[ly.P_NC])
+    phi_c, psi_c = st[4], st[7]
+    gap0, c_seat, c_ret, area_seat, area_ret = st[11], st[12], st[13], st[16], st[17]
+    h_f = par[ly.P_HSQ]
+    tau_min = par[ly.P_TAUMIN]
+    p_a = par[ly.P_P1]
+    for i in range(nc):
+        w, _, v, _ = point_kinematics(i, y, nr, nt, phi_c, psi_c)
+        lam_f[i] = film_force_rate_jit(c_seat[i], area_seat[i], p_a, w, h_f, tau_min, 0.0, 1.0)
+        lam_f[nc + i] = film_force_rate_jit(c_ret[i], area_ret[i], p_a, gap0[i] + v - w, h_f,
+                                            tau_min, 0.0, 1.0)

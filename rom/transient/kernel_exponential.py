@@ -34,7 +34,11 @@ import numpy as np
 from rom.jit import njit
 from rom.transient import layout as ly
 from rom.transient.kernel import H_FLOOR_S, film_start_jit, rhs, state_size_jit
-from rom.transient.kernel_contact import init_contact_memory, update_contact_memory
+from rom.transient.kernel_contact import (
+    film_relaxation_rates,
+    init_contact_memory,
+    update_contact_memory,
+)
 
 #: below this |z| the phi functions are summed as series (no cancellation)
 _Z_SERIES = 0.5
@@ -66,10 +70,10 @@ def phi123(z):
 
 
 @njit(cache=True)
-def etd_coefficients(lam, h, co):
-    """Per-mode ETDRK4 coefficients for step h into ``co`` (rows: e^{z/2}, h/2 phi_1(z/2),
-    e^z, h f1, h f2, h f3 with z = lam h)."""
-    for j in range(lam.shape[0]):
+def etd_coefficients(lam, h, co, j0):
+    """ETDRK4 coefficients of entries ``j0:`` of ``lam`` for step h into ``co`` (rows:
+    e^{z/2}, h/2 phi_1(z/2), e^z, h f1, h f2, h f3 with z = lam h)."""
+    for j in range(j0, lam.shape[0]):
         z = lam[j] * h
         p1h, _, _ = phi123(0.5 * z)
         p1, p2, p3 = phi123(z)
@@ -82,13 +86,17 @@ def etd_coefficients(lam, h, co):
 
 
 @njit(cache=True)
-def nonlinear_part(y, dy, par, st, nvec):
-    """``N = f(y) - L y``: the modal loads in the velocity slots, the rig's rates as they are."""
+def nonlinear_part(y, dy, par, st, lam, nvec):
+    """``N = f(y) - L y``: the modal loads in the velocity slots, the rig's rates as they
+    are, each film force's rate less ``lam F`` (its frozen relaxation, ``lam[nr + nt:]``)."""
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
     omega_r, zeta_r, omega_t, zeta_t = st[0], st[1], st[2], st[3]
     for m in range(dy.shape[0]):
         nvec[m] = dy[m]
+    iff = film_start_jit(nr, nt)
+    for k in range(lam.shape[0] - nr - nt):
+        nvec[iff + k] = dy[iff + k] - lam[nr + nt + k].real * y[iff + k]
     for j in range(nr):
         nvec[j] = 0.0
         nvec[nr + j] = (dy[nr + j] + 2.0 * zeta_r[j] * omega_r[j] * y[nr + j]
@@ -133,7 +141,6 @@ def _record_step(aux, stats, h, in_seat, in_ret):
 
 
 
-
 @njit(cache=True)
 def _to_complex(y, lam, wd, base_q, base_v, n, a, off):
     for j in range(n):
@@ -151,7 +158,8 @@ def _to_real(a, lam, base_q, base_v, n, y, off):
 
 @njit(cache=True)
 def _split(y, nvec, par, lam, wd, a, g, rig, rig_n):
-    """Real state and its N into complex mode coordinates and forcings, and the rig part."""
+    """Real state and its N into the linear part's coordinates (complex modes, then the
+    film forces as they are) and forcings, and the rig part."""
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
     _to_complex(y, lam, wd, 0, nr, nr, a, 0)
@@ -164,6 +172,11 @@ def _split(y, nvec, par, lam, wd, a, g, rig, rig_n):
     for m in range(rig.shape[0]):
         rig[m] = y[ib + m]
         rig_n[m] = nvec[ib + m]
+    nm = nr + nt
+    iff = ib + rig.shape[0]
+    for k in range(lam.shape[0] - nm):
+        a[nm + k] = y[iff + k]
+        g[nm + k] = nvec[iff + k]
 
 
 @njit(cache=True)
@@ -175,6 +188,10 @@ def _join(a, rig, par, lam, y):
     ib = 2 * nr + 2 * nt
     for m in range(rig.shape[0]):
         y[ib + m] = rig[m]
+    nm = nr + nt
+    iff = ib + rig.shape[0]
+    for k in range(lam.shape[0] - nm):
+        y[iff + k] = a[nm + k].real
 
 
 @njit(cache=True)
@@ -182,7 +199,7 @@ def _evaluate(t, a, rig, par, st, fl, gs, src, vin, lam, wd, y, dy, aux, nvec, g
     """N at the complex state: real state y, full derivative dy, aux, and the forcings g."""
     _join(a, rig, par, lam, y)
     rhs(t, y, par, st, fl, gs, src, vin, dy, aux)
-    nonlinear_part(y, dy, par, st, nvec)
+    nonlinear_part(y, dy, par, st, lam, nvec)
     tmp_a = np.empty_like(a)
     tmp_r = np.empty_like(rig)
     _split(y, nvec, par, lam, wd, tmp_a, g, tmp_r, rig_n)
@@ -196,7 +213,7 @@ def etd4_step(t, y, dy, nvec, h, co, par, st, fl, gs, src, vin, lam, wd, y_out, 
     at the step's third stage, not at its end.
     """
     nm = lam.shape[0]
-    nrig = 5
+    nrig = ly.N_RIG
     a = np.empty(nm, dtype=np.complex128)
     g0 = np.empty(nm, dtype=np.complex128)
     rig = np.empty(nrig)
@@ -265,7 +282,13 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     # adding their weighted errors without diluting the others'
     n_core = film_start_jit(nr, nt)
     nm = nr + nt
-    lam = np.empty(nm, dtype=np.complex128)
+    # the linear part: the modes' complex eigenvalues, then each film force's -1/tau
+    # frozen at the step's start (its variation within the step is in N: the scheme
+    # keeps its order, and a film far stiffer than the step, tau ~ 1/omega_max, costs
+    # nothing)
+    nf = 2 * int(par[ly.P_NC])
+    lam = np.zeros(nm + nf, dtype=np.complex128)
+    lam_f = np.zeros(nf)
     wd = np.empty(nm)
     for j in range(nm):
         om = st[0][j] if j < nr else st[2][j - nr]
@@ -289,8 +312,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     y_full = np.zeros(ny)
     y_half = np.zeros(ny)
     y_two = np.zeros(ny)
-    co_h = np.zeros((6, nm), dtype=np.complex128)
-    co_hh = np.zeros((6, nm), dtype=np.complex128)
+    co_h = np.zeros((6, nm + nf), dtype=np.complex128)
+    co_hh = np.zeros((6, nm + nf), dtype=np.complex128)
     h_co = -1.0
     y = y0.copy()
     t = t0
@@ -298,7 +321,6 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     kin = np.zeros((4, int(par[ly.P_NC])))  # the contact points at the last accepted state
     init_contact_memory(y, par, st, vin, kin)
     rhs(t, y, par, st, fl, gs, src, vin, dy0, aux)
-    nonlinear_part(y, dy0, par, st, n0)
     stats[ly.S_NRHS] += 1
     y_out[0] = y
     aux_out[0] = aux
@@ -310,15 +332,23 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
         h = min(h_prop, t_out[i_out] - t)  # end on the next output time
         to_sample = h >= t_out[i_out] - t - 1e-15 * abs(t1)
         if h != h_co:
-            etd_coefficients(lam, h, co_h)
-            etd_coefficients(lam, 0.5 * h, co_hh)
+            etd_coefficients(lam[:nm], h, co_h[:, :nm], 0)
+            etd_coefficients(lam[:nm], 0.5 * h, co_hh[:, :nm], 0)
             h_co = h
+        # the films' relaxation at this step's start: all three sub-steps of the
+        # doubling use it, so that their difference estimates the scheme's error alone
+        film_relaxation_rates(y, par, st, lam_f)
+        for k in range(nf):
+            lam[nm + k] = lam_f[k]
+        etd_coefficients(lam, h, co_h, nm)
+        etd_coefficients(lam, 0.5 * h, co_hh, nm)
+        nonlinear_part(y, dy0, par, st, lam, n0)
         nrhs = etd4_step(t, y, dy, n0, h, co_h, par, st, fl, gs, src, vin, lam, wd,
                          y_full, aux)
         nrhs += etd4_step(t, y, dy, n0, 0.5 * h, co_hh, par, st, fl, gs, src, vin, lam,
                           wd, y_half, aux)
         rhs(t + 0.5 * h, y_half, par, st, fl, gs, src, vin, dy, aux)
-        nonlinear_part(y_half, dy, par, st, nmid)
+        nonlinear_part(y_half, dy, par, st, lam, nmid)
         nrhs += 1 + etd4_step(t + 0.5 * h, y_half, dy, nmid, 0.5 * h, co_hh, par, st, fl,
                               gs, src, vin, lam, wd, y_two, aux)
         stats[ly.S_NRHS] += nrhs
@@ -341,7 +371,6 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             for m in range(ny):
                 y[m] = y_two[m]
                 dy0[m] = dy[m]
-            nonlinear_part(y, dy, par, st, n0)
             stats[ly.S_ERRLIFT] += abs(errlift)
             in_seat, in_ret = _record_step(aux, stats, h, in_seat, in_ret)
             seat_max[i_out] = max(seat_max[i_out], aux[ly.A_NSEAT])
