@@ -104,9 +104,12 @@ def test_rom_error_against_full_order_falls_as_reed_modes_are_added() -> None:
     ROM with 2, 4 and 8 reed modes (the same contact points). The truncation error of
     a beam's quasi-static response falls like sum_{j>n} omega_j^-2 ~ n^-3 (omega_j ~ j^2):
     a factor 8 per doubling; at least 2 is required (the contact and the dynamics are
-    not quasi-static). Measured at e9a29f7: 2.6e-2, 3.6e-3, 2.9e-4."""
+    not quasi-static). The reference has the ROM's contact points (the scene's): with 24
+    against the ROM's 48 the contact points' difference alone is 3.9e-3, whatever the
+    modes. Measured at e9a29f7 (24 points, no film): 2.6e-2, 3.6e-3, 2.9e-4."""
     scene = load_scene("discharge-60bar").with_changes({"run.duration_s": 0.012})
-    ref = as_reference(run_full_order(scene, FullOrderSettings(contact_points=24)))
+    points = scene.fidelity.contact_points
+    ref = as_reference(run_full_order(scene, FullOrderSettings(contact_points=points)))
     thr = open_threshold_m(scene)
     errors = []
     for n in (2, 4, 8):

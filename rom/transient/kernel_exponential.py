@@ -18,8 +18,10 @@ explicit kernel's weighted RMS norm.
 
 Each underdamped mode (``zeta < 1``) is carried in one complex coordinate
 ``a = (q' - conj(lam) q) / (2 i omega_d)``, ``lam = -zeta omega + i omega_d``, with
-``a' = lam a + f / (2 i omega_d)``, ``q = 2 Re a``, ``q' = 2 Re(lam a)``; the rig's gas
-states (no linear part) get the scheme's ``z = 0`` limit, the classical RK4. Every
+``a' = lam a + f / (2 i omega_d)``, ``q = 2 Re a``, ``q' = 2 Re(lam a)``. Each film force
+is linear in itself, ``F' = -F / tau(h) + c v / (h^3 tau)``: ``-1/tau`` at the step's
+start is its linear part (as stiff as 1/omega_max with every mode), the rest is in N.
+The rig's gas states (no linear part) get the scheme's ``z = 0`` limit, RK4. Every
 law is the explicit kernel's: its right-hand side (:func:`rom.transient.kernel.rhs`)
 and contact memory are called, not copied. Steps end on the output times, so the
 samples are states, not interpolants.
