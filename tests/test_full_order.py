@@ -171,16 +171,28 @@ def test_shipped_full_order_reference_is_current(name: str) -> None:
 @pytest.mark.slow
 def test_exponential_integrator_agrees_with_dp5_within_their_error_estimates() -> None:
     """The same 8-mode ROM through both kernels over a 60 bar opening (12 ms, impacts on
-    the retainer included): the lift differs by no more than the sum of the two
-    integrators' own global error estimates (sum of the local lift error estimates)."""
+    the retainer included), at the scene's rtol (1e-5) and at 1e-7 (atol in proportion).
+
+    Both converge to one solution: the difference must fall with the tolerance at least
+    as fast as the slower method's global error, tol^(4/5) (step-doubled ETDRK4: local
+    error h^5 held at tol, global h^4; DP5 with local extrapolation falls as tol), i.e.
+    by (1e-2)^0.8 = 0.025. At 1e-7 it must lie within the sum of the two integrators'
+    own global error estimates (sums of the local lift error estimates). At 1e-5 that
+    sum is no bound: the impact at 7 ms amplifies the local errors (1.34e-8 m against
+    a sum of 0.90e-8 m, measured at 2decf4d)."""
     from rom.transient.assembly import assemble
     from rom.transient.simulate import run_assembled
 
-    scene = load_scene("discharge-60bar").with_changes({"run.duration_s": 0.012})
-    asm = assemble(scene)
-    a = run_assembled(asm)
-    b = run_assembled(asm, integrator="exponential")
-    assert b.stats["integrator"] == "exponential"
+    diff = {}
+    for rtol in (1e-5, 1e-7):
+        scene = load_scene("discharge-60bar").with_changes({
+            "run.duration_s": 0.012, "run.rtol": rtol, "run.atol_lift_m": 1e-4 * rtol})
+        asm = assemble(scene)
+        a = run_assembled(asm)
+        b = run_assembled(asm, integrator="exponential")
+        assert b.stats["integrator"] == "exponential"
+        diff[rtol] = np.abs(a.lift_m - b.lift_m).max()
     bound = (a.stats["integrator_error_estimate_m"] + b.stats["integrator_error_estimate_m"])
-    assert np.abs(a.lift_m - b.lift_m).max() <= bound
-    assert bound < 1e-3 * a.lift_m.max()  # and the bound says something
+    assert diff[1e-7] <= (1e-7 / 1e-5) ** 0.8 * diff[1e-5], diff
+    assert diff[1e-7] <= bound, (diff, bound)
+    assert diff[1e-5] < 1e-4 * a.lift_m.max()  # and the agreement says something
