@@ -54,8 +54,10 @@ POINTS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("reed modes 16", {"fidelity.reed_modes": 16}),
     ("retainer modes 1", {"fidelity.retainer_modes": 1}),
     ("retainer modes 6", {"fidelity.retainer_modes": 6}),
+    # around the default scene's 48 (a point equal to the default would only time noise)
     ("contact points 12", {"fidelity.contact_points": 12}),
-    ("contact points 48", {"fidelity.contact_points": 48}),
+    ("contact points 24", {"fidelity.contact_points": 24}),
+    ("contact points 96", {"fidelity.contact_points": 96}),
     ("rtol x 10", {"run.rtol": 10.0, "run.atol_lift_m": 10.0}),
     ("rtol / 10", {"run.rtol": 0.1, "run.atol_lift_m": 0.1}),
     ("1D model (Radau)", {"fidelity.model": "1d"}),
