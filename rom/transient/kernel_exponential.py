@@ -18,8 +18,10 @@ explicit kernel's weighted RMS norm.
 
 Each underdamped mode (``zeta < 1``) is carried in one complex coordinate
 ``a = (q' - conj(lam) q) / (2 i omega_d)``, ``lam = -zeta omega + i omega_d``, with
-``a' = lam a + f / (2 i omega_d)``, ``q = 2 Re a``, ``q' = 2 Re(lam a)``; the rig's gas
-states (no linear part) get the scheme's ``z = 0`` limit, the classical RK4. Every
+``a' = lam a + f / (2 i omega_d)``, ``q = 2 Re a``, ``q' = 2 Re(lam a)``. Each film force
+is linear in itself, ``F' = -F / tau(h) + c v / (h^3 tau)``: ``-1/tau`` at the step's
+start is its linear part (as stiff as 1/omega_max with every mode), the rest is in N.
+The rig's gas states (no linear part) get the scheme's ``z = 0`` limit, RK4. Every
 law is the explicit kernel's: its right-hand side (:func:`rom.transient.kernel.rhs`)
 and contact memory are called, not copied. Steps end on the output times, so the
 samples are states, not interpolants.
@@ -33,8 +35,12 @@ import numpy as np
 
 from rom.jit import njit
 from rom.transient import layout as ly
-from rom.transient.kernel import H_FLOOR_S, rhs
-from rom.transient.kernel_contact import init_contact_memory, update_contact_memory
+from rom.transient.kernel import H_FLOOR_S, film_start_jit, rhs, state_size_jit
+from rom.transient.kernel_contact import (
+    film_relaxation_rates,
+    init_contact_memory,
+    update_contact_memory,
+)
 
 #: below this |z| the phi functions are summed as series (no cancellation)
 _Z_SERIES = 0.5
@@ -66,10 +72,10 @@ def phi123(z):
 
 
 @njit(cache=True)
-def etd_coefficients(lam, h, co):
-    """Per-mode ETDRK4 coefficients for step h into ``co`` (rows: e^{z/2}, h/2 phi_1(z/2),
-    e^z, h f1, h f2, h f3 with z = lam h)."""
-    for j in range(lam.shape[0]):
+def etd_coefficients(lam, h, co, j0):
+    """ETDRK4 coefficients of entries ``j0:`` of ``lam`` for step h into ``co`` (rows:
+    e^{z/2}, h/2 phi_1(z/2), e^z, h f1, h f2, h f3 with z = lam h)."""
+    for j in range(j0, lam.shape[0]):
         z = lam[j] * h
         p1h, _, _ = phi123(0.5 * z)
         p1, p2, p3 = phi123(z)
@@ -82,13 +88,17 @@ def etd_coefficients(lam, h, co):
 
 
 @njit(cache=True)
-def nonlinear_part(y, dy, par, st, nvec):
-    """``N = f(y) - L y``: the modal loads in the velocity slots, the rig's rates as they are."""
+def nonlinear_part(y, dy, par, st, lam, nvec):
+    """``N = f(y) - L y``: the modal loads in the velocity slots, the rig's rates as they
+    are, each film force's rate less ``lam F`` (its frozen relaxation, ``lam[nr + nt:]``)."""
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
     omega_r, zeta_r, omega_t, zeta_t = st[0], st[1], st[2], st[3]
     for m in range(dy.shape[0]):
         nvec[m] = dy[m]
+    iff = film_start_jit(nr, nt)
+    for k in range(lam.shape[0] - nr - nt):
+        nvec[iff + k] = dy[iff + k] - lam[nr + nt + k].real * y[iff + k]
     for j in range(nr):
         nvec[j] = 0.0
         nvec[nr + j] = (dy[nr + j] + 2.0 * zeta_r[j] * omega_r[j] * y[nr + j]
@@ -133,7 +143,6 @@ def _record_step(aux, stats, h, in_seat, in_ret):
 
 
 
-
 @njit(cache=True)
 def _to_complex(y, lam, wd, base_q, base_v, n, a, off):
     for j in range(n):
@@ -151,7 +160,8 @@ def _to_real(a, lam, base_q, base_v, n, y, off):
 
 @njit(cache=True)
 def _split(y, nvec, par, lam, wd, a, g, rig, rig_n):
-    """Real state and its N into complex mode coordinates and forcings, and the rig part."""
+    """Real state and its N into the linear part's coordinates (complex modes, then the
+    film forces as they are) and forcings, and the rig part."""
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
     _to_complex(y, lam, wd, 0, nr, nr, a, 0)
@@ -164,6 +174,11 @@ def _split(y, nvec, par, lam, wd, a, g, rig, rig_n):
     for m in range(rig.shape[0]):
         rig[m] = y[ib + m]
         rig_n[m] = nvec[ib + m]
+    nm = nr + nt
+    iff = ib + rig.shape[0]
+    for k in range(lam.shape[0] - nm):
+        a[nm + k] = y[iff + k]
+        g[nm + k] = nvec[iff + k]
 
 
 @njit(cache=True)
@@ -175,6 +190,10 @@ def _join(a, rig, par, lam, y):
     ib = 2 * nr + 2 * nt
     for m in range(rig.shape[0]):
         y[ib + m] = rig[m]
+    nm = nr + nt
+    iff = ib + rig.shape[0]
+    for k in range(lam.shape[0] - nm):
+        y[iff + k] = a[nm + k].real
 
 
 @njit(cache=True)
@@ -182,7 +201,7 @@ def _evaluate(t, a, rig, par, st, fl, gs, src, vin, lam, wd, y, dy, aux, nvec, g
     """N at the complex state: real state y, full derivative dy, aux, and the forcings g."""
     _join(a, rig, par, lam, y)
     rhs(t, y, par, st, fl, gs, src, vin, dy, aux)
-    nonlinear_part(y, dy, par, st, nvec)
+    nonlinear_part(y, dy, par, st, lam, nvec)
     tmp_a = np.empty_like(a)
     tmp_r = np.empty_like(rig)
     _split(y, nvec, par, lam, wd, tmp_a, g, tmp_r, rig_n)
@@ -196,7 +215,7 @@ def etd4_step(t, y, dy, nvec, h, co, par, st, fl, gs, src, vin, lam, wd, y_out, 
     at the step's third stage, not at its end.
     """
     nm = lam.shape[0]
-    nrig = 5
+    nrig = ly.N_RIG
     a = np.empty(nm, dtype=np.complex128)
     g0 = np.empty(nm, dtype=np.complex128)
     rig = np.empty(nrig)
@@ -256,11 +275,22 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     ny = y0.shape[0]
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
-    if ny != 2 * nr + 2 * nt + 5 or atol.shape[0] != ny:
-        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 entries "
-                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber)")
+    # numba does not check bounds: a state of another layout would be read past its end
+    if ny != state_size_jit(nr, nt, int(par[ly.P_NC])) or atol.shape[0] != ny:
+        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 + 2 nc entries "
+                         "(modes, their rates, the rig's five, the seat and retainer film "
+                         "forces; rom.transient.layout)")
+    # the explicit kernel's norm: RMS over the mechanical and rig states, the film forces
+    # adding their weighted errors without diluting the others'
+    n_core = film_start_jit(nr, nt)
     nm = nr + nt
-    lam = np.empty(nm, dtype=np.complex128)
+    # the linear part: the modes' complex eigenvalues, then each film force's -1/tau
+    # frozen at the step's start (its variation within the step is in N: the scheme
+    # keeps its order, and a film far stiffer than the step, tau ~ 1/omega_max, costs
+    # nothing)
+    nf = 2 * int(par[ly.P_NC])
+    lam = np.zeros(nm + nf, dtype=np.complex128)
+    lam_f = np.zeros(nf)
     wd = np.empty(nm)
     for j in range(nm):
         om = st[0][j] if j < nr else st[2][j - nr]
@@ -284,15 +314,15 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     y_full = np.zeros(ny)
     y_half = np.zeros(ny)
     y_two = np.zeros(ny)
-    co_h = np.zeros((6, nm), dtype=np.complex128)
-    co_hh = np.zeros((6, nm), dtype=np.complex128)
+    co_h = np.zeros((6, nm + nf), dtype=np.complex128)
+    co_hh = np.zeros((6, nm + nf), dtype=np.complex128)
     h_co = -1.0
     y = y0.copy()
     t = t0
     vin = np.zeros((2, int(par[ly.P_NC])))
-    init_contact_memory(y, par, st, vin)
+    kin = np.zeros((4, int(par[ly.P_NC])))  # the contact points at the last accepted state
+    init_contact_memory(y, par, st, vin, kin)
     rhs(t, y, par, st, fl, gs, src, vin, dy0, aux)
-    nonlinear_part(y, dy0, par, st, n0)
     stats[ly.S_NRHS] += 1
     y_out[0] = y
     aux_out[0] = aux
@@ -304,15 +334,23 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
         h = min(h_prop, t_out[i_out] - t)  # end on the next output time
         to_sample = h >= t_out[i_out] - t - 1e-15 * abs(t1)
         if h != h_co:
-            etd_coefficients(lam, h, co_h)
-            etd_coefficients(lam, 0.5 * h, co_hh)
+            etd_coefficients(lam[:nm], h, co_h[:, :nm], 0)
+            etd_coefficients(lam[:nm], 0.5 * h, co_hh[:, :nm], 0)
             h_co = h
+        # the films' relaxation at this step's start: all three sub-steps of the
+        # doubling use it, so that their difference estimates the scheme's error alone
+        film_relaxation_rates(y, par, st, lam_f)
+        for k in range(nf):
+            lam[nm + k] = lam_f[k]
+        etd_coefficients(lam, h, co_h, nm)
+        etd_coefficients(lam, 0.5 * h, co_hh, nm)
+        nonlinear_part(y, dy0, par, st, lam, n0)
         nrhs = etd4_step(t, y, dy, n0, h, co_h, par, st, fl, gs, src, vin, lam, wd,
                          y_full, aux)
         nrhs += etd4_step(t, y, dy, n0, 0.5 * h, co_hh, par, st, fl, gs, src, vin, lam,
                           wd, y_half, aux)
         rhs(t + 0.5 * h, y_half, par, st, fl, gs, src, vin, dy, aux)
-        nonlinear_part(y_half, dy, par, st, nmid)
+        nonlinear_part(y_half, dy, par, st, lam, nmid)
         nrhs += 1 + etd4_step(t + 0.5 * h, y_half, dy, nmid, 0.5 * h, co_hh, par, st, fl,
                               gs, src, vin, lam, wd, y_two, aux)
         stats[ly.S_NRHS] += nrhs
@@ -324,18 +362,17 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             err += (e / sc) ** 2
             if m < nr:
                 errlift += phi_b[m] * e
-        err = math.sqrt(err / ny)
+        err = math.sqrt(err / n_core)
         if fixed_step > 0 or err <= 1.0:
             rhs(t + h, y_two, par, st, fl, gs, src, vin, dy, aux)
             stats[ly.S_NRHS] += 1
-            if update_contact_memory(y, dy0, y_two, h, par, st, vin):
+            if update_contact_memory(kin, dy0, y_two, h, par, st, vin):
                 rhs(t + h, y_two, par, st, fl, gs, src, vin, dy, aux)
                 stats[ly.S_NRHS] += 1
             t = t_out[i_out] if to_sample else t + h
             for m in range(ny):
                 y[m] = y_two[m]
                 dy0[m] = dy[m]
-            nonlinear_part(y, dy, par, st, n0)
             stats[ly.S_ERRLIFT] += abs(errlift)
             in_seat, in_ret = _record_step(aux, stats, h, in_seat, in_ret)
             seat_max[i_out] = max(seat_max[i_out], aux[ly.A_NSEAT])
