@@ -32,7 +32,7 @@ Components without an oscillator (the rig's gas states, and any mode with ``omeg
 same formulas at ``lambda = 0``, where the method is a classical fourth-order Runge-
 Kutta method. The squeeze-film forces, ``F' = (c v / h^3 - F) / tau(h)``, have the
 real lambda ``-1 / tau`` evaluated at the step's start and frozen over it
-(:func:`rom.transient.kernel_contact.film_rates`), the rest of their rate (``c v / (tau
+(:func:`rom.transient.kernel_contact.film_relaxation_rates`), the rest of their rate (``c v / (tau
 h^3)`` and tau's change within the step) in their loads: their relaxation, down to
 ``tau_min``, then does not bound the step either (default scene: 59053 -> 37846 steps).
 
@@ -70,7 +70,11 @@ from rom.transient.kernel import (
     state_size_jit,
     structure_fits,
 )
-from rom.transient.kernel_contact import film_rates, init_contact_memory, update_contact_memory
+from rom.transient.kernel_contact import (
+    film_relaxation_rates,
+    init_contact_memory,
+    update_contact_memory,
+)
 
 H_FLOOR_S = 1e-14
 """A rejected step shrinking below this gives up the run (``S_FAIL``)."""
@@ -212,7 +216,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     vin = np.zeros((2, int(par[ly.P_NC])))
     kin = np.zeros((4, int(par[ly.P_NC])))  # the contact points at the last accepted state
     init_contact_memory(y, par, st, vin, kin)
-    film_rates(y, par, st, lam_f)
+    film_relaxation_rates(y, par, st, lam_f)
     _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core, lam_f)
     stats[ly.S_NRHS] += 1
     y_out[0] = y
@@ -300,7 +304,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             # The contact memory moves only here, at an accepted step; the loads at the
             # new point (the next step's first stage) are evaluated with it.
             update_contact_memory(kin, k0, y, h_step, par, st, vin)
-            film_rates(y, par, st, lam_f)
+            film_relaxation_rates(y, par, st, lam_f)
             _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core,
                    lam_f)
             stats[ly.S_NRHS] += 1

@@ -20,13 +20,12 @@ import math
 
 from rom.jit import kernel_njit
 from rom.transient import layout as ly
-from rom.transient.contact import contact_force, film_force_rate, film_relaxation_time
+from rom.transient.contact import contact_force, film_force_rate
 
 # Inlined (numba IR) into the kernel's loops: as calls, the contact loads (which take
 # the whole tuple of structure arrays) doubled the cost of a step.
 contact_force_jit = kernel_njit(inline="always")(contact_force)
 film_force_rate_jit = kernel_njit(inline="always")(film_force_rate)
-film_relaxation_time_jit = kernel_njit(inline="always")(film_relaxation_time)
 film_start_jit = kernel_njit(inline="always")(ly.film_start)
 
 
@@ -204,12 +203,14 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
 
 
 @kernel_njit
-def film_rates(y, par, st, lam_f):
-    """The film forces' linear rates ``lam_f = -1 / tau`` at state y (0 without a film).
+def film_relaxation_rates(y, par, st, lam_f):
+    """The film forces' linear coefficients ``-1 / tau`` at the state y into ``lam_f``
+    (seat strips, then retainer strips; 0 where a strip has no film).
 
-    ``lam_f[i]`` is the seat strip i's, ``lam_f[nc + i]`` the retainer's; the integrator
-    freezes them over a step (:mod:`rom.transient.expint`), the loads keep the rest of
-    :func:`rom.transient.contact.film_force_rate`.
+    The rate ``(c v / h^3 - F) / tau`` is linear in F: its value at ``v = 0, F = 1`` is
+    that coefficient, so it comes from :func:`rom.transient.contact.film_force_rate`
+    itself and the law has one definition (the exponential integrator freezes it over
+    a step, :mod:`rom.transient.expint`).
     """
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
@@ -221,11 +222,6 @@ def film_rates(y, par, st, lam_f):
     p_a = par[ly.P_P1]
     for i in range(nc):
         w, _, v, _ = point_kinematics(i, y, nr, nt, phi_c, psi_c)
-        lam_f[i] = 0.0
-        lam_f[nc + i] = 0.0
-        if c_seat[i] > 0.0:
-            lam_f[i] = -1.0 / film_relaxation_time_jit(c_seat[i], area_seat[i], p_a, w, h_f,
-                                                       tau_min)
-        if c_ret[i] > 0.0:
-            lam_f[nc + i] = -1.0 / film_relaxation_time_jit(c_ret[i], area_ret[i], p_a,
-                                                            gap0[i] + v - w, h_f, tau_min)
+        lam_f[i] = film_force_rate_jit(c_seat[i], area_seat[i], p_a, w, h_f, tau_min, 0.0, 1.0)
+        lam_f[nc + i] = film_force_rate_jit(c_ret[i], area_ret[i], p_a, gap0[i] + v - w, h_f,
+                                            tau_min, 0.0, 1.0)
