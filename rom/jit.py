@@ -29,9 +29,11 @@ NUMBA_SOURCES = (
     "sources/codes.py",
     "sources/rig.py",
     "transient/contact.py",
+    "transient/contact_step.py",
+    "transient/expint.py",
+    "transient/expint_steps.py",
     "transient/kernel.py",
     "transient/kernel_contact.py",
-    "transient/kernel_exponential.py",
     "transient/layout.py",
     "transient/lookup.py",
     "transient/rig_kernel.py",
@@ -136,5 +138,24 @@ PATH_FREE_CACHE = _install_path_free_locator()
 
 from numba import njit  # noqa: E402  (after NUMBA_CACHE_DIR is set)
 
-__all__ = ["NUMBA_SOURCES", "PATH_FREE_CACHE", "configure_numba_cache", "njit",
+
+def kernel_njit(func=None, **options):
+    """``njit(cache=True)`` without reference counting, for the transient kernel's inner loop.
+
+    numba's reference counting (its runtime, NRT) increments and decrements a counter
+    for every array taken out of a tuple, sliced or passed on; in the kernel's
+    right-hand side that was ~60 % of its time (2.8 us against 1.0 us per call on the
+    default scene). A function compiled this way (numba's ``_nrt=False``) must not
+    allocate (no ``np.zeros``, no array results; numba refuses to compile it
+    otherwise) and may only work on arrays its caller holds, which every kernel
+    function but the top-level integrator does. ``options`` go to numba's ``njit``
+    (``kernel_njit(inline="always")`` as a decorator factory).
+    """
+    def wrap(f):
+        return njit(cache=True, _nrt=False, **options)(f)
+
+    return wrap(func) if func is not None else wrap
+
+
+__all__ = ["NUMBA_SOURCES", "PATH_FREE_CACHE", "configure_numba_cache", "kernel_njit", "njit",
            "numba_cache_dir", "sources_key"]

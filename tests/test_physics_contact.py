@@ -1,7 +1,7 @@
 """Physics tests of the kernel's impact law against independent results.
 
 The law is exercised through the compiled kernel itself (``kernel.rhs`` and
-``kernel.integrate``) on the one-mode, one-contact-point system of
+``expint.integrate``) on the one-mode, one-contact-point system of
 ``kernel_harness`` (a unit modal mass whose coordinate is the gap, no flow). The
 squeeze film's tests are in ``test_physics_squeeze_film.py``.
 
@@ -22,7 +22,7 @@ from kernel_harness import kernel_force, one_dof, pressed, state, tolerances
 from scipy.integrate import solve_ivp
 
 from rom import load_scene
-from rom.transient import kernel as kn
+from rom.transient import expint
 from rom.transient import kernel_contact as kc
 from rom.transient import layout as ly
 from rom.transient.assembly import assemble
@@ -93,7 +93,7 @@ def kernel_restitution(asm, e_target: float, v_in: float, *, floor: bool = True
     t_c = 3.3 * (1.0 / (K_HC**2 * v_in)) ** 0.2
     y0 = state(0.0, -v_in)
     atol = tolerances(1e-13, 1e-12)
-    _, y, _, stats = kn.integrate(y0, 0.0, 3 * t_c, 3 * t_c / 100, RTOL, atol, t_c / 50,
+    _, y, _, stats = expint.integrate(y0, 0.0, 3 * t_c, 3 * t_c / 100, RTOL, atol, t_c / 50,
                                   0.0, par, st, fl, asm.gs, asm.src)
     assert y[-1, 0] > 0.0 and y[-1, 1] > 0.0, f"the mass did not leave the seat ({v_in} m/s)"
     return float(y[-1, 1] / v_in), int(stats[ly.S_NACC])
@@ -167,7 +167,7 @@ def test_pressed_contact_does_not_collapse_the_step(free_asm) -> None:
         par, fl, src = pressed(free_asm, par, fl, -f0)
         y0 = state(-d_s, -v_slow)
         atol = tolerances(1e-9, 1e-9)
-        _, y, _, stats = kn.integrate(y0, 0.0, t_end, t_end / 10, 1e-6, atol, 1e-3, 0.0,
+        _, y, _, stats = expint.integrate(y0, 0.0, t_end, t_end / 10, 1e-6, atol, 1e-3, 0.0,
                                       par, st, fl, free_asm.gs, src)
         assert not stats[ly.S_FAIL]
         assert y[-1, 0] == pytest.approx(-d_s, rel=1e-3)  # it stays where the load holds it

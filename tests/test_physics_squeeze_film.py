@@ -26,7 +26,7 @@ import pytest
 from kernel_harness import I_F_RET, I_F_SEAT, kernel_rates, one_dof, pressed, state, tolerances
 
 from rom import load_scene
-from rom.transient import kernel as kn
+from rom.transient import expint
 from rom.transient import layout as ly
 from rom.transient.assembly import assemble
 
@@ -129,7 +129,7 @@ def test_plate_under_constant_force_follows_reynolds(free_asm) -> None:
     u0 = -f0 * h0**3 / c * (1 + 3 * eps0)
     y0 = state(h0, u0, f_seat=c * -u0 / h0**3)
     atol = tolerances(1e-15, 1e-12, f_seat=1e-12)
-    t, y, _, stats = kn.integrate(y0, 0.0, t_end, t_end / 8, 1e-10, atol, 1e-3, 0.0, par, st,
+    t, y, _, stats = expint.integrate(y0, 0.0, t_end, t_end / 8, 1e-10, atol, 1e-3, 0.0, par, st,
                                   fl, free_asm.gs, src)
     assert not stats[ly.S_FAIL]
     rel = (1 / y[1:, 0] ** 2 - 1 / h0**2) / (2 * f0 * t[1:] / c) - 1
@@ -159,7 +159,7 @@ def harmonic_film(free_asm, sigma: float) -> tuple[complex, float, float]:
     amp = 1e-4 * h0
     y0 = state(amp, 0.0)
     atol = tolerances(1e-17, 1e-14, f_ret=1e-20)
-    t, y, _, stats = kn.integrate(y0, 0.0, t_end, period / 64, 1e-10, atol, period / 200, 0.0,
+    t, y, _, stats = expint.integrate(y0, 0.0, t_end, period / 64, 1e-10, atol, period / 200, 0.0,
                                   par, st, fl, free_asm.gs, free_asm.src)
     assert not stats[ly.S_FAIL]
     last = np.zeros(t.size, dtype=bool)
@@ -177,7 +177,7 @@ def test_harmonic_film_is_the_maxwell_element(free_asm, sigma: float) -> None:
     """The kernel's film under a harmonic gap responds as its one Maxwell element:
     Z = i w tau / (1 + i w tau), w tau = sigma / 12. The fit's errors: the film's
     coefficients vary with the gap by dh / h = 1e-4 over the cycle, which moves the
-    fundamental at second order (1e-8); the start transient is e^-20 = 2e-9; DP5 at rtol
+    fundamental at second order (1e-8); the start transient is e^-20 = 2e-9; the integrator at rtol
     1e-10. 1e-6 of |Z| is 100 times the largest."""
     z, _, _ = harmonic_film(free_asm, sigma)
     assert abs(z - maxwell(sigma)) <= 1e-6 * abs(maxwell(sigma))

@@ -27,8 +27,10 @@ from rom.results.result import Result
 from rom.results.result_file import SERIES, read_result, write_result
 from rom.results.summary import summary
 from rom.scene import SCENES_DIR, load_scene
+from rom.sources.codes import SourceCode
 from rom.structure.beam import static_solve
 from rom.structure.bodies import build_structure
+from rom.transient import expint as kn_int
 from rom.transient import kernel as kn
 from rom.transient import layout as ly
 from rom.transient.assembly import assemble, initial_modal_state
@@ -126,6 +128,26 @@ def test_energy_bounded_with_shipped_tolerances() -> None:
     assert res.lift_m.max() < 1.05 * res.lift_m[0], res.lift_m.max() / res.lift_m[0]
 
 
+def test_energy_conserved_at_the_shipped_tolerances() -> None:
+    """Same undamped elastic run at the shipped rtol 1e-5 and atol_lift_m 1e-9.
+
+    Requirement, not a measured value: issue 15 asks the energy balance to close to
+    1e-3 of the peak energy at the default tolerance; here, with no source of energy
+    or dissipation, that is the drift of the modal energy between contact-free samples
+    (the contact's strain energy is zero there). Measured 4.2e-4 after ~1100 impacts
+    in 5.0e4 steps (DP5 before: diverged to 3.8e12 m at rtol 1e-3, issue 15). The lift
+    bound is the energy bound of test_energy_conserved_elastic_contact with that drift.
+    """
+    res = simulate(load_scene(None, CONSERVATIVE))
+    assert res.stats["impacts_seat"] > 50
+    e = modal_energy(res)
+    free = contact_free(res)
+    assert free.sum() > 0.5 * free.size
+    drift = (e[free].max() - e[free].min()) / e[0]
+    assert drift < 1e-3, drift
+    assert res.lift_m.max() <= res.lift_m[0] * math.sqrt(1 + 1e-3)
+
+
 def test_restitution_dissipates_only_at_impacts(scene) -> None:
     sc = load_scene(None, {**CONSERVATIVE, **TIGHT, "contact.restitution": 0.7})
     res = simulate(sc)
@@ -159,11 +181,13 @@ def test_restitution_dissipates_only_at_impacts(scene) -> None:
 # ---------------------------------------------------------------------------
 
 
-def test_fixed_step_convergence_order() -> None:
-    # Contact-free smooth case: no retainer, reed released from 0.05 mm, run for
-    # 0.4 ms (< quarter period of the 366 Hz free reed, so it never reaches the
-    # seat), two modes, dp = 0. The modes are then decoupled damped oscillators
-    # with a closed-form solution.
+def test_free_modes_are_exact_at_any_step() -> None:
+    """The integrator solves the linear modal oscillators exactly (rom.transient.expint):
+    with no load at all (no retainer, dp = 0, released in the air) a fixed step of
+    omega_2 h = 37 (DP5's stability limit is 3.3) reproduces the closed-form damped
+    oscillation to round-off. Round-off: each step multiplies z by exp(h lambda) (a
+    relative error of a few ulp) and converts between z and (q, qdot) (cond ~ 2): after
+    20 steps <= ~100 ulp of the 50 um lift, i.e. 2.2e-14 relative; 1e-12 allows it 45x."""
     T = 4e-4
     sc = load_scene(None, {"source.kind": "free", "initial.bore_lift_m": 0.05e-3,
                            "retainer.present": False, "contact.squeeze_film": False,
@@ -174,33 +198,110 @@ def test_fixed_step_convergence_order() -> None:
     w = st.reed.modes.omega_rad_s
     z = sc.reed.damping_ratio
     q0, qd0 = initial_modal_state(st, sc.initial.bore_lift_m, 0.0)
-
-    def exact_lift(t: np.ndarray) -> np.ndarray:
-        wd = w * math.sqrt(1 - z * z)
-        tt = t[:, None]
-        q = np.exp(-z * w * tt) * (q0 * np.cos(wd * tt) + (qd0 + z * w * q0) / wd
-                                   * np.sin(wd * tt))
-        return q @ st.phi_bore
-
-    errs = []
-    for h in (2e-5, 1e-5):
+    wd = w * math.sqrt(1 - z * z)
+    for h in (2e-5, 2e-4):
         res = run_assembled(asm, fixed_step_s=h)
         assert res.stats["impacts_seat"] == 0 and np.all(res.seat_force_n == 0.0)
-        # Samples every 4e-5 s coincide with step ends for both h, so they are
-        # step values, not dense-output interpolants.
-        errs.append(np.abs(res.lift_m - exact_lift(res.t_s)).max())
+        tt = res.t_s[:, None]
+        q = np.exp(-z * w * tt) * (q0 * np.cos(wd * tt) + (qd0 + z * w * q0) / wd
+                                   * np.sin(wd * tt))
+        err = np.abs(res.lift_m - q @ st.phi_bore).max()
+        assert err < 1e-12 * sc.initial.bore_lift_m, (h, w[-1] * h, err)
+
+
+# One mode (2 kHz, zeta 1 %) under the nonlinear squeeze film of a retainer strip (its
+# force F relaxes to c qdot / (G - q)^3 with tau = (c / h^3) h / (p_a A), gap 0.5 ...
+# 1.5 mm, film damping ratio 0.05 ... 0.4, tau ~ 1e-4 s against a 5e-4 s period):
+# smooth, with no closed form, so the reference is an independent integrator.
+_W = 2 * math.pi * 2000.0
+_G = 1e-3
+_C = 0.1 * _W * _G**3
+_T = 1e-3
+_AREA = 0.1  # m^2: a nominal film area that sets tau ~ 1e-4 s (h / tau <= 0.25)
+
+
+def _film_oscillator(omegas: list[float], phis: list[float]):
+    """Kernel inputs of unit-mass modes sharing one retainer-film point (no contact: the
+    gap never closes), driven by nothing but the film; the free-oscillation scene's gas
+    and table arrays (dp = 0, no flow)."""
+    asm = assemble(load_scene("free-oscillation"))
+    n = len(omegas)
+    st = (np.array(omegas), np.full(n, 0.01), np.zeros(0), np.zeros(0), np.array([phis]),
+          np.array(phis), np.array(phis), np.zeros((1, 0)), np.zeros(0), np.zeros(1),
+          np.ones(1), np.array([_G]), np.zeros(1), np.array([_C]), np.zeros(1), np.zeros(1),
+          np.ones(1), np.array([_AREA]))
+    fl = list(asm.fl)
+    fl[2] = np.ascontiguousarray(np.repeat(fl[2][:, :, :1], n, axis=2))  # times dp = 0
+    par = asm.par.copy()
+    par[ly.P_NR], par[ly.P_NT], par[ly.P_NC] = n, 0, 1
+    par[ly.P_HSQ] = 1e-6  # below every gap of the run: the film law is smooth
+    par[ly.P_TAUMIN] = 1e-9  # below every tau of the run
+    assert int(par[ly.P_SRC]) == SourceCode.FREE
+    return asm, par, st, tuple(fl)
+
+
+def _film_errors(omegas: list[float], phis: list[float], steps: tuple[int, ...]) -> np.ndarray:
+    asm, par, st, fl = _film_oscillator(omegas, phis)
+    n = len(omegas)
+    om, ph = np.array(omegas), np.array(phis)
+    q0 = np.zeros(n)
+    q0[0] = 0.5e-3
+
+    p_a = par[ly.P_P1]
+
+    def f(_t, u):
+        q, v, film = u[:n], u[n:2 * n], u[2 * n]
+        gap = _G - ph @ q
+        damping = _C / gap**3
+        tau = max(damping * gap / (p_a * _AREA), 1e-9)
+        return np.concatenate([v, -ph * film - 2 * 0.01 * om * v - om**2 * q,
+                               [(damping * (ph @ v) - film) / tau]])
+
+    t_eval = np.linspace(0.0, _T, 11)
+    ref = scipy.integrate.solve_ivp(f, (0.0, _T), np.concatenate([q0, np.zeros(n + 1)]),
+                                    method="DOP853", rtol=1e-13, atol=1e-20, t_eval=t_eval)
+    lift_ref = ph @ ref.y[:n]
+    y0 = np.zeros(ly.state_size(n, 0, 1))
+    y0[:n] = q0
+    errs = []
+    for n_steps in steps:
+        # samples every T/10 coincide with step ends: step values, not dense output
+        _, _, aux, stats = kn_int.integrate(y0, 0.0, _T, _T / 10, 1e-5, np.ones(y0.size), 1.0,
+                                            _T / n_steps, par, st, fl, asm.gs, asm.src)
+        assert stats[ly.S_NACC] == n_steps
+        errs.append(np.abs(aux[:, ly.A_LIFT] - lift_ref).max())
+    return np.array(errs)
+
+
+def test_fixed_step_convergence_order() -> None:
+    """The integrator's observed order is its theoretical 4 (Hochbruck & Ostermann 2005),
+    and stays 4 with a stiff mode at omega h >> 1 (stiff order 4).
+
+    Measured (steps 40/80): errors 8.0e-10 / 4.7e-11 m on a 0.5 mm swing (order 4.09;
+    DOP853's reference at rtol 1e-13 is ~1e-16 m, far below), and with the second mode at
+    100 omega (omega_2 h = 31 / 16) the same to 3 digits (4.09). The film force is a state
+    (rom.transient.contact.film_force_rate) with h / tau <= 0.25; its relaxation -1/tau,
+    frozen at each step's start, is its exact linear part (a real lambda), the rest of its
+    rate (and tau's variation within the step) is in its loads: the method's stiff order 4
+    holds for it as for the modes."""
+    steps = (40, 80)
+    errs = _film_errors([_W], [1.0], steps)
     order = math.log2(errs[0] / errs[1])
-    # omega_2 h = 0.37 / 0.19: asymptotic regime, errors 3.7e-14 / 1.1e-15 m
-    # (observed order 5.08) on a 27 um lift, far above round-off (~1e-20 m). DP5 is
-    # 5th order; the next term of the error is O(omega h) relative to the leading
-    # one, shifting the observed order by ~log2((1 + 0.37) / (1 + 0.19)) = 0.2. The
-    # band 5 +- 0.5 allows that and excludes 4 (e.g. propagating the embedded
-    # 4th-order solution) and 6.
-    assert 4.5 < order < 5.5, (errs, order)
-    # Discriminating bound, not an accuracy derivation: a wrong tableau coefficient
-    # leaves an O(omega h) = O(0.4) first-order error, i.e. >~ 1e-3 of the lift; the
-    # correct 5th-order scheme is 7e-10 of it here. 1e-8 separates the two.
-    assert errs[0] < 1e-8 * sc.initial.bore_lift_m
+    # omega h = 0.31 / 0.16 (h / tau <= 0.25): the next term of the error is O(omega h)
+    # relative to the leading one, shifting the observed order by
+    # ~log2((1 + 0.31) / (1 + 0.16)) = 0.18.
+    # The band 4 +- 0.5 allows that and excludes 3 (e.g. the embedded third-order
+    # solution propagated) and 5.
+    assert 3.5 < order < 4.5, (errs, order)
+    stiff = _film_errors([_W, 100 * _W], [1.0, 0.1], steps)
+    order_stiff = math.log2(stiff[0] / stiff[1])
+    assert 3.5 < order_stiff < 4.5, (stiff, order_stiff)
+    # Discriminating bound, not an accuracy derivation: the stiff mode (omega_2 h = 31,
+    # ten times beyond any explicit Runge-Kutta method's stability limit) must not spoil
+    # the error (stiff order: the error constant does not grow with omega_2 h); 2x the
+    # error without it allows for the film coupling, an unstable or order-reduced
+    # treatment of the mode would be orders of magnitude off.
+    assert stiff[1] < 2 * errs[1], (stiff, errs)
 
 
 # ---------------------------------------------------------------------------
@@ -621,3 +722,28 @@ def test_free_oscillation_scene_rings_at_the_free_reed_frequency():
     f_free = modes_summary(sc, 1).reed_free_hz[0]
     f_damped = f_free * math.sqrt(1 - sc.reed.damping_ratio**2)
     assert np.median(f) == pytest.approx(f_damped, rel=f_free * sc.run.output_interval_s)
+
+
+def test_phi_functions_against_their_integrals() -> None:
+    """phi_k(x) = int_0^1 exp((1 - s) x) s^(k-1) / (k-1)! ds (Hochbruck & Ostermann 2010,
+    eq. 2.10), by composite Gauss-Legendre (10 panels of 40 points): for |x| <= 60 the
+    integrand is entire and varies by at most e^6 per panel, where the degree-79 rule's
+    error is below 1e-16 relative (large-n rules carry ~1e-14 errors in their nodes).
+    Allowed: 1e-13 relative, the recurrence above |x| = 1 losing at most 1/|x|^3 <= 1
+    of a few ulp per operation, the series below it exact to 2e-17 (its truncation)."""
+    from rom.transient.expint_steps import phi_functions
+
+    sg, wg = np.polynomial.legendre.leggauss(40)
+    edges = np.linspace(0.0, 1.0, 11)
+    s = (0.5 * (sg[None, :] + 1.0) * 0.1 + edges[:-1, None]).ravel()
+    w = np.tile(0.05 * wg, 10)
+    rng = np.random.default_rng(15)
+    for mag in (1e-3, 0.01, 0.1, 0.3, 0.9, 1.0, 1.1, 3.0, 20.0, 60.0):
+        for _ in range(5):
+            x = mag * np.exp(1j * rng.uniform(0.5 * np.pi, 1.5 * np.pi))  # Re x <= 0
+            x = complex(-abs(x.real) * 0.1, x.imag) if rng.uniform() < 0.5 else complex(x)
+            got = phi_functions(x)
+            ref = [np.exp(x)] + [np.sum(w * np.exp((1 - s) * x) * s ** (k - 1))
+                                 / math.factorial(k - 1) for k in (1, 2, 3)]
+            for k in range(4):
+                assert abs(got[k] - ref[k]) <= 1e-13 * abs(ref[k]), (x, k, got[k], ref[k])

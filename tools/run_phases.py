@@ -116,8 +116,8 @@ def main(argv: list[str]) -> int:
             ("rom.results.plots", "plot_result", "plots")):
         if not (module == "rom.results.plots" and not plots):
             _wrap(module, attr, phase)
-    from rom.transient import kernel
-    kernel.integrate = _timed("transient core", kernel.integrate)
+    from rom.transient import expint
+    expint.integrate = _timed("transient core", expint.integrate)
     _leave()  # module-level imports of everything the run calls, numba's with the kernel
     from rom.output_paths import check_out_dir
     from rom.scene import load_scene

@@ -105,6 +105,7 @@ class BenchOutput:
             "full_order_wall_s": self.full_order_wall_s,
             "full_order_cpu_s": self.full_order_cpu_s, "rom_cpu_s": d.cpu_s,
             "rom_lift_rms_error_rel": d.lift_rms_error_rel,
+            "rom_steps": d.n_steps,
             "rom_peak_lift_error_rel": d.peak_lift_error_rel,
             "rom_interval_frequency_error_rel": d.interval_frequency_error_rel,
             "rom_mass_error_rel": d.mass_error_rel,

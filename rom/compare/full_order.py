@@ -14,9 +14,9 @@ lost or added by the change of basis. ``tests/test_full_order.py`` checks that t
 full-order run's static deflection and first frequencies are the FE model's.
 
 How it is integrated: the highest FE modes (tens of MHz) would hold the explicit
-kernel to ~1e-8 s steps; the exponential integrator
-(:mod:`rom.transient.kernel_exponential`) integrates every oscillator exactly, so
-the step follows the loads. The convergence of these settings (tolerance, element
+kernel to ~1e-8 s steps; the ROM's exponential integrator
+(:mod:`rom.transient.expint`) integrates every oscillator exactly, so the step
+follows the loads, at all modes as at a few. The convergence of these settings (tolerance, element
 count, contact points, contact stiffness) is in ``docs/full_order_reference.md``.
 
 Results are written as reference files (:func:`write_reference`) that
@@ -49,7 +49,8 @@ MODEL_SOURCES = (
     "flow/flux.py", "flow/forcing.py", "flow/gas_tables.py", "flow/volume_gas.py",
     "sources/arrays.py", "sources/codes.py", "sources/rig.py", "transient/assembly.py",
     "transient/contact.py", "transient/inputs.py", "transient/kernel.py",
-    "transient/kernel_contact.py", "transient/kernel_exponential.py",
+    "transient/kernel_contact.py", "transient/expint.py", "transient/expint_steps.py",
+    "transient/contact_step.py",
     "transient/layout.py", "transient/lookup.py", "transient/rig_kernel.py",
     "transient/simulate.py",
 )
@@ -187,7 +188,7 @@ def run_full_order(scene: Scene, settings: FullOrderSettings = DEFAULT_SETTINGS
     asm = assemble(fo)
     setup_s = time.perf_counter() - t0
     cpu0 = time.process_time()
-    res = run_assembled(asm, integrator="exponential")
+    res = run_assembled(asm)
     # on a shared machine the wall time depends on the load; the CPU time much less
     cpu_s = time.process_time() - cpu0
     prov.update({

@@ -69,7 +69,7 @@ def _warm(scene: Scene | None, t0: float) -> float:
     # what every row imports (scipy.signal for the summary's peaks takes ~1 s)
     import rom.results.summary  # noqa: F401
     import rom.transient.simulate  # noqa: F401
-    from rom.transient import kernel as kn
+    from rom.transient import expint as kn
 
     _STATE["warm"] = True
     if scene is None or scene.fidelity.model != "modal":

@@ -18,18 +18,18 @@ from __future__ import annotations
 
 import math
 
-from rom.jit import njit
+from rom.jit import kernel_njit
 from rom.transient import layout as ly
 from rom.transient.contact import contact_force, film_force_rate
 
 # Inlined (numba IR) into the kernel's loops: as calls, the contact loads (which take
 # the whole tuple of structure arrays) doubled the cost of a step.
-contact_force_jit = njit(cache=True, inline="always")(contact_force)
-film_force_rate_jit = njit(cache=True, inline="always")(film_force_rate)
-film_start_jit = njit(cache=True, inline="always")(ly.film_start)
+contact_force_jit = kernel_njit(inline="always")(contact_force)
+film_force_rate_jit = kernel_njit(inline="always")(film_force_rate)
+film_start_jit = kernel_njit(inline="always")(ly.film_start)
 
 
-@njit(cache=True, inline="always")
+@kernel_njit(inline="always")
 def point_kinematics(i, y, nr, nt, phi_c, psi_c):
     """Reed deflection w, its rate, retainer deflection v and its rate at contact point i."""
     w = 0.0
@@ -45,7 +45,7 @@ def point_kinematics(i, y, nr, nt, phi_c, psi_c):
     return w, wd, v, vd
 
 
-@njit(cache=True)
+@kernel_njit
 def point_accelerations(i, dy, nr, nt, phi_c, psi_c):
     """Reed and retainer accelerations at contact point i from a state derivative."""
     aw = 0.0
@@ -57,7 +57,7 @@ def point_accelerations(i, dy, nr, nt, phi_c, psi_c):
     return aw, av
 
 
-@njit(cache=True)
+@kernel_njit
 def crossing_approach_speed(g0, r0, a0, h):
     """Approach speed where a gap g0 + r0 s + a0 s^2 / 2 (g0 >= 0) first reaches 0 in [0, h].
 
@@ -83,7 +83,7 @@ def crossing_approach_speed(g0, r0, a0, h):
     return -(r0 + a0 * s)
 
 
-@njit(cache=True)
+@kernel_njit
 def init_contact_memory(y, par, st, vin, kin):
     """Approach speeds of every point at the initial state (0 where it moves away), and
     its kinematics ``kin`` (rows w, w', v, v') for :func:`update_contact_memory`."""
@@ -97,7 +97,7 @@ def init_contact_memory(y, par, st, vin, kin):
         kin[0, i], kin[1, i], kin[2, i], kin[3, i] = w, wd, v, vd
 
 
-@njit(cache=True)
+@kernel_njit
 def update_contact_memory(kin, dy0, y1, h, par, st, vin):
     """Update the memory after an accepted step of size h from a state with point
     kinematics ``kin`` (rows w, w', v, v') and derivative dy0 to y1; ``kin`` becomes
@@ -137,7 +137,7 @@ def update_contact_memory(kin, dy0, y1, h, par, st, vin):
     return changed
 
 
-@njit(cache=True, inline="always")
+@kernel_njit(inline="always")
 def contact_loads(y, par, st, vin, fq, fr, dy):
     """Add the contact and squeeze-film loads to the modal forces fq (reed), fr (retainer),
     and write the film forces' rates into dy.
@@ -202,7 +202,7 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
     return f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret
 
 
-@njit(cache=True)
+@kernel_njit
 def film_relaxation_rates(y, par, st, lam_f):
     """The film forces' linear coefficients ``-1 / tau`` at the state y into ``lam_f``
     (seat strips, then retainer strips; 0 where a strip has no film).
@@ -210,7 +210,7 @@ def film_relaxation_rates(y, par, st, lam_f):
     The rate ``(c v / h^3 - F) / tau`` is linear in F: its value at ``v = 0, F = 1`` is
     that coefficient, so it comes from :func:`rom.transient.contact.film_force_rate`
     itself and the law has one definition (the exponential integrator freezes it over
-    a step, :mod:`rom.transient.kernel_exponential`).
+    a step, :mod:`rom.transient.expint`).
     """
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])

@@ -1,0 +1,359 @@
+"""Exponential Runge-Kutta integrator of the transient core: modes exactly, loads explicitly.
+
+Why: after modal truncation the linear oscillators ``q'' + 2 zeta omega q' + omega^2 q
+= f`` are the stiffest part (the highest kept reed mode at ~1e6 rad/s); an explicit
+method's step sits at their stability limit (``omega_max h ~ 2``) whatever the
+tolerance. Here every underdamped mode is written as one complex coordinate
+``z = q' - conj(lambda) q`` with ``lambda = -zeta omega + i omega sqrt(1 - zeta^2)``,
+which obeys ``z' = lambda z + f`` exactly (``lambda + conj(lambda) = -2 zeta omega``,
+``lambda conj(lambda) = omega^2``), and the variation-of-constants formula is
+integrated with the loads f (contact, squeeze film, gas; :func:`rom.transient.kernel.rhs`)
+as the only approximated part. The step then follows the loads' dynamics (impacts,
+forcing), not the modes': it is exact for free oscillations at any ``omega h``.
+
+Method: the five-stage exponential Runge-Kutta method of Hochbruck & Ostermann (2005,
+SIAM J. Numer. Anal. 43, eq. 5.19; Acta Numerica 2010, eq. 2.36), of stiff order 4
+(order 4 uniformly in ``omega h``), nodes ``c = 0, 1/2, 1/2, 1, 1/2``. Its output
+weights are the exponential quadrature of the quadratic through the loads at ``c = 0,
+1/2 (stage 5), 1``; the same quadratic integrated to ``theta h`` is the dense output
+(:func:`rom.transient.expint_steps.dense`), exact at ``theta = 1``. Error estimate:
+against the exponential trapezoidal rule on the same stages (weights ``phi1 - phi2`` at
+c = 0 and ``phi2`` at c = 1, second order), the difference ``h (2 phi2 - 4 phi3) (2 f5 -
+f1 - f4)``: an O(h^3) estimate (step control with exponent 1/3, PI-controlled, and local
+extrapolation). It is pessimistic for smooth loads, but it sees a load that bends within
+the step (a contact beginning or ending) wherever it happens; the estimate from the
+third-order weights ``(b1, 2 phi2 - 4 phi3, 2 phi2 - 4 phi3, b4, 0)`` compares the
+midpoint stages only and let an undamped elastic-contact run gain 4 % energy at rtol
+1e-10 (1e-9 with this one). A contact that opens and closes between two stages is kept
+from being jumped over by :mod:`rom.transient.contact_step`.
+
+Components without an oscillator (the rig's gas states, and any mode with ``omega sqrt(1
+- zeta^2) = 0``, whose linear part is then added to its loads) are integrated by the
+same formulas at ``lambda = 0``, where the method is a classical fourth-order Runge-
+Kutta method. The squeeze-film forces, ``F' = (c v / h^3 - F) / tau(h)``, have the
+real lambda ``-1 / tau`` evaluated at the step's start and frozen over it
+(:func:`rom.transient.kernel_contact.film_relaxation_rates`), the rest of their rate (``c v / (tau
+h^3)`` and tau's change within the step) in their loads: their relaxation, down to
+``tau_min``, then does not bound the step either (default scene: 59053 -> 37846 steps).
+
+Subnormal floats: a decayed mode's coordinates are flushed to zero once they are
+below ``FLUSH_REL`` times their absolute tolerance (arithmetic on subnormal floats is
+~100 times slower, and a long run's damped high modes reach them).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rom.jit import kernel_njit, njit
+from rom.transient import layout as ly
+from rom.transient.contact_step import contact_step_limit
+from rom.transient.expint_steps import (
+    R_B1,
+    R_B4,
+    R_B5,
+    R_D,
+    coefficients,
+    coefficients_real,
+    dense,
+    dense_film,
+    stage,
+    stage_film,
+    to_state,
+)
+from rom.transient.kernel import (
+    count_extrapolation,
+    film_start_jit,
+    rhs,
+    state_size_jit,
+    structure_fits,
+)
+from rom.transient.kernel_contact import (
+    film_relaxation_rates,
+    init_contact_memory,
+    update_contact_memory,
+)
+
+H_FLOOR_S = 1e-14
+"""A rejected step shrinking below this gives up the run (``S_FAIL``)."""
+
+FLUSH_REL = 1e-150
+"""A modal coordinate below this times its absolute tolerance is set to zero."""
+
+_EXPO = -1.0 / 3.0
+_PI_1, _PI_2 = -0.7 / 3.0, 0.4 / 3.0
+
+@njit(cache=True)
+def mode_tables(par, st):
+    """Per mode (reed then retainer): lambda, the slots of q and qdot, omega, zeta, and
+    whether it is integrated as an oscillator (``Im lambda > 0``)."""
+    nr = int(par[ly.P_NR])
+    nt = int(par[ly.P_NT])
+    nm = nr + nt
+    lam = np.zeros(nm, dtype=np.complex128)
+    iq = np.zeros(nm, dtype=np.int64)
+    iv = np.zeros(nm, dtype=np.int64)
+    om = np.zeros(nm)
+    ze = np.zeros(nm)
+    osc = np.zeros(nm, dtype=np.bool_)
+    for m in range(nm):
+        if m < nr:
+            om[m], ze[m], iq[m], iv[m] = st[0][m], st[1][m], m, nr + m
+        else:
+            j = m - nr
+            om[m], ze[m], iq[m], iv[m] = st[2][j], st[3][j], 2 * nr + j, 2 * nr + nt + j
+        wd = om[m] * math.sqrt(max(1.0 - ze[m] * ze[m], 0.0))
+        lam[m] = complex(-ze[m] * om[m], wd)
+        osc[m] = wd > 0.0
+    return lam, iq, iv, om, ze, osc
+
+
+@kernel_njit
+def full_rate(y, n, nm, iq, iv, om, ze, osc, f0, lam_f, out):
+    """The full time derivative from the loads ``n`` (:func:`_loads`)."""
+    for i in range(y.shape[0]):
+        out[i] = n[i]
+    for k in range(lam_f.shape[0]):
+        out[f0 + k] += lam_f[k] * y[f0 + k]
+    for m in range(nm):
+        if osc[m]:
+            out[iq[m]] = y[iv[m]]
+            out[iv[m]] = n[iv[m]] - 2.0 * ze[m] * om[m] * y[iv[m]] - om[m] ** 2 * y[iq[m]]
+
+
+@kernel_njit
+def _loads(t, y, par, st, fl, gs, src, vin, n, aux, nm, iq, iv, om, ze, osc, f0, lam_f):
+    """:func:`rom.transient.kernel.rhs`, with the linear part of the non-oscillator modes
+    moved into their loads (they are integrated at lambda = 0) and the film forces'
+    frozen linear part ``lam_f F`` taken out of theirs."""
+    rhs(t, y, par, st, fl, gs, src, vin, n, aux)
+    for k in range(lam_f.shape[0]):
+        n[f0 + k] -= lam_f[k] * y[f0 + k]
+    for m in range(nm):
+        if not osc[m]:
+            n[iq[m]] = y[iv[m]]
+            n[iv[m]] += -2.0 * ze[m] * om[m] * y[iv[m]] - om[m] ** 2 * y[iq[m]]
+
+
+@njit(cache=True)
+def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
+              par, st, fl, gs, src):
+    """Integrate from t0 to t1 and sample every ``dt_out``.
+
+    ``fixed_step > 0`` disables error control (used by the convergence-order
+    test); otherwise steps adapt so that the embedded error, weighted by
+    ``atol + rtol*|y|``, has a root sum of squares below ``sqrt(n_core)``, n_core the
+    number of states before the film forces (the RMS over those when the films err
+    nothing).
+
+    Returns
+    -------
+    t_out, y_out, aux_out, stats
+        Samples, and the counters in the ``S_*`` slots. ``ly.S_ERRLIFT`` is the
+        sum over steps of the embedded local-error estimate of the bore-axis
+        lift: an estimate of the global error in lift (m). ``ly.S_TEND`` is the
+        time reached; when the step size fell below :data:`H_FLOOR_S`,
+        ``ly.S_FAIL`` is 1, ``ly.S_HFAIL`` that step, and the samples after
+        ``S_TEND`` are zeros (not a solution).
+    """
+    ny = y0.shape[0]
+    nr = int(par[ly.P_NR])
+    # numba does not check bounds: a state of another layout would be written past its end
+    nt = int(par[ly.P_NT])
+    nc = int(par[ly.P_NC])
+    if ny != state_size_jit(nr, nt, nc) or atol.shape[0] != ny:
+        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 + 2 nc entries "
+                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber, "
+                         "the seat and retainer film forces; rom.transient.layout)")
+    if not structure_fits(st, nr, nt, nc):
+        raise ValueError("integrate: the structure arrays do not have nr reed modes, nt "
+                         "retainer modes and nc contact points (par's P_NR, P_NT, P_NC)")
+    # The error is the RMS over the mechanical and rig states; the film forces after
+    # them add their weighted errors without diluting the others' (the norm the
+    # tolerances had before the films were states).
+    n_core = film_start_jit(nr, nt)
+    phi_b = st[5]
+    lam, iq, iv, om, ze, osc = mode_tables(par, st)
+    nm = lam.shape[0]
+    in_osc = np.zeros(ny, dtype=np.bool_)
+    for m in range(nm):
+        if osc[m]:
+            in_osc[iq[m]] = True
+            in_osc[iv[m]] = True
+    # the film forces relax at -1/tau (down to tau_min, 1e-7 s and less): that rate,
+    # frozen at each step's start, is their linear part, integrated exactly like the
+    # modes' (real lambda); the rest of their rate is in their loads
+    for i in range(n_core, ny):
+        in_osc[i] = True
+    lam_f = np.zeros(ny - n_core)
+    cff = np.zeros((ny - n_core, 14))
+    rest = np.flatnonzero(~in_osc)
+    n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
+    t_out = t0 + dt_out * np.arange(n_out)
+    y_out = np.zeros((n_out, ny))
+    aux_out = np.zeros((n_out, ly.N_AUX))
+    seat_max = np.zeros(n_out)  # contact points since the previous sample
+    ret_max = np.zeros(n_out)
+    stats = np.zeros(ly.N_STATS)
+    stats[ly.S_HMIN] = 1e300
+    nst = np.zeros((5, ny))  # the loads at the five stages
+    cf = np.zeros((nm, 14), dtype=np.complex128)
+    z0 = np.zeros(nm, dtype=np.complex128)
+    exc = np.zeros(nm)
+    # the deflection tolerance run.atol_lift_m that mode 1's atol stands for
+    # (rom.transient.assembly: atol_q[0] = atol_lift / max |phi_1| at points and bore)
+    pen_tol = atol[0] * max(np.abs(st[4][:, 0]).max(), abs(phi_b[0])) if nr > 0 else 0.0
+    aux = np.zeros(ly.N_AUX)
+    aux_s = np.zeros(ly.N_AUX)
+    dtmp = np.zeros(ny)
+    ytmp = np.zeros(ny)
+    ynew = np.zeros(ny)
+    k0 = np.zeros(ny)  # full derivative at the step's start (the contact memory's)
+    y = y0.copy()
+    t = t0
+    vin = np.zeros((2, int(par[ly.P_NC])))
+    kin = np.zeros((4, int(par[ly.P_NC])))  # the contact points at the last accepted state
+    init_contact_memory(y, par, st, vin, kin)
+    film_relaxation_rates(y, par, st, lam_f)
+    _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core, lam_f)
+    stats[ly.S_NRHS] += 1
+    y_out[0] = y
+    aux_out[0] = aux
+    i_out = 1
+    h = fixed_step if fixed_step > 0 else min(h_max, 1e-6)
+    h_cf = -1.0
+    err_prev = 1.0
+    in_seat = aux[ly.A_NSEAT] > 0
+    in_ret = aux[ly.A_NRET] > 0
+    while t < t1 - 1e-15 * abs(t1) and i_out < n_out + 1:
+        h_step = h
+        if fixed_step <= 0:
+            h_step = contact_step_limit(h, y, nst[0], par, st, lam, iq, iv, osc, exc,
+                                        pen_tol)
+        if t + h_step > t1:
+            h_step = t1 - t
+        if h_step != h_cf:
+            coefficients(h_step, lam, osc, cf)
+            h_cf = h_step
+        coefficients_real(h_step, lam_f, cff)  # lam_f moves with every accepted step
+        for m in range(nm):
+            if osc[m]:
+                z0[m] = complex(y[iv[m]] - lam[m].real * y[iq[m]], lam[m].imag * y[iq[m]])
+        for s in range(2, 6):
+            stage(s, h_step, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp)
+            stage_film(s, h_step, y, n_core, nst, cff, ytmp)
+            tc = t + (1.0 if s == 4 else 0.5) * h_step
+            _loads(tc, ytmp, par, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv, om, ze,
+                   osc, n_core, lam_f)
+        stats[ly.S_NRHS] += 4
+        # the fourth-order solution and the error estimate
+        err = 0.0
+        errlift = 0.0
+        for m in range(nm):
+            if not osc[m]:
+                continue
+            v = iv[m]
+            f1, f4, f5 = nst[0, v], nst[3, v], nst[4, v]
+            z = cf[m, 1] * z0[m] + h_step * (cf[m, 10] * f1 + cf[m, 11] * f4 + cf[m, 12] * f5)
+            to_state(z, m, lam, iq, iv, ynew)
+            ez = h_step * cf[m, 13] * (2.0 * f5 - f1 - f4)
+            eq = ez.imag / lam[m].imag
+            ev = ez.real + lam[m].real * eq
+            sq = atol[iq[m]] + rtol * max(abs(y[iq[m]]), abs(ynew[iq[m]]))
+            sv = atol[v] + rtol * max(abs(y[v]), abs(ynew[v]))
+            err += (eq / sq) ** 2 + (ev / sv) ** 2
+            if m < nr:
+                errlift += phi_b[m] * eq
+        for k in range(rest.shape[0]):
+            i = rest[k]
+            ynew[i] = y[i] + h_step * (R_B1 * nst[0, i] + R_B4 * nst[3, i]
+                                       + R_B5 * nst[4, i])
+            e = h_step * R_D * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
+            sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+            err += (e / sc) ** 2
+            if i < nr:
+                errlift += phi_b[i] * e
+        for k in range(lam_f.shape[0]):
+            i = n_core + k
+            ynew[i] = cff[k, 1] * y[i] + h_step * (cff[k, 10] * nst[0, i] + cff[k, 11] * nst[3, i]
+                                                   + cff[k, 12] * nst[4, i])
+            e = h_step * cff[k, 13] * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
+            sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+            err += (e / sc) ** 2
+        err = np.sqrt(err / n_core)
+        if fixed_step > 0 or err <= 1.0:
+            # dense output at every sample inside the accepted step; its outputs with
+            # the contact memory the step used (one evaluation of the loads each)
+            while i_out < n_out and t_out[i_out] <= t + h_step + 1e-15:
+                theta = min((t_out[i_out] - t) / h_step, 1.0)
+                dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
+                dense_film(theta, h_step, y, n_core, nst, lam_f, y_out[i_out])
+                rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
+                aux_out[i_out] = aux_s
+                stats[ly.S_NRHS] += 1
+                i_out += 1
+            full_rate(y, nst[0], nm, iq, iv, om, ze, osc, n_core, lam_f, k0)
+            for i in range(ny):
+                yi = ynew[i]
+                if abs(yi) < FLUSH_REL * atol[i]:
+                    yi = 0.0
+                y[i] = yi
+            t += h_step
+            # The contact memory moves only here, at an accepted step; the loads at the
+            # new point (the next step's first stage) are evaluated with it.
+            update_contact_memory(kin, k0, y, h_step, par, st, vin)
+            film_relaxation_rates(y, par, st, lam_f)
+            _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core,
+                   lam_f)
+            stats[ly.S_NRHS] += 1
+            stats[ly.S_NACC] += 1
+            stats[ly.S_ERRLIFT] += abs(errlift)
+            if h_step < stats[ly.S_HMIN]:
+                stats[ly.S_HMIN] = h_step
+            # aux now holds the outputs at the accepted end point.
+            if aux[ly.A_PENSEAT] > stats[ly.S_MAXPEN_SEAT]:
+                stats[ly.S_MAXPEN_SEAT] = aux[ly.A_PENSEAT]
+            if aux[ly.A_PENRET] > stats[ly.S_MAXPEN_RET]:
+                stats[ly.S_MAXPEN_RET] = aux[ly.A_PENRET]
+            now_seat = aux[ly.A_NSEAT] > 0
+            now_ret = aux[ly.A_NRET] > 0
+            if now_seat and not in_seat:
+                stats[ly.S_IMP_SEAT] += 1
+            if now_ret and not in_ret:
+                stats[ly.S_IMP_RET] += 1
+            in_seat = now_seat
+            in_ret = now_ret
+            if i_out < n_out:  # the step ends before sample i_out: count it there
+                seat_max[i_out] = max(seat_max[i_out], aux[ly.A_NSEAT])
+                ret_max[i_out] = max(ret_max[i_out], aux[ly.A_NRET])
+            count_extrapolation(aux, stats)
+            if aux[ly.A_RIGOUT] > stats[ly.S_RIGOUT]:
+                stats[ly.S_RIGOUT] = aux[ly.A_RIGOUT]
+            if fixed_step <= 0:
+                # PI control (Gustafsson 1991; Hairer & Wanner IV.2): the previous
+                # error damps the step's oscillation where stability, not accuracy,
+                # sets it (a resting contact): rejected steps 12.6k -> 2.3k on the
+                # default scene
+                e_pi = max(err, 1e-4)
+                fac = min(5.0, max(0.2, 0.9 * e_pi ** _PI_1 * err_prev ** _PI_2))
+                err_prev = e_pi
+                # a growth below 20 % keeps the step (and its weights, ~2 nm complex
+                # exponentials): it changes the next error by less than 2.1x (h^4)
+                if fac < 1.0 or fac > 1.2:
+                    h = min(h_step * fac, h_max)
+                elif h > h_max:
+                    h = h_max
+        else:
+            stats[ly.S_NREJ] += 1
+            h = h_step * max(0.2, 0.9 * err ** _EXPO)
+            if h < H_FLOOR_S:
+                stats[ly.S_FAIL] = 1
+                stats[ly.S_HFAIL] = h
+                break
+    stats[ly.S_TEND] = t
+    for i in range(n_out):
+        aux_out[i, ly.A_NSEAT_MAX] = max(seat_max[i], aux_out[i, ly.A_NSEAT])
+        aux_out[i, ly.A_NRET_MAX] = max(ret_max[i], aux_out[i, ly.A_NRET])
+    return t_out, y_out, aux_out, stats
