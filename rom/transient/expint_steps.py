@@ -20,7 +20,8 @@ INV_FACT = np.array([1.0 / math.factorial(k) for k in range(3, 21)])
 
 @kernel_njit
 def phi_functions(x):
-    """``exp(x), phi_1(x), phi_2(x), phi_3(x)`` of a complex x.
+    """``exp(x), phi_1(x), phi_2(x), phi_3(x)`` of a complex or a real x (numba compiles
+    one version per type: the modes' complex lambdas, the film forces' real ones).
 
     ``phi_k(x) = sum_n x^n / (n + k)!``: below ``|x| = 1`` from the series of phi_3
     and the exact recurrence ``phi_{k-1} = 1/(k-1)! + x phi_k`` (no cancellation);
@@ -31,7 +32,7 @@ def phi_functions(x):
     if a < 1.0:
         # terms of the series kept: |x|^N / (N + 3)! < 2e-17 (1e-16 of phi_3 >= 1/6 e^-1)
         n_terms = 7 if a < 1.0 / 64.0 else (10 if a < 0.125 else (14 if a < 0.5 else 18))
-        p3 = 0.0 + 0.0j
+        p3 = x * 0.0  # a zero of x's type
         for k in range(n_terms - 1, -1, -1):
             p3 = p3 * x + INV_FACT[k]
         p2 = 0.5 + x * p3
@@ -39,26 +40,6 @@ def phi_functions(x):
         e = 1.0 + x * p1
         return e, p1, p2, p3
     e = np.exp(x)
-    p1 = (e - 1.0) / x
-    p2 = (p1 - 1.0) / x
-    p3 = (p2 - 0.5) / x
-    return e, p1, p2, p3
-
-
-@kernel_njit
-def phi_functions_real(x):
-    """:func:`phi_functions` of a real x (the film forces' real lambdas)."""
-    a = abs(x)
-    if a < 1.0:
-        n_terms = 7 if a < 1.0 / 64.0 else (10 if a < 0.125 else (14 if a < 0.5 else 18))
-        p3 = 0.0
-        for k in range(n_terms - 1, -1, -1):
-            p3 = p3 * x + INV_FACT[k]
-        p2 = 0.5 + x * p3
-        p1 = 1.0 + x * p2
-        e = 1.0 + x * p1
-        return e, p1, p2, p3
-    e = math.exp(x)
     p1 = (e - 1.0) / x
     p2 = (p1 - 1.0) / x
     p3 = (p2 - 0.5) / x
@@ -105,8 +86,8 @@ def coefficients(h, lam, osc, cf):
 def coefficients_real(h, lam_f, cff):
     """:func:`coefficients` of the film forces, whose lambdas are real (``cff`` real)."""
     for k in range(lam_f.shape[0]):
-        eh, p1h, p2h, p3h = phi_functions_real(0.5 * h * lam_f[k])
-        e1, p1, p2, p3 = phi_functions_real(h * lam_f[k])
+        eh, p1h, p2h, p3h = phi_functions(0.5 * h * lam_f[k])
+        e1, p1, p2, p3 = phi_functions(h * lam_f[k])
         _weights(cff, k, eh, p1h, p2h, p3h, e1, p1, p2, p3)
 
 
@@ -199,5 +180,5 @@ def dense_film(theta, h, y, f0, nst, lam_f, out):
         f1, f4, f5 = nst[0, i], nst[3, i], nst[4, i]
         a = 4.0 * f5 - 3.0 * f1 - f4
         b = 2.0 * f1 - 4.0 * f5 + 2.0 * f4
-        e, p1, p2, p3 = phi_functions_real(theta * h * lam_f[k])
+        e, p1, p2, p3 = phi_functions(theta * h * lam_f[k])
         out[i] = e * y[i] + theta * h * (p1 * f1 + theta * p2 * a + 2.0 * theta * theta * p3 * b)
