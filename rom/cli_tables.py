@@ -136,7 +136,8 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
                         "marked unconverged ('not run')")
     t.add_argument("--reevaluate", action="store_true",
                    help="judge finished unconverged cases again with the current convergence "
-                        "criteria (after a change of the criteria)")
+                        "criteria (after a change of the criteria), and rejected time "
+                        "averages with the current acceptance, from their stored windows")
     t.add_argument("--retry-failed", action="store_true",
                    help="rerun unconverged levels from the nearest converged higher dp level of "
                         "the same lift (continuation downwards) or lower one, else from the "

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from rom.cfd.averaging import (
+    AVERAGE_FILE,
     BALANCE_TOL,
     DRIFT_TOL,
     TimeAverage,
@@ -76,7 +77,9 @@ class FakeRuns:
             self.average_calls.append(Path(steady_dir).name)
             self.average_kw = kw
             Path(dest).mkdir(parents=True, exist_ok=True)
-            return replace(self.average, case_dir=str(dest))
+            avg = replace(self.average, case_dir=str(dest))
+            (Path(dest) / AVERAGE_FILE).write_text(json.dumps(asdict(avg)))
+            return avg
 
         def p_star(d, case, s_m=None, *, field="p"):  # noqa: ANN001
             assert field == "pMean" and Path(d).name == "time_average"
@@ -100,7 +103,7 @@ def test_acceptance_criteria() -> None:
     bad = acceptance(_average(storage_kg_s=0.0))
     assert len(bad) == 1 and "inlet - outlet - storage" in bad[0]
     bad = acceptance(_average(mdot_in_rel_drift=2 * DRIFT_TOL))
-    assert len(bad) == 1 and "mdot_in drifts by +1.00e-02" in bad[0]
+    assert len(bad) == 1 and f"mdot_in drifts by {2 * DRIFT_TOL:+.2e}" in bad[0]
     bad = acceptance(_average(force_rel_drift=-2 * DRIFT_TOL))
     assert len(bad) == 1 and "force drifts" in bad[0]
     bad = acceptance(_average(completed=False, stop_reason="time step collapsed to 1e-17 s"))
@@ -178,6 +181,41 @@ def test_rejected_average_leaves_the_point_unconverged(
     fake.average_calls.clear()
     run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False, averaging=AVG)
     assert fake.average_calls == []
+
+
+def test_reevaluate_judges_a_rejected_average_again_without_running_it(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import rom.cfd.averaging as ca
+
+    fake = FakeRuns(steady_bad={"L00_dp00", "L00_dp01"})
+    fake.install(monkeypatch)
+    fake.average = _average(mdot_in_rel_drift=0.02)
+    res = run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False, averaging=AVG)
+    assert [r.converged for r in res[0]] == [False, False]
+    # the second level's window timed out: it lacks the end of its window
+    timed_out = _average(mdot_in_rel_drift=0.02, completed=False,
+                         stop_reason="timed out after 1800 s")
+    (tmp_path / "L00_dp01" / "time_average" / AVERAGE_FILE).write_text(
+        json.dumps(asdict(replace(timed_out, case_dir="x"))))
+    second = json.loads((tmp_path / "L00_dp01" / "result.json").read_text())
+    second["status"] = "time average timed out"
+    (tmp_path / "L00_dp01" / "result.json").write_text(json.dumps(second))
+    fake.steady_calls.clear()
+    fake.average_calls.clear()
+    # a criterion that now admits a 2 % drift (a change of the criteria)
+    monkeypatch.setattr(ca, "DRIFT_TOL", 0.03)
+    res = run_batch(_case, [1e-4], [3e4, 6e4], tmp_path, progress=False, averaging=AVG,
+                    reevaluate=True)
+    first, second_res = res[0]
+    assert fake.steady_calls == [] and fake.average_calls == []  # nothing ran
+    assert first.converged and first.time_averaged
+    assert first.reason.startswith("time-averaged: window 0.0001-0.0003 s, 1500 steps, "
+                                   "drift mdot_in +2.0e-02")
+    assert first.reason.endswith("(steady run: residual h 8.5e-03 >= 1e-04)")
+    assert first.mdot_kg_s == 1.02e-3 and first.force_n == 0.9
+    assert first.wall_time_s == pytest.approx(60.0)  # steady 10 s + window 50 s, once
+    assert json.loads((tmp_path / "L00_dp00" / "result.json").read_text())["converged"]
+    assert not second_res.converged  # a timed-out window is not judged again
 
 
 def test_resume_averages_what_an_earlier_batch_left_unconverged(

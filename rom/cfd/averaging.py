@@ -29,11 +29,20 @@ __all__ = [
 AVERAGE_FILE = "average.json"
 """File of a time-accurate case that holds its :class:`TimeAverage`."""
 
-DRIFT_TOL = 5e-3
+DRIFT_TOL = 1e-2
 """Largest accepted |drift| (mean of the window's second half over its first half, minus
-1) of the inlet mass flow and of the reed force.  A statistically steady window drifts
-by its sampling noise only (0.04-0.3 % at 0.2 mm with a 0.4 ms window); 0.5 % keeps the
-bias of the mean well inside the tables' 2 % mesh target."""
+1) of the inlet mass flow and of the reed force.
+
+A statistically steady window drifts by its sampling noise only (0.04-0.3 % at 0.2 mm
+with a 0.4 ms window).  A window that still relaxes leaves its mean off the stationary
+value by about its drift d (the mean sits d/2 from the second half's, and the asymptote
+a similar amount further on).  Counted as an uncertainty in quadrature with the table's
+mesh uncertainty U, d <= U/3 raises the point's uncertainty by at most
+sqrt(1 + 1/9) - 1 = 5 %.  U of the disk tables is 2.4-3.5 % in alpha and 0.7-4.5 % in
+c_pv between 0.1 and 0.2 mm and 3.4 / 4.0 % at full lift (docs/cfd_tables.md, "Mesh
+independence"), so U/3 = 1 %.  (It was 0.5 %, a share of the former 2 % mesh target
+that the per-point mesh uncertainty replaced; the force drifts by 0.01-0.04 % at the
+small lifts where the inlet flow drifts by 0.5-1 %.)"""
 
 BALANCE_TOL = 5e-3
 """Largest accepted |mean inlet - mean outlet - d(stored mass)/dt| / mean inlet over the

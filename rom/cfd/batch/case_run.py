@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from rom.cfd.averaging import TimeAveraging, acceptance
+from rom.cfd.averaging import TimeAverage, TimeAveraging, acceptance
 from rom.cfd.batch.records import (
     TIME_AVERAGE_DIR,
     CaseResult,
@@ -39,7 +39,8 @@ from rom.cfd.commands import SlurmMissing
 from rom.cfd.foam import OpenFoamMissing
 from rom.cfd.kind import CfdCase
 
-__all__ = ["post_fields", "reevaluate_case", "run_one", "run_one_async", "time_average_async"]
+__all__ = ["judge_average", "post_fields", "reaccept_average", "reevaluate_case", "run_one",
+           "run_one_async", "time_average_async"]
 
 
 def post_fields(post: Any) -> dict[str, Any]:
@@ -131,7 +132,6 @@ async def time_average_async(case: CfdCase, case_dir: Path, res: CaseResult,
     and counts as converged (status ``TIME_AVERAGED``); otherwise it stays unconverged
     with the reasons.  ``result.json`` is rewritten atomically either way.
     """
-    from rom.cfd import post as cfd_post
     from rom.cfd import time_average as cfd_ta
 
     steady = f"steady run: {res.reason}"
@@ -149,14 +149,30 @@ async def time_average_async(case: CfdCase, case_dir: Path, res: CaseResult,
                       f"{str(exc)[:300]} ({steady})", log_tail=log_tail(ta_dir))
         write_result(case_dir, new)
         return new
+    return judge_average(case, case_dir, res, avg, label, steady, res.wall_time_s)
+
+
+def judge_average(case: CfdCase, case_dir: Path, res: CaseResult, avg: TimeAverage,
+                  label: str, steady: str, steady_wall_s: float) -> CaseResult:
+    """The result a time average ``avg`` of the steady case ``res`` gives; written
+    atomically to ``case_dir/result.json``.
+
+    ``steady`` says how the steady run ended (kept in the reason), ``steady_wall_s`` what
+    it took; ``label`` is the averaging's
+    :meth:`~rom.cfd.averaging.TimeAveraging.label`.
+    """
+    from rom.cfd import post as cfd_post
+    from rom.cfd import time_average as cfd_ta
+
+    ta_dir = case_dir / TIME_AVERAGE_DIR
     reasons = acceptance(avg)
     p_star = cfd_post.reed_pressure_star(ta_dir, case, field=cfd_ta.MEAN_FIELD)
     if not np.all(np.isfinite(p_star)):
         reasons.append("no time-mean reed pressure sampled")
-    stats = (f"window {averaging.discard_s:g}-{averaging.duration_s:g} s, {avg.n_steps} steps,"
+    stats = (f"window {avg.discard_s:g}-{avg.duration_s:g} s, {avg.n_steps} steps,"
              f" drift mdot_in {avg.mdot_in_rel_drift:+.1e} force {avg.force_rel_drift:+.1e},"
              f" in/out {avg.balance:.1e}")
-    wall = res.wall_time_s + avg.wall_time_s
+    wall = steady_wall_s + avg.wall_time_s
     if reasons:
         status = (CaseStatus.AVERAGE_TIMED_OUT if avg.timed_out
                   else CaseStatus.AVERAGE_REJECTED)
@@ -176,6 +192,28 @@ async def time_average_async(case: CfdCase, case_dir: Path, res: CaseResult,
             wall_time_s=wall)
     write_result(case_dir, new)
     return new
+
+
+_STEADY_MARK = "; steady run: "
+
+
+def reaccept_average(res: CaseResult, case: CfdCase, case_dir: Path) -> CaseResult:
+    """Judge a rejected time average again under the current
+    :func:`rom.cfd.averaging.acceptance`, from its stored ``average.json`` and mean
+    fields, without running anything; rewrite the result.
+
+    Only a completed window can be judged again (a timed-out one lacks the end of its
+    window); other results are returned unchanged.
+    """
+    from rom.cfd.averaging import read_average
+
+    avg = read_average(case_dir / TIME_AVERAGE_DIR)
+    if (res.case_status is not CaseStatus.AVERAGE_REJECTED or avg is None
+            or not avg.completed or _STEADY_MARK not in res.reason):
+        return res
+    steady = "steady run: " + res.reason.rsplit(_STEADY_MARK, 1)[1].removesuffix(")")
+    return judge_average(case, case_dir, res, avg, res.averaging, steady,
+                         res.wall_time_s - avg.wall_time_s)
 
 
 def reevaluate_case(res: CaseResult, case: CfdCase, case_dir: Path) -> CaseResult:

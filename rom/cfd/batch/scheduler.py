@@ -27,7 +27,12 @@ from pathlib import Path
 import numpy as np
 
 from rom.cfd.averaging import TimeAveraging
-from rom.cfd.batch.case_run import reevaluate_case, run_one_async, time_average_async
+from rom.cfd.batch.case_run import (
+    reaccept_average,
+    reevaluate_case,
+    run_one_async,
+    time_average_async,
+)
 from rom.cfd.batch.records import (
     BatchError,
     CaseResult,
@@ -139,7 +144,10 @@ def run_batch(make_case: CaseFactory, lifts_m: Sequence[float] | np.ndarray,
         Judge every finished, unconverged (not crashed or failed) case again from its
         outputs with the current criteria of :mod:`rom.cfd.post` (after a change of the
         criteria); its reason then starts with "re-evaluated".  Such cases are those of
-        status ``UNCONVERGED`` (:class:`rom.cfd.batch.records.CaseStatus`).
+        status ``UNCONVERGED`` (:class:`rom.cfd.batch.records.CaseStatus`).  A case of
+        status ``AVERAGE_REJECTED`` whose window completed is judged again by
+        :func:`rom.cfd.averaging.acceptance` from its stored means
+        (:func:`rom.cfd.batch.case_run.reaccept_average`), without a run.
     averaging : rom.cfd.averaging.TimeAveraging or None
         Continue every unconverged (not crashed or failed) steady case in physical time
         and use its window means if they pass the acceptance criteria (see the module
@@ -190,7 +198,9 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
         return rerun_errors and not assemble_only and is_error(r)
 
     def reevaluates(r: CaseResult) -> bool:
-        return reevaluate and not r.converged and r.case_status is CaseStatus.UNCONVERGED
+        # a rejected time average is judged again from its stored window (no run)
+        return reevaluate and not r.converged and r.case_status in (
+            CaseStatus.UNCONVERGED, CaseStatus.AVERAGE_REJECTED)
 
     def reworked(r: CaseResult) -> bool:
         """Whether this run changes a stored result (the chain's decisions, in order)."""
@@ -229,7 +239,9 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
                 res = None  # run_one_async clears the folder
             if res is not None:
                 if reevaluates(res):
-                    res = reevaluate_case(res, case, d)
+                    res = (reaccept_average(res, case, d)
+                           if res.case_status is CaseStatus.AVERAGE_REJECTED
+                           else reevaluate_case(res, case, d))
                 if averaging is not None and not assemble_only and wants_average(res):
                     async with slots:
                         show_running(d.name, "time average")
