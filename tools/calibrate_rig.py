@@ -57,7 +57,10 @@ def main(argv: list[str] | None = None) -> int:
     overrides = {}
     for item in args.set:
         key, _, value = item.partition("=")
-        overrides[key] = float(value)
+        try:
+            overrides[key] = float(value)
+        except ValueError:  # a string key, e.g. tables.file
+            overrides[key] = value
     scene = load_scene(args.scene, overrides)
     s = scene.source
     x = np.log([s.solenoid_area_m2, s.line_volume_m3])
