@@ -36,12 +36,13 @@ from rom.baseline.rig_1d import Rig1D
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
 from rom.results.result import Result
-from rom.scene import Scene
+from rom.scene import Scene, SceneError
 from rom.sources.arrays import source_arrays
 from rom.sources.codes import SourceCode
 from rom.structure.area import flow_area_m2
 from rom.structure.bodies import build_structure
 from rom.structure.statics import rayleigh_mass, solve_static, tangent_modes
+from rom.transient.budget import BUDGET_FACTOR, contact_frequency_rad_s
 from rom.transient.contact import (
     approach_speed_floor_coefficient,
     contact_force,
@@ -155,6 +156,33 @@ def lumped_film(prm: OneDofParameters, x: float, h_floor_m: float, p_a: float
     else:
         out += [0.0, 0.0]
     return out[0], out[1], out[2], out[3]
+
+
+def _step_budget(scene: Scene) -> int:
+    """``run.max_steps``, or when 0 :data:`~rom.transient.budget.BUDGET_FACTOR` times the
+    steps the 1D model should need at most: Radau (L-stable) takes up to 10
+    ``run.max_step_s`` in free flight and resolves the contact's oscillation
+    (:func:`~rom.transient.budget.contact_frequency_rad_s`) while it touches; the whole
+    run in contact at one step per radian is the most, plus 1000 for the start."""
+    if scene.run.max_steps > 0:
+        return int(scene.run.max_steps)
+    rate = max(1.0 / (10.0 * scene.run.max_step_s), contact_frequency_rad_s(scene))
+    return int(BUDGET_FACTOR * scene.run.duration_s * rate) + 1000
+
+
+def _check_initial_lift(scene: Scene, x0: float, prm: OneDofParameters) -> None:
+    """Refuse an initial lift inside the seat or beyond the retainer (as the modal ROM,
+    :mod:`rom.transient.initial_contact`: a start inside a contact holds a contact
+    force no impact built up)."""
+    lo = 0.0 if prm.seat_stiffness > 0.0 else -np.inf
+    hi = prm.x_max_m
+    if lo <= x0 <= hi:
+        return
+    what = "the seat" if x0 < lo else "the retainer (retainer.lift_at_bore_m)"
+    allowed = " and ".join(p for p in ((f">= {lo:g}" if np.isfinite(lo) else ""),
+                                       (f"<= {hi:g}" if np.isfinite(hi) else "")) if p)
+    raise SceneError(f"initial.bore_lift_m = {x0!r} starts the 1D model inside {what}, a "
+                     f"contact force no impact built up; allowed for this scene: {allowed} m")
 
 
 def simulate_1d(scene: Scene) -> Result:
@@ -272,6 +300,7 @@ def simulate_1d(scene: Scene) -> Result:
                          e["dfs"], e["dfr"]])
 
     x0 = scene.initial.bore_lift_m
+    _check_initial_lift(scene, x0, prm)
     rig0 = rig.initial() if rig is not None else [0.0] * 5
     y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0, 0.0, 0.0])
     t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,
@@ -280,11 +309,18 @@ def simulate_1d(scene: Scene) -> Result:
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
     accepted = [0]
+    budget = _step_budget(scene)
 
     class CountingRadau(Radau):
-        """scipy's Radau, counting accepted steps (a successful ``_step_impl`` is one)."""
+        """scipy's Radau, counting accepted steps (a successful ``_step_impl`` is one),
+        and failing at the step budget."""
 
         def _step_impl(self) -> tuple[bool, str | None]:
+            if accepted[0] >= budget:
+                return False, (f"the step budget of {budget} accepted steps is used up "
+                               f"(run.max_steps = {scene.run.max_steps}, 0: {BUDGET_FACTOR} "
+                               f"times the steps the scene should need): the step collapsed; "
+                               f"raise run.max_step_s or run.max_steps")
             ok, message = super()._step_impl()
             if ok:
                 accepted[0] += 1
@@ -306,6 +342,12 @@ def simulate_1d(scene: Scene) -> Result:
     if not np.isfinite(sol.y).all():
         raise SolveFailed(f"{where}, but its state is not finite: the solution diverged. "
                           f"Change {keys}")
+    bound = scene.reed.free_length_m  # as the modal ROM's (rom.transient.simulate.lift_bound_m)
+    if np.abs(sol.y[0]).max() > bound:
+        raise SolveFailed(f"{where}, but its lift reached {np.abs(sol.y[0]).max():.3g} m, "
+                          f"beyond the bound +-{bound:.3g} m (reed.free_length_m: no "
+                          f"small-deflection beam gets there): the solution diverged. "
+                          f"Change {keys}")
     if rig is not None:
         rig.outside = 0.0  # judged on the solution's samples, not on trial stages
     ev = []
@@ -324,7 +366,10 @@ def simulate_1d(scene: Scene) -> Result:
     x_tot = col("x_tot")
     if not all(np.isfinite(col(k)).all() for k in ev[0]):
         raise SolveFailed(f"{where}, but its outputs are not finite. Change {keys}")
-    impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1))
+    # without a seat (contact.seat = false) the reed swings through the seat plane: no
+    # impact and no penetration there
+    seat = prm.seat_stiffness > 0.0
+    impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1)) if seat else 0
     extrapolation = sampled_extrapolation(col("x"), col("dp"), lg, dg)
     impacts_r = int(np.sum(np.diff((col("x") >= prm.x_max_m).astype(int)) == 1))
     return Result(
@@ -346,7 +391,7 @@ def simulate_1d(scene: Scene) -> Result:
                "contacts": sol.contacts,
                "impacts_seat": impacts, "impacts_retainer": impacts_r,
                "setup_time_s": setup,
-               "max_seat_penetration_m": float(max(0.0, -col("x").min())),
+               "max_seat_penetration_m": float(max(0.0, -col("x").min())) if seat else 0.0,
                "max_retainer_penetration_m": float(max(0.0, col("x").max() - prm.x_max_m)),
                "extrapolation": extrapolation,
                "extrapolation_notes": extrapolation_notes(extrapolation, "output samples"),

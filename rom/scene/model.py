@@ -7,6 +7,7 @@ checks (geometry that must fit together, output that must fit in memory) follow.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -298,6 +299,12 @@ def _check_consistency(sc: Scene) -> None:
         raise SceneError(
             f"run.output_interval_s = {run.output_interval_s!r}: allowed <= run.duration_s = "
             f"{run.duration_s!r}"
+        )
+    if run.max_steps > 0 and run.duration_s / run.max_step_s > run.max_steps:
+        raise SceneError(
+            f"run.max_steps = {run.max_steps}: run.duration_s / run.max_step_s = "
+            f"{run.duration_s / run.max_step_s:.6g} steps are needed in free flight alone; "
+            f"allowed 0 (automatic) or >= {math.ceil(run.duration_s / run.max_step_s)}"
         )
     if sc.source.kind == "prescribed" and not sc.source.csv:
         raise SceneError("source.csv = '': source.kind = 'prescribed' needs a CSV file "

@@ -78,15 +78,26 @@ class RetainerSection:
 
 @dataclass(frozen=True)
 class ContactSection:
-    stiffness_n_m25: float = _f(2.4e12, "Hertz contact stiffness per reed length, "
-                                "force/length = k * delta^1.5", lo=0.0, lo_open=True)
+    stiffness_n_m25: float = _f(
+        2.4e12, "Hertz contact stiffness per reed length, force/length = k * delta^1.5. "
+        "Within 1e9 ... 1e15: the contact's frequency, sqrt(1.5 k d^0.5 / (rho t b)), grows "
+        "as sqrt(k) and sets the step in contact; at 1e15 it is 20 times the reference's "
+        "(1.1e6 rad/s at 2.4e12), 2.2e7 rad/s; below 1e9 the reed sinks into the seat by "
+        "more than 0.1 mm under a 10 bar load (penetration ~ (p b / k)^(2/3)), no contact "
+        "of steel", lo=1e9, hi=1e15)
     restitution: float = _f(0.7, "coefficient of restitution of an impact, at every impact "
                             "speed (the contact damping is scaled by each contact's own "
                             "approach speed)", lo=0.0, hi=1.0, lo_open=True)
-    penetration_tolerance_m: float = _f(10e-6, "largest penetration accepted (a run exceeding "
-                                        "it is flagged), and the gap down to which the "
-                                        "squeeze film grows (held below it)",
-                                        lo=0.0, lo_open=True)
+    penetration_tolerance_m: float = _f(
+        10e-6, "largest penetration accepted (a run exceeding it is flagged), and the gap "
+        "down to which the squeeze film grows (held below it). At least 1 um: below it the "
+        "gap is within 15 mean free paths of the gas at 1 bar (nitrogen: 65 nm), where slip "
+        "lowers the film's damping by 30 % and more (Veijola's mu / (1 + 9.638 Kn^1.159)), "
+        "which the continuum film law does not model, and the film's stiffness p_a A / h "
+        "grows the steps (first 12 ms of discharge-60bar: 4.3k steps at 10 um, 10k at "
+        "1 um, 23k at 0.1 um). At most 0.1 mm: above it the film is held over a sixth of "
+        "the reference stroke, and a penetration that deep is no contact",
+        lo=1e-6, hi=1e-4)
     seat: bool = _f(True, "false: no valve plate under the reed (free swing through the seat "
                     "plane, as in a manual excitation test of the bare reed)")
     squeeze_film: bool = _f(True, "gas squeeze film between reed and seat and between reed "
@@ -155,18 +166,41 @@ class SourceSection:
 @dataclass(frozen=True)
 class InitialSection:
     bore_lift_m: float = _f(0.0, "initial lift at the bore axis (static deflection shape)")
-    bore_velocity_m_s: float = _f(0.0, "initial velocity at the bore axis (same shape)")
+    bore_velocity_m_s: float = _f(
+        0.0, "initial velocity at the bore axis (same shape). Within +-50 m/s: steel striking "
+        "steel at v has a contact stress of about v sqrt(E rho) = 40 MPa per m/s, beyond "
+        "the yield stress of spring steel (~2 GPa) above 50 m/s, where no elastic contact "
+        "law holds (a reed valve strikes at 0.1-5 m/s)", lo=-50.0, hi=50.0)
 
 
 @dataclass(frozen=True)
 class RunSection:
     duration_s: float = _f(0.16, "simulated time", lo=0.0, lo_open=True, hi=10.0)
-    output_interval_s: float = _f(1.0e-5, "sampling interval of the time series",
-                                  lo=0.0, lo_open=True)
-    rtol: float = _f(1e-5, "integrator relative tolerance", lo=1e-12, hi=1e-1)
+    output_interval_s: float = _f(
+        1.0e-5, "sampling interval of the time series. At least 1e-9 s: the fastest motion "
+        "an allowed scene has, a contact at contact.stiffness_n_m25 = 1e15 (2.2e7 rad/s), "
+        "has a period of 2.9e-7 s; closer samples resolve nothing and each costs a load "
+        "evaluation and a row of the output (the scene is also refused when the samples "
+        "would not fit in half the memory)", lo=1e-9)
+    rtol: float = _f(1e-5, "integrator relative tolerance. Within 1e-12 ... 0.1: below 1e-12 "
+                     "the error estimate is round-off (1e-16 of every state, times the "
+                     "stages' cancellation), so steps shrink without limit; above 0.1 the "
+                     "estimate no longer controls the error", lo=1e-12, hi=1e-1)
     atol_lift_m: float = _f(1e-9, "integrator absolute tolerance on deflections",
                             lo=1e-15, hi=1e-4)
-    max_step_s: float = _f(2e-5, "largest integrator step", lo=0.0, lo_open=True)
+    max_step_s: float = _f(
+        2e-5, "largest integrator step. At least 1e-8 s: nothing an allowed scene has needs "
+        "a smaller one (the fastest contact, 2.2e7 rad/s, is resolved at omega h = 0.22), "
+        "and a run takes at least run.duration_s / max_step_s steps (1.6e7 for 0.16 s at "
+        "1e-8 s, some minutes)", lo=1e-8)
+    max_steps: int = _f(
+        0, "step budget: a run taking more steps (accepted and rejected) fails with an "
+        "error instead of running on with a collapsed step. 0 = automatic: 10 times the "
+        "steps the scene should need at most, run.duration_s * max(1 / run.max_step_s, "
+        "omega / 1) with omega the fastest of the highest kept mode and the contact "
+        "frequency (rom.transient.simulate.expected_steps; the shipped scenes take 8-25 % "
+        "of that figure, a tenth of the budget). Must allow run.duration_s / "
+        "run.max_step_s", lo=0)
 
 
 @dataclass(frozen=True)

@@ -81,9 +81,13 @@ def _warm(scene: Scene | None, t0: float) -> float:
     sc = asm.scene
     if not kn.integrate.signatures:
         # one output interval compiles the kernel (or loads it from numba's cache)
+        from rom.transient.budget import lift_bound_m
+        from rom.transient.simulate import step_budget
+
+        # the arguments' types are the run's (rom.transient.simulate.run_assembled)
         kn.integrate(asm.y0, 0.0, sc.run.output_interval_s, sc.run.output_interval_s,
                      sc.run.rtol, asm.atol, sc.run.max_step_s, 0.0, asm.par, asm.st, asm.fl,
-                     asm.gs, asm.src)
+                     asm.gs, asm.src, step_budget(asm), lift_bound_m(sc))
     return time.perf_counter() - t0
 
 

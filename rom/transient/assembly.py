@@ -26,6 +26,7 @@ from rom.transient.contact import (
     squeeze_film_areas,
     squeeze_film_coefficients,
 )
+from rom.transient.initial_contact import check_initial_contact
 from rom.transient.inputs import (
     SceneResources,
     check_scene_resources,
@@ -206,6 +207,8 @@ def assemble_from(scene: Scene, resources: SceneResources, st_: Structure, gas: 
           *(np.array(a) for a in vg))
     src = (src_arr.t_s, src_arr.p0_pa)
     q0, qd0 = initial_modal_state(st_, scene.initial.bore_lift_m, scene.initial.bore_velocity_m_s)
+    check_initial_contact(scene, st_.phi_contact @ initial_modal_state(st_, 1.0, 0.0)[0],
+                          st_.contact_s_m, k_seat, k_ret, gap)
     y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), rig0, np.zeros(2 * nc)])
     # Absolute tolerances in an energy norm: the deflection tolerance is mapped through
     # each mode's largest amplitude and scaled by omega_1/omega_j, velocities by omega_1.

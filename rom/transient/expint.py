@@ -79,6 +79,18 @@ from rom.transient.kernel_contact import (
 H_FLOOR_S = 1e-14
 """A rejected step shrinking below this gives up the run (``S_FAIL``)."""
 
+# Why a run stopped early, in ``stats[ly.S_FAIL]`` (0: it reached t1). ``S_HFAIL`` holds
+# the step size that fell below H_FLOOR_S (FAIL_GAVE_UP, FAIL_NONFINITE), the steps
+# taken (FAIL_BUDGET) or the bore lift reached (FAIL_DIVERGED).
+FAIL_GAVE_UP = 1.0
+"""Rejected steps shrank below :data:`H_FLOOR_S` on finite error estimates."""
+FAIL_BUDGET = 2.0
+"""Accepted plus rejected steps reached ``max_steps``."""
+FAIL_DIVERGED = 3.0
+"""An accepted step's bore lift left ``[-lift_bound_m, lift_bound_m]`` (or is NaN)."""
+FAIL_NONFINITE = 4.0
+"""As FAIL_GAVE_UP, but the last error estimate was not finite (NaN or inf loads)."""
+
 FLUSH_REL = 1e-150
 """A modal coordinate below this times its absolute tolerance is set to zero."""
 
@@ -139,7 +151,7 @@ def _loads(t, y, par, st, fl, gs, src, vin, n, aux, nm, iq, iv, om, ze, osc, f0,
 
 @njit(cache=True)
 def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
-              par, st, fl, gs, src):
+              par, st, fl, gs, src, max_steps=0, lift_bound_m=math.inf):
     """Integrate from t0 to t1 and sample every ``dt_out``.
 
     ``fixed_step > 0`` disables error control (used by the convergence-order
@@ -148,15 +160,19 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     number of states before the film forces (the RMS over those when the films err
     nothing).
 
+    ``max_steps > 0`` stops the run after that many steps (accepted and rejected), and
+    an accepted step whose bore lift is not within ``+-lift_bound_m`` stops it too
+    (a diverged solution); the caller derives both (:mod:`rom.transient.simulate`).
+
     Returns
     -------
     t_out, y_out, aux_out, stats
         Samples, and the counters in the ``S_*`` slots. ``ly.S_ERRLIFT`` is the
         sum over steps of the embedded local-error estimate of the bore-axis
         lift: an estimate of the global error in lift (m). ``ly.S_TEND`` is the
-        time reached; when the step size fell below :data:`H_FLOOR_S`,
-        ``ly.S_FAIL`` is 1, ``ly.S_HFAIL`` that step, and the samples after
-        ``S_TEND`` are zeros (not a solution).
+        time reached; when the run stopped early, ``ly.S_FAIL`` says why (the
+        ``FAIL_*`` codes of this module), ``ly.S_HFAIL`` holds the figure named there,
+        and the samples after ``S_TEND`` are zeros (not a solution).
     """
     ny = y0.shape[0]
     nr = int(par[ly.P_NR])
@@ -228,6 +244,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     in_seat = aux[ly.A_NSEAT] > 0
     in_ret = aux[ly.A_NRET] > 0
     while t < t1 - 1e-15 * abs(t1) and i_out < n_out + 1:
+        if max_steps > 0 and stats[ly.S_NACC] + stats[ly.S_NREJ] >= max_steps:
+            stats[ly.S_FAIL] = FAIL_BUDGET
+            stats[ly.S_HFAIL] = stats[ly.S_NACC] + stats[ly.S_NREJ]
+            break
         h_step = h
         if fixed_step <= 0:
             h_step = contact_step_limit(h, y, nst[0], par, st, lam, iq, iv, osc, exc,
@@ -313,6 +333,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             if h_step < stats[ly.S_HMIN]:
                 stats[ly.S_HMIN] = h_step
             # aux now holds the outputs at the accepted end point.
+            if not abs(aux[ly.A_LIFT]) <= lift_bound_m:  # NaN fails the test too
+                stats[ly.S_FAIL] = FAIL_DIVERGED
+                stats[ly.S_HFAIL] = aux[ly.A_LIFT]
+                break
             if aux[ly.A_PENSEAT] > stats[ly.S_MAXPEN_SEAT]:
                 stats[ly.S_MAXPEN_SEAT] = aux[ly.A_PENSEAT]
             if aux[ly.A_PENRET] > stats[ly.S_MAXPEN_RET]:
@@ -347,9 +371,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                     h = h_max
         else:
             stats[ly.S_NREJ] += 1
-            h = h_step * max(0.2, 0.9 * err ** _EXPO)
+            # a NaN estimate (non-finite loads) shrinks the step by the largest factor
+            h = h_step * (max(0.2, 0.9 * err ** _EXPO) if np.isfinite(err) else 0.2)
             if h < H_FLOOR_S:
-                stats[ly.S_FAIL] = 1
+                stats[ly.S_FAIL] = FAIL_GAVE_UP if np.isfinite(err) else FAIL_NONFINITE
                 stats[ly.S_HFAIL] = h
                 break
     stats[ly.S_TEND] = t

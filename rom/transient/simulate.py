@@ -18,27 +18,87 @@ from rom.results.result import Result
 from rom.scene import Scene
 from rom.transient import layout as ly
 from rom.transient.assembly import Assembled, assemble
+from rom.transient.budget import BUDGET_FACTOR, contact_frequency_rad_s, lift_bound_m
 from rom.transient.extrapolation import extrapolation_notes, extrapolation_record
 
 _KEYS_TO_CHANGE = ("run.rtol or run.atol_lift_m (the tolerances), run.max_step_s (a smaller "
                    "largest step), contact.stiffness_n_m25 (a softer contact makes a less "
                    "stiff system) or fidelity.reed_modes (fewer, lower modes)")
 
+def expected_steps(asm: Assembled) -> float:
+    """The steps a run of the assembled scene should need at most (an a priori figure).
+
+    In free flight the exponential integrator takes ``run.max_step_s`` (or fewer,
+    larger steps set by the forcing); near a contact the contact-step limit
+    (:mod:`rom.transient.contact_step`) resolves every mode that can close the gap with
+    ``omega h <= OMEGA_H``, and the contact itself oscillates at
+    :func:`contact_frequency_rad_s`. A run in contact over its whole duration at the
+    fastest of those frequencies is the most it should need: ``duration * max(1 /
+    max_step_s, omega / OMEGA_H)``. The shipped scenes take 8 to 25 % of it (default
+    scene: 37,846 of 157,000).
+    """
+    from rom.transient.contact_step import OMEGA_H
+
+    sc = asm.scene
+    omega = [float(asm.st[0].max()) if asm.st[0].size else 0.0,
+             float(asm.st[2].max()) if asm.st[2].size else 0.0]
+    if sc.contact.seat or sc.retainer.present:
+        omega.append(contact_frequency_rad_s(sc))
+    return sc.run.duration_s * max(1.0 / sc.run.max_step_s, max(omega) / OMEGA_H)
+
+
+def step_budget(asm: Assembled) -> int:
+    """``run.max_steps``, or when it is 0 :data:`BUDGET_FACTOR` times
+    :func:`expected_steps` (plus 1000 for the start): steps, accepted and rejected,
+    after which the run fails instead of running on with a collapsed step."""
+    n = asm.scene.run.max_steps
+    return int(n) if n > 0 else int(BUDGET_FACTOR * expected_steps(asm)) + 1000
+
 
 def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
-                  stats: np.ndarray) -> None:
-    """Raise SolveFailed when the kernel gave up or left a non-finite sample."""
+                  stats: np.ndarray, budget: int) -> None:
+    """Raise SolveFailed when the kernel stopped early or left a non-finite sample."""
+    from rom.transient import expint as kn
+
     t_end = float(stats[ly.S_TEND])
     h_min = float(stats[ly.S_HMIN])
     smallest = (f"smallest accepted step {h_min:.3g} s" if stats[ly.S_NACC] > 0
                 else "no step accepted")
     where = (f"modal ROM ({scene.name}): the integration reached t = {t_end:.6g} s of "
              f"run.duration_s = {scene.run.duration_s:.6g} s")
-    if stats[ly.S_FAIL]:
+    fail = float(stats[ly.S_FAIL])
+    n_acc, n_rej = int(stats[ly.S_NACC]), int(stats[ly.S_NREJ])
+    if fail in (kn.FAIL_GAVE_UP, kn.FAIL_NONFINITE):
+        why = ("; the loads were not finite (NaN or inf) at every step size tried: an input "
+               "(table, source, structure) holds NaN or inf, or the state left the range "
+               "the loads are defined on" if fail == kn.FAIL_NONFINITE else "")
         raise SolveFailed(
             f"{where} and gave up: the step size fell to {float(stats[ly.S_HFAIL]):.3g} s "
-            f"after {int(stats[ly.S_NREJ])} rejected steps ({smallest}); the samples after "
+            f"after {n_rej} rejected steps ({smallest}){why}; the samples after "
             f"that are no solution. Change {_KEYS_TO_CHANGE}")
+    if fail == kn.FAIL_BUDGET:
+        auto = scene.run.max_steps == 0
+        raise SolveFailed(
+            f"{where} and stopped at its step budget: {n_acc + n_rej} steps ({n_acc} "
+            f"accepted, {n_rej} rejected; {smallest}), run.max_steps = "
+            f"{scene.run.max_steps}" + (f" (automatic: {budget}, {BUDGET_FACTOR} times the "
+                                        "steps the scene should need)" if auto else "")
+            + f". A run needs at least run.duration_s / run.max_step_s = "
+            f"{scene.run.duration_s / scene.run.max_step_s:.3g} steps in free flight and more "
+            f"at contacts; far more means a collapsed step: a stiff contact "
+            f"(contact.stiffness_n_m25 = {scene.contact.stiffness_n_m25:g}), a thin film "
+            f"(contact.penetration_tolerance_m = {scene.contact.penetration_tolerance_m:g}) or "
+            f"a tight run.rtol = {scene.run.rtol:g}. Change those or run.max_step_s, or raise "
+            f"run.max_steps if the run needs the steps")
+    if fail == kn.FAIL_DIVERGED:
+        raise SolveFailed(
+            f"{where} and diverged: the bore lift reached {float(stats[ly.S_HFAIL]):.3g} m, "
+            f"beyond the bound +-{lift_bound_m(scene):.3g} m (reed.free_length_m: no "
+            f"small-deflection beam gets there; {smallest}); the samples after that are no "
+            f"solution. Change {_KEYS_TO_CHANGE}")
+    if fail != 0.0:
+        raise SolveFailed(f"{where} and stopped (kernel code {fail:g}); the samples after that "
+                          f"are no solution")
     if stats[ly.S_RIGOUT] > 0.0:
         raise SolveFailed(
             f"{where}: a rig volume's gas state left its equation-of-state table "
@@ -70,13 +130,16 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
     Raises
     ------
     rom.errors.SolveFailed
-        The integrator gave up (its step fell below the kernel's floor) or a
-        sample holds a non-finite value: there is no result.
+        The integrator gave up (its step fell below the kernel's floor), ran past its
+        step budget (:func:`step_budget`), diverged (a bore lift beyond
+        :func:`lift_bound_m`), or a sample holds a non-finite value: there is no
+        result.
     """
     # numba is imported (and the kernel loaded from its cache) only when a run starts.
     from rom.transient import expint as kn
 
     sc = asm.scene
+    budget, bound = step_budget(asm), lift_bound_m(sc)
     compile_s = 0.0
     if not kn.integrate.signatures:
         # The first call in a process compiles the kernel (or loads it from numba's
@@ -85,14 +148,15 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
         t0 = time.perf_counter()
         kn.integrate(asm.y0, 0.0, sc.run.output_interval_s, sc.run.output_interval_s,
                      sc.run.rtol, asm.atol, sc.run.max_step_s, fixed_step_s, asm.par,
-                     asm.st, asm.fl, asm.gs, asm.src)
+                     asm.st, asm.fl, asm.gs, asm.src, budget, bound)
         compile_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     t, y, aux, stats = kn.integrate(
         asm.y0, 0.0, sc.run.duration_s, sc.run.output_interval_s, sc.run.rtol, asm.atol,
-        sc.run.max_step_s, fixed_step_s, asm.par, asm.st, asm.fl, asm.gs, asm.src)
+        sc.run.max_step_s, fixed_step_s, asm.par, asm.st, asm.fl, asm.gs, asm.src, budget,
+        bound)
     wall = time.perf_counter() - t0
-    _check_solved(sc, t, y, aux, stats)
+    _check_solved(sc, t, y, aux, stats, budget)
     nr, nt = asm.structure.n_reed_modes, asm.structure.n_retainer_modes
     ib = ly.rig_start(nr, nt)
     lift_grid, dp_grid = asm.fluid.lift_grid_m, asm.fluid.dp_grid_pa
