@@ -177,15 +177,19 @@ class InitialSection:
 class RunSection:
     duration_s: float = _f(0.16, "simulated time", lo=0.0, lo_open=True, hi=10.0)
     output_interval_s: float = _f(
-        1.0e-5, "sampling interval of the time series. At least 1e-9 s: the fastest motion "
+        1.0e-5, "sampling interval of the time series. At least 1e-8 s: the fastest motion "
         "an allowed scene has, a contact at contact.stiffness_n_m25 = 1e15 (2.2e7 rad/s), "
-        "has a period of 2.9e-7 s; closer samples resolve nothing and each costs a load "
-        "evaluation and a row of the output (the scene is also refused when the samples "
-        "would not fit in half the memory)", lo=1e-9)
-    rtol: float = _f(1e-5, "integrator relative tolerance. Within 1e-12 ... 0.1: below 1e-12 "
-                     "the error estimate is round-off (1e-16 of every state, times the "
-                     "stages' cancellation), so steps shrink without limit; above 0.1 the "
-                     "estimate no longer controls the error", lo=1e-12, hi=1e-1)
+        "has a period of 2.9e-7 s, sampled 29 times by 1e-8 s; closer samples resolve "
+        "nothing, and each costs a load evaluation and a row of output (about 33 us: 1e-8 s "
+        "over the first 12 ms of discharge-60bar took 40 s of integration against 0.16 s at "
+        "1e-5 s; the scene is also refused when the samples would not fit in half the "
+        "memory)", lo=1e-8)
+    rtol: float = _f(
+        1e-5, "integrator relative tolerance. Within 1e-12 ... 0.1: 1e-12 takes 95 times the "
+        "default's steps (first 12 ms of discharge-60bar: 408k against 4.3k at 1e-5), "
+        "tighter ones near the states' round-off (1e-16 relative), which no step size "
+        "can meet; above 0.1 a tolerance asks for no accuracy (10 % of every state)",
+        lo=1e-12, hi=1e-1)
     atol_lift_m: float = _f(1e-9, "integrator absolute tolerance on deflections",
                             lo=1e-15, hi=1e-4)
     max_step_s: float = _f(
@@ -197,10 +201,10 @@ class RunSection:
         0, "step budget: a run taking more steps (accepted and rejected) fails with an "
         "error instead of running on with a collapsed step. 0 = automatic: 10 times the "
         "steps the scene should need at most, run.duration_s * max(1 / run.max_step_s, "
-        "omega / 1) with omega the fastest of the highest kept mode and the contact "
-        "frequency (rom.transient.simulate.expected_steps; the shipped scenes take 8-25 % "
-        "of that figure, a tenth of the budget). Must allow run.duration_s / "
-        "run.max_step_s", lo=0)
+        "omega / 1 * max(1, (1e-5 / run.rtol)^(1/3))) with omega the fastest of the highest "
+        "kept mode and the contact frequency (rom.transient.simulate.expected_steps; the "
+        "shipped scenes take 11-23 % of that figure, a tenth of the budget). Must allow "
+        "run.duration_s / run.max_step_s", lo=0)
 
 
 @dataclass(frozen=True)

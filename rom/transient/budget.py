@@ -24,7 +24,7 @@ def contact_frequency_rad_s(scene: Scene) -> float:
     its tangent stiffness ``1.5 k d^0.5``, the strip's mass ``rho t (1 + coating) b``;
     at ``d = contact.penetration_tolerance_m`` on the narrowest strip (the neck, b =
     ``reed.neck_width_m``) this is the fastest contact oscillation a run should see
-    (the reference scene: 8.1e5 rad/s, next to its highest kept mode's 9.8e5).
+    (the reference scene: 1.08e6 rad/s, next to its highest kept mode's 9.3e5).
     """
     r, c = scene.reed, scene.contact
     mass_per_length = r.density_kg_m3 * r.thickness_m * (1.0 + r.coating_mass_ratio) \

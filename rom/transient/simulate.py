@@ -32,10 +32,12 @@ def expected_steps(asm: Assembled) -> float:
     larger steps set by the forcing); near a contact the contact-step limit
     (:mod:`rom.transient.contact_step`) resolves every mode that can close the gap with
     ``omega h <= OMEGA_H``, and the contact itself oscillates at
-    :func:`contact_frequency_rad_s`. A run in contact over its whole duration at the
-    fastest of those frequencies is the most it should need: ``duration * max(1 /
-    max_step_s, omega / OMEGA_H)``. The shipped scenes take 8 to 25 % of it (default
-    scene: 37,846 of 157,000).
+    :func:`~rom.transient.budget.contact_frequency_rad_s`. A run in contact over its
+    whole duration at the fastest of those frequencies is the most it should need at
+    the default tolerance: ``duration * max(1 / max_step_s, omega / OMEGA_H)``. A
+    tighter ``run.rtol`` shrinks the steps the error estimate sets (an O(h^3) estimate:
+    h ~ rtol^(1/3)), so below 1e-5 the contact term grows by ``(1e-5 / rtol)^(1/3)``.
+    The shipped scenes take 11 to 23 % of it (discharge-60bar: 37,846 of 172,990).
     """
     from rom.transient.contact_step import OMEGA_H
 
@@ -44,7 +46,8 @@ def expected_steps(asm: Assembled) -> float:
              float(asm.st[2].max()) if asm.st[2].size else 0.0]
     if sc.contact.seat or sc.retainer.present:
         omega.append(contact_frequency_rad_s(sc))
-    return sc.run.duration_s * max(1.0 / sc.run.max_step_s, max(omega) / OMEGA_H)
+    tighter = max(1.0, (1e-5 / sc.run.rtol) ** (1.0 / 3.0))
+    return sc.run.duration_s * max(1.0 / sc.run.max_step_s, max(omega) / OMEGA_H * tighter)
 
 
 def step_budget(asm: Assembled) -> int:

@@ -1,0 +1,242 @@
+"""Issue 15 item 4, no silent failure: what a run cannot do ends in a clear error.
+
+A run that runs past its step budget or diverges (a bore lift beyond
+:func:`rom.transient.budget.lift_bound_m`) raises SolveFailed naming the cause and the
+scene keys to change; the CLI exits 1 and writes nothing. Keys that can collapse the
+step have ranges whose reason is in their description; an initial state inside a
+contact is refused; the 1D model honours ``contact.seat``; the table-extrapolation
+note counts only where a coefficient outside the table is used.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import numpy as np
+import pytest
+
+from rom import load_scene, simulate
+from rom.cli import main
+from rom.errors import SolveFailed
+from rom.scene import SceneError
+from rom.transient.assembly import assemble
+from rom.transient.budget import BUDGET_FACTOR, lift_bound_m
+from rom.transient.simulate import expected_steps, run_assembled, step_budget
+
+# ---------------------------------------------------------------------------
+# step budget
+# ---------------------------------------------------------------------------
+
+
+def test_a_run_past_its_step_budget_fails_naming_the_keys() -> None:
+    # The first 12 ms of the default scene take 4305 steps (lift-off and the first
+    # retainer impact); a budget of 1000 (above the 600 of free flight at 2e-5 s, which
+    # the scene check asks for) stops it.
+    sc = load_scene(None, {"run.duration_s": 0.012, "run.max_steps": 1000})
+    with pytest.raises(SolveFailed) as exc:
+        simulate(sc)
+    msg = str(exc.value)
+    assert "stopped at its step budget: 1000 steps" in msg
+    for key in ("run.max_steps", "run.max_step_s", "contact.stiffness_n_m25", "run.rtol"):
+        assert key in msg
+    t_reached = float(msg.split("reached t = ")[1].split(" s")[0])
+    assert 0.0 < t_reached < 0.012
+
+
+def test_the_cli_exits_1_and_writes_nothing_when_the_budget_is_used_up(tmp_path, capsys
+                                                                         ) -> None:
+    out = tmp_path / "out"
+    rc = main(["run", "--out", str(out), "--no-plots", "--set", "run.duration_s=0.012",
+               "--set", "run.max_steps=1000"])
+    assert rc == 1
+    assert "step budget" in capsys.readouterr().err
+    # nothing half-written: no result, no summary, no scene record (not even the folder)
+    assert not out.exists() or not any(out.iterdir())
+    assert not list(tmp_path.rglob("*.tmp*"))
+
+
+def test_the_automatic_budget_leaves_the_default_scene_ten_times_its_need() -> None:
+    """The automatic budget is BUDGET_FACTOR times the a priori expected steps
+    (duration times the fastest of 1 / max_step_s and the highest kept mode or the
+    contact frequency, at one step per radian). That figure is an upper estimate of
+    what a run needs: the default scene's first 30 ms (lift-off, retainer impact and
+    the resting contact) must take fewer steps than it, so the budget only stops a
+    run that needs ten times more than any sound one."""
+    asm = assemble(load_scene(None, {"run.duration_s": 0.03}))
+    n_exp = expected_steps(asm)
+    assert step_budget(asm) == int(BUDGET_FACTOR * n_exp) + 1000
+    res = run_assembled(asm)
+    assert res.stats["n_steps"] + res.stats["n_rejected"] < n_exp
+
+
+def test_a_budget_below_the_free_flight_steps_is_refused() -> None:
+    with pytest.raises(SceneError, match=re.escape("allowed 0 (automatic) or >= 8000")):
+        load_scene(None, {"run.max_steps": 100})
+
+
+# ---------------------------------------------------------------------------
+# divergence and non-finite states
+# ---------------------------------------------------------------------------
+
+
+def _with_reed_zeta(asm, value: float):
+    st = list(asm.st)
+    st[1] = np.full_like(st[1], value)  # reed modal damping ratios
+    return dataclasses.replace(asm, st=tuple(st))
+
+
+def test_a_diverging_run_fails_at_the_lift_bound() -> None:
+    # Negative modal damping (zeta = -0.3: every mode grows as exp(0.3 omega t); no
+    # scene can set it, the kernel's inputs are changed here) from a released 10 um
+    # lift, no seat, no retainer, no gas load: the error estimate sees nothing (the
+    # modes are exact), so only the lift bound can stop the growth.
+    sc = load_scene("free-oscillation", {"initial.bore_lift_m": 1e-5, "run.duration_s": 0.05})
+    asm = _with_reed_zeta(assemble(sc), -0.3)
+    with pytest.raises(SolveFailed) as exc:
+        run_assembled(asm)
+    msg = str(exc.value)
+    assert "diverged" in msg and "reed.free_length_m" in msg
+    reached = float(msg.split("lift reached ")[1].split(" m")[0])
+    assert np.isfinite(reached) and abs(reached) > lift_bound_m(sc)
+    t_reached = float(msg.split("reached t = ")[1].split(" s")[0])
+    assert 0.0 < t_reached < 0.05
+
+
+def test_non_finite_loads_say_so() -> None:
+    asm = assemble(load_scene(None, {"run.duration_s": 0.002}))
+    with pytest.raises(SolveFailed) as exc:
+        run_assembled(_with_reed_zeta(asm, np.nan))
+    msg = str(exc.value)
+    assert "gave up" in msg and "not finite (NaN or inf)" in msg
+
+
+def test_the_1d_model_fails_at_the_lift_bound(monkeypatch) -> None:
+    import rom.baseline.events as ev
+    import rom.baseline.model1d as m1
+
+    real = ev.solve_ivp
+
+    def runaway(*args, **kwargs):
+        sol = real(*args, **kwargs)
+        sol.y[0, -1] = 1.0  # finite, but 1 m of lift
+        return sol
+
+    monkeypatch.setattr(ev, "solve_ivp", runaway)
+    sc = load_scene(None, {"fidelity.model": "1d", "run.duration_s": 0.002})
+    with pytest.raises(SolveFailed, match=r"lift reached 1 m, beyond the bound"):
+        m1.simulate_1d(sc)
+
+
+# ---------------------------------------------------------------------------
+# ranges of the keys that can collapse the step
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("key", "value", "allowed"), [
+    ("contact.penetration_tolerance_m", 0.3e-6, ">= 1e-06 and <= 0.0001"),
+    ("contact.penetration_tolerance_m", 1e-3, "<= 0.0001"),
+    ("contact.stiffness_n_m25", 1e8, ">= 1e+09 and <= 1e+15"),
+    ("contact.stiffness_n_m25", 1e16, "<= 1e+15"),
+    ("run.output_interval_s", 1e-9, ">= 1e-08"),
+    ("run.max_step_s", 1e-16, ">= 1e-08"),
+    ("run.rtol", 1e-13, ">= 1e-12 and <= 0.1"),
+    ("run.rtol", 0.5, "<= 0.1"),
+    ("initial.bore_velocity_m_s", 1e6, "<= 50"),
+    ("initial.bore_velocity_m_s", -1e6, ">= -50 and <= 50"),
+    ("run.max_steps", -1, ">= 0"),
+])
+def test_keys_that_collapse_the_step_have_ranges(key: str, value: float, allowed: str) -> None:
+    with pytest.raises(SceneError) as exc:
+        load_scene(None, {key: value})
+    msg = str(exc.value)
+    assert f"{key} = {value!r} is out of range: allowed {allowed} (" in msg
+    # the description says why the bound is where it is
+    assert re.search(r"(At least|At most|Within|Must)", msg), msg
+
+
+def test_the_cli_refuses_a_tiny_max_step_before_running(tmp_path, capsys) -> None:
+    # before the ranges, run.max_step_s = 1e-16 ran on without end (killed after 120 s)
+    out = tmp_path / "out"
+    assert main(["run", "--out", str(out), "--set", "run.max_step_s=1e-16"]) == 2
+    err = capsys.readouterr().err
+    assert "run.max_step_s = 1e-16 is out of range" in err
+    assert not out.exists()
+
+
+# ---------------------------------------------------------------------------
+# initial states inside a contact
+# ---------------------------------------------------------------------------
+
+
+def test_an_initial_lift_pressing_into_the_retainer_is_refused() -> None:
+    # the compliant clamp's static shape touches the retainer next to its land edge
+    # from about 0.04 mm bore lift on (measured: 1 point at 0.05 mm)
+    sc = load_scene(None, {"source.kind": "free", "initial.bore_lift_m": 1e-4})
+    with pytest.raises(SceneError) as exc:
+        assemble(sc)
+    msg = str(exc.value)
+    assert "initial.bore_lift_m = 0.0001 starts the reed inside a contact" in msg
+    assert "the retainer" in msg
+    hi = float(msg.split("Allowed for this scene: >= 0 and <= ")[1].split(" m")[0])
+    assert 0.0 < hi < 1e-4
+    # the largest lift allowed starts free: no contact force in the first sample
+    res = simulate(sc.with_changes({"initial.bore_lift_m": 0.999 * hi,
+                                    "run.duration_s": 1e-4}))
+    assert res.retainer_contact_points[0] == 0 and res.seat_contact_points[0] == 0
+
+
+def test_an_initial_lift_below_the_seat_is_refused_by_both_models() -> None:
+    sc = load_scene(None, {"source.kind": "free", "initial.bore_lift_m": -1e-5})
+    with pytest.raises(SceneError, match="presses into the seat"):
+        assemble(sc)
+    with pytest.raises(SceneError, match=r"inside the seat.*allowed for this scene: >= 0"):
+        simulate(sc.with_changes({"fidelity.model": "1d"}))
+
+
+def test_without_seat_and_retainer_any_initial_lift_is_free() -> None:
+    sc = load_scene("free-oscillation", {"initial.bore_lift_m": -0.2e-3})
+    asm = assemble(sc)  # no contact to be inside
+    assert asm.y0[0] != 0.0
+
+
+# ---------------------------------------------------------------------------
+# the 1D model honours contact.seat
+# ---------------------------------------------------------------------------
+
+
+def test_the_1d_model_without_seat_reports_no_seat_penetration(tmp_path, capsys) -> None:
+    # free-oscillation has no seat: the reed swings 0.2 mm through the seat plane; before,
+    # the 1D model reported that as a 188 um seat penetration and the CLI warned of it
+    out = tmp_path / "out"
+    assert main(["run", "free-oscillation", "--out", str(out), "--no-plots", "--set",
+                 "fidelity.model=1d", "--set", "run.duration_s=0.005"]) == 0
+    printed = capsys.readouterr().out
+    assert "WARNING" not in printed
+    import json
+
+    s = json.loads((out / "summary.json").read_text())
+    assert s["max_penetration_m"] == 0.0 and s["seat_impacts"] == 0
+    res = simulate(load_scene("free-oscillation", {"fidelity.model": "1d",
+                                                   "run.duration_s": 0.005}))
+    assert res.lift_m.min() < -0.1e-3  # it did swing through the seat plane
+    assert res.stats["max_seat_penetration_m"] == 0.0 and res.stats["impacts_seat"] == 0
+
+
+# ---------------------------------------------------------------------------
+# every shipped warning is true: the table note
+# ---------------------------------------------------------------------------
+
+
+def test_a_reed_pressed_into_the_seat_at_dp_0_is_no_table_extrapolation() -> None:
+    """A reed striking the seat at 0.5 m/s with no pressure: the bore lift goes below
+    0 (into the seat) for many steps, but the table's lowest row is the closed valve
+    (lift 0) and dp = 0: no coefficient outside the table is used, none is counted."""
+    sc = load_scene(None, {"source.kind": "free", "initial.bore_velocity_m_s": -0.5,
+                           "run.duration_s": 0.003})
+    res = simulate(sc)
+    assert res.stats["max_seat_penetration_m"] > 1e-7  # pressed in
+    assert res.lift_m.min() < 0.0
+    assert res.stats["table_out_of_range_steps"] == 0
+    assert res.stats["extrapolation"] == {} and res.stats["extrapolation_notes"] == []
+    assert np.all(res.dp_pa == 0.0)
