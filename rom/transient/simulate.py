@@ -94,10 +94,14 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
             f"a tight run.rtol = {scene.run.rtol:g}. Change those or run.max_step_s, or raise "
             f"run.max_steps if the run needs the steps")
     if fail == kn.FAIL_DIVERGED:
+        lift = float(stats[ly.S_HFAIL])
+        what = (f"the bore lift reached {lift:.3g} m, beyond the bound "
+                f"+-{lift_bound_m(scene):.3g} m (reed.free_length_m: no small-deflection beam "
+                f"gets there)" if np.isfinite(lift) else
+                f"the state is not finite (bore lift {lift}) at a step that was accepted "
+                f"(error control off, a fixed step, or a non-finite estimate)")
         raise SolveFailed(
-            f"{where} and diverged: the bore lift reached {float(stats[ly.S_HFAIL]):.3g} m, "
-            f"beyond the bound +-{lift_bound_m(scene):.3g} m (reed.free_length_m: no "
-            f"small-deflection beam gets there; {smallest}); the samples after that are no "
+            f"{where} and diverged: {what}; {smallest}; the samples after that are no "
             f"solution. Change {_KEYS_TO_CHANGE}")
     if fail != 0.0:
         raise SolveFailed(f"{where} and stopped (kernel code {fail:g}); the samples after that "
