@@ -99,7 +99,7 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
                 f"+-{lift_bound_m(scene):.3g} m (reed.free_length_m: no small-deflection beam "
                 f"gets there)" if np.isfinite(lift) else
                 f"the state is not finite (bore lift {lift}) at a step that was accepted "
-                f"(error control off, a fixed step, or a non-finite estimate)")
+                f"(error control off: a fixed step)")
         raise SolveFailed(
             f"{where} and diverged: {what}; {smallest}; the samples after that are no "
             f"solution. Change {_KEYS_TO_CHANGE}")
