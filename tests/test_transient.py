@@ -581,8 +581,11 @@ def test_prescribed_source_reverse_and_zero_dp(tmp_path, p0: float) -> None:
     (tmp_path / "scene.toml").write_text(
         text.replace('kind = "test_rig"', 'kind = "prescribed"\ncsv = "p0.csv"'))
     (tmp_path / "p0.csv").write_text(f"t_s,p0_pa\n0.0,{p0}\n1.0,{p0}\n")
+    # released open at 0.03 mm: the scene's static shape touches the retainer next to its
+    # land edge from 0.038 mm on, and a start inside a contact is refused
+    # (rom.transient.initial_contact)
     sc = load_scene(tmp_path / "scene.toml",
-                    {"run.duration_s": 0.005, "initial.bore_lift_m": 0.3e-3})
+                    {"run.duration_s": 0.005, "initial.bore_lift_m": 0.03e-3})
     res = simulate(sc)
     for name in ("lift_m", "mdot_kg_s", "mass_kg", "fluid_force_n", "seat_force_n"):
         assert np.all(np.isfinite(getattr(res, name))), name

@@ -80,5 +80,5 @@ def check_initial_contact(scene: Scene, shape: np.ndarray, s_m: np.ndarray,
         f"initial.bore_lift_m = {x!r} starts the reed inside a contact: its static "
         f"bore-load shape presses into {what} by {depth:.3g} m at s = {s_m[i] * 1e3:.3g} mm "
         f"from the clamp, a contact force no impact built up (the model starts without "
-        f"contact forces). Allowed for this scene: {allowed} m (no contact at the start; "
-        f"lift 0 rests on the seat)")
+        f"contact forces). Allowed for this scene: {allowed} m (no contact at the start"
+        + ("; lift 0 lies on the seat)" if lo == 0.0 else ")"))
