@@ -240,3 +240,47 @@ def test_a_reed_pressed_into_the_seat_at_dp_0_is_no_table_extrapolation() -> Non
     assert res.stats["table_out_of_range_steps"] == 0
     assert res.stats["extrapolation"] == {} and res.stats["extrapolation_notes"] == []
     assert np.all(res.dp_pa == 0.0)
+
+
+# ---------------------------------------------------------------------------
+# the random-scene campaign's other findings, on the exponential core
+# ---------------------------------------------------------------------------
+
+
+def _modal_energy(res) -> np.ndarray:
+    return 0.5 * np.sum(res.modal_reed_velocity ** 2
+                        + (res.reed_omega_rad_s * res.modal_reed) ** 2, axis=1)
+
+
+@pytest.mark.parametrize("rtol", [1e-3, 0.1])
+def test_an_undamped_free_oscillation_keeps_its_energy_at_loose_tolerances(rtol: float
+                                                                          ) -> None:
+    """Found by the campaign on the former explicit core: an undamped free oscillation
+    at rtol 1e-3 diverged to 3.8e12 m with exit code 0, and at rtol 0.1 the integrator
+    gave up and wrote zero-filled series. The exponential core integrates a free mode
+    exactly: each step multiplies its complex coordinate by exp(h lambda) (a few ulp),
+    so over the 2500 steps of 50 ms the energy drifts by about 2500 x 4 ulp = 2e-12
+    relative; 1e-10 allows 50 times that, at any tolerance."""
+    res = simulate(load_scene("free-oscillation", {"reed.damping_ratio": 0.0,
+                                                   "run.rtol": rtol}))
+    e = _modal_energy(res)
+    assert np.all(np.isfinite(e)) and e[0] > 0.0
+    assert np.abs(e / e[0] - 1.0).max() < 1e-10
+    assert np.abs(res.lift_m[-200:]).max() > 0.1e-3  # still swinging, not zero-filled
+
+
+def test_a_surge_of_no_pressure_has_no_impacts() -> None:
+    """Found by the campaign: with no pressure at all the surge scene reported 136 seat
+    impacts (sub-nanometre integrator noise). Now the only load is the round-off of
+    dp = p0 - p1 (p0 interpolated from a constant: <= 2 ulp of p0, 2.9e-11 Pa), i.e.
+    <= 1.1e-15 N on the reed (test_transient's bound), which deflects the bore by at
+    most twice that over the reed's bending stiffness (3 E I / L^3 = 430 N/m for the
+    free neck, stiffer as mounted): 5e-18 m; 1e-16 m allows 20 times that. No impact is
+    reported (the kernel's raw contact counter still sees those attometre touches:
+    rom.results.impacts tells them from impacts)."""
+    from rom.results.summary import summary
+
+    res = simulate(load_scene("discharge-surge", {"source.surge_dp_max_pa": 0.0}))
+    assert np.abs(res.lift_m).max() < 1e-16
+    s = summary(res)
+    assert s["impacts"] == 0 and s["seat_impacts"] == 0 and s["retainer_impacts"] == 0
