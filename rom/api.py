@@ -72,6 +72,9 @@ def check_scene(scene: Scene) -> None:
     ----------
     scene : Scene
 
+    An initial state inside a contact is refused here too
+    (:mod:`rom.transient.initial_contact`; the modal ROM's needs the structure, 20 ms).
+
     Raises
     ------
     SceneError, TableError
@@ -80,6 +83,15 @@ def check_scene(scene: Scene) -> None:
     from rom.transient.inputs import check_scene_resources
 
     check_scene_resources(scene)
+    if scene.fidelity.model == "modal":
+        from rom.structure.bodies import build_structure
+        from rom.transient.assembly import check_initial_state
+
+        check_initial_state(scene, build_structure(scene))
+    elif scene.fidelity.model == "1d":
+        from rom.transient.initial_contact import check_initial_lift_1d
+
+        check_initial_lift_1d(scene)
 
 
 def run(scene: Scene | str | Path | None = None, *,

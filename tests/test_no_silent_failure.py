@@ -284,3 +284,12 @@ def test_a_surge_of_no_pressure_has_no_impacts() -> None:
     assert np.abs(res.lift_m).max() < 1e-16
     s = summary(res)
     assert s["impacts"] == 0 and s["seat_impacts"] == 0 and s["retainer_impacts"] == 0
+
+
+def test_the_cli_refuses_a_start_inside_a_contact_before_running(tmp_path, capsys) -> None:
+    out = tmp_path / "out"
+    assert main(["run", "--out", str(out), "--set", "initial.bore_lift_m=1e-4"]) == 2
+    captured = capsys.readouterr()
+    assert "running" not in captured.out  # refused by the check before the run
+    assert "initial.bore_lift_m = 0.0001 starts the reed inside a contact" in captured.err
+    assert not out.exists()

@@ -36,7 +36,7 @@ from rom.baseline.rig_1d import Rig1D
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
 from rom.results.result import Result
-from rom.scene import Scene, SceneError
+from rom.scene import Scene
 from rom.sources.arrays import source_arrays
 from rom.sources.codes import SourceCode
 from rom.structure.area import flow_area_m2
@@ -51,6 +51,7 @@ from rom.transient.contact import (
     squeeze_film_coefficients,
 )
 from rom.transient.extrapolation import extrapolation_notes, sampled_extrapolation
+from rom.transient.initial_contact import check_initial_lift_1d
 from rom.transient.inputs import check_scene_resources, scene_gas_tables
 from rom.transient.lookup import bilinear_lookup
 
@@ -170,21 +171,6 @@ def _step_budget(scene: Scene) -> int:
     return int(BUDGET_FACTOR * scene.run.duration_s * rate) + 1000
 
 
-def _check_initial_lift(scene: Scene, x0: float, prm: OneDofParameters) -> None:
-    """Refuse an initial lift inside the seat or beyond the retainer (as the modal ROM,
-    :mod:`rom.transient.initial_contact`: a start inside a contact holds a contact
-    force no impact built up)."""
-    lo = 0.0 if prm.seat_stiffness > 0.0 else -np.inf
-    hi = prm.x_max_m
-    if lo <= x0 <= hi:
-        return
-    what = "the seat" if x0 < lo else "the retainer (retainer.lift_at_bore_m)"
-    allowed = " and ".join(p for p in ((f">= {lo:g}" if np.isfinite(lo) else ""),
-                                       (f"<= {hi:g}" if np.isfinite(hi) else "")) if p)
-    raise SceneError(f"initial.bore_lift_m = {x0!r} starts the 1D model inside {what}, a "
-                     f"contact force no impact built up; allowed for this scene: {allowed} m")
-
-
 def simulate_1d(scene: Scene) -> Result:
     """Run the published 1D model on the scene (same source, gas and tables).
 
@@ -300,7 +286,7 @@ def simulate_1d(scene: Scene) -> Result:
                          e["dfs"], e["dfr"]])
 
     x0 = scene.initial.bore_lift_m
-    _check_initial_lift(scene, x0, prm)
+    check_initial_lift_1d(scene)
     rig0 = rig.initial() if rig is not None else [0.0] * 5
     y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0, 0.0, 0.0])
     t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,

@@ -89,6 +89,17 @@ def initial_modal_state(structure: Structure, lift_m: float, velocity_m_s: float
     return lift_m * proj, velocity_m_s * proj
 
 
+def check_initial_state(scene: Scene, structure: Structure) -> None:
+    """Refuse an initial state inside a contact (:mod:`rom.transient.initial_contact`):
+    the static shape of :func:`initial_modal_state` in the kept modes, at the contact
+    points that have a seat (``contact.seat``, on the valve plate) or a retainer."""
+    shape = structure.phi_contact @ initial_modal_state(structure, 1.0, 0.0)[0]
+    seat = structure.plate_fraction * (1.0 if scene.contact.seat else 0.0)
+    has_ret = np.isfinite(structure.retainer_gap_m)
+    check_initial_contact(scene, shape, structure.contact_s_m, seat,
+                          has_ret.astype(float), np.where(has_ret, structure.retainer_gap_m, 1.0))
+
+
 def assemble(scene: Scene) -> Assembled:
     """Build structure, tables, gas properties and the kernel's arrays.
 
@@ -207,8 +218,7 @@ def assemble_from(scene: Scene, resources: SceneResources, st_: Structure, gas: 
           *(np.array(a) for a in vg))
     src = (src_arr.t_s, src_arr.p0_pa)
     q0, qd0 = initial_modal_state(st_, scene.initial.bore_lift_m, scene.initial.bore_velocity_m_s)
-    check_initial_contact(scene, st_.phi_contact @ initial_modal_state(st_, 1.0, 0.0)[0],
-                          st_.contact_s_m, k_seat, k_ret, gap)
+    check_initial_state(scene, st_)
     y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), rig0, np.zeros(2 * nc)])
     # Absolute tolerances in an energy norm: the deflection tolerance is mapped through
     # each mode's largest amplitude and scaled by omega_1/omega_j, velocities by omega_1.

@@ -31,7 +31,8 @@ def free_start_range_m(shape: np.ndarray, k_seat: np.ndarray, k_ret: np.ndarray,
         Reed deflection per unit bore lift at the contact points (the kept modes'
         projection of the static shape).
     k_seat, k_ret : numpy.ndarray
-        Contact stiffness per point (0: no seat, no retainer there).
+        Contact stiffness per point, or any weight > 0 where there is a seat or a
+        retainer (0: none there).
     gap_m : numpy.ndarray
         Retainer gap at rest per point.
 
@@ -82,3 +83,25 @@ def check_initial_contact(scene: Scene, shape: np.ndarray, s_m: np.ndarray,
         f"from the clamp, a contact force no impact built up (the model starts without "
         f"contact forces). Allowed for this scene: {allowed} m (no contact at the start"
         + ("; lift 0 lies on the seat)" if lo == 0.0 else ")"))
+
+
+def one_dof_free_range_m(scene: Scene) -> tuple[float, float]:
+    """The lifts at which the 1D model starts free: above the seat (where there is one,
+    ``contact.seat``), up to ``retainer.lift_at_bore_m`` (where there is a retainer)."""
+    lo = 0.0 if scene.contact.seat else -math.inf
+    hi = scene.retainer.lift_at_bore_m if scene.retainer.present else math.inf
+    return lo, hi
+
+
+def check_initial_lift_1d(scene: Scene) -> None:
+    """Raise SceneError when ``initial.bore_lift_m`` starts the 1D model inside the
+    seat or beyond the retainer."""
+    x0 = scene.initial.bore_lift_m
+    lo, hi = one_dof_free_range_m(scene)
+    if lo <= x0 <= hi:
+        return
+    what = "the seat" if x0 < lo else "the retainer (retainer.lift_at_bore_m)"
+    allowed = " and ".join(p for p in ((f">= {lo:g}" if math.isfinite(lo) else ""),
+                                       (f"<= {hi:g}" if math.isfinite(hi) else "")) if p)
+    raise SceneError(f"initial.bore_lift_m = {x0!r} starts the 1D model inside {what}, a "
+                     f"contact force no impact built up; allowed for this scene: {allowed} m")
