@@ -25,6 +25,7 @@ _KEYS_TO_CHANGE = ("run.rtol or run.atol_lift_m (the tolerances), run.max_step_s
                    "largest step), contact.stiffness_n_m25 (a softer contact makes a less "
                    "stiff system) or fidelity.reed_modes (fewer, lower modes)")
 
+
 def expected_steps(asm: Assembled) -> float:
     """The steps a run of the assembled scene should need at most (an a priori figure).
 
