@@ -70,6 +70,30 @@ def test_the_automatic_budget_leaves_the_default_scene_ten_times_its_need() -> N
     assert res.stats["n_steps"] + res.stats["n_rejected"] < n_exp
 
 
+def test_the_1d_model_fails_at_its_step_budget(monkeypatch) -> None:
+    # 12 ms of the default scene take the 1D model 508 Radau steps; a budget of 100
+    # (the scene key cannot go below the modal ROM's free-flight 600: set it directly)
+    import rom.baseline.model1d as m1
+
+    monkeypatch.setattr(m1, "_step_budget", lambda scene: 100)
+    sc = load_scene(None, {"fidelity.model": "1d", "run.duration_s": 0.012})
+    with pytest.raises(SolveFailed) as exc:
+        m1.simulate_1d(sc)
+    msg = str(exc.value)
+    assert "gave up after 100 accepted steps" in msg and "step budget of 100" in msg
+    assert "run.max_step_s" in msg and "run.max_steps" in msg
+
+
+def test_the_1d_automatic_budget_is_ten_times_its_expected_steps() -> None:
+    import rom.baseline.model1d as m1
+    from rom.transient.budget import contact_frequency_rad_s
+
+    sc = load_scene(None, {"fidelity.model": "1d", "run.duration_s": 0.012})
+    rate = max(1.0 / (10 * sc.run.max_step_s), contact_frequency_rad_s(sc))
+    assert m1._step_budget(sc) == int(BUDGET_FACTOR * 0.012 * rate) + 1000
+    assert m1._step_budget(sc.with_changes({"run.max_steps": 700})) == 700
+
+
 def test_a_budget_below_the_free_flight_steps_is_refused() -> None:
     with pytest.raises(SceneError, match=re.escape("allowed 0 (automatic) or >= 8000")):
         load_scene(None, {"run.max_steps": 100})
