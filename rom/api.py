@@ -66,14 +66,11 @@ class RunOutput:
 
 
 def check_scene(scene: Scene) -> None:
-    """Every check that can fail without running: table, gas, modes, source range.
+    """Every check that can fail without running: table, gas, modes, source, start.
 
     Parameters
     ----------
     scene : Scene
-
-    An initial state inside a contact is refused here too
-    (:mod:`rom.transient.initial_contact`; the modal ROM's needs the structure, 20 ms).
 
     Raises
     ------
@@ -83,6 +80,7 @@ def check_scene(scene: Scene) -> None:
     from rom.transient.inputs import check_scene_resources
 
     check_scene_resources(scene)
+    # a start inside a contact (rom.transient.initial_contact; the modal check: 20 ms)
     if scene.fidelity.model == "modal":
         from rom.structure.bodies import build_structure
         from rom.transient.assembly import check_initial_state
