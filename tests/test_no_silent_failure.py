@@ -241,8 +241,9 @@ def test_the_1d_model_without_seat_reports_no_seat_penetration(tmp_path, capsys)
 
     s = json.loads((out / "summary.json").read_text())
     assert s["max_penetration_m"] == 0.0 and s["seat_impacts"] == 0
-    res = simulate(load_scene("free-oscillation", {"fidelity.model": "1d",
-                                                   "run.duration_s": 0.005}))
+    from rom.api import read_result
+
+    res = read_result(out / "result.h5")
     assert res.lift_m.min() < -0.1e-3  # it did swing through the seat plane
     assert res.stats["max_seat_penetration_m"] == 0.0 and res.stats["impacts_seat"] == 0
 
