@@ -82,9 +82,10 @@ class ContactSection:
         2.4e12, "Hertz contact stiffness per reed length, force/length = k * delta^1.5. "
         "Within 1e9 ... 1e15: the contact's frequency, sqrt(1.5 k d^0.5 / (rho t b)), grows "
         "as sqrt(k) and sets the step in contact; at 1e15 it is 20 times the reference's "
-        "(1.1e6 rad/s at 2.4e12), 2.2e7 rad/s; below 1e9 the reed sinks into the seat by "
-        "more than 0.1 mm under a 10 bar load (penetration ~ (p b / k)^(2/3)), no contact "
-        "of steel", lo=1e9, hi=1e15)
+        "(1.1e6 rad/s at 2.4e12), 2.2e7 rad/s (first 12 ms of discharge-60bar: 2.5k steps "
+        "at 2.4e9, 4.3k at 2.4e12, 8.8k at 2.4e14, 25k at 2.4e16); below 1e9 the reed sinks "
+        "into the seat by more than 0.1 mm under a 10 bar load (penetration ~ (p b / "
+        "k)^(2/3)), no contact of steel", lo=1e9, hi=1e15)
     restitution: float = _f(0.7, "coefficient of restitution of an impact, at every impact "
                             "speed (the contact damping is scaled by each contact's own "
                             "approach speed)", lo=0.0, hi=1.0, lo_open=True)
