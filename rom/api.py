@@ -66,7 +66,7 @@ class RunOutput:
 
 
 def check_scene(scene: Scene) -> None:
-    """Every check that can fail without running: table, gas, modes, source range.
+    """Every check that can fail without running: table, gas, modes, source, start.
 
     Parameters
     ----------
@@ -80,6 +80,16 @@ def check_scene(scene: Scene) -> None:
     from rom.transient.inputs import check_scene_resources
 
     check_scene_resources(scene)
+    # a start inside a contact (rom.transient.initial_contact; the modal check: 20 ms)
+    if scene.fidelity.model == "modal":
+        from rom.structure.bodies import build_structure
+        from rom.transient.assembly import check_initial_state
+
+        check_initial_state(scene, build_structure(scene))
+    elif scene.fidelity.model == "1d":
+        from rom.transient.initial_contact import check_initial_lift_1d
+
+        check_initial_lift_1d(scene)
 
 
 def run(scene: Scene | str | Path | None = None, *,

@@ -42,6 +42,7 @@ from rom.sources.codes import SourceCode
 from rom.structure.area import flow_area_m2
 from rom.structure.bodies import build_structure
 from rom.structure.statics import rayleigh_mass, solve_static, tangent_modes
+from rom.transient.budget import BUDGET_FACTOR, contact_frequency_rad_s
 from rom.transient.contact import (
     approach_speed_floor_coefficient,
     contact_force,
@@ -50,6 +51,7 @@ from rom.transient.contact import (
     squeeze_film_coefficients,
 )
 from rom.transient.extrapolation import extrapolation_notes, sampled_extrapolation
+from rom.transient.initial_contact import check_initial_lift_1d
 from rom.transient.inputs import check_scene_resources, scene_gas_tables
 from rom.transient.lookup import bilinear_lookup
 
@@ -155,6 +157,18 @@ def lumped_film(prm: OneDofParameters, x: float, h_floor_m: float, p_a: float
     else:
         out += [0.0, 0.0]
     return out[0], out[1], out[2], out[3]
+
+
+def _step_budget(scene: Scene) -> int:
+    """``run.max_steps``, or when 0 :data:`~rom.transient.budget.BUDGET_FACTOR` times the
+    steps the 1D model should need at most: Radau (L-stable) takes up to 10
+    ``run.max_step_s`` in free flight and resolves the contact's oscillation
+    (:func:`~rom.transient.budget.contact_frequency_rad_s`) while it touches; the whole
+    run in contact at one step per radian is the most, plus 1000 for the start."""
+    if scene.run.max_steps > 0:
+        return int(scene.run.max_steps)
+    rate = max(1.0 / (10.0 * scene.run.max_step_s), contact_frequency_rad_s(scene))
+    return int(BUDGET_FACTOR * scene.run.duration_s * rate) + 1000
 
 
 def simulate_1d(scene: Scene) -> Result:
@@ -272,6 +286,7 @@ def simulate_1d(scene: Scene) -> Result:
                          e["dfs"], e["dfr"]])
 
     x0 = scene.initial.bore_lift_m
+    check_initial_lift_1d(scene)
     rig0 = rig.initial() if rig is not None else [0.0] * 5
     y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0, 0.0, 0.0])
     t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,
@@ -280,11 +295,18 @@ def simulate_1d(scene: Scene) -> Result:
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
     accepted = [0]
+    budget = _step_budget(scene)
 
     class CountingRadau(Radau):
-        """scipy's Radau, counting accepted steps (a successful ``_step_impl`` is one)."""
+        """scipy's Radau, counting accepted steps (a successful ``_step_impl`` is one),
+        and failing at the step budget."""
 
         def _step_impl(self) -> tuple[bool, str | None]:
+            if accepted[0] >= budget:
+                return False, (f"the step budget of {budget} accepted steps is used up "
+                               f"(run.max_steps = {scene.run.max_steps}, 0: {BUDGET_FACTOR} "
+                               f"times the steps the scene should need): the step collapsed; "
+                               f"raise run.max_step_s or run.max_steps")
             ok, message = super()._step_impl()
             if ok:
                 accepted[0] += 1
@@ -306,6 +328,12 @@ def simulate_1d(scene: Scene) -> Result:
     if not np.isfinite(sol.y).all():
         raise SolveFailed(f"{where}, but its state is not finite: the solution diverged. "
                           f"Change {keys}")
+    bound = scene.reed.free_length_m  # as the modal ROM's (rom.transient.simulate.lift_bound_m)
+    if np.abs(sol.y[0]).max() > bound:
+        raise SolveFailed(f"{where}, but its lift reached {np.abs(sol.y[0]).max():.3g} m, "
+                          f"beyond the bound +-{bound:.3g} m (reed.free_length_m: no "
+                          f"small-deflection beam gets there): the solution diverged. "
+                          f"Change {keys}")
     if rig is not None:
         rig.outside = 0.0  # judged on the solution's samples, not on trial stages
     ev = []
@@ -324,7 +352,10 @@ def simulate_1d(scene: Scene) -> Result:
     x_tot = col("x_tot")
     if not all(np.isfinite(col(k)).all() for k in ev[0]):
         raise SolveFailed(f"{where}, but its outputs are not finite. Change {keys}")
-    impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1))
+    # without a seat (contact.seat = false) the reed swings through the seat plane: no
+    # impact and no penetration there
+    seat = prm.seat_stiffness > 0.0
+    impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1)) if seat else 0
     extrapolation = sampled_extrapolation(col("x"), col("dp"), lg, dg)
     impacts_r = int(np.sum(np.diff((col("x") >= prm.x_max_m).astype(int)) == 1))
     return Result(
@@ -346,7 +377,7 @@ def simulate_1d(scene: Scene) -> Result:
                "contacts": sol.contacts,
                "impacts_seat": impacts, "impacts_retainer": impacts_r,
                "setup_time_s": setup,
-               "max_seat_penetration_m": float(max(0.0, -col("x").min())),
+               "max_seat_penetration_m": float(max(0.0, -col("x").min())) if seat else 0.0,
                "max_retainer_penetration_m": float(max(0.0, col("x").max() - prm.x_max_m)),
                "extrapolation": extrapolation,
                "extrapolation_notes": extrapolation_notes(extrapolation, "output samples"),
