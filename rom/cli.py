@@ -57,11 +57,17 @@ def _print_summary(s: dict[str, Any]) -> None:
         + (f", {s['compile_s']:.2f} s compiling or loading the kernel before it"
            if s["compile_s"] > 0 else ""),
     ]
+    if "energy_residual_rel" in s:
+        lines.append(f"  energy balance          residual {s['energy_residual_rel']:.2g} of the"
+                     f" largest stored energy ({s['energy_stored_max_j'] * 1e6:.4g} uJ);"
+                     f" gas work {s['energy_work_gas_j'] * 1e6:.4g} uJ")
     print("\n".join(lines))
     for note in s.get("extrapolation_notes", []):
         print(f"  NOTE: {note}")
     for note in s.get("table_mismatches", []):
         print(f"  NOTE: table mismatch accepted (tables.accept_mismatch): {note}")
+    for note in s.get("energy_notes", []):
+        print(f"  WARNING: {note}")
 
 
 def _print_band(band: dict[str, Any]) -> None:

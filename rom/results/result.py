@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from rom.results.energy import EnergyBalance
 from rom.scene import Scene
 
 
@@ -51,6 +52,9 @@ class Result:
         SHA-256 of the lookup table's content.
     wall_time_s : float
         Time of the integration itself [s] (no set-up, no output).
+    energy : EnergyBalance or None
+        The energy balance at the samples (:mod:`rom.results.energy`); None where a
+        level or a file does not have it.
     """
 
     scene: Scene
@@ -82,3 +86,4 @@ class Result:
     stats: dict[str, Any] = field(default_factory=dict)
     table_sha256: str = ""
     wall_time_s: float = 0.0
+    energy: EnergyBalance | None = None

@@ -3,6 +3,9 @@
 Layout (``schema_version`` = 2)
 -------------------------------
 Group ``series``: one dataset per name in :data:`SERIES`, all of the length of ``t_s``.
+Group ``energy`` (when the run has an energy balance, :mod:`rom.results.energy`): one
+dataset per name in :data:`rom.results.energy.ENERGY_SERIES` [J], of the length of
+``t_s``; a file without it is read with ``Result.energy`` None.
 Group ``modal`` (only with ``outputs.modal_coordinates``): ``modal_reed``,
 ``modal_reed_velocity`` (n, n_reed_modes), ``modal_retainer``,
 ``modal_retainer_velocity`` (n, n_retainer_modes), ``reed_omega_rad_s``,
@@ -35,6 +38,7 @@ import numpy as np
 
 from rom import __version__
 from rom.atomic import atomic_path
+from rom.results.energy import ENERGY_SERIES, EnergyBalance
 from rom.results.result import Result
 from rom.results.summary import summary
 from rom.scene import SceneError, scene_from_dict
@@ -91,6 +95,10 @@ def write_result(path: str | os.PathLike[str], res: Result,
         g = f.create_group("series")
         for name in SERIES:
             _dataset(g, name, np.asarray(getattr(res, name)))
+        if res.energy is not None:
+            e = f.create_group("energy")
+            for name, data in res.energy.series().items():
+                _dataset(e, name, np.asarray(data))
         if res.scene.outputs.modal_coordinates:
             m = f.create_group("modal")
             for name in MODAL:
@@ -192,6 +200,7 @@ def read_result(path: str | os.PathLike[str]) -> Result:
         else:
             modal = {n: np.zeros((n_t, 0)) for n in MODAL[:4]}
             modal.update(reed_omega_rad_s=np.zeros(0), retainer_omega_rad_s=np.zeros(0))
+        energy = _read_energy(f, where, n_t)
         scene_data = _json_attr(f, "scene_json", where)
         stats = _json_attr(f, "stats_json", where) if "stats_json" in f.attrs else {}
         base_dir = _attr(f, "scene_base_dir") if "scene_base_dir" in f.attrs else path.parent
@@ -224,5 +233,21 @@ def read_result(path: str | os.PathLike[str]) -> Result:
     if version < 3:  # an isothermal rig: the gas temperature throughout
         for n in ("line_temperature_k", "chamber_temperature_k"):
             series[n] = np.full(n_t, scene.gas.temperature_k)
-    return Result(scene=scene, model=model, **series, **modal, stats=stats,
-                  table_sha256=sha, wall_time_s=wall)
+    return Result(scene=scene, model=model, **series, **modal,
+                  stats=stats, table_sha256=sha, wall_time_s=wall, energy=energy)
+
+
+def _read_energy(f: h5py.File, where: str, n_t: int) -> EnergyBalance | None:
+    """The ``energy`` group as an EnergyBalance (None without the group)."""
+    if "energy" not in f:
+        return None
+    g = f["energy"]
+    absent = [f"energy/{n}" for n in ENERGY_SERIES if n not in g]
+    if absent:
+        raise ResultFileError(f"{where}: missing {', '.join(absent)}")
+    data = {n: np.asarray(g[n][()]) for n in ENERGY_SERIES}
+    bad = [n for n, a in data.items() if a.ndim != 1 or a.shape[0] != n_t]
+    if bad:
+        raise ResultFileError(f"{where}: energy/{', energy/'.join(bad)} not of the length of "
+                              f"series/t_s ({n_t})")
+    return EnergyBalance(**data)

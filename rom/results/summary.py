@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from rom.results.energy import energy_summary
 from rom.results.impacts import impact_counts
 from rom.results.oscillation import open_threshold_m, oscillation_intervals
 from rom.results.phases import run_phases
@@ -18,7 +19,7 @@ from rom.results.result import Result
 SUMMARY_SCHEMA_VERSION = 1
 
 # Run statistics passed through unchanged when the run recorded them (lists of text).
-_NOTES = ("extrapolation_notes", "table_mismatches")
+_NOTES = ("extrapolation_notes", "table_mismatches", "energy_notes")
 
 
 def _floats(a: np.ndarray) -> list[float]:
@@ -43,7 +44,11 @@ def summary(res: Result) -> dict[str, Any]:
         ``opening_interval_frequencies_hz`` / ``closing_interval_frequencies_hz``
         the ones before / after the time of maximum lift. ``phases`` lists the surge
         phases found (:mod:`rom.results.phases`), each ``{"name", "start_s", "end_s"}``
-        with ``name`` "i" ... "vi"; a phase not found is absent.
+        with ``name`` "i" ... "vi"; a phase not found is absent. The energy balance's
+        keys (``energy_residual_rel`` and the totals, :func:`rom.results.energy.energy_summary`)
+        are there when the run has one (``Result.energy``), and ``energy_notes`` holds
+        its warning when the residual exceeds
+        :data:`rom.results.energy.ENERGY_TOLERANCE_REL`.
     """
     thr = open_threshold_m(res.scene)
     i_max = int(np.argmax(res.lift_m))
@@ -78,6 +83,8 @@ def summary(res: Result) -> dict[str, Any]:
                                        st.get("max_retainer_penetration_m", 0.0))),
         "table_out_of_range_steps": int(st.get("table_out_of_range_steps", 0)),
     }
+    if res.energy is not None:
+        out.update(energy_summary(res.energy))
     for key in _NOTES:
         if key in st:
             out[key] = [str(n) for n in st[key]]

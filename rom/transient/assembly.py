@@ -206,7 +206,7 @@ def assemble_from(scene: Scene, resources: SceneResources, st_: Structure, gas: 
           *(np.array(a) for a in vg))
     src = (src_arr.t_s, src_arr.p0_pa)
     q0, qd0 = initial_modal_state(st_, scene.initial.bore_lift_m, scene.initial.bore_velocity_m_s)
-    y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), rig0, np.zeros(2 * nc)])
+    y0 = np.concatenate([q0, qd0, np.zeros(2 * nt), rig0, np.zeros(2 * nc), np.zeros(ly.N_ENERGY)])
     # Absolute tolerances in an energy norm: the deflection tolerance is mapped through
     # each mode's largest amplitude and scaled by omega_1/omega_j, velocities by omega_1.
     # Equal tolerances on all modes let a near-zero high mode sit where an explicit
@@ -237,7 +237,9 @@ def assemble_from(scene: Scene, resources: SceneResources, st_: Structure, gas: 
     # series for the retainer film).
     comp_seat = np.sum(st_.phi_contact ** 2 / omega_r ** 2, axis=1)
     comp_ret = comp_seat + (np.sum(st_.psi_contact ** 2 / omega_t ** 2, axis=1) if nt else 0.0)
+    # The energy quadratures are not error-controlled (rom.transient.expint); their atol
+    # only sets where a value counts as subnormal (expint.FLUSH_REL times it).
     atol = np.concatenate([atol_q, atol_qd, atol_r, atol_rd, atol_rig,
-                           a_lift / comp_seat, a_lift / comp_ret])
+                           a_lift / comp_seat, a_lift / comp_ret, np.ones(ly.N_ENERGY)])
     return Assembled(scene, st_, table, gas, fluid, par, st, fl, gs, src, y0, atol,
                      resources.table_mismatches)

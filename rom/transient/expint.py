@@ -164,9 +164,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     nt = int(par[ly.P_NT])
     nc = int(par[ly.P_NC])
     if ny != state_size_jit(nr, nt, nc) or atol.shape[0] != ny:
-        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 + 2 nc entries "
-                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber, "
-                         "the seat and retainer film forces; rom.transient.layout)")
+        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 + 2 nc + 5 "
+                         "entries (modes, their rates, m_line, m_chamber, m_out, U_line, "
+                         "U_chamber, the seat and retainer film forces, the energy "
+                         "quadratures; rom.transient.layout)")
     if not structure_fits(st, nr, nt, nc):
         raise ValueError("integrate: the structure arrays do not have nr reed modes, nt "
                          "retainer modes and nc contact points (par's P_NR, P_NT, P_NC)")
@@ -174,6 +175,9 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     # them add their weighted errors without diluting the others' (the norm the
     # tolerances had before the films were states).
     n_core = film_start_jit(nr, nt)
+    # the energy quadratures (after the films) are integrated but not error-controlled:
+    # nothing depends on them, so the step sequence is that of the run without them
+    n_e0 = n_core + 2 * nc
     phi_b = st[5]
     lam, iq, iv, om, ze, osc = mode_tables(par, st)
     nm = lam.shape[0]
@@ -185,10 +189,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     # the film forces relax at -1/tau (down to tau_min, 1e-7 s and less): that rate,
     # frozen at each step's start, is their linear part, integrated exactly like the
     # modes' (real lambda); the rest of their rate is in their loads
-    for i in range(n_core, ny):
+    for i in range(n_core, n_e0):
         in_osc[i] = True
-    lam_f = np.zeros(ny - n_core)
-    cff = np.zeros((ny - n_core, 14))
+    lam_f = np.zeros(n_e0 - n_core)
+    cff = np.zeros((n_e0 - n_core, 14))
     rest = np.flatnonzero(~in_osc)
     n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
     t_out = t0 + dt_out * np.arange(n_out)
@@ -270,6 +274,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             i = rest[k]
             ynew[i] = y[i] + h_step * (R_B1 * nst[0, i] + R_B4 * nst[3, i]
                                        + R_B5 * nst[4, i])
+            if i >= n_e0:
+                continue
             e = h_step * R_D * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
             sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
             err += (e / sc) ** 2

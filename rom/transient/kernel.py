@@ -37,6 +37,7 @@ table_excess_jit = kernel_njit(table_excess)
 rig_start_jit = kernel_njit(ly.rig_start)
 film_start_jit = kernel_njit(ly.film_start)
 state_size_jit = kernel_njit(ly.state_size)
+energy_start_jit = kernel_njit(ly.energy_start)
 
 
 @kernel_njit
@@ -56,15 +57,17 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     """Nonlinear part of the time derivative at (t, y), and the auxiliary outputs.
 
     State layout: ``[q (nr), qdot (nr), r (nt), rdot (nt), m_line, m_chamber, m_out,
-    U_line, U_chamber, F_seat_film (nc), F_retainer_film (nc)]`` (the rig's gas masses
-    and internal energies, zero rates without a rig; the strips' film forces; slots in
+    U_line, U_chamber, F_seat_film (nc), F_retainer_film (nc), energies (5)]`` (the rig's
+    gas masses and internal energies, zero rates without a rig; the strips' film forces;
+    the energy balance's quadratures, whose rates are the powers; slots in
     :mod:`rom.transient.layout`); ``vin`` is the contact memory
     (:mod:`rom.transient.kernel_contact`), read only.
 
     ``dy`` receives the derivative without the modes' linear part: 0 in the slots of
     ``q`` and ``r``, the modal forces (contact, squeeze film, gas; per unit modal mass)
-    in those of ``qdot`` and ``rdot``, the full rates of the rig and film states after
-    them. The full derivative is that plus ``(qdot, -2 zeta omega qdot - omega^2 q)``
+    in those of ``qdot`` and ``rdot``, the full rates of the rig, film and energy states
+    after them; ``aux`` gets the stored energies (``ly.A_EMODAL``, ``A_ECONT``,
+    ``A_EFILM``). The full derivative is that plus ``(qdot, -2 zeta omega qdot - omega^2 q)``
     per mode (:func:`rom.transient.expint.full_rate`). Nothing is allocated here: the
     modal forces are summed in ``dy`` itself.
     """
@@ -104,7 +107,7 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
         dy[j] = 0.0
     fq = dy[nr:2 * nr]
     fr = dy[2 * nr + nt:2 * nr + 2 * nt]
-    f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret = contact_loads(
+    f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret, e_cont, e_film = contact_loads(
         y, par, st, vin, fq, fr, dy)
 
     # --- quasi-steady fluid load and mass flow from the tables ------------
@@ -115,8 +118,11 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     # (rom.transient.lookup.table_excess says what counts).
     lift_below, lift_above, dp_above = table_excess_jit(lift, adp, lift_grid, dp_grid)
     w00, w10, w01, w11 = bilinear_weights_jit(wx, wdp)
+    p_gas = 0.0  # the gas's power on the reed, its modal loads times the modal rates
     for j in range(nr):
-        fq[j] += dp * blend_jit(gm[:, :, j], ix, idp, w00, w10, w01, w11)
+        f_gas = dp * blend_jit(gm[:, :, j], ix, idp, w00, w10, w01, w11)
+        fq[j] += f_gas
+        p_gas += f_gas * y[nr + j]
     f_fluid = dp * blend_jit(force_tab, ix, idp, w00, w10, w01, w11)
     a_flow = flow_area_m2_jit(lift, par[ly.P_DBORE], par[ly.P_ABORE])
     mdot = 0.0
@@ -140,6 +146,26 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
         for m in (ly.Y_MLINE, ly.Y_MCH, ly.Y_ULINE, ly.Y_UCH):
             dy[ib + m] = 0.0
     dy[ib + ly.Y_MOUT] = mdot
+
+    # --- the energy balance: powers into the quadratures, stored energies out --
+    # mass-normalised modes: E = (qdot^2 + omega^2 q^2) / 2, damping 2 zeta omega qdot^2
+    omega_r, zeta_r, omega_t, zeta_t = st[0], st[1], st[2], st[3]
+    e_modal = 0.0
+    p_damp = 0.0
+    for j in range(nr):
+        v = y[nr + j]
+        e_modal += 0.5 * (v * v + (omega_r[j] * y[j]) ** 2)
+        p_damp += 2.0 * zeta_r[j] * omega_r[j] * v * v
+    for j in range(nt):
+        v = y[2 * nr + nt + j]
+        e_modal += 0.5 * (v * v + (omega_t[j] * y[2 * nr + j]) ** 2)
+        p_damp += 2.0 * zeta_t[j] * omega_t[j] * v * v
+    ie = energy_start_jit(nr, nt, int(par[ly.P_NC]))
+    dy[ie + ly.E_GAS] = p_gas
+    dy[ie + ly.E_DAMP] = p_damp
+    aux[ly.A_EMODAL] = e_modal
+    aux[ly.A_ECONT] = e_cont
+    aux[ly.A_EFILM] = e_film
 
     tip = 0.0
     for j in range(nr):

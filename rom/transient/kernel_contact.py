@@ -20,13 +20,15 @@ import math
 
 from rom.jit import kernel_njit
 from rom.transient import layout as ly
-from rom.transient.contact import contact_force, film_force_rate
+from rom.transient.contact import contact_force, film_energy, film_force_rate
 
 # Inlined (numba IR) into the kernel's loops: as calls, the contact loads (which take
 # the whole tuple of structure arrays) doubled the cost of a step.
 contact_force_jit = kernel_njit(inline="always")(contact_force)
 film_force_rate_jit = kernel_njit(inline="always")(film_force_rate)
+film_energy_jit = kernel_njit(inline="always")(film_energy)
 film_start_jit = kernel_njit(inline="always")(ly.film_start)
+energy_start_jit = kernel_njit(inline="always")(ly.energy_start)
 
 
 @kernel_njit(inline="always")
@@ -140,13 +142,19 @@ def update_contact_memory(kin, dy0, y1, h, par, st, vin):
 @kernel_njit(inline="always")
 def contact_loads(y, par, st, vin, fq, fr, dy):
     """Add the contact and squeeze-film loads to the modal forces fq (reed), fr (retainer),
-    and write the film forces' rates into dy.
+    and write the film forces' rates and the energy balance's contact and film powers
+    (``ly.E_CONT``, ``ly.E_FILM``, ``ly.E_FSTIFF``) into dy.
+
+    The contact force ``F(d, d')`` does the work ``-F d'`` on the structure: its elastic
+    part ``k d^1.5`` is the rate of the stored ``2/5 k d^2.5``, the rest ``(F - k d^1.5)
+    d'`` (>= 0: the damping term, or the elastic force the no-adhesion clip removes)
+    is dissipated. The films: :func:`rom.transient.contact.film_energy`.
 
     Returns
     -------
-    f_seat, f_ret, pen_seat, pen_ret, n_seat, n_ret
+    f_seat, f_ret, pen_seat, pen_ret, n_seat, n_ret, e_contact, e_film
         Total contact force on seat and retainer [N], largest penetrations [m],
-        contact points touching each.
+        contact points touching each, the stored energies of contacts and films [J].
     """
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
@@ -165,6 +173,11 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
     pen_ret = 0.0
     n_seat = 0
     n_ret = 0
+    e_cont = 0.0
+    p_cont = 0.0
+    e_film = 0.0
+    p_film = 0.0
+    p_fstiff = 0.0
     for i in range(nc):
         w, wd, v, vd = point_kinematics(i, y, nr, nt, phi_c, psi_c)
         f_seat_film = y[iff + i]
@@ -177,11 +190,19 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
             fc = contact_force_jit(k_seat[i], d, -wd, chi, vin[0, i], a_seat[i])
             f_reed += fc
             f_seat_tot += fc
+            fe = k_seat[i] * d * math.sqrt(d)
+            e_cont += 0.4 * fe * d
+            p_cont += (fc - fe) * (-wd)
             if d > pen_seat:
                 pen_seat = d
             n_seat += 1
         dy[iff + i] = film_force_rate_jit(c_seat[i], area_seat[i], p_a, w, h_f, tau_min, -wd,
                                           f_seat_film)
+        es, pd, ps = film_energy_jit(c_seat[i], area_seat[i], p_a, w, h_f, tau_min, -wd,
+                                     f_seat_film)
+        e_film += es
+        p_film += pd
+        p_fstiff += ps
         # Retainer contact: the gap closes when the reed rises above the deflected retainer.
         g = gap0[i] + v - w
         if g < 0.0 and k_ret[i] > 0.0:
@@ -190,16 +211,28 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
             f_reed -= fc
             f_on_ret += fc
             f_ret_tot += fc
+            fe = k_ret[i] * d * math.sqrt(d)
+            e_cont += 0.4 * fe * d
+            p_cont += (fc - fe) * (wd - vd)
             if d > pen_ret:
                 pen_ret = d
             n_ret += 1
         dy[iff + nc + i] = film_force_rate_jit(c_ret[i], area_ret[i], p_a, g, h_f, tau_min,
                                                wd - vd, f_ret_film)
+        es, pd, ps = film_energy_jit(c_ret[i], area_ret[i], p_a, g, h_f, tau_min, wd - vd,
+                                     f_ret_film)
+        e_film += es
+        p_film += pd
+        p_fstiff += ps
         for j in range(nr):
             fq[j] += phi_c[i, j] * f_reed
         for j in range(nt):
             fr[j] += psi_c[i, j] * f_on_ret
-    return f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret
+    ie = energy_start_jit(nr, nt, nc)
+    dy[ie + ly.E_CONT] = p_cont
+    dy[ie + ly.E_FILM] = p_film
+    dy[ie + ly.E_FSTIFF] = p_fstiff
+    return f_seat_tot, f_ret_tot, pen_seat, pen_ret, n_seat, n_ret, e_cont, e_film
 
 
 @kernel_njit

@@ -26,8 +26,17 @@ P_TAUMIN, P_NPAR = 23, 24
 #   rig_start + Y_*                the rig's gas: masses [kg] and internal energies [J]
 #                                  (m_out: the mass through the reed valve);
 #   film_start + i, + nc + i       the squeeze-film force [N] of contact strip i at the
-#                                  seat, at the retainer.
+#                                  seat, at the retainer;
+#   energy_start + E_*             the energy balance's time integrals [J] (below).
 Y_MLINE, Y_MCH, Y_MOUT, Y_ULINE, Y_UCH, N_RIG = 0, 1, 2, 3, 4, 5
+# The energy balance (issue 15 item 3) as quadrature states: their rates are the powers
+# (rom.transient.kernel.rhs), with no linear part, so the integrator integrates them by
+# its own stages and order (rom.transient.expint excludes them from the error norm:
+# they feed back into nothing). E_GAS: work of the gas on the reed; E_DAMP: dissipated
+# by modal damping; E_FILM: by the film dashpots; E_CONT: by the contact laws' damping
+# part; E_FSTIFF: work that the film springs' gap-dependent stiffness brings in (a term
+# of the linearised Maxwell film, rom.transient.contact.film_compliance).
+E_GAS, E_DAMP, E_FILM, E_CONT, E_FSTIFF, N_ENERGY = 0, 1, 2, 3, 4, 5
 
 # Auxiliary outputs (one row per sample). A_*_BELOW/ABOVE: how far the lift or |dp|
 # lies outside the fluid table's grid (0 inside), i.e. by how much the
@@ -40,7 +49,10 @@ A_LIFT_BELOW, A_LIFT_ABOVE, A_DP_ABOVE = 14, 15, 16
 A_NSEAT_MAX, A_NRET_MAX = 17, 18
 # The rig's line and chamber temperatures, and how far outside its equation-of-state
 # table a rig volume's state lies (0 inside; rom.flow.volume_gas).
-A_TLINE, A_TCH, A_RIGOUT, N_AUX = 19, 20, 21, 22
+A_TLINE, A_TCH, A_RIGOUT = 19, 20, 21
+# The stored energies [J]: modal (kinetic + strain of reed and retainer), the contact
+# laws' elastic part (2/5 k d^2.5 per touching point), the film springs (F^2 C / 2).
+A_EMODAL, A_ECONT, A_EFILM, N_AUX = 22, 23, 24, 25
 
 # Run counters, ``stats``. S_OOR counts accepted steps outside the table in any
 # direction; per bound, S_*_STEPS counts them and S_*_MAX keeps the largest excess.
@@ -65,6 +77,11 @@ def film_start(nr: int, nt: int) -> int:
     return 2 * nr + 2 * nt + N_RIG
 
 
+def energy_start(nr: int, nt: int, nc: int) -> int:
+    """Index of the first energy quadrature (``E_GAS``), after the film forces."""
+    return 2 * nr + 2 * nt + N_RIG + 2 * nc
+
+
 def state_size(nr: int, nt: int, nc: int) -> int:
     """Number of states of a run with nr reed modes, nt retainer modes, nc points."""
-    return 2 * nr + 2 * nt + N_RIG + 2 * nc
+    return 2 * nr + 2 * nt + N_RIG + 2 * nc + N_ENERGY

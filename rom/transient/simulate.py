@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from rom.errors import SolveFailed
+from rom.results.energy import EnergyBalance, energy_note
 from rom.results.result import Result
 from rom.scene import Scene
 from rom.transient import layout as ly
@@ -56,11 +57,24 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
             f"{smallest}): the solution diverged. Change {_KEYS_TO_CHANGE}")
 
 
+def kernel_energy(y: np.ndarray, aux: np.ndarray, nr: int, nt: int, nc: int) -> EnergyBalance:
+    """The energy balance from the kernel's samples (quadratures in y, stored in aux)."""
+    e = y[:, ly.energy_start(nr, nt, nc):]
+    return EnergyBalance(
+        work_gas_j=e[:, ly.E_GAS], work_film_stiffness_j=e[:, ly.E_FSTIFF],
+        stored_modal_j=aux[:, ly.A_EMODAL], stored_contact_j=aux[:, ly.A_ECONT],
+        stored_film_j=aux[:, ly.A_EFILM], dissipated_damping_j=e[:, ly.E_DAMP],
+        dissipated_film_j=e[:, ly.E_FILM], dissipated_contact_j=e[:, ly.E_CONT])
+
+
 def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
     """Integrate an assembled scene; ``fixed_step_s > 0`` switches error control off.
 
     The integrator is :mod:`rom.transient.expint` (``Result.stats["integrator"]``
     says so), for the ROM and the full-order reference alike.
+
+    ``Result.energy`` is the energy balance (:mod:`rom.results.energy`); a residual
+    above its tolerance is a sentence in ``Result.stats["energy_notes"]``.
 
     Besides the integrator counters, ``Result.stats`` holds ``extrapolation`` (see
     :mod:`rom.transient.extrapolation`), the same as sentences in
@@ -95,6 +109,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
     _check_solved(sc, t, y, aux, stats)
     nr, nt = asm.structure.n_reed_modes, asm.structure.n_retainer_modes
     ib = ly.rig_start(nr, nt)
+    energy = kernel_energy(y, aux, nr, nt, int(asm.par[ly.P_NC]))
     lift_grid, dp_grid = asm.fluid.lift_grid_m, asm.fluid.dp_grid_pa
     extrapolation = extrapolation_record(
         {"lift_low": int(stats[ly.S_LIFT_BELOW_STEPS]),
@@ -133,6 +148,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
             "extrapolation": extrapolation,
             "extrapolation_notes": extrapolation_notes(extrapolation, "accepted steps"),
             "table_mismatches": list(asm.table_mismatches),
+            "energy_notes": energy_note(energy, f"modal ROM ({sc.name})"),
             # a failed run raised above: "failed" is always False in a Result
             "compile_s": compile_s,
             "min_step_s": float(stats[ly.S_HMIN]), "failed": bool(stats[ly.S_FAIL]),
@@ -140,7 +156,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
             "projection_scale_max": float(asm.fluid.projection_scale.max()),
         },
         table_sha256=asm.table.file_sha256 or "",
-        wall_time_s=wall,
+        wall_time_s=wall, energy=energy,
     )
 
 

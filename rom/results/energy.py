@@ -1,0 +1,134 @@
+"""The energy balance of a run: work of the gas against stored and dissipated energy.
+
+Every term is a time series at the run's samples [J]:
+
+    W_gas + W_film_stiffness = (E_stored - E_stored(0)) + D_damping + D_film + D_contact
+
+``E_stored`` is the kinetic and strain energy of reed and retainer (the modal energy,
+``(qdot^2 + omega^2 q^2) / 2`` per mass-normalised mode), the contact laws' elastic part
+while in contact (``2/5 k d^2.5`` per point) and the squeeze films' gas springs (``C F^2
+/ 2`` per strip, :func:`rom.transient.contact.film_energy`). ``D_*`` are dissipated: by
+modal damping (``2 zeta omega qdot^2``), by the films' dashpots (``F^2 / b``), by the
+contact laws' damping part. ``W_film_stiffness`` is the work the film springs' gap-
+dependent stiffness brings in (a term of the linearised film model). In the modal ROM
+the works and dissipations are quadrature states of the integrator
+(:mod:`rom.transient.layout`, ``E_*``), integrated with its stages and order, and the
+stored energies come from the state at each sample; so the residual measures how well
+the integrator keeps the physics' balance (it is not closed by construction).
+
+Tolerance :data:`ENERGY_TOLERANCE_REL`: the residual relative to the largest stored
+energy of the run. Why 1e-3 (issue 15's requirement): the energy is quadratic in the
+amplitude, so an energy error of 1e-3 of the peak is an amplitude error of 5e-4 of the
+largest amplitude, a twentieth of the rig's 1 % reproducibility of lift
+(/work/shared/reference/valve_facts.md): below it a run cannot be told from a balanced
+one by the measurement; above it the integrator (or a force law) makes or loses energy
+that no physical term accounts for, and the run says so in a warning.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["ENERGY_TOLERANCE_REL", "EnergyBalance", "energy_note", "energy_summary"]
+
+ENERGY_TOLERANCE_REL = 1e-3
+"""Largest energy residual relative to the largest stored energy before a run warns."""
+
+
+@dataclass(frozen=True)
+class EnergyBalance:
+    """The energy terms of a run at its samples [J] (module docstring).
+
+    Attributes
+    ----------
+    work_gas_j : numpy.ndarray
+        Work of the gas on the reed since the start.
+    work_film_stiffness_j : numpy.ndarray
+        Work brought in by the film springs' gap-dependent stiffness.
+    stored_modal_j, stored_contact_j, stored_film_j : numpy.ndarray
+        Kinetic + strain energy of reed and retainer; elastic energy of the contacts;
+        energy of the film springs.
+    dissipated_damping_j, dissipated_film_j, dissipated_contact_j : numpy.ndarray
+        Dissipated since the start by modal damping, the film dashpots, the contacts.
+    """
+
+    work_gas_j: np.ndarray
+    work_film_stiffness_j: np.ndarray
+    stored_modal_j: np.ndarray
+    stored_contact_j: np.ndarray
+    stored_film_j: np.ndarray
+    dissipated_damping_j: np.ndarray
+    dissipated_film_j: np.ndarray
+    dissipated_contact_j: np.ndarray
+
+    @property
+    def stored_j(self) -> np.ndarray:
+        """All stored energy [J]."""
+        return self.stored_modal_j + self.stored_contact_j + self.stored_film_j
+
+    @property
+    def residual_j(self) -> np.ndarray:
+        """Work in minus (change of stored + dissipated) [J]; 0 for an exact solution."""
+        stored = self.stored_j
+        return (self.work_gas_j + self.work_film_stiffness_j - (stored - stored[0])
+                - self.dissipated_damping_j - self.dissipated_film_j
+                - self.dissipated_contact_j)
+
+    def residual_rel(self) -> float:
+        """max over time of |residual| / the largest stored energy of the run.
+
+        Where nothing was ever stored (a reed at rest with no load) the scale is the
+        largest of the work and dissipation terms instead; 0 when all are zero.
+        """
+        res = float(np.max(np.abs(self.residual_j))) if self.residual_j.size else 0.0
+        scale = float(np.max(self.stored_j)) if self.stored_j.size else 0.0
+        if scale <= 0.0:
+            terms = (self.work_gas_j, self.work_film_stiffness_j, self.dissipated_damping_j,
+                     self.dissipated_film_j, self.dissipated_contact_j)
+            scale = max((float(np.max(np.abs(a))) for a in terms if a.size), default=0.0)
+        return res / scale if scale > 0.0 else 0.0
+
+    def series(self) -> dict[str, np.ndarray]:
+        """The eight series by name (the result file's ``energy`` group)."""
+        return {name: getattr(self, name) for name in ENERGY_SERIES}
+
+
+ENERGY_SERIES = ("work_gas_j", "work_film_stiffness_j", "stored_modal_j", "stored_contact_j",
+                 "stored_film_j", "dissipated_damping_j", "dissipated_film_j",
+                 "dissipated_contact_j")
+
+
+def energy_summary(eb: EnergyBalance) -> dict[str, float]:
+    """The summary's energy keys: the residual, and each term's total at the run's end [J].
+
+    ``energy_residual_rel`` (:meth:`EnergyBalance.residual_rel`), ``energy_work_gas_j``,
+    ``energy_work_film_stiffness_j``, ``energy_dissipated_damping_j``,
+    ``energy_dissipated_film_j``, ``energy_dissipated_contact_j``,
+    ``energy_stored_change_j`` (end minus start) and ``energy_stored_max_j`` (the scale of
+    the relative residual).
+    """
+    stored = eb.stored_j
+    return {
+        "energy_residual_rel": eb.residual_rel(),
+        "energy_work_gas_j": float(eb.work_gas_j[-1]),
+        "energy_work_film_stiffness_j": float(eb.work_film_stiffness_j[-1]),
+        "energy_dissipated_damping_j": float(eb.dissipated_damping_j[-1]),
+        "energy_dissipated_film_j": float(eb.dissipated_film_j[-1]),
+        "energy_dissipated_contact_j": float(eb.dissipated_contact_j[-1]),
+        "energy_stored_change_j": float(stored[-1] - stored[0]),
+        "energy_stored_max_j": float(np.max(stored)),
+    }
+
+
+def energy_note(eb: EnergyBalance, where: str) -> list[str]:
+    """The warning (one sentence in a list) when the residual exceeds the tolerance, else []."""
+    rel = eb.residual_rel()
+    if rel <= ENERGY_TOLERANCE_REL:
+        return []
+    i = int(np.argmax(np.abs(eb.residual_j)))
+    return [f"energy balance of {where} does not close: residual {rel:.3g} of the largest "
+            f"stored energy (tolerance {ENERGY_TOLERANCE_REL:g}; largest at sample {i}): "
+            f"the integration made or lost energy that no physical term accounts for; "
+            f"tighten run.rtol or run.atol_lift_m"]
