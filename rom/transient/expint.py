@@ -50,6 +50,7 @@ import numpy as np
 from rom.jit import kernel_njit, njit
 from rom.transient import layout as ly
 from rom.transient.contact_step import contact_step_limit
+from rom.transient.energy_kernel import gas_work_by_parts
 from rom.transient.expint_steps import (
     R_B1,
     R_B4,
@@ -215,6 +216,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     ytmp = np.zeros(ny)
     ynew = np.zeros(ny)
     k0 = np.zeros(ny)  # full derivative at the step's start (the contact memory's)
+    lift_dp = np.zeros((3, 2))  # lift and dp at the stages of c = 0, 1, 1/2 (the gas work)
+    i_gas = n_e0 + ly.E_GAS
     y = y0.copy()
     t = t0
     vin = np.zeros((2, int(par[ly.P_NC])))
@@ -222,6 +225,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     init_contact_memory(y, par, st, vin, kin)
     film_relaxation_rates(y, par, st, lam_f)
     _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core, lam_f)
+    lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
     stats[ly.S_NRHS] += 1
     y_out[0] = y
     aux_out[0] = aux
@@ -251,6 +255,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             tc = t + (1.0 if s == 4 else 0.5) * h_step
             _loads(tc, ytmp, par, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv, om, ze,
                    osc, n_core, lam_f)
+            if s >= 4:
+                lift_dp[s - 3, 0], lift_dp[s - 3, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
         stats[ly.S_NRHS] += 4
         # the fourth-order solution and the error estimate
         err = 0.0
@@ -290,12 +296,17 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             err += (e / sc) ** 2
         err = np.sqrt(err / n_core)
         if fixed_step > 0 or err <= 1.0:
+            # the gas work by parts (rom.transient.energy_kernel; ytmp: the stage at c = 1/2),
+            # its difference from the plain quadrature spread linearly over the samples
+            corr = y[i_gas] + gas_work_by_parts(nr, fl, lift_dp, y, ytmp, ynew) - ynew[i_gas]
+            ynew[i_gas] += corr
             # dense output at every sample inside the accepted step; its outputs with
             # the contact memory the step used (one evaluation of the loads each)
             while i_out < n_out and t_out[i_out] <= t + h_step + 1e-15:
                 theta = min((t_out[i_out] - t) / h_step, 1.0)
                 dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
                 dense_film(theta, h_step, y, n_core, nst, lam_f, y_out[i_out])
+                y_out[i_out, i_gas] += theta * corr
                 rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
                 aux_out[i_out] = aux_s
                 stats[ly.S_NRHS] += 1
@@ -313,6 +324,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             film_relaxation_rates(y, par, st, lam_f)
             _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core,
                    lam_f)
+            lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
             stats[ly.S_NRHS] += 1
             stats[ly.S_NACC] += 1
             stats[ly.S_ERRLIFT] += abs(errlift)

@@ -1,0 +1,62 @@
+"""The gas's work on the reed over one step of the exponential integrator, by parts.
+
+Why not the plain quadrature of the power ``P = sum_j g_j qdot_j`` (g_j the gas's modal
+load) like the other energy states (:mod:`rom.transient.layout`, ``E_*``): the
+integrator's step spans many periods of the high modes (``omega h`` up to ~20 at the
+largest step), and their small oscillation about the quasi-static shape, phase-locked
+to the step sequence, makes the three-node quadrature of ``g_j qdot_j`` biased by ``g_j
+V_j h`` per step: with the reed pressed onto the retainer by 7 bar the 120 bar surge's
+balance drifted by 4 % of the gas work (residual 4.0e-3 of the peak stored energy, 4.6e-5
+with the largest step cut tenfold). By parts,
+
+    int g_j qdot_j dt = [g_j q_j] - int g_j' q_j dt,
+
+the boundary term is exact and the rest carries the load's slow rate g_j' instead of
+the fast qdot_j: its quadrature error is ``g_j' h A_j`` (A the oscillation's amplitude),
+``(g'/g) / omega`` of the other. The load over the step is the integrator's own
+quadratic through the stages at c = 0, 1/2, 1 (:mod:`rom.transient.expint`), so
+``g_j' h = a + 2 b theta``, and the rest is Simpson's rule on ``(a + 2 b theta) q_j``
+with q_j at the step's start, its midpoint stage (c = 1/2) and its end.
+"""
+
+from __future__ import annotations
+
+from rom.jit import kernel_njit
+from rom.transient.kernel import bilinear_weights_jit, blend_jit, grid_cell_jit
+
+
+@kernel_njit
+def gas_work_by_parts(nr, fl, lift_dp, y0, y5, y1):
+    """The gas's work on the reed over an accepted step [J] (module docstring).
+
+    Parameters
+    ----------
+    nr : int
+        Reed modes (``q_j`` in slots 0 ... nr - 1 of the states).
+    fl : tuple
+        The kernel's fluid arrays (:func:`rom.transient.kernel.rhs`).
+    lift_dp : numpy.ndarray
+        (3, 2): bore lift [m] and dp [Pa] at the stages of c = 0, 1, 1/2 (1, 4, 5).
+    y0, y5, y1 : numpy.ndarray
+        The states at the step's start, its midpoint stage and its end.
+    """
+    lift_grid, dp_grid, gm = fl[0], fl[1], fl[2]
+    ix1, wx1 = grid_cell_jit(lift_dp[0, 0], lift_grid)
+    id1, wd1 = grid_cell_jit(abs(lift_dp[0, 1]), dp_grid)
+    ix4, wx4 = grid_cell_jit(lift_dp[1, 0], lift_grid)
+    id4, wd4 = grid_cell_jit(abs(lift_dp[1, 1]), dp_grid)
+    ix5, wx5 = grid_cell_jit(lift_dp[2, 0], lift_grid)
+    id5, wd5 = grid_cell_jit(abs(lift_dp[2, 1]), dp_grid)
+    a1, b1, c1, d1 = bilinear_weights_jit(wx1, wd1)
+    a4, b4, c4, d4 = bilinear_weights_jit(wx4, wd4)
+    a5, b5, c5, d5 = bilinear_weights_jit(wx5, wd5)
+    w = 0.0
+    for j in range(nr):
+        g1 = lift_dp[0, 1] * blend_jit(gm[:, :, j], ix1, id1, a1, b1, c1, d1)
+        g4 = lift_dp[1, 1] * blend_jit(gm[:, :, j], ix4, id4, a4, b4, c4, d4)
+        g5 = lift_dp[2, 1] * blend_jit(gm[:, :, j], ix5, id5, a5, b5, c5, d5)
+        a = 4.0 * g5 - 3.0 * g1 - g4
+        b = 2.0 * g1 - 4.0 * g5 + 2.0 * g4
+        rest = (a * y0[j] + 4.0 * (a + b) * y5[j] + (a + 2.0 * b) * y1[j]) / 6.0
+        w += g4 * y1[j] - g1 * y0[j] - rest
+    return w
