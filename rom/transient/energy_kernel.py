@@ -15,8 +15,10 @@ the boundary term is exact and the rest carries the load's slow rate g_j' instea
 the fast qdot_j: its quadrature error is ``g_j' h A_j`` (A the oscillation's amplitude),
 ``(g'/g) / omega`` of the other. The load over the step is the integrator's own
 quadratic through the stages at c = 0, 1/2, 1 (:mod:`rom.transient.expint`), so
-``g_j' h = a + 2 b theta``, and the rest is Simpson's rule on ``(a + 2 b theta) q_j``
-with q_j at the step's start, its midpoint stage (c = 1/2) and its end.
+``g_j' h = a + 2 b theta``; in the rest, q_j is the quadratic through the step's start,
+its midpoint stage (c = 1/2) and its end, integrated exactly (to the step's end that
+is Simpson's rule on ``(a + 2 b theta) q_j``). To a sample at ``theta`` inside the
+step the same formula runs to theta, with the boundary term at the dense output's q_j.
 """
 
 from __future__ import annotations
@@ -26,8 +28,8 @@ from rom.transient.kernel import bilinear_weights_jit, blend_jit, grid_cell_jit
 
 
 @kernel_njit
-def gas_work_by_parts(nr, fl, lift_dp, y0, y5, y1):
-    """The gas's work on the reed over an accepted step [J] (module docstring).
+def gas_work_by_parts(nr, fl, lift_dp, y0, y5, y1, theta, y_theta):
+    """The gas's work on the reed from an accepted step's start to ``t + theta h`` [J].
 
     Parameters
     ----------
@@ -39,6 +41,10 @@ def gas_work_by_parts(nr, fl, lift_dp, y0, y5, y1):
         (3, 2): bore lift [m] and dp [Pa] at the stages of c = 0, 1, 1/2 (1, 4, 5).
     y0, y5, y1 : numpy.ndarray
         The states at the step's start, its midpoint stage and its end.
+    theta : float
+        The fraction of the step, 0 ... 1.
+    y_theta : numpy.ndarray
+        The state at ``theta`` (``y1`` at 1; the dense output inside the step).
     """
     lift_grid, dp_grid, gm = fl[0], fl[1], fl[2]
     ix1, wx1 = grid_cell_jit(lift_dp[0, 0], lift_grid)
@@ -50,13 +56,19 @@ def gas_work_by_parts(nr, fl, lift_dp, y0, y5, y1):
     a1, b1, c1, d1 = bilinear_weights_jit(wx1, wd1)
     a4, b4, c4, d4 = bilinear_weights_jit(wx4, wd4)
     a5, b5, c5, d5 = bilinear_weights_jit(wx5, wd5)
+    th = theta
     w = 0.0
     for j in range(nr):
         g1 = lift_dp[0, 1] * blend_jit(gm[:, :, j], ix1, id1, a1, b1, c1, d1)
         g4 = lift_dp[1, 1] * blend_jit(gm[:, :, j], ix4, id4, a4, b4, c4, d4)
         g5 = lift_dp[2, 1] * blend_jit(gm[:, :, j], ix5, id5, a5, b5, c5, d5)
-        a = 4.0 * g5 - 3.0 * g1 - g4
+        a = 4.0 * g5 - 3.0 * g1 - g4  # g(theta) = g1 + a theta + b theta^2
         b = 2.0 * g1 - 4.0 * g5 + 2.0 * g4
-        rest = (a * y0[j] + 4.0 * (a + b) * y5[j] + (a + 2.0 * b) * y1[j]) / 6.0
-        w += g4 * y1[j] - g1 * y0[j] - rest
+        q0 = y0[j]
+        al = 4.0 * y5[j] - 3.0 * q0 - y1[j]  # q(theta) = q0 + al theta + be theta^2
+        be = 2.0 * q0 - 4.0 * y5[j] + 2.0 * y1[j]
+        # int_0^theta (a + 2 b s) q(s) ds
+        rest = th * (a * q0 + th * (0.5 * (a * al + 2.0 * b * q0)
+                                    + th * ((a * be + 2.0 * b * al) / 3.0 + th * 0.5 * b * be)))
+        w += (g1 + th * (a + th * b)) * y_theta[j] - g1 * q0 - rest
     return w

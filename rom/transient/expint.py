@@ -296,17 +296,16 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             err += (e / sc) ** 2
         err = np.sqrt(err / n_core)
         if fixed_step > 0 or err <= 1.0:
-            # the gas work by parts (rom.transient.energy_kernel; ytmp: the stage at c = 1/2),
-            # its difference from the plain quadrature spread linearly over the samples
-            corr = y[i_gas] + gas_work_by_parts(nr, fl, lift_dp, y, ytmp, ynew) - ynew[i_gas]
-            ynew[i_gas] += corr
+            # the gas work by parts (rom.transient.energy_kernel; ytmp: the stage at c = 1/2)
+            ynew[i_gas] = y[i_gas] + gas_work_by_parts(nr, fl, lift_dp, y, ytmp, ynew, 1.0, ynew)
             # dense output at every sample inside the accepted step; its outputs with
             # the contact memory the step used (one evaluation of the loads each)
             while i_out < n_out and t_out[i_out] <= t + h_step + 1e-15:
                 theta = min((t_out[i_out] - t) / h_step, 1.0)
                 dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
                 dense_film(theta, h_step, y, n_core, nst, lam_f, y_out[i_out])
-                y_out[i_out, i_gas] += theta * corr
+                y_out[i_out, i_gas] = y[i_gas] + gas_work_by_parts(nr, fl, lift_dp, y, ytmp, ynew,
+                                                                   theta, y_out[i_out])
                 rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
                 aux_out[i_out] = aux_s
                 stats[ly.S_NRHS] += 1
