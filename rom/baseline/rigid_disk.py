@@ -12,17 +12,23 @@ must stay above ``rigid_disk.min_lift_m``, where the FSI mesh keeps its gap laye
 run that goes below fails).  The source must be prescribed (p0(t) from a CSV file).
 Integrated with scipy's DOP853 (explicit, 8th order: the system is not stiff) at the
 scene's tolerances.
+
+Energy balance (:mod:`rom.results.energy`): the gas's work ``int F v dt`` along the
+solver's own dense output (Gauss-Legendre on every piece between its steps and the
+samples) against the kinetic and spring energy from the state; nothing dissipates.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 from scipy.integrate import DOP853, solve_ivp
 
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
+from rom.results.energy import EnergyBalance, energy_note
 from rom.results.result import Result
 from rom.scene import Scene, SceneError
 from rom.sources.arrays import source_arrays
@@ -113,9 +119,11 @@ def simulate_rigid_disk(scene: Scene) -> Result:
             return ok, message
 
     t0 = time.perf_counter()
+    # dense_output only keeps the steps' interpolants (the samples are taken from them
+    # either way): the energy balance integrates the gas's work along them
     sol = solve_ivp(rhs, (0.0, run.duration_s), y0, method=CountingDOP853, t_eval=t_eval,
                     rtol=run.rtol, atol=[run.atol_lift_m, 1e-6, 1e-12],
-                    max_step=run.max_step_s)
+                    max_step=run.max_step_s, dense_output=True)
     wall = time.perf_counter() - t0
     where = f"rigid-disk model ({scene.name}, scipy DOP853)"
     if not sol.success:
@@ -135,6 +143,12 @@ def simulate_rigid_disk(scene: Scene) -> Result:
     n = sol.t.size
     zeros = np.zeros(n)
     extrapolation = sampled_extrapolation(x, dp, lg, dg)
+    work = _gas_work(sol, lambda t, xi: loads(t, xi)[1])
+    energy = EnergyBalance(
+        work_gas_j=work, work_film_stiffness_j=zeros,
+        stored_modal_j=0.5 * rd.mass_kg * v**2 + 0.5 * rd.stiffness_n_m * (x - rd.rest_lift_m) ** 2,
+        stored_contact_j=zeros, stored_film_j=zeros, dissipated_damping_j=zeros,
+        dissipated_film_j=zeros, dissipated_contact_j=zeros)
     return Result(
         scene=scene, model="rigid_disk", t_s=sol.t, lift_m=x, tip_lift_m=np.full(n, np.nan),
         retainer_deflection_m=zeros, p0_pa=p0, dp_pa=dp, mdot_kg_s=mdot, mass_kg=mass,
@@ -151,6 +165,27 @@ def simulate_rigid_disk(scene: Scene) -> Result:
                "setup_time_s": setup, "max_velocity_m_s": float(np.abs(v).max()),
                "extrapolation": extrapolation,
                "extrapolation_notes": extrapolation_notes(extrapolation, "output samples"),
-               "table_mismatches": list(resources.table_mismatches)},
-        table_sha256=table.file_sha256 or "", wall_time_s=wall,
+               "table_mismatches": list(resources.table_mismatches),
+               "energy_notes": energy_note(energy, where)},
+        table_sha256=table.file_sha256 or "", wall_time_s=wall, energy=energy,
     )
+
+
+# 5-point Gauss-Legendre: exact for polynomials of degree 9, beyond DOP853's 7th-order
+# dense output (the force is smooth between the table's grid lines)
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
+
+
+def _gas_work(sol: object, force: Callable[[float, float], float]) -> np.ndarray:
+    """``int_0^t F(x) v dt`` at the samples ``sol.t``, along the dense output ``sol.sol``."""
+    dense = sol.sol  # type: ignore[attr-defined]
+    t_s = sol.t  # type: ignore[attr-defined]
+    edges = np.union1d(dense.ts, t_s)
+    cum = np.zeros(edges.size)
+    for i in range(edges.size - 1):
+        a, b = edges[i], edges[i + 1]
+        tq = 0.5 * (a + b) + 0.5 * (b - a) * _GL_X
+        yq = dense(tq)
+        p = np.array([force(t, xi) for t, xi in zip(tq, yq[0], strict=True)]) * yq[1]
+        cum[i + 1] = cum[i] + 0.5 * (b - a) * float(np.dot(_GL_W, p))
+    return cum[np.searchsorted(edges, t_s)]
