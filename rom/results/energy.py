@@ -7,7 +7,7 @@ Every term is a time series at the run's samples [J]:
 ``E_stored`` is the kinetic and strain energy of reed and retainer (the modal energy,
 ``(qdot^2 + omega^2 q^2) / 2`` per mass-normalised mode), the contact laws' elastic part
 while in contact (``2/5 k d^2.5`` per point) and the squeeze films' gas springs (``C F^2
-/ 2`` per strip, :func:`rom.transient.contact.film_energy`). ``D_*`` are dissipated: by
+/ 2`` per strip, :func:`rom.transient.contact.film_rate_energy`). ``D_*`` are dissipated: by
 modal damping (``2 zeta omega qdot^2``), by the films' dashpots (``F^2 / b``), by the
 contact laws' damping part. ``W_film_stiffness`` is the work the film springs' gap-
 dependent stiffness brings in (a term of the linearised film model). In the modal ROM

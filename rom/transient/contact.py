@@ -313,17 +313,21 @@ def film_force_rate(c: float, area: float, p_a: float, h: float, h_floor: float,
     return (damping * closing_speed - force) / tau
 
 
-def film_energy(c: float, area: float, p_a: float, h: float, h_floor: float, tau_min: float,
-                closing_speed: float, force: float) -> tuple[float, float, float]:
-    """Stored energy and powers of one strip's film, the Maxwell element of :func:`film_force_rate`.
 
-    With the dashpot ``b = c / h^3`` and the spring's compliance ``C = tau / b`` (``h /
-    (p_a A)``, or ``tau_min / b`` where tau is held at tau_min), the rate law ``tau F'
-    = b v - F`` gives ``F v = d(C F^2 / 2)/dt + F^2 / b - C' F^2 / 2``: the work the
-    structure does on the film (F v, v the closing speed) is stored in the spring,
-    dissipated in the dashpot, and ``C' F^2 / 2`` is brought in by the spring's
-    stiffness changing with the gap (a term of the linearised film, of relative size
-    ``F / (2 p_a A)`` against F v, where a real gas has its compression work).
+def film_rate_energy(c: float, area: float, p_a: float, h: float, h_floor: float,
+                     tau_min: float, closing_speed: float, force: float
+                     ) -> tuple[float, float, float, float]:
+    """:func:`film_force_rate` (the same operations: the same float) and the film's energy.
+
+    The Maxwell element's dashpot is ``b = c / h^3`` and its spring's compliance ``C =
+    tau / b`` (``h / (p_a A)``, or ``tau_min h^3 / c`` where tau is held at tau_min).
+    The rate law ``tau F' = b v - F`` gives ``F v = d(C F^2 / 2)/dt + F^2 / b - C' F^2 /
+    2``: the work the structure does on the film (F v, v the closing speed) is stored
+    in the spring, dissipated in the dashpot, and ``C' F^2 / 2`` is brought in by the
+    spring's stiffness changing with the gap (``C' = C h'/h``, three times that where
+    tau is held; a term of the linearised film, of relative size ``F / (2 p_a A)``
+    against F v, where a real gas has its compression work). One pass for the kernel,
+    which needs all four at every evaluation.
 
     Parameters
     ----------
@@ -332,21 +336,21 @@ def film_energy(c: float, area: float, p_a: float, h: float, h_floor: float, tau
 
     Returns
     -------
-    stored_j, dissipation_w, stiffness_power_w : float
-        ``C F^2 / 2`` [J], ``F^2 / b`` [W] (>= 0) and ``C' F^2 / 2`` [W]; zeros without
-        a film.
+    rate, stored_j, dissipation_w, stiffness_power_w : float
+        dF/dt [N/s], ``C F^2 / 2`` [J], ``F^2 / b`` [W] (>= 0) and ``C' F^2 / 2`` [W];
+        zeros without a film.
     """
     if c <= 0.0:
-        return 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0
     he = max(h, h_floor)
-    he3 = he * he * he
-    # the gap below the floor is held there: its film does not change
-    dhe = -closing_speed if h > h_floor else 0.0
-    if c / he3 * he / (p_a * area) >= tau_min:  # tau = b h / (p_a A): C = h / (p_a A)
-        comp = he / (p_a * area)
-        comp_rate = dhe / (p_a * area)
-    else:  # tau = tau_min: C = tau_min h^3 / c
-        comp = tau_min * he3 / c
-        comp_rate = 3.0 * tau_min * he * he * dhe / c
+    damping = c / (he * he * he)
+    tau_gas = damping * he / (p_a * area)
+    tau = max(tau_gas, tau_min)
+    rate = (damping * closing_speed - force) / tau
     f2 = force * force
-    return 0.5 * comp * f2, f2 * he3 / c, 0.5 * comp_rate * f2
+    stored = 0.5 * tau / damping * f2
+    # the gap below the floor is held there: its film does not change
+    if h <= h_floor:
+        return rate, stored, f2 / damping, 0.0
+    growth = -closing_speed / he if tau_gas >= tau_min else -3.0 * closing_speed / he
+    return rate, stored, f2 / damping, stored * growth

@@ -28,17 +28,31 @@ from rom.transient.kernel import bilinear_weights_jit, blend_jit, grid_cell_jit
 
 
 @kernel_njit
-def gas_work_by_parts(nr, fl, lift_dp, y0, y5, y1, theta, y_theta):
+def gas_stage_loads(nr, fl, lift_dp, g):
+    """The gas's modal loads ``g[k, j]`` at the stages of c = 0, 1, 1/2 (k = 0, 1, 2).
+
+    ``lift_dp`` (3, 2): bore lift [m] and dp [Pa] at those stages; the same lookup as
+    :func:`rom.transient.kernel.rhs` (the same floats).
+    """
+    lift_grid, dp_grid, gm = fl[0], fl[1], fl[2]
+    for k in range(3):
+        ix, wx = grid_cell_jit(lift_dp[k, 0], lift_grid)
+        idp, wdp = grid_cell_jit(abs(lift_dp[k, 1]), dp_grid)
+        w00, w10, w01, w11 = bilinear_weights_jit(wx, wdp)
+        for j in range(nr):
+            g[k, j] = lift_dp[k, 1] * blend_jit(gm[:, :, j], ix, idp, w00, w10, w01, w11)
+
+
+@kernel_njit
+def gas_work_by_parts(nr, g, y0, y5, y1, theta, y_theta):
     """The gas's work on the reed from an accepted step's start to ``t + theta h`` [J].
 
     Parameters
     ----------
     nr : int
         Reed modes (``q_j`` in slots 0 ... nr - 1 of the states).
-    fl : tuple
-        The kernel's fluid arrays (:func:`rom.transient.kernel.rhs`).
-    lift_dp : numpy.ndarray
-        (3, 2): bore lift [m] and dp [Pa] at the stages of c = 0, 1, 1/2 (1, 4, 5).
+    g : numpy.ndarray
+        (3, nr): :func:`gas_stage_loads` of the step.
     y0, y5, y1 : numpy.ndarray
         The states at the step's start, its midpoint stage and its end.
     theta : float
@@ -46,22 +60,10 @@ def gas_work_by_parts(nr, fl, lift_dp, y0, y5, y1, theta, y_theta):
     y_theta : numpy.ndarray
         The state at ``theta`` (``y1`` at 1; the dense output inside the step).
     """
-    lift_grid, dp_grid, gm = fl[0], fl[1], fl[2]
-    ix1, wx1 = grid_cell_jit(lift_dp[0, 0], lift_grid)
-    id1, wd1 = grid_cell_jit(abs(lift_dp[0, 1]), dp_grid)
-    ix4, wx4 = grid_cell_jit(lift_dp[1, 0], lift_grid)
-    id4, wd4 = grid_cell_jit(abs(lift_dp[1, 1]), dp_grid)
-    ix5, wx5 = grid_cell_jit(lift_dp[2, 0], lift_grid)
-    id5, wd5 = grid_cell_jit(abs(lift_dp[2, 1]), dp_grid)
-    a1, b1, c1, d1 = bilinear_weights_jit(wx1, wd1)
-    a4, b4, c4, d4 = bilinear_weights_jit(wx4, wd4)
-    a5, b5, c5, d5 = bilinear_weights_jit(wx5, wd5)
     th = theta
     w = 0.0
     for j in range(nr):
-        g1 = lift_dp[0, 1] * blend_jit(gm[:, :, j], ix1, id1, a1, b1, c1, d1)
-        g4 = lift_dp[1, 1] * blend_jit(gm[:, :, j], ix4, id4, a4, b4, c4, d4)
-        g5 = lift_dp[2, 1] * blend_jit(gm[:, :, j], ix5, id5, a5, b5, c5, d5)
+        g1, g4, g5 = g[0, j], g[1, j], g[2, j]
         a = 4.0 * g5 - 3.0 * g1 - g4  # g(theta) = g1 + a theta + b theta^2
         b = 2.0 * g1 - 4.0 * g5 + 2.0 * g4
         q0 = y0[j]

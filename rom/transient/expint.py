@@ -50,7 +50,7 @@ import numpy as np
 from rom.jit import kernel_njit, njit
 from rom.transient import layout as ly
 from rom.transient.contact_step import contact_step_limit
-from rom.transient.energy_kernel import gas_work_by_parts
+from rom.transient.energy_kernel import gas_stage_loads, gas_work_by_parts
 from rom.transient.expint_steps import (
     R_B1,
     R_B4,
@@ -217,6 +217,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     ynew = np.zeros(ny)
     k0 = np.zeros(ny)  # full derivative at the step's start (the contact memory's)
     lift_dp = np.zeros((3, 2))  # lift and dp at the stages of c = 0, 1, 1/2 (the gas work)
+    g_st = np.zeros((3, nr))  # the gas's modal loads there
     i_gas = n_e0 + ly.E_GAS
     y = y0.copy()
     t = t0
@@ -297,14 +298,15 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
         err = np.sqrt(err / n_core)
         if fixed_step > 0 or err <= 1.0:
             # the gas work by parts (rom.transient.energy_kernel; ytmp: the stage at c = 1/2)
-            ynew[i_gas] = y[i_gas] + gas_work_by_parts(nr, fl, lift_dp, y, ytmp, ynew, 1.0, ynew)
+            gas_stage_loads(nr, fl, lift_dp, g_st)
+            ynew[i_gas] = y[i_gas] + gas_work_by_parts(nr, g_st, y, ytmp, ynew, 1.0, ynew)
             # dense output at every sample inside the accepted step; its outputs with
             # the contact memory the step used (one evaluation of the loads each)
             while i_out < n_out and t_out[i_out] <= t + h_step + 1e-15:
                 theta = min((t_out[i_out] - t) / h_step, 1.0)
                 dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
                 dense_film(theta, h_step, y, n_core, nst, lam_f, y_out[i_out])
-                y_out[i_out, i_gas] = y[i_gas] + gas_work_by_parts(nr, fl, lift_dp, y, ytmp, ynew,
+                y_out[i_out, i_gas] = y[i_gas] + gas_work_by_parts(nr, g_st, y, ytmp, ynew,
                                                                    theta, y_out[i_out])
                 rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
                 aux_out[i_out] = aux_s

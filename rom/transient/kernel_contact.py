@@ -20,13 +20,13 @@ import math
 
 from rom.jit import kernel_njit
 from rom.transient import layout as ly
-from rom.transient.contact import contact_force, film_energy, film_force_rate
+from rom.transient.contact import contact_force, film_force_rate, film_rate_energy
 
 # Inlined (numba IR) into the kernel's loops: as calls, the contact loads (which take
 # the whole tuple of structure arrays) doubled the cost of a step.
 contact_force_jit = kernel_njit(inline="always")(contact_force)
 film_force_rate_jit = kernel_njit(inline="always")(film_force_rate)
-film_energy_jit = kernel_njit(inline="always")(film_energy)
+film_rate_energy_jit = kernel_njit(inline="always")(film_rate_energy)
 film_start_jit = kernel_njit(inline="always")(ly.film_start)
 energy_start_jit = kernel_njit(inline="always")(ly.energy_start)
 
@@ -148,7 +148,7 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
     The contact force ``F(d, d')`` does the work ``-F d'`` on the structure: its elastic
     part ``k d^1.5`` is the rate of the stored ``2/5 k d^2.5``, the rest ``(F - k d^1.5)
     d'`` (>= 0: the damping term, or the elastic force the no-adhesion clip removes)
-    is dissipated. The films: :func:`rom.transient.contact.film_energy`.
+    is dissipated. The films: :func:`rom.transient.contact.film_rate_energy`.
 
     Returns
     -------
@@ -196,10 +196,8 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
             if d > pen_seat:
                 pen_seat = d
             n_seat += 1
-        dy[iff + i] = film_force_rate_jit(c_seat[i], area_seat[i], p_a, w, h_f, tau_min, -wd,
-                                          f_seat_film)
-        es, pd, ps = film_energy_jit(c_seat[i], area_seat[i], p_a, w, h_f, tau_min, -wd,
-                                     f_seat_film)
+        dy[iff + i], es, pd, ps = film_rate_energy_jit(c_seat[i], area_seat[i], p_a, w, h_f,
+                                                       tau_min, -wd, f_seat_film)
         e_film += es
         p_film += pd
         p_fstiff += ps
@@ -217,10 +215,8 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
             if d > pen_ret:
                 pen_ret = d
             n_ret += 1
-        dy[iff + nc + i] = film_force_rate_jit(c_ret[i], area_ret[i], p_a, g, h_f, tau_min,
-                                               wd - vd, f_ret_film)
-        es, pd, ps = film_energy_jit(c_ret[i], area_ret[i], p_a, g, h_f, tau_min, wd - vd,
-                                     f_ret_film)
+        dy[iff + nc + i], es, pd, ps = film_rate_energy_jit(c_ret[i], area_ret[i], p_a, g, h_f,
+                                                            tau_min, wd - vd, f_ret_film)
         e_film += es
         p_film += pd
         p_fstiff += ps

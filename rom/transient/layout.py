@@ -35,7 +35,7 @@ Y_MLINE, Y_MCH, Y_MOUT, Y_ULINE, Y_UCH, N_RIG = 0, 1, 2, 3, 4, 5
 # they feed back into nothing). E_GAS: work of the gas on the reed; E_DAMP: dissipated
 # by modal damping; E_FILM: by the film dashpots; E_CONT: by the contact laws' damping
 # part; E_FSTIFF: work that the film springs' gap-dependent stiffness brings in (a term
-# of the linearised Maxwell film, rom.transient.contact.film_compliance).
+# of the linearised Maxwell film, rom.transient.contact.film_rate_energy).
 E_GAS, E_DAMP, E_FILM, E_CONT, E_FSTIFF, N_ENERGY = 0, 1, 2, 3, 4, 5
 
 # Auxiliary outputs (one row per sample). A_*_BELOW/ABOVE: how far the lift or |dp|
