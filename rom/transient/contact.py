@@ -347,10 +347,10 @@ def film_rate_energy(c: float, area: float, p_a: float, h: float, h_floor: float
     tau_gas = damping * he / (p_a * area)
     tau = max(tau_gas, tau_min)
     rate = (damping * closing_speed - force) / tau
-    f2 = force * force
-    stored = 0.5 * tau / damping * f2
+    f2_b = force * force / damping
+    stored = 0.5 * tau * f2_b
     # the gap below the floor is held there: its film does not change
     if h <= h_floor:
-        return rate, stored, f2 / damping, 0.0
+        return rate, stored, f2_b, 0.0
     growth = -closing_speed / he if tau_gas >= tau_min else -3.0 * closing_speed / he
-    return rate, stored, f2 / damping, stored * growth
+    return rate, stored, f2_b, stored * growth

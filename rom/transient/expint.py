@@ -217,6 +217,9 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     ynew = np.zeros(ny)
     k0 = np.zeros(ny)  # full derivative at the step's start (the contact memory's)
     lift_dp = np.zeros((3, 2))  # lift and dp at the stages of c = 0, 1, 1/2 (the gas work)
+    # the stages 2 and 3 have no weight in the solution or the dense output of the
+    # components without an oscillator (R_B*): their energy terms are skipped
+    par_s = par.copy()
     g_st = np.zeros((3, nr))  # the gas's modal loads there
     i_gas = n_e0 + ly.E_GAS
     y = y0.copy()
@@ -254,7 +257,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             stage(s, h_step, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp)
             stage_film(s, h_step, y, n_core, nst, cff, ytmp)
             tc = t + (1.0 if s == 4 else 0.5) * h_step
-            _loads(tc, ytmp, par, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv, om, ze,
+            par_s[ly.P_NOENERGY] = 1.0 if s < 4 else 0.0
+            _loads(tc, ytmp, par_s, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv, om, ze,
                    osc, n_core, lam_f)
             if s >= 4:
                 lift_dp[s - 3, 0], lift_dp[s - 3, 1] = aux[ly.A_LIFT], aux[ly.A_DP]

@@ -152,14 +152,15 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     omega_r, zeta_r, omega_t, zeta_t = st[0], st[1], st[2], st[3]
     e_modal = 0.0
     p_damp = 0.0
-    for j in range(nr):
-        v = y[nr + j]
-        e_modal += 0.5 * (v * v + (omega_r[j] * y[j]) ** 2)
-        p_damp += 2.0 * zeta_r[j] * omega_r[j] * v * v
-    for j in range(nt):
-        v = y[2 * nr + nt + j]
-        e_modal += 0.5 * (v * v + (omega_t[j] * y[2 * nr + j]) ** 2)
-        p_damp += 2.0 * zeta_t[j] * omega_t[j] * v * v
+    if par[ly.P_NOENERGY] == 0.0:
+        for j in range(nr):
+            v = y[nr + j]
+            e_modal += 0.5 * (v * v + (omega_r[j] * y[j]) ** 2)
+            p_damp += 2.0 * zeta_r[j] * omega_r[j] * v * v
+        for j in range(nt):
+            v = y[2 * nr + nt + j]
+            e_modal += 0.5 * (v * v + (omega_t[j] * y[2 * nr + j]) ** 2)
+            p_damp += 2.0 * zeta_t[j] * omega_t[j] * v * v
     ie = energy_start_jit(nr, nt, int(par[ly.P_NC]))
     dy[ie + ly.E_GAS] = p_gas
     dy[ie + ly.E_DAMP] = p_damp

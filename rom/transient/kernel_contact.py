@@ -143,7 +143,8 @@ def update_contact_memory(kin, dy0, y1, h, par, st, vin):
 def contact_loads(y, par, st, vin, fq, fr, dy):
     """Add the contact and squeeze-film loads to the modal forces fq (reed), fr (retainer),
     and write the film forces' rates and the energy balance's contact and film powers
-    (``ly.E_CONT``, ``ly.E_FILM``, ``ly.E_FSTIFF``) into dy.
+    (``ly.E_CONT``, ``ly.E_FILM``, ``ly.E_FSTIFF``) into dy (zeros, and no stored
+    energies, where ``par[ly.P_NOENERGY]`` is set).
 
     The contact force ``F(d, d')`` does the work ``-F d'`` on the structure: its elastic
     part ``k d^1.5`` is the rate of the stored ``2/5 k d^2.5``, the rest ``(F - k d^1.5)
@@ -178,6 +179,7 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
     e_film = 0.0
     p_film = 0.0
     p_fstiff = 0.0
+    energy = par[ly.P_NOENERGY] == 0.0
     for i in range(nc):
         w, wd, v, vd = point_kinematics(i, y, nr, nt, phi_c, psi_c)
         f_seat_film = y[iff + i]
@@ -190,17 +192,22 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
             fc = contact_force_jit(k_seat[i], d, -wd, chi, vin[0, i], a_seat[i])
             f_reed += fc
             f_seat_tot += fc
-            fe = k_seat[i] * d * math.sqrt(d)
-            e_cont += 0.4 * fe * d
-            p_cont += (fc - fe) * (-wd)
+            if energy:
+                fe = k_seat[i] * d * math.sqrt(d)
+                e_cont += 0.4 * fe * d
+                p_cont += (fc - fe) * (-wd)
             if d > pen_seat:
                 pen_seat = d
             n_seat += 1
-        dy[iff + i], es, pd, ps = film_rate_energy_jit(c_seat[i], area_seat[i], p_a, w, h_f,
-                                                       tau_min, -wd, f_seat_film)
-        e_film += es
-        p_film += pd
-        p_fstiff += ps
+        if energy:
+            dy[iff + i], es, pd, ps = film_rate_energy_jit(c_seat[i], area_seat[i], p_a, w, h_f,
+                                                           tau_min, -wd, f_seat_film)
+            e_film += es
+            p_film += pd
+            p_fstiff += ps
+        else:
+            dy[iff + i] = film_force_rate_jit(c_seat[i], area_seat[i], p_a, w, h_f, tau_min,
+                                              -wd, f_seat_film)
         # Retainer contact: the gap closes when the reed rises above the deflected retainer.
         g = gap0[i] + v - w
         if g < 0.0 and k_ret[i] > 0.0:
@@ -209,17 +216,22 @@ def contact_loads(y, par, st, vin, fq, fr, dy):
             f_reed -= fc
             f_on_ret += fc
             f_ret_tot += fc
-            fe = k_ret[i] * d * math.sqrt(d)
-            e_cont += 0.4 * fe * d
-            p_cont += (fc - fe) * (wd - vd)
+            if energy:
+                fe = k_ret[i] * d * math.sqrt(d)
+                e_cont += 0.4 * fe * d
+                p_cont += (fc - fe) * (wd - vd)
             if d > pen_ret:
                 pen_ret = d
             n_ret += 1
-        dy[iff + nc + i], es, pd, ps = film_rate_energy_jit(c_ret[i], area_ret[i], p_a, g, h_f,
-                                                            tau_min, wd - vd, f_ret_film)
-        e_film += es
-        p_film += pd
-        p_fstiff += ps
+        if energy:
+            dy[iff + nc + i], es, pd, ps = film_rate_energy_jit(
+                c_ret[i], area_ret[i], p_a, g, h_f, tau_min, wd - vd, f_ret_film)
+            e_film += es
+            p_film += pd
+            p_fstiff += ps
+        else:
+            dy[iff + nc + i] = film_force_rate_jit(c_ret[i], area_ret[i], p_a, g, h_f, tau_min,
+                                                   wd - vd, f_ret_film)
         for j in range(nr):
             fq[j] += phi_c[i, j] * f_reed
         for j in range(nt):

@@ -19,7 +19,9 @@ P_NR, P_NT, P_NC, P_SRC, P_P1, P_PTEST, P_VLINE, P_VCH = 0, 1, 2, 3, 4, 5, 6, 7
 P_ADEC, P_ASOL, P_TOPEN, P_TDUR, P_TRAMP, P_CHI, P_HSQ, P_MFORM = 8, 9, 10, 11, 12, 13, 14, 15
 # P_HSQ: the gap down to which the squeeze film grows; P_TAUMIN: its least relaxation time.
 P_ABORE, P_DBORE, P_TREF, P_HSUP, P_HAMB, P_UALINE, P_UACH = 16, 17, 18, 19, 20, 21, 22
-P_TAUMIN, P_NPAR = 23, 24
+# P_NOENERGY: 1 while the integrator evaluates a stage whose powers no weight uses (the
+# energy terms are skipped there; rom.transient.expint), 0 from the assembly.
+P_TAUMIN, P_NOENERGY, P_NPAR = 23, 24, 25
 
 # The state ``y``, with nr reed modes, nt retainer modes and nc contact points:
 #   [0, rig_start)                 q (nr), qdot (nr), r (nt), rdot (nt): the structure;
