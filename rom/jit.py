@@ -30,6 +30,7 @@ NUMBA_SOURCES = (
     "sources/rig.py",
     "transient/contact.py",
     "transient/contact_step.py",
+    "transient/energy_kernel.py",
     "transient/expint.py",
     "transient/expint_steps.py",
     "transient/kernel.py",

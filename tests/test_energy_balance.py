@@ -23,7 +23,7 @@ from rom.scene import SCENES_DIR
 from rom.transient import expint
 from rom.transient import layout as ly
 from rom.transient.assembly import assemble
-from rom.transient.contact import restitution_chi
+from rom.transient.contact import film_force_rate, film_rate_energy, restitution_chi
 from rom.transient.simulate import kernel_energy
 
 
@@ -233,3 +233,18 @@ def test_warning_only_above_the_tolerance() -> None:
     assert energy_note(_balance(0.5 * ENERGY_TOLERANCE_REL), "x") == []
     (note,) = energy_note(_balance(3 * ENERGY_TOLERANCE_REL), "x")
     assert "0.003" in note and "run.rtol" in note
+
+
+def test_film_rate_energy_is_the_film_law() -> None:
+    """The kernel's one-pass film (rate and energy) computes the law's rate with the
+    same operations: the same float as film_force_rate, at every branch (no film,
+    below the floor, tau held at tau_min, the gas spring)."""
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        c = float(rng.choice([0.0, 10 ** rng.uniform(-14, -8)]))
+        args = (c, float(10 ** rng.uniform(-6, -4)), 1e5, float(rng.uniform(-2e-5, 2e-4)),
+                1e-5, float(10 ** rng.uniform(-9, -5)), float(rng.normal()),
+                float(rng.normal()))
+        rate, stored, diss, _ = film_rate_energy(*args)
+        assert rate == film_force_rate(*args)
+        assert stored >= 0.0 and diss >= 0.0

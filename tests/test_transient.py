@@ -695,13 +695,19 @@ def test_1d_model_returns_same_fields(scene, default_run) -> None:
     assert isinstance(res, Result) and res.model == "1d"
     n = res.t_s.size
     assert n == int(round(0.01 / scene.run.output_interval_s)) + 1
+    # the 1D model has no energy balance yet (issue 15 item 3 covers the modal ROM and the
+    # rigid disk): Result.energy None, and the summary without the energy keys
+    assert res.energy is None and default_run.energy is not None
     for f in dataclasses.fields(Result):
+        if f.name == "energy":
+            continue
         v = getattr(res, f.name)
         ref = getattr(default_run, f.name)
         assert type(v) is type(ref), f.name
         if isinstance(v, np.ndarray) and v.ndim >= 1 and ref.shape[0] == default_run.t_s.size:
             assert v.shape[0] == n, f.name
-    assert set(summary(res)) == set(summary(default_run))
+    modal_keys = {k for k in summary(default_run) if not k.startswith("energy_")}
+    assert set(summary(res)) == modal_keys
     assert np.all(np.isfinite(res.lift_m)) and res.lift_m.max() > 0.0
 
 
