@@ -12,9 +12,18 @@ modal damping (``2 zeta omega qdot^2``), by the films' dashpots (``F^2 / b``), b
 contact laws' damping part. ``W_film_stiffness`` is the work the film springs' gap-
 dependent stiffness brings in (a term of the linearised film model). In the modal ROM
 the works and dissipations are quadrature states of the integrator
-(:mod:`rom.transient.layout`, ``E_*``), integrated with its stages and order, and the
-stored energies come from the state at each sample; so the residual measures how well
-the integrator keeps the physics' balance (it is not closed by construction).
+(:mod:`rom.transient.layout`, ``E_*``), integrated with its stages and order (the gas's
+work by parts, :mod:`rom.transient.energy_kernel`), and the stored energies come from
+the state at each sample; so the residual measures how well the integrator keeps the
+physics' balance (it is not closed by construction). The rigid-disk model integrates the
+gas's work along its solver's dense output (:mod:`rom.baseline.rigid_disk`). The 1D
+model has no energy balance (``Result.energy`` None).
+
+Known limit: the modal damping's power ``2 zeta omega qdot^2`` is integrated by the
+three-node quadrature; a mode that rings freely over steps of ``omega h >> 1`` (the
+integrator solves it exactly there) has its dissipation resolved only to the order of
+that ringing's own energy. In the shipped scenes such ringing holds a small part of the
+energy (residuals 4e-6 ... 3e-5 of the peak).
 
 Tolerance :data:`ENERGY_TOLERANCE_REL`: the residual relative to the largest stored
 energy of the run. Why 1e-3 (issue 15's requirement): the energy is quadratic in the
