@@ -311,3 +311,46 @@ def film_force_rate(c: float, area: float, p_a: float, h: float, h_floor: float,
     damping = c / (he * he * he)
     tau = max(damping * he / (p_a * area), tau_min)
     return (damping * closing_speed - force) / tau
+
+
+
+def film_rate_energy(c: float, area: float, p_a: float, h: float, h_floor: float,
+                     tau_min: float, closing_speed: float, force: float
+                     ) -> tuple[float, float, float, float]:
+    """:func:`film_force_rate` (the same operations: the same float) and the film's energy.
+
+    The Maxwell element's dashpot is ``b = c / h^3`` and its spring's compliance ``C =
+    tau / b`` (``h / (p_a A)``, or ``tau_min h^3 / c`` where tau is held at tau_min).
+    The rate law ``tau F' = b v - F`` gives ``F v = d(C F^2 / 2)/dt + F^2 / b - C' F^2 /
+    2``: the work the structure does on the film (F v, v the closing speed) is stored
+    in the spring, dissipated in the dashpot, and ``C' F^2 / 2`` is brought in by the
+    spring's stiffness changing with the gap (``C' = C h'/h``, three times that where
+    tau is held; a term of the linearised film, of relative size ``F / (2 p_a A)``
+    against F v, where a real gas has its compression work). One pass for the kernel,
+    which needs all four at every evaluation.
+
+    Parameters
+    ----------
+    c, area, p_a, h, h_floor, tau_min, closing_speed, force : float
+        As in :func:`film_force_rate`.
+
+    Returns
+    -------
+    rate, stored_j, dissipation_w, stiffness_power_w : float
+        dF/dt [N/s], ``C F^2 / 2`` [J], ``F^2 / b`` [W] (>= 0) and ``C' F^2 / 2`` [W];
+        zeros without a film.
+    """
+    if c <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    he = max(h, h_floor)
+    damping = c / (he * he * he)
+    tau_gas = damping * he / (p_a * area)
+    tau = max(tau_gas, tau_min)
+    rate = (damping * closing_speed - force) / tau
+    f2_b = force * force / damping
+    stored = 0.5 * tau * f2_b
+    # the gap below the floor is held there: its film does not change
+    if h <= h_floor:
+        return rate, stored, f2_b, 0.0
+    growth = -closing_speed / he if tau_gas >= tau_min else -3.0 * closing_speed / he
+    return rate, stored, f2_b, stored * growth

@@ -50,6 +50,7 @@ import numpy as np
 from rom.jit import kernel_njit, njit
 from rom.transient import layout as ly
 from rom.transient.contact_step import contact_step_limit
+from rom.transient.energy_kernel import gas_stage_loads, gas_work_by_parts
 from rom.transient.expint_steps import (
     R_B1,
     R_B4,
@@ -180,9 +181,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     nt = int(par[ly.P_NT])
     nc = int(par[ly.P_NC])
     if ny != state_size_jit(nr, nt, nc) or atol.shape[0] != ny:
-        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 + 2 nc entries "
-                         "(modes, their rates, m_line, m_chamber, m_out, U_line, U_chamber, "
-                         "the seat and retainer film forces; rom.transient.layout)")
+        raise ValueError("integrate: y0 and atol must have 2 nr + 2 nt + 5 + 2 nc + 5 "
+                         "entries (modes, their rates, m_line, m_chamber, m_out, U_line, "
+                         "U_chamber, the seat and retainer film forces, the energy "
+                         "quadratures; rom.transient.layout)")
     if not structure_fits(st, nr, nt, nc):
         raise ValueError("integrate: the structure arrays do not have nr reed modes, nt "
                          "retainer modes and nc contact points (par's P_NR, P_NT, P_NC)")
@@ -190,6 +192,9 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     # them add their weighted errors without diluting the others' (the norm the
     # tolerances had before the films were states).
     n_core = film_start_jit(nr, nt)
+    # the energy quadratures (after the films) are integrated but not error-controlled:
+    # nothing depends on them, so the step sequence is that of the run without them
+    n_e0 = n_core + 2 * nc
     phi_b = st[5]
     lam, iq, iv, om, ze, osc = mode_tables(par, st)
     nm = lam.shape[0]
@@ -201,10 +206,10 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     # the film forces relax at -1/tau (down to tau_min, 1e-7 s and less): that rate,
     # frozen at each step's start, is their linear part, integrated exactly like the
     # modes' (real lambda); the rest of their rate is in their loads
-    for i in range(n_core, ny):
+    for i in range(n_core, n_e0):
         in_osc[i] = True
-    lam_f = np.zeros(ny - n_core)
-    cff = np.zeros((ny - n_core, 14))
+    lam_f = np.zeros(n_e0 - n_core)
+    cff = np.zeros((n_e0 - n_core, 14))
     rest = np.flatnonzero(~in_osc)
     n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
     t_out = t0 + dt_out * np.arange(n_out)
@@ -227,6 +232,12 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     ytmp = np.zeros(ny)
     ynew = np.zeros(ny)
     k0 = np.zeros(ny)  # full derivative at the step's start (the contact memory's)
+    lift_dp = np.zeros((3, 2))  # lift and dp at the stages of c = 0, 1, 1/2 (the gas work)
+    # the stages 2 and 3 have no weight in the solution or the dense output of the
+    # components without an oscillator (R_B*): their energy terms are skipped
+    par_s = par.copy()
+    g_st = np.zeros((3, nr))  # the gas's modal loads there
+    i_gas = n_e0 + ly.E_GAS
     y = y0.copy()
     t = t0
     vin = np.zeros((2, int(par[ly.P_NC])))
@@ -234,6 +245,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     init_contact_memory(y, par, st, vin, kin)
     film_relaxation_rates(y, par, st, lam_f)
     _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core, lam_f)
+    lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
     stats[ly.S_NRHS] += 1
     y_out[0] = y
     aux_out[0] = aux
@@ -265,8 +277,11 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             stage(s, h_step, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp)
             stage_film(s, h_step, y, n_core, nst, cff, ytmp)
             tc = t + (1.0 if s == 4 else 0.5) * h_step
-            _loads(tc, ytmp, par, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv, om, ze,
+            par_s[ly.P_NOENERGY] = 1.0 if s < 4 else 0.0
+            _loads(tc, ytmp, par_s, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv, om, ze,
                    osc, n_core, lam_f)
+            if s >= 4:
+                lift_dp[s - 3, 0], lift_dp[s - 3, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
         stats[ly.S_NRHS] += 4
         # the fourth-order solution and the error estimate
         err = 0.0
@@ -290,6 +305,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             i = rest[k]
             ynew[i] = y[i] + h_step * (R_B1 * nst[0, i] + R_B4 * nst[3, i]
                                        + R_B5 * nst[4, i])
+            if i >= n_e0:
+                continue
             e = h_step * R_D * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
             sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
             err += (e / sc) ** 2
@@ -304,12 +321,17 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             err += (e / sc) ** 2
         err = np.sqrt(err / n_core)
         if fixed_step > 0 or err <= 1.0:
+            # the gas work by parts (rom.transient.energy_kernel; ytmp: the stage at c = 1/2)
+            gas_stage_loads(nr, fl, lift_dp, g_st)
+            ynew[i_gas] = y[i_gas] + gas_work_by_parts(nr, g_st, y, ytmp, ynew, 1.0, ynew)
             # dense output at every sample inside the accepted step; its outputs with
             # the contact memory the step used (one evaluation of the loads each)
             while i_out < n_out and t_out[i_out] <= t + h_step + 1e-15:
                 theta = min((t_out[i_out] - t) / h_step, 1.0)
                 dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
                 dense_film(theta, h_step, y, n_core, nst, lam_f, y_out[i_out])
+                y_out[i_out, i_gas] = y[i_gas] + gas_work_by_parts(nr, g_st, y, ytmp, ynew,
+                                                                   theta, y_out[i_out])
                 rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
                 aux_out[i_out] = aux_s
                 stats[ly.S_NRHS] += 1
@@ -327,6 +349,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             film_relaxation_rates(y, par, st, lam_f)
             _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core,
                    lam_f)
+            lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
             stats[ly.S_NRHS] += 1
             stats[ly.S_NACC] += 1
             stats[ly.S_ERRLIFT] += abs(errlift)
