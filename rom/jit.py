@@ -35,6 +35,7 @@ NUMBA_SOURCES = (
     "transient/expint_steps.py",
     "transient/kernel.py",
     "transient/kernel_contact.py",
+    "transient/stop_codes.py",
     "transient/layout.py",
     "transient/lookup.py",
     "transient/rig_kernel.py",

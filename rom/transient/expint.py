@@ -76,21 +76,10 @@ from rom.transient.kernel_contact import (
     init_contact_memory,
     update_contact_memory,
 )
+from rom.transient.stop_codes import FAIL_BUDGET, FAIL_DIVERGED, FAIL_GAVE_UP, FAIL_NONFINITE
 
 H_FLOOR_S = 1e-14
 """A rejected step shrinking below this gives up the run (``S_FAIL``)."""
-
-# Why a run stopped early, in ``stats[ly.S_FAIL]`` (0: it reached t1). ``S_HFAIL`` holds
-# the step size that fell below H_FLOOR_S (FAIL_GAVE_UP, FAIL_NONFINITE), the steps
-# taken (FAIL_BUDGET) or the bore lift reached (FAIL_DIVERGED).
-FAIL_GAVE_UP = 1.0
-"""Rejected steps shrank below :data:`H_FLOOR_S` on finite error estimates."""
-FAIL_BUDGET = 2.0
-"""Accepted plus rejected steps reached ``max_steps``."""
-FAIL_DIVERGED = 3.0
-"""An accepted step's bore lift left ``[-lift_bound_m, lift_bound_m]`` (or is NaN)."""
-FAIL_NONFINITE = 4.0
-"""As FAIL_GAVE_UP, but the last error estimate was not finite (NaN or inf loads)."""
 
 FLUSH_REL = 1e-150
 """A modal coordinate below this times its absolute tolerance is set to zero."""

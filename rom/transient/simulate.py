@@ -63,7 +63,7 @@ def step_budget(asm: Assembled) -> int:
 def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
                   stats: np.ndarray, budget: int) -> None:
     """Raise SolveFailed when the kernel stopped early or left a non-finite sample."""
-    from rom.transient import expint as kn
+    from rom.transient import stop_codes as sc_
 
     t_end = float(stats[ly.S_TEND])
     h_min = float(stats[ly.S_HMIN])
@@ -73,15 +73,15 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
              f"run.duration_s = {scene.run.duration_s:.6g} s")
     fail = float(stats[ly.S_FAIL])
     n_acc, n_rej = int(stats[ly.S_NACC]), int(stats[ly.S_NREJ])
-    if fail in (kn.FAIL_GAVE_UP, kn.FAIL_NONFINITE):
+    if fail in (sc_.FAIL_GAVE_UP, sc_.FAIL_NONFINITE):
         why = ("; the loads were not finite (NaN or inf) at every step size tried: an input "
                "(table, source, structure) holds NaN or inf, or the state left the range "
-               "the loads are defined on" if fail == kn.FAIL_NONFINITE else "")
+               "the loads are defined on" if fail == sc_.FAIL_NONFINITE else "")
         raise SolveFailed(
             f"{where} and gave up: the step size fell to {float(stats[ly.S_HFAIL]):.3g} s "
             f"after {n_rej} rejected steps ({smallest}){why}; the samples after "
             f"that are no solution. Change {_KEYS_TO_CHANGE}")
-    if fail == kn.FAIL_BUDGET:
+    if fail == sc_.FAIL_BUDGET:
         auto = scene.run.max_steps == 0
         raise SolveFailed(
             f"{where} and stopped at its step budget: {n_acc + n_rej} steps ({n_acc} "
@@ -95,7 +95,7 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
             f"(contact.penetration_tolerance_m = {scene.contact.penetration_tolerance_m:g}) or "
             f"a tight run.rtol = {scene.run.rtol:g}. Change those or run.max_step_s, or raise "
             f"run.max_steps if the run needs the steps")
-    if fail == kn.FAIL_DIVERGED:
+    if fail == sc_.FAIL_DIVERGED:
         lift = float(stats[ly.S_HFAIL])
         what = (f"the bore lift reached {lift:.3g} m, beyond the bound "
                 f"+-{lift_bound_m(scene):.3g} m (reed.free_length_m: no small-deflection beam "
