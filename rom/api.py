@@ -251,7 +251,9 @@ def simulate(scene: Scene) -> Result:
     The one place that picks the model: ``"modal"`` is the modal ROM
     (:mod:`rom.transient`), ``"1d"`` the published 1-DOF model (:mod:`rom.baseline`),
     ``"rigid_disk"`` the quasi-steady disk on a spring of the FSI reference
-    (:mod:`rom.baseline.rigid_disk`).
+    (:mod:`rom.baseline.rigid_disk`). With ``fidelity.auto = true`` the modal ROM runs
+    at the cheapest fidelity meeting ``fidelity.auto_tol`` (:func:`rom.auto.run.run_auto`;
+    the choice is in ``Result.stats["fidelity_auto"]``).
     Writes nothing; :func:`run` also writes the result, summary and plots.
 
     Parameters
@@ -269,6 +271,10 @@ def simulate(scene: Scene) -> Result:
     rom.errors.SolveFailed
         The integration failed.
     """
+    if scene.fidelity.auto:
+        from rom.auto.run import run_auto
+
+        return run_auto(scene)
     if scene.fidelity.model == "1d":
         from rom.baseline.model1d import simulate_1d
 

@@ -78,6 +78,8 @@ def summary(res: Result) -> dict[str, Any]:
                                        st.get("max_retainer_penetration_m", 0.0))),
         "table_out_of_range_steps": int(st.get("table_out_of_range_steps", 0)),
     }
+    if "fidelity_auto" in st:  # fidelity.auto: the choice, its reasons and its check
+        out["fidelity_auto"] = st["fidelity_auto"]
     for key in _NOTES:
         if key in st:
             out[key] = [str(n) for n in st[key]]

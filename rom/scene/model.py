@@ -262,6 +262,11 @@ def _check_consistency(sc: Scene) -> None:
             f"fidelity.model = 'rigid_disk' needs source.kind = 'prescribed' (p0(t) from "
             f"source.csv), got source.kind = {sc.source.kind!r}"
         )
+    if sc.fidelity.auto and sc.fidelity.model != "modal":
+        raise SceneError(
+            f"fidelity.auto = true needs fidelity.model = 'modal' (the model auto reduces), "
+            f"got fidelity.model = {sc.fidelity.model!r}"
+        )
     if v.seat_outer_diameter_m <= v.bore_diameter_m:
         raise SceneError(
             f"valve.seat_outer_diameter_m = {v.seat_outer_diameter_m!r} must exceed "

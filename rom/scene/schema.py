@@ -178,6 +178,15 @@ class FidelitySection:
     contact_points: int = _f(24, "contact points along the reed", lo=2, hi=2000)
     mass_flow: MassFlowLaw = _f("nozzle", "mass-flow law: real-gas nozzle with choking, or "
                                 "the published alpha*eps*sqrt(2 dp rho0)")
+    auto: bool = _f(False, "choose the cheapest model meeting fidelity.auto_tol: a priori "
+                    "estimates drop reed modes, the retainer's modes or its flexibility where "
+                    "the scene does not need them (this section's values are the finest "
+                    "considered), then an a posteriori check against the next finer model "
+                    "over the first 20 ms of the surge (rom.auto); needs model = 'modal'")
+    auto_tol: float = _f(0.01, "fidelity.auto: relative lift tolerance, the RMS of the lift "
+                         "difference at the bore axis against the next finer model over "
+                         "that model's maximum lift (CLI: flapper run --tol)",
+                         lo=0.0, lo_open=True, hi=0.5)
     retainer_superposition: bool = _f(True, "1d model: add the retainer deflection F_p/k_ret "
                                       "to the lift whenever a pressure force acts (as "
                                       "published; fidelity.retainer = rigid also switches "

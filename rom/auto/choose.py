@@ -1,0 +1,203 @@
+"""The a priori choice of ``fidelity.auto``: the cheapest reductions the estimates allow.
+
+The scene's own fidelity (``fidelity.reed_modes``, ``fidelity.retainer``,
+``fidelity.retainer_modes``) is the finest model auto considers: it only removes what
+the estimates of :mod:`rom.auto.estimates` say the scene does not need. The
+tolerance ``tol`` (``fidelity.auto_tol``) is a relative lift error: the RMS of the lift
+difference at the bore axis against the scene's own fidelity, over the maximum lift.
+Half of it goes to the retainer, the rest (whatever the retainer leaves) to the reed's
+modes; the estimated errors of the reductions made add up to at most ``tol``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rom.auto.estimates import (
+    fewest_modes,
+    retainer_clearance_m,
+    rigid_retainer_error,
+    truncation_errors,
+)
+from rom.auto.inputs import EstimateInputs
+from rom.scene import Scene
+
+#: the fidelity keys auto sets
+AUTO_KEYS = ("fidelity.reed_modes", "fidelity.retainer", "fidelity.retainer_modes")
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A fidelity auto chose, with one line per decision.
+
+    Attributes
+    ----------
+    settings : dict
+        The :data:`AUTO_KEYS` and their values (scene overrides).
+    reasons : tuple of str
+        One line per decision: what was skipped (or kept) and why.
+    skipped : tuple of str
+        The lines of ``reasons`` that skip something.
+    estimate_rel : float
+        The sum of the a priori error estimates of the reductions made.
+    estimates : dict
+        The numbers the decisions rest on (SI), for the record.
+    """
+
+    settings: dict[str, Any]
+    reasons: tuple[str, ...]
+    skipped: tuple[str, ...]
+    estimate_rel: float
+    estimates: dict[str, Any] = field(default_factory=dict)
+
+
+def own_settings(scene: Scene) -> dict[str, Any]:
+    """The scene's own values of :data:`AUTO_KEYS`."""
+    f = scene.fidelity
+    return {"fidelity.reed_modes": f.reed_modes, "fidelity.retainer": f.retainer,
+            "fidelity.retainer_modes": f.retainer_modes}
+
+
+def _modes(kept: int, of: int) -> str:
+    return f"mode {of}" if kept + 1 == of else f"modes {kept + 1}-{of}"
+
+
+def _n_or_all(n: int, n_all: int) -> int:
+    return n_all if n == 0 else min(n, n_all)
+
+
+def choose(scene: Scene, tol: float, est: EstimateInputs) -> Choice:
+    """The cheapest fidelity whose estimated lift error stays within ``tol``.
+
+    Parameters
+    ----------
+    scene : Scene
+        Its fidelity is the finest considered.
+    tol : float
+        Relative lift tolerance (see the module docstring), > 0.
+    est : EstimateInputs
+        From :func:`rom.auto.inputs.estimate_inputs`.
+
+    Returns
+    -------
+    Choice
+    """
+    own = own_settings(scene)
+    out = dict(own)
+    reasons: list[str] = []
+    skipped: list[str] = []
+    used = 0.0
+    lift = est.lift_ref_m
+    f_n = est.force_max_n
+    record: dict[str, Any] = {
+        "dp_max_pa": est.forcing.dp_max_pa, "dp_max_from": est.forcing.how,
+        "rise_s": est.forcing.rise_s, "force_max_n": f_n, "lift_ref_m": lift,
+        "k_bore_n_m": est.k_bore_n_m, "impact_duration_s": est.contact_s}
+
+    # retainer: out of reach, or its deflection small against the lift
+    flexible = scene.retainer.present and scene.fidelity.retainer == "flexible"
+    clearance = retainer_clearance_m(est.deflection_per_n, est.gap_m, f_n)
+    record["retainer_clearance_m"] = clearance
+    reached = clearance <= 0.0
+    if not scene.retainer.present:
+        reasons.append("retainer: none in the scene (retainer.present = false)")
+    elif not flexible:
+        reasons.append("retainer: rigid already (fidelity.retainer = rigid)")
+    elif not reached:
+        out["fidelity.retainer"] = "rigid"
+        line = (f"skipped the retainer's modes and contact dynamics (rigid retainer): the reed "
+                f"never reaches it, twice its static deflection under the largest pressure "
+                f"force {f_n:.3g} N leaves {clearance * 1e6:.1f} um at every contact point")
+        reasons.append(line)
+        skipped.append(line)
+    else:
+        e_rigid = rigid_retainer_error(f_n, est.k_retainer_n_m, lift)
+        record["rigid_retainer_error_rel"] = e_rigid
+        if e_rigid <= 0.5 * tol:
+            out["fidelity.retainer"] = "rigid"
+            used += e_rigid
+            line = (f"skipped the retainer's flexibility (rigid retainer): its deflection "
+                    f"F/k_ret <= {f_n / est.k_retainer_n_m * 1e6:.2f} um is {e_rigid:.2e} of "
+                    f"the lift {lift * 1e3:.3f} mm, within half the tolerance {0.5 * tol:.2e}")
+            reasons.append(line)
+            skipped.append(line)
+        else:
+            n_all = est.retainer_psi_bore.size
+            n_own = _n_or_all(scene.fidelity.retainer_modes, n_all)
+            err_t = truncation_errors(est.retainer_psi_bore, est.retainer_omega_rad_s,
+                                      est.forcing.rise_s, est.contact_s) * e_rigid
+            n_t = fewest_modes(err_t, 0.5 * tol, n_own)
+            used += float(err_t[n_t - 1])
+            out["fidelity.retainer_modes"] = n_t if n_t < n_all else 0
+            head = (f"retainer kept flexible: its deflection (<= {e_rigid:.2e} of the lift) "
+                    f"exceeds half the tolerance {0.5 * tol:.2e}")
+            if n_t < n_own:
+                line = (f"skipped retainer {_modes(n_t, n_own)}: {head}; modes above "
+                        f"{est.retainer_omega_rad_s[n_t - 1] / (2 * math.pi):.0f} Hz respond "
+                        f"quasi-statically, static-correction estimate {err_t[n_t - 1]:.2e}")
+                reasons.append(line)
+                skipped.append(line)
+            else:
+                reasons.append(f"{head}; all {n_own} of its modes kept (estimate of dropping "
+                               f"one: {err_t[n_own - 2] if n_own > 1 else math.inf:.2e})")
+
+    # reed modes: forcing bandwidth (rise time) and impacts (contact duration)
+    budget = tol - used
+    n_all = est.reed_phi_bore.size
+    n_own = _n_or_all(scene.fidelity.reed_modes, n_all)
+    err = truncation_errors(est.reed_phi_bore, est.reed_omega_rad_s, est.forcing.rise_s,
+                            est.contact_s)
+    n = fewest_modes(err, budget, n_own)
+    record["reed_truncation_error_rel"] = [float(e) for e in err[:n_own]]
+    bw = (f"forcing rise {est.forcing.rise_s * 1e3:.2f} ms"
+          + (f", impacts of {est.contact_s * 1e6:.1f} us" if math.isfinite(est.contact_s)
+             else ", no impacts"))
+    if n < n_own:
+        used += float(err[n - 1])
+        out["fidelity.reed_modes"] = n
+        line = (f"skipped reed {_modes(n, n_own)} (above "
+                f"{est.reed_omega_rad_s[n - 1] / (2 * math.pi):.0f} Hz): with {bw} they "
+                f"respond quasi-statically, static-correction estimate {err[n - 1]:.2e} "
+                f"within {budget:.2e}")
+        reasons.append(line)
+        skipped.append(line)
+    else:
+        reasons.append(f"reed modes: all {n_own} kept ({bw}; dropping one: estimate "
+                       f"{err[n_own - 2] if n_own > 1 else math.inf:.2e} > {budget:.2e})")
+
+    # the 1D model and the mass-flow law: reported, never chosen (see the lines)
+    one_mode = float(err[0])
+    enough = one_mode <= budget and out["fidelity.retainer"] != "flexible"
+    reasons.append(
+        "1D model: " + (f"enough by estimate (one-mode error {one_mode:.2e})" if enough
+                        else f"not enough (one-mode error {one_mode:.2e} against "
+                        f"{budget:.2e}" + (", flexible retainer needed)"
+                                           if out["fidelity.retainer"] == "flexible" else ")"))
+        + "; not chosen: the published 1D model (scipy Radau, a Python right-hand side) "
+          "costs several times the compiled modal ROM")
+    reasons.append("mass-flow law: kept; rom.flow has no incompressible law to switch to "
+                   "(both laws are table lookups of the same cost)")
+    reasons.append(f"contact points: kept at {scene.fidelity.contact_points} (no a priori "
+                   "estimate)")
+    return Choice(out, tuple(reasons), tuple(skipped), used, record)
+
+
+def finer_settings(scene: Scene, settings: dict[str, Any], n_reed_all: int) -> dict[str, Any]:
+    """The next finer model: every reduction of ``settings`` one step back towards the
+    scene's own fidelity (reed modes n -> max(n + 2, 3n/2), at most the scene's own or
+    all ``n_reed_all``; a rigid retainer flexible again, retainer modes back to the
+    scene's)."""
+    own = own_settings(scene)
+    out = dict(settings)
+    n = settings["fidelity.reed_modes"]
+    n_own = _n_or_all(own["fidelity.reed_modes"], n_reed_all)
+    if n != own["fidelity.reed_modes"]:
+        step = max(n + 2, int(np.ceil(1.5 * n)))
+        out["fidelity.reed_modes"] = step if step < n_own else own["fidelity.reed_modes"]
+    out["fidelity.retainer"] = own["fidelity.retainer"]
+    out["fidelity.retainer_modes"] = own["fidelity.retainer_modes"]
+    return out
