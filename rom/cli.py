@@ -1,10 +1,11 @@
 """``flapper`` command line: argument parsing and printing over :mod:`rom.api`.
 
     flapper run [SCENE] [--set K=V ...] [--out DIR] [--summary-json FILE] [--vtk]
-                [--uncertainty]
+                [--uncertainty] [--tol TOL]
     flapper modes [SCENE] [--set K=V ...] [--json FILE] [--plot] [--vtk]
     flapper scenes
     flapper bench [SCENE] [--set K=V ...] [--repeat N] [--json FILE] [--png FILE]
+                  [--auto [--tol TOL]]
     flapper tables build|show|trim ...
     flapper sweep [SCENE] [--grid KEY=V1,V2,... ...] [--list FILE] [--jobs N] --out FILE
                   [--scheduler ADDRESS]
@@ -21,6 +22,14 @@ from pathlib import Path
 from typing import Any
 
 from rom import __version__
+from rom.cli_auto import (
+    TOL_HELP,
+    add_bench_auto_args,
+    auto_overrides,
+    cmd_bench_auto,
+    print_auto,
+    tol_value,
+)
 from rom.cli_sweep import add_sweep_command
 from rom.cli_tables import add_tables_commands, scene_args
 from rom.errors import SolveFailed, ToolMissing
@@ -91,8 +100,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from rom import api, output_paths
     from rom.scene import load_scene
 
-    scene = load_scene(args.scene, args.overrides)
-    out = Path(args.out) if args.out else output_paths.default_out_dir(scene.name, args.overrides)
+    overrides = [*args.overrides, *auto_overrides(args.tol)]
+    scene = load_scene(args.scene, overrides)
+    out = Path(args.out) if args.out else output_paths.default_out_dir(scene.name, overrides)
     output_paths.check_out_dir(out, scene, overwrite=args.overwrite)
     if args.summary_json:
         output_paths.check_file_target(args.summary_json, "--summary-json")
@@ -117,6 +127,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         write_json(args.summary_json, ran.summary)
     _print_summary(ran.summary)
+    print_auto(ran.summary)
     if args.uncertainty:
         _print_band(done.band)
     for f in (done.files if args.uncertainty else ran.files):
@@ -197,6 +208,8 @@ def cmd_cache(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    if args.auto:
+        return cmd_bench_auto(args)
     from rom import api
     from rom.compare.bench import run_bench
     from rom.output_paths import check_file_target
@@ -293,6 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also write reed and retainer deflection over time as a VTK time "
                         "series (ParaView)")
     p.add_argument("--no-plots", action="store_true", help="write no PNG plots")
+    p.add_argument("--tol", type=tol_value, default=None, help=TOL_HELP)
     p.add_argument("--uncertainty", action="store_true",
                    help="also run on the table shifted by its per-point mesh uncertainty "
                         "(alpha and c_pv each -U, 0, +U: 9 runs) and report the bands of max "
@@ -322,6 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
                                   "baseline_1d_radau_wall_s, full_order_wall_s, "
                                   "rom_lift_rms_error_rel, points, ...)")
     p.add_argument("--png", help="the work-precision plot (default out/bench-SCENE.png)")
+    add_bench_auto_args(p)
     p.set_defaults(func=cmd_bench)
     p = sub.add_parser("compare", help="a ROM run against a reference time series "
                                        "(measurement or full FSI)")

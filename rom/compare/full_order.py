@@ -112,7 +112,8 @@ def full_order_scene(scene: Scene, settings: FullOrderSettings = DEFAULT_SETTING
     Everything else (the physics, the run's duration and output interval) stays.
     """
     return scene.with_changes({
-        "fidelity.model": "modal", "fidelity.reed_modes": 0, "fidelity.retainer_modes": 0,
+        "fidelity.model": "modal", "fidelity.auto": False,
+        "fidelity.reed_modes": 0, "fidelity.retainer_modes": 0,
         "fidelity.contact_points": settings.contact_points, "run.rtol": settings.rtol,
         "run.atol_lift_m": settings.atol_lift_m, "run.max_step_s": settings.max_step_s})
 
@@ -128,11 +129,20 @@ def model_sources_sha256() -> str:
     return h.hexdigest()
 
 
+#: scene keys that choose a model level instead of defining the solution: the full-order
+#: scene sets its fidelity itself, so they are left out of its hash (a file made before
+#: they existed still stands for its scene)
+UNHASHED_KEYS = (("fidelity", "auto"), ("fidelity", "auto_tol"))
+
+
 def scene_sha256(scene: Scene) -> str:
-    """Hash of the resolved scene (every key, as ``scene.json`` holds it)."""
+    """Hash of the resolved scene (every key as ``scene.json`` holds it, but the
+    :data:`UNHASHED_KEYS`)."""
     from rom.output_paths import scene_record
 
     record = scene_record(scene)
+    for sec, key in UNHASHED_KEYS:
+        record.get(sec, {}).pop(key, None)
     return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()
 
 

@@ -142,6 +142,12 @@ def run_row(index: int, key: str, scene: Scene) -> dict[str, Any]:
             _cache().check(scene)  # as rom.api.simulate: the resources first
             res = simulate_1d(scene)
             setup_s = math.nan  # the 1D model's setup is inside its run
+        elif scene.fidelity.auto:  # as rom.api.simulate: the choice runs its own models
+            from rom.auto.run import run_auto
+
+            _cache().check(scene)
+            res = run_auto(scene)
+            setup_s = math.nan  # inside the choice (estimates, checks, the run)
         elif scene.fidelity.model == "rigid_disk":  # as rom.api.simulate
             from rom.baseline.rigid_disk import simulate_rigid_disk
 
@@ -159,7 +165,7 @@ def run_row(index: int, key: str, scene: Scene) -> dict[str, Any]:
         bad["cpu_s"] = time.process_time() - c0
         return bad
     row = _figures(s)
-    if scene.fidelity.model in ("1d", "rigid_disk"):
+    if scene.fidelity.model in ("1d", "rigid_disk") or scene.fidelity.auto:
         row["core_s"] = t2 - t1
     row.update(index=index, key=key, setup_s=setup_s, summary_s=t3 - t2,
                wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0, status="ok",
