@@ -175,13 +175,18 @@ def truncation_errors(phi_bore: np.ndarray, omega_rad_s: np.ndarray, rise_s: flo
     w = np.asarray(omega_rad_s, dtype=float)
     s = b2 / w**2
     s_dyn = s * (1.0 + (2.0 / (w * rise_s) if math.isfinite(rise_s) else 0.0))
-    tail_p = (np.sum(s_dyn) - np.cumsum(s_dyn)) / np.sum(s)
+    tail_p = _tails(s_dyn) / np.sum(s)
     if math.isfinite(contact_s):
         imp = b2 * np.minimum(1.0 / w, 0.5 * math.pi / (contact_s * w**2))
-        tail_c = (np.sum(imp) - np.cumsum(imp)) / np.sum(imp)
+        tail_c = _tails(imp) / np.sum(imp)
     else:
         tail_c = np.zeros_like(tail_p)
-    return np.maximum(np.maximum(tail_p, tail_c), 0.0)
+    return np.maximum(tail_p, tail_c)
+
+
+def _tails(x: np.ndarray) -> np.ndarray:
+    """``sum_{k>n} x_k`` for n = 1 .. N, summed from the small end (no cancellation)."""
+    return np.concatenate([np.cumsum(x[::-1])[::-1][1:], [0.0]])
 
 
 def fewest_modes(errors: np.ndarray, budget: float, n_max: int) -> int:

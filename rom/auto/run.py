@@ -73,13 +73,56 @@ def lift_difference_rel(t_s: np.ndarray, lift_m: np.ndarray, t_ref_s: np.ndarray
 
 
 def _simulate(scene: Scene) -> Result:
-    if scene.fidelity.model == "1d":
-        from rom.baseline.model1d import simulate_1d
-
-        return simulate_1d(scene)
     from rom.transient.simulate import simulate_modal
 
     return simulate_modal(scene)
+
+
+def ladder_from(scene: Scene, first: dict[str, Any], n_reed_all: int) -> list[dict[str, Any]]:
+    """``first``, its next finer model, that one's, ... up to the scene's own fidelity."""
+    own = own_settings(scene)
+    ladder = [first]
+    while ladder[-1] != own:
+        ladder.append(finer_settings(scene, ladder[-1], n_reed_all))
+    return ladder
+
+
+def check_ladder(scene: Scene, ladder: list[dict[str, Any]], tol: float,
+                 first: Result | None = None
+                 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The first rung within ``tol`` of the next over the check window, and the checks.
+
+    Each rung runs once over the window (:func:`check_window_s`); rung i is compared
+    with rung i + 1 on the samples from :func:`forcing_start_s` on
+    (:func:`lift_difference_rel`). The last rung (the scene's own fidelity) is taken
+    when every check fails. ``first``, a run of rung 0 at least as long as the window,
+    stands for its window run (the same solution: the adaptive steps do not depend on
+    the end time until the last one).
+
+    Returns
+    -------
+    used, checks
+        The settings to run; one dict per comparison made (``model``, ``finer``,
+        ``lift_rms_error_rel``, ``passed``).
+    """
+    t_from, window = forcing_start_s(scene), check_window_s(scene)
+    windows: dict[int, Result] = {} if first is None else {0: first}
+
+    def window_run(i: int) -> Result:
+        if i not in windows:
+            windows[i] = _simulate(scene.with_changes({**ladder[i], "run.duration_s": window}))
+        return windows[i]
+
+    checks: list[dict[str, Any]] = []
+    for i in range(len(ladder) - 1):
+        a, b = window_run(i), window_run(i + 1)
+        ka, kb = a.t_s >= t_from, b.t_s >= t_from
+        err = lift_difference_rel(a.t_s[ka], a.lift_m[ka], b.t_s[kb], b.lift_m[kb])
+        checks.append({"model": _plain(ladder[i]), "finer": _plain(ladder[i + 1]),
+                       "lift_rms_error_rel": err, "passed": bool(err <= tol)})
+        if err <= tol:
+            return ladder[i], checks
+    return ladder[-1], checks
 
 
 def _plain(settings: dict[str, Any]) -> dict[str, Any]:
@@ -133,31 +176,17 @@ def run_auto(scene: Scene, *, tol: float | None = None) -> Result:
     choice = choose(scene, float(tol), est)
     c1 = time.process_time()
     own = own_settings(scene)
-    ladder = [choice.settings]
-    while ladder[-1] != own:
-        ladder.append(finer_settings(scene, ladder[-1], est.reed_phi_bore.size))
-    t_from, window = forcing_start_s(scene), check_window_s(scene)
-    windows: dict[int, Result] = {}
-
-    def window_run(i: int) -> Result:
-        if i not in windows:
-            windows[i] = _simulate(scene.with_changes({**ladder[i], "run.duration_s": window}))
-        return windows[i]
-
-    checks: list[dict[str, Any]] = []
-    used = ladder[-1]
-    for i in range(len(ladder) - 1):
-        a, b = window_run(i), window_run(i + 1)
-        ka, kb = a.t_s >= t_from, b.t_s >= t_from
-        err = lift_difference_rel(a.t_s[ka], a.lift_m[ka], b.t_s[kb], b.lift_m[kb])
-        checks.append({"model": _plain(ladder[i]), "finer": _plain(ladder[i + 1]),
-                       "lift_rms_error_rel": err, "passed": bool(err <= tol)})
-        if err <= tol:
-            used = ladder[i]
-            break
+    ladder = ladder_from(scene, choice.settings, est.reed_phi_bore.size)
+    # the a priori choice runs the whole scene first: when it passes its check (the
+    # usual case) it is the result, and its first samples are its check window
+    res = _simulate(scene.with_changes(choice.settings))
     c2 = time.process_time()
-    res = _simulate(scene.with_changes(used))
+    used, checks = check_ladder(scene, ladder, float(tol), first=res)
+    t_from, window = forcing_start_s(scene), check_window_s(scene)
     c3 = time.process_time()
+    if used != choice.settings:
+        res = _simulate(scene.with_changes(used))
+    c4 = time.process_time()
     span = f"{t_from * 1e3:.1f}-{window * 1e3:.1f} ms"
     lines = list(choice.skipped)
     for c in checks:
@@ -179,7 +208,8 @@ def run_auto(scene: Scene, *, tol: float | None = None) -> Result:
         "check_window_s": [t_from, window], "checks": checks,
         "accepted_a_priori_choice": used == choice.settings,
         "used": _plain(used), "lines": lines,
-        "cpu_s": {"estimates": c1 - c0, "check": c2 - c1, "run": c3 - c2},
+        # run: the a priori choice's whole run, and the finer one's if it was rejected
+        "cpu_s": {"estimates": c1 - c0, "check": c3 - c2, "run": (c2 - c1) + (c4 - c3)},
     }
     return dataclasses.replace(res, stats={**res.stats, "fidelity_auto": _json_ready(record)})
 
