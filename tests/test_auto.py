@@ -118,7 +118,7 @@ def test_lift_difference_rel():
 @pytest.mark.slow
 def test_a_posteriori_check_rejects_a_choice_made_too_coarse():
     sc = load_scene("discharge-60bar").with_changes({"run.duration_s": 0.03})
-    assert check_window_s(sc) == pytest.approx(0.026, rel=1e-12)
+    assert check_window_s(sc) == pytest.approx(0.016, rel=1e-12)
     own = own_settings(sc)
     coarse = {**own, "fidelity.reed_modes": 1, "fidelity.retainer": "rigid"}
     used, checks = check_ladder(sc, [coarse, own], 0.01)

@@ -27,8 +27,11 @@ from rom.auto.inputs import estimate_inputs
 from rom.results.result import Result
 from rom.scene import Scene
 
-#: length of the a posteriori check's window after the pressure starts to rise [s]
-CHECK_WINDOW_S = 0.02
+#: length of the a posteriori check's window after the pressure starts to rise [s]: the
+#: first opening, where the reed lifts off, strikes the retainer or seat and oscillates
+#: at its largest amplitudes (the opening oscillations of the test-rig scenes decay
+#: within it); the finer model's run over it costs about a sixth of a default run
+CHECK_WINDOW_S = 0.01
 
 #: what ``fidelity.auto_tol`` is relative to, in words (the record and the CLI say it)
 TOL_DEFINITION = ("RMS of the lift difference at the bore axis against the next finer "
@@ -87,17 +90,14 @@ def ladder_from(scene: Scene, first: dict[str, Any], n_reed_all: int) -> list[di
     return ladder
 
 
-def check_ladder(scene: Scene, ladder: list[dict[str, Any]], tol: float,
-                 first: Result | None = None
+def check_ladder(scene: Scene, ladder: list[dict[str, Any]], tol: float
                  ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """The first rung within ``tol`` of the next over the check window, and the checks.
 
     Each rung runs once over the window (:func:`check_window_s`); rung i is compared
     with rung i + 1 on the samples from :func:`forcing_start_s` on
     (:func:`lift_difference_rel`). The last rung (the scene's own fidelity) is taken
-    when every check fails. ``first``, a run of rung 0 at least as long as the window,
-    stands for its window run (the same solution: the adaptive steps do not depend on
-    the end time until the last one).
+    when every check fails.
 
     Returns
     -------
@@ -106,7 +106,7 @@ def check_ladder(scene: Scene, ladder: list[dict[str, Any]], tol: float,
         ``lift_rms_error_rel``, ``passed``).
     """
     t_from, window = forcing_start_s(scene), check_window_s(scene)
-    windows: dict[int, Result] = {} if first is None else {0: first}
+    windows: dict[int, Result] = {}
 
     def window_run(i: int) -> Result:
         if i not in windows:
@@ -177,16 +177,13 @@ def run_auto(scene: Scene, *, tol: float | None = None) -> Result:
     c1 = time.process_time()
     own = own_settings(scene)
     ladder = ladder_from(scene, choice.settings, est.reed_phi_bore.size)
-    # the a priori choice runs the whole scene first: when it passes its check (the
-    # usual case) it is the result, and its first samples are its check window
-    res = _simulate(scene.with_changes(choice.settings))
-    c2 = time.process_time()
-    used, checks = check_ladder(scene, ladder, float(tol), first=res)
+    # the check windows first, then one whole run: a rejected choice costs a window,
+    # not a whole run (worst case: every rung's window and the scene's own run)
+    used, checks = check_ladder(scene, ladder, float(tol))
     t_from, window = forcing_start_s(scene), check_window_s(scene)
+    c2 = time.process_time()
+    res = _simulate(scene.with_changes(used))
     c3 = time.process_time()
-    if used != choice.settings:
-        res = _simulate(scene.with_changes(used))
-    c4 = time.process_time()
     span = f"{t_from * 1e3:.1f}-{window * 1e3:.1f} ms"
     lines = list(choice.skipped)
     for c in checks:
@@ -208,8 +205,7 @@ def run_auto(scene: Scene, *, tol: float | None = None) -> Result:
         "check_window_s": [t_from, window], "checks": checks,
         "accepted_a_priori_choice": used == choice.settings,
         "used": _plain(used), "lines": lines,
-        # run: the a priori choice's whole run, and the finer one's if it was rejected
-        "cpu_s": {"estimates": c1 - c0, "check": c3 - c2, "run": (c2 - c1) + (c4 - c3)},
+        "cpu_s": {"estimates": c1 - c0, "check": c2 - c1, "run": c3 - c2},
     }
     return dataclasses.replace(res, stats={**res.stats, "fidelity_auto": _json_ready(record)})
 

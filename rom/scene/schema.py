@@ -182,7 +182,7 @@ class FidelitySection:
                     "estimates drop reed modes, the retainer's modes or its flexibility where "
                     "the scene does not need them (this section's values are the finest "
                     "considered), then an a posteriori check against the next finer model "
-                    "over the first 20 ms of the surge (rom.auto); needs model = 'modal'")
+                    "over the first 10 ms of the surge (rom.auto); needs model = 'modal'")
     auto_tol: float = _f(0.01, "fidelity.auto: relative lift tolerance, the RMS of the lift "
                          "difference at the bore axis against the next finer model over "
                          "that model's maximum lift (CLI: flapper run --tol)",
