@@ -167,3 +167,31 @@ def test_full_order_hash_ignores_the_auto_keys():
     sc = load_scene("discharge-60bar")
     auto = sc.with_changes({"fidelity.auto": True, "fidelity.auto_tol": 0.2})
     assert scene_sha256(full_order_scene(sc)) == scene_sha256(full_order_scene(auto))
+
+
+def test_a_sweep_row_of_an_auto_scene_runs_auto():
+    # the sweep worker picks the model as rom.api.simulate does: with fidelity.auto the
+    # run of the fidelity auto chose, not the scene's own
+    from rom.api import simulate
+    from rom.results.summary import summary
+    from rom.sweeps.worker import run_row
+
+    sc = load_scene("discharge-60bar", ["fidelity.auto=true", "fidelity.auto_tol=0.05",
+                                        "run.duration_s=0.02"])
+    row = run_row(0, "k", sc)
+    direct = summary(simulate(sc))
+    assert row["status"] == "ok", row["error"]
+    assert row["max_lift_m"] == direct["max_lift_m"]
+    assert direct["fidelity_auto"]["used"] != direct["fidelity_auto"]["requested"]
+
+
+def test_bench_auto_refuses_a_bad_tol(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", "--auto", "--tol", "1"])
+    assert exc.value.code == 2 and "--tol" in capsys.readouterr().err
+    from rom.compare.bench_auto import auto_bench
+
+    with pytest.raises(ValueError, match="repeat = 0"):
+        auto_bench([], 0.01, repeat=0)
+    with pytest.raises(ValueError, match="tol = 0.0"):
+        auto_bench([], 0.0)

@@ -19,6 +19,8 @@ import numpy as np
 
 from rom.auto.estimates import (
     fewest_modes,
+    reduction_pays,
+    relative_cost,
     retainer_clearance_m,
     rigid_retainer_error,
     truncation_errors,
@@ -62,6 +64,10 @@ def own_settings(scene: Scene) -> dict[str, Any]:
             "fidelity.retainer_modes": f.retainer_modes}
 
 
+def _text(settings: dict[str, Any]) -> str:
+    return ", ".join(f"{k.split('.', 1)[1]}={v}" for k, v in settings.items())
+
+
 def _modes(kept: int, of: int) -> str:
     return f"mode {of}" if kept + 1 == of else f"modes {kept + 1}-{of}"
 
@@ -70,8 +76,14 @@ def _n_or_all(n: int, n_all: int) -> int:
     return n_all if n == 0 else min(n, n_all)
 
 
-def choose(scene: Scene, tol: float, est: EstimateInputs) -> Choice:
+def choose(scene: Scene, tol: float, est: EstimateInputs,
+           window_share: float | None = None) -> Choice:
     """The cheapest fidelity whose estimated lift error stays within ``tol``.
+
+    With ``window_share`` (the a posteriori check window over the run's duration) the
+    reductions are made only where they and their check cost less than the scene's own
+    run (:func:`rom.auto.estimates.reduction_pays`); else the scene's own fidelity is
+    the choice, and a line says so.
 
     Parameters
     ----------
@@ -81,6 +93,8 @@ def choose(scene: Scene, tol: float, est: EstimateInputs) -> Choice:
         Relative lift tolerance (see the module docstring), > 0.
     est : EstimateInputs
         From :func:`rom.auto.inputs.estimate_inputs`.
+    window_share : float, optional
+        The check window's share of the run; None: the check's cost is not weighed.
 
     Returns
     -------
@@ -183,6 +197,22 @@ def choose(scene: Scene, tol: float, est: EstimateInputs) -> Choice:
                    "(both laws are table lookups of the same cost)")
     reasons.append(f"contact points: kept at {scene.fidelity.contact_points} (no a priori "
                    "estimate)")
+    if window_share is not None and out != own:
+        n_reed = est.reed_phi_bore.size
+        finer = finer_settings(scene, out, n_reed)
+        costs = [relative_cost(_n_or_all(x["fidelity.reed_modes"], n_reed),
+                               0 if x["fidelity.retainer"] == "rigid" or not scene.retainer.present
+                               else _n_or_all(x["fidelity.retainer_modes"],
+                                              est.retainer_psi_bore.size))
+                 for x in (own, out, finer)]
+        record["relative_costs_own_chosen_finer"] = costs
+        if not reduction_pays(*costs, window_share):
+            line = (f"skipped nothing: the reductions the estimates allow ({_text(out)}) would "
+                    f"save less than their check costs (relative cost {costs[1]:.2f} plus the "
+                    f"check of {window_share:.2f} of the run against {costs[0]:.2f} for the "
+                    f"scene's own)")
+            record["kept_because"] = line
+            return Choice(own, (*reasons, line), (), 0.0, record)
     return Choice(out, tuple(reasons), tuple(skipped), used, record)
 
 

@@ -193,3 +193,34 @@ def fewest_modes(errors: np.ndarray, budget: float, n_max: int) -> int:
     """The smallest n <= n_max with ``errors[n - 1] <= budget`` (n_max if none)."""
     ok = np.flatnonzero(np.asarray(errors)[:n_max] <= budget)
     return int(ok[0]) + 1 if ok.size else n_max
+
+
+#: the cost model of a run of the modal ROM, in reed-mode equivalents per step: the
+#: kernel's work besides the reed modes (48 contact points and their films, the rig),
+#: and one retainer mode against one reed mode. Measured, not derived (discharge-10bar,
+#: CPU of the transient core: 0.23 / 0.32 / 0.45 / 0.59 s with 2 / 4 / 6 / 8 reed modes
+#: and 3 retainer modes, 0.565 s with 8 and 1; the step count grows with the modes as
+#: the cost does, 17.6k / 23.4k / 30.2k / 39.5k steps)
+COST_OFFSET_MODES = 1.5
+COST_RETAINER_MODE = 0.2
+#: the share of a run's steps in its check window per share of its duration: the opening
+#: is step-dense (the first 16 ms of the test-rig surges hold 13-15 % of the 160 ms
+#: run's steps, 1.3-1.5 x their share of the time)
+CHECK_STEP_DENSITY = 1.5
+
+
+def relative_cost(n_reed: int, n_retainer: int) -> float:
+    """A run's cost in the units of :data:`COST_OFFSET_MODES` (a rigid retainer: 0 modes)."""
+    return n_reed + COST_RETAINER_MODE * n_retainer + COST_OFFSET_MODES
+
+
+def reduction_pays(cost_own: float, cost_chosen: float, cost_finer: float,
+                   window_share: float) -> bool:
+    """Whether a reduced run and its check cost less than the scene's own run.
+
+    The check runs the reduced and the next finer model over the window, which holds
+    ``CHECK_STEP_DENSITY * window_share`` of a run's steps (at most all of them):
+    ``cost_chosen + share (cost_chosen + cost_finer) < cost_own``.
+    """
+    share = min(1.0, CHECK_STEP_DENSITY * window_share)
+    return cost_chosen + share * (cost_chosen + cost_finer) < cost_own

@@ -173,7 +173,8 @@ def run_auto(scene: Scene, *, tol: float | None = None) -> Result:
                          f"reduces), got {scene.fidelity.model!r}")
     c0 = time.process_time()
     est = estimate_inputs(scene)
-    choice = choose(scene, float(tol), est)
+    choice = choose(scene, float(tol), est, window_share=check_window_s(scene)
+                    / scene.run.duration_s)
     c1 = time.process_time()
     own = own_settings(scene)
     ladder = ladder_from(scene, choice.settings, est.reed_phi_bore.size)
@@ -193,7 +194,9 @@ def run_auto(scene: Scene, *, tol: float | None = None) -> Result:
                      f"finer ({_text(c['finer'])}) over {span}: lift RMS difference "
                      f"{c['lift_rms_error_rel']:.2e} {rel} tol {tol:.2e}")
     if not checks:
-        lines.append("nothing skipped: the scene's own fidelity ran (no check needed)")
+        lines.append(choice.estimates.get("kept_because")
+                     or "nothing skipped: the estimates allow no reduction within the "
+                        "tolerance (the scene's own fidelity ran, no check needed)")
     elif used != choice.settings:
         lines.append(f"the a priori choice was rejected: ran ({_text(_plain(used))})"
                      + (", the scene's own fidelity" if used == own else ""))
