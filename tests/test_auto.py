@@ -176,8 +176,9 @@ def test_a_sweep_row_of_an_auto_scene_runs_auto():
     from rom.results.summary import summary
     from rom.sweeps.worker import run_row
 
+    # 100 ms: long enough against the 16 ms check window for a reduction to pay
     sc = load_scene("discharge-60bar", ["fidelity.auto=true", "fidelity.auto_tol=0.05",
-                                        "run.duration_s=0.02"])
+                                        "run.duration_s=0.1"])
     row = run_row(0, "k", sc)
     direct = summary(simulate(sc))
     assert row["status"] == "ok", row["error"]
@@ -195,3 +196,15 @@ def test_bench_auto_refuses_a_bad_tol(capsys):
         auto_bench([], 0.01, repeat=0)
     with pytest.raises(ValueError, match="tol = 0.0"):
         auto_bench([], 0.0)
+
+
+def test_a_reduction_is_made_only_where_it_pays_for_its_check():
+    # cost + density * share * (cost + finer cost) against the own run's cost, by hand
+    assert est.reduction_pays(9.5, 4.5, 6.5, 0.1)       # 4.5 + 0.15 * 11 = 6.15 < 9.5
+    assert not est.reduction_pays(9.5, 7.5, 9.5, 0.1)   # 7.5 + 0.15 * 17 = 10.05
+    assert not est.reduction_pays(9.5, 2.0, 3.0, 1.0)   # the check is a whole run of each
+    # a 16 ms scene: its check would run it twice over, so nothing is skipped
+    sc = load_scene("discharge-60bar", ["run.duration_s=0.016"])
+    c = choose(sc, 0.05, estimate_inputs(sc), window_share=1.0)
+    assert c.settings == own_settings(sc) and c.skipped == ()
+    assert "save less than their check costs" in c.estimates["kept_because"]

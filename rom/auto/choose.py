@@ -206,7 +206,7 @@ def choose(scene: Scene, tol: float, est: EstimateInputs,
                                               est.retainer_psi_bore.size))
                  for x in (own, out, finer)]
         record["relative_costs_own_chosen_finer"] = costs
-        if not reduction_pays(*costs, window_share):
+        if not reduction_pays(costs[0], costs[1], costs[2], window_share):
             line = (f"skipped nothing: the reductions the estimates allow ({_text(out)}) would "
                     f"save less than their check costs (relative cost {costs[1]:.2f} plus the "
                     f"check of {window_share:.2f} of the run against {costs[0]:.2f} for the "
