@@ -208,3 +208,27 @@ def test_a_reduction_is_made_only_where_it_pays_for_its_check():
     c = choose(sc, 0.05, estimate_inputs(sc), window_share=1.0)
     assert c.settings == own_settings(sc) and c.skipped == ()
     assert "save less than their check costs" in c.estimates["kept_because"]
+
+
+def test_static_contact_lift_by_hand():
+    w, b = np.array([100.0]), np.array([2.0])
+    # no retainer: the modal static lift F b^2 / w^2
+    assert est.static_contact_lift_m(w, b, np.array([[1.0]]), np.array([np.inf]), 3.0,
+                                     1e9) == pytest.approx(3.0 * 4.0 / 1e4, rel=1e-14)
+    # one contact point at the bore with gap g: the penalty spring's equilibrium
+    # b q = b^2 (F + k g) / (w^2 + k b^2), tending to g as k grows
+    g, k, f = 1e-4, 1e8, 3.0
+    x = est.static_contact_lift_m(w, b, np.array([[2.0]]), np.array([g]), f, k)
+    assert x == pytest.approx(4.0 * (f + k * g) / (1e4 + 4.0 * k), rel=1e-12)
+    assert abs(x - g) < f / k
+
+
+def test_one_mode_cannot_hold_the_reed_on_the_retainer():
+    # held on the retainer the reed's free bending length shrinks: one mode misses it by
+    # far more than any tolerance auto takes; the scene's own modes by definition not at all
+    sc = load_scene("discharge-60bar")
+    e = estimate_inputs(sc)
+    held = est.held_lift_errors(e.reed_omega_rad_s, e.reed_phi_bore, e.reed_phi_contact,
+                                e.gap_m, e.force_max_n, 8, 1e4 * e.k_bore_n_m)
+    assert held[0] > 0.5 and held[-1] == 0.0
+    assert choose(sc, 0.1, e).settings["fidelity.reed_modes"] > 1

@@ -19,6 +19,7 @@ import numpy as np
 
 from rom.auto.estimates import (
     fewest_modes,
+    held_lift_errors,
     reduction_pays,
     relative_cost,
     retainer_clearance_m,
@@ -164,19 +165,27 @@ def choose(scene: Scene, tol: float, est: EstimateInputs,
     n_all = est.reed_phi_bore.size
     n_own = _n_or_all(scene.fidelity.reed_modes, n_all)
     err = truncation_errors(est.reed_phi_bore, est.reed_omega_rad_s, est.forcing.rise_s,
-                            est.contact_s)
+                            est.contact_s)[:n_own]
+    record["reed_truncation_error_rel"] = [float(e) for e in err]
+    held = ""
+    if reached:
+        # held on the retainer at the pressure peak: the kept modes must carry the
+        # shortened bending length (a penalty of 1e4 k_bore: 1e-4 of the lift)
+        wrap = held_lift_errors(est.reed_omega_rad_s, est.reed_phi_bore, est.reed_phi_contact,
+                                est.gap_m, f_n, n_own, 1e4 * est.k_bore_n_m)
+        record["reed_held_lift_error_rel"] = [float(e) for e in wrap]
+        err = np.maximum(err, wrap)
+        held = ", the reed held on the retainer"
     n = fewest_modes(err, budget, n_own)
-    record["reed_truncation_error_rel"] = [float(e) for e in err[:n_own]]
     bw = (f"forcing rise {est.forcing.rise_s * 1e3:.2f} ms"
           + (f", impacts of {est.contact_s * 1e6:.1f} us" if math.isfinite(est.contact_s)
-             else ", no impacts"))
+             else ", no impacts") + held)
     if n < n_own:
         used += float(err[n - 1])
         out["fidelity.reed_modes"] = n
         line = (f"skipped reed {_modes(n, n_own)} (above "
                 f"{est.reed_omega_rad_s[n - 1] / (2 * math.pi):.0f} Hz): with {bw} they "
-                f"respond quasi-statically, static-correction estimate {err[n - 1]:.2e} "
-                f"within {budget:.2e}")
+                f"respond quasi-statically, estimate {err[n - 1]:.2e} within {budget:.2e}")
         reasons.append(line)
         skipped.append(line)
     else:

@@ -224,3 +224,68 @@ def reduction_pays(cost_own: float, cost_chosen: float, cost_finer: float,
     """
     share = min(1.0, CHECK_STEP_DENSITY * window_share)
     return cost_chosen + share * (cost_chosen + cost_finer) < cost_own
+
+
+def static_contact_lift_m(omega_rad_s: np.ndarray, phi_bore: np.ndarray,
+                          phi_contact: np.ndarray, gap_m: np.ndarray, load_n: float,
+                          k_penalty_n_m: float) -> float:
+    """Static bore lift under a bore-axis load with the retainer's contact, in given modes.
+
+    In mass-normalised modal coordinates the stiffness is ``diag(w^2)`` and the load
+    ``F phi_bore``; each contact point whose deflection ``phi_contact q`` exceeds its gap
+    is held by a penalty spring ``k_penalty`` (the penetration is ``F / k_penalty``
+    against the lift ``F / k_bore``: a penalty of 1e4 k_bore costs 1e-4 of the lift).
+    The active set is iterated to a fixed point (at most 100 times).
+
+    Parameters
+    ----------
+    omega_rad_s, phi_bore : (n,) arrays
+        The kept modes' frequencies and bore values.
+    phi_contact : (nc, n) array
+        The kept modes at the contact points.
+    gap_m : (nc,) array
+        The retainer's gap above them (inf: none).
+    load_n, k_penalty_n_m : float
+
+    Returns
+    -------
+    float
+        The bore lift [m].
+    """
+    w2 = np.asarray(omega_rad_s, dtype=float) ** 2
+    b = np.asarray(phi_bore, dtype=float)
+    r = np.asarray(phi_contact, dtype=float)
+    g = np.asarray(gap_m, dtype=float)
+    active = np.zeros(g.size, dtype=bool)
+    q = load_n * b / w2
+    for _ in range(100):
+        ra = r[active]
+        q = np.linalg.solve(np.diag(w2) + k_penalty_n_m * ra.T @ ra,
+                            load_n * b + k_penalty_n_m * ra.T @ g[active])
+        now = r @ q > g
+        if np.array_equal(now, active):
+            break
+        active = now
+    return float(b @ q)
+
+
+def held_lift_errors(omega_rad_s: np.ndarray, phi_bore: np.ndarray, phi_contact: np.ndarray,
+                     gap_m: np.ndarray, load_n: float, n_own: int,
+                     k_penalty_n_m: float) -> np.ndarray:
+    """Relative error of the static lift with the reed held on the retainer, n = 1 .. n_own.
+
+    Where the reed lies on the retainer its free bending length shrinks: a change of
+    the boundary, not a small load, which the kept modes must represent. Under the
+    largest pressure force the reed rests where the static contact solution puts it
+    (the load is quasi-static at the pressure peak); the estimate is that solution in
+    the first n modes against the one in the scene's own ``n_own`` modes
+    (:func:`static_contact_lift_m`): ``|x_n - x_own| / x_own``.
+    """
+    def lift(n: int) -> float:
+        return static_contact_lift_m(omega_rad_s[:n], phi_bore[:n], phi_contact[:, :n],
+                                     gap_m, load_n, k_penalty_n_m)
+
+    own = lift(n_own)
+    if own <= 0.0:
+        return np.zeros(n_own)
+    return np.array([abs(lift(n) - own) / own for n in range(1, n_own + 1)])

@@ -48,6 +48,8 @@ class EstimateInputs:
         force, at most the retainer's lift.
     reed_phi_bore, reed_omega_rad_s : (N,) arrays
         All FE modes of the reed: bore values and angular frequencies.
+    reed_phi_contact : (nc, N) array
+        All FE modes of the reed at the contact points.
     retainer_psi_bore, retainer_omega_rad_s : (M,) arrays
         All FE modes of the retainer (empty without a flexible retainer).
     k_retainer_n_m : float
@@ -63,6 +65,7 @@ class EstimateInputs:
     lift_ref_m: float
     reed_phi_bore: np.ndarray
     reed_omega_rad_s: np.ndarray
+    reed_phi_contact: np.ndarray
     retainer_psi_bore: np.ndarray
     retainer_omega_rad_s: np.ndarray
     k_retainer_n_m: float
@@ -188,5 +191,6 @@ def estimate_inputs(scene: Scene) -> EstimateInputs:
     psi = np.asarray(st.psi_bore) if body is not None else np.zeros(0)
     w_r = body.modes.omega_rad_s if body is not None else np.zeros(0)
     return EstimateInputs(forcing, force, k_bore, per_n, st.retainer_gap_m, lift_ref,
-                          np.asarray(st.phi_bore), np.asarray(w), psi, np.asarray(w_r),
+                          np.asarray(st.phi_bore), np.asarray(w), np.asarray(st.phi_contact),
+                          psi, np.asarray(w_r),
                           scene.retainer.stiffness_n_m, t_c)

@@ -186,7 +186,9 @@ def run_auto(scene: Scene, *, tol: float | None = None) -> Result:
     res = _simulate(scene.with_changes(used))
     c3 = time.process_time()
     span = f"{t_from * 1e3:.1f}-{window * 1e3:.1f} ms"
-    lines = list(choice.skipped)
+    # a rejected choice's skips did not happen: its lines say so
+    rejected = "" if used == choice.settings else "rejected a priori choice: "
+    lines = [rejected + line for line in choice.skipped]
     for c in checks:
         verdict = "passed" if c["passed"] else "failed"
         rel = "<=" if c["passed"] else ">"
