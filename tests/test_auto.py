@@ -199,10 +199,11 @@ def test_bench_auto_refuses_a_bad_tol(capsys):
 
 
 def test_a_reduction_is_made_only_where_it_pays_for_its_check():
-    # cost + density * share * (cost + finer cost) against the own run's cost, by hand
-    assert est.reduction_pays(9.5, 4.5, 6.5, 0.1)       # 4.5 + 0.15 * 11 = 6.15 < 9.5
-    assert not est.reduction_pays(9.5, 7.5, 9.5, 0.1)   # 7.5 + 0.15 * 17 = 10.05
-    assert not est.reduction_pays(9.5, 4.5, 6.5, 1.0)   # a whole run of each: 15.5
+    # cost + density * share * (cost + finer cost) + 2 x 0.7 overhead against the own
+    # run's cost, by hand
+    assert est.reduction_pays(9.5, 4.5, 6.5, 0.1)       # 4.5 + 0.15 * 11 + 1.4 = 7.55
+    assert not est.reduction_pays(9.5, 6.5, 8.5, 0.1)   # 6.5 + 0.15 * 15 + 1.4 = 10.15
+    assert not est.reduction_pays(9.5, 4.5, 6.5, 1.0)   # a whole run of each: 16.9
     # a 16 ms scene: its check would run it twice over, so nothing is skipped
     sc = load_scene("discharge-60bar", ["run.duration_s=0.016"])
     c = choose(sc, 0.05, estimate_inputs(sc), window_share=1.0)

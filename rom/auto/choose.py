@@ -175,22 +175,26 @@ def choose(scene: Scene, tol: float, est: EstimateInputs,
                                 est.gap_m, f_n, n_own, 1e4 * est.k_bore_n_m)
         record["reed_held_lift_error_rel"] = [float(e) for e in wrap]
         err = np.maximum(err, wrap)
-        held = ", the reed held on the retainer"
+        held = "held"
     n = fewest_modes(err, budget, n_own)
-    bw = (f"forcing rise {est.forcing.rise_s * 1e3:.2f} ms"
-          + (f", impacts of {est.contact_s * 1e6:.1f} us" if math.isfinite(est.contact_s)
-             else ", no impacts") + held)
+    parts = [f"a load rising in {est.forcing.rise_s * 1e3:.2f} ms"
+             if math.isfinite(est.forcing.rise_s) else "no pressure load",
+             f"impacts of {est.contact_s * 1e6:.1f} us" if math.isfinite(est.contact_s)
+             else "no impacts"]
+    why = (" and ".join(parts)
+           + (", and of the reed held on the retainer (static contact solution)" if held
+              else ""))
     if n < n_own:
         used += float(err[n - 1])
         out["fidelity.reed_modes"] = n
         line = (f"skipped reed {_modes(n, n_own)} (above "
-                f"{est.reed_omega_rad_s[n - 1] / (2 * math.pi):.0f} Hz): with {bw} they "
-                f"respond quasi-statically, estimate {err[n - 1]:.2e} within {budget:.2e}")
+                f"{est.reed_omega_rad_s[n - 1] / (2 * math.pi):.0f} Hz): their share of the "
+                f"lift under {why} is estimated at {err[n - 1]:.2e}, within {budget:.2e}")
         reasons.append(line)
         skipped.append(line)
     else:
-        reasons.append(f"reed modes: all {n_own} kept ({bw}; dropping one: estimate "
-                       f"{err[n_own - 2] if n_own > 1 else math.inf:.2e} > {budget:.2e})")
+        reasons.append(f"reed modes: all {n_own} kept (under {why}, dropping one is estimated "
+                       f"at {err[n_own - 2] if n_own > 1 else math.inf:.2e} > {budget:.2e})")
 
     # the 1D model and the mass-flow law: reported, never chosen (see the lines)
     one_mode = float(err[0])

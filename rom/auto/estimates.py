@@ -207,6 +207,10 @@ COST_RETAINER_MODE = 0.2
 #: is step-dense (the first 16 ms of the test-rig surges hold 13-15 % of the 160 ms
 #: run's steps, 1.3-1.5 x their share of the time)
 CHECK_STEP_DENSITY = 1.5
+#: a check run's fixed cost in the same units: its assembly from the warm set-up cache
+#: and the Python around the kernel (measured: two 16 ms check runs took 0.22 s of CPU
+#: where the step shares account for 0.13 s, with one unit about 0.063 s)
+CHECK_RUN_OVERHEAD = 0.7
 
 
 def relative_cost(n_reed: int, n_retainer: int) -> float:
@@ -219,11 +223,13 @@ def reduction_pays(cost_own: float, cost_chosen: float, cost_finer: float,
     """Whether a reduced run and its check cost less than the scene's own run.
 
     The check runs the reduced and the next finer model over the window, which holds
-    ``CHECK_STEP_DENSITY * window_share`` of a run's steps (at most all of them):
-    ``cost_chosen + share (cost_chosen + cost_finer) < cost_own``.
+    ``CHECK_STEP_DENSITY * window_share`` of a run's steps (at most all of them), each
+    run with its fixed :data:`CHECK_RUN_OVERHEAD`:
+    ``cost_chosen + share (cost_chosen + cost_finer) + 2 overhead < cost_own``.
     """
     share = min(1.0, CHECK_STEP_DENSITY * window_share)
-    return cost_chosen + share * (cost_chosen + cost_finer) < cost_own
+    check = share * (cost_chosen + cost_finer) + 2.0 * CHECK_RUN_OVERHEAD
+    return cost_chosen + check < cost_own
 
 
 def static_contact_lift_m(omega_rad_s: np.ndarray, phi_bore: np.ndarray,
