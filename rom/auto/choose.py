@@ -4,9 +4,13 @@ The scene's own fidelity (``fidelity.reed_modes``, ``fidelity.retainer``,
 ``fidelity.retainer_modes``) is the finest model auto considers: it only removes what
 the estimates of :mod:`rom.auto.estimates` say the scene does not need. The
 tolerance ``tol`` (``fidelity.auto_tol``) is a relative lift error: the RMS of the lift
-difference at the bore axis against the scene's own fidelity, over the maximum lift.
-Half of it goes to the retainer, the rest (whatever the retainer leaves) to the reed's
-modes; the estimated errors of the reductions made add up to at most ``tol``.
+difference at the bore axis against the next finer model, over its maximum lift.
+Half of it goes to the retainer (out of reach: rigid at no error; else rigid if its
+deflection is small enough, or fewer retainer modes), the rest (whatever the retainer
+leaves) to the reed's modes (the larger of the modal-truncation estimate and, where the
+reed reaches the retainer, the held-lift estimate); the estimated errors of the
+reductions made add up to at most ``tol``. The reductions are then weighed against
+the cost of their a posteriori check (:func:`rom.auto.estimates.reduction_pays`).
 """
 
 from __future__ import annotations
@@ -124,9 +128,10 @@ def choose(scene: Scene, tol: float, est: EstimateInputs,
         reasons.append("retainer: rigid already (fidelity.retainer = rigid)")
     elif not reached:
         out["fidelity.retainer"] = "rigid"
-        line = (f"skipped the retainer's modes and contact dynamics (rigid retainer): the reed "
-                f"never reaches it, twice its static deflection under the largest pressure "
-                f"force {f_n:.3g} N leaves {clearance * 1e6:.1f} um at every contact point")
+        line = (f"skipped the retainer's modes (rigid retainer, whose contact cannot close): "
+                f"the reed never reaches it, twice its static deflection under the largest "
+                f"pressure force {f_n:.3g} N leaves {clearance * 1e6:.1f} um at every contact "
+                f"point")
         reasons.append(line)
         skipped.append(line)
     else:
