@@ -85,6 +85,8 @@ def summary(res: Result) -> dict[str, Any]:
     }
     if res.energy is not None:
         out.update(energy_summary(res.energy))
+    if "fidelity_auto" in st:  # fidelity.auto: the choice, its reasons and its check
+        out["fidelity_auto"] = st["fidelity_auto"]
     for key in _NOTES:
         if key in st:
             out[key] = [str(n) for n in st[key]]
