@@ -39,12 +39,15 @@ from rom.cfd.settings import check_finite, check_int
 from rom.cfd.template import format_float, read_template, rendered_case_dir, write_template
 from rom.resources import case_template_dir
 
-__all__ = ["TEMPLATE_DIR", "FsiDiskCase", "fsi_template_values", "render_case"]
+__all__ = ["DDT_SCHEMES", "TEMPLATE_DIR", "FsiDiskCase", "fsi_template_values", "render_case"]
 
 TEMPLATE_DIR: Path = case_template_dir("axisymmetric_fsi")
 """Template of the moving-disk case (string.Template ``$name`` placeholders)."""
 
 _TEMPLATE_FILES = read_template(TEMPLATE_DIR)
+
+DDT_SCHEMES: tuple[str, ...] = ("Euler", "backward", "CrankNicolson 0.9")
+"""Allowed time schemes of the gas (``ddtSchemes default``)."""
 
 _SPRING_LENGTH_M: float = 0.01
 """Length of the spring line (anchor below the disk): long against the disk's travel, so
@@ -78,6 +81,17 @@ class FsiDiskCase:
     diffusivity : str
         Mesh-motion diffusivity of ``displacementLaplacian`` (OpenFOAM text), default
         ``uniform``.
+    ddt_scheme : str
+        Time scheme of the gas, one of :data:`DDT_SCHEMES` (default ``"Euler"``).
+
+    Notes
+    -----
+    With ``n_outer_correctors > 1`` the mesh is moved again in every outer corrector
+    (``moveMeshOuterCorrectors yes``), so the disk's Newmark step is iterated with the
+    spring and the gas force at the new time.  With one corrector it is not: the
+    ``sixDoFRigidBodyMotion`` library evaluates the restraint (the spring) at the disk's
+    old position, a one-step lag of the whole restoring force that adds a damping ratio
+    of ``-omega dt / 2`` (negative: a numerical energy input).
     """
 
     base: AxisymmetricCase
@@ -88,6 +102,7 @@ class FsiDiskCase:
     n_outer_correctors: int = 1
     write_interval_s: float = 1.0e-4
     diffusivity: str = "uniform"
+    ddt_scheme: str = "Euler"
 
     def __post_init__(self) -> None:
         for name in ("disk_mass_kg", "spring_stiffness_n_m", "end_time_s", "max_co",
@@ -104,6 +119,9 @@ class FsiDiskCase:
         if not 0.0 < self.write_interval_s <= self.end_time_s:
             raise ValueError(f"write_interval_s must be in (0, end_time_s], got "
                              f"{self.write_interval_s!r}")
+        if self.ddt_scheme not in DDT_SCHEMES:
+            raise ValueError(f"ddt_scheme must be one of {list(DDT_SCHEMES)}, got "
+                             f"{self.ddt_scheme!r}")
         if self.base.lift_m < 2.0e-5:
             raise ValueError(
                 f"base.lift_m (the initial lift) must be >= 2e-5 m: the moving mesh keeps "
@@ -140,6 +158,7 @@ class FsiDiskCase:
             "n_outer_correctors": self.n_outer_correctors,
             "write_interval_s": self.write_interval_s,
             "diffusivity": self.diffusivity,
+            "ddt_scheme": self.ddt_scheme,
             "n_cells": layout.n_cells,
             "n_gap": layout.n_gap,
             "mesh_commands": [["blockMesh"], ["extrudeMesh"]],
@@ -183,6 +202,8 @@ def fsi_template_values(case: FsiDiskCase) -> dict[str, str]:
         "write_interval": format_float(case.write_interval_s),
         "n_outer_correctors": str(case.n_outer_correctors),
         "diffusivity": case.diffusivity,
+        "ddt_scheme": case.ddt_scheme,
+        "move_mesh_outer": "yes" if case.n_outer_correctors > 1 else "no",
     })
     return values
 

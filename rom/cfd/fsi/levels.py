@@ -10,13 +10,14 @@ with a constant p0).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from rom.cfd.axisymmetric import AxisymmetricCase
 from rom.cfd.batch.factory import case_factory
 from rom.cfd.fsi.case import FsiDiskCase
+from rom.cfd.settings import Scheme, Turbulence
 from rom.scene import Scene, SceneError
 
 __all__ = ["LEVELS", "FsiLevel", "fsi_case", "step_dp_pa"]
@@ -24,10 +25,18 @@ __all__ = ["LEVELS", "FsiLevel", "fsi_case", "step_dp_pa"]
 
 @dataclass(frozen=True)
 class FsiLevel:
-    """Numerical settings of one level of the study."""
+    """Numerical settings of one level of the study.
+
+    ``turbulence`` and ``scheme`` replace the steady cases' (None: keep them);
+    ``n_outer_correctors`` and ``ddt_scheme`` are the FSI case's.
+    """
 
     resolution: float
     max_co: float
+    n_outer_correctors: int = 1
+    ddt_scheme: str = "Euler"
+    turbulence: Turbulence | None = None
+    scheme: Scheme | None = None
 
 
 LEVELS: dict[str, FsiLevel] = {
@@ -36,6 +45,17 @@ LEVELS: dict[str, FsiLevel] = {
     "mesh": FsiLevel(resolution=0.7, max_co=2.0),     # cells 0.7x in each direction
     "fine": FsiLevel(resolution=1.4, max_co=2.0),     # cells 1.4x in each direction
     "finer": FsiLevel(resolution=2.0, max_co=2.0),    # cells 2x in each direction
+    # the diagnosis of the damping's mesh dependence (docs/openfoam_fsi.md)
+    "base-o2": FsiLevel(resolution=1.0, max_co=2.0, n_outer_correctors=2),
+    "mesh-o2": FsiLevel(resolution=0.7, max_co=2.0, n_outer_correctors=2),
+    "base-lam": FsiLevel(resolution=1.0, max_co=2.0, n_outer_correctors=2,
+                         turbulence="laminar"),
+    "mesh-lam": FsiLevel(resolution=0.7, max_co=2.0, n_outer_correctors=2,
+                         turbulence="laminar"),
+    "base-lu": FsiLevel(resolution=1.0, max_co=2.0, n_outer_correctors=2,
+                        scheme="linearUpwind"),
+    "mesh-lu": FsiLevel(resolution=0.7, max_co=2.0, n_outer_correctors=2,
+                        scheme="linearUpwind"),
 }
 """The reference (``base``: the steady tables' mesh, resolution 1) and its study: the
 time step halved (Courant number 1), a coarser mesh (resolution 0.7, the steady batch's
@@ -101,7 +121,13 @@ def fsi_case(scene: Scene, level: str | FsiLevel = "base") -> FsiDiskCase:
     make = case_factory("axisymmetric", scene, resolution=lvl.resolution)
     base = make(x0, step_dp_pa(scene))
     assert isinstance(base, AxisymmetricCase)  # the "axisymmetric" factory's kind
+    if lvl.turbulence is not None:
+        base = replace(base, turbulence=lvl.turbulence)
+    if lvl.scheme is not None:
+        base = replace(base, scheme=lvl.scheme)
     return FsiDiskCase(base=base, disk_mass_kg=rd.mass_kg,
                        spring_stiffness_n_m=rd.stiffness_n_m,
                        end_time_s=scene.run.duration_s, max_co=lvl.max_co,
+                       n_outer_correctors=lvl.n_outer_correctors,
+                       ddt_scheme=lvl.ddt_scheme,
                        write_interval_s=min(1.0e-4, scene.run.duration_s))
