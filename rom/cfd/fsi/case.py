@@ -39,7 +39,8 @@ from rom.cfd.settings import check_finite, check_int
 from rom.cfd.template import format_float, read_template, rendered_case_dir, write_template
 from rom.resources import case_template_dir
 
-__all__ = ["DDT_SCHEMES", "TEMPLATE_DIR", "FsiDiskCase", "fsi_template_values", "render_case"]
+__all__ = ["DDT_SCHEMES", "PROBE_RADII_REL", "TEMPLATE_DIR", "FsiDiskCase", "fsi_template_values",
+           "reed_probe_points", "render_case"]
 
 TEMPLATE_DIR: Path = case_template_dir("axisymmetric_fsi")
 """Template of the moving-disk case (string.Template ``$name`` placeholders)."""
@@ -165,6 +166,29 @@ class FsiDiskCase:
         }
 
 
+PROBE_RADII_REL: tuple[float, ...] = (0.1, 0.4, 0.7, 0.95, 1.05, 1.15, 1.25, 1.35)
+"""Radii of the disk's lower-face pressure probes, relative to the bore radius (bore
+and seat land; the land of the reference geometry ends at 4/3)."""
+
+
+def reed_probe_points(case: FsiDiskCase) -> list[tuple[float, float]]:
+    """(r, y) [m] of the pressure probes on the disk at its initial position: the lower
+    face at :data:`PROBE_RADII_REL` of the bore radius and at the rim, between seat and
+    rim, then the upper face at the same radii and the rim.
+
+    Returns
+    -------
+    list of (float, float)
+    """
+    b = case.base
+    r_b, r_s, r_h = 0.5 * b.bore_diameter_m, 0.5 * b.seat_outer_diameter_m, 0.5 * b.head_diameter_m
+    radii = [f * r_b for f in PROBE_RADII_REL if f * r_b < r_s]
+    radii += [r_s + 0.25 * (r_h - r_s), r_s + 0.75 * (r_h - r_s)]
+    lower = [(r, b.lift_m) for r in radii]
+    upper = [(r, b.lift_m + b.reed_thickness_m) for r in radii]
+    return lower + upper
+
+
 def fsi_template_values(case: FsiDiskCase) -> dict[str, str]:
     """Values of every ``$name`` placeholder of the FSI template (pure function).
 
@@ -202,6 +226,8 @@ def fsi_template_values(case: FsiDiskCase) -> dict[str, str]:
         "write_interval": format_float(case.write_interval_s),
         "n_outer_correctors": str(case.n_outer_correctors),
         "diffusivity": case.diffusivity,
+        "reed_probes": "\n".join(f"            ({format_float(r)} {format_float(y)} 0)"
+                                 for r, y in reed_probe_points(case)),
         "ddt_scheme": case.ddt_scheme,
         "move_mesh_outer": "yes" if case.n_outer_correctors > 1 else "no",
     })
