@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from rom.cfd.fsi.case import FsiDiskCase, render_case
+from rom.cfd.fsi.case import FsiDiskCase, reed_probe_points, render_case
 from rom.cfd.fsi.levels import LEVELS, fsi_case
 from rom.scene import SceneError, load_scene
 
@@ -56,7 +56,14 @@ def test_rendered_dictionaries(tmp_path: Path, scene) -> None:
     cd = (d / "system" / "controlDict").read_text()
     assert re.search(r"endTime\s+0.002;", cd) and re.search(r"maxCo\s+2.0;", cd)
     assert "adjustTimeStep  yes" in cd and "patches         (reed);" in cd
-    assert "default         Euler;" in (d / "system" / "fvSchemes").read_text()
+    schemes = (d / "system" / "fvSchemes").read_text()
+    assert "default         Euler;" in schemes
+    # the reference's settings: second-order convection, the disk's step iterated (two
+    # outer correctors that move the mesh: no one-step lag of the spring)
+    assert "div(phi,U)      Gauss linearUpwind grad(U);" in schemes
+    sol = (d / "system" / "fvSolution").read_text()
+    assert "nOuterCorrectors  2;" in sol and "moveMeshOuterCorrectors yes;" in sol
+    assert cd.count(f" {case.base.lift_m!r} 0)") == len(reed_probe_points(case)) // 2
     p = (d / "0" / "p").read_text()
     assert "p0              uniform 151325.0;" in p and "uniform 101325.0;" in p
 

@@ -27,19 +27,26 @@ from rom.scene import load_scene
 REFERENCE = Path("tables/reference/openfoam-fsi-disk.h5")
 
 
-def markdown_table(figures: dict[str, dict[str, float]]) -> str:
-    """Each level's figures and their change against the base level (markdown)."""
-    base = figures["base"]
+def markdown_table(figures: dict[str, dict[str, float]], against: str = "base") -> str:
+    """Each level's figures and their change against level ``against`` (markdown; the
+    first level if ``against`` is not among them)."""
+    against = against if against in figures else next(iter(figures))
+    base = figures[against]
     keys = [("first_swing_m", "first swing / um", 1e6), ("frequency_hz", "frequency / Hz", 1.0),
-            ("damping_ratio", "damping ratio", 1.0), ("mean_mdot_kg_s", "mean mdot / (g/s)", 1e3),
+            ("damping_ratio", "damping ratio", 1.0),
+            ("gas_damping_ratio", "damping ratio of the gas force", 1.0),
+            ("mean_mdot_kg_s", "mean mdot / (g/s)", 1e3),
             ("mean_lift_m", "mean lift / um", 1e6)]
-    head = ("| level | resolution, max Co | cells | steps | CPU / s | wall / s | "
+    head = ("| level | resolution, max Co, scheme, outer corr. | cells | steps | CPU / s | "
+            "wall / s | "
             + " | ".join(label for _, label, _ in keys) + " |")
     rows = [head, "|" + "---|" * (6 + len(keys))]
     for name, f in figures.items():
         lvl = LEVELS.get(name)
-        setting = f"{lvl.resolution:g}, {lvl.max_co:g}" if lvl else "?"
-        cells = [f"{f[k] * scale:.4g}" + ("" if name == "base" else
+        setting = (f"{lvl.resolution:g}, {lvl.max_co:g}, {lvl.scheme or 'upwind'}, "
+                   f"{lvl.n_outer_correctors}" + (f", {lvl.turbulence}" if lvl.turbulence else "")
+                   if lvl else "?")
+        cells = [f"{f[k] * scale:.4g}" + ("" if name == against else
                                           f" ({(f[k] / base[k] - 1) * 100:+.2f} %)")
                  for k, _, scale in keys]
         rows.append(f"| {name} | {setting} | {f['n_cells']} | {f['n_steps']} | "
@@ -58,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="simulate this long instead of the scene's run.duration_s")
     ap.add_argument("--table", action="store_true",
                     help="run nothing: print the convergence table (markdown) of WORK")
+    ap.add_argument("--against", default="base",
+                    help="with --table: the level the changes are against (default base)")
     ap.add_argument("--until", type=float, default=None, metavar="T_S",
                     help="with --table: every level's figures up to this time, read from its "
                          "case folder (levels still running included: one common window)")
@@ -68,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             figs = {name: oscillation_figures(read_history(Path(args.work) / name), args.until)
                     for name in args.levels.split(",") if (Path(args.work) / name).is_dir()}
-        print(markdown_table(figs))
+        print(markdown_table(figs, args.against))
         return 0
     scene = load_scene(args.scene)
     if args.end_time is not None:

@@ -28,7 +28,12 @@ from rom.atomic import atomic_path
 from rom.cfd.fsi.run import solver_logs, solver_times
 from rom.errors import SolveFailed
 
-__all__ = ["FsiHistory", "oscillation_figures", "read_history", "write_reference"]
+__all__ = ["FORCE_FIT_START_S", "FsiHistory", "gas_force_fit", "oscillation_figures",
+           "read_history", "write_reference"]
+
+FORCE_FIT_START_S: float = 4.0e-4
+"""Start of the gas-force fit's window [s]: after the pressure step's acoustic start-up in
+the bore (the force rings at about 15 kHz for 0.4 ms)."""
 
 _TIME = re.compile(r"^Time = (\S+)\s*$", re.M)
 _CM = re.compile(r"Centre of mass: \(\S+ (\S+) \S+\)")
@@ -224,20 +229,53 @@ def write_reference(hist: FsiHistory, path: Path) -> Path:
     return path
 
 
+def gas_force_fit(hist: FsiHistory, t0_s: float, t1_s: float) -> tuple[float, float]:
+    """Damping and stiffness of the gas force on the disk: least squares of
+    ``F = F0 - k_gas (x - mean x) - c_gas v`` over ``[t0_s, t1_s]``.
+
+    A second measure of the damping, from the force rather than the motion: it does not
+    involve the structural step (a lag of the spring there changes the motion's decay,
+    not the gas force's phase) and needs no count of extrema.  The damping ratio it
+    gives is ``c_gas / (2 sqrt(m (k + k_gas)))``.
+
+    Returns
+    -------
+    (c_gas_n_s_m, k_gas_n_m) : tuple of float
+
+    Raises
+    ------
+    ValueError
+        Fewer than 10 time steps in the window.
+    """
+    sel = (hist.t_s >= t0_s) & (hist.t_s <= t1_s)
+    if int(sel.sum()) < 10:
+        raise ValueError(f"gas_force_fit: {int(sel.sum())} time steps in [{t0_s:g}, {t1_s:g}] s")
+    x, v = hist.lift_m[sel], hist.velocity_m_s[sel]
+    a = np.column_stack([np.ones_like(x), x - x.mean(), v])
+    coef = np.linalg.lstsq(a, hist.force_n[sel], rcond=None)[0]
+    return float(-coef[2]), float(-coef[1])
+
+
 def oscillation_figures(hist: FsiHistory, t_end_s: float | None = None) -> dict[str, float]:
     """The figures the time-step and mesh study compares: first swing, damped frequency
     and damping ratio of the lift (:func:`rom.results.oscillation.damped_oscillation`), mean
     lift and mean inlet mass flow over the run (or up to ``t_end_s``: levels compared over
-    one window), peak lift, cost."""
+    one window), peak lift, cost; and the gas force's damping and stiffness
+    (:func:`gas_force_fit` from :data:`FORCE_FIT_START_S` to the window's end) with the
+    damping ratio they give."""
     from rom.results.oscillation import damped_oscillation
 
     keep = hist.t_s <= (hist.t_s[-1] if t_end_s is None else t_end_s)
     t, lift, mdot = hist.t_s[keep], hist.lift_m[keep], hist.mdot_in_kg_s[keep]
     osc = damped_oscillation(t, lift)
     span = t[-1] - t[0]
+    c_gas, k_gas = gas_force_fit(hist, FORCE_FIT_START_S, float(t[-1]))
+    m, k = float(hist.record["disk_mass_kg"]), float(hist.record["spring_stiffness_n_m"])
     return {
         "first_swing_m": osc.first_swing_m, "frequency_hz": osc.frequency_hz,
         "damping_ratio": osc.damping_ratio, "n_extrema": osc.n_extrema,
+        "gas_damping_n_s_m": c_gas, "gas_stiffness_n_m": k_gas,
+        "gas_damping_ratio": c_gas / (2.0 * float(np.sqrt(m * (k + k_gas)))),
         "peak_lift_m": float(lift.max()), "t_end_s": float(t[-1]),
         "mean_lift_m": float(np.trapezoid(lift, t) / span),
         "mean_mdot_kg_s": float(np.trapezoid(mdot, t) / span),

@@ -20,7 +20,8 @@ from rom.cfd.fsi.case import FsiDiskCase
 from rom.cfd.settings import Scheme, Turbulence
 from rom.scene import Scene, SceneError
 
-__all__ = ["LEVELS", "FsiLevel", "fsi_case", "step_dp_pa"]
+__all__ = ["LEVELS", "REFERENCE_OUTER_CORRECTORS", "REFERENCE_SCHEME", "FsiLevel", "fsi_case",
+           "step_dp_pa"]
 
 
 @dataclass(frozen=True)
@@ -39,28 +40,51 @@ class FsiLevel:
     scheme: Scheme | None = None
 
 
+REFERENCE_SCHEME: Scheme = "linearUpwind"
+"""Convection scheme of U and h of the reference and its study.  First-order upwind
+damped the disk too little on every mesh (its numerical viscosity, tens of times the
+gas's in the gap, smears the flow's response to the motion): the damping ratio rose by
++0.0029, +0.0021, +0.0018 on the meshes 0.7, 1, 1.4, 2, while linearUpwind gives the
+finest upwind mesh's figures on the coarsest (docs/openfoam_fsi.md)."""
+
+REFERENCE_OUTER_CORRECTORS: int = 2
+"""PIMPLE outer correctors of the reference and its study: with one the disk's spring
+lags a time step (:mod:`rom.cfd.fsi.coupling_lag`, damping ratio -omega dt / 2)."""
+
+
+def _level(resolution: float, max_co: float = 2.0) -> FsiLevel:
+    return FsiLevel(resolution=resolution, max_co=max_co,
+                    n_outer_correctors=REFERENCE_OUTER_CORRECTORS, scheme=REFERENCE_SCHEME)
+
+
+def _upwind(resolution: float, max_co: float = 2.0, n_outer: int = 1,
+            turbulence: Turbulence | None = None) -> FsiLevel:
+    return FsiLevel(resolution=resolution, max_co=max_co, n_outer_correctors=n_outer,
+                    scheme="upwind", turbulence=turbulence)
+
+
 LEVELS: dict[str, FsiLevel] = {
-    "base": FsiLevel(resolution=1.0, max_co=2.0),
-    "dt": FsiLevel(resolution=1.0, max_co=1.0),       # time step halved
-    "mesh": FsiLevel(resolution=0.7, max_co=2.0),     # cells 0.7x in each direction
-    "fine": FsiLevel(resolution=1.4, max_co=2.0),     # cells 1.4x in each direction
-    "finer": FsiLevel(resolution=2.0, max_co=2.0),    # cells 2x in each direction
-    # the diagnosis of the damping's mesh dependence (docs/openfoam_fsi.md)
-    "base-o2": FsiLevel(resolution=1.0, max_co=2.0, n_outer_correctors=2),
-    "mesh-o2": FsiLevel(resolution=0.7, max_co=2.0, n_outer_correctors=2),
-    "base-lam": FsiLevel(resolution=1.0, max_co=2.0, n_outer_correctors=2,
-                         turbulence="laminar"),
-    "mesh-lam": FsiLevel(resolution=0.7, max_co=2.0, n_outer_correctors=2,
-                         turbulence="laminar"),
-    "base-lu": FsiLevel(resolution=1.0, max_co=2.0, n_outer_correctors=2,
-                        scheme="linearUpwind"),
-    "mesh-lu": FsiLevel(resolution=0.7, max_co=2.0, n_outer_correctors=2,
-                        scheme="linearUpwind"),
+    "base": _level(1.0),
+    "dt": _level(1.0, max_co=1.0),    # time step halved
+    "mesh": _level(0.7),              # cells 0.7x in each direction
+    "fine": _level(1.4),              # cells 1.4x in each direction
+    "finer": _level(2.0),             # cells 2x in each direction
+    # the diagnosis of the damping's resolution dependence (docs/openfoam_fsi.md): the
+    # previous reference's settings (upwind, one outer corrector) and one change each
+    "upwind-o1-mesh": _upwind(0.7),
+    "upwind-o1-base": _upwind(1.0),
+    "upwind-o1-dt": _upwind(1.0, max_co=1.0),
+    "upwind-o1-fine": _upwind(1.4),
+    "upwind-o1-finer": _upwind(2.0),
+    "upwind-mesh": _upwind(0.7, n_outer=2),
+    "upwind-base": _upwind(1.0, n_outer=2),
+    "laminar-mesh": _upwind(0.7, n_outer=2, turbulence="laminar"),
+    "laminar-base": _upwind(1.0, n_outer=2, turbulence="laminar"),
 }
 """The reference (``base``: the steady tables' mesh, resolution 1) and its study: the
 time step halved (Courant number 1), a coarser mesh (resolution 0.7, the steady batch's
 mesh-study level) and finer ones (1.4, 2), so that the mesh study has levels at a
-constant refinement ratio of about 1.4 (``finer`` was run over the first 1 ms only)."""
+constant refinement ratio of about 1.4; then the diagnosis levels."""
 
 
 def step_dp_pa(scene: Scene) -> float:

@@ -1,0 +1,39 @@
+"""The gas-force fit of the FSI study (rom.cfd.fsi.history.gas_force_fit), on synthetic
+histories with known damping and stiffness (no OpenFOAM)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rom.cfd.fsi.history import FsiHistory, gas_force_fit, oscillation_figures
+
+
+def _history(c: float, k_gas: float, n: int = 4000) -> FsiHistory:
+    t = np.linspace(0.0, 1.2e-3, n)
+    w, sigma = 2.0 * np.pi * 2030.0, 150.0
+    x = 2.1e-4 + 6e-5 * np.exp(-sigma * t) * np.cos(w * t)
+    v = 6e-5 * np.exp(-sigma * t) * (-sigma * np.cos(w * t) - w * np.sin(w * t))
+    force = 1.3 - k_gas * (x - 2.1e-4) - c * v
+    z = np.zeros_like(t)
+    return FsiHistory(t_s=t, lift_m=x, velocity_m_s=v, force_n=force, mdot_in_kg_s=z + 1e-3,
+                      mdot_out_kg_s=z + 1e-3, dt_s=np.gradient(t),
+                      record={"disk_mass_kg": 1.2405e-4, "spring_stiffness_n_m": 2.0e4,
+                              "n_cells": 1})
+
+
+def test_fit_recovers_damping_and_stiffness() -> None:
+    hist = _history(c=0.048, k_gas=400.0)
+    c, k = gas_force_fit(hist, 4e-4, 1.2e-3)
+    # the model is exact (a constant, x and v span the force): rounding only; the
+    # constant absorbs the window's mean lift, so k does not depend on it
+    assert c == pytest.approx(0.048, rel=1e-8)
+    assert k == pytest.approx(400.0, rel=1e-8)
+    fig = oscillation_figures(hist)
+    assert fig["gas_damping_ratio"] == pytest.approx(0.048 / (2 * np.sqrt(1.2405e-4 * 2.04e4)),
+                                                     rel=1e-8)
+
+
+def test_fit_needs_a_window() -> None:
+    with pytest.raises(ValueError, match="time steps"):
+        gas_force_fit(_history(0.01, 0.0), 2.0e-3, 3.0e-3)
