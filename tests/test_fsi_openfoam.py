@@ -4,6 +4,7 @@ histories, write and read back the reference file), on a coarse mesh."""
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ import pytest
 
 from rom.cfd.fsi.case import render_case
 from rom.cfd.fsi.history import read_history, write_reference
-from rom.cfd.fsi.levels import FsiLevel, fsi_case
+from rom.cfd.fsi.levels import LEVELS, fsi_case
 from rom.cfd.fsi.run import run_fsi_case
 from rom.compare.reference import read_reference
 from rom.scene import load_scene
@@ -27,7 +28,10 @@ def test_short_fsi_run(tmp_path: Path) -> None:
         pytest.fail("OpenFOAM v1912 is not installed (rhoPimpleFoam not on PATH): install the "
                     "Debian package 'openfoam' (.ci/run does)")
     scene = load_scene("fsi-disk").with_changes({"run.duration_s": 4.0e-5})
-    case = fsi_case(scene, FsiLevel(resolution=0.5, max_co=2.0))
+    # the reference's settings (linearUpwind, two outer correctors moving the mesh) on a
+    # coarser mesh
+    case = fsi_case(scene, replace(LEVELS["base"], resolution=0.5))
+    assert case.n_outer_correctors == 2 and case.base.scheme == "linearUpwind"
     run = run_fsi_case(render_case(case, tmp_path / "c"), timeout_s=900)
     assert run.end_time_s == pytest.approx(4.0e-5)
     hist = read_history(run.case_dir)
@@ -37,9 +41,9 @@ def test_short_fsi_run(tmp_path: Path) -> None:
     assert impulse > 0.0  # the gas pushes the disk open
     assert hist.velocity_m_s[-1] > 0.0 and hist.lift_m[-1] > rd.rest_lift_m
     # Newton: m v(T) = integral of the net force.  The body is advanced with the force
-    # of the previous solve (one step of lag; the forces function object samples the
-    # end of each step), so the two differ by at most max|F| dt_max, over the impulse
-    # (15 % on this run's few coarse steps across the pressure front; measured 9 %)
+    # of the time step's first outer corrector, the forces function object samples the
+    # end of each step: at most a step apart, so the two differ by at most
+    # max|F| dt_max, over the impulse
     dt_max = float(np.nanmax(hist.dt_s))
     tol = float(np.max(np.abs(net))) * dt_max / impulse
     assert rd.mass_kg * hist.velocity_m_s[-1] == pytest.approx(impulse, rel=max(tol, 1e-3))

@@ -42,8 +42,9 @@ class FsiLevel:
 
 REFERENCE_SCHEME: Scheme = "linearUpwind"
 """Convection scheme of U and h of the reference and its study.  First-order upwind
-damped the disk too little on every mesh (its numerical viscosity, tens of times the
-gas's in the gap, smears the flow's response to the motion): the damping ratio rose by
+damped the disk too little on every mesh (its numerical viscosity |U| dx / 2, hundreds
+of times the gas's where the flow turns into and out of the gap, smears the flow's
+response to the motion): the damping ratio rose by
 +0.0029, +0.0021, +0.0018 on the meshes 0.7, 1, 1.4, 2, while linearUpwind gives the
 finest upwind mesh's figures on the coarsest (docs/openfoam_fsi.md)."""
 
@@ -80,6 +81,10 @@ LEVELS: dict[str, FsiLevel] = {
     "upwind-base": _upwind(1.0, n_outer=2),
     "laminar-mesh": _upwind(0.7, n_outer=2, turbulence="laminar"),
     "laminar-base": _upwind(1.0, n_outer=2, turbulence="laminar"),
+    # the turbulence model's share at the reference's settings (coarse mesh)
+    "laminar-lu-mesh": FsiLevel(resolution=0.7, max_co=2.0,
+                                n_outer_correctors=REFERENCE_OUTER_CORRECTORS,
+                                scheme=REFERENCE_SCHEME, turbulence="laminar"),
 }
 """The reference (``base``: the steady tables' mesh, resolution 1) and its study: the
 time step halved (Courant number 1), a coarser mesh (resolution 0.7, the steady batch's
