@@ -31,10 +31,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import Radau
 
+from rom.baseline.energy1d import (ENERGY_ATOL_J, N_ENERGY, energy_balance_1d,
+                                   energy_powers)
 from rom.baseline.events import integrate_with_contact_events
 from rom.baseline.rig_1d import Rig1D
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
+from rom.results.energy import energy_note
 from rom.results.result import Result
 from rom.scene import Scene
 from rom.sources.arrays import source_arrays
@@ -56,7 +59,8 @@ from rom.transient.inputs import check_scene_resources, scene_gas_tables
 from rom.transient.lookup import bilinear_lookup
 
 # The state: x, dx/dt, the rig's m_line, m_chamber, m_out, U_line, U_chamber
-# (rom.baseline.rig_1d; zeros without a rig), then the seat's and the retainer's film force.
+# (rom.baseline.rig_1d; zeros without a rig), then the seat's and the retainer's film force,
+# then the energy balance's quadratures (rom.baseline.energy1d, from I_ENERGY = 9).
 I_FSEAT, I_FRET = 7, 8
 
 
@@ -237,10 +241,11 @@ def simulate_1d(scene: Scene) -> Result:
         dp = p0 - p1
         xq = min(max(x, 0.0), prm.lift_m[-1])
         fs = float(np.interp(xq, prm.lift_m, prm.spring_force_n))
-        f_seat = 0.0
+        f_seat = f_end = 0.0
         if x > prm.x_max_m:
-            fs += contact_force(prm.end_stiffness, x - prm.x_max_m, v, chi, v_in["end"],
-                                a_end)
+            f_end = contact_force(prm.end_stiffness, x - prm.x_max_m, v, chi, v_in["end"],
+                                  a_end)
+            fs += f_end
         elif x < 0.0:
             # below the seat plane the reed is still the linear spring it is above it
             # (F_s is tabulated for x >= 0 only); a seat, where there is one, adds its
@@ -271,7 +276,8 @@ def simulate_1d(scene: Scene) -> Result:
                 "p_line": p_line, "t_line": t_line, "t_ch": t_ch, "mdot": mdot,
                 "x_ret": x_ret, "x_tot": x_tot,
                 "f_fluid": f_fluid, "f_seat": f_seat,
-                "f_ret": max(f_fluid, 0.0) if x >= prm.x_max_m else 0.0}
+                "f_ret": max(f_fluid, 0.0) if x >= prm.x_max_m else 0.0,
+                "b": b, "f_end": f_end, "c_fs": c_fs, "k_fs": k_fs, "c_fr": c_fr, "k_fr": k_fr}
 
     reached = [0.0]  # the latest time the RHS was evaluated at: how far the solve got
 
@@ -282,13 +288,13 @@ def simulate_1d(scene: Scene) -> Result:
         if rig is not None:
             dm_line, du_line, dm_ch, du_ch = rig.rates(t, y, e["p_line"], e["t_line"], e["p0"],
                                                        e["t_ch"], e["mdot"])
-        return np.array([e["v"], e["acc"], dm_line, dm_ch, e["mdot"], du_line, du_ch,
-                         e["dfs"], e["dfr"]])
+        return np.concatenate([[e["v"], e["acc"], dm_line, dm_ch, e["mdot"], du_line, du_ch,
+                                e["dfs"], e["dfr"]], energy_powers(prm, e, y, h_floor, p1)])
 
     x0 = scene.initial.bore_lift_m
     check_initial_lift_1d(scene)
     rig0 = rig.initial() if rig is not None else [0.0] * 5
-    y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0, 0.0, 0.0])
+    y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0, 0.0, 0.0, *[0.0] * N_ENERGY])
     t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,
                        scene.run.output_interval_s)
     t_eval = t_eval[t_eval <= scene.run.duration_s]
@@ -316,7 +322,8 @@ def simulate_1d(scene: Scene) -> Result:
         rhs, y0, t_eval, scene, CountingRadau, prm.seat_stiffness > 0.0, prm.x_max_m, v_in,
         # a film force's tolerance: the force that deflects the bore by the lift tolerance
         dict(rtol=scene.run.rtol, atol=[scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12,
-                                        1e-7, 1e-7, f_atol, f_atol],
+                                        1e-7, 1e-7, f_atol, f_atol,
+                                        *[ENERGY_ATOL_J] * N_ENERGY],
              max_step=scene.run.max_step_s * 10))
     wall = time.perf_counter() - t0
     where = (f"1D model ({scene.name}, scipy Radau): the integration reached "
@@ -358,6 +365,7 @@ def simulate_1d(scene: Scene) -> Result:
     impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1)) if seat else 0
     extrapolation = sampled_extrapolation(col("x"), col("dp"), lg, dg)
     impacts_r = int(np.sum(np.diff((col("x") >= prm.x_max_m).astype(int)) == 1))
+    energy = energy_balance_1d(prm, k_linear, sol.y, np.array([col("k_fs"), col("k_fr")]))
     return Result(
         scene=scene, model="1d", t_s=sol.t, lift_m=x_tot, tip_lift_m=np.full(n, np.nan),
         retainer_deflection_m=col("x_ret"), p0_pa=col("p0"), dp_pa=col("dp"),
@@ -381,6 +389,7 @@ def simulate_1d(scene: Scene) -> Result:
                "max_retainer_penetration_m": float(max(0.0, col("x").max() - prm.x_max_m)),
                "extrapolation": extrapolation,
                "extrapolation_notes": extrapolation_notes(extrapolation, "output samples"),
-               "table_mismatches": list(resources.table_mismatches)},
-        table_sha256=table.file_sha256 or "", wall_time_s=wall,
+               "table_mismatches": list(resources.table_mismatches),
+               "energy_notes": energy_note(energy, f"the 1D model ({scene.name})")},
+        table_sha256=table.file_sha256 or "", wall_time_s=wall, energy=energy,
     )

@@ -2,7 +2,8 @@
 
 Every term is a time series at the run's samples [J]:
 
-    W_gas + W_film_stiffness = (E_stored - E_stored(0)) + D_damping + D_film + D_contact
+    W_gas + W_film_stiffness [+ W_mass] = (E_stored - E_stored(0)) + D_damping + D_film
+                                          + D_contact
 
 ``E_stored`` is the kinetic and strain energy of reed and retainer (the modal energy,
 ``(qdot^2 + omega^2 q^2) / 2`` per mass-normalised mode), the contact laws' elastic part
@@ -17,7 +18,10 @@ work by parts, :mod:`rom.transient.energy_kernel`), and the stored energies come
 the state at each sample; so the residual measures how well the integrator keeps the
 physics' balance (it is not closed by construction). The rigid-disk model integrates the
 gas's work along its solver's dense output (:mod:`rom.baseline.rigid_disk`). The 1D
-model has no energy balance (``Result.energy`` None).
+model integrates its powers as extra states of its Radau solve
+(:mod:`rom.baseline.energy1d`), and has one more term, ``W_mass``
+(``work_mass_variation_j``): the power ``m'(x) v^3 / 2`` its non-Lagrangian equation
+``m(x) x'' = F`` injects (None, i.e. absent, for the other models).
 
 Known limit: the modal damping's power ``2 zeta omega qdot^2`` is integrated by the
 three-node quadrature; a mode that rings freely over steps of ``omega h >> 1`` (the
@@ -36,11 +40,12 @@ that no physical term accounts for, and the run says so in a warning.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-__all__ = ["ENERGY_TOLERANCE_REL", "EnergyBalance", "energy_note", "energy_summary"]
+__all__ = ["ENERGY_SERIES", "ENERGY_TOLERANCE_REL", "OPTIONAL_ENERGY_SERIES", "EnergyBalance",
+           "energy_note", "energy_summary"]
 
 ENERGY_TOLERANCE_REL = 1e-3
 """Largest energy residual relative to the largest stored energy before a run warns."""
@@ -61,6 +66,10 @@ class EnergyBalance:
         energy of the film springs.
     dissipated_damping_j, dissipated_film_j, dissipated_contact_j : numpy.ndarray
         Dissipated since the start by modal damping, the film dashpots, the contacts.
+    work_mass_variation_j : numpy.ndarray or None
+        The 1D model's ``int m'(x) v^3 / 2 dt``: the power its equation ``m(x) x'' = F``
+        (not Lagrange's ``m x'' + m' v^2 / 2 = F``) injects into ``m v^2 / 2``; None for
+        models with a constant mass matrix.
     """
 
     work_gas_j: np.ndarray
@@ -71,6 +80,7 @@ class EnergyBalance:
     dissipated_damping_j: np.ndarray
     dissipated_film_j: np.ndarray
     dissipated_contact_j: np.ndarray
+    work_mass_variation_j: np.ndarray | None = None
 
     @property
     def stored_j(self) -> np.ndarray:
@@ -81,9 +91,11 @@ class EnergyBalance:
     def residual_j(self) -> np.ndarray:
         """Work in minus (change of stored + dissipated) [J]; 0 for an exact solution."""
         stored = self.stored_j
-        return (self.work_gas_j + self.work_film_stiffness_j - (stored - stored[0])
-                - self.dissipated_damping_j - self.dissipated_film_j
-                - self.dissipated_contact_j)
+        work = self.work_gas_j + self.work_film_stiffness_j
+        if self.work_mass_variation_j is not None:
+            work = work + self.work_mass_variation_j
+        return (work - (stored - stored[0]) - self.dissipated_damping_j
+                - self.dissipated_film_j - self.dissipated_contact_j)
 
     def residual_rel(self) -> float:
         """max over time of |residual| / the largest stored energy of the run.
@@ -95,18 +107,28 @@ class EnergyBalance:
         scale = float(np.max(self.stored_j)) if self.stored_j.size else 0.0
         if scale <= 0.0:
             terms = (self.work_gas_j, self.work_film_stiffness_j, self.dissipated_damping_j,
-                     self.dissipated_film_j, self.dissipated_contact_j)
-            scale = max((float(np.max(np.abs(a))) for a in terms if a.size), default=0.0)
+                     self.dissipated_film_j, self.dissipated_contact_j,
+                     self.work_mass_variation_j)
+            scale = max((float(np.max(np.abs(a))) for a in terms if a is not None and a.size),
+                        default=0.0)
         return res / scale if scale > 0.0 else 0.0
 
     def series(self) -> dict[str, np.ndarray]:
-        """The eight series by name (the result file's ``energy`` group)."""
-        return {name: getattr(self, name) for name in ENERGY_SERIES}
+        """The series by name (the result file's ``energy`` group): the eight of
+        :data:`ENERGY_SERIES`, and those of :data:`OPTIONAL_ENERGY_SERIES` the run has."""
+        out = {name: getattr(self, name) for name in ENERGY_SERIES}
+        out.update({name: getattr(self, name) for name in OPTIONAL_ENERGY_SERIES
+                    if getattr(self, name) is not None})
+        return out
 
 
 ENERGY_SERIES = ("work_gas_j", "work_film_stiffness_j", "stored_modal_j", "stored_contact_j",
                  "stored_film_j", "dissipated_damping_j", "dissipated_film_j",
                  "dissipated_contact_j")
+OPTIONAL_ENERGY_SERIES = ("work_mass_variation_j",)
+"""Series only some models have (None in :class:`EnergyBalance` where absent)."""
+assert set(ENERGY_SERIES) | set(OPTIONAL_ENERGY_SERIES) == {
+    f.name for f in fields(EnergyBalance)}
 
 
 def energy_summary(eb: EnergyBalance) -> dict[str, float]:
@@ -116,9 +138,16 @@ def energy_summary(eb: EnergyBalance) -> dict[str, float]:
     ``energy_work_film_stiffness_j``, ``energy_dissipated_damping_j``,
     ``energy_dissipated_film_j``, ``energy_dissipated_contact_j``,
     ``energy_stored_change_j`` (end minus start) and ``energy_stored_max_j`` (the scale of
-    the relative residual).
+    the relative residual); with the 1D model also ``energy_work_mass_variation_j`` (the
+    work of its m'(x) term) and ``energy_work_mass_variation_abs_max_j`` (the largest
+    magnitude of that term's running total: it changes sign between opening and closing).
     """
     stored = eb.stored_j
+    extra = {}
+    if eb.work_mass_variation_j is not None:
+        extra = {"energy_work_mass_variation_j": float(eb.work_mass_variation_j[-1]),
+                 "energy_work_mass_variation_abs_max_j":
+                     float(np.max(np.abs(eb.work_mass_variation_j)))}
     return {
         "energy_residual_rel": eb.residual_rel(),
         "energy_work_gas_j": float(eb.work_gas_j[-1]),
@@ -128,6 +157,7 @@ def energy_summary(eb: EnergyBalance) -> dict[str, float]:
         "energy_dissipated_contact_j": float(eb.dissipated_contact_j[-1]),
         "energy_stored_change_j": float(stored[-1] - stored[0]),
         "energy_stored_max_j": float(np.max(stored)),
+        **extra,
     }
 
 

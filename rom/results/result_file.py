@@ -5,7 +5,9 @@ Layout (``schema_version`` = 2)
 Group ``series``: one dataset per name in :data:`SERIES`, all of the length of ``t_s``.
 Group ``energy`` (when the run has an energy balance, :mod:`rom.results.energy`): one
 dataset per name in :data:`rom.results.energy.ENERGY_SERIES` [J], of the length of
-``t_s``; a file without it is read with ``Result.energy`` None.
+``t_s``, and those of :data:`~rom.results.energy.OPTIONAL_ENERGY_SERIES` the run has (the
+1D model's ``work_mass_variation_j``); a file without the group is read with
+``Result.energy`` None.
 Group ``modal`` (only with ``outputs.modal_coordinates``): ``modal_reed``,
 ``modal_reed_velocity`` (n, n_reed_modes), ``modal_retainer``,
 ``modal_retainer_velocity`` (n, n_retainer_modes), ``reed_omega_rad_s``,
@@ -38,7 +40,7 @@ import numpy as np
 
 from rom import __version__
 from rom.atomic import atomic_path
-from rom.results.energy import ENERGY_SERIES, EnergyBalance
+from rom.results.energy import ENERGY_SERIES, OPTIONAL_ENERGY_SERIES, EnergyBalance
 from rom.results.result import Result
 from rom.results.summary import summary
 from rom.scene import SceneError, scene_from_dict
@@ -245,7 +247,8 @@ def _read_energy(f: h5py.File, where: str, n_t: int) -> EnergyBalance | None:
     absent = [f"energy/{n}" for n in ENERGY_SERIES if n not in g]
     if absent:
         raise ResultFileError(f"{where}: missing {', '.join(absent)}")
-    data = {n: np.asarray(g[n][()]) for n in ENERGY_SERIES}
+    data = {n: np.asarray(g[n][()]) for n in (*ENERGY_SERIES, *OPTIONAL_ENERGY_SERIES)
+            if n in g}
     bad = [n for n, a in data.items() if a.ndim != 1 or a.shape[0] != n_t]
     if bad:
         raise ResultFileError(f"{where}: energy/{', energy/'.join(bad)} not of the length of "
