@@ -46,6 +46,7 @@ strain energy exactly. The rig's gas volumes exchange no work with the reed's eq
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -55,8 +56,8 @@ from rom.results.energy import EnergyBalance
 if TYPE_CHECKING:
     from rom.baseline.model1d import OneDofParameters
 
-__all__ = ["ENERGY_ATOL_J", "I_ENERGY", "N_ENERGY", "energy_balance_1d", "energy_powers",
-           "film_spring_slopes", "mass_slope_kg_m", "spring_potential_j"]
+__all__ = ["ENERGY_ATOL_J", "TOLERANCE_SCALE", "I_ENERGY", "N_ENERGY", "energy_balance_1d", "energy_powers",
+           "FilmSpringSlopes", "mass_slope_kg_m", "spring_potential_j"]
 
 I_ENERGY = 9
 """First quadrature state of the 1D model's state vector (after x, v, rig, two films)."""
@@ -68,6 +69,39 @@ ENERGY_ATOL_J = 1e10
 (uJ to mJ), so they never limit a step or a Newton iteration (not error-controlled, as
 the modal kernel's ``E_*``); finite, because scipy's finite-difference Jacobian steps
 each state by a multiple of atol / rtol."""
+
+CONTROLLED = (E_FSTIFF, E_MASS)
+"""The quadratures whose powers jump (m'(x) and the films' k'(x) are piecewise constant
+on the lift grid): error-controlled, see :func:`energy_atol`."""
+
+
+def energy_atol(k_linear: float, stroke_m: float, atol_lift_m: float) -> np.ndarray:
+    """Radau's atol of the quadrature states [J].
+
+    The powers of :data:`CONTROLLED` jump where x crosses a node of the lift grid (a
+    step across one integrates them to first order only, and the physical states'
+    error estimate hardly sees it: the acceleration stays continuous). Their atol is the
+    energy of the lift tolerance at full stroke, ``k_lin * stroke * atol_lift`` (the
+    change of the spring's energy that a lift error of atol makes there): the
+    quadratures are then held to the accuracy the state is held to. The other powers
+    are continuous along the solution, integrated at the method's order between steps
+    the physical states choose: atol :data:`ENERGY_ATOL_J` (not error-controlled).
+    """
+    atol = np.full(N_ENERGY, ENERGY_ATOL_J)
+    atol[list(CONTROLLED)] = k_linear * stroke_m * atol_lift_m
+    return atol
+
+
+N_PHYSICAL = 9
+"""States before the quadratures: x, v, the rig's five, the two film forces."""
+TOLERANCE_SCALE = float(np.sqrt(N_PHYSICAL / (N_PHYSICAL + N_ENERGY)))
+"""Factor on rtol and the physical states' atol. scipy's Radau judges its error estimate
+(and Newton's corrections) by the RMS over all states of ``error / (atol + rtol |y|)``;
+the quadratures add zeros to it, which would loosen the control of the physical states
+by ``1 / TOLERANCE_SCALE`` (the default 1D run took 1613 steps instead of 1684).
+Tolerances times this factor give the RMS over the physical states alone exactly, the
+error control the model had without the quadratures (only Newton's tolerance,
+``rtol^0.5``, becomes ``TOLERANCE_SCALE^0.5 = 0.88`` times tighter)."""
 
 
 def spring_potential_j(prm: OneDofParameters, k_linear: float, x: np.ndarray) -> np.ndarray:
@@ -105,41 +139,60 @@ def mass_slope_kg_m(prm: OneDofParameters, x: float) -> float:
     return float((prm.mass_kg[i + 1] - prm.mass_kg[i]) / (lift[i + 1] - lift[i]))
 
 
-def film_spring_slopes(prm: OneDofParameters, x: float, h_floor_m: float, p_a: float
-                       ) -> tuple[float, float]:
-    """dk/dx of the seat's and the retainer's lumped film springs [N/m^2].
+@dataclass(frozen=True)
+class FilmSpringSlopes:
+    """dk/dx of the seat's and the retainer's lumped film springs [N/m^2], as a callable.
 
     The derivative of ``k = sum p_a A s(x)^2 / h`` of
-    :func:`rom.baseline.model1d.lumped_film` (same segment of the shape interpolation;
-    a strip whose gap is held at ``h_floor_m`` has ``h' = 0``; 0 outside the lift grid,
-    where lumped_film holds the lift).
+    :func:`rom.baseline.model1d.lumped_film` (the same segment of its shape
+    interpolation; a strip whose gap is held at the floor has ``h' = 0``; 0 outside the
+    lift grid, where lumped_film holds the lift). Built once per run
+    (:meth:`build`): the right-hand side calls it at every evaluation.
     """
-    lift = prm.lift_m
-    if not lift[0] < x < lift[-1]:
-        return 0.0, 0.0
-    i = int(np.clip(np.searchsorted(lift, x) - 1, 0, len(lift) - 2))
-    w = (x - lift[i]) / (lift[i + 1] - lift[i])
-    s = (1.0 - w) * prm.strip_shape[i] + w * prm.strip_shape[i + 1]
-    ds = (prm.strip_shape[i + 1] - prm.strip_shape[i]) / (lift[i + 1] - lift[i])
-    _, _, a_s, a_r, gap = prm.film_strips
-    h = s * x
-    free = h > h_floor_m
-    he = np.where(free, h, h_floor_m)
-    dh = np.where(free, s + x * ds, 0.0)
-    out = [float(np.sum(p_a * a_s * (2.0 * s * ds / he - s * s * dh / (he * he))))]
-    if np.isfinite(gap).all():
-        h = gap - s * x
-        free = h > h_floor_m
-        he = np.where(free, h, h_floor_m)
-        dh = np.where(free, -(s + x * ds), 0.0)
-        out.append(float(np.sum(p_a * a_r * (2.0 * s * ds / he - s * s * dh / (he * he)))))
-    else:
-        out.append(0.0)
-    return out[0], out[1]
+
+    lift_m: np.ndarray
+    shape: np.ndarray        # (n_lift, nc) strip deflection per bore lift
+    shape_slope: np.ndarray  # (n_lift - 1, nc) its slope on each lift segment [1/m]
+    pa_area_seat: np.ndarray
+    pa_area_ret: np.ndarray
+    gap_m: np.ndarray
+    retainer: bool
+    h_floor_m: float
+
+    @classmethod
+    def build(cls, prm: OneDofParameters, h_floor_m: float, p_a: float) -> FilmSpringSlopes:
+        """From the model's parameters, its films' gap floor and ambient pressure."""
+        _, _, a_s, a_r, gap = prm.film_strips
+        span = np.diff(prm.lift_m)[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = np.where(span > 0.0, np.diff(prm.strip_shape, axis=0) / span, 0.0)
+        return cls(prm.lift_m, prm.strip_shape, slope, p_a * a_s, p_a * a_r, gap,
+                   bool(np.isfinite(gap).all()), h_floor_m)
+
+    def __call__(self, x: float) -> tuple[float, float]:
+        lift = self.lift_m
+        if not lift[0] < x < lift[-1]:
+            return 0.0, 0.0
+        i = int(np.clip(np.searchsorted(lift, x) - 1, 0, len(lift) - 2))
+        w = (x - lift[i]) / (lift[i + 1] - lift[i])
+        s = (1.0 - w) * self.shape[i] + w * self.shape[i + 1]
+        ds = self.shape_slope[i]
+        hf = self.h_floor_m
+        h = s * x
+        he = np.maximum(h, hf)
+        dh = (s + x * ds) * (h > hf)
+        dk_s = float(np.dot(self.pa_area_seat, (2.0 * s * ds - s * s * dh / he) / he))
+        if not self.retainer:
+            return dk_s, 0.0
+        h = self.gap_m - s * x
+        he = np.maximum(h, hf)
+        dh = (s + x * ds) * (h > hf)  # h' = -(s + x s'): the sign enters below
+        dk_r = float(np.dot(self.pa_area_ret, (2.0 * s * ds + s * s * dh / he) / he))
+        return dk_s, dk_r
 
 
 def energy_powers(prm: OneDofParameters, e: dict[str, float], y: np.ndarray,
-                  h_floor_m: float, p_a: float) -> np.ndarray:
+                  film_slopes: FilmSpringSlopes) -> np.ndarray:
     """The rates of the quadrature states ``y[I_ENERGY:]`` [W] (module docstring).
 
     Parameters
@@ -152,8 +205,8 @@ def energy_powers(prm: OneDofParameters, e: dict[str, float], y: np.ndarray,
         ``c_fs``, ``k_fs``, ``c_fr``, ``k_fr`` (lumped films).
     y : numpy.ndarray
         The state (film forces at ``I_FSEAT = 7``, ``I_FRET = 8``).
-    h_floor_m, p_a : float
-        The films' gap floor and ambient pressure.
+    film_slopes : FilmSpringSlopes
+        The films' spring slopes.
     """
     x, v = e["x"], e["v"]
     p = np.zeros(N_ENERGY)
@@ -166,7 +219,7 @@ def energy_powers(prm: OneDofParameters, e: dict[str, float], y: np.ndarray,
         d = x - prm.x_max_m
         p[E_CONT] += (e["f_end"] - prm.end_stiffness * d * np.sqrt(d)) * v
     f_s, f_r = y[7], y[8]
-    dk_s, dk_r = film_spring_slopes(prm, x, h_floor_m, p_a) if (
+    dk_s, dk_r = film_slopes(x) if (
         e["c_fs"] > 0.0 or e["c_fr"] > 0.0) else (0.0, 0.0)
     if e["c_fs"] > 0.0:
         p[E_FILM] += f_s * f_s / e["c_fs"]

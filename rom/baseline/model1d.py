@@ -31,8 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import Radau
 
-from rom.baseline.energy1d import (ENERGY_ATOL_J, N_ENERGY, energy_balance_1d,
-                                   energy_powers)
+from rom.baseline.energy1d import (N_ENERGY, TOLERANCE_SCALE, FilmSpringSlopes,
+                                   energy_atol, energy_balance_1d, energy_powers)
 from rom.baseline.events import integrate_with_contact_events
 from rom.baseline.rig_1d import Rig1D
 from rom.errors import SolveFailed
@@ -227,6 +227,7 @@ def simulate_1d(scene: Scene) -> Result:
                      / (prm.lift_m[1] - prm.lift_m[0]))  # the spring's slope at x = 0
     h_floor = scene.contact.penetration_tolerance_m
     f_atol = scene.run.atol_lift_m * k_linear
+    film_slopes = FilmSpringSlopes.build(prm, h_floor, p1)
 
     def pressures(t: float, y: np.ndarray) -> tuple[float, float, float, float]:
         if rig is not None:
@@ -289,7 +290,7 @@ def simulate_1d(scene: Scene) -> Result:
             dm_line, du_line, dm_ch, du_ch = rig.rates(t, y, e["p_line"], e["t_line"], e["p0"],
                                                        e["t_ch"], e["mdot"])
         return np.concatenate([[e["v"], e["acc"], dm_line, dm_ch, e["mdot"], du_line, du_ch,
-                                e["dfs"], e["dfr"]], energy_powers(prm, e, y, h_floor, p1)])
+                                e["dfs"], e["dfr"]], energy_powers(prm, e, y, film_slopes)])
 
     x0 = scene.initial.bore_lift_m
     check_initial_lift_1d(scene)
@@ -321,9 +322,12 @@ def simulate_1d(scene: Scene) -> Result:
     sol = integrate_with_contact_events(
         rhs, y0, t_eval, scene, CountingRadau, prm.seat_stiffness > 0.0, prm.x_max_m, v_in,
         # a film force's tolerance: the force that deflects the bore by the lift tolerance
-        dict(rtol=scene.run.rtol, atol=[scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12,
-                                        1e-7, 1e-7, f_atol, f_atol,
-                                        *[ENERGY_ATOL_J] * N_ENERGY],
+        # (scaled: the quadratures out of scipy's error norm, energy1d.TOLERANCE_SCALE)
+        dict(rtol=scene.run.rtol * TOLERANCE_SCALE,
+             atol=[*(TOLERANCE_SCALE * np.array([scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12,
+                                                 1e-12, 1e-7, 1e-7, f_atol, f_atol])),
+                   *energy_atol(k_linear * TOLERANCE_SCALE, scene.retainer.lift_at_bore_m,
+                                scene.run.atol_lift_m)],
              max_step=scene.run.max_step_s * 10))
     wall = time.perf_counter() - t0
     where = (f"1D model ({scene.name}, scipy Radau): the integration reached "
