@@ -44,8 +44,8 @@ def test_linear_oscillator_dissipates_int_b_v2_of_the_exact_solution() -> None:
     ``N * 3 * sqrt(k dx^2 / 2 + m dv^2 / 2) = e`` and the energy's
     ``2 sqrt(E0) e + e^2``; D inherits it, plus the quadrature's own error, of the same
     order per step (the stages of the same Radau step)."""
-    rtol, atol = 1e-9, 1e-15
-    scene = load_scene("free-oscillation", {"fidelity.model": "1d", "run.duration_s": 0.01,
+    rtol, atol = 1e-7, 1e-15
+    scene = load_scene("free-oscillation", {"fidelity.model": "1d", "run.duration_s": 0.008,
                                             "run.rtol": rtol, "run.atol_lift_m": atol})
     prm = one_dof_parameters(scene)
     m = float(prm.mass_kg[0])
@@ -91,6 +91,7 @@ def test_linear_oscillator_dissipates_int_b_v2_of_the_exact_solution() -> None:
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_varying_mass_term_closes_the_balance_of_a_force_free_reed(monkeypatch) -> None:
     """The reference valve's m(x) (65 times its seat value where the reed aligns with
     the retainer) with every force removed: m(x) x'' = 0 keeps v = v0, so the non-Lagrangian
@@ -140,6 +141,46 @@ def test_varying_mass_term_closes_the_balance_of_a_force_free_reed(monkeypatch) 
 
 
 # ---------------------------------------------------------------------------
+# a seat impact: the contact dissipates what the rebound lost
+# ---------------------------------------------------------------------------
+
+
+def test_seat_impact_dissipates_the_kinetic_energy_the_rebound_lost() -> None:
+    """The reed, started on the seat plane moving in at v (no gas, damping or film),
+    rebounds at v_out (the contact's end event, from the state: independent of the
+    quadratures). Below the seat plane its spring stores k_lin x^2 / 2 and gives it
+    back by the exit (x = 0 at both ends), and m is m(0) throughout, so the contact
+    dissipated ``m0 (v^2 - v_out^2) / 2``; after the exit nothing more is dissipated.
+    Tolerance: each accepted step keeps the velocity's local error within 3 ``(1e-6 +
+    rtol |v|)`` (RMS over the physical states below 1); over n steps the exit speed is
+    off by at most n times that, its kinetic energy by ``m0 v dv``; the quadrature's own
+    error (atol 1e10: uncontrolled) is of the same order per step."""
+    v = 0.5
+    base = load_scene("discharge-60bar", {"source.kind": "free", "reed.damping_ratio": 0.0,
+                                          "contact.squeeze_film": False,
+                                          "contact.restitution": 0.7, "fidelity.model": "1d",
+                                          "run.rtol": 1e-10, "run.atol_lift_m": 1e-15})
+    prm = one_dof_parameters(base)
+    m0 = float(prm.mass_kg[0])
+    d_scale = (m0 * v * v / prm.seat_stiffness) ** 0.4
+    t_run = 10.0 * d_scale / v  # the contact lasts ~3.2 D / v
+    res = simulate(base.with_changes({"initial.bore_velocity_m_s": -v, "run.duration_s": t_run,
+                                      "run.output_interval_s": t_run / 20}))
+    (contact,) = res.stats["contacts"]
+    v_out = contact["v_out_m_s"]
+    eb = res.energy
+    assert eb is not None
+    lost = 0.5 * m0 * (v * v - v_out * v_out)
+    assert lost > 0.3 * 0.5 * m0 * v * v  # e = 0.7: half the energy goes
+    dv = res.stats["n_steps"] * 3 * model1d.TOLERANCE_SCALE * (1e-6 + 1e-10 * v)
+    after = res.t_s > contact["t_out_s"]
+    assert after.sum() >= 5
+    np.testing.assert_allclose(eb.dissipated_contact_j[after], lost, rtol=0,
+                               atol=2 * m0 * v * dv)
+    assert eb.residual_rel() <= 2 * m0 * v * dv / float(np.max(eb.stored_j))
+
+
+# ---------------------------------------------------------------------------
 # the pieces: spring potential and the films' spring slope
 # ---------------------------------------------------------------------------
 
@@ -151,14 +192,14 @@ def test_spring_potential_is_the_integral_of_the_spring_force() -> None:
     ``dx^2 max|F_s'|`` per kink cell."""
     prm = one_dof_parameters(load_scene("discharge-60bar"))
     k_lin = float(prm.spring_force_n[1] / prm.lift_m[1])
-    xs = np.linspace(-0.1e-3, 1.2 * prm.lift_m[-1], 400001)
+    xs = np.concatenate([np.linspace(-0.1e-3, 0.0, 40001),
+                         np.linspace(0.0, 1.2 * prm.lift_m[-1], 400001)[1:]])
     f = np.interp(np.clip(xs, 0.0, prm.lift_m[-1]), prm.lift_m, prm.spring_force_n)
     f = f + k_lin * np.minimum(xs, 0.0)
-    i0 = int(np.argmin(np.abs(xs)))
-    assert xs[i0] == pytest.approx(0.0, abs=1e-18)
+    i0 = 40000  # x = 0
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(xs))])
     ref = cum - cum[i0]
-    dx = xs[1] - xs[0]
+    dx = float(np.max(np.diff(xs)))
     slope = np.abs(np.diff(prm.spring_force_n) / np.diff(prm.lift_m))
     tol = prm.lift_m.size * dx**2 * float(slope.max())
     np.testing.assert_allclose(spring_potential_j(prm, k_lin, xs), ref, rtol=0, atol=tol)

@@ -698,9 +698,11 @@ def test_1d_model_returns_same_fields(scene, default_run) -> None:
     assert isinstance(res, Result) and res.model == "1d"
     n = res.t_s.size
     assert n == int(round(0.01 / scene.run.output_interval_s)) + 1
-    # the 1D model has no energy balance yet (issue 15 item 3 covers the modal ROM and the
-    # rigid disk): Result.energy None, and the summary without the energy keys
-    assert res.energy is None and default_run.energy is not None
+    # both have an energy balance (rom.results.energy); the 1D model's has one more term,
+    # the work of its m'(x) (rom.baseline.energy1d), and its summary the two keys of it
+    assert res.energy is not None and default_run.energy is not None
+    assert res.energy.work_mass_variation_j is not None
+    assert default_run.energy.work_mass_variation_j is None
     for f in dataclasses.fields(Result):
         if f.name == "energy":
             continue
@@ -709,8 +711,8 @@ def test_1d_model_returns_same_fields(scene, default_run) -> None:
         assert type(v) is type(ref), f.name
         if isinstance(v, np.ndarray) and v.ndim >= 1 and ref.shape[0] == default_run.t_s.size:
             assert v.shape[0] == n, f.name
-    modal_keys = {k for k in summary(default_run) if not k.startswith("energy_")}
-    assert set(summary(res)) == modal_keys
+    mass_keys = {"energy_work_mass_variation_j", "energy_work_mass_variation_abs_max_j"}
+    assert set(summary(res)) == set(summary(default_run)) | mass_keys
     assert np.all(np.isfinite(res.lift_m)) and res.lift_m.max() > 0.0
 
 

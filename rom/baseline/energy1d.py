@@ -56,8 +56,9 @@ from rom.results.energy import EnergyBalance
 if TYPE_CHECKING:
     from rom.baseline.model1d import OneDofParameters
 
-__all__ = ["ENERGY_ATOL_J", "TOLERANCE_SCALE", "I_ENERGY", "N_ENERGY", "energy_balance_1d", "energy_powers",
-           "FilmSpringSlopes", "mass_slope_kg_m", "spring_potential_j"]
+__all__ = ["CONTROLLED", "ENERGY_ATOL_J", "I_ENERGY", "N_ENERGY", "TOLERANCE_SCALE",
+           "FilmSpringSlopes", "energy_atol", "energy_balance_1d", "energy_powers",
+           "mass_slope_kg_m", "solver_tolerances", "spring_potential_j"]
 
 I_ENERGY = 9
 """First quadrature state of the 1D model's state vector (after x, v, rig, two films)."""
@@ -75,8 +76,8 @@ CONTROLLED = (E_FSTIFF, E_MASS)
 on the lift grid): error-controlled, see :func:`energy_atol`."""
 
 
-def energy_atol(k_linear: float, stroke_m: float, atol_lift_m: float) -> np.ndarray:
-    """Radau's atol of the quadrature states [J].
+def energy_atol(energy_atol_j: float) -> np.ndarray:
+    """Radau's atol of the quadrature states [J], ``energy_atol_j`` for :data:`CONTROLLED`.
 
     The powers of :data:`CONTROLLED` jump where x crosses a node of the lift grid (a
     step across one integrates them to first order only, and the physical states'
@@ -88,8 +89,28 @@ def energy_atol(k_linear: float, stroke_m: float, atol_lift_m: float) -> np.ndar
     the physical states choose: atol :data:`ENERGY_ATOL_J` (not error-controlled).
     """
     atol = np.full(N_ENERGY, ENERGY_ATOL_J)
-    atol[list(CONTROLLED)] = k_linear * stroke_m * atol_lift_m
+    atol[list(CONTROLLED)] = energy_atol_j
     return atol
+
+
+def solver_tolerances(rtol: float, physical_atol: list[float], energy_atol_j: float
+                      ) -> tuple[float, list[float]]:
+    """Radau's rtol and atol of the whole state: the physical states' and the
+    quadratures' (:func:`energy_atol`), all scaled by :data:`TOLERANCE_SCALE`.
+
+    Parameters
+    ----------
+    rtol : float
+        ``run.rtol``.
+    physical_atol : list of float
+        atol of the :data:`N_PHYSICAL` physical states.
+    energy_atol_j : float
+        ``k_lin * stroke * atol_lift`` [J] (:func:`energy_atol`).
+    """
+    atol = np.concatenate([physical_atol, energy_atol(energy_atol_j)])
+    atol[:N_PHYSICAL] *= TOLERANCE_SCALE
+    atol[N_PHYSICAL + np.array(CONTROLLED)] *= TOLERANCE_SCALE
+    return rtol * TOLERANCE_SCALE, [float(a) for a in atol]
 
 
 N_PHYSICAL = 9

@@ -31,8 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import Radau
 
-from rom.baseline.energy1d import (N_ENERGY, TOLERANCE_SCALE, FilmSpringSlopes,
-                                   energy_atol, energy_balance_1d, energy_powers)
+from rom.baseline import energy1d
 from rom.baseline.events import integrate_with_contact_events
 from rom.baseline.rig_1d import Rig1D
 from rom.errors import SolveFailed
@@ -227,7 +226,7 @@ def simulate_1d(scene: Scene) -> Result:
                      / (prm.lift_m[1] - prm.lift_m[0]))  # the spring's slope at x = 0
     h_floor = scene.contact.penetration_tolerance_m
     f_atol = scene.run.atol_lift_m * k_linear
-    film_slopes = FilmSpringSlopes.build(prm, h_floor, p1)
+    slopes = energy1d.FilmSpringSlopes.build(prm, h_floor, p1)
 
     def pressures(t: float, y: np.ndarray) -> tuple[float, float, float, float]:
         if rig is not None:
@@ -290,12 +289,13 @@ def simulate_1d(scene: Scene) -> Result:
             dm_line, du_line, dm_ch, du_ch = rig.rates(t, y, e["p_line"], e["t_line"], e["p0"],
                                                        e["t_ch"], e["mdot"])
         return np.concatenate([[e["v"], e["acc"], dm_line, dm_ch, e["mdot"], du_line, du_ch,
-                                e["dfs"], e["dfr"]], energy_powers(prm, e, y, film_slopes)])
+                                e["dfs"], e["dfr"]], energy1d.energy_powers(prm, e, y, slopes)])
 
     x0 = scene.initial.bore_lift_m
     check_initial_lift_1d(scene)
     rig0 = rig.initial() if rig is not None else [0.0] * 5
-    y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0, 0.0, 0.0, *[0.0] * N_ENERGY])
+    y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0, 0.0, 0.0,
+                   *[0.0] * energy1d.N_ENERGY])
     t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,
                        scene.run.output_interval_s)
     t_eval = t_eval[t_eval <= scene.run.duration_s]
@@ -322,13 +322,11 @@ def simulate_1d(scene: Scene) -> Result:
     sol = integrate_with_contact_events(
         rhs, y0, t_eval, scene, CountingRadau, prm.seat_stiffness > 0.0, prm.x_max_m, v_in,
         # a film force's tolerance: the force that deflects the bore by the lift tolerance
-        # (scaled: the quadratures out of scipy's error norm, energy1d.TOLERANCE_SCALE)
-        dict(rtol=scene.run.rtol * TOLERANCE_SCALE,
-             atol=[*(TOLERANCE_SCALE * np.array([scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12,
-                                                 1e-12, 1e-7, 1e-7, f_atol, f_atol])),
-                   *energy_atol(k_linear * TOLERANCE_SCALE, scene.retainer.lift_at_bore_m,
-                                scene.run.atol_lift_m)],
-             max_step=scene.run.max_step_s * 10))
+        # (with the energy quadratures': energy1d.solver_tolerances)
+        dict(zip(("rtol", "atol"), energy1d.solver_tolerances(
+            scene.run.rtol, [scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12, 1e-7, 1e-7,
+                             f_atol, f_atol], k_linear * scene.retainer.lift_at_bore_m
+            * scene.run.atol_lift_m), strict=True), max_step=scene.run.max_step_s * 10))
     wall = time.perf_counter() - t0
     where = (f"1D model ({scene.name}, scipy Radau): the integration reached "
              f"t = {reached[0]:.6g} s of run.duration_s = {scene.run.duration_s:.6g} s")
@@ -369,7 +367,7 @@ def simulate_1d(scene: Scene) -> Result:
     impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1)) if seat else 0
     extrapolation = sampled_extrapolation(col("x"), col("dp"), lg, dg)
     impacts_r = int(np.sum(np.diff((col("x") >= prm.x_max_m).astype(int)) == 1))
-    energy = energy_balance_1d(prm, k_linear, sol.y, np.array([col("k_fs"), col("k_fr")]))
+    energy = energy1d.energy_balance_1d(prm, k_linear, sol.y, np.array([col("k_fs"), col("k_fr")]))
     return Result(
         scene=scene, model="1d", t_s=sol.t, lift_m=x_tot, tip_lift_m=np.full(n, np.nan),
         retainer_deflection_m=col("x_ret"), p0_pa=col("p0"), dp_pa=col("dp"),
