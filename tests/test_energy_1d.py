@@ -20,7 +20,7 @@ import pytest
 
 from rom import load_scene, simulate, summary
 from rom.baseline import model1d
-from rom.baseline.energy1d import FilmSpringSlopes, spring_potential_j
+from rom.baseline.energy1d import TOLERANCE_SCALE, FilmSpringSlopes, spring_potential_j
 from rom.baseline.model1d import lumped_film, one_dof_parameters
 from rom.results.energy import ENERGY_TOLERANCE_REL
 from rom.results.result_file import read_result, write_result
@@ -69,7 +69,7 @@ def test_linear_oscillator_dissipates_int_b_v2_of_the_exact_solution() -> None:
     e_exact = 0.5 * m * v**2 + 0.5 * k * x**2
     d_exact = e_exact[0] - e_exact
     n = res.stats["n_steps"]
-    scale = model1d.TOLERANCE_SCALE
+    scale = TOLERANCE_SCALE
     dx = 3 * scale * (atol + rtol * x0)
     dv = 3 * scale * (1e-6 + rtol * w * x0)  # the model's velocity atol is 1e-6 m/s
     err = n * math.sqrt(0.5 * k * dx**2 + 0.5 * m * dv**2)
@@ -172,7 +172,7 @@ def test_seat_impact_dissipates_the_kinetic_energy_the_rebound_lost() -> None:
     assert eb is not None
     lost = 0.5 * m0 * (v * v - v_out * v_out)
     assert lost > 0.3 * 0.5 * m0 * v * v  # e = 0.7: half the energy goes
-    dv = res.stats["n_steps"] * 3 * model1d.TOLERANCE_SCALE * (1e-6 + 1e-10 * v)
+    dv = res.stats["n_steps"] * 3 * TOLERANCE_SCALE * (1e-6 + 1e-10 * v)
     after = res.t_s > contact["t_out_s"]
     assert after.sum() >= 5
     np.testing.assert_allclose(eb.dissipated_contact_j[after], lost, rtol=0,
@@ -245,6 +245,27 @@ def test_shipped_scene_1d_balance_closes_at_the_default_tolerance(name: str) -> 
     s = summary(res)
     assert s["energy_residual_rel"] < ENERGY_TOLERANCE_REL, s["energy_residual_rel"]
     assert not s.get("energy_notes")
+
+
+@pytest.mark.slow
+def test_1d_balance_holds_as_the_tolerance_tightens() -> None:
+    """The first 9 ms of the 120 bar surge (the reed's first flight onto the retainer,
+    where m(x) grows 65-fold over the last 1.5 % of the lift and the films stiffen):
+    the balance stays within ENERGY_TOLERANCE_REL at every tolerance and gets no worse
+    as rtol and atol_lift_m tighten. (With the m' and film-stiffness quadratures left
+    out of the error control it did not converge: 7.4e-4 at rtol 1e-5, 2.2e-3 at 1e-6
+    and 1e-7; their powers jump at the lift grid's nodes.)"""
+    base = load_scene("discharge-120bar", {"fidelity.model": "1d", "run.duration_s": 0.009})
+    residuals = []
+    for rtol, atol in ((1e-5, 1e-9), (1e-6, 1e-10), (1e-7, 1e-11)):
+        res = simulate(base.with_changes({"run.rtol": rtol, "run.atol_lift_m": atol}))
+        assert res.energy is not None and res.energy.work_mass_variation_j is not None
+        # the m' term matters here: without it the balance would be far off
+        assert (np.max(np.abs(res.energy.work_mass_variation_j))
+                > 10 * ENERGY_TOLERANCE_REL * np.max(res.energy.stored_j))
+        residuals.append(res.energy.residual_rel())
+    assert max(residuals) < ENERGY_TOLERANCE_REL, residuals
+    assert residuals[2] <= residuals[0], residuals
 
 
 def test_1d_summary_keys_and_result_file_round_trip(tmp_path) -> None:

@@ -33,10 +33,13 @@ Terms (into :class:`rom.results.energy.EnergyBalance`):
   part of b(x) is their dashpots above.
 
 The works and dissipations are extra states of the Radau solve (their powers at its
-stages: the same order as the solution) and are not error-controlled (their atol is
-:data:`ENERGY_ATOL_J`, so the steps are those of the physical states, and the residual
-measures how well that solution keeps the balance: it is not closed by construction).
-The stored energies come from the state at each sample.
+stages: the same order as the solution). Those with continuous powers are not
+error-controlled (atol :data:`ENERGY_ATOL_J`: the steps are those of the physical
+states); the m' term and the film stiffness, whose powers jump at the lift grid's nodes,
+are (:func:`energy_atol`): without it their quadratures did not converge with the
+tolerance (120 bar). The stored energies come from the state at each sample, so the
+residual measures how well the solution keeps the balance: it is not closed by
+construction.
 
 Left out, on purpose: the superposed retainer deflection ``x_ret = F_p / k_ret`` is
 massless, lossless and does not act back on x (the model adds it to the lift
@@ -60,8 +63,9 @@ __all__ = ["CONTROLLED", "ENERGY_ATOL_J", "I_ENERGY", "N_ENERGY", "TOLERANCE_SCA
            "FilmSpringSlopes", "energy_atol", "energy_balance_1d", "energy_powers",
            "mass_slope_kg_m", "solver_tolerances", "spring_potential_j"]
 
-I_ENERGY = 9
-"""First quadrature state of the 1D model's state vector (after x, v, rig, two films)."""
+N_PHYSICAL = I_ENERGY = 9
+"""States before the quadratures (x, v, the rig's five, the two film forces): the index
+of the first quadrature state."""
 E_GAS, E_DAMP, E_FILM, E_FSTIFF, E_CONT, E_MASS = range(6)
 N_ENERGY = 6
 
@@ -70,6 +74,17 @@ ENERGY_ATOL_J = 1e10
 (uJ to mJ), so they never limit a step or a Newton iteration (not error-controlled, as
 the modal kernel's ``E_*``); finite, because scipy's finite-difference Jacobian steps
 each state by a multiple of atol / rtol."""
+
+TOLERANCE_SCALE = float(np.sqrt(N_PHYSICAL / (N_PHYSICAL + N_ENERGY)))
+"""Factor on rtol and on the atol of the physical and the controlled states. scipy's
+Radau judges its error estimate (and Newton's corrections) by the RMS over all states of
+``error / (atol + rtol |y|)``; the uncontrolled quadratures add zeros to it, which would
+loosen the control of the physical states by ``1 / TOLERANCE_SCALE`` (the default 1D run
+took 1613 steps instead of 1684). With this factor the norm is ``sqrt(sum / 9)`` over
+the physical and the controlled states: the physical states' control is the one the
+model had without the quadratures, the controlled ones add to it (only Newton's
+tolerance, ``rtol^0.5``, becomes ``TOLERANCE_SCALE^0.5 = 0.88`` times tighter)."""
+
 
 CONTROLLED = (E_FSTIFF, E_MASS)
 """The quadratures whose powers jump (m'(x) and the films' k'(x) are piecewise constant
@@ -111,18 +126,6 @@ def solver_tolerances(rtol: float, physical_atol: list[float], energy_atol_j: fl
     atol[:N_PHYSICAL] *= TOLERANCE_SCALE
     atol[N_PHYSICAL + np.array(CONTROLLED)] *= TOLERANCE_SCALE
     return rtol * TOLERANCE_SCALE, [float(a) for a in atol]
-
-
-N_PHYSICAL = 9
-"""States before the quadratures: x, v, the rig's five, the two film forces."""
-TOLERANCE_SCALE = float(np.sqrt(N_PHYSICAL / (N_PHYSICAL + N_ENERGY)))
-"""Factor on rtol and the physical states' atol. scipy's Radau judges its error estimate
-(and Newton's corrections) by the RMS over all states of ``error / (atol + rtol |y|)``;
-the quadratures add zeros to it, which would loosen the control of the physical states
-by ``1 / TOLERANCE_SCALE`` (the default 1D run took 1613 steps instead of 1684).
-Tolerances times this factor give the RMS over the physical states alone exactly, the
-error control the model had without the quadratures (only Newton's tolerance,
-``rtol^0.5``, becomes ``TOLERANCE_SCALE^0.5 = 0.88`` times tighter)."""
 
 
 def spring_potential_j(prm: OneDofParameters, k_linear: float, x: np.ndarray) -> np.ndarray:

@@ -178,7 +178,8 @@ def simulate_1d(scene: Scene) -> Result:
     """Run the published 1D model on the scene (same source, gas and tables).
 
     ``Result.stats`` holds ``extrapolation`` (counted on the output samples, see
-    :mod:`rom.transient.extrapolation`) and ``table_mismatches`` as the modal ROM's.
+    :mod:`rom.transient.extrapolation`) and ``table_mismatches`` as the modal ROM's;
+    ``Result.energy`` its energy balance (:mod:`rom.baseline.energy1d`), ``energy_notes``.
 
     ``stats["n_steps"]`` is the number of accepted Radau steps, ``n_rhs`` the
     right-hand-side evaluations, ``contacts`` one entry per contact of the reed with
