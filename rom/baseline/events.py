@@ -5,6 +5,7 @@ the onset of each contact. :func:`integrate_with_contact_events` runs scipy's
 ``solve_ivp`` until the reed reaches the seat (x = 0, downwards) or x_max (upwards), a
 terminal event; the speed there becomes that contact's v_in, and the integration restarts
 from that state, watching for the contact's end (the reverse crossing).
+:func:`counting_radau` is the solver class it runs: Radau with the step count and budget.
 """
 
 from __future__ import annotations
@@ -14,9 +15,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import Radau, solve_ivp
 
 from rom.scene import Scene
+from rom.transient.budget import BUDGET_FACTOR
 
 
 @dataclass(frozen=True)
@@ -129,3 +131,29 @@ def _event(fun: Callable, direction: int) -> Callable:
     event.terminal = True  # type: ignore[attr-defined]
     event.direction = direction  # type: ignore[attr-defined]
     return event
+
+
+def counting_radau(scene: Scene, budget: int, accepted: list[int]) -> type:
+    """scipy's Radau, counting accepted steps in ``accepted[0]`` and failing at ``budget``.
+
+    A successful ``_step_impl`` is one accepted step. Its finite-difference Jacobian's
+    relative steps are held at most 1: scipy multiplies a column's by 10 at every
+    Jacobian where nothing depends on that state (the 1D model's m_out and energy
+    quadratures) until it overflows, with a RuntimeWarning (the column is 0 at any step).
+    """
+
+    class CountingRadau(Radau):
+        def _step_impl(self) -> tuple[bool, str | None]:
+            if self.jac_factor is not None:
+                np.minimum(self.jac_factor, 1.0, out=self.jac_factor)
+            if accepted[0] >= budget:
+                return False, (f"the step budget of {budget} accepted steps is used up "
+                               f"(run.max_steps = {scene.run.max_steps}, 0: {BUDGET_FACTOR} "
+                               f"times the steps the scene should need): the step collapsed; "
+                               f"raise run.max_step_s or run.max_steps")
+            ok, message = super()._step_impl()
+            if ok:
+                accepted[0] += 1
+            return ok, message
+
+    return CountingRadau

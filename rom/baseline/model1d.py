@@ -29,10 +29,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import Radau
 
 from rom.baseline import energy1d
-from rom.baseline.events import integrate_with_contact_events
+from rom.baseline.events import counting_radau, integrate_with_contact_events
 from rom.baseline.rig_1d import Rig1D
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
@@ -178,8 +177,8 @@ def simulate_1d(scene: Scene) -> Result:
     """Run the published 1D model on the scene (same source, gas and tables).
 
     ``Result.stats`` holds ``extrapolation`` (counted on the output samples, see
-    :mod:`rom.transient.extrapolation`) and ``table_mismatches`` as the modal ROM's;
-    ``Result.energy`` its energy balance (:mod:`rom.baseline.energy1d`), ``energy_notes``.
+    :mod:`rom.transient.extrapolation`), ``table_mismatches`` and ``energy_notes`` as the
+    modal ROM's; ``Result.energy`` is its energy balance (:mod:`rom.baseline.energy1d`).
 
     ``stats["n_steps"]`` is the number of accepted Radau steps, ``n_rhs`` the
     right-hand-side evaluations, ``contacts`` one entry per contact of the reed with
@@ -305,23 +304,9 @@ def simulate_1d(scene: Scene) -> Result:
     accepted = [0]
     budget = _step_budget(scene)
 
-    class CountingRadau(Radau):
-        """scipy's Radau, counting accepted steps (a successful ``_step_impl`` is one),
-        and failing at the step budget."""
-
-        def _step_impl(self) -> tuple[bool, str | None]:
-            if accepted[0] >= budget:
-                return False, (f"the step budget of {budget} accepted steps is used up "
-                               f"(run.max_steps = {scene.run.max_steps}, 0: {BUDGET_FACTOR} "
-                               f"times the steps the scene should need): the step collapsed; "
-                               f"raise run.max_step_s or run.max_steps")
-            ok, message = super()._step_impl()
-            if ok:
-                accepted[0] += 1
-            return ok, message
-
     sol = integrate_with_contact_events(
-        rhs, y0, t_eval, scene, CountingRadau, prm.seat_stiffness > 0.0, prm.x_max_m, v_in,
+        rhs, y0, t_eval, scene, counting_radau(scene, budget, accepted),
+        prm.seat_stiffness > 0.0, prm.x_max_m, v_in,
         # a film force's tolerance: the force that deflects the bore by the lift tolerance
         # (with the energy quadratures': energy1d.solver_tolerances)
         dict(zip(("rtol", "atol"), energy1d.solver_tolerances(
