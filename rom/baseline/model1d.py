@@ -29,12 +29,13 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import Radau
 
-from rom.baseline.events import integrate_with_contact_events
+from rom.baseline import energy1d
+from rom.baseline.events import counting_radau, integrate_with_contact_events
 from rom.baseline.rig_1d import Rig1D
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
+from rom.results.energy import energy_note
 from rom.results.result import Result
 from rom.scene import Scene
 from rom.sources.arrays import source_arrays
@@ -56,7 +57,8 @@ from rom.transient.inputs import check_scene_resources, scene_gas_tables
 from rom.transient.lookup import bilinear_lookup
 
 # The state: x, dx/dt, the rig's m_line, m_chamber, m_out, U_line, U_chamber
-# (rom.baseline.rig_1d; zeros without a rig), then the seat's and the retainer's film force.
+# (rom.baseline.rig_1d; zeros without a rig), then the seat's and the retainer's film force,
+# then the energy balance's quadratures (rom.baseline.energy1d, from I_ENERGY = 9).
 I_FSEAT, I_FRET = 7, 8
 
 
@@ -175,7 +177,8 @@ def simulate_1d(scene: Scene) -> Result:
     """Run the published 1D model on the scene (same source, gas and tables).
 
     ``Result.stats`` holds ``extrapolation`` (counted on the output samples, see
-    :mod:`rom.transient.extrapolation`) and ``table_mismatches`` as the modal ROM's.
+    :mod:`rom.transient.extrapolation`), ``table_mismatches`` and ``energy_notes`` as the
+    modal ROM's; ``Result.energy`` is its energy balance (:mod:`rom.baseline.energy1d`).
 
     ``stats["n_steps"]`` is the number of accepted Radau steps, ``n_rhs`` the
     right-hand-side evaluations, ``contacts`` one entry per contact of the reed with
@@ -223,6 +226,7 @@ def simulate_1d(scene: Scene) -> Result:
                      / (prm.lift_m[1] - prm.lift_m[0]))  # the spring's slope at x = 0
     h_floor = scene.contact.penetration_tolerance_m
     f_atol = scene.run.atol_lift_m * k_linear
+    slopes = energy1d.FilmSpringSlopes.build(prm, h_floor, p1)
 
     def pressures(t: float, y: np.ndarray) -> tuple[float, float, float, float]:
         if rig is not None:
@@ -237,10 +241,11 @@ def simulate_1d(scene: Scene) -> Result:
         dp = p0 - p1
         xq = min(max(x, 0.0), prm.lift_m[-1])
         fs = float(np.interp(xq, prm.lift_m, prm.spring_force_n))
-        f_seat = 0.0
+        f_seat = f_end = 0.0
         if x > prm.x_max_m:
-            fs += contact_force(prm.end_stiffness, x - prm.x_max_m, v, chi, v_in["end"],
-                                a_end)
+            f_end = contact_force(prm.end_stiffness, x - prm.x_max_m, v, chi, v_in["end"],
+                                  a_end)
+            fs += f_end
         elif x < 0.0:
             # below the seat plane the reed is still the linear spring it is above it
             # (F_s is tabulated for x >= 0 only); a seat, where there is one, adds its
@@ -271,7 +276,8 @@ def simulate_1d(scene: Scene) -> Result:
                 "p_line": p_line, "t_line": t_line, "t_ch": t_ch, "mdot": mdot,
                 "x_ret": x_ret, "x_tot": x_tot,
                 "f_fluid": f_fluid, "f_seat": f_seat,
-                "f_ret": max(f_fluid, 0.0) if x >= prm.x_max_m else 0.0}
+                "f_ret": max(f_fluid, 0.0) if x >= prm.x_max_m else 0.0,
+                "b": b, "f_end": f_end, "c_fs": c_fs, "k_fs": k_fs, "c_fr": c_fr, "k_fr": k_fr}
 
     reached = [0.0]  # the latest time the RHS was evaluated at: how far the solve got
 
@@ -282,13 +288,14 @@ def simulate_1d(scene: Scene) -> Result:
         if rig is not None:
             dm_line, du_line, dm_ch, du_ch = rig.rates(t, y, e["p_line"], e["t_line"], e["p0"],
                                                        e["t_ch"], e["mdot"])
-        return np.array([e["v"], e["acc"], dm_line, dm_ch, e["mdot"], du_line, du_ch,
-                         e["dfs"], e["dfr"]])
+        return np.concatenate([[e["v"], e["acc"], dm_line, dm_ch, e["mdot"], du_line, du_ch,
+                                e["dfs"], e["dfr"]], energy1d.energy_powers(prm, e, y, slopes)])
 
     x0 = scene.initial.bore_lift_m
     check_initial_lift_1d(scene)
     rig0 = rig.initial() if rig is not None else [0.0] * 5
-    y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0, 0.0, 0.0])
+    y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0, 0.0, 0.0,
+                   *[0.0] * energy1d.N_ENERGY])
     t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,
                        scene.run.output_interval_s)
     t_eval = t_eval[t_eval <= scene.run.duration_s]
@@ -297,27 +304,15 @@ def simulate_1d(scene: Scene) -> Result:
     accepted = [0]
     budget = _step_budget(scene)
 
-    class CountingRadau(Radau):
-        """scipy's Radau, counting accepted steps (a successful ``_step_impl`` is one),
-        and failing at the step budget."""
-
-        def _step_impl(self) -> tuple[bool, str | None]:
-            if accepted[0] >= budget:
-                return False, (f"the step budget of {budget} accepted steps is used up "
-                               f"(run.max_steps = {scene.run.max_steps}, 0: {BUDGET_FACTOR} "
-                               f"times the steps the scene should need): the step collapsed; "
-                               f"raise run.max_step_s or run.max_steps")
-            ok, message = super()._step_impl()
-            if ok:
-                accepted[0] += 1
-            return ok, message
-
     sol = integrate_with_contact_events(
-        rhs, y0, t_eval, scene, CountingRadau, prm.seat_stiffness > 0.0, prm.x_max_m, v_in,
+        rhs, y0, t_eval, scene, counting_radau(scene, budget, accepted),
+        prm.seat_stiffness > 0.0, prm.x_max_m, v_in,
         # a film force's tolerance: the force that deflects the bore by the lift tolerance
-        dict(rtol=scene.run.rtol, atol=[scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12,
-                                        1e-7, 1e-7, f_atol, f_atol],
-             max_step=scene.run.max_step_s * 10))
+        # (with the energy quadratures': energy1d.solver_tolerances)
+        dict(zip(("rtol", "atol"), energy1d.solver_tolerances(
+            scene.run.rtol, [scene.run.atol_lift_m, 1e-6, 1e-12, 1e-12, 1e-12, 1e-7, 1e-7,
+                             f_atol, f_atol], k_linear * scene.retainer.lift_at_bore_m
+            * scene.run.atol_lift_m), strict=True), max_step=scene.run.max_step_s * 10))
     wall = time.perf_counter() - t0
     where = (f"1D model ({scene.name}, scipy Radau): the integration reached "
              f"t = {reached[0]:.6g} s of run.duration_s = {scene.run.duration_s:.6g} s")
@@ -358,6 +353,7 @@ def simulate_1d(scene: Scene) -> Result:
     impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1)) if seat else 0
     extrapolation = sampled_extrapolation(col("x"), col("dp"), lg, dg)
     impacts_r = int(np.sum(np.diff((col("x") >= prm.x_max_m).astype(int)) == 1))
+    energy = energy1d.energy_balance_1d(prm, k_linear, sol.y, np.array([col("k_fs"), col("k_fr")]))
     return Result(
         scene=scene, model="1d", t_s=sol.t, lift_m=x_tot, tip_lift_m=np.full(n, np.nan),
         retainer_deflection_m=col("x_ret"), p0_pa=col("p0"), dp_pa=col("dp"),
@@ -381,6 +377,7 @@ def simulate_1d(scene: Scene) -> Result:
                "max_retainer_penetration_m": float(max(0.0, col("x").max() - prm.x_max_m)),
                "extrapolation": extrapolation,
                "extrapolation_notes": extrapolation_notes(extrapolation, "output samples"),
-               "table_mismatches": list(resources.table_mismatches)},
-        table_sha256=table.file_sha256 or "", wall_time_s=wall,
+               "table_mismatches": list(resources.table_mismatches),
+               "energy_notes": energy_note(energy, f"the 1D model ({scene.name})")},
+        table_sha256=table.file_sha256 or "", wall_time_s=wall, energy=energy,
     )
