@@ -7,6 +7,7 @@ import os
 from collections.abc import Iterator
 
 import pytest
+from hypothesis import settings
 
 
 @pytest.fixture(autouse=True, scope="session")
@@ -18,3 +19,13 @@ def _private_flapper_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator
         os.environ.pop("FLAPPER_CACHE_DIR", None)
     else:
         os.environ["FLAPPER_CACHE_DIR"] = old
+
+
+# Hypothesis profiles (the stress suite, tests/test_stress.py, sizes its scenes by the
+# profile's name). "ci", the default: a fixed seed (derandomize: the same examples on
+# every run, so CI is reproducible) and no deadline (numba compiles on first use; the
+# machine is shared). "large", for local campaigns: random seeds, many long scenes.
+# Choose with HYPOTHESIS_PROFILE=large or pytest --hypothesis-profile=large.
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+settings.register_profile("large", deadline=None, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))

@@ -1,0 +1,240 @@
+"""Stability stress suite (issue 15 item 5): random valid scenes must run soundly or be
+refused cleanly.
+
+Scenes come from :func:`stress_scenes.stress_scenes` (every key within its schema range:
+geometry, gases, dp 0.05-20 bar from surges, the test rig and prescribed steps and
+reversals, contact from 1e9 to 1e15, tiny and large output intervals, starts at zero
+lift, thrown or released). Each runs at its ``run.rtol`` and at ``run.rtol / 10``.
+
+A run must end in one of two ways:
+
+* **a clean refusal**: :class:`rom.scene.SceneError` or :class:`rom.tables.TableError`
+  (before running) or :class:`rom.errors.SolveFailed` (after), whose message names a
+  scene key (``section.key``) the user can change. Any other exception is a crash.
+* **a sound result**, which satisfies every check of :func:`check_result`:
+
+  - every series finite;
+  - the penetration within ``contact.penetration_tolerance_m``, or within what the
+    energy the run was given can buy (below);
+  - the energy balance within :data:`rom.results.energy.ENERGY_TOLERANCE_REL`, and its
+    warning present exactly when it is exceeded;
+  - max lift and impact counts converged (below) between rtol and rtol / 10.
+
+Penetration bound. A contact point at penetration d on a strip of length ds stores
+(2/5) k ds d^2.5 (Hertz, force per length k d^1.5), and the stored energy cannot exceed
+the energy put in: the initial stored energy plus the work of the gas and of the film
+springs (the dissipations are >= 0). So d <= (5 E_in / (2 k ds w))^(2/5) with w the
+smallest seat plate fraction of a point (its seat stiffness is k ds w; 1 for the
+retainer). A penetration beyond the tolerance is accepted only below that bound: a
+penetration the energy cannot pay for is an integration error (a contact stepped over).
+E_in is taken at the samples; between samples the input can exceed it only by the
+work done within one output interval, so the bound uses the largest input plus the
+largest increase of the input over one interval.
+
+Convergence. Each run reports its global error estimate of the bore lift, e (the sum of
+the embedded error estimates of its accepted steps, ``integrator_error_estimate_m``).
+Both runs sample at the same times, so their max lifts differ by at most e1 + e2 (each
+within its own e of the exact solution's sampled maximum). The max-lift check is
+``|max1 - max2| <= e1 + e2 + 2 atol``: the 2 atol for the estimate of a step that the
+error control accepted at the atol floor. An impact is a touch after a clear spell
+(:mod:`rom.results.impacts`): its count can differ between the runs only by touches
+that are marginal within the runs' error, i.e. whose clear spell's largest gap at the
+bore axis is within ``e1 + e2`` of the separation threshold, or whose spell is within
+two output intervals of the minimum clear time (a sampling decision). So
+``|n1 - n2| <= marginal1 + marginal2``.
+
+Profiles (tests/conftest.py): "ci" (default; fixed seed, few short scenes),
+"large" (``--hypothesis-profile=large`` or ``HYPOTHESIS_PROFILE=large``: many scenes up
+to 1 s).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from stress_scenes import stress_scenes
+
+from rom import load_scene, simulate, summary
+from rom.errors import SolveFailed
+from rom.results.energy import ENERGY_TOLERANCE_REL
+from rom.results.impacts import (
+    MIN_SEPARATION_M,
+    min_clear_time_s,
+    retainer_touching,
+    seat_touching,
+)
+from rom.results.result import Result
+from rom.scene import SceneError
+from rom.scene.schema import SECTIONS
+from rom.tables.schema import TableError
+
+PROFILE = settings._current_profile  # set by conftest / --hypothesis-profile
+# (max duration [s], max output samples, examples) per profile
+SIZES = {"ci": (0.03, 20_000, 14), "large": (1.0, 200_000, 400)}
+MAX_DURATION_S, MAX_SAMPLES, EXAMPLES = SIZES.get(PROFILE, SIZES["ci"])
+
+KEYS = {f"{sec}.{f}" for sec, cls in SECTIONS.items() for f in cls.__dataclass_fields__}
+CLEAN = (SceneError, TableError, SolveFailed)
+
+FINITE_SERIES = ("t_s", "lift_m", "retainer_deflection_m", "p0_pa", "dp_pa", "mdot_kg_s",
+                 "mass_kg", "seat_force_n", "retainer_force_n", "fluid_force_n",
+                 "line_pressure_pa", "modal_reed", "modal_reed_velocity", "modal_retainer",
+                 "modal_retainer_velocity")
+
+
+def build(spec: dict[str, Any], tmp: Path, rtol_factor: float = 1.0):
+    """The scene of a drawn spec, at ``rtol * rtol_factor``."""
+    overrides = dict(spec["set"])
+    if spec["csv"] is not None:
+        csv = tmp / "p0.csv"
+        csv.write_text("t_s,p0_pa\n" + "".join(f"{t!r},{p!r}\n" for t, p in spec["csv"]))
+        overrides["source.csv"] = str(csv)
+    overrides["run.rtol"] = overrides["run.rtol"] * rtol_factor
+    return load_scene(spec["base"], overrides)
+
+
+def names_a_key(exc: BaseException) -> bool:
+    return any(k in str(exc) for k in KEYS) or "tables.file" in str(exc)
+
+
+def run_spec(spec: dict[str, Any], tmp: Path, rtol_factor: float = 1.0
+             ) -> tuple[Result | None, BaseException | None]:
+    """(result, None) or (None, the clean error); any other exception propagates."""
+    try:
+        sc = build(spec, tmp, rtol_factor)
+        return simulate(sc), None
+    except CLEAN as exc:
+        assert names_a_key(exc), f"{type(exc).__name__} names no scene key: {exc}"
+        return None, exc
+
+
+def check_finite(res: Result) -> None:
+    for name in FINITE_SERIES:
+        a = np.asarray(getattr(res, name))
+        assert np.isfinite(a).all(), f"{name} holds NaN or inf"
+    if res.energy is not None:
+        for name, a in res.energy.series().items():
+            assert np.isfinite(a).all(), f"energy {name} holds NaN or inf"
+
+
+def penetration_bound_m(res: Result) -> float:
+    """The largest penetration the run's energy input can pay for (module docstring)."""
+    from rom.structure.bodies import build_structure
+
+    sc = res.scene
+    eb = res.energy
+    assert eb is not None
+    e_in = eb.stored_j[0] + eb.work_gas_j + eb.work_film_stiffness_j
+    step = float(np.max(np.diff(e_in))) if e_in.size > 1 else 0.0
+    e_max = max(float(np.max(e_in)) + max(step, 0.0), 0.0)
+    st_ = build_structure(sc)
+    w = st_.plate_fraction[st_.plate_fraction > 0]
+    w_min = min(float(np.min(w)) if w.size and sc.contact.seat else 1.0, 1.0)
+    k_ds = sc.contact.stiffness_n_m25 * float(np.min(st_.contact_ds_m)) * w_min
+    return (5.0 * e_max / (2.0 * k_ds)) ** 0.4
+
+
+def check_penetration(res: Result) -> None:
+    pen = max(res.stats.get("max_seat_penetration_m", 0.0),
+              res.stats.get("max_retainer_penetration_m", 0.0))
+    tol = res.scene.contact.penetration_tolerance_m
+    if pen <= tol or res.energy is None:
+        return
+    bound = penetration_bound_m(res)
+    assert pen <= bound, (f"penetration {pen:.3g} m beyond the tolerance {tol:g} m and beyond "
+                          f"what the energy input pays for ({bound:.3g} m)")
+
+
+def check_energy(res: Result, s: dict[str, Any]) -> None:
+    if res.energy is None:
+        return
+    rel = s["energy_residual_rel"]
+    warned = bool(s.get("energy_notes"))  # the key is there, empty, when nothing warns
+    assert warned == (rel > ENERGY_TOLERANCE_REL), (
+        f"energy residual {rel:.3g} against the tolerance {ENERGY_TOLERANCE_REL:g}, "
+        f"warning {'printed' if warned else 'not printed'}")
+    if res.scene.run.rtol <= 1e-5:  # the default tolerance and tighter (issue 15 item 3)
+        assert rel <= ENERGY_TOLERANCE_REL, f"energy residual {rel:.3g} at rtol " \
+                                            f"{res.scene.run.rtol:g}"
+
+
+def marginal_impacts(res: Result, err_m: float) -> int:
+    """Impacts of a run whose counting could flip within err_m of lift or one sample."""
+    t, lift = res.t_s, res.lift_m
+    clear_min = min_clear_time_s(res)
+    dt = res.scene.run.output_interval_s
+    n = 0
+    gap_ret = res.scene.retainer.lift_at_bore_m + res.retainer_deflection_m - lift
+    for on, gap in ((seat_touching(res), lift), (retainer_touching(res), gap_ret)):
+        starts = np.flatnonzero(on[1:] & ~on[:-1]) + 1
+        ends = np.flatnonzero(on[:-1] & ~on[1:])
+        for i in starts:
+            before = ends[ends < i]
+            k = int(before[-1]) if before.size else 0
+            spell = t[i] - t[k]
+            if abs(spell - clear_min) <= 2 * dt:
+                n += 1
+            elif spell > clear_min and float(np.max(gap[k:i + 1])) <= MIN_SEPARATION_M + err_m:
+                n += 1
+    return n
+
+
+def check_convergence(r1: Result, s1: dict[str, Any], r2: Result, s2: dict[str, Any]) -> None:
+    if r1.model != "modal":
+        return  # the 1D model (scipy Radau) reports no error estimate
+    e = s1["integrator_error_estimate_m"] + s2["integrator_error_estimate_m"]
+    d = abs(s1["max_lift_m"] - s2["max_lift_m"])
+    assert d <= e + 2 * r1.scene.run.atol_lift_m, (
+        f"max lift {s1['max_lift_m']:.6g} m at rtol {r1.scene.run.rtol:g} and "
+        f"{s2['max_lift_m']:.6g} m at rtol/10: differ by {d:.3g} m, beyond the runs' "
+        f"error estimates {e:.3g} m")
+    dn = abs(s1["impacts"] - s2["impacts"])
+    marg = marginal_impacts(r1, e) + marginal_impacts(r2, e)
+    assert dn <= marg, (f"impacts {s1['impacts']} at rtol and {s2['impacts']} at rtol/10, "
+                        f"{marg} of them marginal")
+
+
+def check_result(r1: Result, r2: Result) -> None:
+    s1, s2 = summary(r1), summary(r2)
+    for r, s in ((r1, s1), (r2, s2)):
+        check_finite(r)
+        check_penetration(r)
+        check_energy(r, s)
+    check_convergence(r1, s1, r2, s2)
+
+
+def check_spec(spec: dict[str, Any], tmp: Path) -> str:
+    """Run a drawn scene at rtol and rtol / 10 and check it (module docstring);
+    returns the outcome ("ran" or the clean error's type)."""
+    r1, err1 = run_spec(spec, tmp)
+    r2, err2 = run_spec(spec, tmp, 0.1)
+    if r1 is None or r2 is None:
+        # a scene refused before it runs is refused at both tolerances
+        pre1, pre2 = (isinstance(e, SceneError | TableError) for e in (err1, err2))
+        assert pre1 == pre2, f"refused at one tolerance only: {err1!r} / {err2!r}"
+        return type(err1 or err2).__name__
+    check_result(r1, r2)
+    return "ran"
+
+
+_TRIED: list[str] = []
+
+
+@pytest.mark.slow
+@settings(max_examples=EXAMPLES, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                 HealthCheck.function_scoped_fixture])
+@given(spec=stress_scenes(MAX_DURATION_S, MAX_SAMPLES))
+def test_random_scenes_run_soundly_or_are_refused_cleanly(spec, tmp_path) -> None:
+    _TRIED.append(check_spec(spec, tmp_path))
+
+
+def test_a_refusal_must_name_a_key() -> None:
+    assert names_a_key(SceneError("run.rtol = 1: allowed <= 0.1"))
+    assert not names_a_key(SceneError("something went wrong"))
+    assert re.search("reed.free_length_m", "x reed.free_length_m y")
