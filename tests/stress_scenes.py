@@ -64,9 +64,9 @@ def _materials(draw: st.DrawFn, s: dict[str, Any]) -> None:
         s["reed.coating_mass_ratio"] = draw(st.floats(0.0, 2.0))
         s["reed.damping_ratio"] = draw(st.one_of(st.just(0.0), st.floats(0.0, 1.0)))
     if draw(st.booleans()):
-        s["reed.clamp_effective_length_m"] = draw(st.floats(0.0, 5e-3))
+        s["reed.clamp_effective_length_m"] = draw(st.one_of(st.just(0.0), st.floats(0.0, 5e-3)))
     if draw(st.integers(0, 3)) == 0:
-        s["reed.elements"] = draw(st.integers(4, 160))
+        s["reed.elements"] = draw(st.integers(4, 240))
 
 
 def _retainer(draw: st.DrawFn, s: dict[str, Any]) -> None:
@@ -84,7 +84,7 @@ def _retainer(draw: st.DrawFn, s: dict[str, Any]) -> None:
     if draw(st.integers(0, 3)) == 0:
         s["retainer.youngs_modulus_pa"] = draw(log_uniform(1e9, 1e12))
         s["retainer.density_kg_m3"] = draw(log_uniform(100.0, 30000.0))
-        s["retainer.elements"] = draw(st.integers(4, 80))
+        s["retainer.elements"] = draw(st.integers(4, 96))
 
 
 def _contact(draw: st.DrawFn, s: dict[str, Any]) -> None:
@@ -92,7 +92,7 @@ def _contact(draw: st.DrawFn, s: dict[str, Any]) -> None:
         # the whole range: very soft (1e9) to very stiff (1e15) contact
         s["contact.stiffness_n_m25"] = draw(log_uniform(1e9, 1e15))
     if draw(st.booleans()):
-        s["contact.restitution"] = draw(st.floats(0.0, 1.0, exclude_min=True))
+        s["contact.restitution"] = draw(st.floats(0.05, 1.0))
         s["contact.penetration_tolerance_m"] = draw(log_uniform(1e-6, 1e-4))
     if draw(st.integers(0, 4)) == 0:
         s["contact.seat"] = False

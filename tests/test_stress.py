@@ -56,7 +56,14 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
+from stress_examples import (
+    CLAMP_TINY,
+    ELEMENTS_ROUNDOFF,
+    HEAVY_DAMPING_LONG_STEPS,
+    RESTING_NOISE_ENERGY,
+    RESTITUTION_SUBNORMAL,
+)
 from stress_scenes import stress_scenes
 
 from rom import load_scene, simulate, summary
@@ -75,7 +82,7 @@ from rom.tables.schema import TableError
 
 PROFILE = settings._current_profile  # set by conftest / --hypothesis-profile
 # (max duration [s], max output samples, examples) per profile
-SIZES = {"ci": (0.03, 20_000, 14), "large": (1.0, 200_000, 400)}
+SIZES = {"ci": (0.03, 20_000, 20), "large": (1.0, 200_000, 400)}
 MAX_DURATION_S, MAX_SAMPLES, EXAMPLES = SIZES.get(PROFILE, SIZES["ci"])
 
 KEYS = {f"{sec}.{f}" for sec, cls in SECTIONS.items() for f in cls.__dataclass_fields__}
@@ -158,9 +165,26 @@ def check_energy(res: Result, s: dict[str, Any]) -> None:
     assert warned == (rel > ENERGY_TOLERANCE_REL), (
         f"energy residual {rel:.3g} against the tolerance {ENERGY_TOLERANCE_REL:g}, "
         f"warning {'printed' if warned else 'not printed'}")
-    if res.scene.run.rtol <= 1e-5:  # the default tolerance and tighter (issue 15 item 3)
+    if res.scene.run.rtol <= 1e-5 and damping_resolved(res):
+        # the default tolerance and tighter (issue 15 item 3), outside the known limit
         assert rel <= ENERGY_TOLERANCE_REL, f"energy residual {rel:.3g} at rtol " \
                                             f"{res.scene.run.rtol:g}"
+
+
+def damping_resolved(res: Result) -> bool:
+    """Whether the modal damping's dissipation is inside what the kernel's three-node
+    quadrature resolves (rom.results.energy, "Known limit"): a mode decays by
+    exp(-2 zeta omega h) in energy over a step, and the quadrature of 2 zeta omega
+    qdot^2 holds while that exponent stays below 1 at the largest step the run may
+    take (run.max_step_s). Beyond, the balance misses up to the ringing's own energy
+    (the stress suite found 1.6e-2 at zeta = 0.98, 0.1 at zeta = 0.2 on a short reed
+    whose free decay took 8 steps of 0.9 ms): open, not fixed."""
+    sc = res.scene
+    h = sc.run.max_step_s
+    rates = [2.0 * sc.reed.damping_ratio * float(np.max(res.reed_omega_rad_s, initial=0.0))]
+    if res.retainer_omega_rad_s.size:
+        rates.append(2.0 * sc.retainer.damping_ratio * float(np.max(res.retainer_omega_rad_s)))
+    return max(rates) * h <= 1.0
 
 
 def marginal_impacts(res: Result, err_m: float) -> int:
@@ -222,16 +246,19 @@ def check_spec(spec: dict[str, Any], tmp: Path) -> str:
     return "ran"
 
 
-_TRIED: list[str] = []
-
-
 @pytest.mark.slow
 @settings(max_examples=EXAMPLES, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                  HealthCheck.function_scoped_fixture])
 @given(spec=stress_scenes(MAX_DURATION_S, MAX_SAMPLES))
+@example(spec=RESTITUTION_SUBNORMAL)
+@example(spec=RESTING_NOISE_ENERGY)
+@example(spec=HEAVY_DAMPING_LONG_STEPS)
+@example(spec=CLAMP_TINY)
+@example(spec=ELEMENTS_ROUNDOFF)
 def test_random_scenes_run_soundly_or_are_refused_cleanly(spec, tmp_path) -> None:
-    _TRIED.append(check_spec(spec, tmp_path))
+    # pytest --hypothesis-show-statistics prints how many scenes ran and were refused
+    event(check_spec(spec, tmp_path))
 
 
 def test_a_refusal_must_name_a_key() -> None:

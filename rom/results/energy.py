@@ -71,6 +71,9 @@ class EnergyBalance:
     dissipated_damping_j: np.ndarray
     dissipated_film_j: np.ndarray
     dissipated_contact_j: np.ndarray
+    #: energy of a state error at the integrator's absolute tolerance [J]: the smallest
+    #: scale of the relative residual (:meth:`residual_rel`); 0 = none
+    resolution_j: float = 0.0
 
     @property
     def stored_j(self) -> np.ndarray:
@@ -88,11 +91,15 @@ class EnergyBalance:
     def residual_rel(self) -> float:
         """max over time of |residual| / the largest stored energy of the run.
 
-        Where nothing was ever stored (a reed at rest with no load) the scale is the
-        largest of the work and dissipation terms instead; 0 when all are zero.
+        The scale is at least :attr:`resolution_j`: a reed resting on its seat
+        without load stores only the integrator's noise (1e-20 J at a picometre), and
+        a residual of that noise's size is no energy the run made. Where nothing was
+        ever stored the scale is the largest of the work and dissipation terms
+        instead; 0 when all are zero.
         """
         res = float(np.max(np.abs(self.residual_j))) if self.residual_j.size else 0.0
         scale = float(np.max(self.stored_j)) if self.stored_j.size else 0.0
+        scale = max(scale, self.resolution_j)
         if scale <= 0.0:
             terms = (self.work_gas_j, self.work_film_stiffness_j, self.dissipated_damping_j,
                      self.dissipated_film_j, self.dissipated_contact_j)

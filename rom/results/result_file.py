@@ -5,7 +5,8 @@ Layout (``schema_version`` = 2)
 Group ``series``: one dataset per name in :data:`SERIES`, all of the length of ``t_s``.
 Group ``energy`` (when the run has an energy balance, :mod:`rom.results.energy`): one
 dataset per name in :data:`rom.results.energy.ENERGY_SERIES` [J], of the length of
-``t_s``; a file without it is read with ``Result.energy`` None.
+``t_s``, and the attribute ``resolution_j`` (:attr:`EnergyBalance.resolution_j`; 0 when
+absent); a file without the group is read with ``Result.energy`` None.
 Group ``modal`` (only with ``outputs.modal_coordinates``): ``modal_reed``,
 ``modal_reed_velocity`` (n, n_reed_modes), ``modal_retainer``,
 ``modal_retainer_velocity`` (n, n_retainer_modes), ``reed_omega_rad_s``,
@@ -99,6 +100,7 @@ def write_result(path: str | os.PathLike[str], res: Result,
             e = f.create_group("energy")
             for name, data in res.energy.series().items():
                 _dataset(e, name, np.asarray(data))
+            e.attrs["resolution_j"] = float(res.energy.resolution_j)
         if res.scene.outputs.modal_coordinates:
             m = f.create_group("modal")
             for name in MODAL:
@@ -250,4 +252,4 @@ def _read_energy(f: h5py.File, where: str, n_t: int) -> EnergyBalance | None:
     if bad:
         raise ResultFileError(f"{where}: energy/{', energy/'.join(bad)} not of the length of "
                               f"series/t_s ({n_t})")
-    return EnergyBalance(**data)
+    return EnergyBalance(**data, resolution_j=float(g.attrs.get("resolution_j", 0.0)))

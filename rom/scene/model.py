@@ -255,6 +255,13 @@ def _check_memory(sc: Scene) -> None:
         )
 
 
+#: smallest non-zero reed.clamp_effective_length_m over reed.free_length_m: at 1e-3 the
+#: first mode is 0.2 % below the rigid clamp's (399.22 against 400.01 Hz, reference reed)
+#: and the same at 40 and 240 elements to 5e-5; at 5e-5 (1 um) round-off at 240 elements
+#: (400.055 Hz) exceeds the clamp's own effect (399.971 at 40)
+CLAMP_MIN_REL = 1e-3
+
+
 def _check_consistency(sc: Scene) -> None:
     _check_memory(sc)
     v, r, ret, run = sc.valve, sc.reed, sc.retainer, sc.run
@@ -289,6 +296,15 @@ def _check_consistency(sc: Scene) -> None:
             f"reed.free_length_m = {r.free_length_m!r} is too short: the seat must lie "
             f"beyond the clamp, allowed > {0.5 * (r.head_diameter_m + v.seat_outer_diameter_m):g}"
         )
+    if 0.0 < r.clamp_effective_length_m < CLAMP_MIN_REL * r.free_length_m:
+        # found by the stress suite: l_c = 1.8e-36 m gave all-zero modes (a division by
+        # zero in the assembly), 1e-12 m a free first mode of 762 Hz against 400
+        raise SceneError(
+            f"reed.clamp_effective_length_m = {r.clamp_effective_length_m!r}: allowed 0 "
+            f"(rigid) or >= {CLAMP_MIN_REL:g} x reed.free_length_m = "
+            f"{CLAMP_MIN_REL * r.free_length_m:g}; below, the clamp spring E I / l_c is so "
+            "much stiffer than the beam that round-off outweighs its effect on the modes "
+            "(less than 0.3 % of the first mode's frequency): set 0 for a rigid clamp")
     if r.clamp_effective_length_m > r.free_length_m:
         raise SceneError(
             f"reed.clamp_effective_length_m = {r.clamp_effective_length_m!r}: allowed 0 (rigid) "

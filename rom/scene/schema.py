@@ -49,7 +49,12 @@ class ReedSection:
     coating_mass_ratio: float = _f(0.0, "coating mass over bare reed mass (adds mass only)",
                                    lo=0.0, hi=2.0)
     damping_ratio: float = _f(0.02, "modal damping ratio of every reed mode", lo=0.0, hi=1.0)
-    elements: int = _f(40, "beam elements along the reed", lo=4, hi=2000)
+    elements: int = _f(
+        40, "beam elements along the reed. At most 240: beyond, round-off in the beam "
+        "matrices outgrows the discretisation error and the modes move away from their "
+        "converged values (reference reed, first mode: 366.027 / 366.011 / 366.008 Hz at "
+        "80 / 160 / 240 elements, 365.958 at 320, 351.7 at 800; rigid clamp 446 Hz at "
+        "2000 against 400.0; found by the stress suite)", lo=4, hi=240)
     clamp_effective_length_m: float = _f(
         0.0, "effective clamp length l_c: the clamp resists the reed's slope at its edge with "
         "a rotational spring k_theta = E I / l_c (E I of the reed there), as if the reed went "
@@ -73,7 +78,11 @@ class RetainerSection:
     youngs_modulus_pa: float = _f(206e9, "Young's modulus", lo=1e9, hi=1e12)
     density_kg_m3: float = _f(7800.0, "density", lo=100.0, hi=30000.0)
     damping_ratio: float = _f(0.02, "modal damping ratio of every retainer mode", lo=0.0, hi=1.0)
-    elements: int = _f(24, "beam elements along the retainer", lo=4, hi=2000)
+    elements: int = _f(
+        24, "beam elements along the retainer. At most 96: beyond, round-off outgrows "
+        "the discretisation error (reference retainer, first mode: 3597.5021 / "
+        "3597.5021 / 3597.4996 Hz at 24 / 48 / 96 elements, 3597.31 at 192, 3593.5 at "
+        "800; found by the stress suite)", lo=4, hi=96)
 
 
 @dataclass(frozen=True)
@@ -86,9 +95,14 @@ class ContactSection:
         "at 2.4e9, 4.3k at 2.4e12, 8.8k at 2.4e14, 25k at 2.4e16); below 1e9 the reed sinks "
         "into the seat by more than 0.1 mm under a 10 bar load (penetration ~ (p b / "
         "k)^(2/3)), no contact of steel", lo=1e9, hi=1e15)
-    restitution: float = _f(0.7, "coefficient of restitution of an impact, at every impact "
-                            "speed (the contact damping is scaled by each contact's own "
-                            "approach speed)", lo=0.0, hi=1.0, lo_open=True)
+    restitution: float = _f(
+        0.7, "coefficient of restitution of an impact, at every impact speed (the contact "
+        "damping is scaled by each contact's own approach speed). At least 0.05: the "
+        "damping factor grows as 1 / e (20 at 0.05, 1000 at 1e-3) and with it the step "
+        "in contact (first 12 ms of discharge-60bar: 4.3k steps at 0.7, 46k at 0.05; at "
+        "1e-3 the automatic step budget stops it at 7.6 ms; below 1e-308 the damping "
+        "factor is not representable); steel on steel, with or without a gas film, "
+        "rebounds with 0.5-0.95 at valve impact speeds", lo=0.05, hi=1.0)
     penetration_tolerance_m: float = _f(
         10e-6, "largest penetration accepted (a run exceeding it is flagged), and the gap "
         "down to which the squeeze film grows (held below it). At least 1 um: below it the "

@@ -125,14 +125,28 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
             f"{smallest}): the solution diverged. Change {_KEYS_TO_CHANGE}")
 
 
-def kernel_energy(y: np.ndarray, aux: np.ndarray, nr: int, nt: int, nc: int) -> EnergyBalance:
+def kernel_energy(y: np.ndarray, aux: np.ndarray, nr: int, nt: int, nc: int,
+                  resolution_j: float = 0.0) -> EnergyBalance:
     """The energy balance from the kernel's samples (quadratures in y, stored in aux)."""
     e = y[:, ly.energy_start(nr, nt, nc):]
     return EnergyBalance(
         work_gas_j=e[:, ly.E_GAS], work_film_stiffness_j=e[:, ly.E_FSTIFF],
         stored_modal_j=aux[:, ly.A_EMODAL], stored_contact_j=aux[:, ly.A_ECONT],
         stored_film_j=aux[:, ly.A_EFILM], dissipated_damping_j=e[:, ly.E_DAMP],
-        dissipated_film_j=e[:, ly.E_FILM], dissipated_contact_j=e[:, ly.E_CONT])
+        dissipated_film_j=e[:, ly.E_FILM], dissipated_contact_j=e[:, ly.E_CONT],
+        resolution_j=resolution_j)
+
+
+def energy_resolution_j(asm: Assembled) -> float:
+    """Energy of a deflection error of ``run.atol_lift_m`` at every contact point: the
+    Hertz contacts' elastic energy at that penetration, 2/5 k ds d^2.5 summed over the
+    reed (the stiffest store a state error of that size fills; the reed's own strain
+    energy at it is smaller by orders). The stress suite found a reed resting on its
+    seat without load (stored energy 1e-20 J, integrator noise of 1e-12 m against an
+    atol of 2e-10 m) warning of a residual 95 times its stored energy: 1e-18 J."""
+    sc = asm.scene
+    length_m = float(np.sum(asm.structure.contact_ds_m))
+    return 0.4 * sc.contact.stiffness_n_m25 * length_m * sc.run.atol_lift_m ** 2.5
 
 
 def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
@@ -181,7 +195,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
     _check_solved(sc, t, y, aux, stats, budget)
     nr, nt = asm.structure.n_reed_modes, asm.structure.n_retainer_modes
     ib = ly.rig_start(nr, nt)
-    energy = kernel_energy(y, aux, nr, nt, int(asm.par[ly.P_NC]))
+    energy = kernel_energy(y, aux, nr, nt, int(asm.par[ly.P_NC]), energy_resolution_j(asm))
     lift_grid, dp_grid = asm.fluid.lift_grid_m, asm.fluid.dp_grid_pa
     extrapolation = extrapolation_record(
         {"lift_low": int(stats[ly.S_LIFT_BELOW_STEPS]),

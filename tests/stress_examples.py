@@ -1,0 +1,129 @@
+"""Scenes the stress campaigns found failing, pinned as ``@example`` of
+tests/test_stress.py (each with its cause and fix)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+# contact.restitution = 5e-324 (allowed then: > 0) crashed with scipy's ValueError
+# (the damping factor 1/e overflows): the key's range is now 0.05 ... 1 (SceneError).
+RESTITUTION_SUBNORMAL: dict[str, Any] = {'base': 'discharge-surge',
+ 'set': {'outputs.plots': False,
+         'reed.thickness_m': 0.0003835630229921468,
+         'reed.coating_mass_ratio': 1.7769587726769824,
+         'reed.damping_ratio': 0.7137133616396715,
+         'reed.clamp_effective_length_m': 0.004311265436778137,
+         'retainer.youngs_modulus_pa': 644952155736.1134,
+         'retainer.density_kg_m3': 100.0,
+         'retainer.elements': 28,
+         'contact.stiffness_n_m25': 20648723808.472122,
+         'contact.restitution': 5e-324,
+         'contact.penetration_tolerance_m': 9.39498221231633e-05,
+         'tables.extrapolate': True,
+         'source.surge_dp_max_pa': 0.0,
+         'source.surge_start_s': 0.00010031329855005536,
+         'source.surge_rise_s': 0.0001,
+         'source.surge_hold_s': 0.0006766687034171227,
+         'source.surge_fall_s': 0.00013577153788682728,
+         'initial.bore_lift_m': -0.0001060883098932357,
+         'run.duration_s': 0.001,
+         'run.output_interval_s': 7.621945280370983e-06,
+         'run.rtol': 0.001,
+         'run.max_step_s': 7.621945280370983e-06,
+         'fidelity.reed_modes': 9,
+         'fidelity.retainer_modes': 1,
+         'fidelity.contact_points': 21,
+         'fidelity.retainer': 'rigid'},
+ 'csv': None}
+
+# A reed resting on its seat without load stored 1e-20 J of integrator noise and warned
+# of an energy residual 95 times that (1e-18 J): a false warning. The residual's scale
+# now has a floor, the energy of a state error at run.atol_lift_m
+# (rom.transient.simulate.energy_resolution_j).
+RESTING_NOISE_ENERGY: dict[str, Any] = {'base': 'discharge-surge',
+ 'set': {'outputs.plots': False,
+         'reed.thickness_m': 0.00012541269118774816,
+         'reed.youngs_modulus_pa': 23231151884.719967,
+         'reed.density_kg_m3': 533.816600580074,
+         'reed.coating_mass_ratio': 0.5017863424335741,
+         'reed.damping_ratio': 6.103515625e-05,
+         'reed.clamp_effective_length_m': 0.0006531393818644739,
+         'retainer.present': False,
+         'tables.extrapolate': True,
+         'source.surge_dp_max_pa': 0.0,
+         'source.surge_start_s': 0.008084798109410006,
+         'source.surge_rise_s': 0.01,
+         'source.surge_hold_s': 5.960464477539063e-08,
+         'source.surge_fall_s': 0.0021986811964240633,
+         'run.duration_s': 0.028928068660924428,
+         'run.output_interval_s': 0.0013025828596217996,
+         'run.rtol': 1.7391499537278184e-09,
+         'run.atol_lift_m': 2.0904986901585758e-10,
+         'run.max_step_s': 0.0005473865290283706,
+         'fidelity.reed_modes': 10,
+         'fidelity.retainer_modes': 4,
+         'fidelity.contact_points': 19,
+         'fidelity.retainer': 'rigid'},
+ 'csv': None}
+
+# zeta = 0.98 on a short free reed decaying in 8 steps of 0.9 ms: the damping
+# quadrature's known limit (rom.results.energy), residual 1.6e-2. Open: the warning is
+# printed (true); the test's strict 1e-3 check skips this regime (damping_resolved).
+HEAVY_DAMPING_LONG_STEPS: dict[str, Any] = {'base': 'free-oscillation',
+ 'set': {'outputs.plots': False,
+         'valve.bore_diameter_m': 0.006467874028787072,
+         'valve.seat_outer_diameter_m': 0.007498797477910354,
+         'reed.head_diameter_m': 0.00797306230793093,
+         'reed.neck_width_m': 0.0016916152612711098,
+         'reed.free_length_m': 0.00807289475976584,
+         'retainer.land_length_m': 0.0003169648668451975,
+         'tables.accept_mismatch': True,
+         'reed.thickness_m': 0.00018874722043264654,
+         'reed.coating_mass_ratio': 0.22047547022957398,
+         'reed.damping_ratio': 0.9802957784104604,
+         'reed.clamp_effective_length_m': 5e-324,
+         'contact.restitution': 0.9601339764062253,
+         'contact.penetration_tolerance_m': 3.994773093452261e-05,
+         'tables.extrapolate': False,
+         'initial.bore_velocity_m_s': -3.391465900321353e-98,
+         'run.duration_s': 0.001,
+         'run.output_interval_s': 2.9710441145069017e-05,
+         'run.rtol': 4.146115419016624e-05,
+         'run.max_step_s': 0.0008796118479365953,
+         'fidelity.contact_points': 71},
+ 'csv': None}
+
+# reed.clamp_effective_length_m = 1.8e-36 m (allowed then: any >= 0) gave all-zero modes and a
+# ZeroDivisionError in the assembly: now 0 or >= 1e-3 x reed.free_length_m (SceneError).
+CLAMP_TINY: dict[str, Any] = {'base': 'discharge-surge',
+ 'set': {'outputs.plots': False,
+         'reed.clamp_effective_length_m': 1.7926973684144413e-36,
+         'retainer.present': False,
+         'contact.stiffness_n_m25': 1299201605840.4622,
+         'contact.restitution': 0.2094347296443822,
+         'contact.penetration_tolerance_m': 1.2063953232674058e-06,
+         'contact.seat': False,
+         'tables.extrapolate': True,
+         'source.surge_dp_max_pa': 0.0,
+         'source.surge_start_s': 0.0011079711333505957,
+         'source.surge_rise_s': 0.00018800011523984858,
+         'source.surge_hold_s': 0.003469130414618805,
+         'source.surge_fall_s': 0.00425031736692043,
+         'initial.bore_lift_m': 0.00021427089027356377,
+         'run.duration_s': 0.005432243930716968,
+         'run.output_interval_s': 6.656417693459795e-05,
+         'run.rtol': 0.0007207530325040256,
+         'run.atol_lift_m': 7.31531903912318e-13,
+         'run.max_step_s': 1.6158589608779116e-06,
+         'fidelity.reed_modes': 4,
+         'fidelity.retainer_modes': 3},
+ 'csv': None}
+
+# reed.elements = 2000 (allowed then) gave a rigid-clamped first mode of 446 Hz against
+# 400 (round-off): reed.elements <= 240, retainer.elements <= 96 (SceneError).
+ELEMENTS_ROUNDOFF: dict[str, Any] = {'base': 'free-oscillation',
+ 'set': {'outputs.plots': False,
+         'reed.elements': 2000,
+         'run.duration_s': 0.005,
+         'run.rtol': 1e-05},
+ 'csv': None}
