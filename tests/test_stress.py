@@ -265,3 +265,20 @@ def test_a_refusal_must_name_a_key() -> None:
     assert names_a_key(SceneError("run.rtol = 1: allowed <= 0.1"))
     assert not names_a_key(SceneError("something went wrong"))
     assert re.search("reed.free_length_m", "x reed.free_length_m y")
+
+
+def test_a_load_beyond_the_lift_bound_says_it_may_be_the_load() -> None:
+    """Found by the large campaign: a 1e9 Pa reed without retainer or seat under 0.05 bar
+    deflects statically far beyond its free length (k ~ 3 E I / L^3 ~ 2 N/m against
+    0.14 N: ~70 mm). The lift bound stops it, and the message must not only call it a
+    divergence: it names the keys of the load and the reed."""
+    sc = load_scene("discharge-surge", {
+        "reed.youngs_modulus_pa": 1e9, "retainer.present": False, "contact.seat": False,
+        "source.surge_dp_max_pa": 5e3, "source.surge_start_s": 0.0,
+        "source.surge_rise_s": 1e-3, "run.duration_s": 0.05, "outputs.plots": False})
+    with pytest.raises(SolveFailed) as exc:
+        simulate(sc)
+    msg = str(exc.value)
+    for key in ("reed.free_length_m", "retainer.present", "reed.youngs_modulus_pa",
+                "source."):
+        assert key in msg

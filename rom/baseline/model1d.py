@@ -42,7 +42,7 @@ from rom.sources.codes import SourceCode
 from rom.structure.area import flow_area_m2
 from rom.structure.bodies import build_structure
 from rom.structure.statics import rayleigh_mass, solve_static, tangent_modes
-from rom.transient.budget import BUDGET_FACTOR, contact_frequency_rad_s
+from rom.transient.budget import BUDGET_FACTOR, LIFT_BOUND_LOAD_NOTE, contact_frequency_rad_s
 from rom.transient.contact import (
     approach_speed_floor_coefficient,
     contact_force,
@@ -333,7 +333,7 @@ def simulate_1d(scene: Scene) -> Result:
         raise SolveFailed(f"{where}, but its lift reached {np.abs(sol.y[0]).max():.3g} m, "
                           f"beyond the bound +-{bound:.3g} m (reed.free_length_m: no "
                           f"small-deflection beam gets there): the solution diverged. "
-                          f"Change {keys}")
+                          f"Change {keys}; {LIFT_BOUND_LOAD_NOTE}")
     if rig is not None:
         rig.outside = 0.0  # judged on the solution's samples, not on trial stages
     ev = []

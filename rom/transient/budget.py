@@ -33,6 +33,16 @@ def contact_frequency_rad_s(scene: Scene) -> float:
     return float(math.sqrt(k_t / mass_per_length))
 
 
+#: the other cause of a lift beyond :func:`lift_bound_m` than divergence, said with it
+#: (the stress suite found a 1e9 Pa reed without retainer or seat deflected 36 mm by
+#: 0.05 bar, a static deflection, not a diverged solution)
+LIFT_BOUND_LOAD_NOTE = (
+    "unless the load itself deflects the reed that far: a reed without a retainer "
+    "(retainer.present) or seat (contact.seat) to stop it, soft (reed.youngs_modulus_pa, "
+    "reed.thickness_m) or under a large dp (the source.* keys), is outside the "
+    "small-deflection model")
+
+
 def lift_bound_m(scene: Scene) -> float:
     """The largest bore lift (either sign) a solution may reach: ``reed.free_length_m``.
 

@@ -19,7 +19,12 @@ from rom.results.result import Result
 from rom.scene import Scene
 from rom.transient import layout as ly
 from rom.transient.assembly import Assembled, assemble
-from rom.transient.budget import BUDGET_FACTOR, contact_frequency_rad_s, lift_bound_m
+from rom.transient.budget import (
+    BUDGET_FACTOR,
+    LIFT_BOUND_LOAD_NOTE,
+    contact_frequency_rad_s,
+    lift_bound_m,
+)
 from rom.transient.extrapolation import extrapolation_notes, extrapolation_record
 
 _KEYS_TO_CHANGE = ("run.rtol or run.atol_lift_m (the tolerances), run.max_step_s (a smaller "
@@ -104,7 +109,7 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
                 f"(error control off: a fixed step)")
         raise SolveFailed(
             f"{where} and diverged: {what}; {smallest}; the samples after that are no "
-            f"solution. Change {_KEYS_TO_CHANGE}")
+            f"solution. Change {_KEYS_TO_CHANGE}; {LIFT_BOUND_LOAD_NOTE}")
     if fail != 0.0:
         raise SolveFailed(f"{where} and stopped (kernel code {fail:g}); the samples after that "
                           f"are no solution")
