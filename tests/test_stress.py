@@ -61,6 +61,7 @@ from stress_examples import (
     CLAMP_TINY,
     ELEMENTS_ROUNDOFF,
     HEAVY_DAMPING_LONG_STEPS,
+    HELD_AT_BORE_1D,
     RESTING_NOISE_ENERGY,
     RESTITUTION_SUBNORMAL,
 )
@@ -256,6 +257,7 @@ def check_spec(spec: dict[str, Any], tmp: Path) -> str:
 @example(spec=HEAVY_DAMPING_LONG_STEPS)
 @example(spec=CLAMP_TINY)
 @example(spec=ELEMENTS_ROUNDOFF)
+@example(spec=HELD_AT_BORE_1D)
 def test_random_scenes_run_soundly_or_are_refused_cleanly(spec, tmp_path) -> None:
     # pytest --hypothesis-show-statistics prints how many scenes ran and were refused
     event(check_spec(spec, tmp_path))

@@ -307,7 +307,15 @@ def simulate_1d(scene: Scene) -> Result:
                                f"(run.max_steps = {scene.run.max_steps}, 0: {BUDGET_FACTOR} "
                                f"times the steps the scene should need): the step collapsed; "
                                f"raise run.max_step_s or run.max_steps")
-            ok, message = super()._step_impl()
+            try:
+                ok, message = super()._step_impl()
+            except ValueError as exc:  # scipy's LU of a Jacobian holding NaN or inf
+                # found by the stress suite (a 4-element reed lying on a 50 um retainer)
+                return False, (f"the right-hand side's Jacobian is not finite at t = "
+                               f"{self.t:.6g} s ({exc}): the 1D model's force and mass "
+                               f"tables (rom.baseline.model1d.one_dof_parameters) do not "
+                               f"cover this state; refine reed.elements or use "
+                               f"fidelity.model = 'modal'")
             if ok:
                 accepted[0] += 1
             return ok, message

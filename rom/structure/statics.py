@@ -8,6 +8,7 @@ retainer at the land edge when x = 2/3 x_max and then wraps outwards.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,7 +105,11 @@ def tangent_modes(structure: Structure, state: StaticState, n: int = 1
     k, m, eb = _held_system(structure, state)
     lam = scipy.linalg.eigh(k, m, eigvals_only=True, subset_by_index=[0, n - 1])
     compliance = float(eb @ np.linalg.solve(k, eb))
-    return np.sqrt(lam), 1.0 / compliance
+    # held at the bore itself (a coarse reed lying on the retainer up to and over the
+    # bore station): the bore row is in the constraints, the bore does not move, its
+    # stiffness is unbounded (the stress suite found the ZeroDivisionError: 4 reed
+    # elements on a 50 um retainer, the 1D model's load sweep up to 1e3 N)
+    return np.sqrt(lam), (1.0 / compliance if compliance > 0.0 else math.inf)
 
 
 def rayleigh_mass(structure: Structure, state: StaticState) -> float:
