@@ -158,3 +158,27 @@ HELD_AT_BORE_1D: dict[str, Any] = {'base': 'discharge-surge',
          'run.rtol': 1.8920169812471685e-08,
          'fidelity.model': '1d'},
  'csv': None}
+
+# R134a at 200 K (saturation 6.3 kPa) under 1 bar: the gas tables' ValueError crashed
+# the run; rom.transient.inputs.scene_gas_tables now raises SceneError naming gas.fluid,
+# gas.temperature_k and the pressures (ci profile, shrunk).
+CONDENSING_GAS: dict[str, Any] = {'base': 'free-oscillation',
+ 'set': {'outputs.plots': False,
+         'reed.youngs_modulus_pa': 1000000000.0,
+         'reed.density_kg_m3': 100.0,
+         'reed.elements': 4,
+         'retainer.youngs_modulus_pa': 1000000000.0,
+         'retainer.density_kg_m3': 100.0,
+         'retainer.elements': 4,
+         'contact.seat': False,
+         'contact.squeeze_film': False,
+         'gas.fluid': 'R134a',
+         'gas.temperature_k': 200.0,
+         'gas.ambient_pressure_pa': 100000.0,
+         'tables.accept_mismatch': True,
+         'tables.extrapolate': False,
+         'run.duration_s': 0.005,
+         'run.output_interval_s': 0.001,
+         'run.rtol': 0.01,
+         'fidelity.model': '1d'},
+ 'csv': None}

@@ -59,6 +59,7 @@ import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from stress_examples import (
     CLAMP_TINY,
+    CONDENSING_GAS,
     ELEMENTS_ROUNDOFF,
     HEAVY_DAMPING_LONG_STEPS,
     HELD_AT_BORE_1D,
@@ -258,6 +259,7 @@ def check_spec(spec: dict[str, Any], tmp: Path) -> str:
 @example(spec=CLAMP_TINY)
 @example(spec=ELEMENTS_ROUNDOFF)
 @example(spec=HELD_AT_BORE_1D)
+@example(spec=CONDENSING_GAS)
 def test_random_scenes_run_soundly_or_are_refused_cleanly(spec, tmp_path) -> None:
     # pytest --hypothesis-show-statistics prints how many scenes ran and were refused
     event(check_spec(spec, tmp_path))

@@ -235,7 +235,20 @@ def scene_gas_tables(scene: Scene, table: LookupTable | None = None) -> GasTable
     p_hi = max(max_source_pressure_pa(scene), 2.0 * p1)
     if table is not None:
         p_hi = max(p_hi, table.p1_pa + float(table.dp_pa[-1]))
-    return build_gas_tables(scene.gas.fluid, scene.gas.temperature_k, 0.5 * p1, 1.2 * p_hi)
+    try:
+        return build_gas_tables(scene.gas.fluid, scene.gas.temperature_k, 0.5 * p1,
+                                1.2 * p_hi)
+    except ValueError as exc:
+        # the equation of state refuses the span (a vapour that condenses in it: the
+        # stress suite found R134a at 200 K, p_sat 6.3 kPa, crashing with ValueError)
+        raise SceneError(
+            f"gas.fluid = {scene.gas.fluid!r}, gas.temperature_k = "
+            f"{scene.gas.temperature_k!r}: the gas tables from 0.5 x gas.ambient_pressure_pa "
+            f"to 1.2 x the run's highest pressure ({1.2 * p_hi:.6g} Pa: the source's peak, "
+            f"2 x ambient or the lookup table's highest p0) cannot be built: {exc}. Allowed: "
+            f"a fluid and temperature at which the gas stays gas over that span (a higher "
+            f"gas.temperature_k, a lower source pressure or gas.ambient_pressure_pa)"
+        ) from None
 
 
 def scene_volume_gas(scene: Scene) -> VolumeGas:
