@@ -182,3 +182,28 @@ CONDENSING_GAS: dict[str, Any] = {'base': 'free-oscillation',
          'run.rtol': 0.01,
          'fidelity.model': '1d'},
  'csv': None}
+
+# The 1D model's static load sweep did not converge (4 reed and 4 retainer elements, a
+# 1e9 Pa retainer) and raised a bare RuntimeError: now SolveFailed naming the keys.
+STATIC_CONTACT_CYCLES: dict[str, Any] = {'base': 'discharge-surge',
+ 'set': {'outputs.plots': False,
+         'reed.coating_mass_ratio': 1.6347311001262717,
+         'reed.damping_ratio': 0.0,
+         'reed.elements': 4,
+         'retainer.youngs_modulus_pa': 1000000000.0,
+         'retainer.density_kg_m3': 100.0,
+         'retainer.elements': 4,
+         'contact.restitution': 0.05,
+         'contact.penetration_tolerance_m': 1e-06,
+         'tables.extrapolate': True,
+         'source.surge_dp_max_pa': 4999.999999999999,
+         'source.surge_start_s': 0.0,
+         'source.surge_rise_s': 0.0001,
+         'source.surge_hold_s': 0.0,
+         'source.surge_fall_s': 0.0001,
+         'run.duration_s': 0.0003870443363935891,
+         'run.output_interval_s': 1e-08,
+         'run.rtol': 1e-09,
+         'run.atol_lift_m': 1e-13,
+         'fidelity.model': '1d'},
+ 'csv': None}

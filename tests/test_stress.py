@@ -65,6 +65,7 @@ from stress_examples import (
     HELD_AT_BORE_1D,
     RESTING_NOISE_ENERGY,
     RESTITUTION_SUBNORMAL,
+    STATIC_CONTACT_CYCLES,
 )
 from stress_scenes import stress_scenes
 
@@ -260,6 +261,7 @@ def check_spec(spec: dict[str, Any], tmp: Path) -> str:
 @example(spec=ELEMENTS_ROUNDOFF)
 @example(spec=HELD_AT_BORE_1D)
 @example(spec=CONDENSING_GAS)
+@example(spec=STATIC_CONTACT_CYCLES)
 def test_random_scenes_run_soundly_or_are_refused_cleanly(spec, tmp_path) -> None:
     # pytest --hypothesis-show-statistics prints how many scenes ran and were refused
     event(check_spec(spec, tmp_path))

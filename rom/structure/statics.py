@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from rom.errors import SolveFailed
 from rom.structure.bodies import Structure
 
 
@@ -72,7 +73,13 @@ def solve_static(structure: Structure, load_n: float, max_iter: int = 200) -> St
         u_full = np.zeros(body.k.shape[0])
         u_full[free] = u_c
         return StaticState(load_n, u_full, float(eb @ u_c), active, lam)
-    raise RuntimeError(f"static contact did not converge for load {load_n} N")
+    # found by the stress suite (4 reed and 4 retainer elements, a 1e9 Pa retainer, the 1D
+    # model's load sweep): a failed solve is an error naming what to change, not a crash
+    raise SolveFailed(
+        f"static contact of the reed on the retainer did not converge for a bore load of "
+        f"{load_n:.6g} N (the 1D model's and fidelity.auto's load sweeps): the active set "
+        f"of contact points cycles; refine reed.elements or retainer.elements, or check "
+        f"retainer.youngs_modulus_pa and retainer.lift_at_bore_m")
 
 
 def _held_system(structure: Structure, state: StaticState
