@@ -8,11 +8,13 @@ retainer at the land edge when x = 2/3 x_max and then wraps outwards.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
+from rom.errors import SolveFailed
 from rom.structure.bodies import Structure
 
 
@@ -71,7 +73,13 @@ def solve_static(structure: Structure, load_n: float, max_iter: int = 200) -> St
         u_full = np.zeros(body.k.shape[0])
         u_full[free] = u_c
         return StaticState(load_n, u_full, float(eb @ u_c), active, lam)
-    raise RuntimeError(f"static contact did not converge for load {load_n} N")
+    # found by the stress suite (4 reed and 4 retainer elements, a 1e9 Pa retainer, the 1D
+    # model's load sweep): a failed solve is an error naming what to change, not a crash
+    raise SolveFailed(
+        f"static contact of the reed on the retainer did not converge for a bore load of "
+        f"{load_n:.6g} N (the 1D model's and fidelity.auto's load sweeps): the active set "
+        f"of contact points cycles; refine reed.elements or retainer.elements, or check "
+        f"retainer.youngs_modulus_pa and retainer.lift_at_bore_m")
 
 
 def _held_system(structure: Structure, state: StaticState
@@ -104,7 +112,11 @@ def tangent_modes(structure: Structure, state: StaticState, n: int = 1
     k, m, eb = _held_system(structure, state)
     lam = scipy.linalg.eigh(k, m, eigvals_only=True, subset_by_index=[0, n - 1])
     compliance = float(eb @ np.linalg.solve(k, eb))
-    return np.sqrt(lam), 1.0 / compliance
+    # held at the bore itself (a coarse reed lying on the retainer up to and over the
+    # bore station): the bore row is in the constraints, the bore does not move, its
+    # stiffness is unbounded (the stress suite found the ZeroDivisionError: 4 reed
+    # elements on a 50 um retainer, the 1D model's load sweep up to 1e3 N)
+    return np.sqrt(lam), (1.0 / compliance if compliance > 0.0 else math.inf)
 
 
 def rayleigh_mass(structure: Structure, state: StaticState) -> float:
