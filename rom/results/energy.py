@@ -70,6 +70,9 @@ class EnergyBalance:
         The 1D model's ``int m'(x) v^3 / 2 dt``: the power its equation ``m(x) x'' = F``
         (not Lagrange's ``m x'' + m' v^2 / 2 = F``) injects into ``m v^2 / 2``; None for
         models with a constant mass matrix.
+    resolution_j : float
+        Energy of a state error at the integrator's absolute tolerance [J]: the smallest
+        scale of the relative residual (:meth:`residual_rel`); 0 = none.
     """
 
     work_gas_j: np.ndarray
@@ -134,7 +137,7 @@ ENERGY_SERIES = ("work_gas_j", "work_film_stiffness_j", "stored_modal_j", "store
                  "dissipated_contact_j")
 OPTIONAL_ENERGY_SERIES = ("work_mass_variation_j",)
 """Series only some models have (None in :class:`EnergyBalance` where absent)."""
-assert set(ENERGY_SERIES) | set(OPTIONAL_ENERGY_SERIES) == {
+assert set(ENERGY_SERIES) | set(OPTIONAL_ENERGY_SERIES) | {"resolution_j"} == {
     f.name for f in fields(EnergyBalance)}
 
 
