@@ -45,6 +45,7 @@ def markdown_table(figures: dict[str, dict[str, float]], against: str = "base") 
         lvl = LEVELS.get(name)
         setting = (f"{lvl.resolution:g}, {lvl.max_co:g}, {lvl.scheme or 'upwind'}, "
                    f"{lvl.n_outer_correctors}" + (f", {lvl.turbulence}" if lvl.turbulence else "")
+                   + (f", corner {lvl.corner_cell_ratio:g}" if lvl.corner_cell_ratio else "")
                    if lvl else "?")
         cells = [f"{f[k] * scale:.4g}" + ("" if name == against else
                                           f" ({(f[k] / base[k] - 1) * 100:+.2f} %)")

@@ -29,7 +29,11 @@ class FsiLevel:
     """Numerical settings of one level of the study.
 
     ``turbulence`` and ``scheme`` replace the steady cases' (None: keep them);
-    ``n_outer_correctors`` and ``ddt_scheme`` are the FSI case's.
+    ``n_outer_correctors`` and ``ddt_scheme`` are the FSI case's; ``corner_cell_ratio``
+    refines the gap's entry and exit corners as the steady tables' corner-refined meshes
+    do (:attr:`rom.cfd.axisymmetric.AxisymmetricCase.corner_cell_ratio`: cells of
+    ``corner_cell_ratio * initial lift / resolution`` at the bore and seat edges; None:
+    the unrefined mesh).
     """
 
     resolution: float
@@ -38,6 +42,7 @@ class FsiLevel:
     ddt_scheme: str = "Euler"
     turbulence: Turbulence | None = None
     scheme: Scheme | None = None
+    corner_cell_ratio: float | None = None
 
 
 REFERENCE_SCHEME: Scheme = "linearUpwind"
@@ -53,9 +58,11 @@ REFERENCE_OUTER_CORRECTORS: int = 2
 lags a time step (:mod:`rom.cfd.fsi.coupling_lag`, damping ratio -omega dt / 2)."""
 
 
-def _level(resolution: float, max_co: float = 2.0) -> FsiLevel:
+def _level(resolution: float, max_co: float = 2.0,
+           corner_cell_ratio: float | None = None) -> FsiLevel:
     return FsiLevel(resolution=resolution, max_co=max_co,
-                    n_outer_correctors=REFERENCE_OUTER_CORRECTORS, scheme=REFERENCE_SCHEME)
+                    n_outer_correctors=REFERENCE_OUTER_CORRECTORS, scheme=REFERENCE_SCHEME,
+                    corner_cell_ratio=corner_cell_ratio)
 
 
 def _upwind(resolution: float, max_co: float = 2.0, n_outer: int = 1,
@@ -70,6 +77,13 @@ LEVELS: dict[str, FsiLevel] = {
     "mesh": _level(0.7),              # cells 0.7x in each direction
     "fine": _level(1.4),              # cells 1.4x in each direction
     "finer": _level(2.0),             # cells 2x in each direction
+    # the gap's entry and exit corners refined (the jet separating at the seat edge, where
+    # the unrefined levels' damping moves with the mesh): corner cells a quarter of the
+    # initial lift (the shipped steady reference table's ratio), then an eighth, then
+    # the quarter at resolution 1.4
+    "corner": _level(1.0, corner_cell_ratio=0.25),
+    "corner-half": _level(1.0, corner_cell_ratio=0.125),
+    "corner-fine": _level(1.4, corner_cell_ratio=0.25),
     # the diagnosis of the damping's resolution dependence (docs/openfoam_fsi.md): the
     # previous reference's settings (upwind, one outer corrector) and one change each
     "upwind-o1-mesh": _upwind(0.7),
@@ -154,6 +168,8 @@ def fsi_case(scene: Scene, level: str | FsiLevel = "base") -> FsiDiskCase:
         base = replace(base, turbulence=lvl.turbulence)
     if lvl.scheme is not None:
         base = replace(base, scheme=lvl.scheme)
+    if lvl.corner_cell_ratio is not None:
+        base = replace(base, corner_cell_ratio=lvl.corner_cell_ratio)
     return FsiDiskCase(base=base, disk_mass_kg=rd.mass_kg,
                        spring_stiffness_n_m=rd.stiffness_n_m,
                        end_time_s=scene.run.duration_s, max_co=lvl.max_co,
