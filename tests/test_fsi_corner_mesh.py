@@ -18,7 +18,8 @@ from rom.cfd.fsi.case import render_case
 from rom.cfd.fsi.levels import LEVELS, fsi_case
 from rom.scene import load_scene
 
-_HEX = re.compile(r"hex \(([\d ]+)\) \((\d+) (\d+) 1\) simpleGrading \((.+) 1\)  // (\w+) column (\d)")
+_HEX = re.compile(r"hex \(([\d ]+)\) \((\d+) (\d+) 1\) simpleGrading \((.+) 1\)"
+                  r"  // (\w+) column (\d)")
 
 
 @pytest.fixture(scope="module")
