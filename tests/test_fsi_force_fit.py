@@ -37,3 +37,32 @@ def test_fit_recovers_damping_and_stiffness() -> None:
 def test_fit_needs_a_window() -> None:
     with pytest.raises(ValueError, match="time steps"):
         gas_force_fit(_history(0.01, 0.0), 2.0e-3, 3.0e-3)
+
+
+def test_figures_start_at_the_first_peak() -> None:
+    """A dip of the first steps below the initial lift (a leading minimum) changes neither
+    the first swing (first peak to first trough) nor the decay: the swings of the damped
+    cosine fall by exp(-sigma pi / omega_d) per half period, so the fitted damping ratio
+    is sigma / omega_n exactly up to the sampling of the extrema (dt w / 2pi = 1/1000 of
+    a period: the extrema are found to a relative 2e-5 in value, tolerance 1e-3)."""
+    n = 4000
+    t = np.linspace(0.0, 1.2e-3, n)
+    w, sigma = 2.0 * np.pi * 2030.0, 150.0
+    x = 2.1e-4 - 6e-5 * np.exp(-sigma * t) * np.cos(w * t)   # starts at its lowest lift
+    dipped = x.copy()
+    dipped[1:60] -= 2e-6 * np.sin(np.pi * np.arange(1, 60) / 60)  # sinks, then rises
+    z = np.zeros_like(t)
+    figs = []
+    for lift in (x, dipped):
+        hist = FsiHistory(t_s=t, lift_m=lift, velocity_m_s=np.gradient(lift, t),
+                          force_n=z + 1.3, mdot_in_kg_s=z + 1e-3, mdot_out_kg_s=z + 1e-3,
+                          dt_s=np.gradient(t), record={"disk_mass_kg": 1.2405e-4,
+                                                       "spring_stiffness_n_m": 2.0e4,
+                                                       "n_cells": 1})
+        figs.append(oscillation_figures(hist))
+    zeta = sigma / np.hypot(sigma, w)
+    for f in figs:
+        assert f["damping_ratio"] == pytest.approx(zeta, rel=1e-3)
+        peak, trough = x[np.argmax(x[: n // 3])], x[n // 3 + np.argmin(x[n // 3: 2 * n // 3])]
+        assert f["first_swing_m"] == pytest.approx(peak - trough, rel=1e-3)
+    assert figs[0]["n_extrema"] == figs[1]["n_extrema"]

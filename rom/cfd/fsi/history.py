@@ -262,12 +262,20 @@ def oscillation_figures(hist: FsiHistory, t_end_s: float | None = None) -> dict[
     lift and mean inlet mass flow over the run (or up to ``t_end_s``: levels compared over
     one window), peak lift, cost; and the gas force's damping and stiffness
     (:func:`gas_force_fit` from :data:`FORCE_FIT_START_S` to the window's end) with the
-    damping ratio they give."""
-    from rom.results.oscillation import damped_oscillation
+    damping ratio they give.
+
+    The extrema are counted from the first maximum: the disk starts at rest at its lowest
+    lift, where the step is applied, so a dip of its first steps (on the corner-refined
+    mesh the disk sinks by 0.01 um before it rises) is no extremum of the free
+    oscillation, and its "swing" to the first peak is the step's response, not a decay."""
+    from rom.results.oscillation import damped_oscillation, turning_points
 
     keep = hist.t_s <= (hist.t_s[-1] if t_end_s is None else t_end_s)
     t, lift, mdot = hist.t_s[keep], hist.lift_m[keep], hist.mdot_in_kg_s[keep]
-    osc = damped_oscillation(t, lift)
+    idx = turning_points(lift, 0.01 * float(np.ptp(lift)))
+    # start on the rise to the first peak (its extremum is then the first one found)
+    start = (idx[0] + idx[1]) // 2 if idx.size >= 2 and lift[idx[0]] < lift[idx[1]] else 0
+    osc = damped_oscillation(t[start:], lift[start:])
     span = t[-1] - t[0]
     c_gas, k_gas = gas_force_fit(hist, FORCE_FIT_START_S, float(t[-1]))
     m, k = float(hist.record["disk_mass_kg"]), float(hist.record["spring_stiffness_n_m"])
