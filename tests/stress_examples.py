@@ -207,3 +207,16 @@ STATIC_CONTACT_CYCLES: dict[str, Any] = {'base': 'discharge-surge',
          'run.atol_lift_m': 1e-13,
          'fidelity.model': '1d'},
  'csv': None}
+
+# A 1D run whose largest lift (6.7 nm) is a few run.atol_lift_m (1 nm): the energy
+# balance resolves only 2 atol / x_max of itself (residual 1.8 %, found by the ci profile
+# after the 1D model gained its energy balance).
+TINY_LIFT_1D: dict[str, Any] = {'base': 'discharge-60bar',
+ 'set': {'outputs.plots': False, 'reed.youngs_modulus_pa': 1e9, 'reed.density_kg_m3': 100.0,
+         'reed.elements': 4, 'retainer.present': False, 'contact.seat': False,
+         'contact.squeeze_film': False, 'gas.fluid': 'Nitrogen', 'gas.temperature_k': 200.0,
+         'gas.ambient_pressure_pa': 20000.000000000004, 'tables.accept_mismatch': True,
+         'tables.extrapolate': False, 'source.test_pressure_bar': 1.0,
+         'source.solenoid_open_s': 0.0, 'run.duration_s': 0.0001,
+         'run.output_interval_s': 1e-08, 'run.rtol': 0.0001, 'fidelity.model': '1d'},
+ 'csv': None}

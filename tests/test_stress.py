@@ -16,8 +16,10 @@ A run must end in one of two ways:
   - every series finite;
   - the penetration within ``contact.penetration_tolerance_m``, or within what the
     energy the run was given can buy (below);
-  - the energy balance within :data:`rom.results.energy.ENERGY_TOLERANCE_REL`, and its
-    warning present exactly when it is exceeded;
+  - the energy balance within :data:`rom.results.energy.ENERGY_TOLERANCE_REL` (or within
+    ``2 atol / x_max`` where the lift itself is only a few ``run.atol_lift_m``:
+    :func:`lift_resolution_rel`), and its warning present exactly when the tolerance is
+    exceeded;
   - max lift and impact counts converged (below) between rtol and rtol / 10.
 
 Penetration bound. A contact point at penetration d on a strip of length ds stores
@@ -50,6 +52,7 @@ to 1 s).
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -66,6 +69,7 @@ from stress_examples import (
     RESTING_NOISE_ENERGY,
     RESTITUTION_SUBNORMAL,
     STATIC_CONTACT_CYCLES,
+    TINY_LIFT_1D,
 )
 from stress_scenes import stress_scenes
 
@@ -170,8 +174,21 @@ def check_energy(res: Result, s: dict[str, Any]) -> None:
         f"warning {'printed' if warned else 'not printed'}")
     if res.scene.run.rtol <= 1e-5 and damping_resolved(res):
         # the default tolerance and tighter (issue 15 item 3), outside the known limit
-        assert rel <= ENERGY_TOLERANCE_REL, f"energy residual {rel:.3g} at rtol " \
-                                            f"{res.scene.run.rtol:g}"
+        assert rel <= max(ENERGY_TOLERANCE_REL, lift_resolution_rel(res)), (
+            f"energy residual {rel:.3g} at rtol {res.scene.run.rtol:g}")
+
+
+def lift_resolution_rel(res: Result) -> float:
+    """The relative energy error a lift error of ``run.atol_lift_m`` allows.
+
+    The integrator holds the lift to ``atol_lift_m`` where the lift is small, and an
+    energy quadratic in the lift errs to first order by ``2 dx / x`` of itself: so a run
+    whose largest lift is a few ``atol_lift_m`` resolves its energy only to
+    ``2 atol / x_max`` (the stress suite drew a 1D run with a 6.7 nm lift against a 1 nm
+    atol: residual 1.8 %, lift error 0.06 nm).
+    """
+    x_max = float(np.max(np.abs(res.lift_m))) if res.lift_m.size else 0.0
+    return 2.0 * res.scene.run.atol_lift_m / x_max if x_max > 0.0 else math.inf
 
 
 def damping_resolved(res: Result) -> bool:
@@ -262,6 +279,7 @@ def check_spec(spec: dict[str, Any], tmp: Path) -> str:
 @example(spec=HELD_AT_BORE_1D)
 @example(spec=CONDENSING_GAS)
 @example(spec=STATIC_CONTACT_CYCLES)
+@example(spec=TINY_LIFT_1D)
 def test_random_scenes_run_soundly_or_are_refused_cleanly(spec, tmp_path) -> None:
     # pytest --hypothesis-show-statistics prints how many scenes ran and were refused
     event(check_spec(spec, tmp_path))
