@@ -109,6 +109,12 @@ def choose(scene: Scene, tol: float, est: EstimateInputs,
     out = dict(own)
     reasons: list[str] = []
     skipped: list[str] = []
+
+    def skip(line: str) -> None:
+        """A reduction made: a reason, and a line of what was skipped."""
+        reasons.append(line)
+        skipped.append(line)
+
     used = 0.0
     lift = est.lift_ref_m
     f_n = est.force_max_n
@@ -132,8 +138,7 @@ def choose(scene: Scene, tol: float, est: EstimateInputs,
                 f"the reed never reaches it, twice its static deflection under the largest "
                 f"pressure force {f_n:.3g} N leaves {clearance * 1e6:.1f} um at every contact "
                 f"point")
-        reasons.append(line)
-        skipped.append(line)
+        skip(line)
     else:
         e_rigid = rigid_retainer_error(f_n, est.k_retainer_n_m, lift)
         record["rigid_retainer_error_rel"] = e_rigid
@@ -143,8 +148,7 @@ def choose(scene: Scene, tol: float, est: EstimateInputs,
             line = (f"skipped the retainer's flexibility (rigid retainer): its deflection "
                     f"F/k_ret <= {f_n / est.k_retainer_n_m * 1e6:.2f} um is {e_rigid:.2e} of "
                     f"the lift {lift * 1e3:.3f} mm, within half the tolerance {0.5 * tol:.2e}")
-            reasons.append(line)
-            skipped.append(line)
+            skip(line)
         else:
             n_all = est.retainer_psi_bore.size
             n_own = _n_or_all(scene.fidelity.retainer_modes, n_all)
@@ -159,8 +163,7 @@ def choose(scene: Scene, tol: float, est: EstimateInputs,
                 line = (f"skipped retainer {_modes(n_t, n_own)}: {head}; modes above "
                         f"{est.retainer_omega_rad_s[n_t - 1] / (2 * math.pi):.0f} Hz respond "
                         f"quasi-statically, static-correction estimate {err_t[n_t - 1]:.2e}")
-                reasons.append(line)
-                skipped.append(line)
+                skip(line)
             else:
                 reasons.append(f"{head}; all {n_own} of its modes kept (estimate of dropping "
                                f"one: {err_t[n_own - 2] if n_own > 1 else math.inf:.2e})")
@@ -195,8 +198,7 @@ def choose(scene: Scene, tol: float, est: EstimateInputs,
         line = (f"skipped reed {_modes(n, n_own)} (above "
                 f"{est.reed_omega_rad_s[n - 1] / (2 * math.pi):.0f} Hz): their share of the "
                 f"lift under {why} is estimated at {err[n - 1]:.2e}, within {budget:.2e}")
-        reasons.append(line)
-        skipped.append(line)
+        skip(line)
     else:
         reasons.append(f"reed modes: all {n_own} kept (under {why}, dropping one is estimated "
                        f"at {err[n_own - 2] if n_own > 1 else math.inf:.2e} > {budget:.2e})")
