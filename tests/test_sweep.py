@@ -176,7 +176,7 @@ def test_rows_are_what_a_single_run_of_the_scene_gives(done) -> None:
         r = done.rows[i]
         assert r["key"] == plan[i].key
         for k in ("max_lift_m", "max_dp_pa", "peak_mdot_kg_s", "mass_kg", "impacts",
-                  "n_steps", "time_of_max_lift_s"):
+                  "n_steps", "time_of_max_lift_s", "energy_residual_rel"):
             assert r[k] == s[k], k
         f = s["interval_frequencies_hz"]
         assert r["first_interval_frequency_hz"] == f[0]

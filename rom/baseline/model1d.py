@@ -37,7 +37,7 @@ from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
 from rom.results.energy import energy_note
 from rom.results.result import Result
-from rom.scene import Scene
+from rom.scene import Scene, SceneError
 from rom.sources.arrays import source_arrays
 from rom.sources.codes import SourceCode
 from rom.structure.area import flow_area_m2
@@ -103,6 +103,10 @@ def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
     for p in loads:
         s = solve_static(st, max(p, 1e-6))
         _, kt = tangent_modes(st, s)
+        if not np.isfinite(kt) and lifts:
+            # the reed lies on the retainer over the bore station itself: the bore cannot
+            # rise further and its Rayleigh mass (unit bore lift) does not exist
+            break
         m = rayleigh_mass(st, s)
         shape = st.reed.rows(st.contact_s_m) @ s.u
         shape = shape / s.lift_m
@@ -120,6 +124,13 @@ def one_dof_parameters(scene: Scene, n_lift: int = 60) -> OneDofParameters:
         shapes.append(shape)
         if s.lift_m > 0.9995 * x_max:
             break
+    if len(lifts) < 2:
+        raise SceneError(
+            f"fidelity.model = '1d': the reed lies on the retainer over the bore station at "
+            f"the load sweep's first load ({loads[1]:g} N), so the 1D model has no lift curve "
+            f"(retainer.lift_at_bore_m = {x_max:g} m; reed.youngs_modulus_pa = "
+            f"{scene.reed.youngs_modulus_pa:g} Pa): use the modal model, a stiffer reed or "
+            "a higher retainer")
     lift_arr = np.array(lifts)
     order = np.argsort(lift_arr)
     k_seat = (c.stiffness_n_m25 * float(np.sum(st.contact_ds_m * st.plate_fraction))

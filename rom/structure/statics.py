@@ -129,8 +129,11 @@ def rayleigh_mass(structure: Structure, state: StaticState) -> float:
     """
     k, m, eb = _held_system(structure, state)
     psi = np.linalg.solve(k, eb)
-    psi /= eb @ psi
-    return float(psi @ m @ psi)
+    lift_per_load = float(eb @ psi)
+    if not lift_per_load > 0.0:
+        raise ValueError("rayleigh_mass: the bore station is held (the reed lies on the "
+                         "retainer over the bore), so no shape has a unit bore lift")
+    return float(psi @ m @ psi) / lift_per_load**2
 
 
 def shape_at_lift(structure: Structure, lift_m: float, s_m: np.ndarray) -> np.ndarray:

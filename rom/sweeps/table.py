@@ -33,7 +33,7 @@ from rom.sweeps.worker import FIGURES
 __all__ = ["SCHEMA_VERSION", "SweepTable", "check_out_file", "columns", "journal_path",
            "read_table_rows"]
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: energy_residual_rel
 FORMAT = "flapper-sweep"
 SUFFIXES = {".h5": "hdf5", ".hdf5": "hdf5", ".parquet": "parquet"}
 _INT_COLUMNS = {"index", "impacts", "seat_impacts", "retainer_impacts", "n_steps",

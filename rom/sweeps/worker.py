@@ -31,6 +31,7 @@ _PLAIN = (
     ("impacts", "impacts"), ("seat_impacts", "seat_impacts"),
     ("retainer_impacts", "retainer_impacts"), ("n_steps", "n_steps"),
     ("max_penetration_m", "max_penetration_m"),
+    ("energy_residual_rel", "energy_residual_rel"),
 )
 #: every figure column, in table order (ints are counts; the rest floats, NaN when the
 #: row failed or has no such interval)
