@@ -275,6 +275,13 @@ def _check_consistency(sc: Scene) -> None:
             f"fidelity.auto = true needs fidelity.model = 'modal' (the model auto reduces), "
             f"got fidelity.model = {sc.fidelity.model!r}"
         )
+    if sc.fidelity.bore_gas_inertia and (sc.fidelity.model != "modal"
+                                         or sc.source.kind != "test_rig"):
+        raise SceneError(
+            f"fidelity.bore_gas_inertia = true needs fidelity.model = 'modal' and source.kind "
+            f"= 'test_rig' (the term sits between the rig's chamber and the modal reed), got "
+            f"fidelity.model = {sc.fidelity.model!r}, source.kind = {sc.source.kind!r}"
+        )
     if v.seat_outer_diameter_m <= v.bore_diameter_m:
         raise SceneError(
             f"valve.seat_outer_diameter_m = {v.seat_outer_diameter_m!r} must exceed "

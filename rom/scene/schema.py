@@ -35,6 +35,12 @@ class ValveSection:
     bore_diameter_m: float = _f(6.0e-3, "bore (port) diameter d_v", lo=0.0, lo_open=True)
     seat_outer_diameter_m: float = _f(8.0e-3, "outer diameter of the seat land",
                                       lo=0.0, lo_open=True)
+    bore_length_m: float = _f(
+        6.0e-3, "length of the bore through the valve plate (not published; the CFD cases' "
+        "6 mm). Used only by fidelity.bore_gas_inertia, with the end correction 0.85 r of its "
+        "opening into the chamber; the CFD cases set their own. Within 0.1 ... 50 mm: below, "
+        "no plate; above 50 mm the bore's quarter-wave mode (c / 4 L, 1.7 kHz at 50 mm) falls "
+        "into the reed's band and a lumped column no longer holds", lo=1e-4, hi=5e-2)
 
 
 @dataclass(frozen=True)
@@ -240,6 +246,13 @@ class FidelitySection:
                          "difference at the bore axis against the next finer model over "
                          "that model's maximum lift (CLI: flapper run --tol)",
                          lo=0.0, lo_open=True, hi=0.5)
+    bore_gas_inertia: bool = _f(
+        False, "modal model with the test rig: the gas column in the bore between chamber "
+        "and reed has inertia, so the pressure under the reed is the chamber's minus "
+        "(L_eff / A_bore) dmdot/dt, with dmdot/dt the valve flow's rate from the reed's lift "
+        "rate (rom.flow.bore_inertia; L_eff = valve.bore_length_m + 0.85 r_bore). A damping of "
+        "the reed: about 80 % of the full-FSI reference's damping under the bore "
+        "(docs/surge_phases.md); false: the quasi-steady valve at the chamber pressure")
     retainer_superposition: bool = _f(True, "1d model: add the retainer deflection F_p/k_ret "
                                       "to the lift whenever a pressure force acts (as "
                                       "published; fidelity.retainer = rigid also switches "

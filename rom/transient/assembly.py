@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rom.flow.bore_inertia import inertia_length_per_area_1_m
 from rom.flow.forcing import FluidGrids
 from rom.scene import Scene
 from rom.sources.arrays import source_arrays
@@ -197,6 +198,9 @@ def assemble_from(scene: Scene, resources: SceneResources, st_: Structure, gas: 
     par[ly.P_TREF] = scene.gas.temperature_k
     par[ly.P_UALINE] = s.line_heat_transfer_w_k
     par[ly.P_UACH] = s.chamber_heat_transfer_w_k
+    if scene.fidelity.bore_gas_inertia:
+        par[ly.P_LINERT] = inertia_length_per_area_1_m(scene.valve.bore_length_m,
+                                                       st_.seat.bore_diameter_m)
     rig = src_arr.code == SourceCode.RIG
     rig0 = np.zeros(ly.N_RIG)  # m_out starts at 0; all zero without a rig
     if rig:

@@ -234,7 +234,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     init_contact_memory(y, par, st, vin, kin)
     film_relaxation_rates(y, par, st, lam_f)
     _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core, lam_f)
-    lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
+    lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DPLOAD]
     stats[ly.S_NRHS] += 1
     y_out[0] = y
     aux_out[0] = aux
@@ -270,7 +270,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             _loads(tc, ytmp, par_s, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv, om, ze,
                    osc, n_core, lam_f)
             if s >= 4:
-                lift_dp[s - 3, 0], lift_dp[s - 3, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
+                lift_dp[s - 3, 0], lift_dp[s - 3, 1] = aux[ly.A_LIFT], aux[ly.A_DPLOAD]
         stats[ly.S_NRHS] += 4
         # the fourth-order solution and the error estimate
         err = 0.0
@@ -338,7 +338,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             film_relaxation_rates(y, par, st, lam_f)
             _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core,
                    lam_f)
-            lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
+            lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DPLOAD]
             stats[ly.S_NRHS] += 1
             stats[ly.S_NACC] += 1
             stats[ly.S_ERRLIFT] += abs(errlift)

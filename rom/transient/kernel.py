@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from rom.flow.bore_inertia import load_dp
 from rom.flow.flux import flux_signed
 from rom.jit import kernel_njit
 from rom.sources.codes import SourceCode
@@ -30,6 +31,7 @@ from rom.transient.rig_kernel import chamber_flux_scale, rig_rates, rig_states
 # rom.transient.layout; the rig in rom.transient.rig_kernel; the contact laws in
 # rom.transient.kernel_contact), so both sides compute the same.
 flow_area_m2_jit = kernel_njit(flow_area_m2)
+load_dp_jit = kernel_njit(load_dp)
 grid_cell_jit = kernel_njit(grid_cell)
 bilinear_weights_jit = kernel_njit(bilinear_weights)
 blend_jit = kernel_njit(blend)
@@ -50,6 +52,24 @@ def _interp1(x, xp, fp):
     i = np.searchsorted(xp, x) - 1
     w = (x - xp[i]) / (xp[i + 1] - xp[i])
     return fp[i] * (1.0 - w) + fp[i + 1] * w
+
+
+@kernel_njit
+def _mdot_lift_slope(lift, ix, wx, idp, wdp, lift_grid, c_tab, par):
+    """d(c a_flow)/d lift [m] in the table cell: the valve's mass-flow slope per unit
+    flux. ``c`` is bilinear in the cell (its slope constant there, 0 where the lift is
+    outside the grid and the coefficient held); ``a_flow = pi d x`` up to the bore area."""
+    d_bore, a_bore = par[ly.P_DBORE], par[ly.P_ABORE]
+    a = flow_area_m2_jit(lift, d_bore, a_bore)
+    c = blend_jit(c_tab, ix, idp, (1.0 - wx) * (1.0 - wdp), wx * (1.0 - wdp),
+                  (1.0 - wx) * wdp, wx * wdp)
+    dc = 0.0
+    if lift_grid[0] < lift < lift_grid[lift_grid.shape[0] - 1]:
+        dc = ((c_tab[ix + 1, idp] - c_tab[ix, idp]) * (1.0 - wdp)
+              + (c_tab[ix + 1, idp + 1] - c_tab[ix, idp + 1]) * wdp) \
+            / (lift_grid[ix + 1] - lift_grid[ix])
+    da = np.pi * d_bore if 0.0 < lift and np.pi * d_bore * lift < a_bore else 0.0
+    return a * dc + c * da
 
 
 @kernel_njit
@@ -117,26 +137,38 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     # Outside the grid the coefficients are held at the edge: record by how much
     # (rom.transient.lookup.table_excess says what counts).
     lift_below, lift_above, dp_above = table_excess_jit(lift, adp, lift_grid, dp_grid)
+    mform = par[ly.P_MFORM]
+    c_tab = cd_tab if mform == 0.0 else alpha_tab
+    g_tab = g_noz if mform == 0.0 else g_pub
+    a_flow = flow_area_m2_jit(lift, par[ly.P_DBORE], par[ly.P_ABORE])
+    # the chamber's gas leaves in its own state; ambient gas (at the reference
+    # temperature) comes back on backflow
+    ts = chamber_flux_scale(y, ib, par, gs, p0) if (dp > 0.0 and kind == SourceCode.RIG) \
+        else 1.0
+    dp_load = dp
+    p_up = p0  # the valve's upstream pressure: the chamber's, or the bore exit's
+    if par[ly.P_LINERT] > 0.0 and kind == SourceCode.RIG and dp != 0.0:
+        # the bore's gas column (rom.flow.bore_inertia): the reed and the valve see the
+        # chamber's pressure minus the column's inertial pressure
+        lift_rate = 0.0
+        for j in range(nr):
+            lift_rate += phi_b[j] * y[nr + j]
+        slope = _mdot_lift_slope(lift, ix, wx, idp, wdp, lift_grid, c_tab, par) \
+            * flux_signed(log_p, pr_grid, g_tab, p0, p1) * ts
+        dp_load = load_dp_jit(dp, par[ly.P_LINERT], slope, lift_rate)
+        p_up = p1 + dp_load
+        idp, wdp = grid_cell_jit(abs(dp_load), dp_grid)
     w00, w10, w01, w11 = bilinear_weights_jit(wx, wdp)
     p_gas = 0.0  # the gas's power on the reed, its modal loads times the modal rates
     for j in range(nr):
-        f_gas = dp * blend_jit(gm[:, :, j], ix, idp, w00, w10, w01, w11)
+        f_gas = dp_load * blend_jit(gm[:, :, j], ix, idp, w00, w10, w01, w11)
         fq[j] += f_gas
         p_gas += f_gas * y[nr + j]
-    f_fluid = dp * blend_jit(force_tab, ix, idp, w00, w10, w01, w11)
-    a_flow = flow_area_m2_jit(lift, par[ly.P_DBORE], par[ly.P_ABORE])
+    f_fluid = dp_load * blend_jit(force_tab, ix, idp, w00, w10, w01, w11)
     mdot = 0.0
-    if a_flow > 0.0 and dp != 0.0:
-        # the chamber's gas leaves in its own state; ambient gas (at the reference
-        # temperature) comes back on backflow
-        ts = chamber_flux_scale(y, ib, par, gs, p0) if (dp > 0.0 and kind == SourceCode.RIG) \
-            else 1.0
-        if par[ly.P_MFORM] == 0.0:
-            c = blend_jit(cd_tab, ix, idp, w00, w10, w01, w11)
-            mdot = c * a_flow * flux_signed(log_p, pr_grid, g_noz, p0, p1) * ts
-        else:
-            c = blend_jit(alpha_tab, ix, idp, w00, w10, w01, w11)
-            mdot = c * a_flow * flux_signed(log_p, pr_grid, g_pub, p0, p1) * ts
+    if a_flow > 0.0 and dp_load != 0.0:
+        c = blend_jit(c_tab, ix, idp, w00, w10, w01, w11)
+        mdot = c * a_flow * flux_signed(log_p, pr_grid, g_tab, p_up, p1) * ts
 
     # --- equations of motion ----------------------------------------------
     # --- the rates of the rig (the modal forces are in dy already) ------------
@@ -176,6 +208,7 @@ def rhs(t, y, par, st, fl, gs, src, vin, dy, aux):
     aux[ly.A_RETB] = ret_b
     aux[ly.A_P0] = p0
     aux[ly.A_DP] = dp
+    aux[ly.A_DPLOAD] = dp_load
     aux[ly.A_MDOT] = mdot
     aux[ly.A_FSEAT] = f_seat_tot
     aux[ly.A_FRET] = f_ret_tot

@@ -21,7 +21,8 @@ P_ADEC, P_ASOL, P_TOPEN, P_TDUR, P_TRAMP, P_CHI, P_HSQ, P_MFORM = 8, 9, 10, 11, 
 P_ABORE, P_DBORE, P_TREF, P_HSUP, P_HAMB, P_UALINE, P_UACH = 16, 17, 18, 19, 20, 21, 22
 # P_NOENERGY: 1 while the integrator evaluates a stage whose powers no weight uses (the
 # energy terms are skipped there; rom.transient.expint), 0 from the assembly.
-P_TAUMIN, P_NOENERGY, P_NPAR = 23, 24, 25
+# P_LINERT: L_eff / A_bore [1/m] of the bore's gas column (rom.flow.bore_inertia), 0: off.
+P_TAUMIN, P_NOENERGY, P_LINERT, P_NPAR = 23, 24, 25, 26
 
 # The state ``y``, with nr reed modes, nt retainer modes and nc contact points:
 #   [0, rig_start)                 q (nr), qdot (nr), r (nt), rdot (nt): the structure;
@@ -54,7 +55,10 @@ A_NSEAT_MAX, A_NRET_MAX = 17, 18
 A_TLINE, A_TCH, A_RIGOUT = 19, 20, 21
 # The stored energies [J]: modal (kinetic + strain of reed and retainer), the contact
 # laws' elastic part (2/5 k d^2.5 per touching point), the film springs (F^2 C / 2).
-A_EMODAL, A_ECONT, A_EFILM, N_AUX = 22, 23, 24, 25
+A_EMODAL, A_ECONT, A_EFILM = 22, 23, 24
+# A_DPLOAD: the dp that loads the reed, p_bore - p1 (A_DP, the chamber's, minus the bore
+# column's inertial pressure; equal to A_DP without fidelity.bore_gas_inertia).
+A_DPLOAD, N_AUX = 25, 26
 
 # Run counters, ``stats``. S_OOR counts accepted steps outside the table in any
 # direction; per bound, S_*_STEPS counts them and S_*_MAX keeps the largest excess.
