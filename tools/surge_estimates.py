@@ -40,7 +40,6 @@ mounted mode).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from collections.abc import Sequence
@@ -101,7 +100,7 @@ def operating_points(scene_name: str, overrides: Sequence[str], bore_length_m: f
                      ) -> dict[str, Any]:
     """The estimates at the opening oscillations of a run of the scene."""
     from rom import api
-    from rom.results.oscillation import oscillation_intervals, open_threshold_m
+    from rom.results.oscillation import open_threshold_m, oscillation_intervals
     from rom.structure.bodies import build_structure, modes_summary
     from rom.structure.statics import solve_static
     from rom.transient.inputs import load_scene_table
@@ -168,7 +167,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--json", help="write the figures to this file")
     a = ap.parse_args(argv)
     r = operating_points(a.scene, a.set, a.bore_length_m)
-    print(f"{r['scene']}: L_eff {r['bore_length_eff_m'] * 1e3:.2f} mm, m {r['modal_mass_kg']:.3e} kg "
+    print(f"{r['scene']}: L_eff {r['bore_length_eff_m'] * 1e3:.2f} mm, "
+          f"m {r['modal_mass_kg']:.3e} kg "
           f"(k_b {r['bore_stiffness_n_m']:.0f} N/m, f1 {r['first_mounted_hz']:.0f} Hz), "
           f"bore quarter wave {r['quarter_wave_bore_hz'] / 1e3:.1f} kHz")
     print("| t / ms | f / Hz | lift / mm | dp / bar | zeta chamber (I=0) | zeta bore (C=inf) "

@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import math
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -45,6 +44,9 @@ SERIES_DT_S = 2e-5
 #: the plot's opening window [s]: from the surge start (valve_facts.md: about 6 ms) over
 #: the published phases i-iii (the 60 bar pressure peak near 27 ms)
 OPENING_WINDOW_S = (0.005, 0.040)
+
+#: the window before the solenoid closes over which a sustained oscillation is measured [s]
+LATE_WINDOW_S = 0.02
 
 #: the study's variants when none are given: each switches off or varies one term
 DEFAULT_VARIANTS: tuple[str, ...] = (
@@ -138,9 +140,40 @@ def landing_time_s(t_s: np.ndarray, lift_m: np.ndarray, seat_points: np.ndarray,
     return float(t_s[k]) if k < t_s.size else None
 
 
+def sustained_oscillation(res: Any, late_s: float = LATE_WINDOW_S) -> tuple[float, float]:
+    """Whether the reed oscillates all through the open period.
+
+    Returns the share of the time from lift-off (lift above the summary's open
+    threshold) to the solenoid's closing (``source.solenoid_open_s +
+    solenoid_duration_s``; the time of maximum lift without a rig) that oscillation
+    intervals (:func:`rom.results.oscillation.oscillation_intervals`, the summary's)
+    cover, and their largest amplitude over the last ``late_s`` before it [m] (0 when
+    none): a decaying opening oscillation leaves it near 0, a sustained one does not.
+    """
+    from rom.results.oscillation import open_threshold_m, oscillation_intervals
+
+    t, lift = res.t_s, res.lift_m
+    thr = open_threshold_m(res.scene)
+    up = np.flatnonzero(lift > thr)
+    if up.size == 0:
+        return 0.0, 0.0
+    t_off = float(t[up[0]])
+    src = res.scene.source
+    t_end = (src.solenoid_open_s + src.solenoid_duration_s if src.kind == "test_rig"
+             else float(t[int(np.argmax(lift))]))
+    t_end = min(t_end, float(t[-1]))
+    if t_end <= t_off:
+        return 0.0, 0.0
+    iv = oscillation_intervals(t, lift, thr)
+    inside = (iv.t_s >= t_off) & (iv.t_s <= t_end)
+    share = float(np.sum(1.0 / iv.freq_hz[inside])) / (t_end - t_off)
+    late = inside & (iv.t_s >= t_end - late_s)
+    return min(share, 1.0), float(np.max(iv.amplitude_m[late])) if np.any(late) else 0.0
+
+
 def row_of(summary: dict[str, Any], res: Any) -> dict[str, Any]:
     """The table's figures of one run (:func:`rom.api.run`'s summary and result)."""
-    from rom.results.oscillation import oscillation_intervals, open_threshold_m
+    from rom.results.oscillation import open_threshold_m, oscillation_intervals
     from rom.results.phases import criteria_of
 
     t, lift = res.t_s, res.lift_m
@@ -149,6 +182,7 @@ def row_of(summary: dict[str, Any], res: Any) -> dict[str, Any]:
     e = criteria_of(res).equal_m
     land = landing_time_s(t, lift, res.seat_contact_points, e)
     f_open = [float(f) for f in iv.freq_hz]
+    share, late = sustained_oscillation(res)
     return {
         "status": "ok",
         "phases": summary["phases"],
@@ -164,6 +198,11 @@ def row_of(summary: dict[str, Any], res: Any) -> dict[str, Any]:
         "landing_s": land,
         "duration_s": float(t[-1]),
         "equal_m": e,
+        "oscillating_share": share,
+        "late_amplitude_m": late,
+        "energy_residual_rel": summary.get("energy_residual_rel"),
+        "notes": [str(n) for k in ("energy_notes", "extrapolation_notes", "table_mismatches")
+                  for n in summary.get(k, [])],
     }
 
 
@@ -189,20 +228,22 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     """The study's table: one line per row (``name`` plus :func:`row_of`'s keys, or a
     ``status`` other than ``ok`` and an ``error``)."""
     head = ("| variant | overrides | phases (ms) | max lift / mm | opening amplitude / um "
-            "| opening intervals | opening f / Hz | impacts seat/retainer | max dp / bar "
+            "| opening intervals | opening f / Hz | oscillating share / late amplitude um "
+            "| impacts seat/retainer | max dp / bar "
             "| end lift / um | end dp / bar | on seat from / ms |")
     lines = [head, "|" + "---|" * head.count(" | ") + "---|"]
     for r in rows:
         ov = " ".join(r.get("overrides", [])) or "(base)"
         if r.get("status") != "ok":
             lines.append(f"| {r['name']} | {ov} | FAILED: {r.get('error', '')} |"
-                         + " |" * 9)
+                         + " |" * 10)
             continue
         f = r["opening_frequency_hz"]
         fr = f"{f[0]:.0f}-{f[1]:.0f}" if f else "-"
         lines.append(
             f"| {r['name']} | {ov} | {_phases_text(r['phases'])} | {r['max_lift_m'] * 1e3:.3f} "
             f"| {r['opening_amplitude_m'] * 1e6:.1f} | {r['opening_intervals']} | {fr} "
+            f"| {r['oscillating_share']:.2f} / {r['late_amplitude_m'] * 1e6:.1f} "
             f"| {r['seat_impacts']}/{r['retainer_impacts']} | {r['max_dp_pa'] / 1e5:.3f} "
             f"| {r['end_lift_m'] * 1e6:.1f} | {r['end_dp_pa'] / 1e5:.3f} "
             f"| {_ms(r['landing_s'])} |")
