@@ -21,8 +21,9 @@ retainer position, dp, downsampled to :data:`SERIES_DT_S`) to ``DIR/NAME.npz`` a
 soon as it has run; a later call with the same scene, base and variant overrides
 reads them back instead of running again (``--rerun`` runs them anyway). A run that
 fails is recorded as failed with its error (no figures), not as a result. At the end
-``DIR/study.json`` holds every row and ``--png`` (default ``DIR/study.png``) shows
-the lift of every variant over time, one panel each, with its phases shaded.
+``DIR/study.json`` holds every row of this call (with ``--only``, those) and ``--png``
+(default ``DIR/study.png``) shows the lift of every variant over time, one row each
+(opening and whole run), with its phases shaded.
 """
 
 from __future__ import annotations
@@ -159,8 +160,12 @@ def sustained_oscillation(res: Any, late_s: float = LATE_WINDOW_S) -> tuple[floa
         return 0.0, 0.0
     t_off = float(t[up[0]])
     src = res.scene.source
-    t_end = (src.solenoid_open_s + src.solenoid_duration_s if src.kind == "test_rig"
-             else float(t[int(np.argmax(lift))]))
+    if src.kind == "test_rig":
+        t_end = src.solenoid_open_s + src.solenoid_duration_s
+    elif src.kind == "surge":
+        t_end = src.surge_start_s + src.surge_rise_s + src.surge_hold_s
+    else:
+        t_end = float(t[int(np.argmax(lift))])
     t_end = min(t_end, float(t[-1]))
     if t_end <= t_off:
         return 0.0, 0.0
@@ -283,7 +288,10 @@ def plot_study(rows: Sequence[dict[str, Any]], series: dict[str, dict[str, np.nd
         for p in r["phases"]:
             for ax in (a0, a1):
                 lo, hi = ax.get_xlim()
-                mid = min(max(0.5 * (p["start_s"] + p["end_s"]) * 1e3, lo), hi)
+                a, b = max(p["start_s"] * 1e3, lo), min(p["end_s"] * 1e3, hi)
+                if b <= a:
+                    continue  # the phase lies outside this panel
+                mid = 0.5 * (a + b)
                 ax.text(mid, 0.03, p["name"], ha="center", va="bottom", fontsize=8,
                         color=_PHASE_COLOURS[p["name"]], transform=ax.get_xaxis_transform())
         a0.set_ylabel("lift / mm", fontsize=7)
