@@ -67,7 +67,7 @@ def test_the_poison_bites() -> None:
 
 @pytest.mark.parametrize("overrides", [
     {}, {"retainer.present": False}, {"fidelity.retainer": "rigid"},
-    {"reed.clamp_effective_length_m": 0.0},
+    {"reed.clamp_effective_length_m": 0.0}, {"fidelity.bore_gas_inertia": True},
 ])
 def test_structure_reads_only_its_key(overrides) -> None:
     from rom.structure.bodies import build_structure
@@ -98,12 +98,13 @@ def test_cached_assembly_is_the_fresh_one_and_reuses_what_it_can() -> None:
     base = load_scene("discharge-60bar")
     scenes = [base,
               base.with_changes({"reed.damping_ratio": 0.01}),       # same structure
+              base.with_changes({"fidelity.bore_gas_inertia": True}),  # the same, other par
               base.with_changes({"source.test_pressure_bar": 30.0}),  # other gas tables
               base.with_changes({"reed.thickness_m": 0.3e-3})]       # other structure
     for sc in scenes:
         asm, _ = cache.assemble(sc)
         _assert_same(asm, assemble(sc))
-    assert (cache.structures.misses, cache.structures.hits) == (2, 2)
+    assert (cache.structures.misses, cache.structures.hits) == (2, 3)
     # the projected loads need no gas: the test-pressure scene reuses them
-    assert (cache.loads.misses, cache.loads.hits) == (2, 2)
-    assert (cache.fluids.misses, cache.fluids.hits) == (3, 1)
+    assert (cache.loads.misses, cache.loads.hits) == (2, 3)
+    assert (cache.fluids.misses, cache.fluids.hits) == (3, 2)

@@ -35,8 +35,10 @@ if TYPE_CHECKING:
 
 #: the scene sections :func:`rom.structure.bodies.build_structure` reads ...
 STRUCTURE_SECTIONS = ("valve", "reed", "retainer", "fidelity")
-#: ... but for these keys (the modal damping is applied in the assembly)
-STRUCTURE_UNREAD = frozenset({"reed.damping_ratio", "retainer.damping_ratio"})
+#: ... but for these keys (the modal damping and the bore's gas column are applied in
+#: the assembly)
+STRUCTURE_UNREAD = frozenset({"reed.damping_ratio", "retainer.damping_ratio",
+                              "valve.bore_length_m", "fidelity.bore_gas_inertia"})
 #: the sections :func:`rom.transient.inputs.check_scene_resources` and
 #: :func:`rom.transient.inputs.scene_gas_tables` may read (a source other than the test
 #: rig is sampled over the run: its highest pressure may depend on ``run``)
