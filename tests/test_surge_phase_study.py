@@ -113,3 +113,12 @@ def test_gas_damping_limits() -> None:
     assert abs(est.gas_damping_n_s_m(w_h, ca, qx, qp, inert, comp)) < 1e-12 * abs(held)
     assert est.gas_damping_n_s_m(0.9 * w_h, ca, qx, qp, inert, comp) < 0.0
     assert est.gas_damping_n_s_m(1.1 * w_h, ca, qx, qp, inert, comp) > 0.0
+
+
+def test_gap_land_integral() -> None:
+    from scipy.integrate import quad
+
+    a, b = 1.9e-3, 2.5335e-3
+    ref, err = quad(lambda r: r * math.log(b / r), a, b, epsabs=0.0, epsrel=1e-13)
+    # quadrature of a smooth integrand to 1e-13: the closed form within 1e-11
+    assert est.gap_land_integral_m2(a, b) == pytest.approx(ref, rel=1e-11)

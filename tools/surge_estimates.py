@@ -78,6 +78,38 @@ def gas_damping_n_s_m(omega: float, cpv_area_m2: float, q_x: float, q_p: float,
     return cpv_area_m2 * q_x * x / (omega * (1.0 + (q_p * x) ** 2))
 
 
+def gap_land_integral_m2(bore_radius_m: float, seat_radius_m: float) -> float:
+    """``J = int_a^b r ln(b / r) dr`` [m^2] over the seat land (a = bore, b = seat radius).
+
+    The radial gap's own inertia raises the land's pressure at radius r by ``rho dQ/dt
+    ln(b / r) / (2 pi h)``; its force on the land is ``(rho / h) J dQ/dt``: a negative
+    damping ``-(rho / h) J Q_x``, against the bore column's ``rho L_eff Q_x``, so its
+    share of the column's is ``J / (h L_eff)``.
+    """
+    a, b = bore_radius_m, seat_radius_m
+    return b * b / 4 - a * a / 2 * math.log(b / a) - a * a / 4
+
+
+def fsi_check() -> dict[str, float]:
+    """The column's damping at the full-FSI reference's operating point
+    (docs/openfoam_fsi.md: 6 mm bore 6 mm long, inlet at the bore's entry held at
+    p1 + 0.5 bar, mean lift 0.2127 mm, 2020 Hz; slopes from its steady table
+    ``tables/fsi_disk_axisymmetric.h5``), and the gap inertia's share on its land."""
+    from rom.resources import tables_dir
+    from rom.tables.table_file import read_table
+
+    t = read_table(tables_dir() / "fsi_disk_axisymmetric.h5", allow_unconverged=True)
+    x, dp, f = 0.2127e-3, 0.5e5, 2020.0
+    d, length = 6.0e-3, 6.0e-3  # no end correction: the inlet boundary is the bore's entry
+    rho0 = (t.p1_pa + dp) / (R_N2 * t.T0_K)
+    cpv, q_x, q_p = table_slopes(t, x, dp, rho0)
+    a_b = math.pi / 4 * d * d
+    c = gas_damping_n_s_m(2 * math.pi * f, cpv * a_b, q_x, q_p, rho0 * length / a_b, math.inf)
+    j = gap_land_integral_m2(0.5 * d, 0.5 * float(t.geometry["seat_outer_diameter_m"]))
+    return {"c_pv": cpv, "q_x_m2_s": q_x, "q_p_m3_s_pa": q_p, "column_n_s_m": c,
+            "gap_inertia_land_n_s_m": -rho0 / x * j * q_x}
+
+
 def table_slopes(table: Any, lift_m: float, dp_pa: float, rho0: float
                  ) -> tuple[float, float, float]:
     """``c_pv``, ``Q_x`` [m^2/s] and ``Q_p`` [m^3/(s Pa)] at (lift, dp) from a table:
@@ -165,7 +197,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--bore-length-m", type=float, default=6.0e-3,
                     help="bore (valve plate) length; default the CFD cases' 6 mm")
     ap.add_argument("--json", help="write the figures to this file")
+    ap.add_argument("--fsi", action="store_true",
+                    help="also the column's damping at the full-FSI reference's point")
     a = ap.parse_args(argv)
+    if a.fsi:
+        f = fsi_check()
+        print(f"FSI disk (0.2127 mm, 0.5 bar, 2020 Hz): c_pv {f['c_pv']:.3f}, Q_x "
+              f"{f['q_x_m2_s']:.3f} m^2/s, Q_p {f['q_p_m3_s_pa']:.3e} m^3/(s Pa): bore column "
+              f"{f['column_n_s_m']:+.4f} N s/m (FSI under the bore: 0.030 base mesh, 0.029 "
+              f"at 1.4); gap inertia on the land {f['gap_inertia_land_n_s_m']:+.4f} N s/m")
     r = operating_points(a.scene, a.set, a.bore_length_m)
     print(f"{r['scene']}: L_eff {r['bore_length_eff_m'] * 1e3:.2f} mm, "
           f"m {r['modal_mass_kg']:.3e} kg "
