@@ -83,8 +83,8 @@ def gap_land_integral_m2(bore_radius_m: float, seat_radius_m: float) -> float:
 
     The radial gap's own inertia raises the land's pressure at radius r by ``rho dQ/dt
     ln(b / r) / (2 pi h)``; its force on the land is ``(rho / h) J dQ/dt``: a negative
-    damping ``-(rho / h) J Q_x``, against the bore column's ``rho L_eff Q_x``, so its
-    share of the column's is ``J / (h L_eff)``.
+    damping ``-(rho / h) J Q_x``, against the bore column's ``c_pv rho L_eff Q_x``, so its
+    share of the column's is about ``J / (c_pv h L_eff)``.
     """
     a, b = bore_radius_m, seat_radius_m
     return b * b / 4 - a * a / 2 * math.log(b / a) - a * a / 4
