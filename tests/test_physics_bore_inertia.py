@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
 
 from rom.flow.bore_inertia import END_CORRECTION_RADII, inertia_length_per_area_1_m, load_dp
 from rom.scene import SceneError, load_scene
@@ -92,3 +94,35 @@ def test_the_term_needs_the_modal_model_on_the_rig() -> None:
                                        "fidelity.model": "1d"})
     with pytest.raises(SceneError, match="valve.bore_length_m"):
         load_scene("discharge-30bar", {"valve.bore_length_m": 0.2})
+
+
+@pytest.mark.slow
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(test_pressure_bar=st.floats(1.0, 300.0), bore_length_m=st.floats(1e-4, 5e-2),
+       chamber_m3=st.floats(1e-6, 1e-4), bore_m=st.floats(2e-3, 8e-3))
+def test_rig_runs_with_the_column_over_its_keys_ranges(test_pressure_bar, bore_length_m,
+                                                        chamber_m3, bore_m) -> None:
+    """Random test-rig openings (20 ms) with the column on, over the key's whole range:
+    each runs with finite series and an energy balance within its tolerance, or is
+    refused naming a key; a run that fails to solve is an error, not a result."""
+    from rom.api import run
+    from rom.errors import SolveFailed
+    from rom.results.energy import ENERGY_TOLERANCE_REL
+
+    sc = load_scene("discharge-60bar", {
+        "fidelity.bore_gas_inertia": True, "valve.bore_length_m": bore_length_m,
+        "source.test_pressure_bar": test_pressure_bar, "source.chamber_volume_m3": chamber_m3,
+        "valve.bore_diameter_m": bore_m, "valve.seat_outer_diameter_m": 1.3 * bore_m,
+        "reed.head_diameter_m": max(9e-3, 1.3 * bore_m), "tables.accept_mismatch": True,
+        "tables.extrapolate": True, "run.duration_s": 0.02, "outputs.plots": False})
+    try:
+        out = run(sc, write=False)
+    except (SceneError, SolveFailed) as exc:
+        assert any(k in str(exc) for k in ("source.", "valve.", "run.", "tables.")), exc
+        event(f"refused: {type(exc).__name__}")
+        return
+    event("ran")
+    res = out.result
+    for a in (res.lift_m, res.dp_pa, res.mdot_kg_s, res.fluid_force_n):
+        assert np.isfinite(a).all()
+    assert out.summary["energy_residual_rel"] <= ENERGY_TOLERANCE_REL
