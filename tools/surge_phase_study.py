@@ -225,10 +225,6 @@ def _phases_text(phases: list[dict[str, Any]]) -> str:
                      for p in phases) or "none"
 
 
-def _ms(x: float | None) -> str:
-    return "-" if x is None else f"{x * 1e3:.1f}"
-
-
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     """The study's table: one line per row (``name`` plus :func:`row_of`'s keys, or a
     ``status`` other than ``ok`` and an ``error``)."""
@@ -245,13 +241,14 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
             continue
         f = r["opening_frequency_hz"]
         fr = f"{f[0]:.0f}-{f[1]:.0f}" if f else "-"
+        land = "-" if r["landing_s"] is None else f"{r['landing_s'] * 1e3:.1f}"
         lines.append(
             f"| {r['name']} | {ov} | {_phases_text(r['phases'])} | {r['max_lift_m'] * 1e3:.3f} "
             f"| {r['opening_amplitude_m'] * 1e6:.1f} | {r['opening_intervals']} | {fr} "
             f"| {r['oscillating_share']:.2f} / {r['late_amplitude_m'] * 1e6:.1f} "
             f"| {r['seat_impacts']}/{r['retainer_impacts']} | {r['max_dp_pa'] / 1e5:.3f} "
             f"| {r['end_lift_m'] * 1e6:.1f} | {r['end_dp_pa'] / 1e5:.3f} "
-            f"| {_ms(r['landing_s'])} |")
+            f"| {land} |")
     return "\n".join(lines)
 
 
@@ -390,7 +387,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     rows, series = study(a.scene, a.set, variants, a.out, a.rerun)
     from rom.atomic import write_json
-
     write_json(a.out / "study.json", {"scene": a.scene, "base_overrides": list(a.set),
                                       "rows": rows})
     png = plot_study(rows, series, a.png or a.out / "study.png",
