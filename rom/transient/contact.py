@@ -224,6 +224,35 @@ def contact_force(k: float, delta: float, delta_rate: float, chi: float, v_in: f
     return fc if fc > 0.0 else 0.0
 
 
+def contact_force_tangent(k: float, delta: float, delta_rate: float, chi: float,
+                          v_in: float, floor_coef: float) -> tuple[float, float]:
+    """Tangent stiffness and damping of :func:`contact_force`: ``dF/dd`` and ``dF/dd'``.
+
+    The linear part of the exponential integrator (:mod:`rom.transient.contact_basis`).
+    ``dF/dd'`` is exact; ``dF/dd`` is ``1.5 k d^0.5 (1 + chi d'/v)`` with v held (the
+    floor's own ``d`` dependence, a term in ``d'``, left out), floored at 0: the two
+    agree in a resting contact (``d' = 0``), and any tangent keeps the integrator
+    consistent (what it leaves out is in the loads). Both 0 where the force is (clipped
+    to) 0.
+
+    Returns
+    -------
+    stiffness, damping : float
+        [N/m], [N s/m].
+    """
+    root = math.sqrt(delta)
+    fc = k * delta * root
+    if chi <= 0.0:
+        return (1.5 * k * root if fc > 0.0 else 0.0), 0.0
+    v = max(v_in, floor_coef * delta * math.sqrt(root))
+    if v <= 0.0:
+        return (1.5 * k * root if fc > 0.0 else 0.0), 0.0
+    g = 1.0 + chi * delta_rate / v
+    if fc * g <= 0.0:
+        return 0.0, 0.0
+    return 1.5 * k * root * g, fc * chi / v
+
+
 def squeeze_film_coefficients(structure: Structure, mu_pa_s: float, seat: bool
                               ) -> tuple[np.ndarray, np.ndarray]:
     """Squeeze-film coefficients of the contact strips at seat and retainer.

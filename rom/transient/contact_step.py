@@ -95,3 +95,52 @@ def contact_step_limit(h, y, n, par, st, lam, iq, iv, osc, exc, pen_tol):
                     if lm * h_lim > OMEGA_H:
                         h_lim = OMEGA_H / lm
     return h_lim
+
+
+@kernel_njit
+def contact_step_limit_basis(h, y, z0, fz0, lamz, nz, cmap, par, st, exc, pen_tol):
+    """:func:`contact_step_limit` in the contact basis (:mod:`rom.transient.contact_basis`).
+
+    The same bound per coordinate k, ``|z_k + f_k / lambda_k| min(2, |lambda_k| h)`` (the
+    linear part is stable: tangent stiffness and damping are >= 0), moving point i's gap
+    by ``cmap[side, i, k]`` per unit; ``fz0``: the coordinate loads at the step's start.
+    """
+    nr = int(par[ly.P_NR])
+    nt = int(par[ly.P_NT])
+    phi_c, psi_c, k_seat, k_ret, gap0 = st[4], st[7], st[9], st[10], st[11]
+    for k in range(nz):
+        lm = abs(lamz[k])
+        if lm > 0.0:
+            exc[k] = abs(z0[k] + fz0[k] / lamz[k]) * min(2.0, lm * h)
+        else:
+            exc[k] = abs(fz0[k]) * h
+    h_lim = h
+    for i in range(int(par[ly.P_NC])):
+        w = 0.0
+        for j in range(nr):
+            w += phi_c[i, j] * y[j]
+        v = 0.0
+        for j in range(nt):
+            v += psi_c[i, j] * y[2 * nr + j]
+        for side in range(2):
+            if side == 0:
+                if k_seat[i] <= 0.0:
+                    continue
+                g = w
+            else:
+                if k_ret[i] <= 0.0:
+                    continue
+                g = gap0[i] + v - w
+            if g <= 0.0:
+                continue
+            reach = 0.0
+            for k in range(nz):
+                reach += cmap[side, i, k] * exc[k]
+            if reach < g + pen_tol:
+                continue
+            for k in range(nz):
+                if cmap[side, i, k] * exc[k] > SIGNIFICANT * g:
+                    lm = abs(lamz[k])
+                    if lm * h_lim > OMEGA_H:
+                        h_lim = OMEGA_H / lm
+    return h_lim

@@ -47,25 +47,44 @@ import math
 
 import numpy as np
 
-from rom.jit import kernel_njit, njit
+from rom.jit import njit
 from rom.transient import layout as ly
-from rom.transient.contact_step import contact_step_limit
+from rom.transient.contact_basis import (
+    build_basis,
+    contact_tangents,
+    gradient_norms,
+    needs_rebuild,
+)
+from rom.transient.contact_step import contact_step_limit, contact_step_limit_basis
 from rom.transient.energy_kernel import gas_stage_loads, gas_work_by_parts
+from rom.transient.expint_basis import (
+    dense_basis,
+    project,
+    solution_basis,
+    stage_basis,
+    to_coords,
+)
+from rom.transient.expint_loads import (
+    full_rate,
+    full_rate_basis,
+    loads,
+    loads_basis,
+    mode_tables,
+)
 from rom.transient.expint_steps import (
-    R_B1,
-    R_B4,
-    R_B5,
-    R_D,
     coefficients,
+    coefficients_basis,
     coefficients_real,
     dense,
     dense_film,
+    solution_film,
+    solution_modes,
+    solution_rest,
     stage,
     stage_film,
-    to_state,
 )
 from rom.transient.kernel import (
-    count_extrapolation,
+    accepted_checks,
     film_start_jit,
     rhs,
     state_size_jit,
@@ -76,7 +95,7 @@ from rom.transient.kernel_contact import (
     init_contact_memory,
     update_contact_memory,
 )
-from rom.transient.stop_codes import FAIL_BUDGET, FAIL_DIVERGED, FAIL_GAVE_UP, FAIL_NONFINITE
+from rom.transient.stop_codes import FAIL_BUDGET, FAIL_GAVE_UP, FAIL_NONFINITE
 
 H_FLOOR_S = 1e-14
 """A rejected step shrinking below this gives up the run (``S_FAIL``)."""
@@ -86,58 +105,6 @@ FLUSH_REL = 1e-150
 
 _EXPO = -1.0 / 3.0
 _PI_1, _PI_2 = -0.7 / 3.0, 0.4 / 3.0
-
-@njit(cache=True)
-def mode_tables(par, st):
-    """Per mode (reed then retainer): lambda, the slots of q and qdot, omega, zeta, and
-    whether it is integrated as an oscillator (``Im lambda > 0``)."""
-    nr = int(par[ly.P_NR])
-    nt = int(par[ly.P_NT])
-    nm = nr + nt
-    lam = np.zeros(nm, dtype=np.complex128)
-    iq = np.zeros(nm, dtype=np.int64)
-    iv = np.zeros(nm, dtype=np.int64)
-    om = np.zeros(nm)
-    ze = np.zeros(nm)
-    osc = np.zeros(nm, dtype=np.bool_)
-    for m in range(nm):
-        if m < nr:
-            om[m], ze[m], iq[m], iv[m] = st[0][m], st[1][m], m, nr + m
-        else:
-            j = m - nr
-            om[m], ze[m], iq[m], iv[m] = st[2][j], st[3][j], 2 * nr + j, 2 * nr + nt + j
-        wd = om[m] * math.sqrt(max(1.0 - ze[m] * ze[m], 0.0))
-        lam[m] = complex(-ze[m] * om[m], wd)
-        osc[m] = wd > 0.0
-    return lam, iq, iv, om, ze, osc
-
-
-@kernel_njit
-def full_rate(y, n, nm, iq, iv, om, ze, osc, f0, lam_f, out):
-    """The full time derivative from the loads ``n`` (:func:`_loads`)."""
-    for i in range(y.shape[0]):
-        out[i] = n[i]
-    for k in range(lam_f.shape[0]):
-        out[f0 + k] += lam_f[k] * y[f0 + k]
-    for m in range(nm):
-        if osc[m]:
-            out[iq[m]] = y[iv[m]]
-            out[iv[m]] = n[iv[m]] - 2.0 * ze[m] * om[m] * y[iv[m]] - om[m] ** 2 * y[iq[m]]
-
-
-@kernel_njit
-def _loads(t, y, par, st, fl, gs, src, vin, n, aux, nm, iq, iv, om, ze, osc, f0, lam_f):
-    """:func:`rom.transient.kernel.rhs`, with the linear part of the non-oscillator modes
-    moved into their loads (they are integrated at lambda = 0) and the film forces'
-    frozen linear part ``lam_f F`` taken out of theirs."""
-    rhs(t, y, par, st, fl, gs, src, vin, n, aux)
-    for k in range(lam_f.shape[0]):
-        n[f0 + k] -= lam_f[k] * y[f0 + k]
-    for m in range(nm):
-        if not osc[m]:
-            n[iq[m]] = y[iv[m]]
-            n[iv[m]] += -2.0 * ze[m] * om[m] * y[iv[m]] - om[m] ** 2 * y[iq[m]]
-
 
 @njit(cache=True)
 def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
@@ -200,6 +167,27 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     lam_f = np.zeros(n_e0 - n_core)
     cff = np.zeros((n_e0 - n_core, 14))
     rest = np.flatnonzero(~in_osc)
+    # the contact basis (rom.transient.contact_basis; nz > 0 while in use): every
+    # mechanical state is in it, the rest is the rig's and the energies'
+    rest_b = rest[rest >= 2 * nm]
+    no_osc = np.zeros(nm, dtype=np.bool_)
+    nz = 0
+    kt = np.zeros((2, nc))
+    ct = np.zeros((2, nc))
+    kt0 = np.zeros((2, nc))  # the tangents in the linear part (zeros: the modes alone)
+    ct0 = np.zeros((2, nc))
+    gsq = gradient_norms(par, st)
+    lamz = np.zeros(2 * nm, dtype=np.complex128)
+    wq = np.zeros((2 * nm, nm), dtype=np.complex128)
+    wv = np.zeros((2 * nm, nm), dtype=np.complex128)
+    vq = np.zeros((nm, 2 * nm), dtype=np.complex128)
+    vv = np.zeros((nm, 2 * nm), dtype=np.complex128)
+    cmap = np.zeros((2, nc, 2 * nm))
+    cfb = np.zeros((2 * nm, 16), dtype=np.complex128)
+    fz = np.zeros((5, 2 * nm), dtype=np.complex128)
+    zb = np.zeros(2 * nm, dtype=np.complex128)
+    dz = np.zeros(2 * nm, dtype=np.complex128)
+    excb = np.zeros(2 * nm)
     n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
     t_out = t0 + dt_out * np.arange(n_out)
     y_out = np.zeros((n_out, ny))
@@ -233,126 +221,45 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     kin = np.zeros((4, int(par[ly.P_NC])))  # the contact points at the last accepted state
     init_contact_memory(y, par, st, vin, kin)
     film_relaxation_rates(y, par, st, lam_f)
-    _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core, lam_f)
-    lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
-    stats[ly.S_NRHS] += 1
-    y_out[0] = y
-    aux_out[0] = aux
-    i_out = 1
     h = fixed_step if fixed_step > 0 else min(h_max, 1e-6)
     h_cf = -1.0
+    h_cfb = -1.0
     err_prev = 1.0
-    in_seat = aux[ly.A_NSEAT] > 0
-    in_ret = aux[ly.A_NRET] > 0
-    while t < t1 - 1e-15 * abs(t1) and i_out < n_out + 1:
-        if max_steps > 0 and stats[ly.S_NACC] + stats[ly.S_NREJ] >= max_steps:
-            stats[ly.S_FAIL] = FAIL_BUDGET
-            stats[ly.S_HFAIL] = stats[ly.S_NACC] + stats[ly.S_NREJ]
-            break
-        h_step = h
-        if fixed_step <= 0:
-            h_step = contact_step_limit(h, y, nst[0], par, st, lam, iq, iv, osc, exc,
-                                        pen_tol)
-        if t + h_step > t1:
-            h_step = t1 - t
-        if h_step != h_cf:
-            coefficients(h_step, lam, osc, cf)
-            h_cf = h_step
-        coefficients_real(h_step, lam_f, cff)  # lam_f moves with every accepted step
-        for m in range(nm):
-            if osc[m]:
-                z0[m] = complex(y[iv[m]] - lam[m].real * y[iq[m]], lam[m].imag * y[iq[m]])
-        for s in range(2, 6):
-            stage(s, h_step, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp)
-            stage_film(s, h_step, y, n_core, nst, cff, ytmp)
-            tc = t + (1.0 if s == 4 else 0.5) * h_step
-            par_s[ly.P_NOENERGY] = 1.0 if s < 4 else 0.0
-            _loads(tc, ytmp, par_s, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv, om, ze,
-                   osc, n_core, lam_f)
-            if s >= 4:
-                lift_dp[s - 3, 0], lift_dp[s - 3, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
-        stats[ly.S_NRHS] += 4
-        # the fourth-order solution and the error estimate
-        err = 0.0
-        errlift = 0.0
-        for m in range(nm):
-            if not osc[m]:
-                continue
-            v = iv[m]
-            f1, f4, f5 = nst[0, v], nst[3, v], nst[4, v]
-            z = cf[m, 1] * z0[m] + h_step * (cf[m, 10] * f1 + cf[m, 11] * f4 + cf[m, 12] * f5)
-            to_state(z, m, lam, iq, iv, ynew)
-            ez = h_step * cf[m, 13] * (2.0 * f5 - f1 - f4)
-            eq = ez.imag / lam[m].imag
-            ev = ez.real + lam[m].real * eq
-            sq = atol[iq[m]] + rtol * max(abs(y[iq[m]]), abs(ynew[iq[m]]))
-            sv = atol[v] + rtol * max(abs(y[v]), abs(ynew[v]))
-            err += (eq / sq) ** 2 + (ev / sv) ** 2
-            if m < nr:
-                errlift += phi_b[m] * eq
-        for k in range(rest.shape[0]):
-            i = rest[k]
-            ynew[i] = y[i] + h_step * (R_B1 * nst[0, i] + R_B4 * nst[3, i]
-                                       + R_B5 * nst[4, i])
-            if i >= n_e0:
-                continue
-            e = h_step * R_D * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
-            sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
-            err += (e / sc) ** 2
-            if i < nr:
-                errlift += phi_b[i] * e
-        for k in range(lam_f.shape[0]):
-            i = n_core + k
-            ynew[i] = cff[k, 1] * y[i] + h_step * (cff[k, 10] * nst[0, i] + cff[k, 11] * nst[3, i]
-                                                   + cff[k, 12] * nst[4, i])
-            e = h_step * cff[k, 13] * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
-            sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
-            err += (e / sc) ** 2
-        err = np.sqrt(err / n_core)
-        if fixed_step > 0 or err <= 1.0:
-            # the gas work by parts (rom.transient.energy_kernel; ytmp: the stage at c = 1/2)
-            gas_stage_loads(nr, fl, lift_dp, g_st)
-            ynew[i_gas] = y[i_gas] + gas_work_by_parts(nr, g_st, y, ytmp, ynew, 1.0, ynew)
-            # dense output at every sample inside the accepted step; its outputs with
-            # the contact memory the step used (one evaluation of the loads each)
-            while i_out < n_out and t_out[i_out] <= t + h_step + 1e-15:
-                theta = min((t_out[i_out] - t) / h_step, 1.0)
-                dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
-                dense_film(theta, h_step, y, n_core, nst, lam_f, y_out[i_out])
-                y_out[i_out, i_gas] = y[i_gas] + gas_work_by_parts(nr, g_st, y, ytmp, ynew,
-                                                                   theta, y_out[i_out])
-                rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
-                aux_out[i_out] = aux_s
-                stats[ly.S_NRHS] += 1
-                i_out += 1
-            full_rate(y, nst[0], nm, iq, iv, om, ze, osc, n_core, lam_f, k0)
-            for i in range(ny):
-                yi = ynew[i]
-                if abs(yi) < FLUSH_REL * atol[i]:
-                    yi = 0.0
-                y[i] = yi
-            t += h_step
-            # The contact memory moves only here, at an accepted step; the loads at the
-            # new point (the next step's first stage) are evaluated with it.
-            update_contact_memory(kin, k0, y, h_step, par, st, vin)
-            film_relaxation_rates(y, par, st, lam_f)
-            _loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc, n_core,
-                   lam_f)
-            lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
-            stats[ly.S_NRHS] += 1
-            stats[ly.S_NACC] += 1
-            stats[ly.S_ERRLIFT] += abs(errlift)
-            if h_step < stats[ly.S_HMIN]:
-                stats[ly.S_HMIN] = h_step
-            # aux now holds the outputs at the accepted end point.
-            if not abs(aux[ly.A_LIFT]) <= lift_bound_m:  # NaN fails the test too
-                stats[ly.S_FAIL] = FAIL_DIVERGED
-                stats[ly.S_HFAIL] = aux[ly.A_LIFT]
+    i_out = 1
+    in_seat = False
+    in_ret = False
+    while True:  # the loop's first pass is the start; then once per accepted step
+        # the contact basis: (re)built where the contact the loads hold against the
+        # linear part would bound the next step h (contact_basis.needs_rebuild)
+        touching = contact_tangents(y, par, st, vin, kt, ct)
+        if (touching or nz > 0) and needs_rebuild(h, kt, ct, kt0, ct0, gsq):
+            nz = build_basis(par, st, kt, ct, lamz, wq, wv, vq, vv, cmap) if touching else 0
+            stats[ly.S_NRELIN] += 1 if nz > 0 else 0
+            stats[ly.S_NBASIS_FAIL] += 1 if (touching and nz == 0) else 0
+            # after a refused build kt0 is where it was tried: it is tried again only
+            # once the contact has moved as far from there
+            for i in range(nc):
+                for side in range(2):
+                    kt0[side, i] = kt[side, i] if touching else 0.0
+                    ct0[side, i] = ct[side, i] if touching else 0.0
+            h_cfb = -1.0
+        if nz > 0:
+            loads_basis(t, y, par, st, fl, gs, src, vin, nst[0], aux, iv, n_core, lam_f, kt0,
+                        ct0)
+            project(nst[0], iv, wv, nz, fz[0])
+        else:
+            loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc,
+                  n_core, lam_f)
+        lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
+        stats[ly.S_NRHS] += 1
+        if t == t0:
+            y_out[0] = y
+            aux_out[0] = aux
+            in_seat = aux[ly.A_NSEAT] > 0
+            in_ret = aux[ly.A_NRET] > 0
+        else:
+            if accepted_checks(aux, stats, lift_bound_m):
                 break
-            if aux[ly.A_PENSEAT] > stats[ly.S_MAXPEN_SEAT]:
-                stats[ly.S_MAXPEN_SEAT] = aux[ly.A_PENSEAT]
-            if aux[ly.A_PENRET] > stats[ly.S_MAXPEN_RET]:
-                stats[ly.S_MAXPEN_RET] = aux[ly.A_PENRET]
             now_seat = aux[ly.A_NSEAT] > 0
             now_ret = aux[ly.A_NRET] > 0
             if now_seat and not in_seat:
@@ -364,33 +271,134 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             if i_out < n_out:  # the step ends before sample i_out: count it there
                 seat_max[i_out] = max(seat_max[i_out], aux[ly.A_NSEAT])
                 ret_max[i_out] = max(ret_max[i_out], aux[ly.A_NRET])
-            count_extrapolation(aux, stats)
-            if aux[ly.A_RIGOUT] > stats[ly.S_RIGOUT]:
-                stats[ly.S_RIGOUT] = aux[ly.A_RIGOUT]
-            if fixed_step <= 0:
-                # PI control (Gustafsson 1991; Hairer & Wanner IV.2): the previous
-                # error damps the step's oscillation where stability, not accuracy,
-                # sets it (a resting contact): rejected steps 12.6k -> 2.3k on the
-                # default scene
-                e_pi = max(err, 1e-4)
-                fac = min(5.0, max(0.2, 0.9 * e_pi ** _PI_1 * err_prev ** _PI_2))
-                err_prev = e_pi
-                # a growth below 20 % keeps the step (and its weights, ~2 nm complex
-                # exponentials): it changes the next error by less than 2.1x (h^4)
-                if fac < 1.0 or fac > 1.2:
-                    h = min(h_step * fac, h_max)
-                elif h > h_max:
-                    h = h_max
-        else:
-            stats[ly.S_NREJ] += 1
-            # a NaN estimate (non-finite loads) shrinks the step by the largest factor
-            h = h_step * (max(0.2, 0.9 * err ** _EXPO) if np.isfinite(err) else 0.2)
-            if h < H_FLOOR_S:
-                stats[ly.S_FAIL] = FAIL_GAVE_UP if np.isfinite(err) else FAIL_NONFINITE
-                stats[ly.S_HFAIL] = h
+        if not (t < t1 - 1e-15 * abs(t1) and i_out < n_out + 1):
+            break
+        accepted = False
+        while not accepted:
+            if max_steps > 0 and stats[ly.S_NACC] + stats[ly.S_NREJ] >= max_steps:
+                stats[ly.S_FAIL] = FAIL_BUDGET
+                stats[ly.S_HFAIL] = stats[ly.S_NACC] + stats[ly.S_NREJ]
                 break
+            h_step = h
+            if nz > 0:
+                to_coords(y, iq, iv, wq, wv, nz, zb)
+                if fixed_step <= 0:
+                    h_step = contact_step_limit_basis(h, y, zb, fz[0], lamz, nz, cmap, par, st,
+                                                      excb, pen_tol)
+            elif fixed_step <= 0:
+                h_step = contact_step_limit(h, y, nst[0], par, st, lam, iq, iv, osc, exc,
+                                            pen_tol)
+            if t + h_step > t1:
+                h_step = t1 - t
+            if nz > 0 and h_step != h_cfb:
+                coefficients_basis(h_step, lamz, nz, cfb)
+                h_cfb = h_step
+            if nz == 0 and h_step != h_cf:
+                coefficients(h_step, lam, osc, cf)
+                h_cf = h_step
+            coefficients_real(h_step, lam_f, cff)  # lam_f moves with every accepted step
+            for m in range(nm):
+                if osc[m]:
+                    z0[m] = complex(y[iv[m]] - lam[m].real * y[iq[m]], lam[m].imag * y[iq[m]])
+            for s in range(2, 6):
+                if nz > 0:
+                    stage_basis(s, h_step, y, zb, fz, cfb, nz, iq, iv, vq, vv, dz, ytmp)
+                    stage(s, h_step, y, z0, nst, cf, lam, iq, iv, no_osc, rest_b, ytmp)
+                else:
+                    stage(s, h_step, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp)
+                stage_film(s, h_step, y, n_core, nst, cff, ytmp)
+                tc = t + (1.0 if s == 4 else 0.5) * h_step
+                par_s[ly.P_NOENERGY] = 1.0 if s < 4 else 0.0
+                if nz > 0:
+                    loads_basis(tc, ytmp, par_s, st, fl, gs, src, vin, nst[s - 1], aux, iv,
+                                n_core, lam_f, kt0, ct0)
+                    project(nst[s - 1], iv, wv, nz, fz[s - 1])
+                else:
+                    loads(tc, ytmp, par_s, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv,
+                          om, ze, osc, n_core, lam_f)
+                if s >= 4:
+                    lift_dp[s - 3, 0], lift_dp[s - 3, 1] = aux[ly.A_LIFT], aux[ly.A_DP]
+            stats[ly.S_NRHS] += 4
+            # the fourth-order solution and the error estimate
+            if nz > 0:
+                err, errlift = solution_basis(h_step, y, zb, fz, cfb, nz, iq, iv, vq, vv, dz,
+                                              ynew, atol, rtol, nr, phi_b)
+                e2, l2 = solution_rest(h_step, y, nst, rest_b, n_e0, nr, phi_b, atol, rtol,
+                                       ynew)
+            else:
+                err, errlift = solution_modes(h_step, y, z0, nst, cf, lam, iq, iv, osc, nr,
+                                              phi_b, atol, rtol, ynew)
+                e2, l2 = solution_rest(h_step, y, nst, rest, n_e0, nr, phi_b, atol, rtol, ynew)
+            err += e2 + solution_film(h_step, y, n_core, nst, cff, atol, rtol, ynew)
+            errlift += l2
+            err = np.sqrt(err / n_core)
+            if fixed_step > 0 or err <= 1.0:
+                accepted = True
+            else:
+                stats[ly.S_NREJ] += 1
+                # a NaN estimate (non-finite loads) shrinks the step by the largest factor
+                h = h_step * (max(0.2, 0.9 * err ** _EXPO) if np.isfinite(err) else 0.2)
+                if h < H_FLOOR_S:
+                    stats[ly.S_FAIL] = FAIL_GAVE_UP if np.isfinite(err) else FAIL_NONFINITE
+                    stats[ly.S_HFAIL] = h
+                    break
+        if not accepted:
+            break
+        # the gas work by parts (rom.transient.energy_kernel; ytmp: the stage at c = 1/2)
+        gas_stage_loads(nr, fl, lift_dp, g_st)
+        ynew[i_gas] = y[i_gas] + gas_work_by_parts(nr, g_st, y, ytmp, ynew, 1.0, ynew)
+        # dense output at every sample inside the accepted step; its outputs with
+        # the contact memory the step used (one evaluation of the loads each)
+        while i_out < n_out and t_out[i_out] <= t + h_step + 1e-15:
+            theta = min((t_out[i_out] - t) / h_step, 1.0)
+            if nz > 0:
+                dense_basis(theta, h_step, y, zb, fz, lamz, nz, iq, iv, vq, vv, dz, y_out[i_out])
+                dense(theta, h_step, y, z0, nst, lam, iq, iv, no_osc, rest_b, y_out[i_out])
+            else:
+                dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
+            dense_film(theta, h_step, y, n_core, nst, lam_f, y_out[i_out])
+            y_out[i_out, i_gas] = y[i_gas] + gas_work_by_parts(nr, g_st, y, ytmp, ynew,
+                                                               theta, y_out[i_out])
+            rhs(t_out[i_out], y_out[i_out], par, st, fl, gs, src, vin, dtmp, aux_s)
+            aux_out[i_out] = aux_s
+            stats[ly.S_NRHS] += 1
+            i_out += 1
+        if nz > 0:
+            full_rate_basis(y, nst[0], iq, iv, om, ze, n_core, lam_f, kt0, ct0, par, st, k0)
+            stats[ly.S_NBASIS] += 1
+        else:
+            full_rate(y, nst[0], nm, iq, iv, om, ze, osc, n_core, lam_f, k0)
+        for i in range(ny):
+            yi = ynew[i]
+            if abs(yi) < FLUSH_REL * atol[i]:
+                yi = 0.0
+            y[i] = yi
+        t += h_step
+        stats[ly.S_NACC] += 1
+        stats[ly.S_ERRLIFT] += abs(errlift)
+        if h_step < stats[ly.S_HMIN]:
+            stats[ly.S_HMIN] = h_step
+        if fixed_step <= 0:
+            # PI control (Gustafsson 1991; Hairer & Wanner IV.2): the previous
+            # error damps the step's oscillation where stability, not accuracy,
+            # sets it (a resting contact): rejected steps 12.6k -> 2.3k on the
+            # default scene
+            e_pi = max(err, 1e-4)
+            fac = min(5.0, max(0.2, 0.9 * e_pi ** _PI_1 * err_prev ** _PI_2))
+            err_prev = e_pi
+            # a growth below 20 % keeps the step (and its weights, ~2 nm complex
+            # exponentials): it changes the next error by less than 2.1x (h^4)
+            if fac < 1.0 or fac > 1.2:
+                h = min(h_step * fac, h_max)
+            elif h > h_max:
+                h = h_max
+        # The contact memory moves only here, at an accepted step; the loads at the
+        # new point (the next step's first stage) are evaluated with it (loop's top).
+        update_contact_memory(kin, k0, y, h_step, par, st, vin)
+        film_relaxation_rates(y, par, st, lam_f)
     stats[ly.S_TEND] = t
     for i in range(n_out):
         aux_out[i, ly.A_NSEAT_MAX] = max(seat_max[i], aux_out[i, ly.A_NSEAT])
         aux_out[i, ly.A_NRET_MAX] = max(ret_max[i], aux_out[i, ly.A_NRET])
     return t_out, y_out, aux_out, stats
+

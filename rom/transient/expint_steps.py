@@ -91,6 +91,22 @@ def coefficients_real(h, lam_f, cff):
         _weights(cff, k, eh, p1h, p2h, p3h, e1, p1, p2, p3)
 
 
+@kernel_njit
+def coefficients_basis(h, lamz, nz, cfb):
+    """:func:`coefficients` of the contact basis's first ``nz`` eigenvalues
+    (:mod:`rom.transient.contact_basis`), every one integrated (a zero eigenvalue by the
+    series), with ``e^{X/2} - 1`` and ``e^X - 1`` in columns 14 and 15: the basis
+    integrates increments, ``y = y0 + Re(V dz)``, so that a state at rest stays there
+    to the last bit whatever the eigenvectors' condition number."""
+    for k in range(nz):
+        x = h * lamz[k]
+        eh, p1h, p2h, p3h = phi_functions(0.5 * x)
+        e1, p1, p2, p3 = phi_functions(x)
+        _weights(cfb, k, eh, p1h, p2h, p3h, e1, p1, p2, p3)
+        cfb[k, 14] = 0.5 * x * p1h
+        cfb[k, 15] = x * p1
+
+
 # The same weights at lambda = 0 (the components without an oscillator).
 R_A21, R_A31, R_A32, R_A41, R_A42 = 0.5, 0.0, 0.5, 0.0, 0.5
 R_A51, R_A52, R_A54 = 0.25, 0.125, 0.0
@@ -182,3 +198,60 @@ def dense_film(theta, h, y, f0, nst, lam_f, out):
         b = 2.0 * f1 - 4.0 * f5 + 2.0 * f4
         e, p1, p2, p3 = phi_functions(theta * h * lam_f[k])
         out[i] = e * y[i] + theta * h * (p1 * f1 + theta * p2 * a + 2.0 * theta * theta * p3 * b)
+
+
+@kernel_njit
+def solution_modes(h, y, z0, nst, cf, lam, iq, iv, osc, nr, phi_b, atol, rtol, ynew):
+    """The fourth-order solution of every oscillator mode into ``ynew``; returns the sum
+    of their squared weighted error estimates and the bore lift's error estimate."""
+    err = 0.0
+    errlift = 0.0
+    for m in range(lam.shape[0]):
+        if not osc[m]:
+            continue
+        v = iv[m]
+        f1, f4, f5 = nst[0, v], nst[3, v], nst[4, v]
+        z = cf[m, 1] * z0[m] + h * (cf[m, 10] * f1 + cf[m, 11] * f4 + cf[m, 12] * f5)
+        to_state(z, m, lam, iq, iv, ynew)
+        ez = h * cf[m, 13] * (2.0 * f5 - f1 - f4)
+        eq = ez.imag / lam[m].imag
+        ev = ez.real + lam[m].real * eq
+        sq = atol[iq[m]] + rtol * max(abs(y[iq[m]]), abs(ynew[iq[m]]))
+        sv = atol[v] + rtol * max(abs(y[v]), abs(ynew[v]))
+        err += (eq / sq) ** 2 + (ev / sv) ** 2
+        if m < nr:
+            errlift += phi_b[m] * eq
+    return err, errlift
+
+
+@kernel_njit
+def solution_rest(h, y, nst, rest, n_e0, nr, phi_b, atol, rtol, ynew):
+    """:func:`solution_modes` of the components without an oscillator (lambda = 0); the
+    energy quadratures (from ``n_e0`` on) are not error-controlled."""
+    err = 0.0
+    errlift = 0.0
+    for k in range(rest.shape[0]):
+        i = rest[k]
+        ynew[i] = y[i] + h * (R_B1 * nst[0, i] + R_B4 * nst[3, i] + R_B5 * nst[4, i])
+        if i >= n_e0:
+            continue
+        e = h * R_D * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
+        sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+        err += (e / sc) ** 2
+        if i < nr:
+            errlift += phi_b[i] * e
+    return err, errlift
+
+
+@kernel_njit
+def solution_film(h, y, f0, nst, cff, atol, rtol, ynew):
+    """:func:`solution_modes` of the film forces ``y[f0 + k]`` (real lambdas, weights ``cff``)."""
+    err = 0.0
+    for k in range(cff.shape[0]):
+        i = f0 + k
+        ynew[i] = cff[k, 1] * y[i] + h * (cff[k, 10] * nst[0, i] + cff[k, 11] * nst[3, i]
+                                          + cff[k, 12] * nst[4, i])
+        e = h * cff[k, 13] * (2.0 * nst[4, i] - nst[0, i] - nst[3, i])
+        sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+        err += (e / sc) ** 2
+    return err

@@ -24,6 +24,7 @@ from rom.transient import layout as ly
 from rom.transient.kernel_contact import contact_loads
 from rom.transient.lookup import bilinear_weights, blend, grid_cell, table_excess
 from rom.transient.rig_kernel import chamber_flux_scale, rig_rates, rig_states
+from rom.transient.stop_codes import FAIL_DIVERGED
 
 # The formulas shared with the Python side, compiled for the kernel's scalars: one
 # definition each (rom.structure.area, rom.transient.lookup, the state's blocks in
@@ -228,3 +229,21 @@ def structure_fits(st, nr, nt, nc):
     return (st[9].shape[0] == nc and st[10].shape[0] == nc and st[11].shape[0] == nc
             and st[12].shape[0] == nc and st[13].shape[0] == nc and st[14].shape[0] == nc
             and st[15].shape[0] == nc and st[16].shape[0] == nc and st[17].shape[0] == nc)
+
+
+@kernel_njit
+def accepted_checks(aux, stats, lift_bound_m):
+    """The counters of an accepted step from the outputs ``aux`` at its end point; True
+    when its lift is beyond the bound (a diverged run: ``S_FAIL`` set)."""
+    if not abs(aux[ly.A_LIFT]) <= lift_bound_m:  # NaN fails the test too
+        stats[ly.S_FAIL] = FAIL_DIVERGED
+        stats[ly.S_HFAIL] = aux[ly.A_LIFT]
+        return True
+    if aux[ly.A_PENSEAT] > stats[ly.S_MAXPEN_SEAT]:
+        stats[ly.S_MAXPEN_SEAT] = aux[ly.A_PENSEAT]
+    if aux[ly.A_PENRET] > stats[ly.S_MAXPEN_RET]:
+        stats[ly.S_MAXPEN_RET] = aux[ly.A_PENRET]
+    count_extrapolation(aux, stats)
+    if aux[ly.A_RIGOUT] > stats[ly.S_RIGOUT]:
+        stats[ly.S_RIGOUT] = aux[ly.A_RIGOUT]
+    return False

@@ -65,8 +65,10 @@ S_NACC, S_NREJ, S_NRHS, S_ERRLIFT, S_MAXPEN_SEAT, S_MAXPEN_RET, S_IMP_SEAT, S_IM
 S_OOR, S_HMIN, S_FAIL = 8, 9, 10
 S_LIFT_BELOW_STEPS, S_LIFT_BELOW_MAX, S_LIFT_ABOVE_STEPS, S_LIFT_ABOVE_MAX = 11, 12, 13, 14
 S_DP_ABOVE_STEPS, S_DP_ABOVE_MAX, S_TEND, S_HFAIL = 15, 16, 17, 18
-# S_RIGOUT: the largest A_RIGOUT of any accepted step (> 0: the run failed).
-S_RIGOUT, N_STATS = 19, 20
+# S_RIGOUT: the largest A_RIGOUT of any accepted step (> 0: the run failed). S_NBASIS: accepted
+# steps in the contact basis (rom.transient.contact_basis), S_NRELIN: its builds,
+# S_NBASIS_FAIL: builds refused (the run went on with the modes alone).
+S_RIGOUT, S_NBASIS, S_NRELIN, S_NBASIS_FAIL, N_STATS = 19, 20, 21, 22, 23
 
 
 def rig_start(nr: int, nt: int) -> int:
