@@ -151,16 +151,17 @@ def test_pressed_contact_does_not_collapse_the_step(free_asm) -> None:
     """A unit mass pressed onto the seat by a constant 10 N, lying at its static
     penetration after a slow approach (v_in = 1 um/s). Linearised there, the contact has
     stiffness w_c^2 = 1.5 k d_s^0.5 and damping c = chi k d_s^1.5 / v_in = chi F / v_in:
-    without the floor c = 6.3e6 1/s, an overdamped pair whose fast eigenvalue -c bounds
-    DP5's step by 3.3 / c; with the floor the damping is zeta_max times critical and
-    the eigenvalues have |s| = w_c (70 rad/s)."""
+    without the floor c = 6.3e6 1/s, an overdamped pair whose fast eigenvalue -c bounded
+    an explicit step by 3.3 / c; with the floor the damping is zeta_max times critical and
+    the eigenvalues have |s| = w_c (70 rad/s). Both are in the integrator's linear part now
+    (rom.transient.contact_basis): neither bounds the step, which the constant load lets
+    grow to the largest step (1 ms) after the first ones."""
     e_t = 0.7
     chi = restitution_chi(e_t)
     f0 = 10.0
     v_slow = 1e-6
     t_end = 0.1
     d_s = (f0 / K_HC) ** (2 / 3)               # static penetration, 4.6 mm
-    w_c = np.sqrt(1.5 * K_HC * np.sqrt(d_s))   # contact frequency there
     counts = {}
     for floor in (True, False):
         par, st, fl = one_dof(free_asm, k_seat=K_HC, chi=chi, floor=floor)
@@ -172,10 +173,11 @@ def test_pressed_contact_does_not_collapse_the_step(free_asm) -> None:
         assert not stats[ly.S_FAIL]
         assert y[-1, 0] == pytest.approx(-d_s, rel=1e-3)  # it stays where the load holds it
         counts[floor] = stats[ly.S_NACC]
-    # With the floor: the step is DP5's for |s| = w_c, ~3.3 / w_c, or the largest step
-    # (1 ms) where that is smaller: allow twice that. Without it, at least t_end c / 3.3.
-    assert counts[True] <= 2 * t_end * max(w_c / 3.3, 1e3)
-    assert counts[False] >= t_end * chi * f0 / v_slow / 3.4
+    # t_end / (1 ms) = 100 steps at the largest step; allow twice that (the first steps
+    # grow from 1 us by at most 5x each: 6 of them). An explicit treatment of the
+    # floorless contact needed at least t_end c / 3.3 = 1.9e5.
+    for floor in (True, False):
+        assert counts[floor] <= 2 * t_end / 1e-3
 
 
 def test_contact_memory_moves_only_as_the_law_says() -> None:

@@ -75,13 +75,15 @@ def solution_basis(h, y, z0, fz, cfb, nz, iq, iv, vq, vv, dz, ynew, atol, rtol, 
         f1, f4, f5 = fz[0, k], fz[3, k], fz[4, k]
         dz[k] = cfb[k, 15] * z0[k] + h * (cfb[k, 10] * f1 + cfb[k, 11] * f4 + cfb[k, 12] * f5)
     add_increment(y, dz, iq, iv, vq, vv, nz, ynew)
+    for k in range(nz):  # dz now holds the coordinates' error estimates
+        dz[k] = h * cfb[k, 13] * (2.0 * fz[4, k] - fz[0, k] - fz[3, k])
     err = 0.0
     errlift = 0.0
     for a in range(iq.shape[0]):
         eq = 0.0
         ev = 0.0
         for k in range(nz):
-            ez = h * cfb[k, 13] * (2.0 * fz[4, k] - fz[0, k] - fz[3, k])
+            ez = dz[k]
             eq += vq[a, k].real * ez.real - vq[a, k].imag * ez.imag
             ev += vv[a, k].real * ez.real - vv[a, k].imag * ez.imag
         i, j = iq[a], iv[a]

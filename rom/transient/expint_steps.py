@@ -84,11 +84,21 @@ def coefficients(h, lam, osc, cf):
 
 @kernel_njit
 def coefficients_real(h, lam_f, cff):
-    """:func:`coefficients` of the film forces, whose lambdas are real (``cff`` real)."""
+    """:func:`coefficients` of the film forces, whose lambdas are real (``cff`` real).
+
+    Most strips relax at the same rate (``-1 / tau_min`` wherever the gap is wide): a
+    row equal to the last one computed is copied (the same floats; the phi functions
+    of every strip at every step were a fifth of a step's cost)."""
+    k_last = -1
     for k in range(lam_f.shape[0]):
+        if k_last >= 0 and lam_f[k] == lam_f[k_last]:
+            for c in range(14):
+                cff[k, c] = cff[k_last, c]
+            continue
         eh, p1h, p2h, p3h = phi_functions(0.5 * h * lam_f[k])
         e1, p1, p2, p3 = phi_functions(h * lam_f[k])
         _weights(cff, k, eh, p1h, p2h, p3h, e1, p1, p2, p3)
+        k_last = k
 
 
 @kernel_njit
@@ -190,13 +200,18 @@ def stage_film(s, h, y, f0, nst, cff, ytmp):
 
 @kernel_njit
 def dense_film(theta, h, y, f0, nst, lam_f, out):
-    """:func:`dense` of the film forces ``y[f0 + k]`` (real lambdas ``lam_f``)."""
+    """:func:`dense` of the film forces ``y[f0 + k]`` (real lambdas ``lam_f``; equal
+    lambdas share their phi functions, :func:`coefficients_real`)."""
+    lam_last = 1.0  # no film relaxes at a positive rate
+    e, p1, p2, p3 = 1.0, 1.0, 0.5, 1.0 / 6.0
     for k in range(lam_f.shape[0]):
         i = f0 + k
         f1, f4, f5 = nst[0, i], nst[3, i], nst[4, i]
         a = 4.0 * f5 - 3.0 * f1 - f4
         b = 2.0 * f1 - 4.0 * f5 + 2.0 * f4
-        e, p1, p2, p3 = phi_functions(theta * h * lam_f[k])
+        if lam_f[k] != lam_last:
+            e, p1, p2, p3 = phi_functions(theta * h * lam_f[k])
+            lam_last = lam_f[k]
         out[i] = e * y[i] + theta * h * (p1 * f1 + theta * p2 * a + 2.0 * theta * theta * p3 * b)
 
 
