@@ -61,6 +61,21 @@ of a state's scale per step at most)."""
 
 
 @njit(cache=True)
+def basis_arrays(nm, nc):
+    """Work arrays of the basis for nm modes and nc points: ``lamz, wq, wv, vq, vv, cmap,
+    kc, cc`` (:func:`build_basis`), the weights ``cfb`` (16 columns,
+    :func:`rom.transient.expint_steps.coefficients_basis`), the coordinate loads of the
+    five stages ``fz``, two coordinate vectors and the step limit's excursions."""
+    c = np.complex128
+    return (np.zeros(2 * nm, dtype=c), np.zeros((2 * nm, nm), dtype=c),
+            np.zeros((2 * nm, nm), dtype=c), np.zeros((nm, 2 * nm), dtype=c),
+            np.zeros((nm, 2 * nm), dtype=c), np.zeros((2, nc, 2 * nm + 1)),
+            np.zeros((nm, nm)), np.zeros((nm, nm)), np.zeros((2 * nm, 16), dtype=c),
+            np.zeros((5, 2 * nm), dtype=c), np.zeros(2 * nm, dtype=c),
+            np.zeros(2 * nm, dtype=c), np.zeros(2 * nm))
+
+
+@njit(cache=True)
 def gradient_norms(par, st):
     """``|g_i|^2`` of every point's seat (row 0) and retainer (row 1) penetration."""
     nr = int(par[ly.P_NR])
@@ -88,7 +103,7 @@ def contact_tangents(y, par, st, vin, kt, ct):
     Returns
     -------
     bool
-        Whether any point touches.
+        Whether any point has a tangent (touches with a force that does not vanish).
     """
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
@@ -102,11 +117,11 @@ def contact_tangents(y, par, st, vin, kt, ct):
         if w < 0.0 and k_seat[i] > 0.0:
             kt[0, i], ct[0, i] = contact_force_tangent_jit(k_seat[i], -w, -wd, chi, vin[0, i],
                                                            a_seat[i])
-            touching = True
         g = gap0[i] + v - w
         if g < 0.0 and k_ret[i] > 0.0:
             kt[1, i], ct[1, i] = contact_force_tangent_jit(k_ret[i], -g, wd - vd, chi,
                                                            vin[1, i], a_ret[i])
+        if kt[0, i] > 0.0 or ct[0, i] > 0.0 or kt[1, i] > 0.0 or ct[1, i] > 0.0:
             touching = True
     return touching
 
@@ -125,14 +140,15 @@ def needs_rebuild(h, kt, ct, kt0, ct0, gsq):
 
 
 @njit(cache=True)
-def build_basis(par, st, kt, ct, lamz, wq, wv, vq, vv, cmap):
+def build_basis(par, st, kt, ct, lamz, wq, wv, vq, vv, cmap, kc, cc):
     """Diagonalise the linear part with the contact tangents ``kt, ct`` (module docstring).
 
     Writes the integrated eigenvalues ``lamz``, the rows ``wq, wv`` (positions and rates
     to coordinates; the loads act on the rates only), the columns ``vq, vv``
     (coordinates to positions and rates, a conjugate pair's column doubled), and
     ``cmap[side, i, k]``, how much coordinate k moves point i's seat (side 0) and
-    retainer (side 1) gap per unit.
+    retainer (side 1) gap per unit (its last column: the row's largest entry); ``kc,
+    cc``: ``K_c`` and ``C_c`` (n x n, for :func:`contact_linear_loads`).
 
     Returns
     -------
@@ -145,13 +161,8 @@ def build_basis(par, st, kt, ct, lamz, wq, wv, vq, vv, cmap):
     nc = int(par[ly.P_NC])
     n = nr + nt
     phi_c, psi_c = st[4], st[7]
-    stiff = np.zeros((n, n))
-    damp = np.zeros((n, n))
-    for a in range(n):
-        om = st[0][a] if a < nr else st[2][a - nr]
-        ze = st[1][a] if a < nr else st[3][a - nr]
-        stiff[a, a] = om * om
-        damp[a, a] = 2.0 * ze * om
+    kc[:, :] = 0.0
+    cc[:, :] = 0.0
     grad = np.zeros(n)
     for s in range(2):
         for i in range(nc):
@@ -164,8 +175,15 @@ def build_basis(par, st, kt, ct, lamz, wq, wv, vq, vv, cmap):
             for a in range(n):
                 for b in range(n):
                     gg = grad[a] * grad[b]
-                    stiff[a, b] += kt[s, i] * gg
-                    damp[a, b] += ct[s, i] * gg
+                    kc[a, b] += kt[s, i] * gg
+                    cc[a, b] += ct[s, i] * gg
+    stiff = kc.copy()
+    damp = cc.copy()
+    for a in range(n):
+        om = st[0][a] if a < nr else st[2][a - nr]
+        ze = st[1][a] if a < nr else st[3][a - nr]
+        stiff[a, a] += om * om
+        damp[a, a] += 2.0 * ze * om
     scale = np.ones(n)
     for a in range(n):
         if stiff[a, a] > 0.0:
@@ -206,7 +224,10 @@ def build_basis(par, st, kt, ct, lamz, wq, wv, vq, vv, cmap):
         nz += 1
     if n_pos != n_neg:  # a real matrix's complex eigenvalues come in conjugate pairs
         return 0
+    last = cmap.shape[2] - 1  # the largest entry of each row, for a quick bound
     for i in range(nc):
+        cmap[0, i, last] = 0.0
+        cmap[1, i, last] = 0.0
         for k in range(nz):
             w = 0.0j
             for j in range(nr):
@@ -216,26 +237,19 @@ def build_basis(par, st, kt, ct, lamz, wq, wv, vq, vv, cmap):
                 v += psi_c[i, j] * vq[nr + j, k]
             cmap[0, i, k] = abs(w)
             cmap[1, i, k] = abs(v - w)
+            cmap[0, i, last] = max(cmap[0, i, last], cmap[0, i, k])
+            cmap[1, i, last] = max(cmap[1, i, last], cmap[1, i, k])
     return nz
 
 
 @kernel_njit
-def contact_linear_loads(y, n, iv, kt, ct, par, st, sign):
+def contact_linear_loads(y, n, iq, iv, kc, cc, sign):
     """Add back to the modal loads ``n`` what the contact basis's linear part takes out:
     ``K_c x + C_c x'`` times ``sign`` (the loads are ``f(y) - A y``; -1 turns loads back
-    into the full rate), point by point (no matrix)."""
-    nr = int(par[ly.P_NR])
-    nt = int(par[ly.P_NT])
-    phi_c, psi_c = st[4], st[7]
-    for i in range(int(par[ly.P_NC])):
-        if kt[0, i] == 0.0 and ct[0, i] == 0.0 and kt[1, i] == 0.0 and ct[1, i] == 0.0:
-            continue
-        w, wd, v, vd = point_kinematics(i, y, nr, nt, phi_c, psi_c)
-        # seat: penetration -w, gradient -Phi_i, so (K_c x)_j = k w phi_ij
-        fs = sign * (kt[0, i] * w + ct[0, i] * wd)
-        # retainer: penetration d = w - v (gap0 is constant: in N, not in A), g = (Phi, -Psi)
-        fr = sign * (kt[1, i] * (w - v) + ct[1, i] * (wd - vd))
-        for j in range(nr):
-            n[iv[j]] += phi_c[i, j] * (fs + fr)
-        for j in range(nt):
-            n[iv[nr + j]] -= psi_c[i, j] * fr
+    into the full rate); ``kc, cc`` from :func:`build_basis`."""
+    m = iq.shape[0]
+    for a in range(m):
+        f = 0.0
+        for b in range(m):
+            f += kc[a, b] * y[iq[b]] + cc[a, b] * y[iv[b]]
+        n[iv[a]] += sign * f

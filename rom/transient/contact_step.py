@@ -103,17 +103,21 @@ def contact_step_limit_basis(h, y, z0, fz0, lamz, nz, cmap, par, st, exc, pen_to
 
     The same bound per coordinate k, ``|z_k + f_k / lambda_k| min(2, |lambda_k| h)`` (the
     linear part is stable: tangent stiffness and damping are >= 0), moving point i's gap
-    by ``cmap[side, i, k]`` per unit; ``fz0``: the coordinate loads at the step's start.
+    by ``cmap[side, i, k]`` per unit (last column: the row's largest, which bounds the
+    reach of a point quickly); ``fz0``: the coordinate loads at the step's start.
     """
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
     phi_c, psi_c, k_seat, k_ret, gap0 = st[4], st[7], st[9], st[10], st[11]
+    exc_sum = 0.0
     for k in range(nz):
         lm = abs(lamz[k])
         if lm > 0.0:
             exc[k] = abs(z0[k] + fz0[k] / lamz[k]) * min(2.0, lm * h)
         else:
             exc[k] = abs(fz0[k]) * h
+        exc_sum += exc[k]
+    last = cmap.shape[2] - 1
     h_lim = h
     for i in range(int(par[ly.P_NC])):
         w = 0.0
@@ -131,8 +135,8 @@ def contact_step_limit_basis(h, y, z0, fz0, lamz, nz, cmap, par, st, exc, pen_to
                 if k_ret[i] <= 0.0:
                     continue
                 g = gap0[i] + v - w
-            if g <= 0.0:
-                continue
+            if g <= 0.0 or cmap[side, i, last] * exc_sum < g + pen_tol:
+                continue  # in contact, or out of reach whatever the coordinates' share
             reach = 0.0
             for k in range(nz):
                 reach += cmap[side, i, k] * exc[k]

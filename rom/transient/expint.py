@@ -29,12 +29,15 @@ from being jumped over by :mod:`rom.transient.contact_step`.
 
 Components without an oscillator (the rig's gas states, and any mode with ``omega sqrt(1
 - zeta^2) = 0``, whose linear part is then added to its loads) are integrated by the
-same formulas at ``lambda = 0``, where the method is a classical fourth-order Runge-
-Kutta method. The squeeze-film forces, ``F' = (c v / h^3 - F) / tau(h)``, have the
-real lambda ``-1 / tau`` evaluated at the step's start and frozen over it
-(:func:`rom.transient.kernel_contact.film_relaxation_rates`), the rest of their rate (``c v / (tau
-h^3)`` and tau's change within the step) in their loads: their relaxation, down to
-``tau_min``, then does not bound the step either (default scene: 59053 -> 37846 steps).
+same formulas at ``lambda = 0`` (classical fourth-order Runge-Kutta). The squeeze-film
+forces, ``F' = (c v / h^3 - F) / tau(h)``, have the real lambda ``-1 / tau`` frozen at the
+step's start (:func:`rom.transient.kernel_contact.film_relaxation_rates`), the rest of
+their rate in their loads (default scene: 59053 -> 37846 steps).
+
+While a contact point touches, the linear part is the whole mechanical block with the
+contact's tangent stiffness and damping, diagonalised (:mod:`rom.transient.contact_basis`;
+stages in :mod:`rom.transient.expint_basis`): a resting contact then no longer bounds the
+step (default scene: 37846 -> 11707 steps, 22472 -> 3882 of them resting on the retainer).
 
 Subnormal floats: a decayed mode's coordinates are flushed to zero once they are
 below ``FLUSH_REL`` times their absolute tolerance (arithmetic on subnormal floats is
@@ -50,6 +53,7 @@ import numpy as np
 from rom.jit import njit
 from rom.transient import layout as ly
 from rom.transient.contact_basis import (
+    basis_arrays,
     build_basis,
     contact_tangents,
     gradient_norms,
@@ -172,22 +176,11 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     rest_b = rest[rest >= 2 * nm]
     no_osc = np.zeros(nm, dtype=np.bool_)
     nz = 0
-    kt = np.zeros((2, nc))
-    ct = np.zeros((2, nc))
-    kt0 = np.zeros((2, nc))  # the tangents in the linear part (zeros: the modes alone)
-    ct0 = np.zeros((2, nc))
+    # kt0, ct0: the tangents in the linear part (zeros: the modes alone)
+    kt, ct, kt0, ct0 = (np.zeros((2, nc)), np.zeros((2, nc)), np.zeros((2, nc)),
+                        np.zeros((2, nc)))
     gsq = gradient_norms(par, st)
-    lamz = np.zeros(2 * nm, dtype=np.complex128)
-    wq = np.zeros((2 * nm, nm), dtype=np.complex128)
-    wv = np.zeros((2 * nm, nm), dtype=np.complex128)
-    vq = np.zeros((nm, 2 * nm), dtype=np.complex128)
-    vv = np.zeros((nm, 2 * nm), dtype=np.complex128)
-    cmap = np.zeros((2, nc, 2 * nm))
-    cfb = np.zeros((2 * nm, 16), dtype=np.complex128)
-    fz = np.zeros((5, 2 * nm), dtype=np.complex128)
-    zb = np.zeros(2 * nm, dtype=np.complex128)
-    dz = np.zeros(2 * nm, dtype=np.complex128)
-    excb = np.zeros(2 * nm)
+    lamz, wq, wv, vq, vv, cmap, kc, cc, cfb, fz, zb, dz, excb = basis_arrays(nm, nc)
     n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
     t_out = t0 + dt_out * np.arange(n_out)
     y_out = np.zeros((n_out, ny))
@@ -228,24 +221,28 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     i_out = 1
     in_seat = False
     in_ret = False
+    kt0_set = False  # kt0, ct0 hold tangents (of the basis, or of a refused build)
     while True:  # the loop's first pass is the start; then once per accepted step
-        # the contact basis: (re)built where the contact the loads hold against the
-        # linear part would bound the next step h (contact_basis.needs_rebuild)
+        # the contact basis: (re)built where the contact the loads hold against the linear
+        # part would bound the next step h (contact_basis.needs_rebuild); without a contact
+        # the modes alone (per mode: no dense algebra); after a refused build kt0 holds
+        # the tangents tried, tried again once the contact has moved as far from there
         touching = contact_tangents(y, par, st, vin, kt, ct)
-        if (touching or nz > 0) and needs_rebuild(h, kt, ct, kt0, ct0, gsq):
-            nz = build_basis(par, st, kt, ct, lamz, wq, wv, vq, vv, cmap) if touching else 0
+        rebuild = touching and needs_rebuild(h, kt, ct, kt0, ct0, gsq)
+        if rebuild or (kt0_set and not touching):
+            nz = (build_basis(par, st, kt, ct, lamz, wq, wv, vq, vv, cmap, kc, cc) if rebuild
+                  else 0)
             stats[ly.S_NRELIN] += 1 if nz > 0 else 0
-            stats[ly.S_NBASIS_FAIL] += 1 if (touching and nz == 0) else 0
-            # after a refused build kt0 is where it was tried: it is tried again only
-            # once the contact has moved as far from there
+            stats[ly.S_NBASIS_FAIL] += 1 if (rebuild and nz == 0) else 0
             for i in range(nc):
                 for side in range(2):
-                    kt0[side, i] = kt[side, i] if touching else 0.0
-                    ct0[side, i] = ct[side, i] if touching else 0.0
+                    kt0[side, i] = kt[side, i] if rebuild else 0.0
+                    ct0[side, i] = ct[side, i] if rebuild else 0.0
+            kt0_set = rebuild
             h_cfb = -1.0
         if nz > 0:
-            loads_basis(t, y, par, st, fl, gs, src, vin, nst[0], aux, iv, n_core, lam_f, kt0,
-                        ct0)
+            loads_basis(t, y, par, st, fl, gs, src, vin, nst[0], aux, iq, iv, n_core, lam_f, kc,
+                        cc)
             project(nst[0], iv, wv, nz, fz[0])
         else:
             loads(t, y, par, st, fl, gs, src, vin, nst[0], aux, nm, iq, iv, om, ze, osc,
@@ -310,8 +307,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 tc = t + (1.0 if s == 4 else 0.5) * h_step
                 par_s[ly.P_NOENERGY] = 1.0 if s < 4 else 0.0
                 if nz > 0:
-                    loads_basis(tc, ytmp, par_s, st, fl, gs, src, vin, nst[s - 1], aux, iv,
-                                n_core, lam_f, kt0, ct0)
+                    loads_basis(tc, ytmp, par_s, st, fl, gs, src, vin, nst[s - 1], aux, iq,
+                                iv, n_core, lam_f, kc, cc)
                     project(nst[s - 1], iv, wv, nz, fz[s - 1])
                 else:
                     loads(tc, ytmp, par_s, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv,
@@ -364,7 +361,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             stats[ly.S_NRHS] += 1
             i_out += 1
         if nz > 0:
-            full_rate_basis(y, nst[0], iq, iv, om, ze, n_core, lam_f, kt0, ct0, par, st, k0)
+            full_rate_basis(y, nst[0], iq, iv, om, ze, n_core, lam_f, kc, cc, k0)
             stats[ly.S_NBASIS] += 1
         else:
             full_rate(y, nst[0], nm, iq, iv, om, ze, osc, n_core, lam_f, k0)
@@ -379,10 +376,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
         if h_step < stats[ly.S_HMIN]:
             stats[ly.S_HMIN] = h_step
         if fixed_step <= 0:
-            # PI control (Gustafsson 1991; Hairer & Wanner IV.2): the previous
-            # error damps the step's oscillation where stability, not accuracy,
-            # sets it (a resting contact): rejected steps 12.6k -> 2.3k on the
-            # default scene
+            # PI control (Gustafsson 1991; Hairer & Wanner IV.2): the previous error damps
+            # the step's oscillation where stability, not accuracy, sets it
             e_pi = max(err, 1e-4)
             fac = min(5.0, max(0.2, 0.9 * e_pi ** _PI_1 * err_prev ** _PI_2))
             err_prev = e_pi

@@ -71,17 +71,18 @@ def loads(t, y, par, st, fl, gs, src, vin, n, aux, nm, iq, iv, om, ze, osc, f0, 
 
 
 @kernel_njit
-def loads_basis(t, y, par, st, fl, gs, src, vin, n, aux, iv, f0, lam_f, kt, ct):
+def loads_basis(t, y, par, st, fl, gs, src, vin, n, aux, iq, iv, f0, lam_f, kc, cc):
     """:func:`loads` with the contact basis's linear part: the film forces' ``lam_f F`` out,
-    ``K_c x + C_c x'`` (tangents ``kt, ct``) back into the modal loads."""
+    ``K_c x + C_c x'`` (``kc, cc``: :func:`rom.transient.contact_basis.build_basis`) back
+    into the modal loads."""
     rhs(t, y, par, st, fl, gs, src, vin, n, aux)
     for k in range(lam_f.shape[0]):
         n[f0 + k] -= lam_f[k] * y[f0 + k]
-    contact_linear_loads(y, n, iv, kt, ct, par, st, 1.0)
+    contact_linear_loads(y, n, iq, iv, kc, cc, 1.0)
 
 
 @kernel_njit
-def full_rate_basis(y, n, iq, iv, om, ze, f0, lam_f, kt, ct, par, st, out):
+def full_rate_basis(y, n, iq, iv, om, ze, f0, lam_f, kc, cc, out):
     """The full time derivative from the loads ``n`` of :func:`loads_basis`."""
     for i in range(y.shape[0]):
         out[i] = n[i]
@@ -90,4 +91,4 @@ def full_rate_basis(y, n, iq, iv, om, ze, f0, lam_f, kt, ct, par, st, out):
     for m in range(iq.shape[0]):
         out[iq[m]] = y[iv[m]]
         out[iv[m]] = n[iv[m]] - 2.0 * ze[m] * om[m] * y[iv[m]] - om[m] ** 2 * y[iq[m]]
-    contact_linear_loads(y, out, iv, kt, ct, par, st, -1.0)
+    contact_linear_loads(y, out, iq, iv, kc, cc, -1.0)
