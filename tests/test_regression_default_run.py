@@ -20,7 +20,10 @@ the exponential integrator (rom.transient.expint) replaced DP5: n_steps 59087 ->
 the printed figures unchanged (on the 24-point scene before the film: 59086 -> 41116,
 lift RMS error against the converged 24/6/128-point reference 1.027e-3 of max lift
 before and after); the film forces' relaxation -1/tau integrated exactly as their linear
-part: n_steps 59053 -> 37846, the printed figures unchanged.
+part: n_steps 59053 -> 37846, the printed figures unchanged; the linearised contact
+(tangent stiffness and damping of the touching points) in the integrator's linear part
+(rom.transient.contact_basis): n_steps 37846 -> 11760 (resting on the retainer, 31-107
+ms: 22472 -> 3882), the printed figures unchanged.
 """
 
 from __future__ import annotations
@@ -41,4 +44,4 @@ def test_default_run_figures_are_unchanged() -> None:
     assert s["peak_mdot_kg_s"] == pytest.approx(12.123e-3, abs=0.5e-6)
     assert s["mass_kg"] == pytest.approx(1.1742e-3, abs=0.5e-7)
     assert s["open_duration_s"] == pytest.approx(153.52e-3, abs=0.5e-5)
-    assert s["n_steps"] == 37846
+    assert s["n_steps"] == 11760

@@ -218,7 +218,7 @@ class RunSection:
         "steps the scene should need at most, run.duration_s * max(1 / run.max_step_s, "
         "omega / 1 * max(1, (1e-5 / run.rtol)^(1/3))) with omega the fastest of the highest "
         "kept mode and the contact frequency (rom.transient.simulate.expected_steps; the "
-        "shipped scenes take 11-23 % of that figure, a tenth of the budget). Must allow "
+        "shipped scenes take 5-11 % of that figure, a hundredth of the budget). Must allow "
         "run.duration_s / run.max_step_s", lo=0)
 
 

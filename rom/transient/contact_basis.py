@@ -55,6 +55,12 @@ contact_force_tangent_jit = kernel_njit(inline="always")(contact_force_tangent)
 RELIN = 1.0
 """Largest ``h sqrt(dK)`` and ``h dC`` of the contact left in the loads (module docstring)."""
 
+MODES_MAX = 40
+"""Most modes (reed + retainer) the basis is built for: a build costs ``O((2n)^3)``, 0.28
+ms at the default's 11 modes and about 0.2 s at the full-order reference's 107, where it
+would cost more than the steps it saves; such a run keeps the modes alone
+(:func:`rom.transient.expint.integrate` builds none)."""
+
 COND_MAX = 1e8
 """Largest condition number of the scaled eigenvectors (rounding: ``COND_MAX`` eps ~ 2e-8
 of a state's scale per step at most)."""

@@ -37,7 +37,7 @@ their rate in their loads (default scene: 59053 -> 37846 steps).
 While a contact point touches, the linear part is the whole mechanical block with the
 contact's tangent stiffness and damping, diagonalised (:mod:`rom.transient.contact_basis`;
 stages in :mod:`rom.transient.expint_basis`): a resting contact then no longer bounds the
-step (default scene: 37846 -> 11707 steps, 22472 -> 3882 of them resting on the retainer).
+step (default scene: 37846 -> 11760 steps, 22472 -> 3882 of them resting on the retainer).
 
 Subnormal floats: a decayed mode's coordinates are flushed to zero once they are
 below ``FLUSH_REL`` times their absolute tolerance (arithmetic on subnormal floats is
@@ -53,6 +53,7 @@ import numpy as np
 from rom.jit import njit
 from rom.transient import layout as ly
 from rom.transient.contact_basis import (
+    MODES_MAX,
     basis_arrays,
     build_basis,
     contact_tangents,
@@ -171,8 +172,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     lam_f = np.zeros(n_e0 - n_core)
     cff = np.zeros((n_e0 - n_core, 14))
     rest = np.flatnonzero(~in_osc)
-    # the contact basis (rom.transient.contact_basis; nz > 0 while in use): every
-    # mechanical state is in it, the rest is the rig's and the energies'
+    # the contact basis (nz > 0 while in use): every mechanical state in it, the rest too
     rest_b = rest[rest >= 2 * nm]
     no_osc = np.zeros(nm, dtype=np.bool_)
     nz = 0
@@ -221,13 +221,13 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     i_out = 1
     in_seat = False
     in_ret = False
-    kt0_set = False  # kt0, ct0 hold tangents (of the basis, or of a refused build)
+    kt0_set, use_basis = False, nm <= MODES_MAX  # kt0, ct0 set: of the basis or a refusal
     while True:  # the loop's first pass is the start; then once per accepted step
         # the contact basis: (re)built where the contact the loads hold against the linear
         # part would bound the next step h (contact_basis.needs_rebuild); without a contact
         # the modes alone (per mode: no dense algebra); after a refused build kt0 holds
         # the tangents tried, tried again once the contact has moved as far from there
-        touching = contact_tangents(y, par, st, vin, kt, ct)
+        touching = use_basis and contact_tangents(y, par, st, vin, kt, ct)
         rebuild = touching and needs_rebuild(h, kt, ct, kt0, ct0, gsq)
         if rebuild or (kt0_set and not touching):
             nz = (build_basis(par, st, kt, ct, lamz, wq, wv, vq, vv, cmap, kc, cc) if rebuild

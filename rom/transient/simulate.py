@@ -44,7 +44,8 @@ def expected_steps(asm: Assembled) -> float:
     the default tolerance: ``duration * max(1 / max_step_s, omega / OMEGA_H)``. A
     tighter ``run.rtol`` shrinks the steps the error estimate sets (an O(h^3) estimate:
     h ~ rtol^(1/3)), so below 1e-5 the contact term grows by ``(1e-5 / rtol)^(1/3)``.
-    The shipped scenes take 11 to 23 % of it (discharge-60bar: 37,846 of 172,990).
+    The shipped scenes take 5 to 11 % of it (discharge-60bar: 11,760 of 172,890; 22 % before
+    the contact joined the linear part, :mod:`rom.transient.contact_basis`).
     """
     from rom.transient.contact_step import OMEGA_H
 
