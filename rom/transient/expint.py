@@ -172,7 +172,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     lam_f = np.zeros(n_e0 - n_core)
     cff = np.zeros((n_e0 - n_core, 14))
     rest = np.flatnonzero(~in_osc)
-    # the contact basis (nz > 0 while in use): every mechanical state in it, the rest too
+    # the contact basis (nz > 0 while in use) holds every mechanical state; rest_b: the others
     rest_b = rest[rest >= 2 * nm]
     no_osc = np.zeros(nm, dtype=np.bool_)
     nz = 0
