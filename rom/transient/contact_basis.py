@@ -55,10 +55,11 @@ contact_force_tangent_jit = kernel_njit(inline="always")(contact_force_tangent)
 RELIN = 1.0
 """Largest ``h sqrt(dK)`` and ``h dC`` of the contact left in the loads (module docstring)."""
 
-MODES_MAX = 40
+MODES_MAX = 16
 """Most modes (reed + retainer) the basis is built for: a build costs ``O((2n)^3)``, 0.28
-ms at the default's 11 modes and about 0.2 s at the full-order reference's 107, where it
-would cost more than the steps it saves; such a run keeps the modes alone
+ms at the default's 11 modes; at 19 (16 reed modes) its ~230 builds cost more than the
+steps they save (bench: 0.81 s CPU against 0.74 s with the modes alone), at the full-order
+reference's 107 a build takes ~0.2 s. Such a run keeps the modes alone
 (:func:`rom.transient.expint.integrate` builds none)."""
 
 COND_MAX = 1e8
