@@ -202,6 +202,8 @@ def build_basis(par, st, kt, ct, lamz, wq, wv, vq, vv, cmap, kc, cc):
         for b in range(n):
             amat[n + a, b] = -stiff[a, b] / scale[b]
             amat[n + a, n + b] = -damp[a, b]
+    if not np.all(np.isfinite(amat)):  # a diverged state: the run's own checks stop it
+        return 0
     lam, vec = np.linalg.eig(amat)
     if not np.all(np.isfinite(lam)):
         return 0
