@@ -84,6 +84,9 @@ LEVELS: dict[str, FsiLevel] = {
     "corner": _level(1.0, corner_cell_ratio=0.25),
     "corner-half": _level(1.0, corner_cell_ratio=0.125),
     "corner-fine": _level(1.4, corner_cell_ratio=0.25),
+    # the quarter at resolution 2: with corner and corner-fine a triplet at a constant
+    # refinement ratio of about 1.4 in every cell, corner cells included (for a GCI)
+    "corner-finer": _level(2.0, corner_cell_ratio=0.25),
     # the diagnosis of the damping's resolution dependence (docs/openfoam_fsi.md): the
     # previous reference's settings (upwind, one outer corrector) and one change each
     "upwind-o1-mesh": _upwind(0.7),
