@@ -56,6 +56,34 @@ def markdown_table(figures: dict[str, dict[str, float]], against: str = "base") 
     return "\n".join(rows) + f"\n\nwindow: 0 to {', '.join(sorted(t_end))} ms"
 
 
+GCI_KEYS = (("frequency_hz", "frequency / Hz", 1.0), ("damping_ratio", "damping ratio", 1.0),
+            ("gas_damping_ratio", "damping ratio of the gas force", 1.0),
+            ("first_swing_m", "first swing / um", 1e6),
+            ("mean_mdot_kg_s", "mean mdot / (g/s)", 1e3))
+
+
+def gci_table(figures: dict[str, dict[str, float]], triplet: list[str]) -> str:
+    """Three-mesh estimate (Celik et al. 2008: observed order, extrapolation, GCI) of each
+    figure over ``triplet`` (fine, medium, coarse level names), with the representative
+    cell size h = (1 / cells)^(1/2) of the 2-D wedge (markdown)."""
+    from rom.grid_convergence import grid_convergence
+
+    if len(triplet) != 3 or any(n not in figures for n in triplet):
+        raise SystemExit(f"--gci {','.join(triplet)}: allowed three level names among "
+                         f"{', '.join(figures)} (fine,medium,coarse)")
+    h = tuple(float(figures[n]["n_cells"]) ** -0.5 for n in triplet)
+    rows = [f"GCI over {', '.join(triplet)} (fine to coarse; h ratios {h[1] / h[0]:.3f}, "
+            f"{h[2] / h[1]:.3f}, h = cells^-1/2)", "",
+            "| figure | fine | medium | coarse | kind | order | extrapolated | GCI fine |",
+            "|---|---|---|---|---|---|---|---|"]
+    for key, label, scale in GCI_KEYS:
+        v = tuple(figures[n][key] * scale for n in triplet)
+        g = grid_convergence(v, h)
+        rows.append(f"| {label} | {v[0]:.5g} | {v[1]:.5g} | {v[2]:.5g} | {g.kind} | "
+                    f"{g.order:.3g} | {g.extrapolated:.5g} | {g.gci_fine * 100:.3g} % |")
+    return "\n".join(rows)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default="fsi-disk")
@@ -71,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--until", type=float, default=None, metavar="T_S",
                     help="with --table: every level's figures up to this time, read from its "
                          "case folder (levels still running included: one common window)")
+    ap.add_argument("--gci", default=None, metavar="FINE,MEDIUM,COARSE",
+                    help="with --table: also the three-mesh estimate (order, extrapolated "
+                         "value, GCI) of each figure over these levels")
     args = ap.parse_args(argv)
     if args.table:
         if args.until is None:
@@ -79,6 +110,9 @@ def main(argv: list[str] | None = None) -> int:
             figs = {name: oscillation_figures(read_history(Path(args.work) / name), args.until)
                     for name in args.levels.split(",") if (Path(args.work) / name).is_dir()}
         print(markdown_table(figs, args.against))
+        if args.gci:
+            print()
+            print(gci_table(figs, args.gci.split(",")))
         return 0
     scene = load_scene(args.scene)
     if args.end_time is not None:
