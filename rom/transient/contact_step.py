@@ -24,6 +24,8 @@ the step; where that matters the stages see it (error control).
 
 from __future__ import annotations
 
+import math
+
 from rom.jit import kernel_njit
 from rom.transient import layout as ly
 
@@ -47,6 +49,22 @@ def _excursion(m, h, y, n, lam, iq, iv, osc):
 
 
 @kernel_njit
+def _gaps(i, y, nr, nt, st):
+    """Gaps of contact point ``i`` to the seat and to the retainer [m] at state ``y``; inf
+    on a side without a contact spring there (nothing to touch)."""
+    phi_c, psi_c, k_seat, k_ret, gap0 = st[4], st[7], st[9], st[10], st[11]
+    w = 0.0
+    for j in range(nr):
+        w += phi_c[i, j] * y[j]
+    v = 0.0
+    for j in range(nt):
+        v += psi_c[i, j] * y[2 * nr + j]
+    g_seat = w if k_seat[i] > 0.0 else math.inf
+    g_ret = gap0[i] + v - w if k_ret[i] > 0.0 else math.inf
+    return g_seat, g_ret
+
+
+@kernel_njit
 def contact_step_limit(h, y, n, par, st, lam, iq, iv, osc, exc, pen_tol):
     """The largest step <= h that cannot jump over a contact deeper than ``pen_tol``.
 
@@ -56,28 +74,16 @@ def contact_step_limit(h, y, n, par, st, lam, iq, iv, osc, exc, pen_tol):
     """
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
-    phi_c, psi_c, k_seat, k_ret, gap0 = st[4], st[7], st[9], st[10], st[11]
+    phi_c, psi_c = st[4], st[7]
     for m in range(nr + nt):
         exc[m] = _excursion(m, h, y, n, lam, iq, iv, osc)
     h_lim = h
     for i in range(int(par[ly.P_NC])):
-        w = 0.0
-        for j in range(nr):
-            w += phi_c[i, j] * y[j]
-        v = 0.0
-        for j in range(nt):
-            v += psi_c[i, j] * y[2 * nr + j]
+        g_seat, g_ret = _gaps(i, y, nr, nt, st)
         for side in range(2):
-            if side == 0:
-                if k_seat[i] <= 0.0:
-                    continue
-                g = w
-            else:
-                if k_ret[i] <= 0.0:
-                    continue
-                g = gap0[i] + v - w
-            if g <= 0.0:
-                continue  # in contact: the stages see its force
+            g = g_seat if side == 0 else g_ret
+            if g <= 0.0 or g == math.inf:
+                continue  # in contact (the stages see its force), or no spring there
             reach = 0.0
             for j in range(nr):
                 reach += abs(phi_c[i, j]) * exc[j]
@@ -108,7 +114,6 @@ def contact_step_limit_basis(h, y, z0, fz0, lamz, nz, cmap, par, st, exc, pen_to
     """
     nr = int(par[ly.P_NR])
     nt = int(par[ly.P_NT])
-    phi_c, psi_c, k_seat, k_ret, gap0 = st[4], st[7], st[9], st[10], st[11]
     exc_sum = 0.0
     for k in range(nz):
         lm = abs(lamz[k])
@@ -120,23 +125,11 @@ def contact_step_limit_basis(h, y, z0, fz0, lamz, nz, cmap, par, st, exc, pen_to
     last = cmap.shape[2] - 1
     h_lim = h
     for i in range(int(par[ly.P_NC])):
-        w = 0.0
-        for j in range(nr):
-            w += phi_c[i, j] * y[j]
-        v = 0.0
-        for j in range(nt):
-            v += psi_c[i, j] * y[2 * nr + j]
+        g_seat, g_ret = _gaps(i, y, nr, nt, st)
         for side in range(2):
-            if side == 0:
-                if k_seat[i] <= 0.0:
-                    continue
-                g = w
-            else:
-                if k_ret[i] <= 0.0:
-                    continue
-                g = gap0[i] + v - w
-            if g <= 0.0 or cmap[side, i, last] * exc_sum < g + pen_tol:
-                continue  # in contact, or out of reach whatever the coordinates' share
+            g = g_seat if side == 0 else g_ret
+            if g <= 0.0 or g == math.inf or cmap[side, i, last] * exc_sum < g + pen_tol:
+                continue  # in contact, no spring there, or out of reach whatever the share
             reach = 0.0
             for k in range(nz):
                 reach += cmap[side, i, k] * exc[k]
