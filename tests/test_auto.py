@@ -225,11 +225,12 @@ def test_static_contact_lift_by_hand():
 
 
 def test_one_mode_cannot_hold_the_reed_on_the_retainer():
-    # held on the retainer the reed's free bending length shrinks: one mode misses it by
-    # far more than any tolerance auto takes; the scene's own modes by definition not at all
+    # held on the retainer the reed's free bending length shrinks: one mode misses it
+    # (measured 4.3 % under the 3.8 mm valve's 3.9 N peak force, 1.8 % under twice that),
+    # so a 1 % tolerance keeps more; the scene's own modes by definition not at all
     sc = load_scene("discharge-60bar")
     e = estimate_inputs(sc)
     held = est.held_lift_errors(e.reed_omega_rad_s, e.reed_phi_bore, e.reed_phi_contact,
                                 e.gap_m, e.force_max_n, 8, 1e4 * e.k_bore_n_m)
-    assert held[0] > 0.5 and held[-1] == 0.0
-    assert choose(sc, 0.1, e).settings["fidelity.reed_modes"] > 1
+    assert held[0] > 0.01 and held[-1] == 0.0
+    assert choose(sc, 0.01, e).settings["fidelity.reed_modes"] > 1

@@ -111,3 +111,19 @@ def test_1d_damping_has_the_published_shape() -> None:
     seat, ret = b[r < 0.01].max(), b[r > 0.99].max()
     assert seat > 10 * middle and ret > 10 * middle
     assert seat < ret
+
+
+@pytest.mark.parametrize(("duration_s", "interval_s"), [(0.18, 1e-5), (0.16, 1e-5),
+                                                        (2e-3, 1e-6), (0.1, 3e-5)])
+def test_output_times_keep_the_last_sample_as_the_kernel_does(duration_s, interval_s) -> None:
+    """The scipy models' sample grid is the modal kernel's: floor(T / dt + 1e-9) + 1 samples
+    (np.arange(0, 0.18 + dt / 2, 1e-5) ends one ulp past 0.18, and a filter t <= T dropped
+    the last sample), with the last one at T exactly when T / dt is an integer."""
+    from rom.baseline.sampling import output_times
+
+    t = output_times(duration_s, interval_s)
+    n = int(np.floor(duration_s / interval_s + 1e-9)) + 1
+    assert t.size == n and t[0] == 0.0 and t[-1] <= duration_s
+    np.testing.assert_allclose(np.diff(t), interval_s, rtol=1e-9)
+    if abs(duration_s / interval_s - round(duration_s / interval_s)) < 1e-9:
+        assert t[-1] == duration_s

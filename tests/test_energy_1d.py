@@ -103,7 +103,10 @@ def test_varying_mass_term_closes_the_balance_of_a_force_free_reed(monkeypatch) 
     is exact on every step but those holding a kink, where it errs by at most ``h``
     times the power's jump there (h <= the solver's max_step); summed over the kinks
     crossed."""
-    base = load_scene("discharge-60bar")
+    # the constant-curvature retainer (exponent 2) concentrates m(x)'s growth in the last
+    # 1.5 % of the lift, where this test's tolerance resolves the term best; the term's
+    # balance does not depend on the profile
+    base = load_scene("discharge-60bar", {"retainer.profile_exponent": 2.0})
     prm = one_dof_parameters(base)
     c_s, c_r, a_s, a_r, gap = prm.film_strips
     # A spring of 1e-20 N/m (not 0: the films' atol is scaled by it) changes v by

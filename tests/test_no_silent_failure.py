@@ -95,7 +95,7 @@ def test_the_1d_automatic_budget_is_ten_times_its_expected_steps() -> None:
 
 
 def test_a_budget_below_the_free_flight_steps_is_refused() -> None:
-    with pytest.raises(SceneError, match=re.escape("allowed 0 (automatic) or >= 8000")):
+    with pytest.raises(SceneError, match=re.escape("allowed 0 (automatic) or >= 9000")):
         load_scene(None, {"run.max_steps": 100})
 
 
@@ -195,15 +195,16 @@ def test_the_cli_refuses_a_tiny_max_step_before_running(tmp_path, capsys) -> Non
 
 def test_an_initial_lift_pressing_into_the_retainer_is_refused() -> None:
     # the compliant clamp's static shape touches the retainer next to its land edge
-    # from about 0.04 mm bore lift on (measured: 1 point at 0.05 mm)
-    sc = load_scene(None, {"source.kind": "free", "initial.bore_lift_m": 1e-4})
+    # from about 0.31 mm bore lift on (0.49 x_max on the exponent-1.5 profile,
+    # tools/calibrate_retainer_profile.py)
+    sc = load_scene(None, {"source.kind": "free", "initial.bore_lift_m": 4e-4})
     with pytest.raises(SceneError) as exc:
         assemble(sc)
     msg = str(exc.value)
-    assert "initial.bore_lift_m = 0.0001 starts the reed inside a contact" in msg
+    assert "initial.bore_lift_m = 0.0004 starts the reed inside a contact" in msg
     assert "the retainer" in msg
     hi = float(msg.split("Allowed for this scene: >= 0 and <= ")[1].split(" m")[0])
-    assert 0.0 < hi < 1e-4
+    assert 0.0 < hi < 4e-4
     # the largest lift allowed starts free: no contact force in the first sample
     res = simulate(sc.with_changes({"initial.bore_lift_m": 0.999 * hi,
                                     "run.duration_s": 1e-4}))
@@ -313,8 +314,8 @@ def test_a_surge_of_no_pressure_has_no_impacts() -> None:
 
 def test_the_cli_refuses_a_start_inside_a_contact_before_running(tmp_path, capsys) -> None:
     out = tmp_path / "out"
-    assert main(["run", "--out", str(out), "--set", "initial.bore_lift_m=1e-4"]) == 2
+    assert main(["run", "--out", str(out), "--set", "initial.bore_lift_m=4e-4"]) == 2
     captured = capsys.readouterr()
     assert "running" not in captured.out  # refused by the check before the run
-    assert "initial.bore_lift_m = 0.0001 starts the reed inside a contact" in captured.err
+    assert "initial.bore_lift_m = 0.0004 starts the reed inside a contact" in captured.err
     assert not out.exists()

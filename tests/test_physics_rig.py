@@ -122,12 +122,12 @@ def test_line_plus_chamber_energy_balance(rig_run) -> None:
 def test_emptying_line_follows_the_isentrope() -> None:
     """With (almost) no supply the line's gas expands isentropically: T_line(p_line) is
     CoolProp's isentrope from the test pressure at the gas temperature."""
-    # a small line (15 cm^3) so that it empties far within the run
+    # a small line (8 cm^3) so that it empties far within the run
     sc = load_scene(None, {"run.duration_s": DURATION, "source.decompression_area_m2": 1e-15,
-                           "source.line_volume_m3": 1.5e-5})
+                           "source.line_volume_m3": 8e-6})
     asm, t, y, aux = _integrate(sc)
     p_line, t_line = aux[:, ly.A_PLINE], aux[:, ly.A_TLINE]
-    assert p_line[-1] < 0.7 * p_line[0]  # it really expanded (61 -> 41 bar, -30 K)
+    assert p_line[-1] < 0.7 * p_line[0]  # it really expanded
     st = make_state(sc.gas.fluid)
     st.update(CoolProp.PT_INPUTS, float(p_line[0]), sc.gas.temperature_k)
     s0 = st.smass()

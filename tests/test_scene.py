@@ -56,11 +56,11 @@ BAD = [
     pytest.param("run.rtol", math.nan, ["run.rtol", "nan", "finite"], id="nan"),
     pytest.param("fidelity.model", "3d", ["fidelity.model", "'3d'", "modal", "1d"],
                  id="bad-choice"),
-    pytest.param("valve.seat_outer_diameter_m", 5e-3,
-                 ["valve.seat_outer_diameter_m", "0.005", "valve.bore_diameter_m"],
+    pytest.param("valve.seat_outer_diameter_m", 3e-3,
+                 ["valve.seat_outer_diameter_m", "0.003", "valve.bore_diameter_m"],
                  id="seat-inside-bore"),
-    pytest.param("valve.seat_outer_diameter_m", 6e-3,
-                 ["valve.seat_outer_diameter_m", "0.006", "must exceed"], id="seat-equals-bore"),
+    pytest.param("valve.seat_outer_diameter_m", 3.8e-3,
+                 ["valve.seat_outer_diameter_m", "0.0038", "must exceed"], id="seat-equals-bore"),
     pytest.param("retainer.land_length_m", 15e-3,
                  ["retainer.land_length_m", "0.015", "before the seat"], id="land-beyond-seat"),
 ]
@@ -149,7 +149,7 @@ def test_with_changes_returns_new_scene(scene) -> None:
     new = scene.with_changes({"reed.thickness_m": 0.3e-3, "run.duration_s": 0.01})
     assert new is not scene
     assert new.reed.thickness_m == 0.3e-3 and new.run.duration_s == 0.01
-    assert scene.reed.thickness_m == 0.25e-3 and scene.run.duration_s == 0.16
+    assert scene.reed.thickness_m == 0.25e-3 and scene.run.duration_s == 0.18
     assert scene.to_dict() == before
     # Untouched keys carry over, and integers given for floats become floats.
     assert new.retainer == scene.retainer

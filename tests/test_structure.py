@@ -40,8 +40,10 @@ def rigid(scene):
 
 @pytest.fixture(scope="module")
 def rigid_clamp(scene):
-    """Rigid retainer and a rigid clamp (the beam theory of the 2/3 first contact)."""
-    sc = scene.with_changes({"fidelity.retainer": "rigid", "reed.clamp_effective_length_m": 0.0})
+    """Rigid retainer, rigid clamp and a constant-curvature retainer (profile exponent 2):
+    the beam theory of the 2/3 first contact."""
+    sc = scene.with_changes({"fidelity.retainer": "rigid", "reed.clamp_effective_length_m": 0.0,
+                             "retainer.profile_exponent": 2.0})
     return sc, build_structure(sc)
 
 
@@ -132,12 +134,12 @@ def test_tip_compliance_matches_unit_load_integral(scene, mounted: bool) -> None
     # (L - s_c)^2 / k_theta more (nothing for a rigid clamp).
     w_ref += (length - clamp) ** 2 / clamp_stiffness_n_m_rad(scene, mounted=mounted)
     # The FE model integrates EI(s) with 4 Gauss points per element across the
-    # neck/head kink and the sqrt-shaped tip. Sign (derived): a displacement FE
-    # model is stiffer than the continuum (its compliance is a minimum of the
-    # complementary energy over a subspace), so w_fe < w_ref, up to round-off.
-    # Size: a regression bound, not derived: it guards the planform quadrature of
-    # EI(s) and the mesh stations (measured -1.7e-5 free, -5.2e-5 mounted).
-    assert w_fe <= w_ref * (1.0 + 1e-9)
+    # neck/head kink and the sqrt-shaped tip. With an exactly integrated EI a
+    # displacement FE model is stiffer than the continuum (w_fe < w_ref), but the
+    # Gauss rule is not exact on the sqrt-shaped tip, so the sign is not guaranteed:
+    # on the 3.8 mm bore's mesh stations w_fe exceeds w_ref by 8e-6 (free), on the
+    # 6 mm bore's it was 1.7e-5 below. Size: a regression bound, not derived: it
+    # guards the planform quadrature of EI(s) and the mesh stations.
     assert w_fe == pytest.approx(w_ref, rel=1e-4)
 
 
@@ -195,7 +197,9 @@ def test_compliant_clamp_touches_the_retainer_next_to_the_land_edge(rigid) -> No
     # round-off: the bore solve errs by ~eps cond(K) ~ 1e-16 * 1e9
     assert p_touch[0] == pytest.approx(float(st.retainer_gap_m[0]) / w1, rel=1e-6)
     ratio = float(p_touch[0]) * w_b / sc.retainer.lift_at_bore_m
-    assert ratio < 0.2, ratio  # measured 0.11, the rigid clamp's 0.665
+    # before the rigid clamp's 2/3 of constant-curvature theory (measured 0.49 on the
+    # scene's exponent-1.5 profile, 0.11 on a constant-curvature one)
+    assert ratio < 2.0 / 3.0, ratio
     assert solve_static(st, 1.01 * float(p_touch[0])).active[0]
 
 
@@ -309,10 +313,20 @@ def test_contact_geometry_consistent(scene) -> None:
     assert st.contact_s_m[0] - 0.5 * st.contact_ds_m[0] == pytest.approx(st.clamp_end_s_m)
     assert st.contact_s_m[-1] + 0.5 * st.contact_ds_m[-1] == pytest.approx(
         scene.reed.free_length_m)
-    # Over the bore axis the strip is entirely bore (plate fraction 0); on the neck,
+    # Over the bore axis the strip's plate fraction is the part of the reed's width
+    # outside the bore's chord, 1 - chord / width: between the chord at the strip's
+    # centre and at its far edge (the point lies within ds/2 of the axis); on the neck,
     # far from the seat, entirely plate (fraction 1).
     axis = np.argmin(np.abs(st.contact_s_m - st.planform.bore_axis_s_m))
-    assert st.plate_fraction[axis] < 0.4
+    r_b = 0.5 * scene.valve.bore_diameter_m
+    off = abs(st.contact_s_m[axis] - st.planform.bore_axis_s_m)
+    width = st.planform.width_m(st.contact_s_m[axis])
+
+    def chord(d: float) -> float:
+        return 2.0 * np.sqrt(max(r_b**2 - d**2, 0.0))
+
+    hi = 1.0 - chord(off + 0.5 * st.contact_ds_m[axis]) / width
+    assert 1.0 - chord(0.0) / width - 1e-12 <= st.plate_fraction[axis] <= hi + 1e-12
     assert st.plate_fraction[0] == 1.0
     # The retainer gap at the point nearest the bore axis is close to lift_at_bore
     # (quadratic profile, point offset by < ds/2 from the axis).

@@ -241,7 +241,7 @@ def test_a_failing_scene_is_a_failed_row_and_exit_1(tmp_path, capsys) -> None:
     # the second row's valve is not the one the table was built for: its resource check
     # (done up front for the first row only) fails in the worker, a failed row
     out = tmp_path / "s.h5"
-    rc = main(["sweep", "--grid", SHORT, "--grid", "valve.bore_diameter_m=6e-3,3.8e-3",
+    rc = main(["sweep", "--grid", SHORT, "--grid", "valve.bore_diameter_m=3.8e-3,3.5e-3",
                "--jobs", "1", "--out", str(out), "--no-progress"])
     assert rc == 1
     text = capsys.readouterr().out

@@ -47,8 +47,8 @@ def test_shipped_scenes_match_their_tables(name: str) -> None:
     ("gas.fluid", "Air", "gas"),
     ("gas.temperature_k", 300.0, "T0_K"),
     ("gas.ambient_pressure_pa", 1.0e5, "p1_pa"),
-    ("valve.bore_diameter_m", 6.1e-3, "bore_diameter_m"),
-    ("valve.seat_outer_diameter_m", 8.2e-3, "seat_outer_diameter_m"),
+    ("valve.bore_diameter_m", 3.9e-3, "bore_diameter_m"),
+    ("valve.seat_outer_diameter_m", 5.2e-3, "seat_outer_diameter_m"),
     ("reed.head_diameter_m", 9.5e-3, "reed_head_diameter_m"),
 ])
 def test_table_mismatch_is_refused(key: str, value, table_key: str) -> None:
@@ -92,20 +92,20 @@ def test_prescribed_pressure_beyond_table_is_refused(tmp_path) -> None:
     msg = str(err.value)
     assert "source.csv" in msg and "p0.csv" in msg
     assert "1e+08" in msg  # the largest value
-    assert "760000" in msg  # what the table covers: dp up to 7.6 bar
+    assert "900000" in msg  # what the table covers: dp up to 9 bar
     assert "tables.extrapolate" in msg
     with pytest.raises(SceneError, match="source.csv"):
         simulate(sc)  # refused before the integration
 
 
 def test_surge_beyond_table_is_refused() -> None:
-    with pytest.raises(SceneError, match=re.escape("source.surge_dp_max_pa = 900000.0")):
-        check_scene_resources(load_scene("discharge-surge", {"source.surge_dp_max_pa": 9e5}))
+    with pytest.raises(SceneError, match=re.escape("source.surge_dp_max_pa = 1000000.0")):
+        check_scene_resources(load_scene("discharge-surge", {"source.surge_dp_max_pa": 10e5}))
 
 
 def test_allowed_extrapolation_is_recorded(tmp_path) -> None:
     p1 = 101325.0
-    dp = 10e5  # 2.4 bar beyond the table's 7.6 bar
+    dp = 10e5  # 1 bar beyond the table's 9 bar
     sc = _prescribed_scene(tmp_path, p1 + dp, {"tables.extrapolate": True})
     res = simulate(sc)
     table_dp_max = float(check_scene_resources(sc).table.dp_pa[-1])

@@ -22,6 +22,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from rom import load_scene, simulate
+from rom.scene import parse_override
 
 TEST_BAR = np.array([10.0, 30.0, 60.0, 120.0])
 DP_MAX_BAR = np.array([0.47, 1.4, 3.4, 7.6])
@@ -54,13 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-fit", action="store_true",
                     help="only print the predictions of the scene's parameters")
     args = ap.parse_args(argv)
-    overrides = {}
-    for item in args.set:
-        key, _, value = item.partition("=")
-        try:
-            overrides[key] = float(value)
-        except ValueError:  # a string key, e.g. tables.file
-            overrides[key] = value
+    # the CLI's own parser: numbers, booleans and strings as `flapper run --set` reads them
+    overrides = dict(parse_override(item) for item in args.set)
     scene = load_scene(args.scene, overrides)
     s = scene.source
     x = np.log([s.solenoid_area_m2, s.line_volume_m3])

@@ -33,6 +33,7 @@ import numpy as np
 from rom.baseline import energy1d
 from rom.baseline.events import counting_radau, integrate_with_contact_events
 from rom.baseline.rig_1d import Rig1D
+from rom.baseline.sampling import output_times
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
 from rom.results.energy import energy_note
@@ -308,9 +309,7 @@ def simulate_1d(scene: Scene) -> Result:
     rig0 = rig.initial() if rig is not None else [0.0] * 5
     y0 = np.array([x0, scene.initial.bore_velocity_m_s, *rig0, 0.0, 0.0,
                    *[0.0] * energy1d.N_ENERGY])
-    t_eval = np.arange(0.0, scene.run.duration_s + 0.5 * scene.run.output_interval_s,
-                       scene.run.output_interval_s)
-    t_eval = t_eval[t_eval <= scene.run.duration_s]
+    t_eval = output_times(scene.run.duration_s, scene.run.output_interval_s)
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
     accepted = [0]

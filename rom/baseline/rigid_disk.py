@@ -26,6 +26,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import DOP853, solve_ivp
 
+from rom.baseline.sampling import output_times
 from rom.errors import SolveFailed
 from rom.flow.forcing import build_fluid_grids
 from rom.results.energy import EnergyBalance, energy_note
@@ -103,8 +104,7 @@ def simulate_rigid_disk(scene: Scene) -> Result:
         return np.array([y[1], acc, mdot])
 
     run = scene.run
-    t_eval = np.arange(0.0, run.duration_s + 0.5 * run.output_interval_s, run.output_interval_s)
-    t_eval = t_eval[t_eval <= run.duration_s]
+    t_eval = output_times(run.duration_s, run.output_interval_s)
     y0 = np.array([scene.initial.bore_lift_m, scene.initial.bore_velocity_m_s, 0.0])
     setup = time.perf_counter() - t_setup
     accepted = [0]
