@@ -103,7 +103,7 @@ def test_assembled_table_marks_failed_points(tmp_path, monkeypatch):
 
 
 def test_shipped_cfd_table_is_physical():
-    """tables/reference_discharge_axisymmetric.h5: the corner-refined CFD batch.
+    """tables/reference_valve_axisymmetric.h5: the corner-refined CFD batch of the 3.8 mm valve.
 
     Every point converged (the reader refuses a table with unconverged points), and they
     must be physical: a flow coefficient of a choked or subsonic radial gap between 0.4
@@ -111,13 +111,16 @@ def test_shipped_cfd_table_is_physical():
     """
     from rom.resources import tables_dir
 
-    t = read_table(tables_dir() / "reference_discharge_axisymmetric.h5")
+    t = read_table(tables_dir() / "reference_valve_axisymmetric.h5")
     assert t.attrs["provenance"].startswith("CFD batch 'axisymmetric'")
+    # lifts from 0.02 mm to above the retainer's 0.642 mm plus its deflection, dp above
+    # the largest any shipped scene reaches (120 bar: 7.27 bar)
+    assert t.lift_m[0] <= 2e-5 and t.lift_m[-1] >= 0.7e-3
     assert t.lift_m.size >= 12 and t.dp_pa[0] <= 3e4 and t.dp_pa[-1] >= 7.6e5
     ok = t.converged
     assert ok.all()
     # Above 0.1 mm the gap behaves as an orifice (alpha 0.4..1). Below it, the flow over
-    # the 1 mm seat land is friction-dominated (gap Reynolds number ~60; a Poiseuille
+    # the 0.63 mm seat land is friction-dominated (gap Reynolds number ~60; a Poiseuille
     # estimate bounds alpha near 0.3 at 0.02 mm), so only 0.2..1 is required there.
     big = ok & (t.lift_m[:, None] >= 1e-4)
     assert np.all((t.alpha[big] > 0.4) & (t.alpha[big] < 1.0))
@@ -130,23 +133,23 @@ def test_compressible_takeover_validated_on_converged_levels():
     """Above a table's highest dp the ROM holds the nozzle-form coefficient
     cd = mdot / (A_flow G_nozzle(p0, p1)) and uses the real-gas isentropic flux
     (rom.transient.kernel: coefficients held at the table edge).  Validated here by predicting the
-    top converged level (7.6 bar) from the one below (3.4 bar) as if it were missing:
-    within 1.5 % where lift >= 0.1 mm (the choked orifice regime; measured 0.2-1.1 %),
-    5 % from 0.035 mm (measured 4.1 % at 0.038 mm, 1.5-2.4 % at 0.053-0.073 mm) and 12 %
-    below (measured 6.9 % at 0.028 mm, 10.2 % at 0.02 mm): in the narrowest gaps friction
-    over the 1 mm land still changes with the gap Reynolds number, so cd keeps rising
-    with dp.
+    top level (9 bar) from the one below (5.5 bar) as if it were missing: within 1.5 %
+    where lift >= 0.1 mm (the choked orifice regime; measured 0.01-0.56 %), 5 % from
+    0.035 mm (measured 0.7-2.4 % at 0.037-0.093 mm) and 12 % below: in the narrowest gaps
+    friction over the seat land still changes with the gap Reynolds number, so cd keeps
+    rising with dp. (The 6 mm valve's table, 7.6 from 3.4 bar: 0.2-1.1 %, 4.1 % and
+    10.2 %.)
     """
     from rom.flow.gas_tables import build_gas_tables
     from rom.resources import tables_dir
 
-    t = read_table(tables_dir() / "reference_discharge_axisymmetric.h5")
+    t = read_table(tables_dir() / "reference_valve_axisymmetric.h5")
     gas = build_gas_tables("Nitrogen", t.T0_K, 0.9 * t.p1_pa, 1.2 * (t.p1_pa + t.dp_pa[-1]))
     p0 = t.p1_pa + t.dp_pa
     g = gas.flux(p0[None, :], np.full((1, p0.size), t.p1_pa), form="nozzle")[0]
     a_flow = np.minimum(np.pi * t.bore_diameter_m * t.lift_m, np.pi / 4 * t.bore_diameter_m**2)
     cd = t.mdot_kg_s / (a_flow[:, None] * g[None, :])
-    j = int(np.flatnonzero(np.isclose(t.dp_pa, 7.6e5))[0])
+    j = t.dp_pa.size - 1
     predicted = cd[:, j - 1] * a_flow * g[j]
     err = np.abs(predicted / t.mdot_kg_s[:, j] - 1.0)
     assert np.all(err[t.lift_m >= 1e-4] < 0.015), err
@@ -403,7 +406,7 @@ def test_pressure_distribution_integrates_to_the_cfd_force():
     """
     from rom.resources import tables_dir
 
-    t = read_table(tables_dir() / "reference_discharge_axisymmetric.h5")
+    t = read_table(tables_dir() / "reference_valve_axisymmetric.h5")
     r_head = 0.5 * t.geometry["reed_head_diameter_m"]
     a_bore = np.pi / 4 * t.bore_diameter_m**2
     inside = t.s_m <= r_head

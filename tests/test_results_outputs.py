@@ -222,10 +222,10 @@ def test_table_plot_title_has_the_name_and_no_paths(tmp_path) -> None:
     from rom.tables.report import plot_title
     from rom.tables.table_file import read_table
 
-    table = read_table(tables_dir() / "reference_discharge_axisymmetric.h5",
+    table = read_table(tables_dir() / "reference_valve_axisymmetric.h5",
                        allow_unconverged=True)
     title = plot_title(table, 15.0)
-    assert title.startswith("reference_discharge_axisymmetric.h5: ")
+    assert title.startswith("reference_valve_axisymmetric.h5: ")
     assert "/work" not in title and "runs/" not in title
     assert "p0/p1" in title  # a ratio is no path
     assert len(title.splitlines()) <= 2

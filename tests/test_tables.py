@@ -328,7 +328,7 @@ def test_compare_tables_tool(tmp_path: Path) -> None:
     assert spec is not None and spec.loader is not None
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
-    a = read_table(tables_dir() / "reference_discharge_axisymmetric.h5",
+    a = read_table(tables_dir() / "reference_valve_axisymmetric.h5",
                    allow_unconverged=True)
     conv = np.array(a.converged)
     conv[3, 2] = False  # one more point unconverged in B

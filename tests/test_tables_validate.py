@@ -20,8 +20,8 @@ from rom.tables.validate import (
     validate_table,
 )
 
-SHIPPED = ("reference_discharge", "reference_discharge_axisymmetric",
-           "reference_discharge_axisymmetric_land20", "reference_discharge_flapper3d")
+SHIPPED = ("reference_discharge", "reference_valve_axisymmetric",
+           "reference_discharge_flapper3d")
 
 
 def reference() -> LookupTable:

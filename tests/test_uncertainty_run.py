@@ -18,7 +18,7 @@ from rom.tables.schema import LookupTable, TableError
 from rom.tables.table_file import read_table, write_table
 from rom.tables.uncertainty import mesh_uncertainty
 
-SHIPPED = tables_dir() / "reference_discharge_axisymmetric.h5"
+SHIPPED = tables_dir() / "reference_valve_axisymmetric.h5"
 
 
 def with_uncertainty(table: LookupTable, rel_alpha: float, rel_c_pv: float) -> LookupTable:

@@ -32,8 +32,8 @@ MassFlowLaw = Literal["nozzle", "published"]
 
 @dataclass(frozen=True)
 class ValveSection:
-    bore_diameter_m: float = _f(6.0e-3, "bore (port) diameter d_v", lo=0.0, lo_open=True)
-    seat_outer_diameter_m: float = _f(8.0e-3, "outer diameter of the seat land",
+    bore_diameter_m: float = _f(3.8e-3, "bore (port) diameter d_v", lo=0.0, lo_open=True)
+    seat_outer_diameter_m: float = _f(5.067e-3, "outer diameter of the seat land",
                                       lo=0.0, lo_open=True)
     bore_length_m: float = _f(
         6.0e-3, "length of the bore through the valve plate (not published; the CFD cases' "
@@ -128,7 +128,7 @@ class ContactSection:
 
 @dataclass(frozen=True)
 class TablesSection:
-    file: str = _f("@tables/reference_discharge_axisymmetric.h5",
+    file: str = _f("@tables/reference_valve_axisymmetric.h5",
                    "lookup table (HDF5); '@tables/' = the shipped tables, other relative "
                    "paths are relative to the scene file (to the working directory with --set)",
                    path=True)
