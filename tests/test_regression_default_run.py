@@ -23,7 +23,13 @@ before and after); the film forces' relaxation -1/tau integrated exactly as thei
 part: n_steps 59053 -> 37846, the printed figures unchanged; the linearised contact
 (tangent stiffness and damping of the touching points) in the integrator's linear part
 (rom.transient.contact_basis): n_steps 37846 -> 11760 (resting on the retainer, 31-107
-ms: 22472 -> 3882), the printed figures unchanged.
+ms: 22472 -> 3882), the printed figures unchanged. Issue 13's reference valve with the
+published force area (3.8 mm bore, 5.067 mm seat, its own CFD table, retainer profile
+exponent 1.5, the rig refitted: solenoid area 8.616e-7 -> 5.525e-7 m^2, line volume
+2.019e-4 -> 3.464e-5 m^3) and 180 ms (was 160) so that the reed's return to the seat is
+in the run: max lift 0.6610 -> 0.6417 mm at 26.74 -> 26.92 ms, retainer deflection 0.0262
+-> 0.0059 mm, max dp 3.400 bar (fitted), peak mass flow 12.123 -> 7.131 g/s, mass 1.1742
+-> 0.6526 g, open 153.52 -> 173.12 ms, n_steps 11760 -> 10636.
 """
 
 from __future__ import annotations
@@ -37,11 +43,11 @@ from rom import load_scene, simulate, summary
 def test_default_run_figures_are_unchanged() -> None:
     s = summary(simulate(load_scene("discharge-60bar")))
     # half a unit of the last printed digit
-    assert s["max_lift_m"] == pytest.approx(0.6610e-3, abs=0.5e-7)
-    assert s["time_of_max_lift_s"] == pytest.approx(26.74e-3, abs=0.5e-5)
-    assert s["max_retainer_deflection_m"] == pytest.approx(0.0262e-3, abs=0.5e-7)
+    assert s["max_lift_m"] == pytest.approx(0.6417e-3, abs=0.5e-7)
+    assert s["time_of_max_lift_s"] == pytest.approx(26.92e-3, abs=0.5e-5)
+    assert s["max_retainer_deflection_m"] == pytest.approx(0.0059e-3, abs=0.5e-7)
     assert s["max_dp_pa"] == pytest.approx(3.400e5, abs=50.0)
-    assert s["peak_mdot_kg_s"] == pytest.approx(12.123e-3, abs=0.5e-6)
-    assert s["mass_kg"] == pytest.approx(1.1742e-3, abs=0.5e-7)
-    assert s["open_duration_s"] == pytest.approx(153.52e-3, abs=0.5e-5)
-    assert s["n_steps"] == 11760
+    assert s["peak_mdot_kg_s"] == pytest.approx(7.131e-3, abs=0.5e-6)
+    assert s["mass_kg"] == pytest.approx(0.6526e-3, abs=0.5e-7)
+    assert s["open_duration_s"] == pytest.approx(173.12e-3, abs=0.5e-5)
+    assert s["n_steps"] == 10636
