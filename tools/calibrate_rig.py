@@ -69,7 +69,11 @@ def main(argv: list[str] | None = None) -> int:
                          np.log((tp - T_OPEN_S) / (T_PEAK_60_S - T_OPEN_S))])
 
     if not args.no_fit:
-        x = least_squares(resid, x, diff_step=1e-3, xtol=1e-5, max_nfev=40).x
+        # within a factor 10 of the start: where the pressure peak falls outside the
+        # 60 ms window (a large chamber) the time residual is flat, the Jacobian
+        # singular, and an unbounded step went to a solenoid area of 18 m^2
+        x = least_squares(resid, x, diff_step=1e-3, xtol=1e-5, max_nfev=40,
+                          bounds=(x - np.log(10.0), x + np.log(10.0))).x
     a_sol, v_line = np.exp(x)
     print(f"solenoid_area_m2 = {a_sol:.4g}\nline_volume_m3 = {v_line:.4g}")
     for p, target in zip(TEST_BAR, DP_MAX_BAR, strict=True):
