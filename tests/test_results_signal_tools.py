@@ -11,9 +11,12 @@ from scipy.signal import butter, find_peaks
 from scipy.signal import sosfiltfilt as scipy_sosfiltfilt
 from scipy.stats import linregress
 
+from rom.results import signal_tools
 from rom.results.signal_tools import (
     butter_lowpass_sos,
+    critical_t,
     prominent_peaks,
+    slope_is_significant,
     slope_p_value,
     sosfiltfilt,
 )
@@ -86,3 +89,59 @@ def test_slope_p_value_perfect_fit() -> None:
         slope, p = slope_p_value(x, y)
         assert slope == float(fit.slope)
         assert p == float(fit.pvalue) or (np.isnan(p) and np.isnan(fit.pvalue))
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_slope_is_significant_decides_as_the_p_value(seed: int) -> None:
+    # noise levels from far below to far above the trend, so both answers occur; the
+    # decision must be that of 0.5 p < significance (phases.TREND_SIGNIFICANCE) exactly
+    rng = np.random.default_rng(400 + seed)
+    n = int(rng.integers(3, 40))
+    x = np.sort(rng.uniform(0.0, 0.1, n))
+    y = x + rng.normal(0.0, 10.0 ** rng.uniform(-3, 0), n)
+    for significance in (0.05, 0.01, 0.2):
+        slope, significant = slope_is_significant(x, y, significance)
+        s, p = slope_p_value(x, y)
+        assert slope == s
+        assert significant == (0.5 * p < significance)
+
+
+def test_slope_is_significant_at_the_critical_t() -> None:
+    # a series placed on the critical t to within the band goes through the p-value
+    # itself: build y with a t statistic of exactly -critical_t (the boundary)
+    n, significance = 10, 0.05
+    x = np.linspace(0.0, 1.0, n)
+    e = np.resize([1.0, -1.0], n)
+    e = e - np.polyval(np.polyfit(x, e, 1), x)  # residuals orthogonal to 1 and x
+    t_c = -critical_t(n - 2, significance)
+    # slope b over residuals e: t = b sqrt(Sxx) / sqrt(SSE / df)
+    b = t_c * np.sqrt(np.sum(e ** 2) / (n - 2)) / np.sqrt(np.sum((x - x.mean()) ** 2))
+    for scale in (1.0 - 1e-9, 1.0, 1.0 + 1e-9, 1.0 - 1e-3, 1.0 + 1e-3):
+        y = scale * b * x + e
+        _, p = slope_p_value(x, y)
+        assert slope_is_significant(x, y, significance)[1] == (0.5 * p < significance)
+    assert not slope_is_significant(x, (1 - 1e-3) * b * x + e, significance)[1]
+    assert slope_is_significant(x, (1 + 1e-3) * b * x + e, significance)[1]
+
+
+def test_critical_t_is_scipys_and_kept_on_disk(monkeypatch: pytest.MonkeyPatch) -> None:
+    from scipy.special import stdtr, stdtrit
+
+    # degrees of freedom no other test here uses, so the first call builds the entry
+    t = critical_t(101, 0.05)
+    assert t == float(stdtrit(101, 0.05))
+    assert abs(float(stdtr(101, t)) - 0.05) < 1e-12
+    # a second process finds it on disk: with the in-memory cache cleared and scipy's
+    # solver made to fail, the value comes back from the disk cache unchanged
+    critical_t.cache_clear()
+    monkeypatch.setattr(signal_tools, "_critical_t_now", lambda *a: 1 / 0)
+    assert critical_t(101, 0.05) == t
+    critical_t.cache_clear()
+    with pytest.raises(ZeroDivisionError):  # another key is built, not taken from disk
+        critical_t(102, 0.05)
+    critical_t.cache_clear()
+
+
+def test_slope_is_significant_refuses_a_two_sided_significance() -> None:
+    with pytest.raises(ValueError, match="significance"):
+        slope_is_significant(np.arange(4.0), np.arange(4.0), 0.5)

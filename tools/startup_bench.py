@@ -5,9 +5,9 @@
 Times, for this checkout and (with ``--baseline``) a git revision checked out into a
 temporary worktree, each in a fresh interpreter:
 
-* ``flapper --help`` and ``flapper scenes`` (best of N);
+* ``flapper --help`` and ``flapper scenes`` (median of N);
 * ``flapper run`` with an empty numba cache (the first run after an install: it
-  compiles the kernel) and again with the cache that run left (a warm run).
+  compiles the kernel) and again with the cache that run left (a warm run, median of N).
 
 Each side runs as ``python -m rom.cli`` with its own tree first on ``PYTHONPATH`` and
 its own ``NUMBA_CACHE_DIR`` and ``FLAPPER_CACHE_DIR`` (the gas-table cache), so the two
@@ -17,7 +17,8 @@ asserts nothing.
 With ``--phases`` it times instead, for each side, one run phase by phase
 (``tools/run_phases.py``: imports, checks, structure, gas tables, volume gas, fluid
 grids, assembly, transient core, result, summary, HDF5, JSON, plots), cold (empty
-caches: compiling the kernel, building the tables) and warm (best of N for each phase),
+caches: compiling the kernel, building the tables) and warm (the median of N runs for each
+phase; the total is the median of the runs' totals),
 with and without plots: wall and CPU seconds, and how much of each phase was importing
 modules (``-X importtime``). On a machine shared with other work the CPU time is the
 steadier figure; wall time is what a user waits.
@@ -28,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -56,11 +58,11 @@ def measure(tree: Path, repeat: int, scene: str, work: Path) -> dict[str, float]
     env = _env(tree, work)
     py = [sys.executable, "-m", "rom.cli"]
     out: dict[str, float] = {}
-    out["--help"] = min(_timed([*py, "--help"], env, work) for _ in range(repeat))
-    out["scenes"] = min(_timed([*py, "scenes"], env, work) for _ in range(repeat))
+    out["--help"] = statistics.median(_timed([*py, "--help"], env, work) for _ in range(repeat))
+    out["scenes"] = statistics.median(_timed([*py, "scenes"], env, work) for _ in range(repeat))
     run = [*py, "run", scene, "--out", str(work / "out")]
     out["run, cold cache"] = _timed(run, env, work)
-    out["run, warm"] = min(_timed(run, env, work) for _ in range(repeat))
+    out["run, warm"] = statistics.median(_timed(run, env, work) for _ in range(repeat))
     return out
 
 
@@ -102,8 +104,8 @@ def measure_phases(tree: Path, repeat: int, scene: str, work: Path
     out = {"cold, plots": phase_run(tree, work, scene, True)}
     for label, plots in (("warm, plots", True), ("warm, no plots", False)):
         runs = [phase_run(tree, work, scene, plots) for _ in range(repeat)]
-        out[label] = {k: {m: min(r[k][m] for r in runs if k in r) for m in runs[0][k]}
-                      for k in runs[0]}
+        out[label] = {k: {m: statistics.median(r[k][m] for r in runs if k in r)
+                          for m in runs[0][k]} for k in runs[0]}
     return out
 
 
@@ -120,7 +122,7 @@ def print_phases(rows: dict[str, dict[str, dict[str, dict[str, float]]]]) -> Non
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--baseline", help="git revision to compare with (e.g. 72848f2)")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per timing, best taken (>= 1)")
+    ap.add_argument("--repeat", type=int, default=5, help="runs per timing, median taken (>= 1)")
     ap.add_argument("--scene", default="discharge-60bar")
     ap.add_argument("--phases", action="store_true",
                     help="time a run phase by phase (cold and warm, with and without plots)")

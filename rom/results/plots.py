@@ -2,6 +2,13 @@
 
 matplotlib is imported inside the plotting functions (Agg backend), so importing
 :mod:`rom.results` stays cheap and needs no display.
+
+A run's three figures are what a warm ``flapper run`` spent most of its plotting time
+on (0.56 s of CPU for three PNGs, the lines themselves 0.02 s of it): they are
+:class:`matplotlib.figure.Figure` objects drawn by the Agg canvas without pyplot (no
+figure manager to register and close), laid out with fixed margins
+(:func:`_fixed_layout`, in inches, where ``tight_layout`` measured every text with an
+extra draw: 0.15 s), and written with a faster PNG compression (:data:`PNG_COMPRESS_LEVEL`).
 """
 
 from __future__ import annotations
@@ -36,6 +43,11 @@ _ZOOM_DEFAULT_S = 12.0e-3
 _MODES_PLOTTED = 5
 
 
+#: zlib level of the PNGs (PIL's default 6 took 0.03 s more for the run's three plots;
+#: line plots on white compress nearly as well at 1)
+PNG_COMPRESS_LEVEL = 1
+
+
 def pyplot() -> Any:
     """matplotlib.pyplot on the Agg backend (imported on first use)."""
     import matplotlib
@@ -46,11 +58,32 @@ def pyplot() -> Any:
     return plt
 
 
+def new_figure(width_in: float, height_in: float) -> Figure:
+    """A figure outside pyplot (nothing registers it; drawn by Agg when saved)."""
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(width_in, height_in))
+
+
+def _fixed_layout(fig: Figure, *, left_in: float, right_in: float, bottom_in: float,
+                  top_in: float, hspace_in: float = 0.0, wspace_in: float = 0.0,
+                  rows: int = 1, cols: int = 1) -> None:
+    """Subplot margins and gaps in inches (what ``tight_layout`` found for the shipped
+    scenes' labels, with room for wider tick labels), so no text is measured."""
+    w, h = fig.get_size_inches()
+    ax_w = (w - left_in - right_in - (cols - 1) * wspace_in) / cols
+    ax_h = (h - bottom_in - top_in - (rows - 1) * hspace_in) / rows
+    fig.subplots_adjust(left=left_in / w, right=1.0 - right_in / w, bottom=bottom_in / h,
+                        top=1.0 - top_in / h, wspace=wspace_in / ax_w, hspace=hspace_in / ax_h)
+
+
 def save_figure(fig: Figure, path: Path) -> Path:
-    """Write ``fig`` as a PNG atomically and close it."""
+    """Write ``fig`` as a PNG atomically (and close it if pyplot made it)."""
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    pyplot().close(fig)
+        fig.savefig(tmp, dpi=120, format="png",
+                    pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    if getattr(fig.canvas, "manager", None) is not None:  # a pyplot figure: release it
+        pyplot().close(fig)
     return path
 
 
@@ -96,8 +129,7 @@ def _zoom_window(res: Result, opening: Intervals) -> tuple[float, float]:
 
 def _lift_figure(res: Result, baseline: Result | None, opening: Intervals) -> Figure:
     """Lift over the whole run, the opening zoomed, and the pressures."""
-    plt = pyplot()
-    fig = plt.figure(figsize=(10, 10))
+    fig = new_figure(10, 10)
     grid = fig.add_gridspec(3, 1, height_ratios=[1.0, 0.8, 0.8])
     a1 = fig.add_subplot(grid[0])
     _lift_curves(a1, res, baseline, slice(None))
@@ -124,12 +156,14 @@ def _lift_figure(res: Result, baseline: Result | None, opening: Intervals) -> Fi
         a2b.set_ylabel("line pressure (gauge) / bar", color="C4")
     a2.set_ylabel("dp / bar", color="C3")
     a2.set_xlabel("t / ms")
-    fig.tight_layout()
+    _fixed_layout(fig, left_in=0.75, right_in=0.7, bottom_in=0.55, top_in=0.4, hspace_in=0.75,
+                  rows=3)
     return fig
 
 
 def _mass_flow_figure(res: Result, baseline: Result | None) -> Figure:
-    fig, a1 = pyplot().subplots(figsize=(10, 4))
+    fig = new_figure(10, 4)
+    a1 = fig.subplots()
     t_ms = res.t_s * 1e3
     a1.plot(t_ms, res.mdot_kg_s * 1e3, label="mass flow")
     if baseline is not None:
@@ -141,7 +175,7 @@ def _mass_flow_figure(res: Result, baseline: Result | None) -> Figure:
     a1b.plot(t_ms, res.mass_kg * 1e3, color="C2", label="cumulative mass")
     a1b.set_ylabel("cumulative mass / g", color="C2")
     a1.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
+    _fixed_layout(fig, left_in=0.7, right_in=0.75, bottom_in=0.55, top_in=0.15)
     return fig
 
 
@@ -158,7 +192,8 @@ def _frequency_figure(res: Result, baseline: Result | None,
     opening, closing, t_max = _split(res)
     base = _split(baseline)[:2] if baseline is not None else None
     f_free, f_mounted = first_mode_hz
-    fig, axes = pyplot().subplots(1, 2, figsize=(12, 4.5))
+    fig = new_figure(12, 4.5)
+    axes = fig.subplots(1, 2)
     for k, (ax, what, own) in enumerate(zip(axes, ("opening", "closing"), (opening, closing),
                                             strict=True)):
         other = base[k] if base is not None else None
@@ -182,7 +217,8 @@ def _frequency_figure(res: Result, baseline: Result | None,
         ax.legend(fontsize=8)
     fig.suptitle(f"{res.scene.name}: frequency between successive lift maxima (oscillations "
                  f"above {MIN_OSCILLATION_AMPLITUDE_M * 1e6:g} um peak to trough)", fontsize=10)
-    fig.tight_layout()
+    _fixed_layout(fig, left_in=0.8, right_in=0.2, bottom_in=0.55, top_in=0.65, wspace_in=0.95,
+                  cols=2)
     return fig
 
 

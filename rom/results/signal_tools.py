@@ -15,11 +15,16 @@ compares them with scipy's on random and real series):
   version) and :func:`sosfiltfilt` runs it (odd extension of 3 x (2 n_sections + 1)
   samples, initial states from ``sosfilt_zi``, the biquads compiled with numba);
 * :func:`slope_p_value` is ``linregress``'s slope and two-sided p-value, with
-  ``scipy.special.stdtr`` (a lighter import) for the t distribution.
+  ``scipy.special.stdtr`` (a lighter import) for the t distribution;
+  :func:`slope_is_significant` decides ``0.5 p < significance`` as the p-value would,
+  from the t statistic against the critical t (``stdtrit``, kept on disk), so a summary
+  imports no scipy at all unless a t statistic lies at the critical value.
 """
 
 from __future__ import annotations
 
+import functools
+import math
 from typing import Any
 
 import numpy as np
@@ -27,7 +32,8 @@ import numpy as np
 from rom import disk_cache
 from rom.jit import njit
 
-__all__ = ["butter_lowpass_sos", "prominent_peaks", "slope_p_value", "sosfiltfilt"]
+__all__ = ["butter_lowpass_sos", "prominent_peaks", "slope_is_significant", "slope_p_value",
+           "sosfiltfilt"]
 
 _SOURCES = ("results/signal_tools.py", "disk_cache.py")
 
@@ -147,21 +153,11 @@ def sosfiltfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
     return y[::-1][edge:-edge]
 
 
-def slope_p_value(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
-    """Slope and two-sided p-value of ``scipy.stats.linregress(x, y)``.
+def _slope_t(x: np.ndarray, y: np.ndarray) -> tuple[float, Any, int]:
+    """``linregress``'s slope, t statistic of the slope and degrees of freedom (n - 2).
 
-    Parameters
-    ----------
-    x, y : numpy.ndarray
-        At least 2 points; ``x`` not all equal (two points: p is 1 for equal ``y``,
-        else 0, as scipy gives).
-
-    Returns
-    -------
-    slope, p_value : float
+    For two points the t statistic is not defined: returned as NaN with 0 degrees.
     """
-    from scipy.special import stdtr
-
     x = np.asarray(x)
     y = np.asarray(y)
     n = len(x)
@@ -180,8 +176,91 @@ def slope_p_value(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
             r = -1.0
     slope = ssxym / ssxm
     if n == 2:
-        return float(slope), 1.0 if y[0] == y[1] else 0.0
+        return float(slope), np.nan, 0
     df = n - 2
     t = r * np.sqrt(df / ((1.0 - r + tiny) * (1.0 + r + tiny)))
+    return float(slope), t, df
+
+
+def slope_p_value(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Slope and two-sided p-value of ``scipy.stats.linregress(x, y)``.
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray
+        At least 2 points; ``x`` not all equal (two points: p is 1 for equal ``y``,
+        else 0, as scipy gives).
+
+    Returns
+    -------
+    slope, p_value : float
+    """
+    from scipy.special import stdtr
+
+    slope, t, df = _slope_t(x, y)
+    if df == 0:
+        y = np.asarray(y)
+        return slope, 1.0 if y[0] == y[1] else 0.0
     p = 2 * stdtr(df, -np.abs(t))
-    return float(slope), float(p)
+    return slope, float(p)
+
+
+#: relative half-width of the band around the critical t in which
+#: :func:`slope_is_significant` computes the p-value itself: far above the relative
+#: error of ``stdtr`` and ``stdtrit`` (about 1e-14 and 1e-12 at these arguments), so
+#: outside it the comparison of t with the critical t decides as the p-value does
+CRITICAL_T_BAND = 1e-6
+
+
+def _critical_t_now(df: int, significance: float) -> dict[str, float]:
+    from scipy.special import stdtrit
+
+    return {"t": float(stdtrit(df, significance))}
+
+
+@functools.cache
+def critical_t(df: int, significance: float) -> float:
+    """The t at which the t distribution's CDF with ``df`` degrees is ``significance``
+    (``scipy.special.stdtrit``; negative for a significance below 0.5), from disk when
+    computed before (:mod:`rom.disk_cache`, keyed by both and scipy's version)."""
+    key = disk_cache.key_of("critical-t", {"df": int(df), "significance": float(significance)},
+                            _SOURCES, ("scipy",))
+    return float(disk_cache.cached(key, lambda: _critical_t_now(int(df),
+                                                                float(significance)))["t"])
+
+
+def slope_is_significant(x: np.ndarray, y: np.ndarray, significance: float
+                         ) -> tuple[float, bool]:
+    """Slope of ``linregress(x, y)`` and whether half its two-sided p-value (the
+    one-sided p of the slope's sign) is below ``significance``.
+
+    The same decision as ``0.5 * slope_p_value(x, y)[1] < significance``: the p-value
+    ``stdtr(df, -|t|)`` grows with ``-|t|``, so it is below the significance exactly
+    where ``-|t|`` is below the critical t (:func:`critical_t`). Within
+    :data:`CRITICAL_T_BAND` of it, where round-off in either could decide, the p-value
+    is computed as :func:`slope_p_value` does.
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray
+        As for :func:`slope_p_value`.
+    significance : float
+        In (0, 0.5).
+
+    Returns
+    -------
+    slope : float
+    significant : bool
+    """
+    if not 0.0 < significance < 0.5:
+        raise ValueError(f"significance {significance!r}: allowed 0 < significance < 0.5")
+    slope, t, df = _slope_t(x, y)
+    if df == 0:
+        return slope, 0.5 * slope_p_value(x, y)[1] < significance
+    neg = -abs(float(t))
+    if not math.isfinite(neg):
+        return slope, False  # NaN t: the p-value is NaN, never below
+    t_c = critical_t(df, significance)
+    if abs(neg - t_c) <= CRITICAL_T_BAND * abs(t_c):
+        return slope, 0.5 * slope_p_value(x, y)[1] < significance
+    return slope, neg < t_c

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rom.results.oscillation import oscillation_intervals
-from rom.results.signal_tools import butter_lowpass_sos, slope_p_value, sosfiltfilt
+from rom.results.signal_tools import butter_lowpass_sos, slope_is_significant, sosfiltfilt
 
 
 @dataclass(frozen=True)
@@ -108,10 +108,9 @@ def fitted_trend(t_s: np.ndarray, y: np.ndarray, sign: float, min_change: float,
     ``min_points``, and changes by at least ``min_change`` from first to last time."""
     if t_s.size < min_points or np.ptp(y) == 0:
         return False
-    slope, p_value = slope_p_value(t_s, y)
+    slope, significant = slope_is_significant(t_s, y, significance)
     s = sign * slope
-    return bool(s > 0 and s * (t_s[-1] - t_s[0]) >= min_change
-                and 0.5 * p_value < significance)
+    return bool(s > 0 and s * (t_s[-1] - t_s[0]) >= min_change and significant)
 
 
 def leading_change(iv: IntervalSet, run: np.ndarray, sign: float, min_change: float,
