@@ -8,7 +8,7 @@ tables build`` is :func:`build_table`, ``flapper sweep`` is :func:`sweep`;
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -141,7 +141,10 @@ def run(scene: Scene | str | Path | None = None, *,
         raise OutputError("plots and vtk need files: allowed only with write=True")
     if vtk:
         check_vtk(sc)
-    res = simulate(sc)  # checks the scene's table, gas and modes before it integrates
+    draw = out_dir is not None and (sc.outputs.plots if plots is None else plots)
+    # checks the scene's table, gas and modes before it integrates; matplotlib is
+    # imported while the modal core runs (0.3 s of CPU on a core it leaves free)
+    res = _simulate(sc, _import_plotting if draw else None)
     s = summary(res)
     if out_dir is None:
         return RunOutput(sc, res, s, None, ())
@@ -149,7 +152,7 @@ def run(scene: Scene | str | Path | None = None, *,
     files = [write_result(out_dir / "result.h5", res, s),
              write_json(out_dir / "summary.json", s)]
     files.append(write_json(out_dir / SCENE_RECORD, scene_record(sc)))
-    if sc.outputs.plots if plots is None else plots:
+    if draw:
         from rom.results.plots import plot_result
 
         files.extend(plot_result(res, out_dir))
@@ -282,6 +285,19 @@ def simulate(scene: Scene) -> Result:
     rom.errors.SolveFailed
         The integration failed.
     """
+    return _simulate(scene, None)
+
+
+def _import_plotting() -> None:
+    from rom.results.plots import import_matplotlib
+
+    import_matplotlib()
+
+
+def _simulate(scene: Scene, alongside: Callable[[], object] | None) -> Result:
+    """:func:`simulate`, with ``alongside`` run in a thread while the modal core
+    integrates (:func:`rom.transient.simulate.run_assembled`); the other model levels
+    ignore it."""
     if scene.fidelity.auto:
         from rom.auto.run import run_auto
 
@@ -296,7 +312,7 @@ def simulate(scene: Scene) -> Result:
         return simulate_rigid_disk(scene)
     from rom.transient.simulate import simulate_modal
 
-    return simulate_modal(scene)
+    return simulate_modal(scene, alongside=alongside)
 
 
 def read_result(path: str | Path) -> Result:

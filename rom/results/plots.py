@@ -58,6 +58,13 @@ def pyplot() -> Any:
     return plt
 
 
+def import_matplotlib() -> None:
+    """Import what :func:`plot_result` draws with (``rom.api.run`` calls it ahead, in a
+    thread while the core integrates: the import is 0.3 s of CPU)."""
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+
+
 def new_figure(width_in: float, height_in: float) -> Figure:
     """A figure outside pyplot (nothing registers it; drawn by Agg when saved)."""
     from matplotlib.figure import Figure

@@ -9,7 +9,9 @@ module.
 
 from __future__ import annotations
 
+import threading
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -155,8 +157,22 @@ def energy_resolution_j(asm: Assembled) -> float:
     return 0.4 * sc.contact.stiffness_n_m25 * length_m * sc.run.atol_lift_m ** 2.5
 
 
-def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
+def _ignore_errors(work: Callable[[], object]) -> None:
+    try:
+        work()
+    except Exception:  # noqa: BLE001, S110 - work done ahead: whoever needs it does it again
+        pass
+
+
+def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
+                  alongside: Callable[[], object] | None = None) -> Result:
     """Integrate an assembled scene; ``fixed_step_s > 0`` switches error control off.
+
+    ``alongside`` runs in a thread while the compiled core integrates (it holds no
+    GIL, so on a free core the two run at once) and is joined before this returns:
+    work done ahead of need, such as importing the plotting modules. What it raises is
+    dropped (whoever needs that work does it again and meets the error there); it
+    must not touch the scene's result.
 
     The integrator is :mod:`rom.transient.expint` (``Result.stats["integrator"]``
     says so), for the ROM and the full-order reference alike.
@@ -192,12 +208,22 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
                      sc.run.rtol, asm.atol, sc.run.max_step_s, fixed_step_s, asm.par,
                      asm.st, asm.fl, asm.gs, asm.src, budget, bound)
         compile_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    t, y, aux, stats = kn.integrate(
-        asm.y0, 0.0, sc.run.duration_s, sc.run.output_interval_s, sc.run.rtol, asm.atol,
-        sc.run.max_step_s, fixed_step_s, asm.par, asm.st, asm.fl, asm.gs, asm.src, budget,
-        bound)
-    wall = time.perf_counter() - t0
+    # started once the kernel is loaded: while it integrates, this thread is the only
+    # one that imports
+    helper = (threading.Thread(target=_ignore_errors, args=(alongside,), daemon=True,
+                               name="flapper-alongside-core") if alongside is not None else None)
+    if helper is not None:
+        helper.start()
+    try:
+        t0 = time.perf_counter()
+        t, y, aux, stats = kn.integrate(
+            asm.y0, 0.0, sc.run.duration_s, sc.run.output_interval_s, sc.run.rtol, asm.atol,
+            sc.run.max_step_s, fixed_step_s, asm.par, asm.st, asm.fl, asm.gs, asm.src, budget,
+            bound)
+        wall = time.perf_counter() - t0
+    finally:
+        if helper is not None:
+            helper.join()
     _check_solved(sc, t, y, aux, stats, budget)
     nr, nt = asm.structure.n_reed_modes, asm.structure.n_retainer_modes
     ib = ly.rig_start(nr, nt)
@@ -252,10 +278,11 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0) -> Result:
     )
 
 
-def simulate_modal(scene: Scene) -> Result:
+def simulate_modal(scene: Scene, *, alongside: Callable[[], object] | None = None) -> Result:
     """Run the scene with the modal ROM (whatever its ``fidelity.model`` says).
 
     :func:`rom.api.simulate` is the one place that picks the model level.
+    ``alongside``: work for a thread while the core integrates (:func:`run_assembled`).
 
     Raises
     ------
@@ -264,4 +291,4 @@ def simulate_modal(scene: Scene) -> Result:
     rom.errors.SolveFailed
         The integration failed (see :func:`run_assembled`).
     """
-    return run_assembled(assemble(scene))
+    return run_assembled(assemble(scene), alongside=alongside)
