@@ -277,6 +277,28 @@ def test_two_jobs_give_the_same_rows_as_one(done, tmp_path) -> None:
 
 
 @pytest.mark.slow
+def test_pool_workers_take_the_environment_of_the_pools_start(monkeypatch) -> None:
+    # the forkserver keeps the environment it started with; a worker must see the
+    # parent's of the moment (FLAPPER_CACHE_DIR may change between sweeps), as a spawned
+    # one did. Two pools in one process: the second's worker is forked from the server
+    # the first started (or an earlier test did), so without adopt_environment it
+    # would see "first" (or nothing)
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from rom.sweeps.runner import pool_context
+    from rom.sweeps.worker import adopt_environment
+
+    for value in ("first", "second"):
+        monkeypatch.setenv("FLAPPER_SWEEP_TEST_VALUE", value)
+        with ProcessPoolExecutor(max_workers=1, mp_context=pool_context(),
+                                 initializer=adopt_environment,
+                                 initargs=(dict(os.environ),)) as ex:
+            assert ex.submit(os.getenv, "FLAPPER_SWEEP_TEST_VALUE").result() == value
+            assert ex.submit(os.getpid).result() != os.getpid()
+
+
+@pytest.mark.slow
 def test_a_killed_sweep_loses_only_its_running_scenes(tmp_path) -> None:
     import os
     import signal

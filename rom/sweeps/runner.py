@@ -1,7 +1,8 @@
 """Running a sweep: every row on all cores (or a Dask cluster), resumable.
 
 ``jobs = 1`` runs the rows in this process; more jobs run them in a pool of worker
-processes (started with ``spawn``, each warmed once by
+processes (forked from a forkserver that imported the rows' modules once, or spawned
+where there is no forkserver: :func:`pool_context`; each warmed once by
 :func:`rom.sweeps.worker.warm_up`: one compilation or cache load of the kernel per
 worker); ``scheduler`` sends them to the workers of a Dask distributed cluster instead
 (each warmed once through ``Client.run``), with nothing else changed.  Rows finish in
@@ -155,15 +156,42 @@ def _local(rows: list[SweepRow]) -> _Rows:
         yield r, run_row(r.index, r.key, r.scene), ""
 
 
-def _pool(rows: list[SweepRow], jobs: int) -> _Rows:
+#: what the pool's forkserver imports once, so that every worker forked from it starts
+#: with them: a spawned worker imported them itself (numpy, numba, scipy.linalg, h5py:
+#: about 0.5 s of CPU a worker, 1.0 of the 8.0 s of CPU of 16 default-scene rows on 2
+#: jobs)
+PRELOAD = ("rom.sweeps.worker", "rom.results.summary", "rom.transient.simulate",
+           "rom.transient.expint")
+
+
+def pool_context() -> Any:
+    """The multiprocessing context of the local pool.
+
+    ``forkserver`` where the platform has it (Linux, macOS): a single-threaded server
+    process, started on the first pool of this process, imports :data:`PRELOAD` and
+    forks every worker from itself, so workers start with those modules and no copy
+    of this process's threads (``fork`` would copy a process that may run threads:
+    tqdm's monitor, a notebook's, a Dask client's). Elsewhere ``spawn``. The workers
+    take this process's environment when the pool starts
+    (:func:`rom.sweeps.worker.adopt_environment`).
+    """
     import multiprocessing
+
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(list(PRELOAD))  # no effect once the server runs
+        return ctx
+    return multiprocessing.get_context("spawn")
+
+
+def _pool(rows: list[SweepRow], jobs: int) -> _Rows:
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    from rom.sweeps.worker import run_row, warm_up
+    from rom.sweeps.worker import run_row, start_worker
 
-    ctx = multiprocessing.get_context("spawn")  # no forked copy of the parent's threads
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=warm_up,
-                             initargs=(rows[0].scene,)) as ex:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=pool_context(),
+                             initializer=start_worker,
+                             initargs=(rows[0].scene, dict(os.environ))) as ex:
         futs = {ex.submit(run_row, r.index, r.key, r.scene): r for r in rows}
         try:
             for fut in as_completed(futs):

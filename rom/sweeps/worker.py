@@ -20,7 +20,7 @@ from typing import Any
 from rom.scene import Scene
 from rom.sweeps.setup_cache import SetupCache
 
-__all__ = ["FIGURES", "failed_row", "run_row", "warm_up"]
+__all__ = ["FIGURES", "adopt_environment", "failed_row", "run_row", "start_worker", "warm_up"]
 
 #: summary figures of a row: (column, summary key) for the figures taken as they are
 _PLAIN = (
@@ -47,6 +47,27 @@ def _cache() -> SetupCache:
         _STATE["cache"] = SetupCache()
     cache: SetupCache = _STATE["cache"]
     return cache
+
+
+def adopt_environment(environ: dict[str, str]) -> None:
+    """Make this process's environment ``environ`` (the parent's when the sweep started).
+
+    A pool worker forked from the pool's forkserver (:func:`rom.sweeps.runner.pool_context`)
+    has the environment the forkserver started with, which may be an earlier sweep's
+    (``FLAPPER_CACHE_DIR``, read at every cache access, changed since); a spawned worker
+    had the parent's of the moment, and so does a worker after this. What the
+    forkserver's imports read at import time stays theirs (numba's ``NUMBA_*``
+    settings: those of the process's first pool sweep).
+    """
+    if dict(os.environ) != environ:
+        os.environ.clear()
+        os.environ.update(environ)
+
+
+def start_worker(scene: Scene | None, environ: dict[str, str]) -> float:
+    """The pool's initializer: :func:`adopt_environment`, then :func:`warm_up`."""
+    adopt_environment(environ)
+    return warm_up(scene)
 
 
 def warm_up(scene: Scene | None) -> float:
