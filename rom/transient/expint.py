@@ -111,11 +111,7 @@ FLUSH_REL = 1e-150
 _EXPO = -1.0 / 3.0
 _PI_1, _PI_2 = -0.7 / 3.0, 0.4 / 3.0
 
-# nogil: the compiled loop touches no Python object, so it lets go of the GIL and a
-# caller's thread can work meanwhile (rom.api.run imports the plotting modules while
-# the core runs: rom.transient.simulate.run_assembled's ``alongside``); the arithmetic
-# is the same code.
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)  # holds no GIL: a thread works meanwhile (simulate's alongside)
 def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
               par, st, fl, gs, src, max_steps=0, lift_bound_m=math.inf):
     """Integrate from t0 to t1 and sample every ``dt_out``.
