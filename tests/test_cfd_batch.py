@@ -112,7 +112,8 @@ def test_shipped_cfd_table_is_physical():
     from rom.resources import tables_dir
 
     t = read_table(tables_dir() / "reference_valve_axisymmetric.h5")
-    assert t.attrs["provenance"].startswith("CFD batch 'axisymmetric'")
+    # the shipped table is the batch's converged sub-grid (tables trim prefixes that)
+    assert "CFD batch 'axisymmetric'" in t.attrs["provenance"]
     # lifts from 0.02 mm to above the retainer's 0.642 mm plus its deflection, dp above
     # the largest any shipped scene reaches (120 bar: 7.27 bar)
     assert t.lift_m[0] <= 2e-5 and t.lift_m[-1] >= 0.7e-3

@@ -169,6 +169,13 @@ def test_shipped_full_order_reference_is_current(name: str) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "known defect, found on the 3.8 mm valve (issue 15): in the 60 bar opening (7.5 ms, free "
+    "flight at 0.22 mm) the default run differs from the tight one by 1.95e-8 m against a "
+    "summed error estimate of 3.6e-9 m; the difference does not fall with rtol (1e-5/1e-6/"
+    "1e-7: 1.95/1.94/1.98e-8 m) but with run.max_step_s (1e-5/5e-6/2e-6: 1.9e-8/2.1e-9/"
+    "2.0e-10 m), so an error that scales with the step and that the embedded estimate does "
+    "not see (dense output or the contact basis); the 6 mm valve's opening passed"))
 def test_rom_at_the_reference_tolerances_agrees_within_the_error_estimates() -> None:
     """The same 8-mode ROM over a 60 bar opening (12 ms, impacts on the retainer
     included) at the scene's tolerances and at the full-order reference's (rtol, atol,

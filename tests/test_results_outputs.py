@@ -227,9 +227,11 @@ def test_table_plot_title_has_the_name_and_no_paths(tmp_path) -> None:
     title = plot_title(table, 15.0)
     assert title.startswith("reference_valve_axisymmetric.h5: ")
     assert "/work" not in title and "runs/" not in title
-    assert "p0/p1" in title  # a ratio is no path
     assert len(title.splitlines()) <= 2
     assert max(len(line) for line in title.splitlines()) <= 0.9 * 15.0 * 72 / (9 * 0.6)
+    # a ratio is no path: on a figure wide enough for the whole provenance (the trim note
+    # in front of it pushes the ratio past two lines at 15 in)
+    assert "p0/p1" in plot_title(table, 25.0)
 
 
 def test_bench_repeat_zero_is_a_clear_error(scene) -> None:
