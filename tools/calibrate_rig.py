@@ -22,6 +22,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from rom import load_scene, simulate
+from rom.scene import parse_override
 
 TEST_BAR = np.array([10.0, 30.0, 60.0, 120.0])
 DP_MAX_BAR = np.array([0.47, 1.4, 3.4, 7.6])
@@ -54,13 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-fit", action="store_true",
                     help="only print the predictions of the scene's parameters")
     args = ap.parse_args(argv)
-    overrides = {}
-    for item in args.set:
-        key, _, value = item.partition("=")
-        try:
-            overrides[key] = float(value)
-        except ValueError:  # a string key, e.g. tables.file
-            overrides[key] = value
+    # the CLI's own parser: numbers, booleans and strings as `flapper run --set` reads them
+    overrides = dict(parse_override(item) for item in args.set)
     scene = load_scene(args.scene, overrides)
     s = scene.source
     x = np.log([s.solenoid_area_m2, s.line_volume_m3])
@@ -73,7 +69,11 @@ def main(argv: list[str] | None = None) -> int:
                          np.log((tp - T_OPEN_S) / (T_PEAK_60_S - T_OPEN_S))])
 
     if not args.no_fit:
-        x = least_squares(resid, x, diff_step=1e-3, xtol=1e-5, max_nfev=40).x
+        # within a factor 10 of the start: where the pressure peak falls outside the
+        # 60 ms window (a large chamber) the time residual is flat, the Jacobian
+        # singular, and an unbounded step went to a solenoid area of 18 m^2
+        x = least_squares(resid, x, diff_step=1e-3, xtol=1e-5, max_nfev=40,
+                          bounds=(x - np.log(10.0), x + np.log(10.0))).x
     a_sol, v_line = np.exp(x)
     print(f"solenoid_area_m2 = {a_sol:.4g}\nline_volume_m3 = {v_line:.4g}")
     for p, target in zip(TEST_BAR, DP_MAX_BAR, strict=True):
