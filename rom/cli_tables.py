@@ -48,7 +48,8 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
         jobs=args.jobs, n_procs=args.np, slurm=args.slurm, resolution=args.resolution,
         scheme=args.scheme, land_cells=args.land_cells, gap_cells=args.gap_cells,
         turbulence=args.turbulence, max_iter=args.max_iter,
-        corner_cell_ratio=args.corner_cell_ratio, max_co=args.max_co,
+        corner_cell_ratio=args.corner_cell_ratio, corner_cell_m=args.corner_cell_m,
+        max_co=args.max_co,
         n_outer_correctors=args.n_outer_correctors, wall_function=args.wall_function,
         time_average_s=args.time_average_s, discard_s=args.discard_s,
         time_average_max_co=args.time_average_max_co, timeout_s=args.timeout,
@@ -100,11 +101,17 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
                         "choked range; recorded in the table's provenance)")
     t.add_argument("--land-cells", type=int, default=10,
                    help="radial cells over the seat land (axisymmetric)")
-    t.add_argument("--corner-cell-ratio", type=float, default=None,
+    corner = t.add_mutually_exclusive_group()
+    corner.add_argument("--corner-cell-ratio", type=float, default=None,
                    help="cells at the gap's entry (bore edge) and exit (seat edge) corners "
                         "this fraction of the gap in size, graded to the land size "
                         "(flapper3d: of the local gap under the bent reed; default: none, "
                         "uniform land; the corner-refined axisymmetric batch uses 0.25)")
+    corner.add_argument("--corner-cell-m", type=float, default=None, metavar="SIZE",
+                        help="axisymmetric: corner cells of this fixed size in m at every "
+                             "lift (at --resolution), as an FSI level's moving mesh keeps its "
+                             "initial lift's, e.g. 2.679e-5 for corner-fine (0.25 x 0.15 mm "
+                             "/ 1.4); recorded in the table's provenance")
     t.add_argument("--gap-cells", type=int, default=None,
                    help="cells across the seat-reed gap (default: 8 axisymmetric, 6 flapper3d)")
     t.add_argument("--turbulence", default=DEFAULT_TURBULENCE, choices=TURBULENCE_MODELS)

@@ -165,6 +165,13 @@ class AxisymmetricCase(SolverSettings):
         cell size, so a large lift gives the unrefined mesh.  In (0.05, 4].  At 0.038 mm
         the uniform land (10 cells over 1 mm, 2.6 lifts long) under-resolves the entry
         and exit corners: alpha rose 15.6 % and 8.3 % more on two land halvings.
+    corner_cell_m : float or None
+        Fixed-size corner refinement [m]: the same corner cells as ``corner_cell_ratio``
+        gives, but ``corner_cell_m`` in size at every lift (at this case's resolution), as
+        the FSI case's mesh keeps its initial lift's corner cells while the disk moves
+        (:mod:`rom.cfd.fsi.levels`); so a table's steady cases can be meshed as an FSI
+        level.  Exclusive with ``corner_cell_ratio``; in [1e-6 m, the uniform land cell
+        ``(r_s - r_b) / (land_cells * resolution)``].  None (default) = not used.
     fluid : str
         CoolProp name of the gas, one of :data:`rom.cfd.gas.PERFECT_GASES`
         (``scene.gas.fluid``); default ``"Nitrogen"``.
@@ -188,6 +195,7 @@ class AxisymmetricCase(SolverSettings):
     wedge_deg: float = 5.0
     land_cells: int = 10
     corner_cell_ratio: float | None = None
+    corner_cell_m: float | None = None
 
     kind: ClassVar[CaseKind] = "axisymmetric"
     force_component: ClassVar[int] = 1  # the valve axis is y on the wedge
@@ -207,6 +215,8 @@ class AxisymmetricCase(SolverSettings):
                     f"corner_cell_ratio must be None or in [0.05, 4], got "
                     f"{self.corner_cell_ratio!r}"
                 )
+        if self.corner_cell_m is not None:
+            self._check_corner_cell_m(self.corner_cell_m)
         if not 1.0e-6 <= self.lift_m <= 2.0e-3:
             raise ValueError(f"lift_m must be in [1e-6, 2e-3] m, got {self.lift_m!r}")
         if not MIN_RESOLUTION <= self.resolution <= 8:
@@ -236,6 +246,19 @@ class AxisymmetricCase(SolverSettings):
                 f"got {self.plenum_height_m!r}"
             )
 
+    def _check_corner_cell_m(self, size: float) -> None:
+        """ValueError naming ``corner_cell_m`` if it is not a usable fixed corner size."""
+        check_finite("corner_cell_m", size)
+        if self.corner_cell_ratio is not None:
+            raise ValueError(f"corner_cell_m = {size!r} and corner_cell_ratio = "
+                             f"{self.corner_cell_ratio!r}: give one corner refinement, not both")
+        land_m = ((self.seat_outer_diameter_m - self.bore_diameter_m) / 2.0
+                  / (self.land_cells * self.resolution))
+        if not 1.0e-6 <= size <= land_m:
+            raise ValueError(f"corner_cell_m must be None or in [1e-6, {land_m:.6g}] m (the "
+                             f"uniform land cell at resolution {self.resolution:g}), got "
+                             f"{size!r}")
+
     @property
     def p0_pa(self) -> float:
         """Upstream total pressure p1 + dp [Pa]."""
@@ -256,6 +279,8 @@ class AxisymmetricCase(SolverSettings):
             # only when set, so that provenance of unrefined cases (resume checks) stays
             + ("" if self.corner_cell_ratio is None
                else f" corner_cell_ratio={self.corner_cell_ratio:g}")
+            + ("" if self.corner_cell_m is None
+               else f" corner_cell_m={self.corner_cell_m:.6g}")
             + wall_function_note(self.wall_function) + fluid_note(self.fluid)
         )
 

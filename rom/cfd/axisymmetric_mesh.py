@@ -148,7 +148,8 @@ def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
     MeshLayout
         Block layout; the near-gap cell size is
         ``(r_s - r_b) / (land_cells * resolution)``, or with ``corner_cell_ratio`` set,
-        ``corner_cell_ratio * lift / resolution`` at the bore and seat edges.
+        ``corner_cell_ratio * lift / resolution`` at the bore and seat edges, or with
+        ``corner_cell_m`` set, ``corner_cell_m`` there at every lift.
     """
     res = case.resolution
     r_b = case.bore_diameter_m / 2.0
@@ -161,8 +162,14 @@ def mesh_layout(case: AxisymmetricCase) -> MeshLayout:
     dx = (r_s - r_b) / n_land
     n_out = scaled_count(20, res)
     dx1 = (r_s - r_b) / case.land_cells  # uniform land cell at resolution 1
-    corner1 = dx1 if case.corner_cell_ratio is None else min(
-        dx1, case.corner_cell_ratio * case.lift_m)
+    if case.corner_cell_m is not None:
+        # a fixed size at this resolution (checked <= the land cell): the same layout as
+        # the ratio that gives this size at this lift
+        corner1 = case.corner_cell_m * res
+    elif case.corner_cell_ratio is not None:
+        corner1 = min(dx1, case.corner_cell_ratio * case.lift_m)
+    else:
+        corner1 = dx1
     grading_land: float | tuple[tuple[float, float, float], ...] = 1.0
     if corner1 < dx1:
         # entry and exit corners at corner size, both ends of the land graded towards them

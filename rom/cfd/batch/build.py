@@ -144,6 +144,7 @@ def build_table(
     turbulence: Turbulence = DEFAULT_TURBULENCE,
     max_iter: int | None = None,
     corner_cell_ratio: float | None = None,
+    corner_cell_m: float | None = None,
     max_co: float | None = None,
     n_outer_correctors: int | None = None,
     wall_function: WallFunction | None = None,
@@ -187,6 +188,11 @@ def build_table(
 max_co, n_outer_correctors, wall_function
         Mesh and solver settings, see :func:`rom.cfd.batch.factory.case_factory` (None =
         the case kind's default).
+    corner_cell_m : float or None
+        Fixed corner cell size [m] at every lift (``--corner-cell-m``; exclusive with
+        ``corner_cell_ratio``), recorded in the table's provenance.  A mesh study's
+        coarser resolution ``r`` uses ``corner_cell_m * resolution / r`` (its corners
+        coarsened like every other cell).
     time_average_s : float or None
         Continue unconverged steady cases for this physical time [s] and use accepted
         window means (:class:`rom.cfd.averaging.TimeAveraging`); None = no averaging.
@@ -260,7 +266,9 @@ max_co, n_outer_correctors, wall_function
                             turbulence=turbulence, max_iter=max_iter,
                             corner_cell_ratio=corner_cell_ratio, max_co=max_co,
                             n_outer_correctors=n_outer_correctors,
-                            wall_function=wall_function)
+                            wall_function=wall_function,
+                            corner_cell_m=None if corner_cell_m is None
+                            else corner_cell_m * resolution / res)
 
     make_case = factory(resolution)
     averaging = None

@@ -40,7 +40,8 @@ def case_factory(kind: CaseKind, scene: Scene, *, resolution: float = 1,
                  max_iter: int | None = None,
                  corner_cell_ratio: float | None = None, max_co: float | None = None,
                  n_outer_correctors: int | None = None,
-                 wall_function: WallFunction | None = None) -> CaseFactory:
+                 wall_function: WallFunction | None = None,
+                 corner_cell_m: float | None = None) -> CaseFactory:
     """``(lift_m, dp_pa) -> case`` of ``kind`` built from the scene's valve geometry.
 
     Parameters
@@ -60,6 +61,10 @@ def case_factory(kind: CaseKind, scene: Scene, *, resolution: float = 1,
         kind's default).  ``scheme``
         defaults to :data:`rom.cfd.settings.DEFAULT_SCHEME` for both kinds, ``turbulence``
         to :data:`rom.cfd.settings.DEFAULT_TURBULENCE`.
+    corner_cell_m
+        Fixed corner cell size [m] at every lift (axisymmetric only, exclusive with
+        ``corner_cell_ratio``; :attr:`rom.cfd.axisymmetric.AxisymmetricCase.corner_cell_m`):
+        the corner cells of an FSI level's mesh, which keeps its initial lift's.
     max_co, n_outer_correctors
         LTS Courant number and PIMPLE outer correctors (None = the case kind's default).
     wall_function
@@ -74,8 +79,9 @@ def case_factory(kind: CaseKind, scene: Scene, *, resolution: float = 1,
     Raises
     ------
     BatchError
-        If ``kind`` is not one of :data:`rom.cfd.settings.CASE_KINDS`, or the scene's
-        ``gas.fluid`` is not a gas the cases can model.
+        If ``kind`` is not one of :data:`rom.cfd.settings.CASE_KINDS`, the scene's
+        ``gas.fluid`` is not a gas the cases can model, or ``corner_cell_m`` is given with
+        ``corner_cell_ratio`` or for flapper3d.
     """
     v, r, g = scene.valve, scene.reed, scene.gas
     try:
@@ -88,6 +94,14 @@ def case_factory(kind: CaseKind, scene: Scene, *, resolution: float = 1,
     extra: dict[str, Any] = {k: val for k, val in given.items() if val is not None}
     if corner_cell_ratio is not None:
         extra["corner_cell_ratio"] = corner_cell_ratio
+    if corner_cell_m is not None:
+        if corner_cell_ratio is not None:
+            raise BatchError(f"--corner-cell-m {corner_cell_m!r} and --corner-cell-ratio "
+                             f"{corner_cell_ratio!r}: give one of them, not both")
+        if kind != "axisymmetric":
+            raise BatchError(f"--corner-cell-m {corner_cell_m!r}: only for --case "
+                             f"axisymmetric, not {kind!r} (use --corner-cell-ratio)")
+        extra["corner_cell_m"] = corner_cell_m
     if kind == "axisymmetric":
         from rom.cfd.axisymmetric import AxisymmetricCase
 
