@@ -4,10 +4,16 @@
 
 Each level is rendered once into WORK/LEVEL and run to the end (resumable: a rerun
 continues an unfinished level from its last written time and skips finished ones);
-progress goes to stdout, one line per step.  The base level's reference file goes to
+progress goes to stdout, one line per step.  The reference level's
+(rom.cfd.fsi.levels.REFERENCE_LEVEL) reference file goes to
 tables/reference/openfoam-fsi-disk.h5 and every level's to WORK/LEVEL/reference.h5; the
 convergence table (lift amplitude, frequency, damping ratio, mean mass flow of each level
 against the base) is printed and written to WORK/convergence.json.
+
+    PYTHONPATH=$PWD python tools/fsi_study.py --write-reference [--work runs/fsi]
+
+runs nothing: writes tables/reference/openfoam-fsi-disk.h5 from the finished
+WORK/REFERENCE_LEVEL run (its end time is its controlDict's).
 """
 
 from __future__ import annotations
@@ -20,8 +26,8 @@ from pathlib import Path
 
 from rom.cfd.fsi.case import render_case
 from rom.cfd.fsi.history import oscillation_figures, read_history, write_reference
-from rom.cfd.fsi.levels import LEVELS, fsi_case
-from rom.cfd.fsi.run import run_fsi_case
+from rom.cfd.fsi.levels import LEVELS, REFERENCE_LEVEL, fsi_case
+from rom.cfd.fsi.run import is_finished, run_fsi_case
 from rom.scene import load_scene
 
 REFERENCE = Path("tables/reference/openfoam-fsi-disk.h5")
@@ -102,7 +108,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--gci", default=None, metavar="FINE,MEDIUM,COARSE",
                     help="with --table: also the three-mesh estimate (order, extrapolated "
                          "value, GCI) of each figure over these levels")
+    ap.add_argument("--write-reference", action="store_true",
+                    help=f"run nothing: write {REFERENCE} from the finished WORK/"
+                         f"{REFERENCE_LEVEL} run")
     args = ap.parse_args(argv)
+    if args.write_reference:
+        folder = Path(args.work) / REFERENCE_LEVEL
+        if not is_finished(folder):
+            raise SystemExit(f"{folder}: not a finished run (its solver log does not end at "
+                             "the controlDict's endTime)")
+        path = write_reference(read_history(folder), REFERENCE, level=REFERENCE_LEVEL)
+        print(f"wrote {path} from {folder}")
+        return 0
     if args.table:
         if args.until is None:
             figs = json.loads((Path(args.work) / "convergence.json").read_text())
@@ -133,9 +150,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name}: done, solver CPU {run.cpu_time_s:.0f} s, wall {run.clock_time_s:.0f} s "
               f"({time.time() - t0:.0f} s this call)", flush=True)
         hist = read_history(folder)
-        write_reference(hist, folder / "reference.h5")
-        if name == "base":
-            write_reference(hist, REFERENCE)
+        write_reference(hist, folder / "reference.h5", level=name)
+        if name == REFERENCE_LEVEL:
+            write_reference(hist, REFERENCE, level=name)
         figures = json.loads(table.read_text()) if table.is_file() else {}
         figures[name] = oscillation_figures(hist)
         print(name, json.dumps(figures[name]), flush=True)

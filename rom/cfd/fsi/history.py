@@ -174,15 +174,26 @@ def read_history(folder: Path) -> FsiHistory:
     return FsiHistory(**{**hist.__dict__, "cpu_time_s": cpu, "wall_time_s": wall})
 
 
-def write_reference(hist: FsiHistory, path: Path) -> Path:
+def write_reference(hist: FsiHistory, path: Path, level: str = "") -> Path:
     """Write an FSI history as a reference file (HDF5, atomically) that
     :func:`rom.compare.reference.read_reference` reads.
 
     Datasets (unit in each ``units`` attribute): ``t``, ``lift``, ``velocity``,
     ``force``, ``mdot`` (inlet: into the valve), ``mdot_outlet``, ``p0``, ``dp``.
     Attributes: ``wall_time_s`` and ``cpu_time_s`` (solver, all starts), ``n_cells``,
-    the time-step settings and the steps taken, the whole case record as JSON
-    (``case_json``), and what made it (``source``).
+    the time-step settings and the steps taken, the mesh (``level``: the study level's
+    name, ``corner_cell_ratio``: 0 = no corner refinement), the simulated end time
+    ``t_end_s``, the whole case record as JSON (``case_json``), and what made it
+    (``source``).
+
+    Parameters
+    ----------
+    hist : FsiHistory
+        The run's histories (:func:`read_history`).
+    path : Path
+        The file to write.
+    level : str
+        The level of :data:`rom.cfd.fsi.levels.LEVELS` the run is ("" = not one of them).
 
     Returns
     -------
@@ -216,7 +227,9 @@ def write_reference(hist: FsiHistory, path: Path) -> Path:
             "n_cells": int(rec["n_cells"]), "n_gap": int(rec["n_gap"]),
             "resolution": float(base["resolution"]), "max_co": float(rec["max_co"]),
             "n_outer_correctors": int(rec["n_outer_correctors"]),
-            "n_steps": int(hist.t_s.size),
+            "n_steps": int(hist.t_s.size), "level": level,
+            "corner_cell_ratio": float(base.get("corner_cell_ratio") or 0.0),
+            "t_end_s": float(hist.t_s[-1]),
             "dt_min_s": float(dt.min()) if dt.size else float("nan"),
             "dt_mean_s": float(dt.mean()) if dt.size else float("nan"),
             "dt_max_s": float(dt.max()) if dt.size else float("nan"),

@@ -20,8 +20,8 @@ from rom.cfd.fsi.case import FsiDiskCase
 from rom.cfd.settings import Scheme, Turbulence
 from rom.scene import Scene, SceneError
 
-__all__ = ["LEVELS", "REFERENCE_OUTER_CORRECTORS", "REFERENCE_SCHEME", "FsiLevel", "fsi_case",
-           "step_dp_pa"]
+__all__ = ["LEVELS", "REFERENCE_LEVEL", "REFERENCE_OUTER_CORRECTORS", "REFERENCE_SCHEME",
+           "FsiLevel", "fsi_case", "reference_corner_cell_m", "step_dp_pa"]
 
 
 @dataclass(frozen=True)
@@ -107,6 +107,32 @@ LEVELS: dict[str, FsiLevel] = {
 time step halved (Courant number 1), a coarser mesh (resolution 0.7, the steady batch's
 mesh-study level) and finer ones (1.4, 2), so that the mesh study has levels at a
 constant refinement ratio of about 1.4; then the diagnosis levels."""
+
+
+REFERENCE_LEVEL: str = "corner-fine"
+"""The level of the shipped reference (``tables/reference/openfoam-fsi-disk.h5``) and of
+its ROM's steady table (``tables/fsi_disk_axisymmetric_corner_fine.h5``, meshed with
+:func:`reference_corner_cell_m`): the middle of the corner triplet, on which the damping
+ratio is within 5 % of the finest level's (docs/openfoam_fsi.md); the finest one's steady
+table would cost about three times as much."""
+
+
+def reference_corner_cell_m(scene: Scene, level: str = REFERENCE_LEVEL) -> float:
+    """The corner cell size [m] of a corner level's mesh, which its moving mesh keeps at
+    every lift: ``corner_cell_ratio * initial lift / resolution`` (the steady table's
+    ``--corner-cell-m`` that meshes its cases as this level).
+
+    Raises
+    ------
+    ValueError
+        ``level`` has no corner refinement.
+    """
+    lvl = LEVELS[level]
+    if lvl.corner_cell_ratio is None:
+        raise ValueError(f"FSI level {level!r} has no corner refinement (allowed: "
+                         + ", ".join(k for k, v in LEVELS.items() if v.corner_cell_ratio)
+                         + ")")
+    return lvl.corner_cell_ratio * scene.initial.bore_lift_m / lvl.resolution
 
 
 def step_dp_pa(scene: Scene) -> float:
