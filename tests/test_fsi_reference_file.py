@@ -99,3 +99,26 @@ def test_figures_of_the_shipped_file(stored) -> None:
     assert fig["peak_lift_m"] == pytest.approx(2.67508221e-4, rel=1e-8)
     assert fig["mean_mdot_kg_s"] == pytest.approx(1.04234719e-3, rel=1e-8)
     assert fig["n_extrema"] == 7
+
+
+def test_the_scene_table_is_on_the_reference_mesh(scene, stored) -> None:
+    """The ROM's steady table (scene ``fsi-disk``) is meshed as the reference level: the
+    same resolution, the same fixed corner cells, the same scheme, the same cell count at
+    every lift; and it spans the reference's lifts and its pressure step, so the ROM
+    interpolates and never extrapolates (the scene refuses extrapolation)."""
+    from rom.api_tables import resolve_table_path
+    from rom.tables.table_file import read_table
+
+    attrs, data = stored
+    table = read_table(resolve_table_path(scene.tables.file))
+    prov = table.attrs["provenance"]
+    lvl = LEVELS[REFERENCE_LEVEL]
+    case = fsi_case(scene, REFERENCE_LEVEL)
+    assert f" resolution={lvl.resolution:g} " in prov
+    assert f" corner_cell_m={reference_corner_cell_m(scene):.6g}" in prov
+    assert f" scheme={case.base.scheme} " in prov
+    assert "corner_cell_ratio" not in prov
+    assert json.loads(table.attrs["mesh_cells"])["per_case"] == [attrs["n_cells"]]
+    assert not scene.tables.extrapolate
+    assert table.lift_m[0] <= data["lift"].min() and data["lift"].max() <= table.lift_m[-1]
+    assert table.dp_pa[0] <= attrs["dp_pa"] <= table.dp_pa[-1]

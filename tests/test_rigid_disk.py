@@ -23,7 +23,7 @@ def test_static_balance_holds(scene) -> None:
     tabulated force exactly, so the balance is exact; the integrator then holds the
     lift to its tolerances (rtol 1e-5 on 0.2 mm: 2 nm; atol 1 nm): within 1e-8 m."""
     table = read_table(scene.tables_path())
-    i = 3
+    i = table.lift_m.size // 2  # an interior grid row
     j = int(np.flatnonzero(table.dp_pa == 5e4)[0])
     x_i = float(table.lift_m[i])
     k = scene.rigid_disk.stiffness_n_m
