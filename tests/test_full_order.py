@@ -175,7 +175,13 @@ def test_shipped_full_order_reference_is_current(name: str) -> None:
     "summed error estimate of 3.6e-9 m; the difference does not fall with rtol (1e-5/1e-6/"
     "1e-7: 1.95/1.94/1.98e-8 m) but with run.max_step_s (1e-5/5e-6/2e-6: 1.9e-8/2.1e-9/"
     "2.0e-10 m), so an error that scales with the step and that the embedded estimate does "
-    "not see (dense output or the contact basis); the 6 mm valve's opening passed"))
+    "not see. Not the dense output: at a step's end (run ending at 7.5 ms) it is the same "
+    "1.95e-8 m against an estimate of 5.8e-10 m. It grows from the lift-off at the seat "
+    "(6.6-7 ms), where the seat contact releases through its squeeze film. Not the contact "
+    "basis either: with it switched off (contact_basis.MODES_MAX = 0) 1.90e-8 m. The "
+    "squeeze film: with contact.squeeze_film = false 1.78e-9 m. So the film forces' error "
+    "at lift-off (their relaxation rate frozen at each step's start while the gap grows) is "
+    "not seen by the estimate; the 6 mm valve's opening passed"))
 def test_rom_at_the_reference_tolerances_agrees_within_the_error_estimates() -> None:
     """The same 8-mode ROM over a 60 bar opening (12 ms, impacts on the retainer
     included) at the scene's tolerances and at the full-order reference's (rtol, atol,
