@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rom.cfd.axisymmetric import AxisymmetricCase
+from rom.cfd.axisymmetric_mesh import mesh_layout
 from rom.cfd.batch.factory import case_factory
 from rom.cfd.fsi.case import FsiDiskCase
 from rom.cfd.settings import Scheme, Turbulence
@@ -119,20 +120,20 @@ table would cost about three times as much."""
 
 def reference_corner_cell_m(scene: Scene, level: str = REFERENCE_LEVEL) -> float:
     """The corner cell size [m] of a corner level's mesh, which its moving mesh keeps at
-    every lift: ``corner_cell_ratio * initial lift / resolution`` (the steady table's
-    ``--corner-cell-m`` that meshes its cases as this level).
+    every lift (``corner_cell_ratio * initial lift / resolution``): the steady table's
+    ``--corner-cell-m`` that meshes its cases as this level. Read from the level's own
+    mesh layout, so it is the size that mesh has.
 
     Raises
     ------
     ValueError
         ``level`` has no corner refinement.
     """
-    lvl = LEVELS[level]
-    if lvl.corner_cell_ratio is None:
+    if LEVELS[level].corner_cell_ratio is None:
         raise ValueError(f"FSI level {level!r} has no corner refinement (allowed: "
                          + ", ".join(k for k, v in LEVELS.items() if v.corner_cell_ratio)
                          + ")")
-    return lvl.corner_cell_ratio * scene.initial.bore_lift_m / lvl.resolution
+    return mesh_layout(fsi_case(scene, level).base).corner_cell_m
 
 
 def step_dp_pa(scene: Scene) -> float:
