@@ -220,6 +220,14 @@ def default_asm():
     return assemble(load_scene())
 
 
+def _neck(st) -> np.ndarray:
+    """Strips wholly on the neck: constant width, wholly on the plate."""
+    pf = st.planform
+    rh, half_neck = 0.5 * pf.head_diameter_m, 0.5 * pf.neck_width_m
+    join = pf.bore_axis_s_m - np.sqrt(rh**2 - half_neck**2)
+    return st.contact_s_m + 0.5 * st.contact_ds_m <= join
+
+
 def test_assembled_coefficients_are_long_strip_reynolds(default_asm) -> None:
     """On the neck every strip lies wholly on the plate (one strip of the reed width)
     and under the retainer (overlap = min of both widths): the assembled
@@ -228,28 +236,38 @@ def test_assembled_coefficients_are_long_strip_reynolds(default_asm) -> None:
     mu = default_asm.gas.mu_pa_s
     c_seat, c_ret, area_seat, area_ret = (default_asm.st[12], default_asm.st[13],
                                           default_asm.st[16], default_asm.st[17])
-    whole = st.plate_fraction == 1.0
-    assert whole.sum() >= 10
-    np.testing.assert_allclose(c_seat[whole],
-                               mu * st.contact_width_m[whole] ** 3 * st.contact_ds_m[whole],
-                               rtol=1e-12)
-    np.testing.assert_allclose(area_seat, st.plate_fraction * st.contact_width_m
-                               * st.contact_ds_m, rtol=1e-12)
-    overlap = np.minimum(st.contact_width_m, st.retainer_width_m)
-    np.testing.assert_allclose(c_ret, mu * overlap**3 * st.contact_ds_m, rtol=1e-12)
-    np.testing.assert_allclose(area_ret, overlap * st.contact_ds_m, rtol=1e-12)
+    neck = _neck(st)
+    assert neck.sum() >= 10
+    b = st.planform.neck_width_m
+    # Gauss weights sum to 1 to rounding: 1e-13 relative.
+    np.testing.assert_allclose(c_seat[neck], mu * b**3 * st.contact_ds_m[neck], rtol=1e-13)
+    np.testing.assert_allclose(area_seat[neck], b * st.contact_ds_m[neck], rtol=1e-13)
+    overlap = min(b, st.retainer_width_m)
+    np.testing.assert_allclose(c_ret[neck], mu * overlap**3 * st.contact_ds_m[neck],
+                               rtol=1e-13)
+    np.testing.assert_allclose(area_ret[neck], overlap * st.contact_ds_m[neck], rtol=1e-13)
 
 
 def test_bore_strips_are_two_lands(default_asm) -> None:
     """Over the bore the plate part of a strip is two lands of width B/2, one each side of
-    the bore, each venting into the bore and outwards: Reynolds gives 2 mu (B/2)^3 L."""
+    the bore, each venting into the bore and outwards: Reynolds gives 2 mu (B/2)^3 L,
+    averaged over the strip. The reference is an independent quadrature of the same
+    integrand (20,000 midpoints per strip, error about 1e-7 relative on a smooth
+    piece: 1e-5 allowed)."""
+    from rom.structure.geometry import bore_chord_fraction
+
     st = default_asm.structure
     mu = default_asm.gas.mu_pa_s
-    split = (st.plate_fraction > 0.0) & (st.plate_fraction < 1.0)
-    assert split.sum() >= 5
-    b = st.plate_fraction[split] * st.contact_width_m[split]
-    np.testing.assert_allclose(default_asm.st[12][split],
-                               2.0 * mu * (0.5 * b) ** 3 * st.contact_ds_m[split], rtol=1e-6)
+    pf, rb = st.planform, 0.5 * st.seat.bore_diameter_m
+    lo, hi = st.contact_s_m - 0.5 * st.contact_ds_m, st.contact_s_m + 0.5 * st.contact_ds_m
+    inside = (lo > pf.bore_axis_s_m - rb) & (hi < pf.bore_axis_s_m + rb)
+    assert inside.sum() >= 5
+    for i in np.flatnonzero(inside):
+        s = lo[i] + (np.arange(20000) + 0.5) / 20000 * st.contact_ds_m[i]
+        w = pf.width_m(s)
+        b = bore_chord_fraction(s, w, pf.bore_axis_s_m, st.seat.bore_diameter_m) * w
+        expected = mu * np.mean(2.0 * (0.5 * b) ** 3) * st.contact_ds_m[i]
+        assert default_asm.st[12][i] == pytest.approx(expected, rel=1e-5)
 
 
 def test_film_floor_and_relaxation_bound_come_from_the_scene(default_asm) -> None:

@@ -313,10 +313,11 @@ def test_contact_geometry_consistent(scene) -> None:
     assert st.contact_s_m[0] - 0.5 * st.contact_ds_m[0] == pytest.approx(st.clamp_end_s_m)
     assert st.contact_s_m[-1] + 0.5 * st.contact_ds_m[-1] == pytest.approx(
         scene.reed.free_length_m)
-    # Over the bore axis the strip's plate fraction is the part of the reed's width
-    # outside the bore's chord, 1 - chord / width: between the chord at the strip's
-    # centre and at its far edge (the point lies within ds/2 of the axis); on the neck,
-    # far from the seat, entirely plate (fraction 1).
+    # Over the bore axis the strip's plate fraction is the strip's mean of the part of
+    # the reed's width outside the bore's chord, 1 - chord / width: between the chord at
+    # the bore axis and at the strip's far edge (the point lies within ds/2 of the
+    # axis); on the neck, far from the seat, entirely plate (fraction 1, to the Gauss
+    # weights' rounding).
     axis = np.argmin(np.abs(st.contact_s_m - st.planform.bore_axis_s_m))
     r_b = 0.5 * scene.valve.bore_diameter_m
     off = abs(st.contact_s_m[axis] - st.planform.bore_axis_s_m)
@@ -327,7 +328,7 @@ def test_contact_geometry_consistent(scene) -> None:
 
     hi = 1.0 - chord(off + 0.5 * st.contact_ds_m[axis]) / width
     assert 1.0 - chord(0.0) / width - 1e-12 <= st.plate_fraction[axis] <= hi + 1e-12
-    assert st.plate_fraction[0] == 1.0
+    assert st.plate_fraction[0] == pytest.approx(1.0, rel=0, abs=1e-13)
     # The retainer gap at the point nearest the bore axis is close to lift_at_bore
     # (quadratic profile, point offset by < ds/2 from the axis).
     ds = st.contact_ds_m[0]

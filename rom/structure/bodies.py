@@ -19,7 +19,8 @@ import numpy as np
 
 from rom.scene import Scene
 from rom.structure.beam import BeamMesh, Modes, clamped_dofs, clamped_system, solve_modes
-from rom.structure.geometry import ReedPlanform, RetainerProfile, SeatGeometry, bore_chord_fraction
+from rom.structure.geometry import ReedPlanform, RetainerProfile, SeatGeometry
+from rom.structure.strips import strip_means
 
 
 def _mesh_nodes(start: float, end: float, n_el: int, keep: list[float]) -> np.ndarray:
@@ -75,8 +76,13 @@ class Structure:
     retainer_profile : RetainerProfile or None
     contact_s_m : (nc,) contact stations along the reed
     contact_ds_m : (nc,) reed length represented by each contact point
-    contact_width_m : (nc,) reed width there
-    plate_fraction : (nc,) part of that width resting on the valve plate (rest is bore)
+    contact_width_m : (nc,) reed width, the mean over each point's strip
+    plate_fraction : (nc,) share of that width resting on the valve plate (rest is
+        bore), the strip's mean (:mod:`rom.structure.strips`)
+    seat_film_width_m, seat_film_width3_m3 : (nc,) strip means of the seat film's width
+        ``p w`` and of its ``lands (p w)^3``
+    retainer_film_width_m, retainer_film_width3_m3 : (nc,) strip means of the overlap of
+        reed and retainer widths and of its cube
     retainer_gap_m : (nc,) retainer gap at rest (inf where there is no retainer)
     phi_contact, phi_bore, phi_tip : reed modal rows
     psi_contact, psi_bore : retainer modal rows (zero columns when rigid)
@@ -94,6 +100,10 @@ class Structure:
     contact_ds_m: np.ndarray
     contact_width_m: np.ndarray
     plate_fraction: np.ndarray
+    seat_film_width_m: np.ndarray
+    seat_film_width3_m3: np.ndarray
+    retainer_film_width_m: np.ndarray
+    retainer_film_width3_m3: np.ndarray
     retainer_gap_m: np.ndarray
     retainer_width_m: float
     phi_contact: np.ndarray
@@ -205,8 +215,7 @@ def build_structure(scene: Scene) -> Structure:
     nc = fid.contact_points
     ds = (r.free_length_m - clamp) / nc
     sc = clamp + (np.arange(nc) + 0.5) * ds
-    width = pf.width_m(sc)
-    frac = bore_chord_fraction(sc, width, pf.bore_axis_s_m, v.bore_diameter_m)
+    strips = strip_means(sc, np.full(nc, ds), pf, v.bore_diameter_m, ret.width_m)
     phi_c = reed.rows(sc) @ reed.modes.phi
     phi_b = (reed.rows(np.array([pf.bore_axis_s_m])) @ reed.modes.phi)[0]
     phi_t = (reed.rows(np.array([r.free_length_m])) @ reed.modes.phi)[0]
@@ -229,7 +238,11 @@ def build_structure(scene: Scene) -> Structure:
     return Structure(
         seat=seat, planform=pf, reed=reed, retainer=body, retainer_rigid=rigid,
         retainer_profile=profile, clamp_end_s_m=clamp, contact_s_m=sc,
-        contact_ds_m=np.full(nc, ds), contact_width_m=width, plate_fraction=frac,
+        contact_ds_m=np.full(nc, ds), contact_width_m=strips.width_m,
+        plate_fraction=strips.plate_fraction, seat_film_width_m=strips.seat_film_width_m,
+        seat_film_width3_m3=strips.seat_film_width3_m3,
+        retainer_film_width_m=strips.retainer_film_width_m,
+        retainer_film_width3_m3=strips.retainer_film_width3_m3,
         retainer_gap_m=gap, retainer_width_m=ret.width_m, phi_contact=phi_c,
         phi_bore=phi_b, phi_tip=phi_t, psi_contact=psi_c, psi_bore=psi_b,
         retainer_thickness_m=t_ret,

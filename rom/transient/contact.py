@@ -261,13 +261,15 @@ def squeeze_film_coefficients(structure: Structure, mu_pa_s: float, seat: bool
     ``mu b^3 v / h^3``; per contact point the coefficient is ``mu b^3 ds`` (force
     = coefficient x v / h^3), with b the part of the reed width on the valve plate
     (seat) or under the retainer. Where the bore splits the plate part into two
-    lands, each is such a strip of width b/2.
+    lands, each is such a strip of width b/2. ``b^3`` is the mean over each point's
+    strip (:mod:`rom.structure.strips`): exact strip totals, whatever the points'
+    positions against the bore's edges.
 
     Parameters
     ----------
     structure : Structure
-        Contact points (``contact_ds_m``, ``contact_width_m``, ``plate_fraction``,
-        ``retainer_gap_m``, ``retainer_width_m``).
+        Contact points (``contact_ds_m``, ``seat_film_width3_m3``,
+        ``retainer_film_width3_m3``, ``retainer_gap_m``).
     mu_pa_s : float
         Gas viscosity (0: no squeeze film).
     seat : bool
@@ -279,15 +281,12 @@ def squeeze_film_coefficients(structure: Structure, mu_pa_s: float, seat: bool
         Per contact point [N s m] (0 where there is no seat / retainer).
     """
     st = structure
-    plate = st.plate_fraction if seat else np.zeros_like(st.plate_fraction)
-    # Where the bore cuts a strip (0 < plate fraction < 1) the plate part is two lands of
-    # half that width, one each side of the bore (the reed is centred on it), each
-    # venting into the bore and outwards: Reynolds gives 2 mu (b/2)^3 = mu b^3 / 4.
-    lands = np.where((plate > 0.0) & (plate < 1.0), 0.25, 1.0)
-    c_seat = mu_pa_s * lands * (plate * st.contact_width_m) ** 3 * st.contact_ds_m
-    c_ret = np.where(np.isfinite(st.retainer_gap_m),
-                     mu_pa_s * np.minimum(st.contact_width_m, st.retainer_width_m) ** 3
-                     * st.contact_ds_m, 0.0)
+    # The strips' widths are means over each strip (rom.structure.strips), so the lands
+    # factor of the strips the bore cuts is already inside seat_film_width3_m3.
+    on = np.isfinite(st.retainer_gap_m)
+    c_seat = (mu_pa_s * st.seat_film_width3_m3 * st.contact_ds_m if seat
+              else np.zeros_like(st.contact_ds_m))
+    c_ret = np.where(on, mu_pa_s * st.retainer_film_width3_m3 * st.contact_ds_m, 0.0)
     return c_seat, c_ret
 
 
@@ -298,10 +297,10 @@ def squeeze_film_areas(structure: Structure, seat: bool) -> tuple[np.ndarray, np
     width, its overlap with the retainer), times ``ds``; 0 where there is no film.
     """
     st = structure
-    plate = st.plate_fraction if seat else np.zeros_like(st.plate_fraction)
-    a_seat = plate * st.contact_width_m * st.contact_ds_m
+    a_seat = (st.seat_film_width_m * st.contact_ds_m if seat
+              else np.zeros_like(st.contact_ds_m))
     a_ret = np.where(np.isfinite(st.retainer_gap_m),
-                     np.minimum(st.contact_width_m, st.retainer_width_m) * st.contact_ds_m, 0.0)
+                     st.retainer_film_width_m * st.contact_ds_m, 0.0)
     return a_seat, a_ret
 
 

@@ -1,0 +1,92 @@
+"""The contact points' strips (rom.structure.strips): exact strip totals and a
+discretisation error that falls as points are added.
+
+Each contact point stands for a strip of the reed; its widths are the strip's means.
+The totals over all strips are then integrals of the planform, known in closed form:
+the reed's area from the clamp to the tip, and the bore's area (the bore lies wholly
+under the reed's head: the plate part of the width misses exactly the bore's chord).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rom
+from rom import load_scene
+from rom.structure.bodies import build_structure
+from rom.structure.geometry import ReedPlanform
+from rom.structure.strips import strip_means
+
+# The strip quadrature is spectral on every smooth piece (module docstring of
+# rom.structure.strips); what is left is rounding over a few hundred terms, measured
+# 7e-13 at most: 1e-11 allowed.
+RTOL_TOTAL = 1e-11
+
+
+def reed_area_m2(pf: ReedPlanform, clamp_end_s_m: float) -> float:
+    """The planform's area from ``clamp_end_s_m`` to the tip, in closed form: the neck up
+    to where the head's circle is as wide as the neck, then the circle's part."""
+    rh, half_neck = 0.5 * pf.head_diameter_m, 0.5 * pf.neck_width_m
+    dj = np.sqrt(rh**2 - half_neck**2)
+    join = pf.bore_axis_s_m - dj
+    circle = 0.5 * np.pi * rh**2 + dj * half_neck + rh**2 * np.arcsin(dj / rh)
+    return float(pf.neck_width_m * (join - clamp_end_s_m) + circle)
+
+
+@pytest.mark.parametrize("n_points", [12, 37, 96])
+def test_strip_totals_are_the_reed_and_bore_areas(n_points: int) -> None:
+    sc = load_scene().with_changes({"fidelity.contact_points": n_points})
+    st = build_structure(sc)
+    ds = st.contact_ds_m
+    assert np.sum(st.contact_width_m * ds) == pytest.approx(
+        reed_area_m2(st.planform, st.clamp_end_s_m), rel=RTOL_TOTAL)
+    bore = 0.25 * np.pi * sc.valve.bore_diameter_m**2
+    assert np.sum((st.contact_width_m - st.seat_film_width_m) * ds) == pytest.approx(
+        bore, rel=RTOL_TOTAL)
+    # The plate fraction's total is the plate part's share: with the neck at 1 and the
+    # bore's chord taken out of the head; its width-weighted total is the film's area.
+    assert np.all((st.plate_fraction > 0.0) & (st.plate_fraction <= 1.0 + 1e-13))
+
+
+def test_strip_totals_do_not_depend_on_the_points() -> None:
+    """Every strip quantity's total is an integral along the reed: the same for any
+    number of points (midpoint samples of the jumps at the bore's edges were not: the
+    film's ``W^3`` total moved by several per cent between 24 and 48 points)."""
+    totals = []
+    for n in (12, 24, 48, 97):
+        st = build_structure(load_scene().with_changes({"fidelity.contact_points": n}))
+        ds = st.contact_ds_m
+        totals.append([np.sum(q * ds) for q in (
+            st.plate_fraction, st.seat_film_width_m, st.seat_film_width3_m3,
+            st.retainer_film_width_m, st.retainer_film_width3_m3)])
+    t = np.array(totals)
+    np.testing.assert_allclose(t, np.broadcast_to(t[-1], t.shape), rtol=RTOL_TOTAL)
+
+
+def test_strip_means_refuses_bad_strips() -> None:
+    pf = ReedPlanform(0.02, 5e-3, 9e-3)
+    with pytest.raises(ValueError, match="lengths > 0"):
+        strip_means(np.array([1e-3, 2e-3]), np.array([1e-3, 0.0]), pf, 3.8e-3, 8e-3)
+    with pytest.raises(ValueError, match="must match"):
+        strip_means(np.array([1e-3, 2e-3]), np.array([1e-3]), pf, 3.8e-3, 8e-3)
+
+
+def test_lift_converges_as_contact_points_are_added() -> None:
+    """The 10 bar opening (12 ms: the reed peels off the seat through its squeeze film)
+    with 24, 48, 96 and 192 contact points against 384. Strips of piecewise-constant
+    gap approximate the contact and film forces to at least first order in the strip
+    length, so each doubling must lower the lift error and three doublings must lower
+    it by at least 2^3 (measured: 1.3e-3, 5.1e-4, 1.5e-4, 5.9e-5 of the maximum lift, 23
+    times). Sampled at the strips' centres it did not converge (48 points 4.7 times the
+    error of 24 over the whole 10 bar run)."""
+    base = load_scene("discharge-10bar").with_changes({"run.duration_s": 0.012})
+
+    def lift(n: int) -> np.ndarray:
+        return rom.simulate(base.with_changes({"fidelity.contact_points": n})).lift_m
+
+    ref = lift(384)
+    err = np.array([np.sqrt(np.mean((lift(n) - ref) ** 2)) for n in (24, 48, 96, 192)])
+    err /= ref.max()
+    assert np.all(np.diff(err) < 0.0), err
+    assert err[0] / err[-1] >= 8.0, err
