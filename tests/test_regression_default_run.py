@@ -29,7 +29,10 @@ exponent 1.5, the rig refitted: solenoid area 8.616e-7 -> 5.525e-7 m^2, line vol
 2.019e-4 -> 3.464e-5 m^3) and 180 ms (was 160) so that the reed's return to the seat is
 in the run: max lift 0.6610 -> 0.6417 mm at 26.74 -> 26.92 ms, retainer deflection 0.0262
 -> 0.0059 mm, max dp 3.400 bar (fitted), peak mass flow 12.123 -> 7.131 g/s, mass 1.1742
--> 0.6526 g, open 153.52 -> 173.12 ms, n_steps 11760 -> 10653.
+-> 0.6526 g, open 153.52 -> 173.12 ms, n_steps 11760 -> 10653. For issue 14, the contact
+points' widths as their strips' means (rom.structure.strips: contact-point convergence,
+the lift RMS error against the full-order reference 1.43e-3 -> 4.8e-4): retainer
+deflection 0.0059 -> 0.0061 mm, open 173.12 -> 173.11 ms, n_steps 10653 -> 10748.
 """
 
 from __future__ import annotations
@@ -45,9 +48,9 @@ def test_default_run_figures_are_unchanged() -> None:
     # half a unit of the last printed digit
     assert s["max_lift_m"] == pytest.approx(0.6417e-3, abs=0.5e-7)
     assert s["time_of_max_lift_s"] == pytest.approx(26.92e-3, abs=0.5e-5)
-    assert s["max_retainer_deflection_m"] == pytest.approx(0.0059e-3, abs=0.5e-7)
+    assert s["max_retainer_deflection_m"] == pytest.approx(0.0061e-3, abs=0.5e-7)
     assert s["max_dp_pa"] == pytest.approx(3.400e5, abs=50.0)
     assert s["peak_mdot_kg_s"] == pytest.approx(7.131e-3, abs=0.5e-6)
     assert s["mass_kg"] == pytest.approx(0.6526e-3, abs=0.5e-7)
-    assert s["open_duration_s"] == pytest.approx(173.12e-3, abs=0.5e-5)
-    assert s["n_steps"] == 10653
+    assert s["open_duration_s"] == pytest.approx(173.11e-3, abs=0.5e-5)
+    assert s["n_steps"] == 10748
