@@ -316,6 +316,28 @@ def test_converged_subgrid_drops_whole_rows_and_columns(tmp_path: Path) -> None:
     read_table(write_table(tmp_path / "trim.h5", trimmed))  # a valid, complete table
 
 
+def test_trim_restates_the_time_averaged_points_in_the_kept_grid(tmp_path: Path) -> None:
+    """A trimmed table's ``time_averaged_points`` name the same (lift, dp) points in the
+    kept grid's indices; points of dropped rows leave the list (they were shifted onto
+    the next row and out of range before)."""
+    import json
+    from dataclasses import replace
+
+    from rom.tables.report import table_summary
+    from rom.tables.trim import trim_table
+
+    table = small_table()  # 3 lifts x 2 dp
+    conv = np.array(table.converged)
+    conv[1, :] = False  # the middle lift row goes
+    averaged = [[0, 1], [1, 0], [2, 0], [2, 1]]
+    attrs = {**table.attrs, "time_averaged_points": json.dumps(averaged)}
+    trimmed = trim_table(replace(table, converged=conv, attrs=attrs))
+    assert trimmed.lift_m.tolist() == [table.lift_m[0], table.lift_m[2]]
+    assert json.loads(trimmed.attrs["time_averaged_points"]) == [[0, 1], [1, 0], [1, 1]]
+    back = read_table(write_table(tmp_path / "trim.h5", trimmed))
+    assert "of which time-averaged: 3 " in table_summary(back)
+
+
 def test_compare_tables_tool(tmp_path: Path) -> None:
     """tools/compare_tables.py: changes only where both tables converged, matched by value."""
     import dataclasses

@@ -16,7 +16,20 @@ import numpy as np
 
 from rom.tables.schema import LookupTable, TableError
 
-__all__ = ["converged_subgrid", "trim_table"]
+__all__ = ["POINT_LIST_ATTRS", "converged_subgrid", "trim_table"]
+
+# Attributes holding a JSON list of [lift index, dp index] points of the table (the
+# batch's time-averaged points): their indices must follow the kept rows and columns.
+POINT_LIST_ATTRS = ("time_averaged_points",)
+
+
+def _remap_points(text: str, rows: np.ndarray, cols: np.ndarray) -> str:
+    """A JSON list of [i, j] points restated in the kept grid's indices (dropped points
+    leave the list)."""
+    row_at = {int(r): k for k, r in enumerate(rows)}
+    col_at = {int(c): k for k, c in enumerate(cols)}
+    kept = [[row_at[i], col_at[j]] for i, j in json.loads(text) if i in row_at and j in col_at]
+    return json.dumps(kept)
 
 
 def converged_subgrid(converged: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -81,6 +94,9 @@ def trim_table(table: LookupTable) -> LookupTable:
             f"{json.dumps([round(x / 1e5, 3) for x in gone_dp])} bar (unconverged points)")
     attrs["provenance"] = f"{note}; {attrs.get('provenance', '')}"
     attrs["trimmed_from"] = table.file_sha256 or "unknown"
+    for key in POINT_LIST_ATTRS:
+        if key in attrs:
+            attrs[key] = _remap_points(str(attrs[key]), rows, cols)
     # a new file: its own creation time and revision (the source's stay in the provenance)
     for key in ("created_utc", "project_revision"):
         if key in attrs:
