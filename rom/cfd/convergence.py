@@ -50,7 +50,7 @@ On the wedge Uz is a round-off field normalised by ~0 and left out; the 3D case 
 its own targets, :data:`RESIDUAL_TARGETS_3D`."""
 
 RESIDUAL_TARGETS_3D: dict[str, float] = {
-    **RESIDUAL_TARGETS, "Ux": 1e-3, "Uy": 1e-3, "Uz": 1e-3, "h": 5e-4,
+    **RESIDUAL_TARGETS, "Ux": 1e-3, "Uy": 1e-3, "Uz": 1e-3, "h": 5e-4, "k": 3e-4,
 }
 """Targets of the 3D case (``flapper3d``).
 
@@ -59,8 +59,15 @@ The velocity components' first initial residuals stall at 4-6e-4 on the 3D hex m
 inlet and outlet mass flow and reed force are flat to < 2e-4 and the other equations
 reach 1e-4 (0.028 mm, 0.3 bar: 2400 iterations); their target is 1e-3 there.  In the
 transonic 3D runs (3.4 bar) the energy residual stalls at 1.1-2.1e-4 after 2500
-iterations with the monitors flat and balanced; its 3D target is 5e-4.  The monitors'
-flatness (0.1 %) and the mass balance (0.5 %) are the same as on the wedge."""
+iterations with the monitors flat and balanced; its 3D target is 5e-4.  On the
+corner-refined mesh (``corner_cell_ratio`` 0.25; 3.8 mm valve, 0.1265 mm, 1.4 bar,
+80,882 cells) the k residual stalls at 1.0-1.6e-4 from iteration 400 to 955 while every
+other criterion holds from iteration 610 (inlet mass flow flat to 1e-5, in/out 0.03 %,
+force to 2e-5 between 610 and 955); its 3D target is 3e-4, so that the early stop's
+gate (:data:`LIVE_MARGIN` x target, 2.4e-4) lies above that stall.  Without it the point
+runs 2000 iterations and a time average, an estimated 12 times the CPU time (docs/cfd_tables.md,
+"flapper3d of the 3.8 mm valve").  The monitors' flatness (0.1 %) and the mass balance
+(0.5 %) are the same as on the wedge."""
 
 FLAT_TOL: float = 1e-3
 """Allowed relative spread of mdot and force over the last 10 % of iterations."""
