@@ -49,7 +49,7 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
         scheme=args.scheme, land_cells=args.land_cells, gap_cells=args.gap_cells,
         turbulence=args.turbulence, max_iter=args.max_iter,
         corner_cell_ratio=args.corner_cell_ratio, corner_cell_m=args.corner_cell_m,
-        max_co=args.max_co,
+        max_co=args.max_co, cold_start_max_co=args.cold_start_max_co,
         n_outer_correctors=args.n_outer_correctors, wall_function=args.wall_function,
         time_average_s=args.time_average_s, discard_s=args.discard_s,
         time_average_max_co=args.time_average_max_co, timeout_s=args.timeout,
@@ -126,6 +126,9 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
                    help="LTS Courant number (default 0.5 axisymmetric; on corner-refined "
                         "meshes the steady run does not converge at any setting tried, see "
                         "--time-average-s)")
+    t.add_argument("--cold-start-max-co", type=float, default=None,
+                   help="LTS Courant number of the cases that start from rest (each lift's "
+                        "first dp level; default: --max-co); recorded in the provenance")
     t.add_argument("--n-outer-correctors", type=int, default=None,
                    help="PIMPLE outer correctors per LTS iteration (default 1)")
     t.add_argument("--time-average-s", type=float, default=None,

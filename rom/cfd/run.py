@@ -45,6 +45,7 @@ __all__ = [
     "CaseRun",
     "KILL_GRACE_S",
     "REED_FACES_DICT",
+    "cold_start_max_co",
     "run_case",
     "run_case_async",
     "sample_reed_faces",
@@ -164,6 +165,18 @@ def sample_reed_faces(case_dir: Path, *, slurm: bool = False) -> Path:
     return case_dir / "postProcessing" / "reedFaces" / t / "reedLower"
 
 
+def cold_start_max_co(case_dir: Path) -> float | None:
+    """The LTS Courant number of a start from rest recorded in ``case_dir/case.json``
+    (:attr:`rom.cfd.settings.SolverSettings.cold_start_max_co`; None if not set or no
+    record): :func:`run_case_async` writes it into ``fvSolution`` when the run has no
+    ``initial_from``."""
+    try:
+        value = json.loads((Path(case_dir) / "case.json").read_text()).get("cold_start_max_co")
+    except (FileNotFoundError, ValueError):
+        return None
+    return None if value is None else float(value)
+
+
 async def run_case_async(
     case_dir: Path,
     *,
@@ -195,6 +208,11 @@ async def run_case_async(
         steps.append(
             ("mapFields", ["mapFields", str(src), "-consistent", "-sourceTime", "latestTime"])
         )
+    elif (cold_co := cold_start_max_co(case_dir)) is not None:
+        # from rest the LTS start is far from the solution (the bore fills through the
+        # gap); the case's own Courant number applies to runs continued from a solution
+        with foam.fv_solution as fv:
+            fv["PIMPLE", "maxCo"] = cold_co
     if n_procs > 1:
         write_decompose_dict(case_dir, n_procs)
         steps.append(("decomposePar", ["decomposePar", "-force"]))
@@ -284,7 +302,9 @@ def run_case(
 
     Steps (logs ``log.<step>`` in ``case_dir``): the mesh commands of ``case.json``,
     checkMesh, optionally mapFields from ``initial_from`` (continuation: the latest time of a
-    converged case on the same mesh, boundary conditions stay those of ``case_dir``),
+    converged case on the same mesh, boundary conditions stay those of ``case_dir``; without
+    it the case's ``cold_start_max_co``, if set, replaces its LTS Courant number,
+    :func:`cold_start_max_co`),
     decomposePar when ``n_procs > 1``, the controlDict's application, reconstructPar, and
     the reed-face pressure sampling (:func:`sample_reed_faces`).
 

@@ -193,6 +193,13 @@ class SolverSettings:
     wall_function : WallFunction
         Wall treatment of the turbulent viscosity, a key of :data:`WALL_FUNCTIONS`:
         ``"nutk"`` (default, the shipped tables) or ``"spalding"``.
+    cold_start_max_co : float or None
+        LTS Courant number of a run that starts from the template's fields at rest (no
+        ``initial_from``; :func:`rom.cfd.run.run_case_async`); runs continued from
+        another case's fields use ``max_co``.  None (default) = ``max_co`` for every run,
+        as every batch before it.  In (0, ``max_co``].  The 3D case at 0.02 mm (corner
+        ratio 0.25, 158k cells) diverges from rest at maxCo 0.5 in its 9th iteration and
+        runs at 0.2 (docs/cfd_tables.md, "flapper3d of the 3.8 mm valve").
     """
 
     max_iter: int = 3000
@@ -204,6 +211,7 @@ class SolverSettings:
     n_outer_correctors: int = 1
     turbulence: Turbulence = DEFAULT_TURBULENCE
     wall_function: WallFunction = DEFAULT_WALL_FUNCTION
+    cold_start_max_co: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("max_iter", "n_correctors", "n_outer_correctors"):
@@ -228,6 +236,11 @@ class SolverSettings:
             raise ValueError(
                 f"n_outer_correctors must be in 1..20, got {self.n_outer_correctors!r}"
             )
+        if self.cold_start_max_co is not None:
+            check_finite("cold_start_max_co", self.cold_start_max_co)
+            if not self.cold_start_max_co <= self.max_co:
+                raise ValueError(f"cold_start_max_co must be in (0, max_co={self.max_co!r}], "
+                                 f"got {self.cold_start_max_co!r}")
 
     def uses_transonic(self, p0_pa: float, p1_pa: float) -> bool:
         """Whether the PIMPLE transonic formulation is used at total pressure ``p0_pa``
@@ -243,4 +256,7 @@ class SolverSettings:
             f"transonic={'yes' if transonic else 'no'} maxCo={self.max_co:g} "
             f"nOuter={self.n_outer_correctors} nCorr={self.n_correctors} "
             f"rDeltaTSmoothing={self.rdt_smoothing:g}"
+            # only when set, so that earlier batches keep their provenance (resume checks)
+            + ("" if self.cold_start_max_co is None
+               else f" coldStartMaxCo={self.cold_start_max_co:g}")
         )

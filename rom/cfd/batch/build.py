@@ -146,6 +146,7 @@ def build_table(
     corner_cell_ratio: float | None = None,
     corner_cell_m: float | None = None,
     max_co: float | None = None,
+    cold_start_max_co: float | None = None,
     n_outer_correctors: int | None = None,
     wall_function: WallFunction | None = None,
     time_average_s: float | None = None,
@@ -185,7 +186,7 @@ def build_table(
     slurm : bool
         Run every OpenFOAM command as a Slurm job (needs ``salloc``).
     resolution, scheme, land_cells, gap_cells, turbulence, max_iter, corner_cell_ratio, \
-max_co, n_outer_correctors, wall_function
+max_co, cold_start_max_co, n_outer_correctors, wall_function
         Mesh and solver settings, see :func:`rom.cfd.batch.factory.case_factory` (None =
         the case kind's default).
     corner_cell_m : float or None
@@ -265,6 +266,7 @@ max_co, n_outer_correctors, wall_function
                             land_cells=land_cells, gap_cells=gap_cells,
                             turbulence=turbulence, max_iter=max_iter,
                             corner_cell_ratio=corner_cell_ratio, max_co=max_co,
+                            cold_start_max_co=cold_start_max_co,
                             n_outer_correctors=n_outer_correctors,
                             wall_function=wall_function,
                             corner_cell_m=None if corner_cell_m is None

@@ -41,7 +41,8 @@ def case_factory(kind: CaseKind, scene: Scene, *, resolution: float = 1,
                  corner_cell_ratio: float | None = None, max_co: float | None = None,
                  n_outer_correctors: int | None = None,
                  wall_function: WallFunction | None = None,
-                 corner_cell_m: float | None = None) -> CaseFactory:
+                 corner_cell_m: float | None = None,
+                 cold_start_max_co: float | None = None) -> CaseFactory:
     """``(lift_m, dp_pa) -> case`` of ``kind`` built from the scene's valve geometry.
 
     Parameters
@@ -67,6 +68,9 @@ def case_factory(kind: CaseKind, scene: Scene, *, resolution: float = 1,
         the corner cells of an FSI level's mesh, which keeps its initial lift's.
     max_co, n_outer_correctors
         LTS Courant number and PIMPLE outer correctors (None = the case kind's default).
+    cold_start_max_co
+        LTS Courant number of the runs that start from rest
+        (:attr:`rom.cfd.settings.SolverSettings.cold_start_max_co`; None = ``max_co``).
     wall_function
         Wall treatment of nut, a key of :data:`rom.cfd.settings.WALL_FUNCTIONS` (None =
         the case kind's default).
@@ -90,7 +94,8 @@ def case_factory(kind: CaseKind, scene: Scene, *, resolution: float = 1,
         raise BatchError(str(exc)) from None
     # settings left None keep the case kind's defaults (and so earlier batches' provenance)
     given = {"gap_cells": gap_cells, "max_iter": max_iter, "max_co": max_co,
-             "n_outer_correctors": n_outer_correctors, "wall_function": wall_function}
+             "n_outer_correctors": n_outer_correctors, "wall_function": wall_function,
+             "cold_start_max_co": cold_start_max_co}
     extra: dict[str, Any] = {k: val for k, val in given.items() if val is not None}
     if corner_cell_ratio is not None:
         extra["corner_cell_ratio"] = corner_cell_ratio

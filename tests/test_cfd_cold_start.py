@@ -1,0 +1,110 @@
+"""The LTS Courant number of a start from rest (``cold_start_max_co``).
+
+The 3D case of the 3.8 mm valve at 0.02 mm (corner ratio 0.25, 158,048 cells) diverges
+from rest at maxCo 0.5 in its 9th LTS iteration (a floating-point exception in the
+momentum equation's viscosity, with T 284-300 K and |U| <= 81 m/s at iteration 8) and
+runs at 0.2; runs continued from a solution keep the case's maxCo.  The real run is
+marked openfoam + slow; the rest checks the setting and where the runner applies it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import shutil
+from dataclasses import replace
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+import rom.cfd.run as cfd_run
+from rom.cfd.axisymmetric import AxisymmetricCase
+from rom.cfd.batch.factory import case_factory, load_case
+from rom.scene import load_scene
+
+
+def _axi(**kw: object) -> AxisymmetricCase:
+    return AxisymmetricCase(lift_m=2e-4, dp_pa=3e4, max_iter=10, **kw)  # type: ignore[arg-type]
+
+
+def test_setting_is_checked_and_recorded_only_when_set(tmp_path: Path) -> None:
+    """None keeps every earlier batch's provenance; a value above max_co, zero or NaN is
+    refused naming the field; the value survives the case record."""
+    assert "coldStartMaxCo" not in _axi().provenance()
+    assert "maxCo=0.5 " in _axi(cold_start_max_co=0.2).provenance()
+    assert "coldStartMaxCo=0.2" in _axi(cold_start_max_co=0.2).provenance()
+    with pytest.raises(ValueError, match=r"cold_start_max_co must be in \(0, max_co=0.5\]"):
+        _axi(cold_start_max_co=0.6)
+    for bad in (0.0, float("nan")):
+        with pytest.raises(ValueError, match="cold_start_max_co"):
+            _axi(cold_start_max_co=bad)
+    case = _axi(cold_start_max_co=0.2)
+    d = case.render(tmp_path / "c")
+    assert load_case(d) == case
+    assert cfd_run.cold_start_max_co(d) == pytest.approx(0.2)
+    assert cfd_run.cold_start_max_co(_axi().render(tmp_path / "plain")) is None
+
+
+def test_factory_passes_it_to_both_case_kinds() -> None:
+    scene = load_scene("discharge-60bar")
+    for kind in ("axisymmetric", "flapper3d"):
+        case = case_factory(kind, scene, cold_start_max_co=0.2)(2e-4, 3e4)  # type: ignore[arg-type]
+        assert case.cold_start_max_co == pytest.approx(0.2)
+        assert case_factory(kind, scene)(2e-4, 3e4).cold_start_max_co is None  # type: ignore[arg-type]
+
+
+def _solver_courant(case_dir: Path, initial_from: Path | None,
+                    monkeypatch: pytest.MonkeyPatch) -> float:
+    """maxCo in fvSolution when the runner starts the solver (OpenFOAM steps faked)."""
+    seen: list[float] = []
+
+    async def no_steps(foam, case_dir, steps, *, slurm):  # noqa: ANN001
+        return {}
+
+    async def solver(foam, cmd, **kw):  # noqa: ANN001
+        seen.append(float(foam.fv_solution["PIMPLE", "maxCo"]))
+        return 0
+
+    async def no_sampling(*args, **kw):  # noqa: ANN002, ANN003
+        return 0
+
+    monkeypatch.setattr(cfd_run, "run_steps", no_steps)
+    monkeypatch.setattr(cfd_run, "run_step", solver)
+    monkeypatch.setattr(cfd_run, "_sample_reed_faces", no_sampling)
+    monkeypatch.setattr(cfd_run, "read_check_mesh", lambda d: SimpleNamespace(n_cells=1))
+    monkeypatch.setattr(cfd_run, "use_openfoam_env", lambda: None)
+    run = asyncio.run(cfd_run.run_case_async(case_dir, initial_from=initial_from,
+                                             timeout_s=60, stop_when_converged=False))
+    assert run.solver_returncode == 0 and len(seen) == 1
+    return seen[0]
+
+
+def test_runner_uses_it_from_rest_only(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """From rest the solver starts at cold_start_max_co; continued from another case's
+    fields (mapFields) at the case's max_co; without the setting always at max_co."""
+    case = _axi(cold_start_max_co=0.2)
+    assert _solver_courant(case.render(tmp_path / "cold"), None, monkeypatch) == 0.2
+    src = tmp_path / "src"
+    (src / "0").mkdir(parents=True)
+    assert _solver_courant(case.render(tmp_path / "cont"), src, monkeypatch) == 0.5
+    assert _solver_courant(_axi().render(tmp_path / "plain"), None, monkeypatch) == 0.5
+
+
+@pytest.mark.openfoam
+@pytest.mark.slow
+def test_3d_small_lift_starts_from_rest_at_the_cold_courant(tmp_path: Path) -> None:
+    """The 0.02 mm, 0.3 bar case of the 3.8 mm valve's 3D batch (corner ratio 0.25) runs
+    30 LTS iterations from rest at cold_start_max_co 0.2 without a solver error (at 0.5
+    it stops with a floating-point exception in iteration 9)."""
+    if shutil.which("checkMesh") is None:
+        pytest.fail("OpenFOAM v1912 is not installed (checkMesh not on PATH): install the "
+                    "Debian package 'openfoam' (.ci/run does)")
+    make = case_factory("flapper3d", load_scene("discharge-60bar"), corner_cell_ratio=0.25,
+                        cold_start_max_co=0.2)
+    case = replace(make(2e-5, 3e4), max_iter=30)
+    run = cfd_run.run_case(case.render(tmp_path / "c"), timeout_s=1800,
+                           stop_when_converged=False)
+    log = run.logs["solver"].read_text()
+    assert run.ok, log[-2000:]
+    assert log.count("\nTime = ") == 30
+    assert "maxCo 0.2;" in (run.case_dir / "system" / "fvSolution").read_text()
