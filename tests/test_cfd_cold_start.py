@@ -1,9 +1,10 @@
 """The LTS Courant number of a start from rest (``cold_start_max_co``).
 
 The 3D case of the 3.8 mm valve at 0.02 mm (corner ratio 0.25, 158,048 cells) diverges
-from rest at maxCo 0.5 in its 9th LTS iteration (a floating-point exception in the
-momentum equation's viscosity, with T 284-300 K and |U| <= 81 m/s at iteration 8) and
-runs at 0.2; runs continued from a solution keep the case's maxCo.  The real run is
+from rest at maxCo 0.5 in its 9th LTS iteration (the density predictor drains a cell of
+the thin layer over the bore to rho < 0, tools/lts_density_check.py; the viscosity mu /
+rho then raises a floating-point exception) and runs at 0.2; runs continued from a
+solution keep the case's maxCo.  The real run is
 marked openfoam + slow; the rest checks the setting and where the runner applies it.
 """
 

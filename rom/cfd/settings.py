@@ -198,8 +198,9 @@ class SolverSettings:
         ``initial_from``; :func:`rom.cfd.run.run_case_async`); runs continued from
         another case's fields use ``max_co``.  None (default) = ``max_co`` for every run,
         as every batch before it.  In (0, ``max_co``].  The 3D case at 0.02 mm (corner
-        ratio 0.25, 158k cells) diverges from rest at maxCo 0.5 in its 9th iteration and
-        runs at 0.2 (docs/cfd_tables.md, "flapper3d of the 3.8 mm valve").
+        ratio 0.25, 158k cells) diverges from rest at maxCo 0.5 in its 9th iteration (the
+        density predictor drains a cell over the bore to rho < 0) and runs at 0.2
+        (docs/cfd_tables.md, "flapper3d of the 3.8 mm valve").
     """
 
     max_iter: int = 3000
