@@ -21,6 +21,7 @@ import pytest
 import rom.cfd.run as cfd_run
 from rom.cfd.axisymmetric import AxisymmetricCase
 from rom.cfd.batch.factory import case_factory, load_case
+from rom.cfd.settings import COLD_START_ITERATIONS
 from rom.scene import load_scene
 
 
@@ -33,7 +34,8 @@ def test_setting_is_checked_and_recorded_only_when_set(tmp_path: Path) -> None:
     refused naming the field; the value survives the case record."""
     assert "coldStartMaxCo" not in _axi().provenance()
     assert "maxCo=0.5 " in _axi(cold_start_max_co=0.2).provenance()
-    assert "coldStartMaxCo=0.2" in _axi(cold_start_max_co=0.2).provenance()
+    assert (f"coldStartMaxCo=0.2 for {COLD_START_ITERATIONS} iterations"
+            in _axi(cold_start_max_co=0.2).provenance())
     with pytest.raises(ValueError, match=r"cold_start_max_co must be in \(0, max_co=0.5\]"):
         _axi(cold_start_max_co=0.6)
     for bad in (0.0, float("nan")):
@@ -54,21 +56,33 @@ def test_factory_passes_it_to_both_case_kinds() -> None:
         assert case_factory(kind, scene)(2e-4, 3e4).cold_start_max_co is None  # type: ignore[arg-type]
 
 
-def _solver_courant(case_dir: Path, initial_from: Path | None,
-                    monkeypatch: pytest.MonkeyPatch) -> float:
-    """maxCo in fvSolution when the runner starts the solver (OpenFOAM steps faked)."""
+def _solver_courant(case_dir: Path, initial_from: Path | None, iterations: int,
+                    monkeypatch: pytest.MonkeyPatch) -> list[float]:
+    """maxCo in fvSolution when the solver starts and when it ends, the fake solver
+    having written ``iterations`` rows of its inlet monitor (OpenFOAM steps faked)."""
     seen: list[float] = []
 
     async def no_steps(foam, case_dir, steps, *, slurm):  # noqa: ANN001
         return {}
 
     async def solver(foam, cmd, **kw):  # noqa: ANN001
+        start = float(foam.fv_solution["PIMPLE", "maxCo"])
+        seen.append(start)
+        mon = Path(foam.path) / "postProcessing" / "mdotIn" / "0"
+        mon.mkdir(parents=True)
+        rows = "".join(f"{i}\t-7.6e-4\n" for i in range(1, iterations + 1))
+        (mon / "surfaceFieldValue.dat").write_text("# Time\tsum(phi)\n" + rows)
+        for _ in range(50):  # a few of the runner's polls
+            await asyncio.sleep(0.01)
+            if float(foam.fv_solution["PIMPLE", "maxCo"]) != start:
+                break
         seen.append(float(foam.fv_solution["PIMPLE", "maxCo"]))
         return 0
 
     async def no_sampling(*args, **kw):  # noqa: ANN002, ANN003
         return 0
 
+    monkeypatch.setattr(cfd_run, "_POLL_S", 0.001)
     monkeypatch.setattr(cfd_run, "run_steps", no_steps)
     monkeypatch.setattr(cfd_run, "run_step", solver)
     monkeypatch.setattr(cfd_run, "_sample_reed_faces", no_sampling)
@@ -76,19 +90,25 @@ def _solver_courant(case_dir: Path, initial_from: Path | None,
     monkeypatch.setattr(cfd_run, "use_openfoam_env", lambda: None)
     run = asyncio.run(cfd_run.run_case_async(case_dir, initial_from=initial_from,
                                              timeout_s=60, stop_when_converged=False))
-    assert run.solver_returncode == 0 and len(seen) == 1
-    return seen[0]
+    assert run.solver_returncode == 0 and len(seen) == 2
+    return seen
 
 
-def test_runner_uses_it_from_rest_only(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """From rest the solver starts at cold_start_max_co; continued from another case's
-    fields (mapFields) at the case's max_co; without the setting always at max_co."""
+def test_runner_uses_it_from_rest_for_the_first_iterations_only(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """From rest the solver starts at cold_start_max_co and gets the case's max_co back
+    once COLD_START_ITERATIONS iterations are written, not before; continued from another
+    case's fields (mapFields), or without the setting, it runs at max_co throughout."""
     case = _axi(cold_start_max_co=0.2)
-    assert _solver_courant(case.render(tmp_path / "cold"), None, monkeypatch) == 0.2
+    n = COLD_START_ITERATIONS
+    assert _solver_courant(case.render(tmp_path / "cold"), None, n, monkeypatch) == [0.2, 0.5]
+    assert _solver_courant(case.render(tmp_path / "early"), None, n - 1, monkeypatch) == [
+        0.2, 0.2]
     src = tmp_path / "src"
     (src / "0").mkdir(parents=True)
-    assert _solver_courant(case.render(tmp_path / "cont"), src, monkeypatch) == 0.5
-    assert _solver_courant(_axi().render(tmp_path / "plain"), None, monkeypatch) == 0.5
+    assert _solver_courant(case.render(tmp_path / "cont"), src, n, monkeypatch) == [0.5, 0.5]
+    assert _solver_courant(_axi().render(tmp_path / "plain"), None, n, monkeypatch) == [
+        0.5, 0.5]
 
 
 @pytest.mark.openfoam
@@ -96,7 +116,8 @@ def test_runner_uses_it_from_rest_only(tmp_path: Path, monkeypatch: pytest.Monke
 def test_3d_small_lift_starts_from_rest_at_the_cold_courant(tmp_path: Path) -> None:
     """The 0.02 mm, 0.3 bar case of the 3.8 mm valve's 3D batch (corner ratio 0.25) runs
     30 LTS iterations from rest at cold_start_max_co 0.2 without a solver error (at 0.5
-    it stops with a floating-point exception in iteration 9)."""
+    it stops with a floating-point exception in iteration 9; the switch back to 0.5 after
+    COLD_START_ITERATIONS is not reached here)."""
     if shutil.which("checkMesh") is None:
         pytest.fail("OpenFOAM v1912 is not installed (checkMesh not on PATH): install the "
                     "Debian package 'openfoam' (.ci/run does)")

@@ -40,6 +40,8 @@ from rom.cfd.commands import (
     write_decompose_dict,
 )
 from rom.cfd.foam import latest_time, use_openfoam_env
+from rom.cfd.monitors import read_series
+from rom.cfd.settings import COLD_START_ITERATIONS
 
 __all__ = [
     "CaseRun",
@@ -165,11 +167,21 @@ def sample_reed_faces(case_dir: Path, *, slurm: bool = False) -> Path:
     return case_dir / "postProcessing" / "reedFaces" / t / "reedLower"
 
 
+def _iterations_done(case_dir: Path) -> int:
+    """LTS iterations a running case has written to its inlet monitor (0 before any)."""
+    try:
+        return int(read_series(case_dir / "postProcessing" / "mdotIn" / "0"
+                               / "surfaceFieldValue.dat").shape[0])
+    except (FileNotFoundError, ValueError, IndexError):
+        return 0
+
+
 def cold_start_max_co(case_dir: Path) -> float | None:
     """The LTS Courant number of a start from rest recorded in ``case_dir/case.json``
     (:attr:`rom.cfd.settings.SolverSettings.cold_start_max_co`; None if not set or no
     record): :func:`run_case_async` writes it into ``fvSolution`` when the run has no
-    ``initial_from``."""
+    ``initial_from``, and the case's ``maxCo`` back after
+    :data:`rom.cfd.settings.COLD_START_ITERATIONS` iterations."""
     try:
         value = json.loads((Path(case_dir) / "case.json").read_text()).get("cold_start_max_co")
     except (FileNotFoundError, ValueError):
@@ -208,10 +220,13 @@ async def run_case_async(
         steps.append(
             ("mapFields", ["mapFields", str(src), "-consistent", "-sourceTime", "latestTime"])
         )
-    elif (cold_co := cold_start_max_co(case_dir)) is not None:
-        # from rest the LTS start is far from the solution (the bore fills through the
-        # gap); the case's own Courant number applies to runs continued from a solution
+    # from rest the LTS start is far from the solution (the bore fills through the gap):
+    # its first iterations run at the cold-start Courant number, then at the case's own
+    cold_co = None if initial_from is not None else cold_start_max_co(case_dir)
+    case_co: float | None = None
+    if cold_co is not None:
         with foam.fv_solution as fv:
+            case_co = float(fv["PIMPLE", "maxCo"])
             fv["PIMPLE", "maxCo"] = cold_co
     if n_procs > 1:
         write_decompose_dict(case_dir, n_procs)
@@ -252,6 +267,10 @@ async def run_case_async(
                 timed_out = True
                 kill_own_processes_in(case_dir, signal.SIGTERM)
                 killed_at = now
+            elif case_co is not None and _iterations_done(case_dir) >= COLD_START_ITERATIONS:
+                with foam.fv_solution as fv:  # re-read by the solver (runTimeModifiable)
+                    fv["PIMPLE", "maxCo"] = case_co
+                case_co = None
             elif stop_when_converged and not stopped and live_converged(
                 case_dir, min_iterations=min_iterations
             ):
@@ -303,7 +322,8 @@ def run_case(
     Steps (logs ``log.<step>`` in ``case_dir``): the mesh commands of ``case.json``,
     checkMesh, optionally mapFields from ``initial_from`` (continuation: the latest time of a
     converged case on the same mesh, boundary conditions stay those of ``case_dir``; without
-    it the case's ``cold_start_max_co``, if set, replaces its LTS Courant number,
+    it the case's ``cold_start_max_co``, if set, replaces its LTS Courant number for the
+    first :data:`rom.cfd.settings.COLD_START_ITERATIONS` iterations,
     :func:`cold_start_max_co`),
     decomposePar when ``n_procs > 1``, the controlDict's application, reconstructPar, and
     the reed-face pressure sampling (:func:`sample_reed_faces`).

@@ -16,6 +16,7 @@ from typing import Literal, get_args
 
 __all__ = [
     "CASE_KINDS",
+    "COLD_START_ITERATIONS",
     "DEFAULT_SCHEME",
     "DEFAULT_TURBULENCE",
     "DEFAULT_WALL_FUNCTION",
@@ -99,6 +100,11 @@ TRANSONIC_RATIO: float = 1.5
 
 The gap vena contracta is near-sonic already at p0/p1 = 1.6 (critical ratio 1.89): at
 0.2 mm, 0.6 bar the non-transonic run oscillated by 1-2 % in the gap, transonic converged."""
+
+COLD_START_ITERATIONS: int = 200
+"""LTS iterations a start from rest runs at ``cold_start_max_co`` before the case's
+``max_co`` (:func:`rom.cfd.run.run_case_async`).  The crash it avoids came in iteration 9
+(0.02 mm 3D case); 200 is also the fewest iterations before an early stop."""
 
 
 def check_finite(name: str, value: object, *, positive: bool = True) -> None:
@@ -194,10 +200,11 @@ class SolverSettings:
         Wall treatment of the turbulent viscosity, a key of :data:`WALL_FUNCTIONS`:
         ``"nutk"`` (default, the shipped tables) or ``"spalding"``.
     cold_start_max_co : float or None
-        LTS Courant number of a run that starts from the template's fields at rest (no
-        ``initial_from``; :func:`rom.cfd.run.run_case_async`); runs continued from
-        another case's fields use ``max_co``.  None (default) = ``max_co`` for every run,
-        as every batch before it.  In (0, ``max_co``].  The 3D case at 0.02 mm (corner
+        LTS Courant number of the first :data:`COLD_START_ITERATIONS` iterations of a run
+        that starts from the template's fields at rest (no ``initial_from``;
+        :func:`rom.cfd.run.run_case_async`), ``max_co`` after them; runs continued from
+        another case's fields use ``max_co`` throughout.  None (default) = ``max_co`` for
+        every run, as every batch before it.  In (0, ``max_co``].  The 3D case at 0.02 mm (corner
         ratio 0.25, 158k cells) diverges from rest at maxCo 0.5 in its 9th iteration (the
         density predictor drains a cell over the bore to rho < 0) and runs at 0.2
         (docs/cfd_tables.md, "flapper3d of the 3.8 mm valve").
@@ -259,5 +266,6 @@ class SolverSettings:
             f"rDeltaTSmoothing={self.rdt_smoothing:g}"
             # only when set, so that earlier batches keep their provenance (resume checks)
             + ("" if self.cold_start_max_co is None
-               else f" coldStartMaxCo={self.cold_start_max_co:g}")
+               else f" coldStartMaxCo={self.cold_start_max_co:g} for "
+                    f"{COLD_START_ITERATIONS} iterations")
         )
