@@ -26,7 +26,8 @@ from rom.scene import load_scene
 
 
 def _axi(**kw: object) -> AxisymmetricCase:
-    return AxisymmetricCase(lift_m=2e-4, dp_pa=3e4, max_iter=10, **kw)  # type: ignore[arg-type]
+    args: dict[str, object] = {"lift_m": 2e-4, "dp_pa": 3e4, "max_iter": 10, **kw}
+    return AxisymmetricCase(**args)  # type: ignore[arg-type]
 
 
 def test_setting_is_checked_and_recorded_only_when_set(tmp_path: Path) -> None:
@@ -130,3 +131,33 @@ def test_3d_small_lift_starts_from_rest_at_the_cold_courant(tmp_path: Path) -> N
     assert run.ok, log[-2000:]
     assert log.count("\nTime = ") == 30
     assert "maxCo 0.2;" in (run.case_dir / "system" / "fvSolution").read_text()
+
+
+@pytest.mark.openfoam
+@pytest.mark.slow
+def test_solver_takes_the_case_courant_back_after_the_cold_start(tmp_path: Path) -> None:
+    """rhoPimpleFoam re-reads fvSolution: the LTS flow time scale (1 / rDeltaT, which is
+    proportional to maxCo) jumps by max_co / cold_start_max_co = 2.5 within one iteration
+    once the runner writes maxCo back, after COLD_START_ITERATIONS iterations, and by no
+    more than 1.5 per iteration in the 50 iterations before (a small axisymmetric case)."""
+    if shutil.which("checkMesh") is None:
+        pytest.fail("OpenFOAM v1912 is not installed (checkMesh not on PATH): install the "
+                    "Debian package 'openfoam' (.ci/run does)")
+    import re
+
+    import numpy as np
+
+    case = _axi(cold_start_max_co=0.2, max_iter=COLD_START_ITERATIONS + 150)
+    run = cfd_run.run_case(case.render(tmp_path / "c"), timeout_s=900,
+                           stop_when_converged=False)
+    log = run.logs["solver"].read_text()
+    assert run.ok, log[-2000:]
+    scale = np.array([float(m) for m in
+                      re.findall(r"^Flow time scale min/max = ([0-9.e+-]+),", log, re.M)])
+    step = scale[1:] / scale[:-1]  # step[k]: from iteration k+1 to k+2
+    n = COLD_START_ITERATIONS
+    assert step[n - 51:n - 1].max() < 1.5
+    jumps = np.flatnonzero(step > 1.5) + 2  # iteration whose scale jumped
+    assert jumps.size >= 1 and jumps.min() > n, jumps
+    assert step[jumps.min() - 2] == pytest.approx(2.5, rel=0.2)
+    assert "maxCo 0.5;" in (run.case_dir / "system" / "fvSolution").read_text()
