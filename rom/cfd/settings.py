@@ -16,6 +16,7 @@ from typing import Literal, get_args
 
 __all__ = [
     "CASE_KINDS",
+    "COLD_START_ITERATIONS",
     "DEFAULT_SCHEME",
     "DEFAULT_TURBULENCE",
     "DEFAULT_WALL_FUNCTION",
@@ -99,6 +100,11 @@ TRANSONIC_RATIO: float = 1.5
 
 The gap vena contracta is near-sonic already at p0/p1 = 1.6 (critical ratio 1.89): at
 0.2 mm, 0.6 bar the non-transonic run oscillated by 1-2 % in the gap, transonic converged."""
+
+COLD_START_ITERATIONS: int = 200
+"""LTS iterations a start from rest runs at ``cold_start_max_co`` before the case's
+``max_co`` (:func:`rom.cfd.run.run_case_async`).  The crash it avoids came in iteration 9
+(0.02 mm 3D case); 200 is also the fewest iterations before an early stop."""
 
 
 def check_finite(name: str, value: object, *, positive: bool = True) -> None:
@@ -193,6 +199,15 @@ class SolverSettings:
     wall_function : WallFunction
         Wall treatment of the turbulent viscosity, a key of :data:`WALL_FUNCTIONS`:
         ``"nutk"`` (default, the shipped tables) or ``"spalding"``.
+    cold_start_max_co : float or None
+        LTS Courant number of the first :data:`COLD_START_ITERATIONS` iterations of a run
+        that starts from the template's fields at rest (no ``initial_from``;
+        :func:`rom.cfd.run.run_case_async`), ``max_co`` after them; runs continued from
+        another case's fields use ``max_co`` throughout.  None (default) = ``max_co`` for
+        every run, as every batch before it.  In (0, ``max_co``].  The 3D case at 0.02 mm (corner
+        ratio 0.25, 158k cells) diverges from rest at maxCo 0.5 in its 9th iteration (the
+        density predictor drains a cell over the bore to rho < 0) and runs at 0.2
+        (docs/cfd_tables.md, "flapper3d of the 3.8 mm valve").
     """
 
     max_iter: int = 3000
@@ -204,6 +219,7 @@ class SolverSettings:
     n_outer_correctors: int = 1
     turbulence: Turbulence = DEFAULT_TURBULENCE
     wall_function: WallFunction = DEFAULT_WALL_FUNCTION
+    cold_start_max_co: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("max_iter", "n_correctors", "n_outer_correctors"):
@@ -228,6 +244,11 @@ class SolverSettings:
             raise ValueError(
                 f"n_outer_correctors must be in 1..20, got {self.n_outer_correctors!r}"
             )
+        if self.cold_start_max_co is not None:
+            check_finite("cold_start_max_co", self.cold_start_max_co)
+            if not self.cold_start_max_co <= self.max_co:
+                raise ValueError(f"cold_start_max_co must be in (0, max_co={self.max_co!r}], "
+                                 f"got {self.cold_start_max_co!r}")
 
     def uses_transonic(self, p0_pa: float, p1_pa: float) -> bool:
         """Whether the PIMPLE transonic formulation is used at total pressure ``p0_pa``
@@ -243,4 +264,8 @@ class SolverSettings:
             f"transonic={'yes' if transonic else 'no'} maxCo={self.max_co:g} "
             f"nOuter={self.n_outer_correctors} nCorr={self.n_correctors} "
             f"rDeltaTSmoothing={self.rdt_smoothing:g}"
+            # only when set, so that earlier batches keep their provenance (resume checks)
+            + ("" if self.cold_start_max_co is None
+               else f" coldStartMaxCo={self.cold_start_max_co:g} for "
+                    f"{COLD_START_ITERATIONS} iterations")
         )
