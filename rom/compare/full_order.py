@@ -50,7 +50,7 @@ MODEL_SOURCES = (
     "sources/arrays.py", "sources/codes.py", "sources/rig.py", "transient/assembly.py",
     "transient/contact.py", "transient/inputs.py", "transient/kernel.py",
     "transient/kernel_contact.py", "transient/expint.py", "transient/expint_steps.py",
-    "transient/contact_step.py",
+    "transient/expint_global.py", "transient/contact_step.py",
     "transient/layout.py", "transient/lookup.py", "transient/rig_kernel.py",
     "transient/simulate.py",
 )

@@ -62,13 +62,8 @@ from rom.transient.contact_basis import (
 )
 from rom.transient.contact_step import contact_step_limit, contact_step_limit_basis
 from rom.transient.energy_kernel import gas_stage_loads, gas_work_by_parts
-from rom.transient.expint_basis import (
-    dense_basis,
-    project,
-    solution_basis,
-    stage_basis,
-    to_coords,
-)
+from rom.transient.expint_basis import dense_basis, project, to_coords
+from rom.transient.expint_global import advance, propagate_error
 from rom.transient.expint_loads import (
     full_rate,
     full_rate_basis,
@@ -82,11 +77,6 @@ from rom.transient.expint_steps import (
     coefficients_real,
     dense,
     dense_film,
-    solution_film,
-    solution_modes,
-    solution_rest,
-    stage,
-    stage_film,
 )
 from rom.transient.kernel import (
     accepted_checks,
@@ -201,6 +191,13 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     dtmp = np.zeros(ny)
     ytmp = np.zeros(ny)
     ynew = np.zeros(ny)
+    y4 = np.zeros(ny)  # the stage at c = 1
+    # the propagated global error estimate (rom.transient.expint_global), when asked for
+    glob_on = par[ly.P_GLOBERR] > 0.0
+    e_glob, ys, y4s, ynews, ytmps = (np.zeros(ny), np.zeros(ny), np.zeros(ny), np.zeros(ny),
+                                     np.zeros(ny))
+    nsts, fzs, zbs, z0s = np.zeros_like(nst), np.zeros_like(fz), np.zeros_like(zb), z0.copy()
+    par_g, lift_dp_g, aux_g = par.copy(), np.zeros((3, 2)), np.zeros(ly.N_AUX)
     k0 = np.zeros(ny)  # full derivative at the step's start (the contact memory's)
     lift_dp = np.zeros((3, 2))  # lift and dp at the stages of c = 0, 1, 1/2 (the gas work)
     # the stages 2 and 3 have no weight in the solution or the dense output of the
@@ -294,40 +291,11 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 coefficients(h_step, lam, osc, cf)
                 h_cf = h_step
             coefficients_real(h_step, lam_f, cff)  # lam_f moves with every accepted step
-            for m in range(nm):
-                if osc[m]:
-                    z0[m] = complex(y[iv[m]] - lam[m].real * y[iq[m]], lam[m].imag * y[iq[m]])
-            for s in range(2, 6):
-                if nz > 0:
-                    stage_basis(s, h_step, y, zb, fz, cfb, nz, iq, iv, vq, vv, dz, ytmp)
-                    stage(s, h_step, y, z0, nst, cf, lam, iq, iv, no_osc, rest_b, ytmp)
-                else:
-                    stage(s, h_step, y, z0, nst, cf, lam, iq, iv, osc, rest, ytmp)
-                stage_film(s, h_step, y, n_core, nst, cff, ytmp)
-                tc = t + (1.0 if s == 4 else 0.5) * h_step
-                par_s[ly.P_NOENERGY] = 1.0 if s < 4 else 0.0
-                if nz > 0:
-                    loads_basis(tc, ytmp, par_s, st, fl, gs, src, vin, nst[s - 1], aux, iq,
-                                iv, n_core, lam_f, kc, cc)
-                    project(nst[s - 1], iv, wv, nz, fz[s - 1])
-                else:
-                    loads(tc, ytmp, par_s, st, fl, gs, src, vin, nst[s - 1], aux, nm, iq, iv,
-                          om, ze, osc, n_core, lam_f)
-                if s >= 4:
-                    lift_dp[s - 3, 0], lift_dp[s - 3, 1] = aux[ly.A_LIFT], aux[ly.A_DPLOAD]
+            err, errlift = advance(t, h_step, y, nz, nst, fz, zb, z0, ytmp, y4, ynew, aux, par_s,
+                                   True, lift_dp, par, st, fl, gs, src, vin, lam, iq, iv, om,
+                                   ze, osc, no_osc, rest, rest_b, n_core, n_e0, lam_f, kc, cc,
+                                   vq, vv, wv, dz, cf, cfb, cff, atol, rtol, phi_b)
             stats[ly.S_NRHS] += 4
-            # the fourth-order solution and the error estimate
-            if nz > 0:
-                err, errlift = solution_basis(h_step, y, zb, fz, cfb, nz, iq, iv, vq, vv, dz,
-                                              ynew, atol, rtol, nr, phi_b)
-                e2, l2 = solution_rest(h_step, y, nst, rest_b, n_e0, nr, phi_b, atol, rtol,
-                                       ynew)
-            else:
-                err, errlift = solution_modes(h_step, y, z0, nst, cf, lam, iq, iv, osc, nr,
-                                              phi_b, atol, rtol, ynew)
-                e2, l2 = solution_rest(h_step, y, nst, rest, n_e0, nr, phi_b, atol, rtol, ynew)
-            err += e2 + solution_film(h_step, y, n_core, nst, cff, atol, rtol, ynew)
-            errlift += l2
             err = np.sqrt(err / n_core)
             if fixed_step > 0 or err <= 1.0:
                 accepted = True
@@ -365,6 +333,13 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
             stats[ly.S_NBASIS] += 1
         else:
             full_rate(y, nst[0], nm, iq, iv, om, ze, osc, n_core, lam_f, k0)
+        if glob_on:
+            g = propagate_error(t, h_step, y, ynew, y4, e_glob, ys, nz, nsts, fzs, zbs, z0s,
+                                ytmps, y4s, ynews, aux_g, par_g, lift_dp_g, par, st, fl, gs, src,
+                                vin, lam, iq, iv, om, ze, osc, no_osc, rest, rest_b, n_core, n_e0,
+                                lam_f, kc, cc, wq, wv, vq, vv, dz, cf, cfb, cff, atol, rtol, phi_b)
+            stats[ly.S_ERRGLOB] = max(stats[ly.S_ERRGLOB], abs(g))
+            stats[ly.S_NRHS] += 5
         for i in range(ny):
             yi = ynew[i]
             if abs(yi) < FLUSH_REL * atol[i]:

@@ -22,7 +22,8 @@ P_ABORE, P_DBORE, P_TREF, P_HSUP, P_HAMB, P_UALINE, P_UACH = 16, 17, 18, 19, 20,
 # P_NOENERGY: 1 while the integrator evaluates a stage whose powers no weight uses (the
 # energy terms are skipped there; rom.transient.expint), 0 from the assembly.
 # P_LINERT: L_eff / A_bore [1/m] of the bore's gas column (rom.flow.bore_inertia), 0: off.
-P_TAUMIN, P_NOENERGY, P_LINERT, P_NPAR = 23, 24, 25, 26
+# P_GLOBERR: 1 to propagate the global error estimate (rom.transient.expint_global), 0: off.
+P_TAUMIN, P_NOENERGY, P_LINERT, P_GLOBERR, P_NPAR = 23, 24, 25, 26, 27
 
 # The state ``y``, with nr reed modes, nt retainer modes and nc contact points:
 #   [0, rig_start)                 q (nr), qdot (nr), r (nt), rdot (nt): the structure;
@@ -71,8 +72,9 @@ S_LIFT_BELOW_STEPS, S_LIFT_BELOW_MAX, S_LIFT_ABOVE_STEPS, S_LIFT_ABOVE_MAX = 11,
 S_DP_ABOVE_STEPS, S_DP_ABOVE_MAX, S_TEND, S_HFAIL = 15, 16, 17, 18
 # S_RIGOUT: the largest A_RIGOUT of any accepted step (> 0: the run failed). S_NBASIS: accepted
 # steps in the contact basis (rom.transient.contact_basis), S_NRELIN: its builds,
-# S_NBASIS_FAIL: builds refused (the run went on with the modes alone).
-S_RIGOUT, S_NBASIS, S_NRELIN, S_NBASIS_FAIL, N_STATS = 19, 20, 21, 22, 23
+# S_NBASIS_FAIL: builds refused (the run went on with the modes alone). S_ERRGLOB: the
+# largest |bore lift| of the propagated global error estimate (with P_GLOBERR; else 0).
+S_RIGOUT, S_NBASIS, S_NRELIN, S_NBASIS_FAIL, S_ERRGLOB, N_STATS = 19, 20, 21, 22, 23, 24
 
 
 def rig_start(nr: int, nt: int) -> int:

@@ -165,8 +165,16 @@ def _ignore_errors(work: Callable[[], object]) -> None:
 
 
 def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
-                  alongside: Callable[[], object] | None = None) -> Result:
+                  alongside: Callable[[], object] | None = None,
+                  global_error: bool = False) -> Result:
     """Integrate an assembled scene; ``fixed_step_s > 0`` switches error control off.
+
+    ``global_error``: also propagate the global error estimate along the run
+    (:mod:`rom.transient.expint_global`; about twice the integration's cost), reported
+    as ``Result.stats["integrator_global_error_m"]``, the largest over the run of its
+    bore lift. ``integrator_error_estimate_m``, the sum of the local lift estimates, is a
+    global error estimate only where the dynamics does not amplify errors (a lift-off
+    through a squeeze film does, 18-20 times in discharge-60bar's opening).
 
     ``alongside`` runs in a thread while the compiled core integrates (it holds no
     GIL, so on a free core the two run at once) and is joined before this returns:
@@ -215,10 +223,12 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
     if helper is not None:
         helper.start()
     try:
+        par = asm.par.copy()
+        par[ly.P_GLOBERR] = 1.0 if global_error else 0.0
         t0 = time.perf_counter()
         t, y, aux, stats = kn.integrate(
             asm.y0, 0.0, sc.run.duration_s, sc.run.output_interval_s, sc.run.rtol, asm.atol,
-            sc.run.max_step_s, fixed_step_s, asm.par, asm.st, asm.fl, asm.gs, asm.src, budget,
+            sc.run.max_step_s, fixed_step_s, par, asm.st, asm.fl, asm.gs, asm.src, budget,
             bound)
         wall = time.perf_counter() - t0
     finally:
@@ -258,6 +268,8 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
             "n_steps": int(stats[ly.S_NACC]), "n_rejected": int(stats[ly.S_NREJ]),
             "n_rhs": int(stats[ly.S_NRHS]),
             "integrator_error_estimate_m": float(stats[ly.S_ERRLIFT]),
+            **({"integrator_global_error_m": float(stats[ly.S_ERRGLOB])} if global_error
+               else {}),
             "max_seat_penetration_m": float(stats[ly.S_MAXPEN_SEAT]),
             "max_retainer_penetration_m": float(stats[ly.S_MAXPEN_RET]),
             "impacts_seat": int(stats[ly.S_IMP_SEAT]),
