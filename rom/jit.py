@@ -35,6 +35,7 @@ NUMBA_SOURCES = (
     "transient/energy_kernel.py",
     "transient/expint.py",
     "transient/expint_basis.py",
+    "transient/expint_global.py",
     "transient/expint_loads.py",
     "transient/expint_steps.py",
     "transient/kernel.py",
