@@ -180,9 +180,9 @@ def test_rom_at_the_reference_tolerances_agrees_within_the_error_estimates() -> 
     The estimates are the propagated ones (rom.transient.expint_global): the opening
     creeps 0.5 -> 10 um against the seat's squeeze film (6.0-7.0 ms), and the lift at
     7.5 ms is 18-20 times as sensitive to a lift error made there, so the sum of the local
-    lift estimates (3.7e-9 m) is below the difference (1.95e-8 m) and is no bound; the
-    propagated estimate carries that amplification. Asking for it changes nothing in the
-    solution."""
+    lift estimates (3.6e-9 m) is below the difference (8.9e-9 m) and is no bound; the
+    propagated estimate (6.6e-8 + 1.9e-9 m) carries that amplification. Asking for it
+    changes nothing in the solution."""
     from rom.transient.assembly import assemble
     from rom.transient.simulate import run_assembled
 

@@ -29,7 +29,11 @@ exponent 1.5, the rig refitted: solenoid area 8.616e-7 -> 5.525e-7 m^2, line vol
 2.019e-4 -> 3.464e-5 m^3) and 180 ms (was 160) so that the reed's return to the seat is
 in the run: max lift 0.6610 -> 0.6417 mm at 26.74 -> 26.92 ms, retainer deflection 0.0262
 -> 0.0059 mm, max dp 3.400 bar (fitted), peak mass flow 12.123 -> 7.131 g/s, mass 1.1742
--> 0.6526 g, open 153.52 -> 173.12 ms, n_steps 11760 -> 10653.
+-> 0.6526 g, open 153.52 -> 173.12 ms, n_steps 11760 -> 10653. The integrator's error
+estimate also takes the solution less its stage at c = 1 (the film forces' local error at
+the seat lift-off, 4-6 times the embedded estimate, is seen; rom.transient.expint):
+n_steps 10653 -> 11889, the printed figures unchanged (error estimate 0.0175 -> 0.0684
+um, energy residual 2.4e-6 -> 3.5e-6).
 """
 
 from __future__ import annotations
@@ -50,4 +54,4 @@ def test_default_run_figures_are_unchanged() -> None:
     assert s["peak_mdot_kg_s"] == pytest.approx(7.131e-3, abs=0.5e-6)
     assert s["mass_kg"] == pytest.approx(0.6526e-3, abs=0.5e-7)
     assert s["open_duration_s"] == pytest.approx(173.12e-3, abs=0.5e-5)
-    assert s["n_steps"] == 10653
+    assert s["n_steps"] == 11889

@@ -24,8 +24,16 @@ extrapolation). It is pessimistic for smooth loads, but it sees a load that bend
 the step (a contact beginning or ending) wherever it happens; the estimate from the
 third-order weights ``(b1, 2 phi2 - 4 phi3, 2 phi2 - 4 phi3, b4, 0)`` compares the
 midpoint stages only and let an undamped elastic-contact run gain 4 % energy at rtol
-1e-10 (1e-9 with this one). A contact that opens and closes between two stages is kept
-from being jumped over by :mod:`rom.transient.contact_step`.
+1e-10 (1e-9 with this one). Both solutions share the stages, and so their errors:
+where the films couple the modes stiffly (a reed creeping off the seat against its film,
+discharge-60bar 6.0-7.0 ms) the film forces' true local error at the run's 10 us step was
+4-6 times this estimate. So the estimate is the larger (in the weighted norm; per step, in
+the bore lift) of it and ``y_{n+1} - Y_4``, the solution less the stage at c = 1 (also a
+second-order solution, which does not share stage 4's error: there 3 times above the true
+error; :func:`rom.transient.expint_global.advance`): discharge-60bar 10653 -> 11889
+steps, its 60 bar opening's lift error against the reference's tolerances 1.95e-8 ->
+8.9e-9 m. A contact that opens and closes between two stages is kept from being jumped
+over by :mod:`rom.transient.contact_step`.
 
 Components without an oscillator (the rig's gas states, and any mode with ``omega sqrt(1
 - zeta^2) = 0``, whose linear part is then added to its loads) are integrated by the

@@ -14,7 +14,8 @@ film (6.0-7.0 ms) and a lift error made there is found 18-20 times larger at 7.5
 the errors of the film forces and modal velocities, which the lift estimate does not
 count, are propagated into the lift as well (their propagated share was 2.3e-8 m
 against 5.3e-10 m of summed lift estimates; the run differed from the tight one by
-1.95e-8 m). The global error e obeys ``e_{n+1} = Phi_n e_n + d_n`` (Phi_n: the step's
+1.95e-8 m with the embedded estimate alone, 8.9e-9 m with today's, against 3.6e-9 m of
+summed lift estimates). The global error e obeys ``e_{n+1} = Phi_n e_n + d_n`` (Phi_n: the step's
 map linearised about the solution, d_n: the step's local error). Here Phi_n e is the
 step itself from ``y + eps e`` (the same step size, weights, contact memory, film rates
 and contact basis) less the step from y, over eps, with ``eps e`` one tolerance unit
@@ -62,8 +63,10 @@ def advance(t, h, y, nz, nst, fz, zb, z0, ytmp, y4, ynew, aux, par_s, energy, li
     Returns
     -------
     err, errlift
-        The sum of squared weighted embedded error estimates (not yet divided by the
-        number of states) and the bore lift's estimate.
+        The error estimate (:mod:`rom.transient.expint`): the larger of the sums of
+        squared weighted errors (not yet divided by the number of states) of the
+        embedded trapezoidal estimate and of ``ynew - y4``, and the larger of their bore
+        lifts (>= 0).
     """
     nm = lam.shape[0]
     nr = int(par[ly.P_NR])
@@ -100,7 +103,18 @@ def advance(t, h, y, nz, nst, fz, zb, z0, ytmp, y4, ynew, aux, par_s, energy, li
                                       rtol, ynew)
         e2, l2 = solution_rest(h, y, nst, rest, n_e0, nr, phi_b, atol, rtol, ynew)
     err += e2 + solution_film(h, y, n_core, nst, cff, atol, rtol, ynew)
-    return err, errlift + l2
+    e4 = 0.0
+    l4 = 0.0
+    for i in range(n_e0):
+        d = ynew[i] - y4[i]
+        sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+        e4 += (d / sc) ** 2
+        if i < nr:
+            l4 += phi_b[i] * d
+    errlift += l2
+    if e4 > err:
+        err = e4
+    return err, max(abs(errlift), abs(l4))
 
 
 @kernel_njit
