@@ -32,7 +32,11 @@ in the run: max lift 0.6610 -> 0.6417 mm at 26.74 -> 26.92 ms, retainer deflecti
 -> 0.6526 g, open 153.52 -> 173.12 ms, n_steps 11760 -> 10653. For issue 14, the contact
 points' widths as their strips' means (rom.structure.strips: contact-point convergence,
 the lift RMS error against the full-order reference 1.43e-3 -> 4.8e-4): retainer
-deflection 0.0059 -> 0.0061 mm, open 173.12 -> 173.11 ms, n_steps 10653 -> 10748.
+deflection 0.0059 -> 0.0061 mm, open 173.12 -> 173.11 ms, n_steps 10653 -> 10748. The
+integrator's error estimate also takes the solution less its stage at c = 1 (the film
+forces' local error at the seat lift-off, 4-6 times the embedded estimate, is seen;
+rom.transient.expint): n_steps 10748 -> 12031, the printed figures unchanged (error
+estimate 0.017 -> 0.068 um).
 """
 
 from __future__ import annotations
@@ -53,4 +57,4 @@ def test_default_run_figures_are_unchanged() -> None:
     assert s["peak_mdot_kg_s"] == pytest.approx(7.131e-3, abs=0.5e-6)
     assert s["mass_kg"] == pytest.approx(0.6526e-3, abs=0.5e-7)
     assert s["open_duration_s"] == pytest.approx(173.11e-3, abs=0.5e-5)
-    assert s["n_steps"] == 10748
+    assert s["n_steps"] == 12031

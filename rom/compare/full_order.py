@@ -44,16 +44,13 @@ from rom.scene import Scene
 KIND = "flapper-rom full-order structural reference"
 #: files (relative to the ``rom`` package) whose text decides the full-order solution:
 #: the compiled kernel and laws, the structure, the fluid projection, the assembly
-MODEL_SOURCES = (
-    "structure/area.py", "structure/beam.py", "structure/bodies.py", "structure/geometry.py",
-    "flow/flux.py", "flow/forcing.py", "flow/gas_tables.py", "flow/volume_gas.py",
-    "sources/arrays.py", "sources/codes.py", "sources/rig.py", "transient/assembly.py",
-    "transient/contact.py", "transient/inputs.py", "transient/kernel.py",
-    "transient/kernel_contact.py", "transient/expint.py", "transient/expint_steps.py",
-    "transient/contact_step.py",
-    "transient/layout.py", "transient/lookup.py", "transient/rig_kernel.py",
-    "transient/simulate.py",
-)
+#: the packages that decide the full-order solution: every module of them, listed from the
+#: package rather than by hand (a hand list missed expint_basis, expint_loads,
+#: contact_basis and energy_kernel, so a change there left stale references matching)
+MODEL_PACKAGES = ("structure", "flow", "sources", "transient")
+MODEL_SOURCES = tuple(sorted(
+    f"{pkg}/{f.name}" for pkg in MODEL_PACKAGES
+    for f in (Path(__file__).resolve().parent.parent / pkg).glob("*.py")))
 _SERIES = (("t", "s", "t_s"), ("lift", "m", "lift_m"),
            ("retainer_lift", "m", "retainer_deflection_m"), ("p0", "Pa", "p0_pa"),
            ("dp", "Pa", "dp_pa"), ("mdot", "kg/s", "mdot_kg_s"))
