@@ -9,7 +9,8 @@ what a continuation (:mod:`rom.cfd.time_average`) measured, stored as ``average.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -17,11 +18,15 @@ import numpy as np
 __all__ = [
     "AVERAGE_FILE",
     "BALANCE_TOL",
+    "DRIFT_DEFECTS",
     "DRIFT_TOL",
+    "MAX_WINDOW_FACTOR",
     "TIMED_OUT",
     "TimeAverage",
     "TimeAveraging",
     "acceptance",
+    "defects",
+    "extended_end_s",
     "read_average",
     "window_mean",
 ]
@@ -52,6 +57,20 @@ mass flow, so the density it inherits from the pseudo-time start relaxes for far
 than any affordable window (at 0.038 mm the raw window means differ by 12 %) while the
 gap flow is steady; the storage term is measured (``domainMass``), not assumed."""
 
+MAX_WINDOW_FACTOR = 4.0
+"""Longest averaging window a retry may extend a drifting one to, in units of the
+batch's window (``duration_s - discard_s``); the window doubles on each extension.
+
+What drifts in the shipped batch is not a relaxation but a slow oscillation of the
+inlet flow (at 0.05 mm and 5.5 / 9 bar: period about 0.2 ms, amplitude A about 1-1.6 %,
+the plenum's filling and emptying, which the storage term of the balance counts).  The
+means of the two halves of a window W of a sinusoid of period P differ by at most
+4 A P / (pi W): the 0.2 ms window holds about one period, and its halves differ by
+1.1-1.8 %; four windows (0.8 ms) bound the difference at about 0.5 %, inside
+:data:`DRIFT_TOL`.  A window that still drifts then is a trend, not this oscillation,
+and its point stays rejected.  The cost is bounded: a point's continuation costs at most
+(discard + 4 windows) / (discard + 1 window) = 3 times the first (0.9 / 0.3 ms)."""
+
 TIMED_OUT = "timed out"
 """Start of ``TimeAverage.stop_reason`` when the run reached its wall-time limit."""
 
@@ -69,11 +88,17 @@ class TimeAveraging:
         Start-up time left out of the means [s], 0 <= discard_s < duration_s.
     max_co : float
         Flow Courant number of ``adjustTimeStep``, 0 < max_co <= 1.
+    max_window_factor : float
+        Longest window a ``--retry-failed`` extension of a drifting average may reach,
+        in units of this window (``duration_s - discard_s``), >= 1 (1: never extended);
+        see :data:`MAX_WINDOW_FACTOR`.  Not part of :meth:`label`: it bounds a retry,
+        and the window a point actually used is recorded with the point.
     """
 
     duration_s: float
     discard_s: float
     max_co: float = 1.0
+    max_window_factor: float = MAX_WINDOW_FACTOR
 
     def __post_init__(self) -> None:
         if not (isinstance(self.duration_s, (int, float)) and self.duration_s > 0):
@@ -84,6 +109,16 @@ class TimeAveraging:
                              f"0 <= discard_s < duration_s = {self.duration_s!r} s")
         if not (isinstance(self.max_co, (int, float)) and 0 < self.max_co <= 1):
             raise ValueError(f"time average max_co {self.max_co!r}: allowed (0, 1]")
+        if not (isinstance(self.max_window_factor, (int, float))
+                and not isinstance(self.max_window_factor, bool)
+                and math.isfinite(self.max_window_factor) and self.max_window_factor >= 1):
+            raise ValueError(f"time average max_window_factor {self.max_window_factor!r}: "
+                             "allowed a finite number >= 1")
+
+    @property
+    def window_s(self) -> float:
+        """Length of the averaging window [s]."""
+        return self.duration_s - self.discard_s
 
     def label(self) -> str:
         """Short description, recorded with every time-averaged table point."""
@@ -127,6 +162,10 @@ class TimeAverage:
         recorded.
     stop_reason : str
         Why the run ended early ("" if it did not).
+    continued_from_s : list of float
+        End times of the earlier, shorter windows this run was continued from (a
+        drifting window extended by :mod:`rom.cfd.time_average_extension`); empty for a
+        run made in one piece.  ``wall_time_s`` covers every piece.
     """
 
     case_dir: str
@@ -146,6 +185,12 @@ class TimeAverage:
     completed: bool
     storage_kg_s: float = float("nan")
     stop_reason: str = ""
+    continued_from_s: list[float] = field(default_factory=list)
+
+    @property
+    def window_s(self) -> tuple[float, float]:
+        """The averaging window (start, end) [s]."""
+        return (self.discard_s, self.duration_s)
 
     @property
     def timed_out(self) -> bool:
@@ -168,35 +213,67 @@ class TimeAverage:
             self.mdot_in_kg_s)
 
 
-def acceptance(avg: TimeAverage, *, min_steps: int = 200) -> list[str]:
-    """Why a time average cannot stand for a table point (empty list: it can).
+DRIFT_DEFECTS: frozenset[str] = frozenset({"mdot_in drift", "force drift"})
+"""Keys of :func:`defects` that a longer window may cure (:func:`extended_end_s`)."""
 
-    It must have reached its end time, hold at least ``min_steps`` steps in the window,
-    drift by less than :data:`DRIFT_TOL` in inlet mass flow and force, and balance the
-    inlet mean against the outlet mean plus the change of stored mass within
-    :data:`BALANCE_TOL`.
+
+def defects(avg: TimeAverage, *, min_steps: int = 200) -> dict[str, str]:
+    """Why a time average cannot stand for a table point, by criterion (empty: it can).
+
+    Keys: ``"incomplete"``, ``"steps"``, ``"means"``, ``"mdot_in drift"``,
+    ``"force drift"``, ``"storage"``, ``"balance"``; values say why in words.  It must
+    have reached its end time, hold at least ``min_steps`` steps in the window, drift by
+    less than :data:`DRIFT_TOL` in inlet mass flow and force, and balance the inlet mean
+    against the outlet mean plus the change of stored mass within :data:`BALANCE_TOL`.
     """
-    reasons = []
+    found: dict[str, str] = {}
     if not avg.completed:
         why = f" ({avg.stop_reason})" if avg.stop_reason else ""
-        reasons.append(f"time-accurate run did not reach its end time{why}")
+        found["incomplete"] = f"time-accurate run did not reach its end time{why}"
     if avg.n_steps < min_steps:
-        reasons.append(f"only {avg.n_steps} steps in the window (< {min_steps})")
+        found["steps"] = f"only {avg.n_steps} steps in the window (< {min_steps})"
     values = (avg.mdot_in_kg_s, avg.mdot_out_kg_s, avg.force_n, avg.mdot_in_rel_drift,
               avg.force_rel_drift)
     if not all(np.isfinite(v) for v in values) or avg.mdot_in_kg_s == 0:
-        reasons.append("non-finite or zero means")
-        return reasons
+        found["means"] = "non-finite or zero means"
+        return found
     for name, drift in (("mdot_in", avg.mdot_in_rel_drift), ("force", avg.force_rel_drift)):
         if not abs(drift) < DRIFT_TOL:
-            reasons.append(f"{name} drifts by {drift:+.2e} over the window "
-                           f"(|drift| >= {DRIFT_TOL:.0e})")
+            found[f"{name} drift"] = (f"{name} drifts by {drift:+.2e} over the window "
+                                      f"(|drift| >= {DRIFT_TOL:.0e})")
     if not np.isfinite(avg.storage_kg_s):
-        reasons.append("no record of the domain's mass (storage term unknown)")
+        found["storage"] = "no record of the domain's mass (storage term unknown)"
     elif not avg.storage_balance < BALANCE_TOL:
-        reasons.append(f"mean inlet - outlet - storage is {avg.storage_balance:.2e} of the "
-                       f"inlet (>= {BALANCE_TOL:.0e})")
-    return reasons
+        found["balance"] = (f"mean inlet - outlet - storage is {avg.storage_balance:.2e} of "
+                            f"the inlet (>= {BALANCE_TOL:.0e})")
+    return found
+
+
+def acceptance(avg: TimeAverage, *, min_steps: int = 200) -> list[str]:
+    """Why a time average cannot stand for a table point (empty list: it can): the
+    values of :func:`defects`, in its order."""
+    return list(defects(avg, min_steps=min_steps).values())
+
+
+def extended_end_s(avg: TimeAverage, averaging: TimeAveraging) -> float | None:
+    """End time [s] of the longer window a drifting average is continued to, or None.
+
+    Only a completed average whose sole defects are drifts (:data:`DRIFT_DEFECTS`) is
+    extended, and only one of ``averaging``'s settings (same ``discard_s``): the window
+    ``[discard_s, end]`` doubles, up to ``averaging.max_window_factor`` times
+    ``averaging.window_s``.  None if it passes, fails on anything else, or already has
+    the longest window.  The acceptance criteria are the same for every window.
+    """
+    found = defects(avg)
+    if not found or not set(found) <= DRIFT_DEFECTS:
+        return None
+    if not math.isclose(avg.discard_s, averaging.discard_s, rel_tol=1e-9):
+        return None
+    window = avg.duration_s - avg.discard_s
+    longest = averaging.max_window_factor * averaging.window_s
+    if window >= longest * (1 - 1e-9):
+        return None
+    return avg.discard_s + min(2.0 * window, longest)
 
 
 def window_mean(series: np.ndarray, t_a: float) -> tuple[float, float, float, int]:

@@ -33,9 +33,12 @@ import asyncio
 import json
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from rom.atomic import atomic_path
 from rom.cfd.averaging import (
@@ -60,6 +63,8 @@ __all__ = [
     "MEAN_FIELD",
     "MIN_DT_S",
     "last_time_step",
+    "measure_window",
+    "merged_series",
     "prepare_time_accurate",
     "run_time_averaged",
     "run_time_averaged_async",
@@ -269,17 +274,66 @@ async def run_time_averaged_async(
     t_last = prepare_time_accurate(steady_dir, dest, duration_s=duration_s, max_co=max_co,
                                    discard_s=discard_s)
     completed, wall, why = await _solve(dest.resolve(), duration_s, timeout_s, slurm, n_procs)
-    pp = dest / "postProcessing"
-    m_in = read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")
-    m_out = read_series(pp / "mdotOut" / "0" / "surfaceFieldValue.dat")
-    force = read_force_history(pp / "reedForces" / "0" / "force.dat", force_component)
+    avg = measure_window(dest, steady_from=f"{steady_dir}/{t_last}", duration_s=duration_s,
+                         discard_s=discard_s, force_component=force_component,
+                         force_scale=force_scale, wall_time_s=wall, completed=completed,
+                         stop_reason=why)
+    with atomic_path(dest / AVERAGE_FILE) as tmp:
+        tmp.write_text(json.dumps(asdict(avg), indent=1))
+    return avg
+
+
+def merged_series(folder: Path, file: str,
+                  read: Callable[[Path], np.ndarray] = read_series) -> np.ndarray:
+    """One function object's series over every piece of a restarted run.
+
+    A restarted run writes ``<folder>/<start time>/<file>``; the pieces are joined in
+    order of their start, each cutting the earlier ones at its start time (a piece
+    stopped after its last write leaves rows the next one computes again).  (0, 2)
+    if there is none.
+    """
+    pieces = sorted((float(d.name), d / file) for d in Path(folder).glob("*")
+                    if d.is_dir() and _is_number(d.name) and (d / file).is_file())
+    out = np.empty((0, 2))
+    for t0, path in pieces:
+        out = np.concatenate([out[out[:, 0] <= t0], read(path)])
+    return out
+
+
+def _is_number(name: str) -> bool:
+    try:
+        float(name)
+    except ValueError:
+        return False
+    return True
+
+
+def measure_window(dest: Path, *, steady_from: str, duration_s: float, discard_s: float,
+                   force_component: int, force_scale: float, wall_time_s: float,
+                   completed: bool, stop_reason: str,
+                   continued_from_s: list[float] | None = None) -> TimeAverage:
+    """The :class:`TimeAverage` of the time-accurate case ``dest`` over
+    ``[discard_s, duration_s]``, from its function-object series (every piece of a
+    restarted run, :func:`merged_series`); the other fields are recorded as given.
+
+    A run stopped before the window holds 3 samples (time-step collapse, timeout) gets
+    NaN means, so that the record says why instead of failing on an empty window.
+    """
+    pp = Path(dest) / "postProcessing"
+    m_in = merged_series(pp / "mdotIn", "surfaceFieldValue.dat")
+    m_out = merged_series(pp / "mdotOut", "surfaceFieldValue.dat")
+    force = merged_series(pp / "reedForces", "force.dat",
+                          lambda f: read_force_history(f, force_component))
+    # the run may have passed duration_s in its last step only by rounding; a window
+    # continued further is cut at the end it is asked for
+    m_in = m_in[m_in[:, 0] <= duration_s * (1 + 1e-9)]
+    m_out = m_out[m_out[:, 0] <= duration_s * (1 + 1e-9)]
+    force = force[force[:, 0] <= duration_s * (1 + 1e-9)]
     m_in[:, 1] *= -force_scale
     m_out[:, 1] *= force_scale
     force[:, 1] *= force_scale
     t_win = m_in[m_in[:, 0] >= discard_s, 0]
     if t_win.size < 3 and not completed:
-        # stopped (time step collapse, timeout) before the window: no means, and the
-        # record says why instead of failing on an empty window
         mi = mi_sd = mi_drift = mo = fo = fo_sd = fo_drift = float("nan")
         n, mean_dt = int(t_win.size), float("nan")
     else:
@@ -288,20 +342,15 @@ async def run_time_averaged_async(
         fo, fo_sd, fo_drift, _ = window_mean(force, discard_s)
         mean_dt = float((t_win[-1] - t_win[0]) / (n - 1))
     storage = float("nan")
-    mass_file = pp / "domainMass" / "0" / "volFieldValue.dat"
-    if mass_file.is_file():
-        mass = read_series(mass_file)
-        mass = mass[mass[:, 0] >= discard_s]
-        if mass.shape[0] >= 2 and mass[-1, 0] > mass[0, 0]:
-            storage = float((mass[-1, 1] - mass[0, 1]) / (mass[-1, 0] - mass[0, 0])
-                            * force_scale)
-    avg = TimeAverage(
-        case_dir=str(dest), steady_from=f"{steady_dir}/{t_last}", duration_s=duration_s,
+    mass = merged_series(pp / "domainMass", "volFieldValue.dat")
+    mass = mass[(mass[:, 0] >= discard_s) & (mass[:, 0] <= duration_s * (1 + 1e-9))]
+    if mass.shape[0] >= 2 and mass[-1, 0] > mass[0, 0]:
+        storage = float((mass[-1, 1] - mass[0, 1]) / (mass[-1, 0] - mass[0, 0])
+                        * force_scale)
+    return TimeAverage(
+        case_dir=str(dest), steady_from=steady_from, duration_s=duration_s,
         discard_s=discard_s, n_steps=n, mean_dt_s=mean_dt,
         mdot_in_kg_s=mi, mdot_out_kg_s=mo, force_n=fo, mdot_in_rel_sd=mi_sd,
         force_rel_sd=fo_sd, mdot_in_rel_drift=mi_drift, force_rel_drift=fo_drift,
-        wall_time_s=wall, completed=completed, storage_kg_s=storage, stop_reason=why,
-    )
-    with atomic_path(dest / AVERAGE_FILE) as tmp:
-        tmp.write_text(json.dumps(asdict(avg), indent=1))
-    return avg
+        wall_time_s=wall_time_s, completed=completed, storage_kg_s=storage,
+        stop_reason=stop_reason, continued_from_s=list(continued_from_s or []))

@@ -40,7 +40,7 @@ from rom.cfd.foam import OpenFoamMissing
 from rom.cfd.kind import CfdCase
 
 __all__ = ["judge_average", "post_fields", "reaccept_average", "reevaluate_case", "run_one",
-           "run_one_async", "time_average_async"]
+           "run_one_async", "steady_part", "time_average_async"]
 
 
 def post_fields(post: Any) -> dict[str, Any]:
@@ -153,13 +153,14 @@ async def time_average_async(case: CfdCase, case_dir: Path, res: CaseResult,
 
 
 def judge_average(case: CfdCase, case_dir: Path, res: CaseResult, avg: TimeAverage,
-                  label: str, steady: str, steady_wall_s: float) -> CaseResult:
+                  label: str, steady: str, steady_wall_s: float, note: str = "") -> CaseResult:
     """The result a time average ``avg`` of the steady case ``res`` gives; written
     atomically to ``case_dir/result.json``.
 
     ``steady`` says how the steady run ended (kept in the reason), ``steady_wall_s`` what
     it took; ``label`` is the averaging's
-    :meth:`~rom.cfd.averaging.TimeAveraging.label`.
+    :meth:`~rom.cfd.averaging.TimeAveraging.label`; ``note`` is added to the window's
+    statistics in the reason.
     """
     from rom.cfd import post as cfd_post
     from rom.cfd import time_average as cfd_ta
@@ -169,20 +170,22 @@ def judge_average(case: CfdCase, case_dir: Path, res: CaseResult, avg: TimeAvera
     p_star = cfd_post.reed_pressure_star(ta_dir, case, field=cfd_ta.MEAN_FIELD)
     if not np.all(np.isfinite(p_star)):
         reasons.append("no time-mean reed pressure sampled")
-    stats = (f"window {avg.discard_s:g}-{avg.duration_s:g} s, {avg.n_steps} steps,"
+    continued = "".join(f", continued from {t:g} s" for t in avg.continued_from_s[-1:])
+    stats = (f"window {avg.discard_s:g}-{avg.duration_s:g} s{continued}, {avg.n_steps} steps,"
              f" drift mdot_in {avg.mdot_in_rel_drift:+.1e} force {avg.force_rel_drift:+.1e},"
-             f" in/out {avg.balance:.1e}")
+             f" in/out {avg.balance:.1e}{note}")
     wall = steady_wall_s + avg.wall_time_s
+    window = [avg.discard_s, avg.duration_s] if avg.completed else []
     if reasons:
         status = (CaseStatus.AVERAGE_TIMED_OUT if avg.timed_out
                   else CaseStatus.AVERAGE_REJECTED)
-        new = replace(res, averaging=label, wall_time_s=wall, status=status,
+        new = replace(res, averaging=label, wall_time_s=wall, status=status, window_s=window,
                       reason=f"time average not accepted: {'; '.join(reasons)} ({stats}; "
                       f"{steady})", log_tail=log_tail(ta_dir))
     else:
         new = replace(
             res, converged=True, time_averaged=True, averaging=label,
-            status=CaseStatus.TIME_AVERAGED,
+            status=CaseStatus.TIME_AVERAGED, window_s=window,
             reason=f"time-averaged: {stats} ({steady})", log_tail="",
             # the valve's flow is the inlet's: the plenum downstream of the gap stores
             # mass over the window (counted in the balance), the bore upstream does not
@@ -197,6 +200,14 @@ def judge_average(case: CfdCase, case_dir: Path, res: CaseResult, avg: TimeAvera
 _STEADY_MARK = "; steady run: "
 
 
+def steady_part(res: CaseResult) -> str | None:
+    """How the steady run of a judged time average ended (``"steady run: ..."``, as
+    :func:`judge_average` was given it), or None if its reason does not say."""
+    if _STEADY_MARK not in res.reason:
+        return None
+    return "steady run: " + res.reason.rsplit(_STEADY_MARK, 1)[1].removesuffix(")")
+
+
 def reaccept_average(res: CaseResult, case: CfdCase, case_dir: Path) -> CaseResult:
     """Judge a rejected time average again under the current
     :func:`rom.cfd.averaging.acceptance`, from its stored ``average.json`` and mean
@@ -208,10 +219,10 @@ def reaccept_average(res: CaseResult, case: CfdCase, case_dir: Path) -> CaseResu
     from rom.cfd.averaging import read_average
 
     avg = read_average(case_dir / TIME_AVERAGE_DIR)
+    steady = steady_part(res)
     if (res.case_status is not CaseStatus.AVERAGE_REJECTED or avg is None
-            or not avg.completed or _STEADY_MARK not in res.reason):
+            or not avg.completed or steady is None):
         return res
-    steady = "steady run: " + res.reason.rsplit(_STEADY_MARK, 1)[1].removesuffix(")")
     return judge_average(case, case_dir, res, avg, res.averaging, steady,
                          res.wall_time_s - avg.wall_time_s)
 

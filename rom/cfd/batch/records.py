@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, fields
 from enum import StrEnum
@@ -43,6 +44,7 @@ __all__ = [
     "keep_dir",
     "keep_dirs",
     "legacy_status",
+    "legacy_window",
     "log_tail",
     "no_result",
     "read_result",
@@ -116,6 +118,20 @@ def legacy_status(converged: bool, time_averaged: bool, reason: str) -> CaseStat
     return CaseStatus.UNCONVERGED
 
 
+_NUMBER = r"[0-9.]+(?:e[-+]?[0-9]+)?"
+_LABEL_WINDOW = re.compile(rf"^time average ({_NUMBER})-({_NUMBER}) s")
+
+
+def legacy_window(averaging: str) -> list[float]:
+    """The window (start, end) [s] of a :meth:`rom.cfd.averaging.TimeAveraging.label`
+    (empty if it names none).
+
+    Only for results written before ``window_s`` was recorded: until then no window
+    was extended, so a point's window was its setting's."""
+    m = _LABEL_WINDOW.match(averaging)
+    return [float(m.group(1)), float(m.group(2))] if m else []
+
+
 @dataclass(frozen=True)
 class CaseResult:
     """What a finished case leaves in its ``result.json``.
@@ -146,6 +162,11 @@ class CaseResult:
     """Cases earlier attempts of this one started from (``--retry-failed`` history)."""
     status: CaseStatus | None = None
     """How the case ended (always set after construction)."""
+    window_s: list[float] = field(default_factory=list)
+    """The averaging window (start, end) [s] the point's time average used: that of
+    ``averaging`` unless a retry extended a drifting one
+    (:mod:`rom.cfd.batch.extension`); empty without a finished average.  Records written
+    before it existed get it from ``averaging`` (:func:`legacy_window`)."""
 
     def __post_init__(self) -> None:
         if self.status is None:
@@ -157,6 +178,8 @@ class CaseResult:
                 raise ValueError(f"status {self.status!r}: allowed "
                                  f"{', '.join(s.value for s in CaseStatus)}") from None
         object.__setattr__(self, "status", status)
+        if not self.window_s and status in _WINDOW_STATUSES:
+            object.__setattr__(self, "window_s", legacy_window(self.averaging))
 
     @property
     def case_status(self) -> CaseStatus:
@@ -164,6 +187,9 @@ class CaseResult:
         assert self.status is not None
         return self.status
 
+
+_WINDOW_STATUSES = frozenset({CaseStatus.TIME_AVERAGED, CaseStatus.AVERAGE_REJECTED})
+"""Statuses of a result whose time average ran to the end of its window."""
 
 TIME_AVERAGE_DIR = "time_average"
 """Sub-folder of a case that holds its time-accurate continuation."""

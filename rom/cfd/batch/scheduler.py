@@ -33,6 +33,7 @@ from rom.cfd.batch.case_run import (
     run_one_async,
     time_average_async,
 )
+from rom.cfd.batch.extension import extend_average_async, extension_source
 from rom.cfd.batch.records import (
     BatchError,
     CaseResult,
@@ -106,7 +107,10 @@ def run_batch(make_case: CaseFactory, lifts_m: Sequence[float] | np.ndarray,
               rerun_errors: bool = False) -> list[list[CaseResult]]:
     """Run (or resume) every (lift, dp) case; returns results indexed [lift][dp].
 
-    With ``retry_failed``, after a lift's chain every unconverged level (not a "failed:"
+    With ``retry_failed``, a point whose time average was rejected for its drift alone
+    (also in an earlier attempt) is first continued to a longer window
+    (:mod:`rom.cfd.batch.extension`, up to ``averaging.max_window_factor`` times the
+    window).  Then, after a lift's chain every unconverged level (not a "failed:"
     error) is run again from the nearest converged higher level of the same lift (same
     mesh, ``mapFields -consistent``: continuation downwards), or from a converged lower
     level it was not started from.  Once every chain has finished, a second pass takes
@@ -269,8 +273,31 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
         if retry_failed and not assemble_only:
             await retry_lift(i)
 
-    async def retry(i: int, j: int, *, across_lifts: bool) -> None:
+    async def extend(i: int, j: int) -> CaseResult | None:
+        """Continue a drifting time average of the point (:mod:`rom.cfd.batch.extension`)."""
         res = results[i][j]
+        if res is None or res.converged or averaging is None:
+            return res
+        d = work_dir / case_name(i, j)
+        case = make_case(lifts_m[i], dps_pa[j])
+        async with slots:
+            if extension_source(case, d, res, averaging) is None:
+                return res
+            show_running(d.name, "longer time average")
+            new = await extend_average_async(case, d, res, averaging, timeout_s,
+                                             slurm=slurm, n_procs=n_procs)
+            show_running(d.name, None)
+        if new is None:
+            return res
+        results[i][j] = new
+        bar.write(f"  {case_name(i, j)} time average continued to window "
+                  f"{new.window_s}: {new.reason}")
+        return new
+
+    async def retry(i: int, j: int, *, across_lifts: bool) -> None:
+        # a drifting average is continued first: a longer window of the same run costs
+        # less than a new start, and needs no start to map from
+        res = await extend(i, j)
         if res is None or res.converged or res.case_status is CaseStatus.FAILED:
             return
         d = work_dir / case_name(i, j)

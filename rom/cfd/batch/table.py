@@ -1,7 +1,8 @@
 """Assembly of a batch's results into a lookup table (:class:`rom.tables.schema.LookupTable`).
 
 Unconverged points keep finite placeholders and ``converged = false``; time-averaged
-points are listed in the table's attributes.
+points are listed in the table's attributes (``time_averaged_points``, and with the
+window each used, ``time_average_windows``: ``[i, j, start_s, end_s]``).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from rom.cfd.batch.coefficients import flow_coefficients
-from rom.cfd.batch.records import CaseResult
+from rom.cfd.batch.records import CaseResult, legacy_window
 from rom.tables.schema import RADIAL_S_M, LookupTable
 
 __all__ = ["assemble_table"]
@@ -64,6 +65,16 @@ def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any],
         extra["time_averaging"] = "; ".join(sorted(
             {r.averaging for row in results for r in row if r.time_averaged})) + (
             "; mdot of these points is the inlet's window mean")
+        # the window each point used: its setting's, or longer where a retry continued
+        # a drifting one (rom.cfd.batch.extension)
+        windows = [[i, j, *results[i][j].window_s] for i, j in averaged
+                   if len(results[i][j].window_s) == 2]
+        extra["time_average_windows"] = json.dumps(windows)
+        longer = [f"[{i}, {j}] {a:g}-{b:g} s" for i, j, a, b in windows
+                  if [a, b] != legacy_window(results[i][j].averaging)]
+        if longer:
+            extra["time_averaging"] += ("; windows continued to a longer one (drift alone "
+                                        "failed the first): " + ", ".join(longer))
     return LookupTable(
         lift_m=lifts, dp_pa=dps, alpha=alpha, c_pv=c_pv, mdot_kg_s=mdot, force_n=force,
         converged=conv, pressure_star=pstar, s_m=np.asarray(s_m), y_m=y_m,
