@@ -36,7 +36,8 @@ def _continue_control_dict(dest: Path, t_start: float, end_s: float) -> None:
         cd["endTime"] = float(end_s)
         # adjustableRunTime counts write times from the start time: two writes, the
         # second at the new end (the sampled pMean is the one at the end)
-        cd["writeInterval"] = (float(end_s) - t_start) / 2.0
+        # (rounded to the 12 digits of timePrecision, so the end is not missed by 1 ulp)
+        cd["writeInterval"] = float(f"{(float(end_s) - t_start) / 2.0:.12g}")
 
 
 async def extend_time_averaged_async(

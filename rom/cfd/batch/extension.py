@@ -40,6 +40,7 @@ from rom.cfd.batch.records import (
     keep_dirs,
     log_tail,
     read_result,
+    starts_tried,
     write_result,
 )
 from rom.cfd.kind import CfdCase
@@ -102,8 +103,8 @@ def _promote(case_dir: Path, res: CaseResult, src: Path) -> CaseResult:
     shutil.copytree(src, case_dir, symlinks=True)
     kept = read_result(case_dir)
     assert kept is not None  # src qualified, so it has a result
-    tried = [*current.tried_from, *([current.initial_from] if current.initial_from else [])]
-    new = replace(kept, tried_from=list(dict.fromkeys(tried)))
+    new = replace(kept, tried_from=list(dict.fromkeys(
+        [*current.tried_from, *starts_tried(current)])))
     write_result(case_dir, new)
     return new
 
