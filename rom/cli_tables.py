@@ -52,7 +52,8 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
         max_co=args.max_co,
         n_outer_correctors=args.n_outer_correctors, wall_function=args.wall_function,
         time_average_s=args.time_average_s, discard_s=args.discard_s,
-        time_average_max_co=args.time_average_max_co, timeout_s=args.timeout,
+        time_average_max_co=args.time_average_max_co,
+        time_average_max_window=args.time_average_max_window, timeout_s=args.timeout,
         assemble_only=args.assemble_only, reevaluate=args.reevaluate,
         retry_failed=args.retry_failed, rerun_errors=args.rerun_errors, name=args.name,
         out=args.out, work=args.work, mesh_study=args.mesh_study)
@@ -69,6 +70,7 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
 
 
 def _tables_build_args(t: argparse.ArgumentParser) -> None:
+    from rom.cfd.averaging import BALANCE_TOL, DRIFT_TOL, MAX_WINDOW_FACTOR
     from rom.cfd.settings import (
         CASE_KINDS,
         DEFAULT_SCHEME,
@@ -130,12 +132,18 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
                    help="PIMPLE outer correctors per LTS iteration (default 1)")
     t.add_argument("--time-average-s", type=float, default=None,
                    help="continue every unconverged steady case this long in physical time "
-                        "and use its window means if they drift < 0.5 %% and balance inlet "
-                        "and outlet within 0.5 %% (rom.cfd.time_average); default: off")
+                        f"and use its window means if they drift < {DRIFT_TOL * 100:g} %% and "
+                        "balance inlet, outlet and stored mass within "
+                        f"{BALANCE_TOL * 100:g} %% (rom.cfd.time_average); default: off")
     t.add_argument("--discard-s", type=float, default=None,
                    help="start-up time left out of the time average (default a third)")
     t.add_argument("--time-average-max-co", type=float, default=1.0,
                    help="Courant number of the time-accurate continuation (default 1)")
+    t.add_argument("--time-average-max-window", type=float, default=MAX_WINDOW_FACTOR,
+                   help="with --retry-failed, a time average rejected for its drift alone "
+                        "is continued from its latest time to a window twice as long, up to "
+                        "this many times the first window (default "
+                        f"{MAX_WINDOW_FACTOR:g}; 1 = never)")
     t.add_argument("--timeout", type=float, default=1800.0,
                    help="seconds per solver run (steady, and time average)")
     t.add_argument("--assemble-only", action="store_true",

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from rom.atomic import can_write_in
-from rom.cfd.averaging import TimeAveraging
+from rom.cfd.averaging import MAX_WINDOW_FACTOR, TimeAveraging
 from rom.cfd.batch.factory import case_factory
 from rom.cfd.batch.levels import check_levels, parse_levels
 from rom.cfd.batch.mesh_study import core_hours, mesh_study_dir, parse_mesh_study, study_uncertainty
@@ -151,6 +151,7 @@ def build_table(
     time_average_s: float | None = None,
     discard_s: float | None = None,
     time_average_max_co: float = 1.0,
+    time_average_max_window: float = MAX_WINDOW_FACTOR,
     timeout_s: float = 1800.0,
     assemble_only: bool = False,
     reevaluate: bool = False,
@@ -201,6 +202,10 @@ max_co, n_outer_correctors, wall_function
         ``time_average_s``.
     time_average_max_co : float
         Courant number of the time-accurate continuation, in (0, 1].
+    time_average_max_window : float
+        With ``retry_failed``: the longest window a time average rejected for its drift
+        alone is continued to, in units of its first window (>= 1; 1 = never), see
+        :mod:`rom.cfd.batch.extension`.
     timeout_s : float
         Wall-time limit per solver run [s], finite and > 0.
     assemble_only, reevaluate, retry_failed, rerun_errors : bool
@@ -231,7 +236,8 @@ max_co, n_outer_correctors, wall_function
         A bad option (named with its value and what is allowed: ``--np``, ``--jobs``,
         ``--timeout``, ``--out`` (a folder, or in a folder that is neither writable nor
         creatable), ``--lifts``, ``--dp``, ``--case``, ``--discard-s``,
-        ``--time-average-s``, ``--time-average-max-co``, ``--mesh-study``), a gas the
+        ``--time-average-s``, ``--time-average-max-co``, ``--time-average-max-window``,
+        ``--mesh-study``), a gas the
         cases cannot model
         (``gas.fluid``), or a work folder of another batch.
     ValueError
@@ -275,10 +281,13 @@ max_co, n_outer_correctors, wall_function
     if time_average_s is not None:
         discard = time_average_s / 3 if discard_s is None else discard_s
         try:
-            averaging = TimeAveraging(time_average_s, discard, time_average_max_co)
+            averaging = TimeAveraging(time_average_s, discard, time_average_max_co,
+                                      time_average_max_window)
         except ValueError as exc:
             raise BatchError(f"--time-average-s {time_average_s!r}, --discard-s {discard!r}, "
-                             f"--time-average-max-co {time_average_max_co!r}: {exc}") from None
+                             f"--time-average-max-co {time_average_max_co!r}, "
+                             f"--time-average-max-window {time_average_max_window!r}: "
+                             f"{exc}") from None
     elif discard_s is not None:
         raise BatchError(f"--discard-s {discard_s!r}: needs --time-average-s")
     work_dir = Path(work) if work else Path("runs") / table_name

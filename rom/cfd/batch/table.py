@@ -67,11 +67,11 @@ def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any],
             "; mdot of these points is the inlet's window mean")
         # the window each point used: its setting's, or longer where a retry continued
         # a drifting one (rom.cfd.batch.extension)
-        windows = [[i, j, *results[i][j].window_s] for i, j in averaged
-                   if len(results[i][j].window_s) == 2]
-        extra["time_average_windows"] = json.dumps(windows)
-        longer = [f"[{i}, {j}] {a:g}-{b:g} s" for i, j, a, b in windows
-                  if [a, b] != legacy_window(results[i][j].averaging)]
+        used = {(i, j): results[i][j].window_s for i, j in averaged
+                if len(results[i][j].window_s) == 2}
+        extra["time_average_windows"] = json.dumps([[i, j, *w] for (i, j), w in used.items()])
+        longer = [f"[{i}, {j}] {w[0]:g}-{w[1]:g} s" for (i, j), w in used.items()
+                  if w != legacy_window(results[i][j].averaging)]
         if longer:
             extra["time_averaging"] += ("; windows continued to a longer one (drift alone "
                                         "failed the first): " + ", ".join(longer))
