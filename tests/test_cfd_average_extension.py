@@ -268,19 +268,14 @@ def test_an_unbalanced_average_is_retried_from_another_start_not_extended(
     assert [(n, Path(s).name) for n, s in fake.steady_calls] == [("L00_dp00", "L00_dp01")]
 
 
-def test_a_drifting_earlier_attempt_is_continued_when_the_last_one_failed(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The shipped table's 0.05 mm points: drifting averages kept as
-    ``.unconverged``, ``.unconverged.2``, and a last attempt that failed in mapFields.
-    The attempt with the smaller drift is copied back and continued; the failed one is
-    kept; no start is repeated."""
-    fake = FakeRuns(steady_bad={"L00_dp00"})
-    fake.install(monkeypatch)
+def _failed_after_two_drifting_attempts(tmp_path: Path, fake: FakeRuns) -> None:
+    """The shipped table's 0.05 mm points: drifting averages kept as ``.unconverged``
+    (1.76 %) and ``.unconverged.2`` (1.67 %), and a last attempt that failed in
+    mapFields."""
     run_batch(_case, [1e-4], [3e4], tmp_path, progress=False, averaging=AVG)
     d = tmp_path / "L00_dp00"
     first = read_result(d)
     assert first is not None
-    # two earlier attempts (1.76 % and 1.67 %) and a failed last one
     d.rename(tmp_path / "L00_dp00.unconverged")
     shutil.copytree(tmp_path / "L00_dp00.unconverged", tmp_path / "L00_dp00.unconverged.2")
     for name, drift, start in (("L00_dp00.unconverged", 1.76e-2, "L00_dp01"),
@@ -290,10 +285,19 @@ def test_a_drifting_earlier_attempt_is_continued_when_the_last_one_failed(
         ta = tmp_path / name / "time_average" / AVERAGE_FILE
         ta.write_text(json.dumps(asdict(_average(mdot_in_rel_drift=drift))))
     d.mkdir()
-    failed = replace(first, status=CaseStatus.FAILED, converged=False, averaging="",
+    failed = replace(first, status=CaseStatus.FAILED, converged=False, averaging="", window_s=[],
                      reason="failed: RuntimeError: mapFields failed (code -11)",
                      initial_from="L02_dp00/time_average", tried_from=["L00_dp01", "L01_dp00"])
     (d / "result.json").write_text(json.dumps(asdict(failed)))
+
+
+def test_a_drifting_earlier_attempt_is_continued_when_the_last_one_failed(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The attempt with the smaller drift is copied back and continued; the failed one
+    is kept; no start is repeated."""
+    fake = FakeRuns(steady_bad={"L00_dp00"})
+    fake.install(monkeypatch)
+    _failed_after_two_drifting_attempts(tmp_path, fake)
     fake.longer = {5e-4: _average(mdot_in_rel_drift=0.4 * DRIFT_TOL)}
     res = run_batch(_case, [1e-4], [3e4], tmp_path, progress=False, averaging=AVG,
                     retry_failed=True)
@@ -302,6 +306,7 @@ def test_a_drifting_earlier_attempt_is_continued_when_the_last_one_failed(
     assert fake.extensions == [("L00_dp00", pytest.approx(5e-4))]
     assert point.converged and point.window_s == pytest.approx([1e-4, 5e-4])
     assert ", continues the average of L00_dp00.unconverged.2" in point.reason
+    assert point.continues == "L00_dp00.unconverged.2"
     assert point.initial_from == "L01_dp00"
     assert set(point.tried_from) == {"L00_dp01", "L01_dp00", "L02_dp00"}
     # the failed attempt is kept, the earlier ones are unchanged
@@ -309,6 +314,27 @@ def test_a_drifting_earlier_attempt_is_continued_when_the_last_one_failed(
     assert kept is not None and kept.case_status is CaseStatus.FAILED
     assert read_average(tmp_path / "L00_dp00.unconverged.2" / "time_average").duration_s == (
         3e-4)
+
+
+def test_an_earlier_attempt_is_continued_once(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Continued to the longest window and still drifting, the copy stays rejected; the
+    kept original (unchanged, so still qualifying) is not continued again, neither by the
+    batch's second retry pass nor by a later batch, and the other kept attempt is not
+    taken up instead."""
+    fake = FakeRuns(steady_bad={"L00_dp00"})
+    fake.install(monkeypatch)
+    _failed_after_two_drifting_attempts(tmp_path, fake)
+    fake.longer = {5e-4: _average(mdot_in_rel_drift=DRIFTING),
+                   9e-4: _average(mdot_in_rel_drift=DRIFTING)}
+    for _ in range(2):
+        res = run_batch(_case, [1e-4], [3e4], tmp_path, progress=False, averaging=AVG,
+                        retry_failed=True)
+    assert fake.extensions == [("L00_dp00", pytest.approx(5e-4)),
+                               ("L00_dp00", pytest.approx(9e-4))]
+    assert res[0][0].case_status is CaseStatus.AVERAGE_REJECTED
+    assert res[0][0].window_s == pytest.approx([1e-4, 9e-4])
+    assert not (tmp_path / "L00_dp00.unconverged.4").exists()
 
 
 def test_a_failing_continuation_is_an_error_not_a_result(

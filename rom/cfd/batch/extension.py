@@ -38,6 +38,7 @@ from rom.cfd.batch.records import (
     attempt_history,
     keep_dir,
     keep_dirs,
+    legacy_window,
     log_tail,
     read_result,
     starts_tried,
@@ -76,16 +77,31 @@ def extendable(case: CfdCase, case_dir: Path, res: CaseResult | None,
     return avg, end
 
 
+def _was_continued(res: CaseResult) -> bool:
+    """Whether the attempt of ``res`` continued a time average (its own or a kept one)."""
+    return bool(res.continues) or (bool(res.averaging) and len(res.window_s) == 2
+                                   and res.window_s != legacy_window(res.averaging))
+
+
 def extension_source(case: CfdCase, case_dir: Path, res: CaseResult,
                      averaging: TimeAveraging) -> Path | None:
-    """The attempt folder whose average a retry continues: ``case_dir`` if its attempt
-    qualifies (:func:`extendable`), else the qualifying kept attempt with the smallest
-    largest |drift| (the earliest of equals); None if none qualifies."""
+    """The attempt folder whose average a retry continues, or None.
+
+    ``case_dir`` if its attempt qualifies (:func:`extendable`).  Else, if no attempt of
+    the point has been continued yet, the qualifying kept attempt with the smallest
+    largest |drift| (the earliest of equals).  One continued attempt per point: kept
+    attempts are never changed, so the one continued before still qualifies, and the
+    others are runs of the same window from other starts (at 0.05 mm and 5.5 bar three
+    starts gave the same means within 0.04 %).
+    """
     if extendable(case, case_dir, res, averaging) is not None:
         return case_dir
+    kept = [(keep, read_result(keep)) for keep in keep_dirs(case_dir)]
+    if any(_was_continued(r) for r in [res, *(r for _, r in kept if r is not None)]):
+        return None
     best: tuple[float, int, Path] | None = None
-    for k, keep in enumerate(keep_dirs(case_dir)):
-        found = extendable(case, keep, read_result(keep), averaging)
+    for k, (keep, kept_res) in enumerate(kept):
+        found = extendable(case, keep, kept_res, averaging)
         if found is None:
             continue
         avg = found[0]
@@ -104,7 +120,7 @@ def _promote(case_dir: Path, res: CaseResult, src: Path) -> CaseResult:
     kept = read_result(case_dir)
     assert kept is not None  # src qualified, so it has a result
     new = replace(kept, tried_from=list(dict.fromkeys(
-        [*current.tried_from, *starts_tried(current)])))
+        [*current.tried_from, *starts_tried(current)])), continues=src.name)
     write_result(case_dir, new)
     return new
 

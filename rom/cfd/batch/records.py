@@ -167,6 +167,9 @@ class CaseResult:
     ``averaging`` unless a retry extended a drifting one
     (:mod:`rom.cfd.batch.extension`); empty without a finished average.  Records written
     before it existed get it from ``averaging`` (:func:`legacy_window`)."""
+    continues: str = ""
+    """The kept attempt (``<case>.unconverged[.N]``) whose time average this one
+    continues (:mod:`rom.cfd.batch.extension`); "" if none."""
 
     def __post_init__(self) -> None:
         if self.status is None:
