@@ -61,15 +61,16 @@ MAX_WINDOW_FACTOR = 4.0
 """Longest averaging window a retry may extend a drifting one to, in units of the
 batch's window (``duration_s - discard_s``); the window doubles on each extension.
 
-What drifts in the shipped batch is not a relaxation but a slow oscillation of the
-inlet flow (at 0.05 mm and 5.5 / 9 bar: period about 0.2 ms, amplitude A about 1-1.6 %,
-the plenum's filling and emptying, which the storage term of the balance counts).  The
-means of the two halves of a window W of a sinusoid of period P differ by at most
-4 A P / (pi W): the 0.2 ms window holds about one period, and its halves differ by
-1.1-1.8 %; four windows (0.8 ms) bound the difference at about 0.5 %, inside
-:data:`DRIFT_TOL`.  A window that still drifts then is a trend, not this oscillation,
-and its point stays rejected.  The cost is bounded: a point's continuation costs at most
-(discard + 4 windows) / (discard + 1 window) = 3 times the first (0.9 / 0.3 ms)."""
+What drifts at the shipped batch's 0.05 mm points (5.5 and 9 bar) is an oscillation of
+the inlet mass flow (the force stays flat to 0.1 %).  For a steady oscillation of
+amplitude A and period P the means of a window's halves differ by at most
+4 A P / (pi W): the 0.2 ms window holds about one period (+-1-1.5 %, 1.1-1.8 % drift),
+four windows bound the difference at about 0.5 %, inside :data:`DRIFT_TOL`.  A window
+that still drifts at four is not such an oscillation, and its point stays rejected:
+at 9 bar the oscillation grows to about +-15 % and saturates only from about 0.6 ms,
+so [0.1, 0.9] ms drifts by 1.35 % (docs/cfd_tables.md).  The cost is bounded too: a
+point's continuation costs at most (discard + 4 windows) / (discard + 1 window) = 3
+times its first run (0.9 / 0.3 ms)."""
 
 TIMED_OUT = "timed out"
 """Start of ``TimeAverage.stop_reason`` when the run reached its wall-time limit."""
