@@ -92,7 +92,7 @@ def extension_source(case: CfdCase, case_dir: Path, res: CaseResult,
     largest |drift| (the earliest of equals).  One continued attempt per point: kept
     attempts are never changed, so the one continued before still qualifies, and the
     others are runs of the same window from other starts (at 0.05 mm and 5.5 bar three
-    starts gave the same means within 0.04 %).
+    starts gave the same means within 0.005 %).
     """
     if extendable(case, case_dir, res, averaging) is not None:
         return case_dir
