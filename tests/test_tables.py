@@ -330,10 +330,13 @@ def test_trim_restates_the_time_averaged_points_in_the_kept_grid(tmp_path: Path)
     conv = np.array(table.converged)
     conv[1, :] = False  # the middle lift row goes
     averaged = [[0, 1], [1, 0], [2, 0], [2, 1]]
-    attrs = {**table.attrs, "time_averaged_points": json.dumps(averaged)}
+    windows = [[1, 0, 1e-4, 3e-4], [2, 1, 1e-4, 5e-4]]
+    attrs = {**table.attrs, "time_averaged_points": json.dumps(averaged),
+             "time_average_windows": json.dumps(windows)}
     trimmed = trim_table(replace(table, converged=conv, attrs=attrs))
     assert trimmed.lift_m.tolist() == [table.lift_m[0], table.lift_m[2]]
     assert json.loads(trimmed.attrs["time_averaged_points"]) == [[0, 1], [1, 0], [1, 1]]
+    assert json.loads(trimmed.attrs["time_average_windows"]) == [[1, 1, 1e-4, 5e-4]]
     back = read_table(write_table(tmp_path / "trim.h5", trimmed))
     assert "of which time-averaged: 3 " in table_summary(back)
 

@@ -18,17 +18,19 @@ from rom.tables.schema import LookupTable, TableError
 
 __all__ = ["POINT_LIST_ATTRS", "converged_subgrid", "trim_table"]
 
-# Attributes holding a JSON list of [lift index, dp index] points of the table (the
-# batch's time-averaged points): their indices must follow the kept rows and columns.
-POINT_LIST_ATTRS = ("time_averaged_points",)
+# Attributes holding a JSON list of [lift index, dp index, ...] points of the table (the
+# batch's time-averaged points, their windows [i, j, start, end]): their indices must
+# follow the kept rows and columns.
+POINT_LIST_ATTRS = ("time_averaged_points", "time_average_windows")
 
 
 def _remap_points(text: str, rows: np.ndarray, cols: np.ndarray) -> str:
-    """A JSON list of [i, j] points restated in the kept grid's indices (dropped points
-    leave the list)."""
+    """A JSON list of [i, j, ...] points restated in the kept grid's indices (dropped
+    points leave the list; what follows the indices is kept)."""
     row_at = {int(r): k for k, r in enumerate(rows)}
     col_at = {int(c): k for k, c in enumerate(cols)}
-    kept = [[row_at[i], col_at[j]] for i, j in json.loads(text) if i in row_at and j in col_at]
+    kept = [[row_at[p[0]], col_at[p[1]], *p[2:]] for p in json.loads(text)
+            if p[0] in row_at and p[1] in col_at]
     return json.dumps(kept)
 
 
