@@ -12,10 +12,10 @@ import json
 import shutil
 from dataclasses import asdict, replace
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from cfd_fakes import FakeSteadyRuns, fake_case, time_average
 
 from rom.cfd.averaging import (
     AVERAGE_FILE,
@@ -36,15 +36,7 @@ AVG = TimeAveraging(duration_s=3e-4, discard_s=1e-4)
 DRIFTING = 1.7 * DRIFT_TOL  # the 1.7 % of the shipped table's 0.05 mm, 9 bar point
 
 
-def _average(**kw: object) -> TimeAverage:
-    """A statistically steady, balanced window (as in test_cfd_batch_average.py)."""
-    base = dict(case_dir="ta", steady_from="s/2000", duration_s=3e-4, discard_s=1e-4,
-                n_steps=1500, mean_dt_s=1.3e-7, mdot_in_kg_s=1.02e-3, mdot_out_kg_s=1.0e-3,
-                force_n=0.9, mdot_in_rel_sd=4e-3, force_rel_sd=2e-3,
-                mdot_in_rel_drift=1e-3, force_rel_drift=-5e-4, wall_time_s=50.0,
-                completed=True, storage_kg_s=2e-5)
-    base.update(kw)
-    return TimeAverage(**base)  # type: ignore[arg-type]
+_average = time_average
 
 
 # -- the decision ---------------------------------------------------------------------
@@ -127,35 +119,22 @@ def test_pieces_of_a_restarted_run_are_joined(tmp_path: Path) -> None:
 
 # -- the batch --------------------------------------------------------------------------
 
-class FakeRuns:
+class FakeRuns(FakeSteadyRuns):
     """Steady runs unconverged for ``steady_bad``; a first time average returning
     ``self.first``, continuations returning ``self.longer[end]`` (calls recorded)."""
 
     def __init__(self, steady_bad: set[str]):
-        self.steady_bad = steady_bad
-        self.steady_calls: list[tuple[str, str]] = []
+        super().__init__(steady_bad)
         self.first = _average(mdot_in_rel_drift=DRIFTING)
         self.longer: dict[float, TimeAverage] = {}
         self.extensions: list[tuple[str, float]] = []
 
     def install(self, monkeypatch: pytest.MonkeyPatch) -> None:
         import rom.cfd.post as cp
-        import rom.cfd.run as cr
         import rom.cfd.time_average as cta
         import rom.cfd.time_average_extension as cte
 
-        async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):  # noqa: ANN001
-            start = "" if initial_from is None else "/".join(Path(initial_from).parts[-2:])
-            self.steady_calls.append((d.name, start))
-            return SimpleNamespace(ok=True, timed_out=False, solver_returncode=0,
-                                   wall_time_s=10.0, n_cells=4592)
-
-        def post(d, case):  # noqa: ANN001
-            bad = d.name in self.steady_bad
-            return SimpleNamespace(converged=not bad,
-                                   reason="residual h 8.5e-03 >= 1e-04" if bad else "converged",
-                                   mdot_in_kg_s=1.1e-3, mdot_out_kg_s=1.4e-3, force_n=0.8,
-                                   pressure_star=np.linspace(1, 0, 51))
+        self.install_steady(monkeypatch)
 
         def store(dest: Path, avg: TimeAverage) -> TimeAverage:
             dest.mkdir(parents=True, exist_ok=True)
@@ -178,16 +157,12 @@ class FakeRuns:
         def p_star(d, case, s_m=None, *, field="p"):  # noqa: ANN001
             return np.linspace(1.0, 0.0, 51) * 0.9
 
-        monkeypatch.setattr(cr, "run_case_async", run_case)
-        monkeypatch.setattr(cp, "post_process", post)
         monkeypatch.setattr(cp, "reed_pressure_star", p_star)
         monkeypatch.setattr(cta, "run_time_averaged_async", average)
         monkeypatch.setattr(cte, "extend_time_averaged_async", extend)
 
 
-def _case(lift: float, dp: float) -> SimpleNamespace:
-    return SimpleNamespace(lift_m=lift, dp_pa=dp, n_pressure_samples=51, force_component=1,
-                           force_scale=72.0, render=lambda d: d.mkdir(parents=True))
+_case = fake_case
 
 
 def _table(results: list) -> object:

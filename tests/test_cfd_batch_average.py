@@ -15,12 +15,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from cfd_fakes import FakeSteadyRuns, fake_case, time_average
 
 from rom.cfd.averaging import (
     AVERAGE_FILE,
     BALANCE_TOL,
     DRIFT_TOL,
-    TimeAverage,
     TimeAveraging,
     acceptance,
 )
@@ -33,45 +33,23 @@ from rom.tables.table_file import read_table, write_table
 AVG = TimeAveraging(duration_s=3e-4, discard_s=1e-4)
 
 
-def _average(**kw: object) -> TimeAverage:
-    """A statistically steady window: 1.02e-3 in, 1.00e-3 out, 2e-5 kg/s stored."""
-    base = dict(case_dir="ta", steady_from="s/2000", duration_s=3e-4, discard_s=1e-4,
-                n_steps=1500, mean_dt_s=1.3e-7, mdot_in_kg_s=1.02e-3, mdot_out_kg_s=1.0e-3,
-                force_n=0.9, mdot_in_rel_sd=4e-3, force_rel_sd=2e-3,
-                mdot_in_rel_drift=1e-3, force_rel_drift=-5e-4, wall_time_s=50.0,
-                completed=True, storage_kg_s=2e-5)
-    base.update(kw)
-    return TimeAverage(**base)  # type: ignore[arg-type]
+_average = time_average
 
 
-class FakeRuns:
+class FakeRuns(FakeSteadyRuns):
     """Steady runs that end unconverged for the names in ``steady_bad``, and a
     time-accurate continuation returning ``self.average`` (recording its calls)."""
 
     def __init__(self, steady_bad: set[str]):
-        self.steady_bad = steady_bad
-        self.steady_calls: list[tuple[str, str]] = []
+        super().__init__(steady_bad, solver_log=True)
         self.average_calls: list[str] = []
         self.average = _average()
 
     def install(self, monkeypatch: pytest.MonkeyPatch) -> None:
         import rom.cfd.post as cp
-        import rom.cfd.run as cr
         import rom.cfd.time_average as cta
 
-        async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):  # noqa: ANN001
-            start = "" if initial_from is None else "/".join(Path(initial_from).parts[-2:])
-            self.steady_calls.append((d.name, start))
-            (d / "log.rhoPimpleFoam").write_text("Time = 1\nEnd\n")
-            return SimpleNamespace(ok=True, timed_out=False, solver_returncode=0,
-                                   wall_time_s=10.0, n_cells=4592)
-
-        def post(d, case):  # noqa: ANN001
-            bad = d.name in self.steady_bad
-            return SimpleNamespace(converged=not bad,
-                                   reason="residual h 8.5e-03 >= 1e-04" if bad else "converged",
-                                   mdot_in_kg_s=1.1e-3, mdot_out_kg_s=1.4e-3, force_n=0.8,
-                                   pressure_star=np.linspace(1, 0, 51))
+        self.install_steady(monkeypatch)
 
         async def average(steady_dir, dest, **kw):  # noqa: ANN001, ANN003
             self.average_calls.append(Path(steady_dir).name)
@@ -85,15 +63,11 @@ class FakeRuns:
             assert field == "pMean" and Path(d).name == "time_average"
             return np.linspace(1.0, 0.0, 51) * 0.9
 
-        monkeypatch.setattr(cr, "run_case_async", run_case)
-        monkeypatch.setattr(cp, "post_process", post)
         monkeypatch.setattr(cp, "reed_pressure_star", p_star)
         monkeypatch.setattr(cta, "run_time_averaged_async", average)
 
 
-def _case(lift: float, dp: float) -> SimpleNamespace:
-    return SimpleNamespace(lift_m=lift, dp_pa=dp, n_pressure_samples=51, force_component=1,
-                           force_scale=72.0, render=lambda d: d.mkdir(parents=True))
+_case = fake_case
 
 
 def test_acceptance_criteria() -> None:
