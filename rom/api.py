@@ -31,7 +31,7 @@ from rom.output_paths import (
     default_out_dir,
     scene_record,
 )
-from rom.scene import Scene, as_scene
+from rom.scene import Scene, SceneError, as_scene
 
 # flapper sweep: many scenes on all cores or a Dask cluster (rom.sweeps)
 from rom.sweeps import SweepOutput, sweep  # noqa: F401 - re-exported
@@ -96,7 +96,7 @@ def check_scene(scene: Scene) -> None:
 def run(scene: Scene | str | Path | None = None, *,
         overrides: Mapping[str, Any] | Sequence[str] | None = None,
         out: str | Path | None = None, write: bool = True, plots: bool | None = None,
-        vtk: bool = False, overwrite: bool = False) -> RunOutput:
+        vtk: bool = False, overwrite: bool = False, global_error: bool = False) -> RunOutput:
     """Run a transient scene and write its result, summary and plots (``flapper run``).
 
     Parameters
@@ -116,6 +116,9 @@ def run(scene: Scene | str | Path | None = None, *,
         Also write the reed and retainer deflection over time as a VTK time series.
     overwrite : bool
         Allow ``out`` to hold another scene's results (they are replaced).
+    global_error : bool
+        Also propagate the integrator's global error estimate along the run (modal ROM
+        only; :func:`simulate`); the summary's ``integrator_global_error_m``.
 
     Returns
     -------
@@ -144,7 +147,7 @@ def run(scene: Scene | str | Path | None = None, *,
     draw = out_dir is not None and (sc.outputs.plots if plots is None else plots)
     # checks the scene's table, gas and modes before it integrates; matplotlib is
     # imported while the modal core runs (0.3 s of CPU on a core it leaves free)
-    res = _simulate(sc, _import_plotting if draw else None)
+    res = _simulate(sc, _import_plotting if draw else None, global_error=global_error)
     s = summary(res)
     if out_dir is None:
         return RunOutput(sc, res, s, None, ())
@@ -259,7 +262,7 @@ def run_uncertainty(scene: Scene | str | Path | None = None, *,
     return UncertaintyOutput(nominal, band, tuple(files))
 
 
-def simulate(scene: Scene) -> Result:
+def simulate(scene: Scene, *, global_error: bool = False) -> Result:
     """Integrate a scene with the model level it asks for (``fidelity.model``).
 
     The one place that picks the model: ``"modal"`` is the modal ROM
@@ -273,6 +276,12 @@ def simulate(scene: Scene) -> Result:
     Parameters
     ----------
     scene : Scene
+    global_error : bool
+        Also propagate the modal integrator's global error estimate along the run
+        (:func:`rom.transient.simulate.run_assembled`; ``Result.stats
+        ["integrator_global_error_m"]``, about 1.5 x the CPU time). The summed local
+        estimates are no bound where the physics amplifies an error, as at a lift-off
+        through the squeeze film. Only the modal ROM without ``fidelity.auto`` has it.
 
     Returns
     -------
@@ -281,11 +290,12 @@ def simulate(scene: Scene) -> Result:
     Raises
     ------
     SceneError, TableError
-        From :func:`check_scene`, before the integration starts.
+        From :func:`check_scene`, before the integration starts; ``global_error`` with
+        another model level or ``fidelity.auto``.
     rom.errors.SolveFailed
         The integration failed.
     """
-    return _simulate(scene, None)
+    return _simulate(scene, None, global_error=global_error)
 
 
 def _import_plotting() -> None:
@@ -294,10 +304,29 @@ def _import_plotting() -> None:
     import_matplotlib()
 
 
-def _simulate(scene: Scene, alongside: Callable[[], object] | None) -> Result:
+def check_global_error(scene: Scene) -> None:
+    """Refuse ``global_error`` for a scene whose model level has no such estimate.
+
+    Raises
+    ------
+    SceneError
+        ``fidelity.auto = true`` or ``fidelity.model`` other than ``"modal"``.
+    """
+    if scene.fidelity.auto or scene.fidelity.model != "modal":
+        what = "fidelity.auto = true" if scene.fidelity.auto else (
+            f"fidelity.model = {scene.fidelity.model!r}")
+        raise SceneError(f"global error estimate: only the modal ROM propagates it "
+                         f"(fidelity.model = 'modal', fidelity.auto = false); this scene has "
+                         f"{what}")
+
+
+def _simulate(scene: Scene, alongside: Callable[[], object] | None, *,
+              global_error: bool = False) -> Result:
     """:func:`simulate`, with ``alongside`` run in a thread while the modal core
     integrates (:func:`rom.transient.simulate.run_assembled`); the other model levels
     ignore it."""
+    if global_error:
+        check_global_error(scene)
     if scene.fidelity.auto:
         from rom.auto.run import run_auto
 
@@ -312,7 +341,7 @@ def _simulate(scene: Scene, alongside: Callable[[], object] | None) -> Result:
         return simulate_rigid_disk(scene)
     from rom.transient.simulate import simulate_modal
 
-    return simulate_modal(scene, alongside=alongside)
+    return simulate_modal(scene, alongside=alongside, global_error=global_error)
 
 
 def read_result(path: str | Path) -> Result:

@@ -62,7 +62,9 @@ def _print_summary(s: dict[str, Any]) -> None:
         f" total mass {s['mass_kg'] * 1e3:.4f} g",
         f"  integrator              {s['n_steps']} steps, error estimate"
         f" {s['integrator_error_estimate_m'] * 1e6:.3g} um,"
-        f" max penetration {s['max_penetration_m'] * 1e6:.2f} um",
+        f" max penetration {s['max_penetration_m'] * 1e6:.2f} um"
+        + (f", propagated global error {s['integrator_global_error_m'] * 1e6:.3g} um"
+           if "integrator_global_error_m" in s else ""),
         f"  wall time               {s['wall_time_s']:8.3f} s (transient core)"
         + (f", {s['compile_s']:.2f} s compiling or loading the kernel before it"
            if s["compile_s"] > 0 else ""),
@@ -105,7 +107,7 @@ def _print_band(band: dict[str, Any]) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from rom import api, output_paths
-    from rom.scene import load_scene
+    from rom.scene import SceneError, load_scene
 
     overrides = [*args.overrides, *auto_overrides(args.tol)]
     scene = load_scene(args.scene, overrides)
@@ -117,6 +119,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         output_paths.check_vtk(scene)
     api.check_scene(scene)
     plots = False if args.no_plots else None
+    if args.global_error:
+        if args.uncertainty:
+            raise SceneError("--global-error and --uncertainty: one at a time")
+        api.check_global_error(scene)
     if args.uncertainty:
         api.check_uncertainty(scene)
         print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} "
@@ -128,7 +134,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} "
               "ms) ...", flush=True)
-        ran = api.run(scene, out=out, plots=plots, vtk=args.vtk, overwrite=args.overwrite)
+        ran = api.run(scene, out=out, plots=plots, vtk=args.vtk, overwrite=args.overwrite,
+                      global_error=args.global_error)
     if args.summary_json:
         from rom.atomic import write_json
 
@@ -277,6 +284,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "series (ParaView)")
     p.add_argument("--no-plots", action="store_true", help="write no PNG plots")
     p.add_argument("--tol", type=tol_value, default=None, help=TOL_HELP)
+    p.add_argument("--global-error", action="store_true",
+                   help="also propagate the integrator's global error estimate along the run "
+                        "and print it (modal ROM only; about 1.5 x the CPU time of the core): "
+                        "the summed local estimate is no bound where the physics amplifies an "
+                        "error, as at the reed's lift-off through the squeeze film")
     p.add_argument("--uncertainty", action="store_true",
                    help="also run on the table shifted by its per-point mesh uncertainty "
                         "(alpha and c_pv each -U, 0, +U: 9 runs) and report the bands of max "

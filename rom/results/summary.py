@@ -82,6 +82,9 @@ def summary(res: Result) -> dict[str, Any]:
         "max_penetration_m": float(max(st.get("max_seat_penetration_m", 0.0),
                                        st.get("max_retainer_penetration_m", 0.0))),
         "table_out_of_range_steps": int(st.get("table_out_of_range_steps", 0)),
+        # only when asked for (rom.api.simulate(..., global_error=True))
+        **({"integrator_global_error_m": float(st["integrator_global_error_m"])}
+           if "integrator_global_error_m" in st else {}),
     }
     if res.energy is not None:
         out.update(energy_summary(res.energy))

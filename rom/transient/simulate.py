@@ -290,11 +290,13 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
     )
 
 
-def simulate_modal(scene: Scene, *, alongside: Callable[[], object] | None = None) -> Result:
+def simulate_modal(scene: Scene, *, alongside: Callable[[], object] | None = None,
+                   global_error: bool = False) -> Result:
     """Run the scene with the modal ROM (whatever its ``fidelity.model`` says).
 
     :func:`rom.api.simulate` is the one place that picks the model level.
-    ``alongside``: work for a thread while the core integrates (:func:`run_assembled`).
+    ``alongside``: work for a thread while the core integrates; ``global_error``: also
+    propagate the global error estimate (both: :func:`run_assembled`).
 
     Raises
     ------
@@ -303,4 +305,4 @@ def simulate_modal(scene: Scene, *, alongside: Callable[[], object] | None = Non
     rom.errors.SolveFailed
         The integration failed (see :func:`run_assembled`).
     """
-    return run_assembled(assemble(scene), alongside=alongside)
+    return run_assembled(assemble(scene), alongside=alongside, global_error=global_error)
