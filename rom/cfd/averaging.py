@@ -117,8 +117,9 @@ class TimeAveraging:
                              "allowed a finite number >= 1")
 
     @property
-    def window_s(self) -> float:
-        """Length of the averaging window [s]."""
+    def window_length_s(self) -> float:
+        """Length of the averaging window [s] (``TimeAverage.window_s`` is a run's
+        (start, end))."""
         return self.duration_s - self.discard_s
 
     def label(self) -> str:
@@ -262,16 +263,17 @@ def extended_end_s(avg: TimeAverage, averaging: TimeAveraging) -> float | None:
     Only a completed average whose sole defects are drifts (:data:`DRIFT_DEFECTS`) is
     extended, and only one of ``averaging``'s settings (same ``discard_s``): the window
     ``[discard_s, end]`` doubles, up to ``averaging.max_window_factor`` times
-    ``averaging.window_s``.  None if it passes, fails on anything else, or already has
-    the longest window.  The acceptance criteria are the same for every window.
+    ``averaging.window_length_s``.  None if it passes, fails on anything else, or already
+    has the longest window.  The acceptance criteria are the same for every window.
     """
     found = defects(avg)
     if not found or not set(found) <= DRIFT_DEFECTS:
         return None
     if not math.isclose(avg.discard_s, averaging.discard_s, rel_tol=1e-9):
         return None
-    window = avg.duration_s - avg.discard_s
-    longest = averaging.max_window_factor * averaging.window_s
+    start, end = avg.window_s
+    window = end - start
+    longest = averaging.max_window_factor * averaging.window_length_s
     if window >= longest * (1 - 1e-9):
         return None
     return avg.discard_s + min(2.0 * window, longest)

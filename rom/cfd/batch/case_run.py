@@ -175,7 +175,7 @@ def judge_average(case: CfdCase, case_dir: Path, res: CaseResult, avg: TimeAvera
              f" drift mdot_in {avg.mdot_in_rel_drift:+.1e} force {avg.force_rel_drift:+.1e},"
              f" in/out {avg.balance:.1e}{note}")
     wall = steady_wall_s + avg.wall_time_s
-    window = [avg.discard_s, avg.duration_s] if avg.completed else []
+    window = list(avg.window_s) if avg.completed else []
     if reasons:
         status = (CaseStatus.AVERAGE_TIMED_OUT if avg.timed_out
                   else CaseStatus.AVERAGE_REJECTED)
