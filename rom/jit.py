@@ -32,6 +32,7 @@ NUMBA_SOURCES = (
     "transient/contact.py",
     "transient/contact_basis.py",
     "transient/contact_step.py",
+    "transient/damping_energy.py",
     "transient/energy_kernel.py",
     "transient/expint.py",
     "transient/expint_basis.py",

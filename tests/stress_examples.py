@@ -67,8 +67,9 @@ RESTING_NOISE_ENERGY: dict[str, Any] = {'base': 'discharge-surge',
  'csv': None}
 
 # zeta = 0.98 on a short free reed decaying in 8 steps of 0.9 ms: the damping
-# quadrature's known limit (rom.results.energy), residual 1.6e-2. Open: the warning is
-# printed (true); the test's strict 1e-3 check skips this regime (damping_resolved).
+# quadrature's limit then (rom.results.energy), residual 1.6e-2; fixed by the exact
+# dissipation of modes rung over a step (rom.transient.damping_energy): 1.7e-6. Its clamp
+# was 5e-324 m, refused since (CLAMP_TINY below): now rigid, so that it runs.
 HEAVY_DAMPING_LONG_STEPS: dict[str, Any] = {'base': 'free-oscillation',
  'set': {'outputs.plots': False,
          'valve.bore_diameter_m': 0.006467874028787072,
@@ -81,7 +82,7 @@ HEAVY_DAMPING_LONG_STEPS: dict[str, Any] = {'base': 'free-oscillation',
          'reed.thickness_m': 0.00018874722043264654,
          'reed.coating_mass_ratio': 0.22047547022957398,
          'reed.damping_ratio': 0.9802957784104604,
-         'reed.clamp_effective_length_m': 5e-324,
+         'reed.clamp_effective_length_m': 0.0,
          'contact.restitution': 0.9601339764062253,
          'contact.penetration_tolerance_m': 3.994773093452261e-05,
          'tables.extrapolate': False,

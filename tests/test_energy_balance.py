@@ -136,6 +136,59 @@ def test_damped_mode_dissipates_the_integral_of_c_v2(free_asm) -> None:
     assert eb.residual_rel() < bound / e0
 
 
+@pytest.mark.parametrize("omega_h", [0.9, 11.0])
+def test_damped_mode_rung_over_long_steps_dissipates_exactly(free_asm, omega_h: float) -> None:
+    """One mode, zeta = 0.2, free decay on fixed steps of omega h = 0.9 and 11 (the
+    integrator solves the mode exactly there; the three-node rule erred by (omega h)^4 /
+    180 of the power and more: residual 3.8e-3 and 0.27 before). The dissipation is then
+    the closed-form E0 - E(t) to round-off (rom.transient.damping_energy: the step's
+    own solution, no quadrature): bound 100 eps E0 per step, and so is the residual."""
+    zeta = 0.2
+    par, st, fl = one_dof(free_asm, omega=OMEGA)
+    st = (st[0], np.array([zeta]), *st[2:])
+    t_end = 10 * 2 * math.pi / OMEGA
+    t, eb, _, stats = _run(free_asm, par, st, fl, state(AMP, 0.0), t_end, 200,
+                           fixed=omega_h / OMEGA)
+    wd = OMEGA * math.sqrt(1 - zeta**2)
+    a = zeta * OMEGA
+    q = AMP * np.exp(-a * t) * (np.cos(wd * t) + a / wd * np.sin(wd * t))
+    v = -AMP * np.exp(-a * t) * (OMEGA**2 / wd) * np.sin(wd * t)
+    e = 0.5 * (v**2 + (OMEGA * q) ** 2)
+    bound = 100 * np.finfo(float).eps * e[0] * int(stats[ly.S_NACC])
+    assert np.abs(eb.dissipated_damping_j - (e[0] - e)).max() < bound
+    assert eb.dissipated_damping_j[-1] > 0.99 * e[0]  # 10 periods at 20 %: all but 1e-5
+    assert abs(eb.residual_j).max() < bound
+
+
+def test_damped_mode_under_a_gas_force_dissipates_the_integral_of_c_v2(free_asm) -> None:
+    """One mode, zeta = 0.2, pushed from rest by a constant gas force F on steps of omega h
+    = 5: the dissipation int c v^2 dt against an independent quadrature of the closed-form
+    solution (q = F / omega^2 (1 - e^(-a t) (cos wd t + a / wd sin wd t))), composite
+    Simpson on 2e5 panels (its error (omega dt)^4 / 180 < 1e-17 of the power). The
+    work term W = [F q] of the identity is exact for a constant load, so the bound is
+    round-off: 100 eps per step of the largest energy, F times 2 F / omega^2."""
+    zeta, force = 0.2, 2.0
+    par, st, fl = one_dof(free_asm, omega=OMEGA)
+    st = (st[0], np.array([zeta]), *st[2:])
+    par, fl, src = pressed(free_asm, par, fl, force)
+    t_end = 5 * 2 * math.pi / OMEGA
+    t, eb, _, stats = _run(free_asm, par, st, fl, state(0.0, 0.0), t_end, 50,
+                           fixed=5.0 / OMEGA, src=src)
+    wd = OMEGA * math.sqrt(1 - zeta**2)
+    a = zeta * OMEGA
+    tt = np.linspace(0.0, t_end, 400_001)
+    v = force / OMEGA**2 * np.exp(-a * tt) * (OMEGA**2 / wd) * np.sin(wd * tt)
+    p = 2 * zeta * OMEGA * v**2
+    dt = tt[1] - tt[0]
+    d_ref = np.concatenate(([0.0], np.cumsum(dt / 3 * (p[:-2:2] + 4 * p[1:-1:2] + p[2::2]))))
+    d_ref = d_ref[:: (len(d_ref) - 1) // 50]
+    scale = force * 2 * force / OMEGA**2
+    bound = 100 * np.finfo(float).eps * scale * int(stats[ly.S_NACC])
+    assert np.abs(eb.dissipated_damping_j - d_ref).max() < bound
+    assert eb.dissipated_damping_j[-1] > 0.1 * scale
+    assert eb.residual_rel() < 1e-12
+
+
 # ---------------------------------------------------------------------------
 # contact: one impact dissipates (1 - e^2) of the kinetic energy
 # ---------------------------------------------------------------------------

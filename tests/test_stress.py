@@ -192,13 +192,14 @@ def lift_resolution_rel(res: Result) -> float:
 
 
 def damping_resolved(res: Result) -> bool:
-    """Whether the modal damping's dissipation is inside what the kernel's three-node
-    quadrature resolves (rom.results.energy, "Known limit"): a mode decays by
-    exp(-2 zeta omega h) in energy over a step, and the quadrature of 2 zeta omega
-    qdot^2 holds while that exponent stays below 1 at the largest step the run may
-    take (run.max_step_s). Beyond, the balance misses up to the ringing's own energy
-    (the stress suite found 1.6e-2 at zeta = 0.98, 0.1 at zeta = 0.2 on a short reed
-    whose free decay took 8 steps of 0.9 ms): open, not fixed."""
+    """Whether the modal damping's dissipation is inside what the kernel resolves
+    (rom.results.energy, "Known limit"): exactly in per-mode steps at any omega h
+    (rom.transient.damping_energy); in steps of the contact basis by the three-node
+    quadrature, which holds while a mode's energy decays by less than exp(-1) over the
+    largest step the run may take (2 zeta omega run.max_step_s <= 1). So a run that took
+    no step in the contact basis is always resolved."""
+    if res.stats.get("n_basis_steps", 0) == 0:
+        return True
     sc = res.scene
     h = sc.run.max_step_s
     rates = [2.0 * sc.reed.damping_ratio * float(np.max(res.reed_omega_rad_s, initial=0.0))]

@@ -23,11 +23,14 @@ model integrates its powers as extra states of its Radau solve
 (``work_mass_variation_j``): the power ``m'(x) v^3 / 2`` its non-Lagrangian equation
 ``m(x) x'' = F`` injects (None, i.e. absent, for the other models).
 
-Known limit: the modal damping's power ``2 zeta omega qdot^2`` is integrated by the
-three-node quadrature; a mode that rings freely over steps of ``omega h >> 1`` (the
-integrator solves it exactly there) has its dissipation resolved only to the order of
-that ringing's own energy. In the shipped scenes such ringing holds a small part of the
-energy (residuals 4e-6 ... 3e-5 of the peak).
+The modal damping's dissipation: the three-node quadrature of ``2 zeta omega qdot^2``
+where a mode moves little within a step (``omega h <= 0.25``); above, where that
+quadrature would resolve it only to the order of the mode's ringing energy, exactly
+from the step's own solution (:mod:`rom.transient.damping_energy`). Known limit: in
+steps of the contact basis (a touching contact's tangent in the integrator's linear
+part, :mod:`rom.transient.contact_basis`) the modes are coupled and the quadrature is
+used at every ``omega h``; in the shipped scenes such ringing holds a small part of the
+energy.
 
 Tolerance :data:`ENERGY_TOLERANCE_REL`: the residual relative to the largest stored
 energy of the run. Why 1e-3 (issue 15's requirement): the energy is quadratic in the

@@ -69,6 +69,7 @@ from rom.transient.contact_basis import (
     needs_rebuild,
 )
 from rom.transient.contact_step import contact_step_limit, contact_step_limit_basis
+from rom.transient.damping_energy import damping_correction
 from rom.transient.energy_kernel import gas_stage_loads, gas_work_by_parts
 from rom.transient.expint_basis import dense_basis, project, to_coords
 from rom.transient.expint_global import advance, propagate_error
@@ -213,6 +214,7 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
     par_s = par.copy()
     g_st = np.zeros((3, nr))  # the gas's modal loads there
     i_gas = n_e0 + ly.E_GAS
+    i_damp = n_e0 + ly.E_DAMP
     y = y0.copy()
     t = t0
     vin = np.zeros((2, int(par[ly.P_NC])))
@@ -320,6 +322,9 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
         # the gas work by parts (rom.transient.energy_kernel; ytmp: the stage at c = 1/2)
         gas_stage_loads(nr, fl, lift_dp, g_st)
         ynew[i_gas] = y[i_gas] + gas_work_by_parts(nr, g_st, y, ytmp, ynew, 1.0, ynew)
+        if nz == 0:  # the modes rung over the step: their dissipation exactly
+            ynew[i_damp] += damping_correction(h_step, 1.0, y, ytmp, y4, ynew, nst, iq, iv,
+                                               om, ze, osc)
         # dense output at every sample inside the accepted step; its outputs with
         # the contact memory the step used (one evaluation of the loads each)
         while i_out < n_out and t_out[i_out] <= t + h_step + 1e-15:
@@ -329,6 +334,9 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                 dense(theta, h_step, y, z0, nst, lam, iq, iv, no_osc, rest_b, y_out[i_out])
             else:
                 dense(theta, h_step, y, z0, nst, lam, iq, iv, osc, rest, y_out[i_out])
+                y_out[i_out, i_damp] += damping_correction(h_step, theta, y, ytmp, y4,
+                                                           y_out[i_out], nst, iq, iv, om, ze,
+                                                           osc)
             dense_film(theta, h_step, y, n_core, nst, lam_f, y_out[i_out])
             y_out[i_out, i_gas] = y[i_gas] + gas_work_by_parts(nr, g_st, y, ytmp, ynew,
                                                                theta, y_out[i_out])

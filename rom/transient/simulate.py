@@ -267,6 +267,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
             "integrator": "exponential",
             "n_steps": int(stats[ly.S_NACC]), "n_rejected": int(stats[ly.S_NREJ]),
             "n_rhs": int(stats[ly.S_NRHS]),
+            "n_basis_steps": int(stats[ly.S_NBASIS]),
             "integrator_error_estimate_m": float(stats[ly.S_ERRLIFT]),
             **({"integrator_global_error_m": float(stats[ly.S_ERRGLOB])} if global_error
                else {}),
