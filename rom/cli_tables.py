@@ -53,7 +53,8 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
         n_outer_correctors=args.n_outer_correctors, wall_function=args.wall_function,
         time_average_s=args.time_average_s, discard_s=args.discard_s,
         time_average_max_co=args.time_average_max_co,
-        time_average_max_window=args.time_average_max_window, timeout_s=args.timeout,
+        time_average_max_window=args.time_average_max_window,
+        lts_mean_max_spread=args.lts_mean_max_spread, timeout_s=args.timeout,
         assemble_only=args.assemble_only, reevaluate=args.reevaluate,
         retry_failed=args.retry_failed, rerun_errors=args.rerun_errors, name=args.name,
         out=args.out, work=args.work, mesh_study=args.mesh_study)
@@ -71,6 +72,7 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
 
 def _tables_build_args(t: argparse.ArgumentParser) -> None:
     from rom.cfd.averaging import BALANCE_TOL, DRIFT_TOL, MAX_WINDOW_FACTOR
+    from rom.cfd.lts_mean import MAX_SPREAD_ALLOWED
     from rom.cfd.settings import (
         CASE_KINDS,
         DEFAULT_SCHEME,
@@ -147,6 +149,12 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
                         "is continued from its latest time to a window twice as long, up to "
                         "this many times the first window (default "
                         f"{MAX_WINDOW_FACTOR:g}; 1 = never)")
+    t.add_argument("--lts-mean-max-spread", type=float, default=None,
+                   help="an unconverged steady case whose inlet flow and force vary by at "
+                        "most this relative spread over its last 10 %% of iterations takes "
+                        "their means instead of a time average (rom.cfd.lts_mean: within "
+                        "2.7 %% of the time averages on 107 axisymmetric points); at most "
+                        f"{MAX_SPREAD_ALLOWED:g}; needs --time-average-s; default: off")
     t.add_argument("--timeout", type=float, default=1800.0,
                    help="seconds per solver run (steady, and time average)")
     t.add_argument("--assemble-only", action="store_true",

@@ -94,14 +94,24 @@ class TimeAveraging:
         in units of this window (``duration_s - discard_s``), >= 1 (1: never extended);
         see :data:`MAX_WINDOW_FACTOR`.  Not part of :meth:`label`: it bounds a retry,
         and the window a point actually used is recorded with the point.
+    lts_mean_max_spread : float or None
+        The LTS-mean rule (:mod:`rom.cfd.lts_mean`): an unconverged steady run whose
+        inlet flow and force are flat to this relative spread over its last 10 % of
+        iterations takes their means instead of a time average; None (default): every
+        unconverged run is averaged.  Not part of :meth:`label` either: the points it
+        accepts say so themselves.
     """
 
     duration_s: float
     discard_s: float
     max_co: float = 1.0
     max_window_factor: float = MAX_WINDOW_FACTOR
+    lts_mean_max_spread: float | None = None
 
     def __post_init__(self) -> None:
+        from rom.cfd.lts_mean import check_max_spread
+
+        check_max_spread(self.lts_mean_max_spread)
         if not (isinstance(self.duration_s, (int, float)) and self.duration_s > 0):
             raise ValueError(f"time average duration_s {self.duration_s!r}: allowed > 0 s")
         if not (isinstance(self.discard_s, (int, float))

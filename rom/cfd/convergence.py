@@ -117,6 +117,11 @@ def relative_spread(values: np.ndarray) -> float:
     return math.inf if mean == 0.0 else float(np.ptp(values)) / mean
 
 
+def flatness_tail(n_iter: int, min_tail: int) -> int:
+    """Iterations of the flatness window: the last ``max(min_tail, n_iter // 10)``."""
+    return max(min_tail, n_iter // 10)
+
+
 def evaluate_criteria(
     m_in: np.ndarray,
     m_out: np.ndarray,
@@ -142,7 +147,7 @@ def evaluate_criteria(
     """
     reasons: list[str] = []
     n_iter = int(m_in.shape[0])
-    tail = max(min_tail, n_iter // 10)
+    tail = flatness_tail(n_iter, min_tail)
     spreads = {
         "mdot_in": relative_spread(m_in[-tail:, 1]),
         "mdot_out": relative_spread(m_out[-tail:, 1]),

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.cfd.convergence import evaluate_criteria
+from rom.cfd.convergence import evaluate_criteria, flatness_tail
 from rom.cfd.foam import latest_time_dir
 from rom.cfd.kind import CfdCase
 from rom.cfd.monitors import read_force_history, read_residuals, read_series
@@ -44,6 +44,10 @@ __all__ = [
     "read_reed_faces",
     "reed_pressure_star",
 ]
+
+
+_MIN_TAIL = 2
+"""Fewest iterations of the flatness window."""
 
 
 @dataclass(frozen=True)
@@ -74,6 +78,10 @@ class CasePost:
         Solver execution time from the log [s].
     spreads : dict
         ``mdot_in``, ``mdot_out``, ``force`` -> relative spread over the last 10 %.
+    mdot_in_tail_kg_s, force_tail_n : float
+        Inlet mass flow and force averaged over that window (the flatness criterion's,
+        :func:`rom.cfd.convergence.flatness_tail`) [kg/s], [N]; the LTS-mean rule's
+        values (:mod:`rom.cfd.lts_mean`).
     """
 
     converged: bool
@@ -88,6 +96,8 @@ class CasePost:
     iterations: int
     wall_time_s: float
     spreads: dict[str, float] = field(default_factory=dict)
+    mdot_in_tail_kg_s: float = math.nan
+    force_tail_n: float = math.nan
 
 
 def read_reed_faces(case_dir: Path, field: str = "p") -> tuple[np.ndarray, np.ndarray] | None:
@@ -251,9 +261,13 @@ def post_process(
     force_low = float(f_low[-1, 1]) * scale if f_low.shape[0] else math.nan
 
     crit = evaluate_criteria(
-        m_in, m_out, f_tot, history, min_tail=2, laminar=case.turbulence == "laminar",
+        m_in, m_out, f_tot, history, min_tail=_MIN_TAIL, laminar=case.turbulence == "laminar",
         three_d=case.kind == "flapper3d",
     )
+    tail = flatness_tail(n_iter, _MIN_TAIL)
+    n_f = int(f_tot.shape[0])
+    mdot_in_tail = -float(np.mean(m_in[-tail:, 1])) * scale if n_iter else math.nan
+    force_tail = float(np.mean(f_tot[-min(tail, n_f):, 1])) * scale if n_f else math.nan
     reasons.extend(crit.reasons)
     if n_iter < 100:
         reasons.append(f"only {n_iter} iterations")
@@ -276,4 +290,6 @@ def post_process(
         iterations=n_iter,
         wall_time_s=exec_time,
         spreads=crit.spreads,
+        mdot_in_tail_kg_s=mdot_in_tail,
+        force_tail_n=force_tail,
     )

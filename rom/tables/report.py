@@ -36,11 +36,12 @@ _PAREN_PATH = re.compile(r"\s*\(\s*[~.]*/?[\w.+-]+(?:/[\w.+-]+)+/?\s*\)")
 _PATH_TOKEN = re.compile(r"(?<![\w.])(?:~|\.{1,2})?/[^\s'\"()]+")
 
 
-def _time_averaged_mask(table: LookupTable) -> np.ndarray:
+def _time_averaged_mask(table: LookupTable, attr: str = "time_averaged_points") -> np.ndarray:
     """(n, m) bool: the points the batch took from a time average (attribute
-    ``time_averaged_points``, absent in tables without such points)."""
+    ``time_averaged_points``, absent in tables without such points), or with ``attr =
+    "lts_mean_points"`` from a stalled steady run's means (rom.cfd.lts_mean)."""
     mask = np.zeros(table.converged.shape, dtype=bool)
-    for i, j in json.loads(str(table.attrs.get("time_averaged_points", "[]"))):
+    for i, j in json.loads(str(table.attrs.get(attr, "[]"))):
         mask[i, j] = True
     return mask
 
@@ -65,6 +66,9 @@ def table_summary(table: LookupTable) -> str:
     if averaged.any():
         lines.append(f"  of which time-averaged: {int(averaged.sum())} "
                      f"({a.get('time_averaging', '?')})")
+    lts = _time_averaged_mask(table, "lts_mean_points")
+    if lts.any():
+        lines.append(f"  of which LTS means: {int(lts.sum())} ({a.get('lts_mean', '?')})")
     picks = sorted({0, n // 2, n - 1})
     header = "  dp/bar " + "".join(f"  x={table.lift_m[i] * 1e3:6.3f} mm alpha c_pv" for i in picks)
     lines.append(header)

@@ -19,9 +19,10 @@ from rom.tables.schema import LookupTable, TableError
 __all__ = ["POINT_LIST_ATTRS", "converged_subgrid", "trim_table"]
 
 # Attributes holding a JSON list of [lift index, dp index, ...] points of the table (the
-# batch's time-averaged points, their windows [i, j, start, end]): their indices must
+# batch's time-averaged points, their windows [i, j, start, end], its LTS-mean points):
+# their indices must
 # follow the kept rows and columns.
-POINT_LIST_ATTRS = ("time_averaged_points", "time_average_windows")
+POINT_LIST_ATTRS = ("time_averaged_points", "time_average_windows", "lts_mean_points")
 
 
 def _remap_points(text: str, rows: np.ndarray, cols: np.ndarray) -> str:

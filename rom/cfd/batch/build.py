@@ -153,6 +153,7 @@ def build_table(
     discard_s: float | None = None,
     time_average_max_co: float = 1.0,
     time_average_max_window: float = MAX_WINDOW_FACTOR,
+    lts_mean_max_spread: float | None = None,
     timeout_s: float = 1800.0,
     assemble_only: bool = False,
     reevaluate: bool = False,
@@ -207,6 +208,11 @@ max_co, cold_start_max_co, n_outer_correctors, wall_function
         With ``retry_failed``: the longest window a time average rejected for its drift
         alone is continued to, in units of its first window (>= 1; 1 = never), see
         :mod:`rom.cfd.batch.extension`.
+    lts_mean_max_spread : float or None
+        The LTS-mean rule (:mod:`rom.cfd.lts_mean`): an unconverged steady case whose
+        inlet flow and force are flat to this relative spread over its last 10 % of
+        iterations takes their means instead of a time average; needs ``time_average_s``
+        (the others are still averaged). None: off.
     timeout_s : float
         Wall-time limit per solver run [s], finite and > 0.
     assemble_only, reevaluate, retry_failed, rerun_errors : bool
@@ -284,14 +290,19 @@ max_co, cold_start_max_co, n_outer_correctors, wall_function
         discard = time_average_s / 3 if discard_s is None else discard_s
         try:
             averaging = TimeAveraging(time_average_s, discard, time_average_max_co,
-                                      time_average_max_window)
+                                      time_average_max_window, lts_mean_max_spread)
         except ValueError as exc:
             raise BatchError(f"--time-average-s {time_average_s!r}, --discard-s {discard!r}, "
                              f"--time-average-max-co {time_average_max_co!r}, "
-                             f"--time-average-max-window {time_average_max_window!r}: "
+                             f"--time-average-max-window {time_average_max_window!r}, "
+                             f"--lts-mean-max-spread {lts_mean_max_spread!r}: "
                              f"{exc}") from None
     elif discard_s is not None:
         raise BatchError(f"--discard-s {discard_s!r}: needs --time-average-s")
+    elif lts_mean_max_spread is not None:
+        raise BatchError(f"--lts-mean-max-spread {lts_mean_max_spread!r}: needs "
+                         "--time-average-s (the points the rule does not accept are "
+                         "time-averaged)")
     work_dir = Path(work) if work else Path("runs") / table_name
     # every case is validated before anything starts
     first = [make_case(float(x), float(p)) for x in lifts_m for p in dps_pa][0]

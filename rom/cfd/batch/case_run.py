@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from rom.cfd import lts_mean
 from rom.cfd.averaging import TimeAverage, TimeAveraging, acceptance
 from rom.cfd.batch.records import (
     TIME_AVERAGE_DIR,
@@ -39,8 +40,8 @@ from rom.cfd.commands import SlurmMissing
 from rom.cfd.foam import OpenFoamMissing
 from rom.cfd.kind import CfdCase
 
-__all__ = ["judge_average", "post_fields", "reaccept_average", "reevaluate_case", "run_one",
-           "run_one_async", "steady_part", "time_average_async"]
+__all__ = ["judge_average", "lts_mean_result", "post_fields", "reaccept_average",
+           "reevaluate_case", "run_one", "run_one_async", "steady_part", "time_average_async"]
 
 
 def post_fields(post: Any) -> dict[str, Any]:
@@ -107,9 +108,24 @@ async def run_one_async(case: CfdCase, case_dir: Path, initial_from: Path | None
                         wall_time_s=run.wall_time_s, log_tail=log_tail(case_dir), **record)
     write_result(case_dir, res)
     if averaging is not None and wants_average(res):
+        rule = averaging.lts_mean_max_spread
+        if post is not None and rule is not None and lts_mean.accepts(post, rule):
+            res = lts_mean_result(res, post, rule)
+            write_result(case_dir, res)
+            return res
         res = await time_average_async(case, case_dir, res, averaging, timeout_s,
                                        slurm=slurm, n_procs=n_procs)
     return res
+
+
+def lts_mean_result(res: CaseResult, post: Any, max_spread: float) -> CaseResult:
+    """The unconverged steady ``res`` accepted by the LTS-mean rule (:mod:`rom.cfd.lts_mean`):
+    the inlet flow and force are their means over the flatness window (the table takes
+    the inlet's, as for a time average: the outlet's carries the plenum's storage)."""
+    return replace(res, converged=True, lts_mean=True, status=CaseStatus.LTS_MEAN,
+                   mdot_kg_s=post.mdot_in_tail_kg_s, mdot_in_kg_s=post.mdot_in_tail_kg_s,
+                   force_n=post.force_tail_n, log_tail="",
+                   reason=lts_mean.reason(post, max_spread, res.reason))
 
 
 def run_one(case: CfdCase, case_dir: Path, initial_from: Path | None, timeout_s: float, *,
@@ -233,7 +249,7 @@ def reevaluate_case(res: CaseResult, case: CfdCase, case_dir: Path) -> CaseResul
 
     post = cfd_post.post_process(case_dir, case)
     new = replace(
-        res, **post_fields(post),
+        res, **post_fields(post), lts_mean=False,
         reason=f"re-evaluated: {post.reason} (was: {res.reason.removeprefix('re-evaluated: ')})")
     write_result(case_dir, new)
     return new

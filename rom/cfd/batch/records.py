@@ -68,6 +68,9 @@ class CaseStatus(StrEnum):
     """The steady run met every criterion of :mod:`rom.cfd.convergence`."""
     TIME_AVERAGED = "time-averaged"
     """Unconverged steady run rescued by an accepted time average."""
+    LTS_MEAN = "lts-mean"
+    """Unconverged steady run whose inlet flow and force were flat: their means over its
+    last 10 % of iterations stand for the point (:mod:`rom.cfd.lts_mean`)."""
     UNCONVERGED = "unconverged"
     """The steady run ended normally and was post-processed; a criterion failed."""
     CRASHED = "crashed"
@@ -170,6 +173,8 @@ class CaseResult:
     continues: str = ""
     """The kept attempt (``<case>.unconverged[.N]``) whose time average this one
     continues (:mod:`rom.cfd.batch.extension`); "" if none."""
+    lts_mean: bool = False
+    """The point's values are its steady run's means (:data:`CaseStatus.LTS_MEAN`)."""
 
     def __post_init__(self) -> None:
         if self.status is None:

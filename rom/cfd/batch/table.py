@@ -37,8 +37,8 @@ def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any],
     dps = np.array([r.dp_pa for r in results[0]])
     # time-averaged points: the inlet's mean (results written before this rule kept the
     # mean of inlet and outlet, which the plenum's stored mass biases)
-    mdot = np.array([[r.mdot_in_kg_s if r.time_averaged else r.mdot_kg_s for r in row]
-                     for row in results])
+    mdot = np.array([[r.mdot_in_kg_s if (r.time_averaged or r.lts_mean) else r.mdot_kg_s
+                      for r in row] for row in results])
     force = np.array([[r.force_n for r in row] for row in results])
     conv = np.array([[r.converged for r in row] for row in results])
     p_shape = (s_m.size,) if y_m is None else (s_m.size, y_m.size)
@@ -75,6 +75,14 @@ def assemble_table(results: list[list[CaseResult]], *, geometry: dict[str, Any],
         if longer:
             extra["time_averaging"] += ("; windows continued to a longer one (drift alone "
                                         "failed the first): " + ", ".join(longer))
+    lts = [[i, j] for i, row in enumerate(results) for j, r in enumerate(row)
+           if r.lts_mean and conv[i, j]]
+    if lts:
+        # the points whose values are their stalled steady run's means (rom.cfd.lts_mean)
+        extra["lts_mean_points"] = json.dumps(lts)
+        extra["lts_mean"] = ("means of the steady run's last 10 % of iterations where its "
+                             "inlet flow and force were flat (rom.cfd.lts_mean); mdot of "
+                             "these points is the inlet's")
     return LookupTable(
         lift_m=lifts, dp_pa=dps, alpha=alpha, c_pv=c_pv, mdot_kg_s=mdot, force_n=force,
         converged=conv, pressure_star=pstar, s_m=np.asarray(s_m), y_m=y_m,

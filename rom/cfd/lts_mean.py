@@ -1,0 +1,71 @@
+"""A stalled steady run's means as the point's value: the LTS-mean rule of a CFD batch.
+
+A steady (local time stepping) run that ends unconverged is continued in physical time
+and averaged (:mod:`rom.cfd.time_average`), which costs 10-60 times the steady run on
+the corner-refined meshes (the 3D half model at 0.02 mm: about 2 h of CPU for 0.3 ms at
+0.58 s per step, against 25 min for the 2000 LTS iterations). The table stores only the
+inlet mass flow (alpha), the reed force (c_pv) and the pressure on the reed; where the
+steady run stalls in its residuals and outlet flux while the inlet flow and the force
+are flat, their means over the flatness window (the last 10 % of iterations,
+:func:`rom.cfd.convergence.flatness_tail`) stand for the point instead.
+
+Evidence (``tools/lts_mean_vs_time_average.py``, docs/cfd_tables.md): at the 107
+time-averaged points of the 3.8 mm valve's axisymmetric batch and its 0.707 mesh study,
+the steady run's means lie within 2.7 % (inlet flow) and 2.5 % (force) of the accepted
+time averages (medians 0.6 and 0.3 %), below the table's mesh uncertainty (3.5 % alpha,
+4.5 % c_pv); at the 85 points whose relative spreads of both over the window are at most
+0.01, within 2.7 % and 2.5 % too (43 points at 1e-3: 1.3 % and 1.1 %). The inlet flow
+is biased low (-0.5 % on average). So the rule is opt-in (``flapper tables build
+--lts-mean-max-spread S``, :attr:`rom.cfd.averaging.TimeAveraging.lts_mean_max_spread`),
+at most :data:`MAX_SPREAD_ALLOWED`, and the points it accepts are listed in the table
+(``lts_mean_points``), as time-averaged ones are. The pressure on the reed is the last
+iteration's (the only one written); with the force flat to S its integral moves by
+less than S over the window.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+__all__ = ["MAX_SPREAD_ALLOWED", "accepts", "check_max_spread", "reason"]
+
+MAX_SPREAD_ALLOWED = 0.03
+"""Largest ``--lts-mean-max-spread``: the evidence above covers spreads up to 0.03 (96
+of the 107 points, within 2.7 % and 2.5 %); beyond it the run is not flat."""
+
+
+def check_max_spread(value: float | None) -> None:
+    """Refuse a rule outside ``(0, MAX_SPREAD_ALLOWED]`` (None: no rule).
+
+    Raises
+    ------
+    ValueError
+        Naming the value and what is allowed.
+    """
+    if value is None:
+        return
+    if (isinstance(value, bool) or not isinstance(value, (int, float))
+            or not (math.isfinite(value) and 0 < value <= MAX_SPREAD_ALLOWED)):
+        raise ValueError(f"lts_mean_max_spread {value!r}: allowed a relative spread in "
+                         f"(0, {MAX_SPREAD_ALLOWED:g}] (rom.cfd.lts_mean), or None")
+
+
+def accepts(post: Any, max_spread: float) -> bool:
+    """Whether an unconverged steady run's means may stand for its point: the inlet flow
+    and the force flat to ``max_spread`` over the flatness window, with finite means.
+
+    ``post``: a :class:`rom.cfd.post.CasePost` (its ``spreads``, ``mdot_in_tail_kg_s``,
+    ``force_tail_n``)."""
+    spreads = getattr(post, "spreads", {}) or {}
+    means = (getattr(post, "mdot_in_tail_kg_s", math.nan), getattr(post, "force_tail_n", math.nan))
+    s_m, s_f = spreads.get("mdot_in", math.inf), spreads.get("force", math.inf)
+    return (all(math.isfinite(v) for v in means) and means[0] > 0
+            and s_m <= max_spread and s_f <= max_spread)
+
+
+def reason(post: Any, max_spread: float, steady_reason: str) -> str:
+    """The point's ``reason``: the rule, its spreads, and how the steady run ended."""
+    return (f"LTS mean: inlet flow and force over the last 10 % of iterations, spreads "
+            f"{post.spreads['mdot_in']:.1e} / {post.spreads['force']:.1e} <= "
+            f"{max_spread:g} (steady run: {steady_reason})")
