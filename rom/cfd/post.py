@@ -264,10 +264,10 @@ def post_process(
         m_in, m_out, f_tot, history, min_tail=_MIN_TAIL, laminar=case.turbulence == "laminar",
         three_d=case.kind == "flapper3d",
     )
-    tail = flatness_tail(n_iter, _MIN_TAIL)
+    window = flatness_tail(n_iter, _MIN_TAIL)
     n_f = int(f_tot.shape[0])
-    mdot_in_tail = -float(np.mean(m_in[-tail:, 1])) * scale if n_iter else math.nan
-    force_tail = float(np.mean(f_tot[-min(tail, n_f):, 1])) * scale if n_f else math.nan
+    mdot_in_tail = -float(np.mean(m_in[-window:, 1])) * scale if n_iter else math.nan
+    force_tail = float(np.mean(f_tot[-min(window, n_f):, 1])) * scale if n_f else math.nan
     reasons.extend(crit.reasons)
     if n_iter < 100:
         reasons.append(f"only {n_iter} iterations")
