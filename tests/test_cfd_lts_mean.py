@@ -186,3 +186,17 @@ def test_post_processing_gives_the_flatness_windows_means(tmp_path: Path) -> Non
     assert post.force_tail_n == pytest.approx(float(np.mean(fy[-10:])) * scale, rel=1e-12)
     assert post.spreads["mdot_in"] < 3e-3 and post.spreads["force"] < 5e-3
     assert not post.converged  # no residuals in the log: the rule is what could accept it
+
+
+def test_a_resumed_batch_applies_the_rule_to_the_runs_an_earlier_one_left(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A batch without averaging leaves the flat point unconverged; rerun with the rule,
+    it is accepted from its stored monitors, neither rerun nor averaged."""
+    fake = FakeRuns({"L00_dp00": FLAT})
+    fake.install(monkeypatch)
+    first = run_batch(fake_case, [4e-4], [3e4], tmp_path, progress=False)
+    assert first[0][0].case_status is CaseStatus.UNCONVERGED
+    again = run_batch(fake_case, [4e-4], [3e4], tmp_path, progress=False, averaging=AVG)
+    assert again[0][0].case_status is CaseStatus.LTS_MEAN
+    assert len(fake.steady_calls) == 1 and fake.average_calls == []
+    assert read_result(tmp_path / "L00_dp00") == again[0][0]

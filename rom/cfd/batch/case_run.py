@@ -40,8 +40,9 @@ from rom.cfd.commands import SlurmMissing
 from rom.cfd.foam import OpenFoamMissing
 from rom.cfd.kind import CfdCase
 
-__all__ = ["judge_average", "lts_mean_result", "post_fields", "reaccept_average",
-           "reevaluate_case", "run_one", "run_one_async", "steady_part", "time_average_async"]
+__all__ = ["judge_average", "lts_mean_of_finished", "lts_mean_result", "post_fields",
+           "reaccept_average", "reevaluate_case", "run_one", "run_one_async", "steady_part",
+           "time_average_async"]
 
 
 def post_fields(post: Any) -> dict[str, Any]:
@@ -116,6 +117,24 @@ async def run_one_async(case: CfdCase, case_dir: Path, initial_from: Path | None
         res = await time_average_async(case, case_dir, res, averaging, timeout_s,
                                        slurm=slurm, n_procs=n_procs)
     return res
+
+
+def lts_mean_of_finished(case: CfdCase, case_dir: Path, res: CaseResult,
+                         averaging: TimeAveraging) -> CaseResult | None:
+    """The LTS-mean rule on a steady run an earlier batch left unconverged and not yet
+    averaged (a resumed batch): its monitors read again; the accepted result (written),
+    or None where the rule is off or does not accept it (it is then averaged)."""
+    from rom.cfd import post as cfd_post
+
+    rule = averaging.lts_mean_max_spread
+    if rule is None:
+        return None
+    post = cfd_post.post_process(case_dir, case)
+    if not lts_mean.accepts(post, rule):
+        return None
+    new = lts_mean_result(res, post, rule)
+    write_result(case_dir, new)
+    return new
 
 
 def lts_mean_result(res: CaseResult, post: Any, max_spread: float) -> CaseResult:

@@ -28,6 +28,7 @@ import numpy as np
 
 from rom.cfd.averaging import TimeAveraging
 from rom.cfd.batch.case_run import (
+    lts_mean_of_finished,
     reaccept_average,
     reevaluate_case,
     run_one_async,
@@ -246,6 +247,8 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
                     res = (reaccept_average(res, case, d)
                            if res.case_status is CaseStatus.AVERAGE_REJECTED
                            else reevaluate_case(res, case, d))
+                if averaging is not None and not assemble_only and wants_average(res):
+                    res = lts_mean_of_finished(case, d, res, averaging) or res
                 if averaging is not None and not assemble_only and wants_average(res):
                     async with slots:
                         show_running(d.name, "time average")
