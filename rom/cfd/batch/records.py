@@ -69,8 +69,7 @@ class CaseStatus(StrEnum):
     TIME_AVERAGED = "time-averaged"
     """Unconverged steady run rescued by an accepted time average."""
     LTS_MEAN = "lts-mean"
-    """Unconverged steady run whose inlet flow and force were flat: their means over its
-    last 10 % of iterations stand for the point (:mod:`rom.cfd.lts_mean`)."""
+    """Unconverged steady run, inlet flow and force flat: their means (rom.cfd.lts_mean)."""
     UNCONVERGED = "unconverged"
     """The steady run ended normally and was post-processed; a criterion failed."""
     CRASHED = "crashed"
