@@ -36,7 +36,9 @@ deflection 0.0059 -> 0.0061 mm, open 173.12 -> 173.11 ms, n_steps 10653 -> 10748
 integrator's error estimate also takes the solution less its stage at c = 1 (the film
 forces' local error at the seat lift-off, 4-6 times the embedded estimate, is seen;
 rom.transient.expint): n_steps 10748 -> 12031, the printed figures unchanged (error
-estimate 0.017 -> 0.068 um).
+estimate 0.017 -> 0.068 um). The table's 0.0503 mm row, complete since its 9 bar time
+average was accepted on a longer window (13 lifts, 104 points): n_steps 12031 -> 11835,
+the printed figures unchanged.
 """
 
 from __future__ import annotations
@@ -57,4 +59,4 @@ def test_default_run_figures_are_unchanged() -> None:
     assert s["peak_mdot_kg_s"] == pytest.approx(7.131e-3, abs=0.5e-6)
     assert s["mass_kg"] == pytest.approx(0.6526e-3, abs=0.5e-7)
     assert s["open_duration_s"] == pytest.approx(173.11e-3, abs=0.5e-5)
-    assert s["n_steps"] == 12031
+    assert s["n_steps"] == 11835
