@@ -221,3 +221,32 @@ TINY_LIFT_1D: dict[str, Any] = {'base': 'discharge-60bar',
          'source.solenoid_open_s': 0.0, 'run.duration_s': 0.0001,
          'run.output_interval_s': 1e-08, 'run.rtol': 0.0001, 'fidelity.model': '1d'},
  'csv': None}
+
+# A 0.2 ms surge of 0.05 bar on the 1D model, sampled once a second: its two samples
+# stored 2e-30 J while the gas did 2.1e-7 J of work between them, and the residual
+# (1.5e-11 J) was 7e18 of the largest sampled stored energy. Fixed: the scale is the largest
+# stored energy at the model's own steps too (EnergyBalance.stored_peak_j): 7e-5.
+SPARSE_SAMPLES_1D: dict[str, Any] = {'base': 'discharge-surge',
+ 'set': {'outputs.plots': False,
+         'reed.coating_mass_ratio': 1.192092896e-07,
+         'reed.damping_ratio': 0.01150643286589559,
+         'retainer.present': False,
+         'contact.restitution': 0.05,
+         'contact.penetration_tolerance_m': 1e-06,
+         'contact.seat': False,
+         'contact.squeeze_film': False,
+         'gas.fluid': 'Nitrogen',
+         'gas.temperature_k': 200.0,
+         'gas.ambient_pressure_pa': 20000.000000000004,
+         'tables.accept_mismatch': True,
+         'tables.extrapolate': True,
+         'source.surge_dp_max_pa': 4999.999999999999,
+         'source.surge_start_s': 0.0,
+         'source.surge_rise_s': 0.0001,
+         'source.surge_hold_s': 0.0,
+         'source.surge_fall_s': 0.0001,
+         'run.duration_s': 1.0,
+         'run.output_interval_s': 1.0,
+         'run.rtol': 1e-09,
+         'fidelity.model': '1d'},
+ 'csv': None}

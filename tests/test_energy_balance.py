@@ -301,3 +301,31 @@ def test_film_rate_energy_is_the_film_law() -> None:
         rate, stored, diss, _ = film_rate_energy(*args)
         assert rate == film_force_rate(*args)
         assert stored >= 0.0 and diss >= 0.0
+
+
+@pytest.mark.parametrize("model", ["modal", "1d"])
+def test_samples_sparser_than_the_motion_keep_the_largest_stored_energy(model: str,
+                                                                        tmp_path) -> None:
+    """A 0.2 ms surge sampled once at the end of a 20 ms run (reed damping 0.2: the ringing
+    is gone after a few ms): the samples store nothing of
+    the motion, but the residual is relative to the largest stored energy the model's
+    steps saw (EnergyBalance.stored_peak_j; the stress suite's SPARSE_SAMPLES_1D: 7e18
+    before). That peak is bounded by the densely sampled run's: not above it by more than
+    the run's tolerance (the 1D model's is a lower bound, without its films; the modal
+    kernel's is at its steps, which the 10 us samples interleave), and the residual is
+    within ENERGY_TOLERANCE_REL; it survives the result file."""
+    base = {"fidelity.model": model, "retainer.present": False, "contact.seat": False,
+            "source.surge_dp_max_pa": 5e3, "source.surge_start_s": 0.0,
+            "source.surge_rise_s": 1e-4, "source.surge_hold_s": 0.0,
+            "source.surge_fall_s": 1e-4, "run.duration_s": 2e-2, "reed.damping_ratio": 0.2,
+            "outputs.plots": False}
+    dense = simulate(load_scene("discharge-surge", {**base, "run.output_interval_s": 2e-6}))
+    sparse = simulate(load_scene("discharge-surge", {**base, "run.output_interval_s": 2e-2}))
+    peak_dense = float(dense.energy.stored_j.max())
+    assert sparse.t_s.size == 2
+    assert float(sparse.energy.stored_j.max()) < 0.1 * peak_dense  # the samples miss it
+    assert 0.5 * peak_dense < sparse.energy.stored_peak_j <= peak_dense * (1 + 1e-3)
+    assert sparse.energy.residual_rel() < ENERGY_TOLERANCE_REL
+    back = read_result(write_result(tmp_path / "r.h5", sparse))
+    assert back.energy is not None
+    assert back.energy.stored_peak_j == sparse.energy.stored_peak_j

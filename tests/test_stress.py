@@ -68,6 +68,7 @@ from stress_examples import (
     HELD_AT_BORE_1D,
     RESTING_NOISE_ENERGY,
     RESTITUTION_SUBNORMAL,
+    SPARSE_SAMPLES_1D,
     STATIC_CONTACT_CYCLES,
     TINY_LIFT_1D,
 )
@@ -281,6 +282,7 @@ def check_spec(spec: dict[str, Any], tmp: Path) -> str:
 @example(spec=CONDENSING_GAS)
 @example(spec=STATIC_CONTACT_CYCLES)
 @example(spec=TINY_LIFT_1D)
+@example(spec=SPARSE_SAMPLES_1D)
 def test_random_scenes_run_soundly_or_are_refused_cleanly(spec, tmp_path) -> None:
     # pytest --hypothesis-show-statistics prints how many scenes ran and were refused
     event(check_spec(spec, tmp_path))

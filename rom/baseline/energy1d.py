@@ -255,8 +255,20 @@ def energy_powers(prm: OneDofParameters, e: dict[str, float], y: np.ndarray,
     return p
 
 
+def stored_mechanical_j(prm: OneDofParameters, k_linear: float, x: np.ndarray,
+                        v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Kinetic + spring energy, and the contacts' elastic energy [J], at lifts ``x`` and
+    rates ``v`` (the film springs' need their forces: :func:`energy_balance_1d`)."""
+    m = np.interp(np.clip(x, prm.lift_m[0], prm.lift_m[-1]), prm.lift_m, prm.mass_kg)
+    stored = 0.5 * m * v * v + spring_potential_j(prm, k_linear, x)
+    d_seat = np.maximum(-x, 0.0) if prm.seat_stiffness > 0.0 else np.zeros_like(x)
+    d_end = np.maximum(x - prm.x_max_m, 0.0) if np.isfinite(prm.x_max_m) else np.zeros_like(x)
+    contact = 0.4 * (prm.seat_stiffness * d_seat**2.5 + prm.end_stiffness * d_end**2.5)
+    return stored, contact
+
+
 def energy_balance_1d(prm: OneDofParameters, k_linear: float, y: np.ndarray,
-                      film: np.ndarray) -> EnergyBalance:
+                      film: np.ndarray, steps: np.ndarray | None = None) -> EnergyBalance:
     """The 1D model's :class:`~rom.results.energy.EnergyBalance` at its samples.
 
     Parameters
@@ -269,13 +281,17 @@ def energy_balance_1d(prm: OneDofParameters, k_linear: float, y: np.ndarray,
         The state at the samples (state x samples).
     film : numpy.ndarray
         ``k_fs, k_fr`` at the samples (2 x samples; 0 where there is no film).
+    steps : numpy.ndarray or None
+        Lift and rate at the solver's accepted steps (2 x steps), for
+        :attr:`~rom.results.energy.EnergyBalance.stored_peak_j` (without the films'
+        energy, so a lower bound of the peak); None: 0, not known.
     """
     x, v = y[0], y[1]
-    m = np.interp(np.clip(x, prm.lift_m[0], prm.lift_m[-1]), prm.lift_m, prm.mass_kg)
-    stored = 0.5 * m * v * v + spring_potential_j(prm, k_linear, x)
-    d_seat = np.maximum(-x, 0.0) if prm.seat_stiffness > 0.0 else np.zeros_like(x)
-    d_end = np.maximum(x - prm.x_max_m, 0.0) if np.isfinite(prm.x_max_m) else np.zeros_like(x)
-    contact = 0.4 * (prm.seat_stiffness * d_seat**2.5 + prm.end_stiffness * d_end**2.5)
+    stored, contact = stored_mechanical_j(prm, k_linear, x, v)
+    peak = 0.0
+    if steps is not None and steps.size:
+        s_m, s_c = stored_mechanical_j(prm, k_linear, steps[0], steps[1])
+        peak = float(np.max(s_m + s_c))
     with np.errstate(divide="ignore", invalid="ignore"):
         films = [np.where(k > 0.0, 0.5 * f * f / k, 0.0)
                  for f, k in ((y[7], film[0]), (y[8], film[1]))]
@@ -285,4 +301,4 @@ def energy_balance_1d(prm: OneDofParameters, k_linear: float, y: np.ndarray,
         work_gas_j=q[E_GAS], work_film_stiffness_j=q[E_FSTIFF], stored_modal_j=stored,
         stored_contact_j=contact, stored_film_j=films[0] + films[1],
         dissipated_damping_j=q[E_DAMP], dissipated_film_j=q[E_FILM],
-        dissipated_contact_j=q[E_CONT], work_mass_variation_j=q[E_MASS])
+        dissipated_contact_j=q[E_CONT], work_mass_variation_j=q[E_MASS], stored_peak_j=peak)

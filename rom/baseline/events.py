@@ -133,8 +133,10 @@ def _event(fun: Callable, direction: int) -> Callable:
     return event
 
 
-def counting_radau(scene: Scene, budget: int, accepted: list[int]) -> type:
-    """scipy's Radau, counting accepted steps in ``accepted[0]`` and failing at ``budget``.
+def counting_radau(scene: Scene, budget: int, accepted: list[int],
+                   states: list[np.ndarray] | None = None) -> type:
+    """scipy's Radau, counting accepted steps in ``accepted[0]`` and failing at ``budget``;
+    with ``states``, each accepted step's lift and rate are appended there.
 
     A successful ``_step_impl`` is one accepted step. Its finite-difference Jacobian's
     relative steps are held at most 1: scipy multiplies a column's by 10 at every
@@ -162,6 +164,8 @@ def counting_radau(scene: Scene, budget: int, accepted: list[int]) -> type:
                                f"fidelity.model = 'modal'")
             if ok:
                 accepted[0] += 1
+                if states is not None:
+                    states.append(self.y[:2].copy())
             return ok, message
 
     return CountingRadau

@@ -313,10 +313,11 @@ def simulate_1d(scene: Scene) -> Result:
     setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
     accepted = [0]
+    steps: list[np.ndarray] = [y0[:2].copy()]  # lift and rate at every accepted step
     budget = _step_budget(scene)
 
     sol = integrate_with_contact_events(
-        rhs, y0, t_eval, scene, counting_radau(scene, budget, accepted),
+        rhs, y0, t_eval, scene, counting_radau(scene, budget, accepted, steps),
         prm.seat_stiffness > 0.0, prm.x_max_m, v_in,
         # a film force's tolerance: the force that deflects the bore by the lift tolerance
         # (with the energy quadratures': energy1d.solver_tolerances)
@@ -364,7 +365,8 @@ def simulate_1d(scene: Scene) -> Result:
     impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1)) if seat else 0
     extrapolation = sampled_extrapolation(col("x"), col("dp"), lg, dg)
     impacts_r = int(np.sum(np.diff((col("x") >= prm.x_max_m).astype(int)) == 1))
-    energy = energy1d.energy_balance_1d(prm, k_linear, sol.y, np.array([col("k_fs"), col("k_fr")]))
+    energy = energy1d.energy_balance_1d(prm, k_linear, sol.y, np.array([col("k_fs"), col("k_fr")]),
+                                        steps=np.array(steps).T)
     return Result(
         scene=scene, model="1d", t_s=sol.t, lift_m=x_tot, tip_lift_m=np.full(n, np.nan),
         retainer_deflection_m=col("x_ret"), p0_pa=col("p0"), dp_pa=col("dp"),

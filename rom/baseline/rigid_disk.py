@@ -144,11 +144,15 @@ def simulate_rigid_disk(scene: Scene) -> Result:
     zeros = np.zeros(n)
     extrapolation = sampled_extrapolation(x, dp, lg, dg)
     work = _gas_work(sol, lambda t, xi: loads(t, xi)[1])
+    def stored(xs: np.ndarray, vs: np.ndarray) -> np.ndarray:
+        return 0.5 * rd.mass_kg * vs**2 + 0.5 * rd.stiffness_n_m * (xs - rd.rest_lift_m) ** 2
+
+    steps = sol.sol(sol.sol.ts)  # the state at every step's end (the samples may miss it)
     energy = EnergyBalance(
-        work_gas_j=work, work_film_stiffness_j=zeros,
-        stored_modal_j=0.5 * rd.mass_kg * v**2 + 0.5 * rd.stiffness_n_m * (x - rd.rest_lift_m) ** 2,
+        work_gas_j=work, work_film_stiffness_j=zeros, stored_modal_j=stored(x, v),
         stored_contact_j=zeros, stored_film_j=zeros, dissipated_damping_j=zeros,
-        dissipated_film_j=zeros, dissipated_contact_j=zeros)
+        dissipated_film_j=zeros, dissipated_contact_j=zeros,
+        stored_peak_j=float(np.max(stored(steps[0], steps[1]))))
     return Result(
         scene=scene, model="rigid_disk", t_s=sol.t, lift_m=x, tip_lift_m=np.full(n, np.nan),
         retainer_deflection_m=zeros, p0_pa=p0, dp_pa=dp, mdot_kg_s=mdot, mass_kg=mass,

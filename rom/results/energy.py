@@ -76,6 +76,10 @@ class EnergyBalance:
     resolution_j : float
         Energy of a state error at the integrator's absolute tolerance [J]: the smallest
         scale of the relative residual (:meth:`residual_rel`); 0 = none.
+    stored_peak_j : float
+        The largest stored energy at the model's own steps [J] (the samples may miss it:
+        an output interval longer than the motion; the 1D model's counts its mechanical
+        and contact energy, a lower bound); 0 = not known.
     """
 
     work_gas_j: np.ndarray
@@ -90,6 +94,8 @@ class EnergyBalance:
     #: energy of a state error at the integrator's absolute tolerance [J]: the smallest
     #: scale of the relative residual (:meth:`residual_rel`); 0 = none
     resolution_j: float = 0.0
+    #: the largest stored energy at the model's own steps [J]; 0 = not known
+    stored_peak_j: float = 0.0
 
     @property
     def stored_j(self) -> np.ndarray:
@@ -109,15 +115,18 @@ class EnergyBalance:
     def residual_rel(self) -> float:
         """max over time of |residual| / the largest stored energy of the run.
 
-        The scale is at least :attr:`resolution_j`: a reed resting on its seat
-        without load stores only the integrator's noise (1e-20 J at a picometre), and
+        The largest stored energy is that of the samples or, where the model's own steps
+        saw more (:attr:`stored_peak_j`: samples sparser than the motion), that: found by
+        the stress suite, a 0.2 ms surge sampled once a second gave 7e18 of the 2e-30 J
+        its last sample stored. The scale is at least :attr:`resolution_j`: a reed resting
+        on its seat without load stores only the integrator's noise (1e-20 J at a picometre), and
         a residual of that noise's size is no energy the run made. Where nothing was
         ever stored the scale is the largest of the work and dissipation terms
         instead; 0 when all are zero.
         """
         res = float(np.max(np.abs(self.residual_j))) if self.residual_j.size else 0.0
         scale = float(np.max(self.stored_j)) if self.stored_j.size else 0.0
-        scale = max(scale, self.resolution_j)
+        scale = max(scale, self.stored_peak_j, self.resolution_j)
         if scale <= 0.0:
             terms = (self.work_gas_j, self.work_film_stiffness_j, self.dissipated_damping_j,
                      self.dissipated_film_j, self.dissipated_contact_j,
@@ -140,7 +149,7 @@ ENERGY_SERIES = ("work_gas_j", "work_film_stiffness_j", "stored_modal_j", "store
                  "dissipated_contact_j")
 OPTIONAL_ENERGY_SERIES = ("work_mass_variation_j",)
 """Series only some models have (None in :class:`EnergyBalance` where absent)."""
-assert set(ENERGY_SERIES) | set(OPTIONAL_ENERGY_SERIES) | {"resolution_j"} == {
+assert set(ENERGY_SERIES) | set(OPTIONAL_ENERGY_SERIES) | {"resolution_j", "stored_peak_j"} == {
     f.name for f in fields(EnergyBalance)}
 
 

@@ -109,6 +109,7 @@ def write_result(path: str | os.PathLike[str], res: Result,
             for name, data in res.energy.series().items():
                 _dataset(e, name, np.asarray(data))
             e.attrs["resolution_j"] = float(res.energy.resolution_j)
+            e.attrs["stored_peak_j"] = float(res.energy.stored_peak_j)
         if res.scene.outputs.modal_coordinates:
             m = f.create_group("modal")
             for name in MODAL:
@@ -261,4 +262,5 @@ def _read_energy(f: h5py.File, where: str, n_t: int) -> EnergyBalance | None:
     if bad:
         raise ResultFileError(f"{where}: energy/{', energy/'.join(bad)} not of the length of "
                               f"series/t_s ({n_t})")
-    return EnergyBalance(**data, resolution_j=float(g.attrs.get("resolution_j", 0.0)))
+    return EnergyBalance(**data, resolution_j=float(g.attrs.get("resolution_j", 0.0)),
+                         stored_peak_j=float(g.attrs.get("stored_peak_j", 0.0)))

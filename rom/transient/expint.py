@@ -256,6 +256,8 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                   n_core, lam_f)
         lift_dp[0, 0], lift_dp[0, 1] = aux[ly.A_LIFT], aux[ly.A_DPLOAD]
         stats[ly.S_NRHS] += 1
+        stats[ly.S_ESTORED_MAX] = max(stats[ly.S_ESTORED_MAX],
+                                      aux[ly.A_EMODAL] + aux[ly.A_ECONT] + aux[ly.A_EFILM])
         if t == t0:
             y_out[0] = y
             aux_out[0] = aux

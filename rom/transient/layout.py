@@ -74,7 +74,10 @@ S_DP_ABOVE_STEPS, S_DP_ABOVE_MAX, S_TEND, S_HFAIL = 15, 16, 17, 18
 # steps in the contact basis (rom.transient.contact_basis), S_NRELIN: its builds,
 # S_NBASIS_FAIL: builds refused (the run went on with the modes alone). S_ERRGLOB: the
 # largest |bore lift| of the propagated global error estimate (with P_GLOBERR; else 0).
-S_RIGOUT, S_NBASIS, S_NRELIN, S_NBASIS_FAIL, S_ERRGLOB, N_STATS = 19, 20, 21, 22, 23, 24
+# S_ESTORED_MAX: the largest stored energy (A_EMODAL + A_ECONT + A_EFILM) at the start and
+# at any accepted step (the samples may miss it; rom.results.energy.EnergyBalance).
+S_RIGOUT, S_NBASIS, S_NRELIN, S_NBASIS_FAIL, S_ERRGLOB, S_ESTORED_MAX, N_STATS = (
+    19, 20, 21, 22, 23, 24, 25)
 
 
 def rig_start(nr: int, nt: int) -> int:

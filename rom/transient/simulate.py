@@ -134,15 +134,17 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
 
 
 def kernel_energy(y: np.ndarray, aux: np.ndarray, nr: int, nt: int, nc: int,
-                  resolution_j: float = 0.0) -> EnergyBalance:
-    """The energy balance from the kernel's samples (quadratures in y, stored in aux)."""
+                  resolution_j: float = 0.0, stored_peak_j: float = 0.0) -> EnergyBalance:
+    """The energy balance from the kernel's samples (quadratures in y, stored in aux);
+    ``stored_peak_j``: the kernel's largest stored energy at its steps
+    (``stats[ly.S_ESTORED_MAX]``)."""
     e = y[:, ly.energy_start(nr, nt, nc):]
     return EnergyBalance(
         work_gas_j=e[:, ly.E_GAS], work_film_stiffness_j=e[:, ly.E_FSTIFF],
         stored_modal_j=aux[:, ly.A_EMODAL], stored_contact_j=aux[:, ly.A_ECONT],
         stored_film_j=aux[:, ly.A_EFILM], dissipated_damping_j=e[:, ly.E_DAMP],
         dissipated_film_j=e[:, ly.E_FILM], dissipated_contact_j=e[:, ly.E_CONT],
-        resolution_j=resolution_j)
+        resolution_j=resolution_j, stored_peak_j=stored_peak_j)
 
 
 def energy_resolution_j(asm: Assembled) -> float:
@@ -237,7 +239,8 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
     _check_solved(sc, t, y, aux, stats, budget)
     nr, nt = asm.structure.n_reed_modes, asm.structure.n_retainer_modes
     ib = ly.rig_start(nr, nt)
-    energy = kernel_energy(y, aux, nr, nt, int(asm.par[ly.P_NC]), energy_resolution_j(asm))
+    energy = kernel_energy(y, aux, nr, nt, int(asm.par[ly.P_NC]), energy_resolution_j(asm),
+                           float(stats[ly.S_ESTORED_MAX]))
     lift_grid, dp_grid = asm.fluid.lift_grid_m, asm.fluid.dp_grid_pa
     extrapolation = extrapolation_record(
         {"lift_low": int(stats[ly.S_LIFT_BELOW_STEPS]),
