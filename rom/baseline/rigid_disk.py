@@ -144,6 +144,7 @@ def simulate_rigid_disk(scene: Scene) -> Result:
     zeros = np.zeros(n)
     extrapolation = sampled_extrapolation(x, dp, lg, dg)
     work = _gas_work(sol, lambda t, xi: loads(t, xi)[1])
+
     def stored(xs: np.ndarray, vs: np.ndarray) -> np.ndarray:
         return 0.5 * rd.mass_kg * vs**2 + 0.5 * rd.stiffness_n_m * (xs - rd.rest_lift_m) ** 2
 
