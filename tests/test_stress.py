@@ -288,6 +288,28 @@ def test_random_scenes_run_soundly_or_are_refused_cleanly(spec, tmp_path) -> Non
     event(check_spec(spec, tmp_path))
 
 
+# Pinned examples whose scene a later range check refuses, on purpose (each one's comment in
+# stress_examples.py says which key's range): the rest must still load, or they would
+# pass as clean refusals and test nothing (HEAVY_DAMPING_LONG_STEPS did, for a session).
+REFUSED_ON_PURPOSE = {"RESTITUTION_SUBNORMAL": "contact.restitution",
+                      "CLAMP_TINY": "reed.clamp_effective_length_m",
+                      "ELEMENTS_ROUNDOFF": "reed.elements"}
+
+
+def test_every_pinned_example_still_runs_or_is_refused_on_purpose(tmp_path: Path) -> None:
+    import stress_examples
+
+    pinned = {name: spec for name, spec in vars(stress_examples).items()
+              if name.isupper() and isinstance(spec, dict) and "set" in spec}
+    assert set(REFUSED_ON_PURPOSE) <= set(pinned)
+    for name, spec in pinned.items():
+        if name in REFUSED_ON_PURPOSE:
+            with pytest.raises(SceneError, match=re.escape(REFUSED_ON_PURPOSE[name])):
+                build(spec, tmp_path)
+        else:
+            build(spec, tmp_path)  # raises if a later check refuses it
+
+
 def test_a_refusal_must_name_a_key() -> None:
     assert names_a_key(SceneError("run.rtol = 1: allowed <= 0.1"))
     assert not names_a_key(SceneError("something went wrong"))
