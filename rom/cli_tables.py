@@ -59,11 +59,14 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
         retry_failed=args.retry_failed, rerun_errors=args.rerun_errors, name=args.name,
         out=args.out, work=args.work, mesh_study=args.mesh_study)
     print(f"wrote {built.table_path}: {built.n_converged} of {built.n_points} points converged"
-          f" (solver {built.core_hours:.2f} core-h)")
-    for res, n_conv, hours in zip(built.mesh_study, built.study_converged,
-                                  built.study_core_hours, strict=True):
+          f" (solver {built.core_hours:.2f} core-h of wall time x ranks, "
+          f"{built.cpu_hours:.2f} h of CPU in its logs)")
+    for res, n_conv, hours, cpu in zip(built.mesh_study, built.study_converged,
+                                       built.study_core_hours, built.study_cpu_hours,
+                                       strict=True):
         print(f"  mesh study, resolution {res:g}: {n_conv} of {built.n_points} points "
-              f"converged (solver {hours:.2f} core-h)")
+              f"converged (solver {hours:.2f} core-h of wall time x ranks, {cpu:.2f} h of "
+              "CPU in its logs)")
     if built.mesh_study:
         print(f"  mesh uncertainty of alpha and c_pv at {built.n_with_uncertainty} of "
               f"{built.n_converged} converged points (flapper tables show for the methods)")

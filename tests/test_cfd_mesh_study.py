@@ -150,3 +150,24 @@ def test_bad_mesh_study_is_refused_before_anything_runs(tmp_path, monkeypatch) -
         _build(tmp_path, "2")
     assert fake.ran == [] and not (tmp_path / "w").exists()
     assert parse_mesh_study([0.5, 0.707], 1.0) == (0.707, 0.5)  # finest first
+
+
+def test_logged_cpu_hours_sums_the_last_execution_time_of_every_kept_log(tmp_path) -> None:
+    """Steady and time-averaged logs of each case and of its kept attempts, the last
+    ExecutionTime of each (OpenFOAM writes it every iteration), times the ranks; the mesh
+    study's folders are not this batch's."""
+    from rom.cfd.batch.mesh_study import logged_cpu_hours
+
+    def log(path, times) -> None:  # noqa: ANN001
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("".join(f"Time = {i}\nExecutionTime = {t} s  ClockTime = {2 * t} s\n"
+                                for i, t in enumerate(times, 1)) + "End\n")
+
+    log(tmp_path / "L00_dp00" / "log.rhoPimpleFoam", [1.5, 1800.0])
+    log(tmp_path / "L00_dp00" / "time_average" / "log.rhoPimpleFoam", [3.0, 1800.0])
+    log(tmp_path / "L00_dp01.unconverged" / "log.rhoPimpleFoam", [3600.0])
+    log(tmp_path / "L01_dp00" / "log.blockMesh", [99999.0])  # not the solver's
+    log(tmp_path / "mesh_res0.707" / "L00_dp00" / "log.rhoPimpleFoam", [99999.0])
+    assert logged_cpu_hours(tmp_path) == pytest.approx(2.0, rel=1e-12)
+    assert logged_cpu_hours(tmp_path, n_procs=2) == pytest.approx(4.0, rel=1e-12)
+    assert logged_cpu_hours(tmp_path / "missing") == 0.0

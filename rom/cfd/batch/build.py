@@ -15,7 +15,13 @@ from rom.atomic import can_write_in
 from rom.cfd.averaging import MAX_WINDOW_FACTOR, TimeAveraging
 from rom.cfd.batch.factory import case_factory
 from rom.cfd.batch.levels import check_levels, parse_levels
-from rom.cfd.batch.mesh_study import core_hours, mesh_study_dir, parse_mesh_study, study_uncertainty
+from rom.cfd.batch.mesh_study import (
+    core_hours,
+    logged_cpu_hours,
+    mesh_study_dir,
+    parse_mesh_study,
+    study_uncertainty,
+)
 from rom.cfd.batch.metadata import table_metadata
 from rom.cfd.batch.records import BatchError, CaseResult
 from rom.cfd.batch.scheduler import run_batch
@@ -58,11 +64,14 @@ class BuiltTable:
     openfoam_version : str
         The OpenFOAM version recorded in the table.
     core_hours : float
-        Solver time of the table's cases [core-h].
+        Solver time of the table's cases [core-h] (wall time x MPI ranks).
+    cpu_hours : float
+        The CPU time their solver logs report [h]
+        (:func:`rom.cfd.batch.mesh_study.logged_cpu_hours`).
     mesh_study : tuple of float
         Resolution factors of the mesh study (empty without one).
-    study_converged, study_core_hours : tuple
-        Per study mesh: converged points, and solver time [core-h].
+    study_converged, study_core_hours, study_cpu_hours : tuple
+        Per study mesh: converged points, solver time [core-h] and logged CPU [h].
     n_with_uncertainty : int
         Points with a mesh-uncertainty estimate of both alpha and c_pv.
     """
@@ -75,9 +84,11 @@ class BuiltTable:
     n_time_averaged: int
     openfoam_version: str
     core_hours: float = 0.0
+    cpu_hours: float = 0.0
     mesh_study: tuple[float, ...] = ()
     study_converged: tuple[int, ...] = ()
     study_core_hours: tuple[float, ...] = ()
+    study_cpu_hours: tuple[float, ...] = ()
     n_with_uncertainty: int = 0
 
     @property
@@ -350,7 +361,10 @@ max_co, cold_start_max_co, n_outer_correctors, wall_function
                       n_converged=int(table.converged.sum()),
                       n_points=int(table.converged.size), n_time_averaged=n_averaged,
                       openfoam_version=version, core_hours=core_hours(results),
+                      cpu_hours=logged_cpu_hours(work_dir, n_procs),
                       mesh_study=study,
                       study_converged=tuple(int(t.converged.sum()) for _, t, _ in done),
                       study_core_hours=tuple(core_hours(r) for _, _, r in done),
+                      study_cpu_hours=tuple(logged_cpu_hours(mesh_study_dir(work_dir, r),
+                                                             n_procs) for r, _, _ in done),
                       n_with_uncertainty=n_unc)

@@ -13,18 +13,19 @@ table as ``<work>/mesh_res<r>/table.h5`` for inspection (``flapper tables show``
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from rom.cfd.batch.levels import check_levels
-from rom.cfd.batch.records import BatchError, CaseResult
+from rom.cfd.batch.records import TIME_AVERAGE_DIR, BatchError, CaseResult
 from rom.cfd.settings import FORMAL_ORDER, MIN_RESOLUTION, Scheme, resolution_text
 from rom.tables.schema import LookupTable
 from rom.tables.uncertainty_schema import UNCERTAINTY_QUANTITIES, MeshUncertainty
 
-__all__ = ["MESH_DIM", "core_hours", "mesh_study_dir", "parse_mesh_study",
+__all__ = ["MESH_DIM", "core_hours", "logged_cpu_hours", "mesh_study_dir", "parse_mesh_study",
            "study_uncertainty"]
 
 MESH_DIM: dict[str, int] = {"axisymmetric": 2, "flapper3d": 3}
@@ -95,3 +96,28 @@ def study_uncertainty(table: LookupTable, results: list[list[CaseResult]],
 def core_hours(results: list[list[CaseResult]]) -> float:
     """Solver time of a batch's finished cases [core-h] (wall time x MPI ranks)."""
     return sum(r.wall_time_s * r.n_procs for row in results for r in row) / 3600.0
+
+
+_EXECUTION_TIME = re.compile(rb"ExecutionTime = ([0-9.eE+-]+) s")
+
+
+def logged_cpu_hours(folder: Path, n_procs: int = 1) -> float:
+    """CPU time the solver logs of a batch folder report [h]: the last ``ExecutionTime``
+    of every case's steady and time-averaged log, kept attempts (``<case>.unconverged*``)
+    included, times the MPI ranks.
+
+    Why beside :func:`core_hours`: wall time overstates the CPU on a shared machine (the
+    3.8 mm axisymmetric batch: 16.1 core-h of wall time, 9.5 h in its logs). A lower bound
+    still: a rerun overwrites its case's earlier log."""
+    total = 0.0
+    for case_dir in Path(folder).glob("L*_dp*"):
+        for log in (case_dir / "log.rhoPimpleFoam",
+                    case_dir / TIME_AVERAGE_DIR / "log.rhoPimpleFoam"):
+            if not log.is_file():
+                continue
+            with log.open("rb") as fh:  # the last ExecutionTime is near the end
+                fh.seek(max(log.stat().st_size - 65536, 0))
+                found = _EXECUTION_TIME.findall(fh.read())
+            if found:
+                total += float(found[-1])
+    return total * n_procs / 3600.0
