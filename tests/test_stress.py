@@ -38,11 +38,18 @@ the embedded error estimates of its accepted steps, ``integrator_error_estimate_
 Both runs sample at the same times, so their max lifts differ by at most e1 + e2 (each
 within its own e of the exact solution's sampled maximum). The max-lift check is
 ``|max1 - max2| <= e1 + e2 + 2 atol``: the 2 atol for the estimate of a step that the
-error control accepted at the atol floor. An impact is a touch after a clear spell
-(:mod:`rom.results.impacts`): its count can differ between the runs only by touches
-that are marginal within the runs' error, i.e. whose clear spell's largest gap at the
-bore axis is within ``e1 + e2`` of the separation threshold, or whose spell is within
-two output intervals of the minimum clear time (a sampling decision). So
+error control accepted at the atol floor. Where the dynamics amplify errors (a reed thrown
+against a rigid retainer: the propagated estimate, ``global_error=True``, exceeded the lift
+itself) the sum of local estimates bounds nothing; there both runs are repeated with the
+propagated global error estimate g (:mod:`rom.transient.expint_global`, the linearised
+step carrying the error along), and ``|max1 - max2| <= g1 + g2 + 2 atol`` must hold. (A
+third run at rtol / 100 does not do: in that thrown-reed scene the differences were
+2.3e-9 and 3.1e-9 m, not falling, at the level the propagated estimate allows.) An
+impact is a touch after a clear spell (:mod:`rom.results.impacts`): its count can differ
+between the runs only by touches that are marginal within the runs' error, i.e. whose
+clear spell's largest gap at the bore axis is within ``e1 + e2`` of the separation
+threshold, or whose spell is within two output intervals of the minimum clear time (a
+sampling decision). So
 ``|n1 - n2| <= marginal1 + marginal2``.
 
 Profiles (tests/conftest.py): "ci" (default; fixed seed, few short scenes),
@@ -61,6 +68,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from stress_examples import (
+    AMPLIFIED_THROWN_REED,
     CLAMP_TINY,
     CONDENSING_GAS,
     ELEMENTS_ROUNDOFF,
@@ -117,12 +125,12 @@ def names_a_key(exc: BaseException) -> bool:
     return any(k in str(exc) for k in KEYS) or "tables.file" in str(exc)
 
 
-def run_spec(spec: dict[str, Any], tmp: Path, rtol_factor: float = 1.0
-             ) -> tuple[Result | None, BaseException | None]:
+def run_spec(spec: dict[str, Any], tmp: Path, rtol_factor: float = 1.0, *,
+             global_error: bool = False) -> tuple[Result | None, BaseException | None]:
     """(result, None) or (None, the clean error); any other exception propagates."""
     try:
         sc = build(spec, tmp, rtol_factor)
-        return simulate(sc), None
+        return simulate(sc, global_error=global_error), None
     except CLEAN as exc:
         assert names_a_key(exc), f"{type(exc).__name__} names no scene key: {exc}"
         return None, exc
@@ -230,19 +238,42 @@ def marginal_impacts(res: Result, err_m: float) -> int:
     return n
 
 
+class MaxLiftBeyondEstimates(AssertionError):
+    """The max lifts at rtol and rtol / 10 differ by more than the runs' local estimates
+    (the module docstring: then a third run must show the difference falling)."""
+
+
 def check_convergence(r1: Result, s1: dict[str, Any], r2: Result, s2: dict[str, Any]) -> None:
     if r1.model != "modal":
         return  # the 1D model (scipy Radau) reports no error estimate
     e = s1["integrator_error_estimate_m"] + s2["integrator_error_estimate_m"]
-    d = abs(s1["max_lift_m"] - s2["max_lift_m"])
-    assert d <= e + 2 * r1.scene.run.atol_lift_m, (
-        f"max lift {s1['max_lift_m']:.6g} m at rtol {r1.scene.run.rtol:g} and "
-        f"{s2['max_lift_m']:.6g} m at rtol/10: differ by {d:.3g} m, beyond the runs' "
-        f"error estimates {e:.3g} m")
     dn = abs(s1["impacts"] - s2["impacts"])
     marg = marginal_impacts(r1, e) + marginal_impacts(r2, e)
     assert dn <= marg, (f"impacts {s1['impacts']} at rtol and {s2['impacts']} at rtol/10, "
                         f"{marg} of them marginal")
+
+
+def check_max_lift(r1: Result, s1: dict[str, Any], s2: dict[str, Any]) -> None:
+    if r1.model != "modal":
+        return  # the 1D model (scipy Radau) reports no error estimate
+    e = s1["integrator_error_estimate_m"] + s2["integrator_error_estimate_m"]
+    d = abs(s1["max_lift_m"] - s2["max_lift_m"])
+    if not d <= e + 2 * r1.scene.run.atol_lift_m:
+        raise MaxLiftBeyondEstimates(
+            f"max lift {s1['max_lift_m']:.6g} m at rtol {r1.scene.run.rtol:g} and "
+            f"{s2['max_lift_m']:.6g} m at rtol/10: differ by {d:.3g} m, beyond the runs' "
+            f"error estimates {e:.3g} m")
+
+
+def check_max_lift_propagated(g1: Result, g2: Result) -> None:
+    """The max lifts of runs with the propagated global error estimate, within them."""
+    s1, s2 = summary(g1), summary(g2)
+    g = g1.stats["integrator_global_error_m"] + g2.stats["integrator_global_error_m"]
+    d = abs(s1["max_lift_m"] - s2["max_lift_m"])
+    assert d <= g + 2 * g1.scene.run.atol_lift_m, (
+        f"max lift {s1['max_lift_m']:.6g} m at rtol {g1.scene.run.rtol:g} and "
+        f"{s2['max_lift_m']:.6g} m at rtol/10: differ by {d:.3g} m, beyond the runs' "
+        f"propagated global error estimates {g:.3g} m")
 
 
 def check_result(r1: Result, r2: Result) -> None:
@@ -252,6 +283,7 @@ def check_result(r1: Result, r2: Result) -> None:
         check_penetration(r)
         check_energy(r, s)
     check_convergence(r1, s1, r2, s2)
+    check_max_lift(r1, s1, s2)
 
 
 def check_spec(spec: dict[str, Any], tmp: Path) -> str:
@@ -264,7 +296,13 @@ def check_spec(spec: dict[str, Any], tmp: Path) -> str:
         pre1, pre2 = (isinstance(e, SceneError | TableError) for e in (err1, err2))
         assert pre1 == pre2, f"refused at one tolerance only: {err1!r} / {err2!r}"
         return type(err1 or err2).__name__
-    check_result(r1, r2)
+    try:
+        check_result(r1, r2)
+    except MaxLiftBeyondEstimates:
+        g1, err1 = run_spec(spec, tmp, global_error=True)
+        g2, err2 = run_spec(spec, tmp, 0.1, global_error=True)
+        assert g1 is not None and g2 is not None, (err1, err2)
+        check_max_lift_propagated(g1, g2)
     return "ran"
 
 
@@ -283,6 +321,7 @@ def check_spec(spec: dict[str, Any], tmp: Path) -> str:
 @example(spec=STATIC_CONTACT_CYCLES)
 @example(spec=TINY_LIFT_1D)
 @example(spec=SPARSE_SAMPLES_1D)
+@example(spec=AMPLIFIED_THROWN_REED)
 def test_random_scenes_run_soundly_or_are_refused_cleanly(spec, tmp_path) -> None:
     # pytest --hypothesis-show-statistics prints how many scenes ran and were refused
     event(check_spec(spec, tmp_path))
