@@ -23,10 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
+from rom.cfd.axisymmetric import AxisymmetricCase
+from rom.cfd.flapper3d.case import Flapper3DCase
 from rom.cfd.monitors import read_force_history, read_series
 
-SCALE = {"axisymmetric": 72.0, "flapper3d": 2.0}  # the cases' force_scale (360/5 deg, half)
-COMPONENT = {"axisymmetric": 1, "flapper3d": 2}   # the cases' force_component (valve axis)
+# the cases' own force_scale (the wedge's default 5 deg; the half model) and axis
+SCALE = {"axisymmetric": 360.0 / AxisymmetricCase.wedge_deg, "flapper3d": 2.0}
+COMPONENT = {"axisymmetric": AxisymmetricCase.force_component,
+             "flapper3d": Flapper3DCase.force_component}
 TAIL = 0.1                                          # the flatness criterion's window
 SPREADS = (1e-3, 3e-3, 1e-2, 3e-2, np.inf)
 

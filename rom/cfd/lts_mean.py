@@ -57,10 +57,9 @@ def accepts(post: Any, max_spread: float) -> bool:
 
     ``post``: a :class:`rom.cfd.post.CasePost` (its ``spreads``, ``mdot_in_tail_kg_s``,
     ``force_tail_n``)."""
-    spreads = getattr(post, "spreads", {}) or {}
-    means = (getattr(post, "mdot_in_tail_kg_s", math.nan), getattr(post, "force_tail_n", math.nan))
-    s_m, s_f = spreads.get("mdot_in", math.inf), spreads.get("force", math.inf)
-    return (all(math.isfinite(v) for v in means) and means[0] > 0
+    s_m, s_f = post.spreads.get("mdot_in", math.inf), post.spreads.get("force", math.inf)
+    m, f = post.mdot_in_tail_kg_s, post.force_tail_n
+    return (math.isfinite(m) and math.isfinite(f) and m > 0
             and s_m <= max_spread and s_f <= max_spread)
 
 

@@ -109,14 +109,24 @@ async def run_one_async(case: CfdCase, case_dir: Path, initial_from: Path | None
                         wall_time_s=run.wall_time_s, log_tail=log_tail(case_dir), **record)
     write_result(case_dir, res)
     if averaging is not None and wants_average(res):
-        rule = averaging.lts_mean_max_spread
-        if post is not None and rule is not None and lts_mean.accepts(post, rule):
-            res = lts_mean_result(res, post, rule)
-            write_result(case_dir, res)
-            return res
+        flat = _lts_mean_if_flat(case_dir, res, post, averaging)
+        if flat is not None:
+            return flat
         res = await time_average_async(case, case_dir, res, averaging, timeout_s,
                                        slurm=slurm, n_procs=n_procs)
     return res
+
+
+def _lts_mean_if_flat(case_dir: Path, res: CaseResult, post: Any,
+                      averaging: TimeAveraging) -> CaseResult | None:
+    """The unconverged steady ``res`` accepted by the LTS-mean rule (written), or None
+    where the rule is off, ``post`` is missing or the run is not flat."""
+    rule = averaging.lts_mean_max_spread
+    if post is None or rule is None or not lts_mean.accepts(post, rule):
+        return None
+    new = lts_mean_result(res, post, rule)
+    write_result(case_dir, new)
+    return new
 
 
 def lts_mean_of_finished(case: CfdCase, case_dir: Path, res: CaseResult,
@@ -126,15 +136,9 @@ def lts_mean_of_finished(case: CfdCase, case_dir: Path, res: CaseResult,
     or None where the rule is off or does not accept it (it is then averaged)."""
     from rom.cfd import post as cfd_post
 
-    rule = averaging.lts_mean_max_spread
-    if rule is None:
-        return None
-    post = cfd_post.post_process(case_dir, case)
-    if not lts_mean.accepts(post, rule):
-        return None
-    new = lts_mean_result(res, post, rule)
-    write_result(case_dir, new)
-    return new
+    if averaging.lts_mean_max_spread is None:
+        return None  # no rule: nothing to read
+    return _lts_mean_if_flat(case_dir, res, cfd_post.post_process(case_dir, case), averaging)
 
 
 def lts_mean_result(res: CaseResult, post: Any, max_spread: float) -> CaseResult:

@@ -249,12 +249,13 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
                            else reevaluate_case(res, case, d))
                 if averaging is not None and not assemble_only and wants_average(res):
                     res = lts_mean_of_finished(case, d, res, averaging) or res
-                if averaging is not None and not assemble_only and wants_average(res):
-                    async with slots:
-                        show_running(d.name, "time average")
-                        res = await time_average_async(case, d, res, averaging, timeout_s,
-                                                       slurm=slurm, n_procs=n_procs)
-                        show_running(d.name, None)
+                    if wants_average(res):
+                        async with slots:
+                            show_running(d.name, "time average")
+                            res = await time_average_async(case, d, res, averaging,
+                                                           timeout_s, slurm=slurm,
+                                                           n_procs=n_procs)
+                            show_running(d.name, None)
             elif assemble_only:
                 res = no_result(case, CaseStatus.NOT_RUN, "not run")
             else:
