@@ -19,8 +19,12 @@ from setuptools import setup
 from setuptools.command.build_py import build_py
 
 SHIPPED = ("tables", "cfd_cases")
+# a CFD batch's saved per-point results (tools/batch_results.py): a table's source, which
+# resumes the batch on another machine; users get the table assembled from them
+NOT_SHIPPED = ("tables/batches/",)
 # what a case template or table folder may hold besides data: never packaged
-IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", ".*", "*.tmp")
+# (and the saved batch results, NOT_SHIPPED, in a tree without git)
+IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", ".*", "*.tmp", "batches")
 
 
 def tracked_files(root: Path, folder: str) -> list[str] | None:
@@ -53,6 +57,8 @@ class BuildWithShippedData(build_py):
                 shutil.copytree(root / name, dst, ignore=IGNORE)
                 continue
             for rel in tracked:
+                if rel.startswith(NOT_SHIPPED):
+                    continue
                 src = root / rel
                 if src.is_file():  # a tracked file deleted in the work tree is not shipped
                     target = dst / Path(rel).relative_to(name)

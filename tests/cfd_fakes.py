@@ -49,6 +49,7 @@ class FakeSteadyRuns:
             self.steady_calls.append((d.name, start))
             if self.solver_log:
                 (d / "log.rhoPimpleFoam").write_text("Time = 1\nEnd\n")
+            (d / "100").mkdir(exist_ok=True)  # a solution time: fields to start from
             return SimpleNamespace(ok=True, timed_out=False, solver_returncode=0,
                                    wall_time_s=10.0, n_cells=4592)
 

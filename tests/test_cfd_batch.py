@@ -48,6 +48,8 @@ class FakeFoam:
         async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):
             self.calls.append((d.name, initial_from))
             (d / "log.rhoPimpleFoam").write_text("iteration 1\nFOAM FATAL ERROR\n")
+            if self._ok(d):
+                (d / "100").mkdir(exist_ok=True)  # a solution time: the case is a start
             return SimpleNamespace(ok=self._ok(d), timed_out=False, solver_returncode=1,
                                    wall_time_s=0.1, n_cells=1776)
 
@@ -97,7 +99,8 @@ def test_a_chain_can_start_from_a_middle_dp_level(tmp_path, monkeypatch):
     lifts, dps = [1e-4, 2e-4], [3e4, 6e4, 1e5]
     res = run_batch(_case, lifts, dps, tmp_path, jobs=1, progress=False, chain_start=1)
     order = [name for name, _ in fake.calls]
-    assert order[:3] == ["L00_dp01", "L00_dp02", "L00_dp00"]
+    # depth-first, largest lift first
+    assert order == ["L01_dp01", "L01_dp02", "L01_dp00", "L00_dp01", "L00_dp02", "L00_dp00"]
     starts = {name: (p.name if p else None) for name, p in fake.calls}
     assert starts["L00_dp01"] is None and starts["L00_dp02"] == "L00_dp01"
     assert starts["L00_dp00"] == "L00_dp01"
@@ -356,6 +359,8 @@ def test_retry_failed_starts_from_a_neighbouring_lift(tmp_path, monkeypatch):
                 len(others) == 5 and all((p / "result.json").is_file() for p in others))
         from_other_lift = initial_from is not None and initial_from.name[:3] != d.name[:3]
         ok = d.name not in ("L00_dp01", "L02_dp01") or (from_other_lift and good_start["on"])
+        if ok:
+            (d / "100").mkdir(exist_ok=True)
         return SimpleNamespace(ok=ok, timed_out=False, solver_returncode=1,
                                wall_time_s=0.1, n_cells=1776)
 
@@ -725,3 +730,27 @@ def test_chain_start_must_be_one_of_the_dp_levels(tmp_path) -> None:
         build_table("discharge-60bar", case="axisymmetric", lifts="1e-4,2e-4", dp="3e4,6e4",
                     chain_start_dp_pa=5e4, work=tmp_path / "w", out=tmp_path / "t.h5")
     assert not (tmp_path / "w").exists()
+
+
+def test_saved_results_resume_a_batch_elsewhere_from_rest(tmp_path, monkeypatch):
+    """A batch resumed in a new work folder from its saved results (no fields) runs only
+    the points without one; the first of them starts from rest, not from a restored
+    point, and the saved copy is never replaced on restore."""
+    from rom.cfd.batch.persist import restore_results, save_results
+
+    fake = FakeFoam()
+    fake.install(monkeypatch)
+    lifts, dps = [1e-4], [3e4, 6e4, 1e5]
+    run_batch(_case, lifts, dps, tmp_path / "a", progress=False)
+    shutil.rmtree(tmp_path / "a" / "L00_dp02")  # stopped before the last point finished
+    assert save_results(tmp_path / "a", tmp_path / "saved") == 2
+    assert save_results(tmp_path / "a", tmp_path / "saved") == 0  # unchanged: not rewritten
+    assert restore_results(tmp_path / "saved", tmp_path / "b") == 2
+    fake.calls.clear()
+    res = run_batch(_case, lifts, dps, tmp_path / "b", progress=False)
+    assert fake.calls == [("L00_dp02", None)]
+    assert all(r.converged for r in res[0])
+    assert read_result(tmp_path / "b" / "L00_dp00") == read_result(tmp_path / "a" / "L00_dp00")
+    assert restore_results(tmp_path / "saved", tmp_path / "b") == 0
+    with pytest.raises(FileNotFoundError, match="not a folder"):
+        save_results(tmp_path / "missing", tmp_path / "saved")

@@ -54,7 +54,7 @@ class FakeRuns(FakeSteadyRuns):
         async def average(steady_dir, dest, **kw):  # noqa: ANN001, ANN003
             self.average_calls.append(Path(steady_dir).name)
             self.average_kw = kw
-            Path(dest).mkdir(parents=True, exist_ok=True)
+            (Path(dest) / "1e-4").mkdir(parents=True, exist_ok=True)  # a solution time
             avg = replace(self.average, case_dir=str(dest))
             (Path(dest) / AVERAGE_FILE).write_text(json.dumps(asdict(avg)))
             return avg

@@ -35,6 +35,7 @@ from rom.cfd.batch.case_run import (
     time_average_async,
 )
 from rom.cfd.batch.extension import extend_average_async, extension_source
+from rom.cfd.batch.persist import start_fields
 from rom.cfd.batch.records import (
     BatchError,
     CaseResult,
@@ -42,7 +43,6 @@ from rom.cfd.batch.records import (
     attempt_history,
     case_name,
     check_result,
-    fields_dir,
     is_error,
     keep_dir,
     no_result,
@@ -247,7 +247,7 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
             if j == chain_start - 1:  # turning downwards: from the nearest converged above
                 above = [(k, r) for k in range(j + 1, m)
                          if (r := results[i][k]) is not None and r.converged]
-                prev = fields_dir(work_dir / case_name(i, above[0][0]), above[0][1]) \
+                prev = start_fields(work_dir / case_name(i, above[0][0]), above[0][1]) \
                     if above else None
             d = work_dir / case_name(i, j)
             case = make_case(lifts_m[i], dps_pa[j])
@@ -263,7 +263,9 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
                     res = (reaccept_average(res, case, d)
                            if res.case_status is CaseStatus.AVERAGE_REJECTED
                            else reevaluate_case(res, case, d))
-                if averaging is not None and not assemble_only and wants_average(res):
+                # a restored result without its case folder has nothing to average
+                if (averaging is not None and not assemble_only and wants_average(res)
+                        and start_fields(d, res) is not None):
                     res = lts_mean_of_finished(case, d, res, averaging) or res
                     if wants_average(res):
                         async with slots:
@@ -289,7 +291,7 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
                           f"{res.log_tail}")
             # Continue from the last converged level only.
             if res.converged:
-                prev = fields_dir(d, res)
+                prev = start_fields(d, res)
         if retry_failed and not assemble_only:
             await retry_lift(i)
 
@@ -332,7 +334,9 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
             if src is None:
                 return
             src_case = work_dir / case_name(*src)
-            src_dir = fields_dir(src_case, results[src[0]][src[1]])  # type: ignore[arg-type]
+            src_dir = start_fields(src_case, results[src[0]][src[1]])  # type: ignore[arg-type]
+            if src_dir is None:  # a restored result without fields: nothing to map from
+                return
             tried = starts_tried(res)
             d.rename(keep_dir(d))
             show_running(d.name, f"retry from {src_case.name}")
@@ -349,8 +353,17 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
         for j in range(m):
             await retry(i, j, across_lifts=False)
 
+    lanes = asyncio.Semaphore(jobs)
+
+    async def lane(i: int) -> None:
+        async with lanes:
+            await chain(i)
+
     try:
-        await asyncio.gather(*(chain(i) for i in range(n)))
+        # depth-first, largest lift first: a stopped batch leaves whole lifts done (their
+        # continuation needs the fields, which a batch resumed on another machine from
+        # its persisted results lacks), and the largest lifts have the fewest cells
+        await asyncio.gather(*(lane(i) for i in reversed(range(n))))
         if retry_failed and not assemble_only:
             # what no level of its own lift could rescue: from the neighbouring lifts,
             # once every chain has finished (their results are then all known)

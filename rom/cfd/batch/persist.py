@@ -1,0 +1,85 @@
+"""A batch's finished results kept apart from its case folders, to resume elsewhere.
+
+A batch work folder (:mod:`rom.cfd.batch.records`) holds each case's OpenFOAM fields
+beside its ``result.json``; the fields are large (the flapper3d cases: tens of MB each)
+and live on the machine that ran them.  The results alone are what a table is assembled
+from, and what a resumed batch skips.  :func:`save_results` copies every ``result.json``
+of a work folder (also those of earlier attempts, ``<case>.unconverged*``, which keep a
+retry from repeating a start) into a small folder that can be kept under version
+control; :func:`restore_results` puts them into a new work folder.  A batch resumed there
+runs only the points without a result; a case that would continue from a restored point
+has no fields to map from and starts from rest instead (:func:`start_fields`), and a
+retry from one is skipped.
+"""
+
+from __future__ import annotations
+
+import filecmp
+from pathlib import Path
+
+from rom.atomic import atomic_path
+from rom.cfd.batch.records import CaseResult, fields_dir, read_result
+
+__all__ = ["restore_results", "save_results", "start_fields"]
+
+RESULT = "result.json"
+
+
+def start_fields(case_dir: Path, res: CaseResult) -> Path | None:
+    """:func:`rom.cfd.batch.records.fields_dir` if it holds a solution time (a numbered
+    folder after 0), else None: a point restored without its fields is no start."""
+    d = fields_dir(case_dir, res)
+    return d if d.is_dir() and any(_is_solution_time(t) for t in d.iterdir()) else None
+
+
+def _is_solution_time(path: Path) -> bool:
+    try:
+        return path.is_dir() and float(path.name) > 0
+    except ValueError:
+        return False
+
+
+def _copy(src: Path, dst: Path) -> bool:
+    if dst.exists() and filecmp.cmp(src, dst, shallow=False):
+        return False
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(dst) as tmp:
+        tmp.write_bytes(src.read_bytes())
+    return True
+
+
+def _result_files(folder: Path) -> list[Path]:
+    return sorted(f for f in folder.glob(f"*/{RESULT}") if read_result(f.parent) is not None)
+
+
+def save_results(work_dir: Path, dest: Path) -> int:
+    """Copy every readable ``result.json`` of ``work_dir`` to ``dest/<case>/result.json``
+    (atomically, changed files only); returns how many were written.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``work_dir`` is not a folder.
+    """
+    if not work_dir.is_dir():
+        raise FileNotFoundError(f"batch work folder {work_dir}: not a folder")
+    return sum(_copy(f, dest / f.parent.name / RESULT) for f in _result_files(work_dir))
+
+
+def restore_results(src: Path, work_dir: Path) -> int:
+    """Copy the saved results of ``src`` into ``work_dir`` where a case has no
+    ``result.json`` yet (a result there is never replaced); returns how many.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``src`` is not a folder.
+    """
+    if not src.is_dir():
+        raise FileNotFoundError(f"saved batch results {src}: not a folder")
+    n = 0
+    for f in _result_files(src):
+        dst = work_dir / f.parent.name / RESULT
+        if not dst.exists():
+            n += _copy(f, dst)
+    return n
