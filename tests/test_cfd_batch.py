@@ -752,5 +752,11 @@ def test_saved_results_resume_a_batch_elsewhere_from_rest(tmp_path, monkeypatch)
     assert all(r.converged for r in res[0])
     assert read_result(tmp_path / "b" / "L00_dp00") == read_result(tmp_path / "a" / "L00_dp00")
     assert restore_results(tmp_path / "saved", tmp_path / "b") == 0
+    # a mesh-study batch inside the work folder is saved and restored with it
+    run_batch(_case, lifts, dps[:1], tmp_path / "a" / "mesh_res0.707", progress=False)
+    assert save_results(tmp_path / "a", tmp_path / "saved") == 1
+    assert (tmp_path / "saved" / "mesh_res0.707" / "L00_dp00" / "result.json").is_file()
+    assert restore_results(tmp_path / "saved", tmp_path / "b") == 1
+    assert read_result(tmp_path / "b" / "mesh_res0.707" / "L00_dp00").converged
     with pytest.raises(FileNotFoundError, match="not a folder"):
         save_results(tmp_path / "missing", tmp_path / "saved")

@@ -46,6 +46,7 @@ RENDER = textwrap.dedent("""
 
 
 SHIPPED = ("tables/", "cfd_cases/")
+NOT_SHIPPED = ("tables/batches/",)  # saved CFD batch results (tools/batch_results.py)
 
 
 def _git_files(*args: str) -> list[str]:
@@ -73,7 +74,7 @@ def _source_copy(dest: Path) -> list[str]:
     subprocess.run([*git, "init", "-q"], check=True)
     subprocess.run([*git, "add", "-f", "--pathspec-from-file=-", "--pathspec-file-nul"],
                    input="\0".join(tracked).encode(), check=True)
-    return [f for f in tracked if f.startswith(SHIPPED)]
+    return [f for f in tracked if f.startswith(SHIPPED) and not f.startswith(NOT_SHIPPED)]
 
 
 @pytest.mark.slow
@@ -94,6 +95,7 @@ def test_wheel_installs_and_runs_outside_the_source_tree(tmp_path: Path) -> None
         packaged = {n.removeprefix("rom/_shipped/") for n in zf.namelist()
                     if n.startswith("rom/_shipped/")}
     assert packaged == set(shipped), packaged ^ set(shipped)
+    assert not any(n.startswith(NOT_SHIPPED) for n in packaged)
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
     py = venv / "bin" / "python"

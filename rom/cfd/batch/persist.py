@@ -5,11 +5,11 @@ beside its ``result.json``; the fields are large (the flapper3d cases: tens of M
 and live on the machine that ran them.  The results alone are what a table is assembled
 from, and what a resumed batch skips.  :func:`save_results` copies every ``result.json``
 of a work folder (also those of earlier attempts, ``<case>.unconverged*``, which keep a
-retry from repeating a start) into a small folder that can be kept under version
-control; :func:`restore_results` puts them into a new work folder.  A batch resumed there
-runs only the points without a result; a case that would continue from a restored point
-has no fields to map from and starts from rest instead (:func:`start_fields`), and a
-retry from one is skipped.
+retry from repeating a start, and of its mesh-study batches, ``mesh_res*/``) into a
+small folder that can be kept under version control; :func:`restore_results` puts them
+into a new work folder.  A batch resumed there runs only the points without a result;
+a case that would continue from a restored point has no fields to map from and starts
+from rest instead (:func:`start_fields`), and a retry from one is skipped.
 """
 
 from __future__ import annotations
@@ -49,7 +49,10 @@ def _copy(src: Path, dst: Path) -> bool:
 
 
 def _result_files(folder: Path) -> list[Path]:
-    return sorted(f for f in folder.glob(f"*/{RESULT}") if read_result(f.parent) is not None)
+    """Every readable result of the batch in ``folder`` and of its mesh-study batches
+    (``mesh_res*/``, :func:`rom.cfd.batch.mesh_study.mesh_study_dir`)."""
+    found = [*folder.glob(f"*/{RESULT}"), *folder.glob(f"mesh_res*/*/{RESULT}")]
+    return sorted(f for f in found if read_result(f.parent) is not None)
 
 
 def save_results(work_dir: Path, dest: Path) -> int:
@@ -63,7 +66,7 @@ def save_results(work_dir: Path, dest: Path) -> int:
     """
     if not work_dir.is_dir():
         raise FileNotFoundError(f"batch work folder {work_dir}: not a folder")
-    return sum(_copy(f, dest / f.parent.name / RESULT) for f in _result_files(work_dir))
+    return sum(_copy(f, dest / f.relative_to(work_dir)) for f in _result_files(work_dir))
 
 
 def restore_results(src: Path, work_dir: Path) -> int:
@@ -79,7 +82,7 @@ def restore_results(src: Path, work_dir: Path) -> int:
         raise FileNotFoundError(f"saved batch results {src}: not a folder")
     n = 0
     for f in _result_files(src):
-        dst = work_dir / f.parent.name / RESULT
+        dst = work_dir / f.relative_to(src)
         if not dst.exists():
             n += _copy(f, dst)
     return n
