@@ -87,7 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"solenoid_area_m2 = {a_sol:.4g}\nline_volume_m3 = {v_line:.4g}")
     for p, target in zip(TEST_BAR, DP_MAX_BAR, strict=True):
         dp, tp = surge_peak(scene, p, a_sol, v_line)
-        role = "fitted" if p == 60.0 else "predicted"
+        # the shipped scene's rig was fitted to the 60 bar surge: with --no-fit too, its
+        # 60 bar figure is a calibration check, not a prediction
+        role = "calibration target" if p == 60.0 else "predicted"
         print(f"  {p:5.0f} bar: dp_max {dp:.3f} bar at {tp * 1e3:.1f} ms (published {target}),"
               f" {100 * (dp / target - 1):+.1f} % ({role})")
     return 0
