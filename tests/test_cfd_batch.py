@@ -760,3 +760,42 @@ def test_saved_results_resume_a_batch_elsewhere_from_rest(tmp_path, monkeypatch)
     assert read_result(tmp_path / "b" / "mesh_res0.707" / "L00_dp00").converged
     with pytest.raises(FileNotFoundError, match="not a folder"):
         save_results(tmp_path / "missing", tmp_path / "saved")
+
+
+def test_a_restored_point_without_fields_is_no_retry_start(tmp_path, monkeypatch):
+    """--retry-failed on a resumed batch: the crashed 0.3 bar point's only converged
+    neighbour was restored without its fields, so it is not retried (nothing renamed);
+    in the batch's own folder the same retry runs from that neighbour."""
+    from rom.cfd.batch.persist import restore_results, save_results
+
+    fake = FakeFoam(fail={"L00_dp00"})
+    fake.install(monkeypatch)
+    lifts, dps = [1e-4], [3e4, 6e4]
+    run_batch(_case, lifts, dps, tmp_path / "a", progress=False)
+    assert [(n, p) for n, p in fake.calls] == [("L00_dp00", None), ("L00_dp01", None)]
+    save_results(tmp_path / "a", tmp_path / "saved")
+    restore_results(tmp_path / "saved", tmp_path / "b")
+    fake.calls.clear()
+    res = run_batch(_case, lifts, dps, tmp_path / "b", progress=False, retry_failed=True)
+    assert fake.calls == [] and not res[0][0].converged
+    assert not (tmp_path / "b" / "L00_dp00.unconverged").exists()
+    run_batch(_case, lifts, dps, tmp_path / "a", progress=False, retry_failed=True)
+    assert [(n, p.name) for n, p in fake.calls] == [("L00_dp00", "L00_dp01")]
+
+
+def test_a_retry_passes_over_a_restored_neighbour_to_one_with_fields(tmp_path, monkeypatch):
+    """The cross-lift retry's first candidate (the next larger lift) was restored without
+    fields: the retry starts from the next candidate, the smaller lift run here."""
+    from rom.cfd.batch.persist import restore_results, save_results
+
+    fake = FakeFoam(fail={"L01_dp01"})
+    fake.install(monkeypatch)
+    lifts, dps = [1e-4, 2e-4, 3e-4], [3e4, 6e4]
+    run_batch(_case, lifts, dps, tmp_path / "a", progress=False)
+    save_results(tmp_path / "a", tmp_path / "saved")
+    restore_results(tmp_path / "saved", tmp_path / "b")
+    shutil.rmtree(tmp_path / "b" / "L00_dp01")  # this point runs again here: with fields
+    fake.calls.clear()
+    run_batch(_case, lifts, dps, tmp_path / "b", progress=False, retry_failed=True)
+    assert [(n, p.name if p else None) for n, p in fake.calls] == [
+        ("L00_dp01", None), ("L01_dp01", "L00_dp01")]

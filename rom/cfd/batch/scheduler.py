@@ -330,13 +330,16 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
             # existed or before --rerun-errors cleared the case
             res = replace(res, tried_from=attempt_history(d, res))
             results[i][j] = res
-            src = retry_source(results, i, j, across_lifts=across_lifts)
+            # a point restored without its fields is no start (rom.cfd.batch.persist)
+            startable = [[r if r is not None and start_fields(work_dir / case_name(a, b), r)
+                          else None for b, r in enumerate(row)]
+                         for a, row in enumerate(results)]
+            startable[i][j] = res
+            src = retry_source(startable, i, j, across_lifts=across_lifts)
             if src is None:
                 return
             src_case = work_dir / case_name(*src)
             src_dir = start_fields(src_case, results[src[0]][src[1]])  # type: ignore[arg-type]
-            if src_dir is None:  # a restored result without fields: nothing to map from
-                return
             tried = starts_tried(res)
             d.rename(keep_dir(d))
             show_running(d.name, f"retry from {src_case.name}")
