@@ -58,7 +58,8 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
         assemble_only=args.assemble_only, reevaluate=args.reevaluate,
         retry_failed=args.retry_failed, rerun_errors=args.rerun_errors,
         chain_start_dp_pa=args.chain_start_dp, name=args.name,
-        out=args.out, work=args.work, mesh_study=args.mesh_study)
+        out=args.out, work=args.work, mesh_study=args.mesh_study,
+        save_results=args.save_results)
     print(f"wrote {built.table_path}: {built.n_converged} of {built.n_points} points converged"
           f" (solver {built.core_hours:.2f} core-h of wall time x ranks, "
           f"{built.cpu_hours:.2f} h of CPU in its logs)")
@@ -183,6 +184,10 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
     t.add_argument("--name", help="table name (default SCENE-CASE)")
     t.add_argument("--out", help="table file (default tables/NAME.h5)")
     t.add_argument("--work", help="batch work folder (default runs/NAME); reruns resume")
+    t.add_argument("--save-results", default=None, metavar="DIR",
+                   help="save each finished case's result.json to DIR as it ends, and "
+                        "restore them from DIR first: the batch resumes on another machine "
+                        "(e.g. tables/batches/NAME, kept in git; rom.cfd.batch.persist)")
     t.set_defaults(func=cmd_tables_build)
 
 

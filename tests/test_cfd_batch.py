@@ -799,3 +799,26 @@ def test_a_retry_passes_over_a_restored_neighbour_to_one_with_fields(tmp_path, m
     run_batch(_case, lifts, dps, tmp_path / "b", progress=False, retry_failed=True)
     assert [(n, p.name if p else None) for n, p in fake.calls] == [
         ("L00_dp01", None), ("L01_dp01", "L00_dp01")]
+
+
+def test_build_table_saves_each_result_and_resumes_from_the_saved_ones(tmp_path, monkeypatch):
+    """``save_results``: every finished case is saved as it ends; a build in a new work
+    folder restores them and runs nothing more (``--save-results``)."""
+    from rom.cfd.batch.build import build_table
+    from rom.scene import load_scene
+
+    fake = FakeFoam()
+    fake.install(monkeypatch)
+    kw = dict(lifts=[1e-4, 2e-4], dp="3e4,6e4", name="t", progress=False,
+              save_results=tmp_path / "saved")
+    built = build_table(load_scene("discharge-60bar"), out=tmp_path / "a.h5",
+                        work=tmp_path / "w1", **kw)
+    assert built.n_converged == 4 and len(fake.calls) == 4
+    assert sorted(p.parent.name for p in (tmp_path / "saved").glob("*/result.json")) == [
+        "L00_dp00", "L00_dp01", "L01_dp00", "L01_dp01"]
+    fake.calls.clear()
+    again = build_table(load_scene("discharge-60bar"), out=tmp_path / "b.h5",
+                        work=tmp_path / "w2", **kw)
+    assert fake.calls == [] and again.n_converged == 4
+    np.testing.assert_array_equal(read_table(again.table_path).alpha,
+                                  read_table(built.table_path).alpha)

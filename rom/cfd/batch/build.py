@@ -23,6 +23,8 @@ from rom.cfd.batch.mesh_study import (
     study_uncertainty,
 )
 from rom.cfd.batch.metadata import table_metadata
+from rom.cfd.batch.persist import restore_results
+from rom.cfd.batch.persist import save_results as persist_results
 from rom.cfd.batch.records import BatchError, CaseResult
 from rom.cfd.batch.scheduler import run_batch
 from rom.cfd.batch.table import assemble_table
@@ -175,6 +177,7 @@ def build_table(
     out: str | Path | None = None,
     work: str | Path | None = None,
     mesh_study: str | Sequence[float] | None = None,
+    save_results: str | Path | None = None,
     progress: bool = True,
 ) -> BuiltTable:
     """Run (or resume) the CFD batch of ``scene`` and write its lookup table.
@@ -239,6 +242,10 @@ max_co, cold_start_max_co, n_outer_correctors, wall_function
         Table file; None = ``tables/<name>.h5``.
     work : str or Path or None
         Batch folder; None = ``runs/<name>`` (a rerun resumes it).
+    save_results : str or Path or None
+        Folder the batch's finished results are saved to as each case ends, and
+        restored from before it starts (:mod:`rom.cfd.batch.persist`): the batch resumes
+        on another machine from it (``tools/batch_results.py`` does the same by hand).
     mesh_study : str or sequence of float or None
         Coarser resolution factors (``"0.707,0.5"``): after the table's batch, the same
         points run on each of these meshes in ``<work>/mesh_res<r>/`` with the same
@@ -340,12 +347,21 @@ max_co, cold_start_max_co, n_outer_correctors, wall_function
           f"jobs {jobs}, np {n_procs}{', Slurm' if slurm else ''}, work folder {work_dir}",
           flush=True)
 
+    saved = None if save_results is None else Path(save_results)
+    if saved is not None and saved.is_dir():
+        n = restore_results(saved, work_dir)
+        print(f"restored {n} finished case(s) from {saved}", flush=True)
+
+    def save() -> None:
+        if saved is not None and not assemble_only:
+            persist_results(work_dir, saved)
+
     def batch(mk: CaseFactory, folder: Path) -> list[list[CaseResult]]:
         return run_batch(mk, lifts_m, dps_pa, folder, jobs=jobs, n_procs=n_procs,
                          slurm=slurm, timeout_s=timeout_s, progress=progress,
                          retry_failed=retry_failed, rerun_errors=rerun_errors,
                          assemble_only=assemble_only, reevaluate=reevaluate,
-                         averaging=averaging, chain_start=chain_start)
+                         averaging=averaging, chain_start=chain_start, on_result=save)
 
     results = batch(make_case, work_dir)
     version = openfoam_version(env)

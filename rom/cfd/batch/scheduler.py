@@ -20,7 +20,7 @@ level starts from the time-accurate fields.
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -105,7 +105,8 @@ def run_batch(make_case: CaseFactory, lifts_m: Sequence[float] | np.ndarray,
               n_procs: int = 1, slurm: bool = False, timeout_s: float = 1800.0,
               progress: bool = True, retry_failed: bool = False, assemble_only: bool = False,
               reevaluate: bool = False, averaging: TimeAveraging | None = None,
-              rerun_errors: bool = False, chain_start: int = 0) -> list[list[CaseResult]]:
+              rerun_errors: bool = False, chain_start: int = 0,
+              on_result: Callable[[], object] | None = None) -> list[list[CaseResult]]:
     """Run (or resume) every (lift, dp) case; returns results indexed [lift][dp].
 
     With ``retry_failed``, a point whose time average was rejected for its drift alone
@@ -170,6 +171,9 @@ def run_batch(make_case: CaseFactory, lifts_m: Sequence[float] | np.ndarray,
         meshing or a tool error, a timeout of the steady run or of its time average).
         Crashed and unconverged solutions are kept (the same settings would repeat
         them; see ``retry_failed``).
+    on_result : callable or None
+        Called with no arguments each time a case's result is recorded (e.g. to save the
+        results elsewhere, :func:`rom.cfd.batch.persist.save_results`).
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise BatchError(f"--jobs {jobs!r}: allowed an integer >= 1")
@@ -190,7 +194,7 @@ def run_batch(make_case: CaseFactory, lifts_m: Sequence[float] | np.ndarray,
                                         retry_failed=retry_failed,
                                         assemble_only=assemble_only, reevaluate=reevaluate,
                                         averaging=averaging, rerun_errors=rerun_errors,
-                                        chain_start=chain_start))
+                                        chain_start=chain_start, on_result=on_result))
 
 
 async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
@@ -198,8 +202,9 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
                            slurm: bool, timeout_s: float, progress: bool,
                            retry_failed: bool = False, assemble_only: bool = False,
                            reevaluate: bool = False, averaging: TimeAveraging | None = None,
-                           rerun_errors: bool = False,
-                           chain_start: int = 0) -> list[list[CaseResult]]:
+                           rerun_errors: bool = False, chain_start: int = 0,
+                           on_result: Callable[[], object] | None = None
+                           ) -> list[list[CaseResult]]:
     from foamlib import AsyncFoamCase
     from tqdm import tqdm
 
@@ -209,6 +214,10 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
     n, m = len(lifts_m), len(dps_pa)
     results: list[list[CaseResult | None]] = [[None] * m for _ in range(n)]
     label = averaging.label() if averaging is not None else ""
+
+    def recorded() -> None:
+        if on_result is not None:
+            on_result()
 
     def clears(r: CaseResult) -> bool:
         return rerun_errors and not assemble_only and is_error(r)
@@ -283,6 +292,7 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
                                               slurm=slurm, averaging=averaging)
                     show_running(d.name, None)
             results[i][j] = res
+            recorded()
             if not counted:
                 bar.update(1)
             if not res.converged:
@@ -312,6 +322,7 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
         if new is None:
             return res
         results[i][j] = new
+        recorded()
         bar.write(f"  {case_name(i, j)} time average continued to window "
                   f"{new.window_s}: {new.reason}")
         return new
@@ -348,6 +359,7 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
                                       averaging=averaging, tried_from=tried)
             show_running(d.name, None)
         results[i][j] = new
+        recorded()
         bar.write(f"  {case_name(i, j)} retried from {src_case.name}: "
                   f"{'converged' if new.converged else 'not converged: ' + new.reason}"
                   + ("" if new.converged else f"\n{new.log_tail}"))
