@@ -54,7 +54,8 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
         time_average_s=args.time_average_s, discard_s=args.discard_s,
         time_average_max_co=args.time_average_max_co,
         time_average_max_window=args.time_average_max_window,
-        lts_mean_max_spread=args.lts_mean_max_spread, timeout_s=args.timeout,
+        lts_mean_max_spread=args.lts_mean_max_spread,
+        lts_mean_min_iter=args.lts_mean_min_iter, timeout_s=args.timeout,
         assemble_only=args.assemble_only, reevaluate=args.reevaluate,
         retry_failed=args.retry_failed, rerun_errors=args.rerun_errors,
         chain_start_dp_pa=args.chain_start_dp, name=args.name,
@@ -77,7 +78,7 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
 
 def _tables_build_args(t: argparse.ArgumentParser) -> None:
     from rom.cfd.averaging import BALANCE_TOL, DRIFT_TOL, MAX_WINDOW_FACTOR
-    from rom.cfd.lts_mean import MAX_SPREAD_ALLOWED
+    from rom.cfd.lts_mean import MAX_SPREAD_ALLOWED, MIN_ITER_ALLOWED
     from rom.cfd.settings import (
         CASE_KINDS,
         DEFAULT_SCHEME,
@@ -164,6 +165,10 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
                         "their means instead of a time average (rom.cfd.lts_mean: within "
                         "2.7 %% of the time averages on 107 axisymmetric points); at most "
                         f"{MAX_SPREAD_ALLOWED:g}; needs --time-average-s; default: off")
+    t.add_argument("--lts-mean-min-iter", type=int, default=None, metavar="N",
+                   help="with --lts-mean-max-spread: a steady run stops as soon as it has "
+                        "run N iterations and is flat to that spread, and takes its means "
+                        f"(at least {MIN_ITER_ALLOWED}; default: it runs to --max-iter)")
     t.add_argument("--timeout", type=float, default=1800.0,
                    help="seconds per solver run (steady, and time average)")
     t.add_argument("--assemble-only", action="store_true",

@@ -44,7 +44,7 @@ class FakeSteadyRuns:
         import rom.cfd.post as cp
         import rom.cfd.run as cr
 
-        async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):  # noqa: ANN001
+        async def run_case(d, *, initial_from, timeout_s, n_procs, slurm, **kw):  # noqa: ANN001
             start = "" if initial_from is None else "/".join(Path(initial_from).parts[-2:])
             self.steady_calls.append((d.name, start))
             if self.solver_log:

@@ -45,7 +45,7 @@ class FakeFoam:
         import rom.cfd.post as cp
         import rom.cfd.run as cr
 
-        async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):
+        async def run_case(d, *, initial_from, timeout_s, n_procs, slurm, **kw):
             self.calls.append((d.name, initial_from))
             (d / "log.rhoPimpleFoam").write_text("iteration 1\nFOAM FATAL ERROR\n")
             if self._ok(d):
@@ -348,7 +348,7 @@ def test_retry_failed_starts_from_a_neighbouring_lift(tmp_path, monkeypatch):
 
     finished_when_retried: list[bool] = []
 
-    async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):
+    async def run_case(d, *, initial_from, timeout_s, n_procs, slurm, **kw):
         fake.calls.append((d.name, initial_from))
         await asyncio.sleep(0.01)  # a real run lets the other tasks go on meanwhile
         if initial_from is not None and initial_from.name[:3] != d.name[:3]:

@@ -41,7 +41,7 @@ class PowerLawFoam:
         import rom.cfd.post as cp
         import rom.cfd.run as cr
 
-        async def run_case(d, *, initial_from, timeout_s, n_procs, slurm):
+        async def run_case(d, *, initial_from, timeout_s, n_procs, slurm, **kw):
             self.ran.append(str(Path(d).relative_to(self.root)))
             (d / "log.rhoPimpleFoam").write_text("ok\n")
             return SimpleNamespace(ok=True, timed_out=False, solver_returncode=0,

@@ -100,6 +100,12 @@ class TimeAveraging:
         iterations takes their means instead of a time average; None (default): every
         unconverged run is averaged.  Not part of :meth:`label` either: the points it
         accepts say so themselves.
+    lts_mean_min_iter : int or None
+        With the rule: a steady run stops as soon as it has run at least this many
+        iterations and its inlet flow and force are flat to ``lts_mean_max_spread``
+        over its last 10 % (:func:`rom.cfd.convergence.live_flat`), instead of running
+        to ``max_iter``; its means are then the point's.  None (default): no such stop.
+        At least :data:`rom.cfd.lts_mean.MIN_ITER_ALLOWED`.
     """
 
     duration_s: float
@@ -107,11 +113,13 @@ class TimeAveraging:
     max_co: float = 1.0
     max_window_factor: float = MAX_WINDOW_FACTOR
     lts_mean_max_spread: float | None = None
+    lts_mean_min_iter: int | None = None
 
     def __post_init__(self) -> None:
-        from rom.cfd.lts_mean import check_max_spread
+        from rom.cfd.lts_mean import check_max_spread, check_min_iter
 
         check_max_spread(self.lts_mean_max_spread)
+        check_min_iter(self.lts_mean_min_iter, self.lts_mean_max_spread)
         if not (isinstance(self.duration_s, (int, float)) and self.duration_s > 0):
             raise ValueError(f"time average duration_s {self.duration_s!r}: allowed > 0 s")
         if not (isinstance(self.discard_s, (int, float))

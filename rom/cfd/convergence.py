@@ -236,3 +236,25 @@ def live_converged(case_dir: Path, *, min_iterations: int = 200, window: int = 1
         three_d=three_d, margin=LIVE_MARGIN,
     ).reasons
     return not reasons
+
+
+def live_flat(case_dir: Path, *, min_iterations: int, max_spread: float) -> bool:
+    """Whether a running case may stop for the LTS-mean rule (:mod:`rom.cfd.lts_mean`):
+    at least ``min_iterations`` done, and the inlet mass flow and the reed force flat to
+    ``LIVE_MARGIN * max_spread`` over the last tenth of the iterations (the margin: the
+    iteration a stopped solver still runs cannot tip the final spreads over the rule's).
+    """
+    pp = Path(case_dir) / "postProcessing"
+    try:
+        m_in = read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")
+        f_tot = read_force_history(pp / "reedForces" / "0" / "force.dat",
+                                   component=2 if _is_3d(Path(case_dir)) else 1)
+    except (FileNotFoundError, ValueError, IndexError):
+        return False
+    n = min(m_in.shape[0], f_tot.shape[0])
+    if n < min_iterations:
+        return False
+    tail = flatness_tail(n, 2)  # rom.cfd.post's window: the last tenth
+    limit = LIVE_MARGIN * max_spread
+    return (relative_spread(m_in[n - tail:n, 1]) <= limit
+            and relative_spread(f_tot[n - tail:n, 1]) <= limit)

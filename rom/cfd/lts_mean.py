@@ -28,7 +28,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["MAX_SPREAD_ALLOWED", "accepts", "check_max_spread", "reason"]
+__all__ = ["MAX_SPREAD_ALLOWED", "MIN_ITER_ALLOWED", "accepts", "check_max_spread",
+           "check_min_iter", "reason"]
 
 MAX_SPREAD_ALLOWED = 0.03
 """Largest ``--lts-mean-max-spread``: the evidence above covers spreads up to 0.03 (96
@@ -49,6 +50,31 @@ def check_max_spread(value: float | None) -> None:
             or not (math.isfinite(value) and 0 < value <= MAX_SPREAD_ALLOWED)):
         raise ValueError(f"lts_mean_max_spread {value!r}: allowed a relative spread in "
                          f"(0, {MAX_SPREAD_ALLOWED:g}] (rom.cfd.lts_mean), or None")
+
+
+MIN_ITER_ALLOWED = 400
+"""Fewest iterations ``lts_mean_min_iter`` may stop at: after the cold start's 200
+(:data:`rom.cfd.settings.COLD_START_ITERATIONS`) and twice them, so that the flatness
+window (the last tenth) lies wholly after the switch of Courant number."""
+
+
+def check_min_iter(value: int | None, max_spread: float | None) -> None:
+    """Refuse an early stop of fewer than :data:`MIN_ITER_ALLOWED` iterations, or one
+    without the rule's spread.
+
+    Raises
+    ------
+    ValueError
+        Naming the value and what is allowed.
+    """
+    if value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, int) or value < MIN_ITER_ALLOWED:
+        raise ValueError(f"lts_mean_min_iter {value!r}: allowed an integer >= "
+                         f"{MIN_ITER_ALLOWED} (rom.cfd.lts_mean), or None")
+    if max_spread is None:
+        raise ValueError(f"lts_mean_min_iter {value!r}: needs lts_mean_max_spread (the "
+                         "spread the run must be flat to)")
 
 
 def accepts(post: Any, max_spread: float) -> bool:

@@ -198,9 +198,14 @@ async def run_case_async(
     min_iterations: int = 200,
     n_procs: int = 1,
     slurm: bool = False,
+    flat_stop: tuple[int, float] | None = None,
 ) -> CaseRun:
-    """Mesh and solve a rendered case (coroutine; see :func:`run_case`)."""
-    from rom.cfd.convergence import live_converged
+    """Mesh and solve a rendered case (coroutine; see :func:`run_case`).
+
+    ``flat_stop = (n, s)``: also stop once ``n`` iterations have run and the inlet flow
+    and force are flat to ``s`` (:func:`rom.cfd.convergence.live_flat`, the LTS-mean
+    rule's early stop); None: only on convergence or at ``max_iter``."""
+    from rom.cfd.convergence import live_converged, live_flat
 
     if isinstance(n_procs, bool) or not isinstance(n_procs, int) or n_procs < 1:
         raise ValueError(f"n_procs must be an int >= 1, got {n_procs!r}")
@@ -271,8 +276,12 @@ async def run_case_async(
                 with foam.fv_solution as fv:  # re-read by the solver (runTimeModifiable)
                     fv["PIMPLE", "maxCo"] = case_co
                 case_co = None
-            elif stop_when_converged and not stopped and live_converged(
-                case_dir, min_iterations=min_iterations
+            elif not stopped and (
+                (stop_when_converged and live_converged(case_dir,
+                                                        min_iterations=min_iterations))
+                or (flat_stop is not None and live_flat(case_dir,
+                                                        min_iterations=flat_stop[0],
+                                                        max_spread=flat_stop[1]))
             ):
                 set_stop_now(foam)
                 stopped = True

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import shutil
 import subprocess
 from collections.abc import Sequence
@@ -11,10 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rom.atomic import can_write_in
-from rom.cfd.averaging import MAX_WINDOW_FACTOR, TimeAveraging
+from rom.cfd.averaging import MAX_WINDOW_FACTOR
 from rom.cfd.batch.factory import case_factory
-from rom.cfd.batch.levels import check_levels, parse_levels
 from rom.cfd.batch.mesh_study import (
     core_hours,
     logged_cpu_hours,
@@ -23,6 +20,13 @@ from rom.cfd.batch.mesh_study import (
     study_uncertainty,
 )
 from rom.cfd.batch.metadata import table_metadata
+from rom.cfd.batch.options import (
+    averaging_of,
+    check_positive_int,
+    check_table_path,
+    check_timeout,
+    levels_of,
+)
 from rom.cfd.batch.persist import restore_results
 from rom.cfd.batch.persist import save_results as persist_results
 from rom.cfd.batch.records import BatchError, CaseResult
@@ -106,41 +110,6 @@ def openfoam_version(env: dict[str, str]) -> str:
     return f"v1912 (Debian {ver or 'unknown'})"
 
 
-def _levels(values: str | Sequence[float] | np.ndarray, name: str) -> np.ndarray:
-    """Levels from the CLI's text syntax or given as numbers."""
-    return parse_levels(values, name) if isinstance(values, str) else check_levels(values, name)
-
-
-def _positive_int(value: object, option: str, what: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise BatchError(f"--{option} {value!r}: allowed an integer >= 1 ({what})")
-
-
-def _check_timeout(timeout_s: object) -> None:
-    """Refuse a ``--timeout`` that is not a finite number of seconds > 0."""
-    if (isinstance(timeout_s, bool) or not isinstance(timeout_s, (int, float))
-            or not math.isfinite(timeout_s) or timeout_s <= 0):
-        raise BatchError(f"--timeout {timeout_s!r}: allowed a finite number of seconds > 0 "
-                         "(wall-time limit per solver run)")
-
-
-def _check_table_path(out_path: Path) -> None:
-    """Refuse a ``--out`` the table cannot be written to: a folder, or a path whose folder
-    is neither writable nor creatable (checked before any case runs)."""
-    if out_path.is_dir():
-        raise BatchError(f"--out {str(out_path)!r}: is a folder; allowed a table file path "
-                         f"(e.g. {str(out_path / 'NAME.h5')!r})")
-    folder = out_path.parent
-    existing = next((d for d in (folder, *folder.parents) if d.exists()), Path("."))
-    if not existing.is_dir():
-        raise BatchError(f"--out {str(out_path)!r}: {str(existing)!r} is not a folder; allowed "
-                         "a table file path in a writable or creatable folder")
-    if not can_write_in(existing):
-        what = "is not writable" if existing == folder else f"cannot be created in {existing}"
-        raise BatchError(f"--out {str(out_path)!r}: folder {str(folder)!r} {what}; allowed a "
-                         "table file path in a writable or creatable folder")
-
-
 def build_table(
     scene: Scene,
     *,
@@ -167,6 +136,7 @@ def build_table(
     time_average_max_co: float = 1.0,
     time_average_max_window: float = MAX_WINDOW_FACTOR,
     lts_mean_max_spread: float | None = None,
+    lts_mean_min_iter: int | None = None,
     timeout_s: float = 1800.0,
     assemble_only: bool = False,
     reevaluate: bool = False,
@@ -228,6 +198,10 @@ max_co, cold_start_max_co, n_outer_correctors, wall_function
         inlet flow and force are flat to this relative spread over its last 10 % of
         iterations takes their means instead of a time average; needs ``time_average_s``
         (the others are still averaged). None: off.
+    lts_mean_min_iter : int or None
+        With the rule: a steady run stops as soon as it has run this many iterations
+        and is flat to the rule's spread (:attr:`rom.cfd.averaging.TimeAveraging.
+        lts_mean_min_iter`); None: it runs to ``max_iter``.
     timeout_s : float
         Wall-time limit per solver run [s], finite and > 0.
     assemble_only, reevaluate, retry_failed, rerun_errors : bool
@@ -281,14 +255,14 @@ max_co, cold_start_max_co, n_outer_correctors, wall_function
     """
     from rom.tables.table_file import write_table
 
-    _positive_int(n_procs, "np", "MPI ranks per case")
-    _positive_int(jobs, "jobs", "cases at once")
-    _check_timeout(timeout_s)
+    check_positive_int(n_procs, "np", "MPI ranks per case")
+    check_positive_int(jobs, "jobs", "cases at once")
+    check_timeout(timeout_s)
     table_name = name or f"{scene.name}-{case}"
     out_path = Path(out) if out else Path("tables") / f"{table_name}.h5"
-    _check_table_path(out_path)
-    lifts_m = _levels(lifts, "lifts")
-    dps_pa = _levels(dp, "dp")
+    check_table_path(out_path)
+    lifts_m = levels_of(lifts, "lifts")
+    dps_pa = levels_of(dp, "dp")
     g = scene.gas
     try:
         perfect_gas(g.fluid, g.temperature_k, g.ambient_pressure_pa)
@@ -308,24 +282,8 @@ max_co, cold_start_max_co, n_outer_correctors, wall_function
                             else corner_cell_m * resolution / res)
 
     make_case = factory(resolution)
-    averaging = None
-    if time_average_s is not None:
-        discard = time_average_s / 3 if discard_s is None else discard_s
-        try:
-            averaging = TimeAveraging(time_average_s, discard, time_average_max_co,
-                                      time_average_max_window, lts_mean_max_spread)
-        except ValueError as exc:
-            raise BatchError(f"--time-average-s {time_average_s!r}, --discard-s {discard!r}, "
-                             f"--time-average-max-co {time_average_max_co!r}, "
-                             f"--time-average-max-window {time_average_max_window!r}, "
-                             f"--lts-mean-max-spread {lts_mean_max_spread!r}: "
-                             f"{exc}") from None
-    elif discard_s is not None:
-        raise BatchError(f"--discard-s {discard_s!r}: needs --time-average-s")
-    elif lts_mean_max_spread is not None:
-        raise BatchError(f"--lts-mean-max-spread {lts_mean_max_spread!r}: needs "
-                         "--time-average-s (the points the rule does not accept are "
-                         "time-averaged)")
+    averaging = averaging_of(time_average_s, discard_s, time_average_max_co,
+                             time_average_max_window, lts_mean_max_spread, lts_mean_min_iter)
     chain_start = 0
     if chain_start_dp_pa is not None:
         hit = np.flatnonzero(np.isclose(dps_pa, float(chain_start_dp_pa), rtol=1e-9, atol=0.0))

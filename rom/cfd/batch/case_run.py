@@ -86,8 +86,10 @@ async def run_one_async(case: CfdCase, case_dir: Path, initial_from: Path | None
         "tried_from": list(tried_from)}
     try:
         case.render(case_dir)
+        stop = flat_stop(averaging)
         run = await cfd_run.run_case_async(case_dir, initial_from=initial_from,
-                                           timeout_s=timeout_s, n_procs=n_procs, slurm=slurm)
+                                           timeout_s=timeout_s, n_procs=n_procs, slurm=slurm,
+                                           flat_stop=stop)
         post = cfd_post.post_process(case_dir, case) if run.ok else None
     except (OpenFoamMissing, SlurmMissing):
         raise
@@ -115,6 +117,15 @@ async def run_one_async(case: CfdCase, case_dir: Path, initial_from: Path | None
         res = await time_average_async(case, case_dir, res, averaging, timeout_s,
                                        slurm=slurm, n_procs=n_procs)
     return res
+
+
+def flat_stop(averaging: TimeAveraging | None) -> tuple[int, float] | None:
+    """The runner's early stop for the LTS-mean rule, ``(min iterations, spread)``, or
+    None (no rule, or no ``lts_mean_min_iter``)."""
+    if averaging is None or averaging.lts_mean_min_iter is None:
+        return None
+    assert averaging.lts_mean_max_spread is not None  # TimeAveraging checks the pair
+    return averaging.lts_mean_min_iter, averaging.lts_mean_max_spread
 
 
 def _lts_mean_if_flat(case_dir: Path, res: CaseResult, post: Any,
