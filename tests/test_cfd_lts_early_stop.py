@@ -116,3 +116,12 @@ def test_runner_stops_a_flat_run_after_the_fewest_iterations_only(
     assert not _run_until(case.render(tmp_path / "b"), quiet, n - 1, (n, s), monkeypatch)
     assert not _run_until(case.render(tmp_path / "c"), 3 * s, n, (n, s), monkeypatch)
     assert not _run_until(case.render(tmp_path / "d"), quiet, n, None, monkeypatch)
+
+
+def test_the_points_reason_says_how_many_iterations_its_run_had() -> None:
+    from rom.cfd.lts_mean import reason
+
+    post = SimpleNamespace(spreads={"mdot_in": 6.6e-4, "force": 3.1e-3}, iterations=1000)
+    assert reason(post, 0.01, "residual p 3.1e-04 >= 1e-04") == (
+        "LTS mean: inlet flow and force over the last 10 % of its 1000 iterations, spreads "
+        "6.6e-04 / 3.1e-03 <= 0.01 (steady run: residual p 3.1e-04 >= 1e-04)")

@@ -91,6 +91,9 @@ def accepts(post: Any, max_spread: float) -> bool:
 
 def reason(post: Any, max_spread: float, steady_reason: str) -> str:
     """The point's ``reason``: the rule, its spreads, and how the steady run ended."""
-    return (f"LTS mean: inlet flow and force over the last 10 % of iterations, spreads "
+    # how long the run was (an early stop, lts_mean_min_iter, ends before max_iter)
+    n = getattr(post, "iterations", None)
+    of = f"of its {n} iterations" if n else "of iterations"
+    return (f"LTS mean: inlet flow and force over the last 10 % {of}, spreads "
             f"{post.spreads['mdot_in']:.1e} / {post.spreads['force']:.1e} <= "
             f"{max_spread:g} (steady run: {steady_reason})")
