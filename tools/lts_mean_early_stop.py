@@ -11,7 +11,7 @@ run stopped there would have kept. Why: on the 3D half model a stalled
 point's 2000 iterations cost 15-25 min of CPU at 0.02-0.05 mm, and most of a table's
 small-lift points stall.
 
-    python tools/lts_mean_early_stop.py FOLDER [FOLDER ...] [--kind flapper3d]
+    python tools/lts_mean_early_stop.py FOLDER [FOLDER ...]
         [--n-min 400,600,800,1000,1200,1500] [--max-spread 0.01] [--points]
 """
 
@@ -55,8 +55,7 @@ def first_stop(mdot: np.ndarray, force: np.ndarray, n_min: int, max_spread: floa
     return None
 
 
-def point_rows(folder: Path, kind: str, n_mins: list[int], max_spread: float
-               ) -> list[dict]:
+def point_rows(folder: Path, n_mins: list[int], max_spread: float) -> list[dict]:
     """One row per stalled point of ``folder``: where it would stop for each N_min, and
     its means there against those at the end."""
     rows = []
@@ -66,10 +65,11 @@ def point_rows(folder: Path, kind: str, n_mins: list[int], max_spread: float
             continue
         pp = rj.parent / "postProcessing"
         try:
+            kind = json.loads((rj.parent / "case.json").read_text())["kind"]
             m = -read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")[:, 1]
             f = read_force_history(pp / "reedForces" / "0" / "force.dat",
                                    component=COMPONENT[kind])[:, 1]
-        except (OSError, ValueError, IndexError):
+        except (OSError, ValueError, IndexError, KeyError):
             continue  # no steady history kept
         n = min(len(m), len(f))
         m_end, f_end, _, _ = tail_stats(m, f, n)
@@ -87,7 +87,6 @@ def point_rows(folder: Path, kind: str, n_mins: list[int], max_spread: float
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="+", type=Path, help="CFD batch folders")
-    ap.add_argument("--kind", choices=sorted(COMPONENT), default="axisymmetric")
     ap.add_argument("--n-min", default="400,600,800,1000,1200,1500",
                     help="fewest iterations before a stop (comma-separated values to try)")
     ap.add_argument("--max-spread", type=float, default=0.01,
@@ -97,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     n_mins = sorted(int(x) for x in args.n_min.split(","))
     s = args.max_spread
     rows = [row for folder in args.folders
-            for row in point_rows(folder, args.kind, n_mins, s)]
+            for row in point_rows(folder, n_mins, s)]
     if not rows:
         print("no stalled point with a steady history")
         return 1
