@@ -62,3 +62,23 @@ class FakeSteadyRuns:
 
         monkeypatch.setattr(cr, "run_case_async", run_case)
         monkeypatch.setattr(cp, "post_process", post)
+
+
+def fake_runner_steps(monkeypatch: pytest.MonkeyPatch, solver: object) -> None:
+    """Patch :func:`rom.cfd.run.run_case_async`'s OpenFOAM steps: meshing, checkMesh and
+    the reed-face sampling do nothing, ``solver`` (``async (foam, cmd, **kw) -> int``)
+    stands for the solver, and the watch loop polls every millisecond."""
+    import rom.cfd.run as cfd_run
+
+    async def no_steps(foam, case_dir, steps, *, slurm):  # noqa: ANN001
+        return {}
+
+    async def no_sampling(*args, **kw):  # noqa: ANN002, ANN003
+        return 0
+
+    monkeypatch.setattr(cfd_run, "_POLL_S", 0.001)
+    monkeypatch.setattr(cfd_run, "run_steps", no_steps)
+    monkeypatch.setattr(cfd_run, "run_step", solver)
+    monkeypatch.setattr(cfd_run, "_sample_reed_faces", no_sampling)
+    monkeypatch.setattr(cfd_run, "read_check_mesh", lambda d: SimpleNamespace(n_cells=1))
+    monkeypatch.setattr(cfd_run, "use_openfoam_env", lambda: None)

@@ -14,9 +14,9 @@ import asyncio
 import shutil
 from dataclasses import replace
 from pathlib import Path
-from types import SimpleNamespace
 
 import pytest
+from cfd_fakes import fake_runner_steps
 
 import rom.cfd.run as cfd_run
 from rom.cfd.axisymmetric import AxisymmetricCase
@@ -63,9 +63,6 @@ def _solver_courant(case_dir: Path, initial_from: Path | None, iterations: int,
     having written ``iterations`` rows of its inlet monitor (OpenFOAM steps faked)."""
     seen: list[float] = []
 
-    async def no_steps(foam, case_dir, steps, *, slurm):  # noqa: ANN001
-        return {}
-
     async def solver(foam, cmd, **kw):  # noqa: ANN001
         start = float(foam.fv_solution["PIMPLE", "maxCo"])
         seen.append(start)
@@ -80,15 +77,7 @@ def _solver_courant(case_dir: Path, initial_from: Path | None, iterations: int,
         seen.append(float(foam.fv_solution["PIMPLE", "maxCo"]))
         return 0
 
-    async def no_sampling(*args, **kw):  # noqa: ANN002, ANN003
-        return 0
-
-    monkeypatch.setattr(cfd_run, "_POLL_S", 0.001)
-    monkeypatch.setattr(cfd_run, "run_steps", no_steps)
-    monkeypatch.setattr(cfd_run, "run_step", solver)
-    monkeypatch.setattr(cfd_run, "_sample_reed_faces", no_sampling)
-    monkeypatch.setattr(cfd_run, "read_check_mesh", lambda d: SimpleNamespace(n_cells=1))
-    monkeypatch.setattr(cfd_run, "use_openfoam_env", lambda: None)
+    fake_runner_steps(monkeypatch, solver)
     run = asyncio.run(cfd_run.run_case_async(case_dir, initial_from=initial_from,
                                              timeout_s=60, stop_when_converged=False))
     assert run.solver_returncode == 0 and len(seen) == 2

@@ -14,6 +14,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from cfd_fakes import fake_runner_steps
 
 import rom.cfd.run as cfd_run
 from rom.cfd.averaging import TimeAveraging
@@ -80,9 +81,6 @@ def _run_until(case_dir: Path, wiggle: float, n_written: int,
     iterations of a stalled history."""
     asked: list[bool] = []
 
-    async def no_steps(foam, case_dir, steps, *, slurm):  # noqa: ANN001
-        return {}
-
     async def solver(foam, cmd, **kw):  # noqa: ANN001, ANN003
         _monitors(Path(foam.path), *_history(n_written, wiggle))
         for _ in range(100):  # a few of the runner's polls
@@ -91,16 +89,8 @@ def _run_until(case_dir: Path, wiggle: float, n_written: int,
                 break
         return 0
 
-    async def no_sampling(*args, **kw):  # noqa: ANN002, ANN003
-        return 0
-
-    monkeypatch.setattr(cfd_run, "_POLL_S", 0.001)
-    monkeypatch.setattr(cfd_run, "run_steps", no_steps)
-    monkeypatch.setattr(cfd_run, "run_step", solver)
+    fake_runner_steps(monkeypatch, solver)
     monkeypatch.setattr(cfd_run, "set_stop_now", lambda foam: asked.append(True))
-    monkeypatch.setattr(cfd_run, "_sample_reed_faces", no_sampling)
-    monkeypatch.setattr(cfd_run, "read_check_mesh", lambda d: SimpleNamespace(n_cells=1))
-    monkeypatch.setattr(cfd_run, "use_openfoam_env", lambda: None)
     run = asyncio.run(cfd_run.run_case_async(case_dir, timeout_s=60, stop_when_converged=False,
                                              flat_stop=stop))
     assert run.solver_returncode == 0
