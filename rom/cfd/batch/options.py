@@ -69,8 +69,9 @@ def averaging_of(time_average_s: float | None, discard_s: float | None, max_co: 
         ``--lts-mean-min-iter``, ``--lts-mean-max-spread``) without it.
     """
     if time_average_s is None:
-        for option, value in (("discard-s", discard_s),
-                              ("lts-mean-max-spread", lts_mean_max_spread),
+        if discard_s is not None:
+            raise BatchError(f"--discard-s {discard_s!r}: needs --time-average-s")
+        for option, value in (("lts-mean-max-spread", lts_mean_max_spread),
                               ("lts-mean-min-iter", lts_mean_min_iter)):
             if value is not None:
                 raise BatchError(f"--{option} {value!r}: needs --time-average-s (the points "

@@ -9,7 +9,8 @@ retry from repeating a start, and of its mesh-study batches, ``mesh_res*/``) int
 small folder that can be kept under version control; :func:`restore_results` puts them
 into a new work folder.  A batch resumed there runs only the points without a result;
 a case that would continue from a restored point has no fields to map from and starts
-from rest instead (:func:`start_fields`), and a retry from one is skipped.
+from rest instead (:func:`start_fields`), and a retry passes over it to the next start
+it may take.
 """
 
 from __future__ import annotations
