@@ -804,16 +804,26 @@ def test_a_retry_passes_over_a_restored_neighbour_to_one_with_fields(tmp_path, m
 def test_build_table_saves_each_result_and_resumes_from_the_saved_ones(tmp_path, monkeypatch):
     """``save_results``: every finished case is saved as it ends; a build in a new work
     folder restores them and runs nothing more (``--save-results``)."""
+    import rom.cfd.run as cr
     from rom.cfd.batch.build import build_table
     from rom.scene import load_scene
 
     fake = FakeFoam()
     fake.install(monkeypatch)
+    run_fake = cr.run_case_async
+    saved_before: list[int] = []  # results saved when each case starts
+
+    async def counting(d, **kw):
+        saved_before.append(len(list((tmp_path / "saved").glob("*/result.json"))))
+        return await run_fake(d, **kw)
+
+    monkeypatch.setattr(cr, "run_case_async", counting)
     kw = dict(lifts=[1e-4, 2e-4], dp="3e4,6e4", name="t", progress=False,
               save_results=tmp_path / "saved")
     built = build_table(load_scene("discharge-60bar"), out=tmp_path / "a.h5",
                         work=tmp_path / "w1", **kw)
     assert built.n_converged == 4 and len(fake.calls) == 4
+    assert saved_before == [0, 1, 2, 3]  # each result saved as its case ended
     assert sorted(p.parent.name for p in (tmp_path / "saved").glob("*/result.json")) == [
         "L00_dp00", "L00_dp01", "L01_dp00", "L01_dp01"]
     fake.calls.clear()
@@ -822,3 +832,45 @@ def test_build_table_saves_each_result_and_resumes_from_the_saved_ones(tmp_path,
     assert fake.calls == [] and again.n_converged == 4
     np.testing.assert_array_equal(read_table(again.table_path).alpha,
                                   read_table(built.table_path).alpha)
+
+
+def test_reevaluate_leaves_a_restored_result_alone(tmp_path, monkeypatch):
+    """--reevaluate on a batch resumed from saved results: a point without its case's
+    outputs here is not post-processed again (that would record NaN over its values),
+    and the saved copy is not touched."""
+    import json
+
+    from rom.cfd.batch.persist import restore_results, save_results
+
+    fake = FakeFoam()
+    fake.install(monkeypatch)
+    run_batch(_case, [1e-4], [3e4], tmp_path / "a", progress=False)
+    f = tmp_path / "a" / "L00_dp00" / "result.json"
+    record = json.loads(f.read_text())
+    record.update(converged=False, reason="residual h 1.11e-04 >= 1e-04", status="unconverged")
+    f.write_text(json.dumps(record))
+    save_results(tmp_path / "a", tmp_path / "saved")
+    restore_results(tmp_path / "saved", tmp_path / "b")
+    saved = (tmp_path / "saved" / "L00_dp00" / "result.json").read_text()
+    res = run_batch(_case, [1e-4], [3e4], tmp_path / "b", progress=False, reevaluate=True,
+                    on_result=lambda: save_results(tmp_path / "b", tmp_path / "saved"))
+    assert res[0][0].reason == "residual h 1.11e-04 >= 1e-04"
+    assert (tmp_path / "saved" / "L00_dp00" / "result.json").read_text() == saved
+
+
+def test_a_failing_save_warns_and_the_batch_goes_on(tmp_path, monkeypatch, capsys):
+    import rom.cfd.batch.build as build_mod
+    from rom.scene import load_scene
+
+    FakeFoam().install(monkeypatch)
+
+    def broken(work_dir, dest):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(build_mod, "persist_results", broken)
+    built = build_mod.build_table(load_scene("discharge-60bar"), lifts=[1e-4], dp="3e4,6e4",
+                                  name="t", progress=False, out=tmp_path / "t.h5",
+                                  work=tmp_path / "w", save_results=tmp_path / "saved")
+    assert built.n_converged == 2
+    err = capsys.readouterr().err
+    assert err.count("warning: --save-results") == 2 and "No space left on device" in err

@@ -281,3 +281,25 @@ def test_reevaluated_case_is_counted_once(tmp_path: Path, monkeypatch: pytest.Mo
     assert res[0][0].converged and fake.average_calls == []
     err = capsys.readouterr().err
     assert "0/1" in err and "1/1" in err
+
+
+def test_a_restored_point_still_waiting_for_its_average_runs_again(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A result saved between a case's steady run and its time average (the batch writes
+    the unconverged steady result first) and restored on another machine, without the
+    fields, is not kept as final: the case runs again, steady run and average; a
+    restored finished point is kept, and --reevaluate leaves restored results alone."""
+    from rom.cfd.batch.persist import restore_results, save_results
+
+    fake = FakeRuns(steady_bad={"L00_dp00"})
+    fake.install(monkeypatch)
+    run_batch(_case, [4e-4], [3e4, 6e4], tmp_path / "a", progress=False)  # no average yet
+    save_results(tmp_path / "a", tmp_path / "saved")
+    restore_results(tmp_path / "saved", tmp_path / "b")
+    saved_text = (tmp_path / "saved" / "L00_dp01" / "result.json").read_text()
+    res = run_batch(_case, [4e-4], [3e4, 6e4], tmp_path / "b", progress=False,
+                    averaging=AVG, reevaluate=True)
+    assert fake.steady_calls[-1] == ("L00_dp00", "")
+    assert fake.average_calls == ["L00_dp00"]
+    assert res[0][0].time_averaged and res[0][1].converged
+    assert (tmp_path / "b" / "L00_dp01" / "result.json").read_text() == saved_text

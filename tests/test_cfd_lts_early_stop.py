@@ -51,7 +51,8 @@ def test_live_flat_needs_the_iterations_and_the_flatness(tmp_path: Path) -> None
     flat, ringing = tmp_path / "flat", tmp_path / "ringing"
     s = 0.01
     _monitors(flat, *_history(MIN_ITER_ALLOWED, 0.5 * LIVE_MARGIN * s))
-    _monitors(ringing, *_history(MIN_ITER_ALLOWED, 1.5 * LIVE_MARGIN * s))
+    # flat to the rule's spread but not to the live margin's: the stop waits for it
+    _monitors(ringing, *_history(MIN_ITER_ALLOWED, 0.5 * (1 + LIVE_MARGIN) * s))
     assert live_flat(flat, min_iterations=MIN_ITER_ALLOWED, max_spread=s)
     assert not live_flat(flat, min_iterations=MIN_ITER_ALLOWED + 1, max_spread=s)
     assert not live_flat(ringing, min_iterations=MIN_ITER_ALLOWED, max_spread=s)

@@ -2,12 +2,14 @@
 
 For every point of one or more CFD batch folders whose steady run ran to its last
 iteration without converging (status ``unconverged``, or ``lts-mean``: accepted by the
-LTS-mean rule, :mod:`rom.cfd.lts_mean`), the inlet mass flow and the reed force
+LTS-mean rule, :mod:`rom.cfd.lts_mean`), and apart for those that converged later (the
+stop, which looks at flatness alone, would cut them short), the inlet mass flow and the reed force
 averaged over the last 10 % of the first N iterations (the window of the flatness
 criterion) against the same means at the run's end, where N is the first iteration
 count of at least N_min (each of ``--n-min``) at which both relative spreads (max - min
-over mean) over that window are at most S (the rule's ``--lts-mean-max-spread``): what a
-run stopped there would have kept. Why: on the 3D half model a stalled
+over mean) over that window are at most 0.8 S (S: the rule's ``--lts-mean-max-spread``;
+0.8: the live check's margin, :data:`rom.cfd.convergence.LIVE_MARGIN`): what a run
+stopped there would have kept. Why: on the 3D half model a stalled
 point's 2000 iterations cost 15-25 min of CPU at 0.02-0.05 mm, and most of a table's
 small-lift points stall.
 
@@ -24,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from rom.cfd.axisymmetric import AxisymmetricCase
-from rom.cfd.convergence import flatness_tail, relative_spread
+from rom.cfd.convergence import LIVE_MARGIN, flatness_tail, relative_spread
 from rom.cfd.flapper3d.case import Flapper3DCase
 from rom.cfd.monitors import read_force_history, read_series
 
@@ -32,6 +34,7 @@ COMPONENT = {"axisymmetric": AxisymmetricCase.force_component,
              "flapper3d": Flapper3DCase.force_component}
 MIN_TAIL = 2  # rom.cfd.post's: the window is the last tenth of the iterations
 STALLED = ("unconverged", "lts-mean")
+CONVERGED = ("converged",)  # a run the stop would also cut, before its convergence
 
 
 def tail_stats(mdot: np.ndarray, force: np.ndarray, n: int) -> tuple[float, float, float, float]:
@@ -46,11 +49,13 @@ def tail_stats(mdot: np.ndarray, force: np.ndarray, n: int) -> tuple[float, floa
 def first_stop(mdot: np.ndarray, force: np.ndarray, n_min: int, max_spread: float
                ) -> int | None:
     """The first iteration count n >= n_min at which both spreads over the last 10 % of
-    the first n iterations are at most ``max_spread`` (where a live check polling every
-    iteration would stop the run); None if none before the end."""
+    the first n iterations are at most ``LIVE_MARGIN * max_spread``: where the runner's
+    live check (:func:`rom.cfd.convergence.live_flat`), polling every iteration, would
+    ask the solver to stop (a real poll comes a few iterations later); None if never."""
+    limit = LIVE_MARGIN * max_spread
     for n in range(n_min, min(len(mdot), len(force)) + 1):
         _, _, sm, sf = tail_stats(mdot, force, n)
-        if sm <= max_spread and sf <= max_spread:
+        if sm <= limit and sf <= limit:
             return n
     return None
 
@@ -61,7 +66,7 @@ def point_rows(folder: Path, n_mins: list[int], max_spread: float) -> list[dict]
     rows = []
     for rj in sorted(folder.glob("L*_dp*/result.json")):
         r = json.loads(rj.read_text())
-        if r.get("status") not in STALLED:
+        if r.get("status") not in STALLED + CONVERGED:
             continue
         pp = rj.parent / "postProcessing"
         try:
@@ -74,7 +79,8 @@ def point_rows(folder: Path, n_mins: list[int], max_spread: float) -> list[dict]
         n = min(len(m), len(f))
         m_end, f_end, _, _ = tail_stats(m, f, n)
         row: dict = {"point": f"{folder.name}/{rj.parent.name}", "lift_mm": r["lift_m"] * 1e3,
-                     "dp_bar": r["dp_pa"] / 1e5, "n": n, "stop": {}}
+                     "dp_bar": r["dp_pa"] / 1e5, "n": n, "stop": {},
+                     "stalled": r["status"] in STALLED}
         for n_min in n_mins:
             k = first_stop(m, f, n_min, max_spread) if n_min < n else None
             if k is not None and k < n:
@@ -98,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = [row for folder in args.folders
             for row in point_rows(folder, n_mins, s)]
     if not rows:
-        print("no stalled point with a steady history")
+        print("no point with a steady history")
         return 1
     if args.points:
         for r in rows:
@@ -106,23 +112,31 @@ def main(argv: list[str] | None = None) -> int:
                               for n_min, (k, dm, df) in r["stop"].items())
             print(f"{r['point']:36s} {r['lift_mm']:.4f} mm {r['dp_bar']:5.2f} bar "
                   f"{r['n']} it | {cells or 'never flat'}")
-    total = sum(r["n"] for r in rows)
-    print(f"{len(rows)} stalled points ({total} iterations); stopped at the first "
-          f"iteration >= N_min where both spreads <= {s:g}: means against the full run's")
-    print("| N_min | points stopped early | iterations saved | mdot: max / median | "
-          "force: max / median |")
-    print("|---|---|---|---|---|")
-    for n_min in n_mins:
-        hits = [(r["n"], *r["stop"][n_min]) for r in rows if n_min in r["stop"]]
-        if not hits:
-            print(f"| {n_min} | 0 of {len(rows)} | 0 | | |")
+    for stalled, what in ((True, "stalled points (unconverged or LTS means)"),
+                          (False, "points that converged later (the stop would cut them "
+                                  "short)")):
+        group = [r for r in rows if r["stalled"] is stalled]
+        total = sum(r["n"] for r in group)
+        print(f"\n{len(group)} {what}, {total} iterations; stopped at the first iteration "
+              f">= N_min where both spreads <= {LIVE_MARGIN:g} x {s:g}: means against "
+              "the full run's")
+        if not group:
             continue
-        saved = sum(n - k for n, k, _, _ in hits)
-        dm = [abs(h[2]) for h in hits]
-        df = [abs(h[3]) for h in hits]
-        print(f"| {n_min} | {len(hits)} of {len(rows)} | {saved} ({100 * saved / total:.0f} %)"
-              f" | {100 * max(dm):.2f} / {100 * float(np.median(dm)):.2f} % | "
-              f"{100 * max(df):.2f} / {100 * float(np.median(df)):.2f} % |")
+        print("| N_min | points stopped early | iterations saved | mdot: max / median | "
+              "force: max / median |")
+        print("|---|---|---|---|---|")
+        for n_min in n_mins:
+            hits = [(r["n"], *r["stop"][n_min]) for r in group if n_min in r["stop"]]
+            if not hits:
+                print(f"| {n_min} | 0 of {len(group)} | 0 | | |")
+                continue
+            saved = sum(n - k for n, k, _, _ in hits)
+            dm = [abs(h[2]) for h in hits]
+            df = [abs(h[3]) for h in hits]
+            print(f"| {n_min} | {len(hits)} of {len(group)} | {saved} "
+                  f"({100 * saved / total:.0f} %) | {100 * max(dm):.2f} / "
+                  f"{100 * float(np.median(dm)):.2f} % | {100 * max(df):.2f} / "
+                  f"{100 * float(np.median(df)):.2f} % |")
     return 0
 
 

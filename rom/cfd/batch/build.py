@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -311,8 +312,13 @@ max_co, cold_start_max_co, n_outer_correctors, wall_function
         print(f"restored {n} finished case(s) from {saved}", flush=True)
 
     def save() -> None:
-        if saved is not None and not assemble_only:
+        if saved is None or assemble_only:
+            return
+        try:
             persist_results(work_dir, saved)
+        except (OSError, ValueError) as exc:  # the batch goes on; the next save retries
+            print(f"warning: --save-results {saved}: results not saved "
+                  f"({type(exc).__name__}: {exc})", file=sys.stderr, flush=True)
 
     def batch(mk: CaseFactory, folder: Path) -> list[list[CaseResult]]:
         return run_batch(mk, lifts_m, dps_pa, folder, jobs=jobs, n_procs=n_procs,

@@ -3,18 +3,21 @@
 Cases run through foamlib (:mod:`rom.cfd.run`) in one asyncio event loop: ``jobs``
 cases at a time, each on ``n_procs`` MPI ranks, locally or as Slurm jobs.  Each lift is
 a chain over increasing dp, every level started from the converged lower one
-(continuation in dp, the route to the choked levels); chains of different lifts run
-concurrently.  A case with a ``result.json`` is finished and never rerun, so a killed
-batch loses nothing that finished; a case folder without one was interrupted and is
-cleared and rerun.  Unconverged, crashed and failed cases get a ``result.json`` too
+(continuation in dp, the route to the choked levels); the chains of the lifts run
+one after another, ``jobs`` chains at a time, largest lift first (depth-first).  A
+case with a ``result.json`` is finished and never rerun, so a killed batch loses nothing
+that finished; a case folder without one was interrupted and is cleared and rerun.
+Unconverged, crashed and failed cases get a ``result.json`` too
 (:mod:`rom.cfd.batch.records`), marked ``converged = false`` in the table, never
 silently used; a finished case from a different batch (other lift, dp, kind or
 settings) is refused, not reused.
 
 With a :class:`rom.cfd.averaging.TimeAveraging` an unconverged (not crashed or
 failed) steady case is continued in physical time (:mod:`rom.cfd.batch.case_run`); a
-resumed batch time-averages the unconverged cases an earlier run left, and the next dp
-level starts from the time-accurate fields.
+resumed batch time-averages the unconverged cases an earlier run left (where their
+fields are here; results restored from another machine, :mod:`rom.cfd.batch.persist`,
+that still wanted their average are run again), and the next dp level starts from the
+time-accurate fields.
 """
 
 from __future__ import annotations
@@ -227,6 +230,13 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
         return reevaluate and not r.converged and r.case_status in (
             CaseStatus.UNCONVERGED, CaseStatus.AVERAGE_REJECTED)
 
+    def pending_without_case(r: CaseResult, d: Path) -> bool:
+        """A restored result saved while its case was still going (its steady run
+        written, its time average or LTS-mean judgement not yet) and without the case's
+        fields here: the case runs again (``rom.cfd.batch.persist``)."""
+        return (averaging is not None and not assemble_only and wants_average(r)
+                and start_fields(d, r) is None)
+
     def reworked(r: CaseResult) -> bool:
         """Whether this run changes a stored result (the chain's decisions, in order)."""
         if assemble_only:
@@ -265,16 +275,15 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
             if res is not None:
                 # a folder of another batch is refused before anything clears it
                 check_result(res, case, d, label)
-            if res is not None and clears(res):
+            if res is not None and (clears(res) or pending_without_case(res, d)):
                 res = None  # run_one_async clears the folder
             if res is not None:
-                if reevaluates(res):
+                # a restored result (no case outputs) is judged as it was
+                if reevaluates(res) and (d / "postProcessing").is_dir():
                     res = (reaccept_average(res, case, d)
                            if res.case_status is CaseStatus.AVERAGE_REJECTED
                            else reevaluate_case(res, case, d))
-                # a restored result without its case folder has nothing to average
-                if (averaging is not None and not assemble_only and wants_average(res)
-                        and start_fields(d, res) is not None):
+                if averaging is not None and not assemble_only and wants_average(res):
                     res = lts_mean_of_finished(case, d, res, averaging) or res
                     if wants_average(res):
                         async with slots:
