@@ -278,8 +278,8 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
             if res is not None and (clears(res) or pending_without_case(res, d)):
                 res = None  # run_one_async clears the folder
             if res is not None:
-                # a restored result (no case outputs) is judged as it was
-                if reevaluates(res) and (d / "postProcessing").is_dir():
+                # a restored result (no case outputs here) is judged as it was
+                if reevaluates(res) and start_fields(d, res) is not None:
                     res = (reaccept_average(res, case, d)
                            if res.case_status is CaseStatus.AVERAGE_REJECTED
                            else reevaluate_case(res, case, d))
