@@ -22,16 +22,19 @@ from rom.cfd.axisymmetric import AxisymmetricCase
 from rom.cfd.batch.case_run import flat_stop
 from rom.cfd.batch.options import averaging_of
 from rom.cfd.batch.records import BatchError
-from rom.cfd.convergence import LIVE_MARGIN, live_flat
+from rom.cfd.convergence import BALANCE_TOL, LIVE_MARGIN, live_flat
 from rom.cfd.lts_mean import MIN_ITER_ALLOWED
 
 
-def _monitors(case_dir: Path, mdot: np.ndarray, force: np.ndarray) -> None:
-    """Inlet flux and force histories in the files and columns OpenFOAM writes."""
-    mon = case_dir / "postProcessing" / "mdotIn" / "0"
-    mon.mkdir(parents=True, exist_ok=True)
-    (mon / "surfaceFieldValue.dat").write_text(
-        "# Time\tsum(phi)\n" + "".join(f"{i + 1}\t{-m:.9e}\n" for i, m in enumerate(mdot)))
+def _monitors(case_dir: Path, mdot: np.ndarray, force: np.ndarray,
+              outlet_over_inlet: float = 1.0) -> None:
+    """Inlet and outlet flux and force histories in the files and columns OpenFOAM
+    writes (the inlet's flux negative: it enters)."""
+    for name, sign, k in (("mdotIn", -1.0, 1.0), ("mdotOut", 1.0, outlet_over_inlet)):
+        mon = case_dir / "postProcessing" / name / "0"
+        mon.mkdir(parents=True, exist_ok=True)
+        (mon / "surfaceFieldValue.dat").write_text("# Time\tsum(phi)\n" + "".join(
+            f"{i + 1}\t{sign * k * m:.9e}\n" for i, m in enumerate(mdot)))
     frc = case_dir / "postProcessing" / "reedForces" / "0"
     frc.mkdir(parents=True, exist_ok=True)
     (frc / "force.dat").write_text(
@@ -57,6 +60,11 @@ def test_live_flat_needs_the_iterations_and_the_flatness(tmp_path: Path) -> None
     assert not live_flat(flat, min_iterations=MIN_ITER_ALLOWED + 1, max_spread=s)
     assert not live_flat(ringing, min_iterations=MIN_ITER_ALLOWED, max_spread=s)
     assert not live_flat(tmp_path / "no_monitors", min_iterations=1, max_spread=s)
+    # flat, but the outlet does not carry the inlet's flow: no stop (lts_mean.accepts)
+    unbalanced = tmp_path / "unbalanced"
+    _monitors(unbalanced, *_history(MIN_ITER_ALLOWED, 0.5 * LIVE_MARGIN * s),
+              outlet_over_inlet=1 + BALANCE_TOL)
+    assert not live_flat(unbalanced, min_iterations=MIN_ITER_ALLOWED, max_spread=s)
 
 
 def test_the_setting_is_checked_and_needs_the_rule() -> None:
@@ -112,7 +120,9 @@ def test_runner_stops_a_flat_run_after_the_fewest_iterations_only(
 def test_the_points_reason_says_how_many_iterations_its_run_had() -> None:
     from rom.cfd.lts_mean import reason
 
-    post = SimpleNamespace(spreads={"mdot_in": 6.6e-4, "force": 3.1e-3}, iterations=1000)
+    post = SimpleNamespace(spreads={"mdot_in": 6.6e-4, "force": 3.1e-3}, iterations=1000,
+                           mdot_in_tail_kg_s=8.26e-4, mdot_out_tail_kg_s=8.2598e-4)
     assert reason(post, 0.01, "residual p 3.1e-04 >= 1e-04") == (
         "LTS mean: inlet flow and force over the last 10 % of its 1000 iterations, spreads "
-        "6.6e-04 / 3.1e-03 <= 0.01 (steady run: residual p 3.1e-04 >= 1e-04)")
+        "6.6e-04 / 3.1e-03 <= 0.01, in/out 2.4e-05 (steady run: residual p 3.1e-04 >= "
+        "1e-04)")

@@ -58,7 +58,7 @@ class FakeRuns(FakeSteadyRuns):
                 converged=not bad, reason="residual h 8.5e-03 >= 1e-04" if bad else "converged",
                 mdot_in_kg_s=1.1e-3, mdot_out_kg_s=1.4e-3, force_n=0.8,
                 pressure_star=np.linspace(1, 0, 51), spreads=self.spreads.get(d.name, {}),
-                mdot_in_tail_kg_s=1.05e-3, force_tail_n=0.85)
+                mdot_in_tail_kg_s=1.05e-3, force_tail_n=0.85, mdot_out_tail_kg_s=1.051e-3)
 
         async def average(steady_dir, dest, **kw):  # noqa: ANN001, ANN003
             self.average_calls.append(Path(steady_dir).name)
@@ -96,8 +96,9 @@ def test_the_rule_needs_the_time_average(tmp_path: Path) -> None:
 
 
 def test_accepts_only_a_flat_inlet_and_force_with_finite_means() -> None:
-    def post(spreads, m=1e-3, f=0.9):  # noqa: ANN001, ANN202
-        return SimpleNamespace(spreads=spreads, mdot_in_tail_kg_s=m, force_tail_n=f)
+    def post(spreads, m=1e-3, f=0.9, m_out=1.001e-3):  # noqa: ANN001, ANN202
+        return SimpleNamespace(spreads=spreads, mdot_in_tail_kg_s=m, force_tail_n=f,
+                               mdot_out_tail_kg_s=m_out)
 
     assert lts_mean.accepts(post(FLAT), RULE)
     assert lts_mean.accepts(post({"mdot_in": RULE, "force": RULE}), RULE)  # at the bound
@@ -106,6 +107,12 @@ def test_accepts_only_a_flat_inlet_and_force_with_finite_means() -> None:
     assert not lts_mean.accepts(post(FLAT, m=math.nan), RULE)
     assert not lts_mean.accepts(post(FLAT, m=0.0), RULE)
     assert not lts_mean.accepts(post({}), RULE)  # no spreads: nothing says it is flat
+    # inlet and outlet must balance as a converged run's do (BALANCE_TOL, 0.5 %): a flat
+    # inlet with the outlet carrying 490 times as much (seen on the disk) is no solution
+    assert lts_mean.accepts(post(FLAT, m_out=1.0049e-3), RULE)
+    assert not lts_mean.accepts(post(FLAT, m_out=1.0051e-3), RULE)
+    assert not lts_mean.accepts(post(FLAT, m_out=0.49), RULE)
+    assert not lts_mean.accepts(post(FLAT, m_out=math.nan), RULE)
 
 
 def test_a_flat_stalled_run_takes_its_means_and_a_ringing_one_is_averaged(
@@ -121,8 +128,8 @@ def test_a_flat_stalled_run_takes_its_means_and_a_ringing_one_is_averaged(
     assert flat.mdot_in_kg_s == 1.05e-3 and flat.mdot_kg_s == 1.05e-3
     assert flat.force_n == 0.85
     assert flat.reason == ("LTS mean: inlet flow and force over the last 10 % of iterations, "
-                           "spreads 2.0e-03 / 4.0e-03 <= 0.01 (steady run: residual h "
-                           "8.5e-03 >= 1e-04)")
+                           "spreads 2.0e-03 / 4.0e-03 <= 0.01, in/out 9.5e-04 (steady run: "
+                           "residual h 8.5e-03 >= 1e-04)")
     # no time average for it; the ringing one got its own, and the next level continues
     # from the flat one's steady fields
     assert fake.average_calls == ["L00_dp01"]

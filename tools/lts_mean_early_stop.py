@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from rom.cfd.axisymmetric import AxisymmetricCase
-from rom.cfd.convergence import LIVE_MARGIN, flatness_tail, relative_spread
+from rom.cfd.convergence import BALANCE_TOL, LIVE_MARGIN, flatness_tail, relative_spread
 from rom.cfd.flapper3d.case import Flapper3DCase
 from rom.cfd.monitors import read_force_history, read_series
 
@@ -72,15 +72,18 @@ def point_rows(folder: Path, n_mins: list[int], max_spread: float) -> list[dict]
         try:
             kind = json.loads((rj.parent / "case.json").read_text())["kind"]
             m = -read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")[:, 1]
+            m_out = read_series(pp / "mdotOut" / "0" / "surfaceFieldValue.dat")[:, 1]
             f = read_force_history(pp / "reedForces" / "0" / "force.dat",
                                    component=COMPONENT[kind])[:, 1]
         except (OSError, ValueError, IndexError, KeyError):
             continue  # no steady history kept
-        n = min(len(m), len(f))
+        n = min(len(m), len(f), len(m_out))
         m_end, f_end, _, _ = tail_stats(m, f, n)
+        k = flatness_tail(n, MIN_TAIL)
+        balance = abs(m_end - float(np.mean(m_out[n - k:n]))) / abs(m_end)
         row: dict = {"point": f"{folder.name}/{rj.parent.name}", "lift_mm": r["lift_m"] * 1e3,
                      "dp_bar": r["dp_pa"] / 1e5, "n": n, "stop": {},
-                     "stalled": r["status"] in STALLED}
+                     "stalled": r["status"] in STALLED, "balance": balance}
         for n_min in n_mins:
             k = first_stop(m, f, n_min, max_spread) if n_min < n else None
             if k is not None and k < n:
@@ -112,10 +115,14 @@ def main(argv: list[str] | None = None) -> int:
                               for n_min, (k, dm, df) in r["stop"].items())
             print(f"{r['point']:36s} {r['lift_mm']:.4f} mm {r['dp_bar']:5.2f} bar "
                   f"{r['n']} it | {cells or 'never flat'}")
-    for stalled, what in ((True, "stalled points (unconverged or LTS means)"),
+    unbalanced = [r for r in rows if r["stalled"] and not r["balance"] <= BALANCE_TOL]
+    print(f"{len(unbalanced)} stalled points left out: inlet and outlet flow differ by more "
+          f"than {BALANCE_TOL:g} over the window (the rule refuses them, rom.cfd.lts_mean): "
+          + ", ".join(f"{r['point']} ({r['balance']:.1e})" for r in unbalanced))
+    for stalled, what in ((True, "balanced stalled points (unconverged or LTS means)"),
                           (False, "points that converged later (the stop would cut them "
                                   "short)")):
-        group = [r for r in rows if r["stalled"] is stalled]
+        group = [r for r in rows if r["stalled"] is stalled and r not in unbalanced]
         total = sum(r["n"] for r in group)
         print(f"\n{len(group)} {what}, {total} iterations; stopped at the first iteration "
               f">= N_min where both spreads <= {LIVE_MARGIN:g} x {s:g}: means against "

@@ -240,21 +240,26 @@ def live_converged(case_dir: Path, *, min_iterations: int = 200, window: int = 1
 
 def live_flat(case_dir: Path, *, min_iterations: int, max_spread: float) -> bool:
     """Whether a running case may stop for the LTS-mean rule (:mod:`rom.cfd.lts_mean`):
-    at least ``min_iterations`` done, and the inlet mass flow and the reed force flat to
-    ``LIVE_MARGIN * max_spread`` over the last tenth of the iterations (the margin: the
-    iteration a stopped solver still runs cannot tip the final spreads over the rule's).
+    at least ``min_iterations`` done, the inlet mass flow and the reed force flat to
+    ``LIVE_MARGIN * max_spread`` over the last tenth of the iterations, and the window
+    means of inlet and outlet flow within ``LIVE_MARGIN * BALANCE_TOL`` (what the rule
+    accepts; the margin: the iterations a stopped solver still runs cannot tip the final
+    figures over the rule's limits).
     """
     pp = Path(case_dir) / "postProcessing"
     try:
         m_in = read_series(pp / "mdotIn" / "0" / "surfaceFieldValue.dat")
+        m_out = read_series(pp / "mdotOut" / "0" / "surfaceFieldValue.dat")
         f_tot = read_force_history(pp / "reedForces" / "0" / "force.dat",
                                    component=2 if _is_3d(Path(case_dir)) else 1)
     except (FileNotFoundError, ValueError, IndexError):
         return False
-    n = min(m_in.shape[0], f_tot.shape[0])
+    n = min(m_in.shape[0], m_out.shape[0], f_tot.shape[0])
     if n < min_iterations:
         return False
     tail = flatness_tail(n, 2)  # rom.cfd.post's window: the last tenth
     limit = LIVE_MARGIN * max_spread
-    return (relative_spread(m_in[n - tail:n, 1]) <= limit
+    inlet, outlet = -float(np.mean(m_in[n - tail:n, 1])), float(np.mean(m_out[n - tail:n, 1]))
+    balanced = inlet > 0 and abs(inlet - outlet) / inlet <= LIVE_MARGIN * BALANCE_TOL
+    return (balanced and relative_spread(m_in[n - tail:n, 1]) <= limit
             and relative_spread(f_tot[n - tail:n, 1]) <= limit)

@@ -28,8 +28,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["MAX_SPREAD_ALLOWED", "MIN_ITER_ALLOWED", "accepts", "check_max_spread",
-           "check_min_iter", "reason"]
+__all__ = ["MAX_SPREAD_ALLOWED", "MIN_ITER_ALLOWED", "accepts", "balance",
+           "check_max_spread", "check_min_iter", "reason"]
 
 MAX_SPREAD_ALLOWED = 0.03
 """Largest ``--lts-mean-max-spread``: the evidence above covers spreads up to 0.03 (96
@@ -77,16 +77,33 @@ def check_min_iter(value: int | None, max_spread: float | None) -> None:
                          "spread the run must be flat to)")
 
 
+def balance(post: Any) -> float:
+    """|inlet - outlet| / inlet of the window means (inf where either is missing)."""
+    m_in = post.mdot_in_tail_kg_s
+    m_out = getattr(post, "mdot_out_tail_kg_s", math.nan)
+    if not (math.isfinite(m_in) and math.isfinite(m_out) and m_in > 0):
+        return math.inf
+    return abs(m_in - m_out) / m_in
+
+
 def accepts(post: Any, max_spread: float) -> bool:
     """Whether an unconverged steady run's means may stand for its point: the inlet flow
-    and the force flat to ``max_spread`` over the flatness window, with finite means.
+    and the force flat to ``max_spread`` over the flatness window, with finite means,
+    and inlet and outlet flow balanced over the window to a converged run's tolerance
+    (:data:`rom.cfd.convergence.BALANCE_TOL`).
+
+    Why the balance: a stalled run can sit in a state that is no solution with a flat
+    inlet flux (seen on the disk at 0.02-0.07 mm and 1.4 bar, started from rest: the
+    outlet carried 100-490 times the inlet's flow, both flat); its means are no point.
 
     ``post``: a :class:`rom.cfd.post.CasePost` (its ``spreads``, ``mdot_in_tail_kg_s``,
-    ``force_tail_n``)."""
+    ``mdot_out_tail_kg_s``, ``force_tail_n``)."""
+    from rom.cfd.convergence import BALANCE_TOL
+
     s_m, s_f = post.spreads.get("mdot_in", math.inf), post.spreads.get("force", math.inf)
     m, f = post.mdot_in_tail_kg_s, post.force_tail_n
     return (math.isfinite(m) and math.isfinite(f) and m > 0
-            and s_m <= max_spread and s_f <= max_spread)
+            and s_m <= max_spread and s_f <= max_spread and balance(post) <= BALANCE_TOL)
 
 
 def reason(post: Any, max_spread: float, steady_reason: str) -> str:
@@ -96,4 +113,4 @@ def reason(post: Any, max_spread: float, steady_reason: str) -> str:
     of = f"of its {n} iterations" if n else "of iterations"
     return (f"LTS mean: inlet flow and force over the last 10 % {of}, spreads "
             f"{post.spreads['mdot_in']:.1e} / {post.spreads['force']:.1e} <= "
-            f"{max_spread:g} (steady run: {steady_reason})")
+            f"{max_spread:g}, in/out {balance(post):.1e} (steady run: {steady_reason})")

@@ -82,6 +82,8 @@ class CasePost:
         Inlet mass flow and force averaged over that window (the flatness criterion's,
         :func:`rom.cfd.convergence.flatness_tail`) [kg/s], [N]; the LTS-mean rule's
         values (:mod:`rom.cfd.lts_mean`).
+    mdot_out_tail_kg_s : float
+        Outlet mass flow averaged over the same window [kg/s]: the rule's balance.
     """
 
     converged: bool
@@ -98,6 +100,7 @@ class CasePost:
     spreads: dict[str, float] = field(default_factory=dict)
     mdot_in_tail_kg_s: float = math.nan
     force_tail_n: float = math.nan
+    mdot_out_tail_kg_s: float = math.nan
 
 
 def read_reed_faces(case_dir: Path, field: str = "p") -> tuple[np.ndarray, np.ndarray] | None:
@@ -268,6 +271,8 @@ def post_process(
     n_f = int(f_tot.shape[0])
     mdot_in_tail = -float(np.mean(m_in[-window:, 1])) * scale if n_iter else math.nan
     force_tail = float(np.mean(f_tot[-min(window, n_f):, 1])) * scale if n_f else math.nan
+    n_o = int(m_out.shape[0])
+    mdot_out_tail = float(np.mean(m_out[-min(window, n_o):, 1])) * scale if n_o else math.nan
     reasons.extend(crit.reasons)
     if n_iter < 100:
         reasons.append(f"only {n_iter} iterations")
@@ -292,4 +297,5 @@ def post_process(
         spreads=crit.spreads,
         mdot_in_tail_kg_s=mdot_in_tail,
         force_tail_n=force_tail,
+        mdot_out_tail_kg_s=mdot_out_tail,
     )
