@@ -63,7 +63,7 @@ def test_live_flat_needs_the_iterations_and_the_flatness(tmp_path: Path) -> None
     # flat, but the outlet does not carry the inlet's flow: no stop (lts_mean.accepts)
     unbalanced = tmp_path / "unbalanced"
     _monitors(unbalanced, *_history(MIN_ITER_ALLOWED, 0.5 * LIVE_MARGIN * s),
-              outlet_over_inlet=1 + BALANCE_TOL)
+              outlet_over_inlet=1 + 0.5 * (1 + LIVE_MARGIN) * BALANCE_TOL)  # in the margin
     assert not live_flat(unbalanced, min_iterations=MIN_ITER_ALLOWED, max_spread=s)
 
 

@@ -178,7 +178,7 @@ def test_post_processing_gives_the_flatness_windows_means(tmp_path: Path) -> Non
     phi = np.where(it > 90, -1e-6 * (1 + 1e-3 * np.sin(it)), -5e-6)  # inlet: negative flux
     fy = np.where(it > 90, 0.02 * (1 + 2e-3 * np.cos(it)), 0.5)
     pp = tmp_path / "postProcessing"
-    for name, sign in (("mdotIn", 1.0), ("mdotOut", -1.0)):
+    for name, sign in (("mdotIn", 1.0), ("mdotOut", -1.002)):  # the outlet: 0.2 % more
         _series(pp / name / "0" / "surfaceFieldValue.dat",
                 [f"{i}\t{float(sign * p)!r}\n" for i, p in zip(it, phi, strict=True)])
     for name in ("reedForces", "reedLowerForces"):
@@ -191,6 +191,10 @@ def test_post_processing_gives_the_flatness_windows_means(tmp_path: Path) -> Non
     assert post.mdot_in_tail_kg_s == pytest.approx(-float(np.mean(phi[-10:])) * scale,
                                                    rel=1e-12)
     assert post.force_tail_n == pytest.approx(float(np.mean(fy[-10:])) * scale, rel=1e-12)
+    # the outlet's window mean, positive (it leaves), over the same last tenth
+    assert post.mdot_out_tail_kg_s == pytest.approx(
+        1.002 * float(np.mean(-phi[-10:])) * scale, rel=1e-12)
+    assert lts_mean.balance(post) == pytest.approx(2e-3, rel=1e-9)
     assert post.spreads["mdot_in"] < 3e-3 and post.spreads["force"] < 5e-3
     assert not post.converged  # no residuals in the log: the rule is what could accept it
 

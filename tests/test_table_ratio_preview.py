@@ -18,11 +18,14 @@ def test_ratio_where_the_partial_table_converged_and_one_elsewhere(tmp_path: Pat
     disk = read_table(DISK)
     conv = np.zeros_like(disk.converged)
     conv[-1, 1:] = True  # the largest lift, every dp but the lowest
-    part = replace(disk, c_pv=disk.c_pv * 0.8, alpha=disk.alpha * 1.05, converged=conv)
+    # the unconverged points hold other values (0.5 x): a ratio must never come from them
+    part = replace(disk, c_pv=np.where(conv, disk.c_pv * 0.8, disk.c_pv * 0.5),
+                   alpha=np.where(conv, disk.alpha * 1.05, disk.alpha * 0.5), converged=conv)
     k_c = tool.ratio_grid(disk, part, "c_pv")
     k_a = tool.ratio_grid(disk, part, "alpha")
     np.testing.assert_allclose(k_c[-1, 1:], 0.8, rtol=1e-12)
     np.testing.assert_allclose(k_a[-1, 1:], 1.05, rtol=1e-12)
-    # the row's unconverged lowest level takes its nearest converged level's ratio
-    assert k_c[-1, 0] == k_c[-1, 1]
+    # the row's unconverged lowest level takes its nearest converged level's ratio: the
+    # 3D value there against the disk's at that level
+    assert k_c[-1, 0] == disk.c_pv[-1, 1] * 0.8 / disk.c_pv[-1, 1]
     np.testing.assert_array_equal(k_c[:-1], 1.0)

@@ -25,23 +25,46 @@ common=(--case flapper3d --set valve.bore_diameter_m=3.8e-3
         --lts-mean-max-spread 0.01 --lts-mean-min-iter 1000 --timeout 172800 --retry-failed
         --name reference_valve_flapper3d)
 mkdir -p "$work"
+# restore once, before anything runs: the table's own restore then finds every saved case
+# in place and cannot write a saved result back into a study case that is being rerun
+python -c "import sys; from pathlib import Path; from rom.cfd.batch.persist import \
+restore_results as r; s = Path(sys.argv[1]); print('restored', r(s, Path(sys.argv[2])) \
+if s.is_dir() else 0, 'saved case(s)')" "$saved" "$work/reference_valve_flapper3d" || exit 1
 study() {
+  local rc worst=0 res
   for res in 0.707 0.5; do
     echo "=== $(date -u) mesh study $res"
     nice -n 5 python -m rom.cli tables build "${common[@]}" --jobs 1 --resolution "$res" \
       --out "$work/study_$res.h5" --work "$work/reference_valve_flapper3d/mesh_res$res" \
       --save-results "$saved/mesh_res$res"
-    echo "=== $(date -u) mesh study $res end rc=$?"
+    rc=$?
+    echo "=== $(date -u) mesh study $res end rc=$rc"
+    [ "$rc" = 0 ] || worst=$rc
   done
+  return "$worst"
 }
 echo "=== $(date -u) code $(git -C "$here" rev-parse --short HEAD), work $work"
-if [ "${STUDY:-1}" != 0 ]; then study & fi
+log="$work/table.log"
+: > "$log"
 python -m rom.cli tables build "${common[@]}" --jobs "${JOBS:-2}" \
   --out "$work/reference_valve_flapper3d.h5" --work "$work/reference_valve_flapper3d" \
-  --save-results "$saved"
-echo "=== $(date -u) table end rc=$?"
-wait
-# the table with its mesh uncertainty, from what the three batches hold (runs nothing)
+  --save-results "$saved" > >(tee -a "$log") 2>&1 &
+table_pid=$!
+study_rc=0
+if [ "${STUDY:-1}" != 0 ]; then
+  # the study starts once the table's own restore is done (its progress bar is up)
+  for _ in $(seq 600); do grep -q "CFD cases" "$log" && break; sleep 1; done
+  study
+  study_rc=$?
+fi
+wait "$table_pid"
+table_rc=$?
+echo "=== $(date -u) table end rc=$table_rc"
+# the table with its mesh uncertainty, from what the three batches hold (runs nothing;
+# also after a batch ended with unconverged points, which exits 1: the table says which)
 python -m rom.cli tables build "${common[@]}" --mesh-study 0.707,0.5 --assemble-only \
   --out "$work/reference_valve_flapper3d_uncertainty.h5" \
   --work "$work/reference_valve_flapper3d" --save-results "$saved"
+assemble_rc=$?
+echo "=== $(date -u) table rc=$table_rc, study rc=$study_rc, assembly rc=$assemble_rc"
+[ "$table_rc" = 0 ] && [ "$study_rc" = 0 ] && [ "$assemble_rc" = 0 ]
