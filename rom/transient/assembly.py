@@ -258,5 +258,17 @@ def assemble_from(scene: Scene, resources: SceneResources, st_: Structure, gas: 
     # only sets where a value counts as subnormal (expint.FLUSH_REL times it).
     atol = np.concatenate([atol_q, atol_qd, atol_r, atol_rd, atol_rig,
                            a_lift / comp_seat, a_lift / comp_ret, np.ones(ly.N_ENERGY)])
-    return Assembled(scene, st_, table, gas, fluid, par, st, fl, gs, src, y0, atol,
+    return Assembled(scene, st_, table, gas, fluid, par, kernel_arrays(st), kernel_arrays(fl),
+                     kernel_arrays(gs), kernel_arrays(src), y0, atol,
                      resources.table_mismatches)
+
+
+def kernel_arrays(arrays: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    """The kernel's input arrays, each C-contiguous and writable (copied where not).
+
+    numba types an array by its layout and whether it is read-only, and compiles (and
+    caches) one specialisation per type: an array read-only on a setup-cache miss (a
+    table's grid) and writable on a hit made the second run of a fresh install compile
+    the kernel again (34 s after the first run's 80 s).
+    """
+    return tuple(np.require(a, requirements=("C", "W")) for a in arrays)
