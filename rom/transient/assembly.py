@@ -211,12 +211,12 @@ def assemble_from(scene: Scene, resources: SceneResources, st_: Structure, gas: 
             r0.m_line_kg, r0.m_chamber_kg, r0.u_line_j, r0.u_chamber_j)
     else:  # unused by the kernel without a rig; numba still needs arrays of the right rank
         vg = (np.zeros(2), np.zeros(2), np.zeros((2, 2)), np.zeros((2, 2)))
-    c64 = np.ascontiguousarray
-    st = (c64(omega_r), zeta_r, c64(omega_t), zeta_t, c64(st_.phi_contact), c64(st_.phi_bore),
-          c64(st_.phi_tip), c64(st_.psi_contact), c64(st_.psi_bore), k_seat, k_ret, gap,
-          c_seat, c_ret, a_seat, a_ret, area_seat, area_ret)
-    fl = (fluid.lift_grid_m, fluid.dp_grid_pa, c64(fluid.modal_load), c64(fluid.cd_nozzle),
-          c64(fluid.alpha), c64(fluid.force_per_pa))
+    # kernel_arrays (below) makes each C-contiguous and writable
+    st = (omega_r, zeta_r, omega_t, zeta_t, st_.phi_contact, st_.phi_bore, st_.phi_tip,
+          st_.psi_contact, st_.psi_bore, k_seat, k_ret, gap, c_seat, c_ret, a_seat, a_ret,
+          area_seat, area_ret)
+    fl = (fluid.lift_grid_m, fluid.dp_grid_pa, fluid.modal_load, fluid.cd_nozzle, fluid.alpha,
+          fluid.force_per_pa)
     gs = (np.array(gas.log_p_grid), np.array(gas.pr_grid), np.array(gas.G_nozzle),
           np.array(gas.G_published), np.array(gas.rho_grid), np.array(gas.p_of_rho),
           *(np.array(a) for a in vg))
