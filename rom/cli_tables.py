@@ -7,6 +7,7 @@ commands; nothing heavy is imported until a command runs.
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 
@@ -73,7 +74,15 @@ def cmd_tables_build(args: argparse.Namespace) -> int:
     if built.mesh_study:
         print(f"  mesh uncertainty of alpha and c_pv at {built.n_with_uncertainty} of "
               f"{built.n_converged} converged points (flapper tables show for the methods)")
-    return 0 if built.n_converged == built.n_points else 1
+    if built.save_error:
+        print(f"flapper: error: --save-results {args.save_results}: the last save failed "
+              f"({built.save_error}); the table is written, the saved results are not up to "
+              "date", file=sys.stderr)
+    missing = sum(built.n_points - n for n in built.study_converged)
+    if missing:
+        print(f"  {missing} mesh-study point(s) not converged: no uncertainty from them")
+    ok = built.n_converged == built.n_points and not missing and not built.save_error
+    return 0 if ok else 1
 
 
 def _tables_build_args(t: argparse.ArgumentParser) -> None:

@@ -874,3 +874,69 @@ def test_a_failing_save_warns_and_the_batch_goes_on(tmp_path, monkeypatch, capsy
     assert built.n_converged == 2
     err = capsys.readouterr().err
     assert err.count("warning: --save-results") == 2 and "No space left on device" in err
+    assert built.save_error.startswith("OSError") and "No space left" in built.save_error
+
+
+def test_the_cli_exits_1_when_the_last_save_failed(tmp_path, monkeypatch, capsys):
+    """The table is written, but a batch whose saved results are not up to date did not
+    succeed: exit 1 and say so (it exited 0 with a warning per case before)."""
+    import rom.cfd.batch.build as build_mod
+    from rom.cli import main
+
+    FakeFoam().install(monkeypatch)
+
+    def broken(work_dir, dest):
+        raise OSError(30, "Read-only file system")
+
+    monkeypatch.setattr(build_mod, "persist_results", broken)
+    rc = main(["tables", "build", "--lifts", "1e-4", "--dp", "3e4", "--work", str(tmp_path / "w"),
+               "--out", str(tmp_path / "t.h5"), "--save-results", str(tmp_path / "saved")])
+    assert rc == 1 and (tmp_path / "t.h5").is_file()
+    err = capsys.readouterr().err
+    assert "the last save failed" in err and "Read-only file system" in err
+
+
+def test_restore_leaves_a_case_folder_without_a_result_alone(tmp_path, monkeypatch):
+    """A case folder here without a result (a run killed, or a retry's new attempt) holds
+    that run's fields: the saved record of an earlier run is not put beside them (it
+    was, and the point then counted as finished on fields it never had); the case runs
+    again, and kept_here names it."""
+    from rom.cfd.batch.persist import kept_here, restore_results, save_results
+
+    fake = FakeFoam()
+    fake.install(monkeypatch)
+    lifts, dps = [1e-4], [3e4, 6e4]
+    run_batch(_case, lifts, dps, tmp_path / "a", progress=False)
+    save_results(tmp_path / "a", tmp_path / "saved")
+    (tmp_path / "b" / "L00_dp01" / "100").mkdir(parents=True)  # a killed run's fields
+    assert kept_here(tmp_path / "saved", tmp_path / "b") == ["L00_dp01"]
+    assert restore_results(tmp_path / "saved", tmp_path / "b") == 1
+    assert read_result(tmp_path / "b" / "L00_dp00") is not None
+    assert not (tmp_path / "b" / "L00_dp01" / "result.json").exists()
+    fake.calls.clear()
+    run_batch(_case, lifts, dps, tmp_path / "b", progress=False)
+    assert [n for n, _ in fake.calls] == ["L00_dp01"]
+
+
+def test_an_unreadable_result_is_named_and_the_others_are_copied(tmp_path, monkeypatch):
+    """A result.json that is not JSON (a merge conflict in the saved folder) stopped every
+    save and restore with a bare JSONDecodeError naming no file; now the others are
+    copied, then a BatchError names the file."""
+    from rom.cfd.batch.persist import restore_results, save_results
+
+    FakeFoam().install(monkeypatch)
+    run_batch(_case, [1e-4], [3e4, 6e4], tmp_path / "a", progress=False)
+    save_results(tmp_path / "a", tmp_path / "saved")
+    bad = tmp_path / "saved" / "L00_dp01" / "result.json"
+    bad.write_text("<<<<<<< HEAD\n{}\n=======\n")
+    with pytest.raises(BatchError, match=r"restored 1 result.*L00_dp01/result.json: not a "
+                                         r"readable result"):
+        restore_results(tmp_path / "saved", tmp_path / "b")
+    assert read_result(tmp_path / "b" / "L00_dp00") is not None
+    (tmp_path / "a" / "L00_dp00" / "result.json").write_text("{")
+    # the good L00_dp01 replaces the damaged saved copy; the damaged work result is named
+    with pytest.raises(BatchError, match=r"saved 1 changed.*L00_dp00/result.json"):
+        save_results(tmp_path / "a", tmp_path / "saved")
+    assert read_result(bad.parent) == read_result(tmp_path / "a" / "L00_dp01")
+    with pytest.raises(BatchError, match="L00_dp00/result.json: not a readable result"):
+        read_result(tmp_path / "a" / "L00_dp00")

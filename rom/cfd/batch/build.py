@@ -28,7 +28,7 @@ from rom.cfd.batch.options import (
     check_timeout,
     levels_of,
 )
-from rom.cfd.batch.persist import restore_results
+from rom.cfd.batch.persist import kept_here, restore_results
 from rom.cfd.batch.persist import save_results as persist_results
 from rom.cfd.batch.records import BatchError, CaseResult
 from rom.cfd.batch.scheduler import run_batch
@@ -81,6 +81,9 @@ class BuiltTable:
         Per study mesh: converged points, solver time [core-h] and logged CPU [h].
     n_with_uncertainty : int
         Points with a mesh-uncertainty estimate of both alpha and c_pv.
+    save_error : str
+        Why the batch's last save to ``save_results`` failed ("" if it did not, or
+        without saving): the table is written, the saved copy is not up to date.
     """
 
     table_path: Path
@@ -97,6 +100,7 @@ class BuiltTable:
     study_core_hours: tuple[float, ...] = ()
     study_cpu_hours: tuple[float, ...] = ()
     n_with_uncertainty: int = 0
+    save_error: str = ""
 
     @property
     def all_converged(self) -> bool:
@@ -309,16 +313,27 @@ max_co, cold_start_max_co, n_outer_correctors, wall_function
     saved = None if save_results is None else Path(save_results)
     if saved is not None and saved.is_dir():
         n = restore_results(saved, work_dir)
-        print(f"restored {n} finished case(s) from {saved}", flush=True)
+        kept = kept_here(saved, work_dir)
+        print(f"restored {n} finished case(s) from {saved}" + (
+            f"; {len(kept)} not, their case folders here have no result and run again "
+            f"({', '.join(kept[:6])}{' ...' if len(kept) > 6 else ''})" if kept else ""),
+            flush=True)
+    elif saved is not None:
+        print(f"restored nothing: no folder {saved} yet (the first save creates it)",
+              flush=True)
+    save_error = ""
 
     def save() -> None:
+        nonlocal save_error
         if saved is None or assemble_only:
             return
         try:
             persist_results(work_dir, saved)
+            save_error = ""
         except (OSError, ValueError) as exc:  # the batch goes on; the next save retries
-            print(f"warning: --save-results {saved}: results not saved "
-                  f"({type(exc).__name__}: {exc})", file=sys.stderr, flush=True)
+            save_error = f"{type(exc).__name__}: {exc}"
+            print(f"warning: --save-results {saved}: results not saved ({save_error})",
+                  file=sys.stderr, flush=True)
 
     def batch(mk: CaseFactory, folder: Path) -> list[list[CaseResult]]:
         return run_batch(mk, lifts_m, dps_pa, folder, jobs=jobs, n_procs=n_procs,
@@ -359,4 +374,4 @@ max_co, cold_start_max_co, n_outer_correctors, wall_function
                       study_core_hours=tuple(core_hours(r) for _, _, r in done),
                       study_cpu_hours=tuple(logged_cpu_hours(mesh_study_dir(work_dir, r),
                                                              n_procs) for r, _, _ in done),
-                      n_with_uncertainty=n_unc)
+                      n_with_uncertainty=n_unc, save_error=save_error)

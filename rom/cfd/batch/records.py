@@ -8,10 +8,9 @@ Layout of a batch work folder (default ``runs/<table name>/``)::
     L00_dp00.unconverged, L00_dp00.unconverged.2, ...
                          earlier attempts of a retried case (never removed)
 
-A case's outcome is a :class:`CaseStatus`; ``reason`` says in words why.  Results written
-before the status was recorded get it from their reason (:func:`legacy_status`), and
-provenance texts in an earlier wording are read in today's (:func:`current_provenance`),
-so old batches resume unchanged.
+A case's outcome is a :class:`CaseStatus`; ``reason`` says in words why.  Older results
+get their status from their reason (:func:`legacy_status`) and their provenance in
+today's wording (:func:`current_provenance`), so old batches resume unchanged.
 """
 
 from __future__ import annotations
@@ -214,14 +213,16 @@ def case_name(i: int, j: int) -> str:
 
 def read_result(case_dir: Path) -> CaseResult | None:
     """The :class:`CaseResult` in ``case_dir/result.json``; None if there is none, or it
-    is of an older layout missing fields (the case is then rerun)."""
+    is of an older layout missing fields (the case is then rerun); BatchError if not JSON."""
     f = case_dir / "result.json"
     if not f.exists():
         return None
-    record = json.loads(f.read_text())
     known = {fl.name for fl in fields(CaseResult)}
     try:
-        return CaseResult(**{k: v for k, v in record.items() if k in known})
+        return CaseResult(**{k: v for k, v in json.loads(f.read_text()).items() if k in known})
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise BatchError(f"{f}: not a readable result ({exc}); repair it, or delete it "
+                         "to run the case again") from None
     except TypeError:
         return None
 
@@ -284,10 +285,9 @@ def case_provenance(case: CfdCase) -> str:
 
 
 _LEGACY_PROVENANCE: tuple[tuple[str, str], ...] = (
-    # flapper3d, until the package restructure (rom.statics -> rom.structure.statics)
-    ("with rigid retainer contact (rom.statics.shape_at_lift)",
-     "with rigid retainer contact"),
-    # flapper3d, from the restructure until the note lost its module path
+    # flapper3d, until the package restructure (rom.statics -> rom.structure.statics), then
+    # until the note lost its module path
+    ("with rigid retainer contact (rom.statics.shape_at_lift)", "with rigid retainer contact"),
     ("with rigid retainer contact (rom.structure.statics.shape_at_lift)",
      "with rigid retainer contact"),
 )
