@@ -127,6 +127,19 @@ def test_a_diverging_run_fails_at_the_lift_bound() -> None:
     assert 0.0 < t_reached < 0.05
 
 
+def test_a_last_interval_short_by_round_off_is_sampled_at_the_end() -> None:
+    """0.01 s / 3.33333333334e-5 s is 300 intervals less 6e-10 of one, which the sample
+    count takes as 300: the last sample lay 2e-14 s past the run's end, where no step
+    reached, and stayed zeros (lift 0, mass 0: the summary's total mass was 0 g) in a
+    run that exited 0. It is taken at the end now, the time no step passes."""
+    res = simulate(load_scene("free-oscillation", {"initial.bore_lift_m": 1e-5,
+                                                   "run.duration_s": 0.01,
+                                                   "run.output_interval_s": 3.33333333334e-5}))
+    assert res.t_s.size == 301 and res.t_s[-1] == 0.01
+    # an undamped-ish free oscillation of 10 um never passes exactly through 0 at a sample
+    assert res.lift_m[-1] != 0.0 and abs(res.lift_m[-1]) <= 1.01e-5
+
+
 def test_non_finite_loads_say_so() -> None:
     asm = assemble(load_scene(None, {"run.duration_s": 0.002}))
     with pytest.raises(SolveFailed) as exc:

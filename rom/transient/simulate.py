@@ -122,6 +122,10 @@ def _check_solved(scene: Scene, t: np.ndarray, y: np.ndarray, aux: np.ndarray,
             f"(by {float(stats[ly.S_RIGOUT]):.3g} grid cells; rom.flow.volume_gas): the line "
             f"or chamber became colder, hotter or denser than the rig model covers. Check "
             f"source.line_volume_m3, source.chamber_volume_m3 and the valve areas")
+    # a sample no step reached holds zeros, not a solution
+    if t.size and t[-1] - t_end > 1e-9 * scene.run.output_interval_s:
+        raise SolveFailed(f"{where}, but its last sample is at t = {float(t[-1]):.17g} s, "
+                          "after it: no solution there (a kernel defect; please report it)")
     bad_y = ~np.isfinite(y).all(axis=1)
     bad_aux = ~np.isfinite(aux).all(axis=1)
     bad = bad_y | bad_aux
