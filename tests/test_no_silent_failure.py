@@ -332,3 +332,20 @@ def test_the_cli_refuses_a_start_inside_a_contact_before_running(tmp_path, capsy
     assert "running" not in captured.out  # refused by the check before the run
     assert "initial.bore_lift_m = 0.0004 starts the reed inside a contact" in captured.err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("model", ["modal", "1d"])
+def test_a_test_rig_beyond_the_tables_dp_fails_unless_extrapolation_is_allowed(model: str
+                                                                                ) -> None:
+    """tables.extrapolate = false refuses coefficients held at the table edge: a prescribed
+    or surge source is refused before it runs; a test rig's dp is known only after, and
+    its run went on, printed a note and exited 0 (review finding). At 300 bar the rig
+    reaches about 10 bar in 10 ms, beyond the shipped table's 9 bar."""
+    over = {"source.test_pressure_bar": 300.0, "run.duration_s": 0.01,
+            "fidelity.model": model}
+    with pytest.raises(SolveFailed, match=r"beyond the table's highest dp level .* "
+                                          r"tables.extrapolate = false"):
+        simulate(load_scene(None, over))
+    res = simulate(load_scene(None, {**over, "tables.extrapolate": True}))
+    assert res.stats["extrapolation"]["dp_high"]["count"] > 0
+    assert res.dp_pa.max() > res.stats["extrapolation"]["dp_high"]["table_limit"]

@@ -54,7 +54,11 @@ from rom.transient.contact import (
     squeeze_film_areas,
     squeeze_film_coefficients,
 )
-from rom.transient.extrapolation import extrapolation_notes, sampled_extrapolation
+from rom.transient.extrapolation import (
+    extrapolation_notes,
+    refuse_unallowed,
+    sampled_extrapolation,
+)
 from rom.transient.initial_contact import check_initial_lift_1d
 from rom.transient.inputs import check_scene_resources, scene_gas_tables
 from rom.transient.lookup import bilinear_lookup
@@ -354,6 +358,8 @@ def simulate_1d(scene: Scene) -> Result:
     seat = prm.seat_stiffness > 0.0
     impacts = int(np.sum(np.diff((col("x") < 0).astype(int)) == 1)) if seat else 0
     extrapolation = sampled_extrapolation(col("x"), col("dp"), lg, dg)
+    refuse_unallowed(extrapolation, extrapolate=scene.tables.extrapolate,
+                     source_kind=scene.source.kind, where=where)
     impacts_r = int(np.sum(np.diff((col("x") >= prm.x_max_m).astype(int)) == 1))
     energy = energy1d.energy_balance_1d(prm, k_linear, sol.y, np.array([col("k_fs"), col("k_fr")]),
                                         steps=np.array(steps).T)

@@ -135,8 +135,9 @@ class TablesSection:
     extrapolate: bool = _f(False, "allow a source pressure beyond the table's dp range, with "
                            "the coefficients held at the table edge (every extrapolation is "
                            "recorded in the result); false: such a scene is refused before it "
-                           "runs. A pressure beyond the fluid's equation of state is always "
-                           "refused")
+                           "runs (a test rig, whose dp is known only once it ran: its run "
+                           "fails where the dp goes beyond). A pressure beyond the fluid's "
+                           "equation of state is always refused")
     accept_mismatch: bool = _f(False, "run although the table was built for another gas, "
                                "temperature, back pressure or valve geometry (the mismatches "
                                "are recorded in the result); false: refused")

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from rom.errors import SolveFailed
 from rom.transient.lookup import table_excess
 
 BOUND_UNITS = {"lift_low": "m", "lift_high": "m", "dp_high": "Pa"}
@@ -72,3 +73,23 @@ def extrapolation_notes(record: dict[str, dict[str, Any]], counted: str) -> list
     return [f"{_BOUND_TEXT[name]} {r['table_limit']:.6g} {r['unit']} by up to "
             f"{r['max_excess']:.3g} {r['unit']} ({counted}: {r['count']}; coefficients "
             "held at the table edge)" for name, r in record.items()]
+
+
+def refuse_unallowed(record: dict[str, dict[str, Any]], *, extrapolate: bool, source_kind: str,
+                     where: str) -> None:
+    """Raise SolveFailed where a test-rig run went beyond the table's dp range although
+    ``tables.extrapolate`` is false.
+
+    A prescribed or surge source's pressures are known before the run and refused then
+    (:func:`rom.transient.inputs.check_scene_resources`); the rig's dp is the run's own
+    outcome, so it is checked here, after it.
+    """
+    r = record.get("dp_high")
+    if extrapolate or source_kind != "test_rig" or r is None:
+        return
+    raise SolveFailed(
+        f"{where}: the test rig's |dp| went beyond the table's highest dp level "
+        f"{r['table_limit']:.6g} Pa by up to {r['max_excess']:.3g} Pa ({r['count']} "
+        "steps or samples), and tables.extrapolate = false refuses coefficients held at the "
+        "table edge: use a table that covers the dp, lower source.test_pressure_bar, or "
+        "set tables.extrapolate = true")

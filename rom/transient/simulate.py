@@ -27,7 +27,11 @@ from rom.transient.budget import (
     contact_frequency_rad_s,
     lift_bound_m,
 )
-from rom.transient.extrapolation import extrapolation_notes, extrapolation_record
+from rom.transient.extrapolation import (
+    extrapolation_notes,
+    extrapolation_record,
+    refuse_unallowed,
+)
 
 _KEYS_TO_CHANGE = ("run.rtol or run.atol_lift_m (the tolerances), run.max_step_s (a smaller "
                    "largest step), contact.stiffness_n_m25 (a softer contact makes a less "
@@ -255,6 +259,8 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
          "dp_high": float(stats[ly.S_DP_ABOVE_MAX])},
         {"lift_low": float(lift_grid[0]), "lift_high": float(lift_grid[-1]),
          "dp_high": float(dp_grid[-1])})
+    refuse_unallowed(extrapolation, extrapolate=sc.tables.extrapolate,
+                     source_kind=sc.source.kind, where=f"modal ROM ({sc.name})")
     return Result(
         scene=sc, model="modal", t_s=t, lift_m=aux[:, ly.A_LIFT], tip_lift_m=aux[:, ly.A_TIP],
         retainer_deflection_m=aux[:, ly.A_RETB], p0_pa=aux[:, ly.A_P0], dp_pa=aux[:, ly.A_DP],
