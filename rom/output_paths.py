@@ -59,6 +59,32 @@ def default_out_dir(scene_name: str,
     return DEFAULT_OUT_ROOT / f"{scene_name}+{slug}"
 
 
+RUN_OUTPUTS = ("result.h5", "summary.json", SCENE_RECORD, "uncertainty.json",
+               "uncertainty/table_*.h5", "lift_pressure.png", "mass_flow.png", "frequency.png",
+               "deflection.pvd", "deflection/deflection_*.vtu")
+"""What a run writes into its folder (``rom.api.run``, ``rom.results.plots.plot_result``,
+``rom.results.vtk.write_vtk_series``, ``rom.api.run_uncertainty``), as glob patterns."""
+
+
+def clear_run_outputs(out_dir: Path) -> list[Path]:
+    """Remove the files of :data:`RUN_OUTPUTS` from ``out_dir`` (and their emptied
+    sub-folders); returns them. Called once a run has succeeded, before it writes: the
+    folder then holds this run's files only, never another scene's plots or uncertainty
+    band beside them (``--overwrite``), nor a band of an earlier run whose shifted runs
+    this one did not finish. Other files are left alone."""
+    gone = []
+    for pattern in RUN_OUTPUTS:
+        for f in sorted(out_dir.glob(pattern)):
+            if f.is_file():
+                f.unlink()
+                gone.append(f)
+    for sub in ("uncertainty", "deflection"):
+        d = out_dir / sub
+        if d.is_dir() and not any(d.iterdir()):
+            d.rmdir()
+    return gone
+
+
 def scene_record(scene: Scene) -> dict[str, Any]:
     """The resolved scene as plain JSON data (what ``scene.json`` holds)."""
     return json.loads(json.dumps(scene.to_dict(), default=str))

@@ -170,3 +170,26 @@ def test_uncertainty_json_keys(tmp_path: Path) -> None:
     assert set(rec["outputs"]) == {"max_lift_m", "peak_mdot_kg_s", "max_dp_pa"}
     assert rec["opening_intervals"][0]["n_runs"] == 9
     json.dumps(rec, allow_nan=False)
+
+
+def test_a_run_leaves_no_earlier_runs_files_beside_its_own(tmp_path) -> None:
+    """Every file a run with plots, VTK and --uncertainty writes is one of RUN_OUTPUTS,
+    and the next run into the folder (another scene, --overwrite, no plots) removes
+    them: the band of 60 bar stayed beside a 10 bar result before (review finding).
+    A file a run does not write is left alone."""
+    from rom import api
+    from rom.output_paths import RUN_OUTPUTS
+
+    out = tmp_path / "o"
+    (out / "notes.txt").parent.mkdir(parents=True)
+    (out / "notes.txt").write_text("mine")
+    done = api.run_uncertainty("discharge-60bar", overrides={"run.duration_s": 0.002},
+                               out=out, plots=True, vtk=True)
+    written = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()}
+    assert {"uncertainty.json", "lift_pressure.png", "deflection.pvd"} <= written
+    assert all(any(Path(w).match(pat) for pat in RUN_OUTPUTS) for w in written - {"notes.txt"})
+    assert all(f.is_file() for f in done.files)
+    api.run("discharge-10bar", overrides={"run.duration_s": 0.002}, out=out, plots=False,
+            overwrite=True)
+    left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
+    assert left == ["notes.txt", "result.h5", "scene.json", "summary.json"]
