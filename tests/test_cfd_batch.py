@@ -940,3 +940,33 @@ def test_an_unreadable_result_is_named_and_the_others_are_copied(tmp_path, monke
     assert read_result(bad.parent) == read_result(tmp_path / "a" / "L00_dp01")
     with pytest.raises(BatchError, match="L00_dp00/result.json: not a readable result"):
         read_result(tmp_path / "a" / "L00_dp00")
+
+
+def test_a_resumed_batch_refuses_results_of_another_geometry_or_gas(tmp_path, monkeypatch):
+    """The provenance holds the numerical settings only: the same command with another bore
+    (the default work folder is named after the scene, which the override does not change)
+    reused the other valve's results (review finding). The identity of geometry and gas is
+    recorded and compared; a result recorded before it existed is reused as before."""
+    import json
+
+    FakeFoam().install(monkeypatch)
+
+    def valve(bore_m, p1_pa=101325.0):
+        def mk(lift, dp):
+            return SimpleNamespace(lift_m=lift, dp_pa=dp, n_pressure_samples=51,
+                                   render=lambda d: d.mkdir(parents=True), fluid="Nitrogen",
+                                   T0_K=293.15, p1_pa=p1_pa,
+                                   geometry=lambda: {"bore_diameter_m": bore_m})
+        return mk
+
+    run_batch(valve(3.8e-3), [1e-4], [3e4], tmp_path, progress=False)
+    assert read_result(tmp_path / "L00_dp00").identity
+    run_batch(valve(3.8e-3), [1e-4], [3e4], tmp_path, progress=False)  # the same: reused
+    for other in (valve(6e-3), valve(3.8e-3, p1_pa=2e5)):
+        with pytest.raises(BatchError, match="geometry or gas"):
+            run_batch(other, [1e-4], [3e4], tmp_path, progress=False)
+    f = tmp_path / "L00_dp00" / "result.json"
+    record = json.loads(f.read_text())
+    del record["identity"]  # as written before the field existed
+    f.write_text(json.dumps(record))
+    run_batch(valve(6e-3), [1e-4], [3e4], tmp_path, progress=False)

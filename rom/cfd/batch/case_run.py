@@ -25,6 +25,7 @@ import numpy as np
 
 from rom.cfd import lts_mean
 from rom.cfd.averaging import TimeAverage, TimeAveraging, acceptance
+from rom.cfd.batch.identity import case_identity
 from rom.cfd.batch.records import (
     TIME_AVERAGE_DIR,
     CaseResult,
@@ -82,6 +83,7 @@ async def run_one_async(case: CfdCase, case_dir: Path, initial_from: Path | None
         shutil.rmtree(case_dir)
     record: dict[str, Any] = {
         "kind": getattr(case, "kind", ""), "provenance": case_provenance(case),
+        "identity": case_identity(case),
         "initial_from": start_name(initial_from), "n_procs": n_procs,
         "tried_from": list(tried_from)}
     try:

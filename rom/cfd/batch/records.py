@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from rom.atomic import atomic_path
+from rom.cfd.batch.identity import case_identity
 from rom.cfd.kind import CfdCase
 
 __all__ = [
@@ -173,6 +174,8 @@ class CaseResult:
     continues (:mod:`rom.cfd.batch.extension`); "" if none."""
     lts_mean: bool = False
     """The point's values are its steady run's means (:data:`CaseStatus.LTS_MEAN`)."""
+    identity: str = ""
+    """Geometry and gas (:func:`rom.cfd.batch.identity.case_identity`); "" before it existed."""
 
     def __post_init__(self) -> None:
         if self.status is None:
@@ -319,27 +322,12 @@ def current_provenance(provenance: str) -> str:
 
 def check_result(res: CaseResult, case: CfdCase, case_dir: Path,
                  averaging_label: str = "") -> None:
-    """Refuse to reuse a finished case that belongs to a different batch.
-
-    Parameters
-    ----------
-    res : CaseResult
-        The finished case's record.
-    case : CfdCase
-        The case this batch would run there.
-    case_dir : Path
-        Its folder (for the message).
-    averaging_label : str
-        :meth:`rom.cfd.averaging.TimeAveraging.label` of this batch ("" without).
-
-    Raises
-    ------
-    BatchError
-        If lift, dp, case kind or numerical settings (provenance) differ from ``case``
-        (results written before kind and provenance were recorded are checked on lift
-        and dp only; provenance in an earlier wording is read by
-        :func:`current_provenance`), or if the case was time-averaged with other settings.
-    """
+    """Refuse to reuse the finished case ``res`` (in ``case_dir``) for ``case`` where it
+    belongs to a different batch: BatchError if lift, dp, case kind, numerical settings
+    (provenance, read in today's wording by :func:`current_provenance`), geometry and gas
+    (``identity``) or the time average (``averaging_label``,
+    :meth:`rom.cfd.averaging.TimeAveraging.label`, "" without) differ. What a result
+    recorded before a field existed lacks is not checked."""
     problems = []
     if not math.isclose(res.lift_m, case.lift_m, rel_tol=1e-9):
         problems.append(f"lift {res.lift_m!r} m, this batch {case.lift_m!r} m")
@@ -351,6 +339,8 @@ def check_result(res: CaseResult, case: CfdCase, case_dir: Path,
     ours = case_provenance(case)
     if res.provenance and current_provenance(res.provenance) != current_provenance(ours):
         problems.append(f"settings {res.provenance!r}, this batch {ours!r}")
+    if res.identity and (ident := case_identity(case)) and res.identity != ident:
+        problems.append(f"geometry or gas {res.identity}, this batch {ident}")
     if res.averaging and res.averaging != averaging_label:
         problems.append(f"{res.averaging!r}, this batch {averaging_label or 'no time average'!r}")
     if problems:
