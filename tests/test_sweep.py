@@ -64,6 +64,9 @@ def test_grid_values_are_toml_and_a_mapping_works_too() -> None:
 @pytest.mark.parametrize("item, words", [
     ("reed.thickness_m", "expected KEY=V1,V2"),
     ("reed.thickness_m=", "one or more comma-separated values"),
+    # an empty value was dropped: 30,,60, ran 30 and 60 (review finding)
+    ("source.test_pressure_bar=30,,60", "an empty value between commas"),
+    ("source.test_pressure_bar=30,60,", "an empty value between commas"),
 ])
 def test_a_bad_grid_item_is_refused(item: str, words: str) -> None:
     with pytest.raises(SweepError, match=words):
@@ -93,6 +96,19 @@ def test_list_file_rows_with_grid(tmp_path) -> None:
     assert rows[3].scene.contact.restitution == 0.7
     assert rows[5].scene.run.rtol == 1e-6 and rows[5].scene.description == "a b"
     assert len({r.key for r in rows}) == 6
+
+
+def test_a_key_set_twice_in_a_row_is_refused(tmp_path) -> None:
+    """A list row's key that --grid sets too ran the grid's value; a key twice on one line
+    ran the last (review finding): both are refused, naming the line and the key."""
+    lst = tmp_path / "runs.txt"
+    lst.write_text("reed.thickness_m=2e-4\n")
+    with pytest.raises(SweepError, match="runs.txt:1: reed.thickness_m is set by the list "
+                                         "row and by --grid"):
+        plan_sweep(grid=["reed.thickness_m=3e-4"], list_file=lst)
+    lst.write_text("run.rtol=1e-5 run.rtol=1e-6\n")
+    with pytest.raises(SweepError, match="runs.txt:1: run.rtol is set twice"):
+        read_list_file(lst)
 
 
 def test_the_same_scene_twice_is_refused() -> None:
@@ -221,6 +237,26 @@ def test_resume_after_a_partial_file_runs_only_the_rest(done, tmp_path) -> None:
     for a, b in zip(done.rows, again.rows, strict=True):
         _same_figures(a, b)
     assert not journal_path(out).exists()
+
+
+def test_a_sweep_resumed_after_its_table_changed_is_refused(tmp_path) -> None:
+    """A row's key held the table's path, not its content: after the table was rebuilt
+    in place, a resumed sweep kept the old table's rows and exited 0 (review finding).
+    The key holds the files' content, so the plan is another sweep's and is refused."""
+    import shutil
+
+    from rom.resources import tables_dir
+
+    table = tmp_path / "t.h5"
+    shutil.copy(tables_dir() / "reference_valve_axisymmetric.h5", table)
+    grid = [SHORT, f"tables.file={table}"]
+    out = tmp_path / "s.h5"
+    rom.sweep(grid=grid, out=out, jobs=1, progress=False)
+    assert rom.sweep(grid=grid, out=out, jobs=1, progress=False).n_ran == 0
+    with h5py.File(table, "r+") as f:  # the same file, rebuilt: other values
+        f.attrs["provenance"] = str(f.attrs.get("provenance", "")) + " (rebuilt)"
+    with pytest.raises(SweepError, match="another plan .*a file a scene reads"):
+        rom.sweep(grid=grid, out=out, jobs=1, progress=False)
 
 
 def _add_then_interrupt(add):

@@ -16,6 +16,7 @@ ordered list of those hashes.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -104,8 +105,11 @@ def parse_grid(items: Sequence[str] | Mapping[str, Sequence[Any]] | None
                 raise SweepError(f"--grid {text!r}: expected KEY=V1,V2,..., e.g. "
                                  "source.test_pressure_bar=30,60,120")
             key, raw = text.split("=", 1)
-            values = [parse_override(f"{key}={v}")[1] for v in raw.split(",")
-                      if v.strip() != ""]
+            items_ = raw.split(",")
+            if raw.strip() and any(v.strip() == "" for v in items_):
+                raise SweepError(f"--grid {text!r}: an empty value between commas; allowed "
+                                 "comma-separated values, e.g. 30,60,120")
+            values = [parse_override(f"{key}={v}")[1] for v in items_ if v.strip() != ""]
             pairs.append((key.strip(), values))
     seen: set[str] = set()
     for key, values in pairs:
@@ -150,7 +154,11 @@ def read_list_file(path: str | Path) -> list[RowSpec]:
             cand = p.parent / scene
             if Path(scene).suffix == ".toml" and not Path(scene).is_absolute():
                 scene = str(cand.resolve())
-        rows.append(RowSpec(scene, tuple(parse_override(w) for w in words), f"{p.name}:{n}"))
+        overrides = tuple(parse_override(w) for w in words)
+        twice = sorted({k for k, _ in overrides if [o[0] for o in overrides].count(k) > 1})
+        if twice:
+            raise SweepError(f"{p.name}:{n}: {twice[0]} is set twice; allowed once per line")
+        rows.append(RowSpec(scene, overrides, f"{p.name}:{n}"))
     if not rows:
         raise SweepError(f"--list {str(p)!r}: no rows (one scene or KEY=VALUE set per line)")
     return rows
@@ -163,6 +171,11 @@ def expand(grid: list[tuple[str, list[Any]]], listed: Sequence[RowSpec] | None
     keys = [k for k, _ in grid]
     points = list(itertools.product(*(v for _, v in grid))) if grid else [()]
     out = []
+    for b in bases:
+        both = sorted({k for k, _ in b.overrides} & set(keys))
+        if both:
+            raise SweepError(f"{b.origin}: {both[0]} is set by the list row and by --grid; "
+                             "allowed in one of them")
     for b, point in itertools.product(bases, points):
         where = [b.origin] if b.origin else []
         if grid:
@@ -172,10 +185,37 @@ def expand(grid: list[tuple[str, list[Any]]], listed: Sequence[RowSpec] | None
     return out
 
 
+@functools.lru_cache(maxsize=256)
+def _file_sha256(path: str, mtime_ns: int, size: int) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def input_file_hashes(scene: Scene) -> dict[str, str]:
+    """sha256 of the files the scene reads (its table; a prescribed source's CSV), by key;
+    a file that does not exist is left out (the row's checks refuse it)."""
+    files = {"tables.file": scene.tables_path()}
+    if scene.source.kind == "prescribed":
+        from rom.sources.prescribed import prescribed_csv_path
+
+        files["source.csv"] = prescribed_csv_path(scene)
+    out = {}
+    for key, path in files.items():
+        try:
+            st = path.stat()
+        except OSError:
+            continue
+        out[key] = _file_sha256(str(path.resolve()), st.st_mtime_ns, st.st_size)
+    return out
+
+
 def scene_key(scene: Scene) -> str:
-    """Hash of the complete scene: every key, defaults filled in (16 hex digits)."""
+    """Hash of the complete scene: every key, defaults filled in, and the content of the
+    files it reads (16 hex digits). With the files' content, a sweep resumed after its
+    table was rebuilt in place is another sweep (refused) instead of keeping the old
+    table's rows beside new ones."""
     data = scene.to_dict()
     data["base_dir"] = str(scene.base_dir)
+    data["input_files_sha256"] = input_file_hashes(scene)
     text = json.dumps(data, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
