@@ -255,7 +255,7 @@ def test_a_sweep_resumed_after_its_table_changed_is_refused(tmp_path) -> None:
     assert rom.sweep(grid=grid, out=out, jobs=1, progress=False).n_ran == 0
     with h5py.File(table, "r+") as f:  # the same file, rebuilt: other values
         f.attrs["provenance"] = str(f.attrs.get("provenance", "")) + " (rebuilt)"
-    with pytest.raises(SweepError, match="another plan .*a file a scene reads"):
+    with pytest.raises(SweepError, match="another plan .*a file a scene reads, its table"):
         rom.sweep(grid=grid, out=out, jobs=1, progress=False)
 
 

@@ -209,8 +209,9 @@ def check_plan(path: Path, found: Any, expected: str) -> None:
     if found != expected:
         raise SweepError(
             f"{path} holds a sweep of another plan (fingerprint {found!r}, this one "
-            f"{expected!r}: the grid, the list, a scene or a file a scene reads (its table) changed). A sweep file is only "
-            "resumed by the same sweep; choose another --out, or remove the file (and "
+            f"{expected!r}: the grid, the list, a scene or a file a scene reads, its table, "
+            "changed). A sweep file is only resumed by the same sweep; choose another "
+            "--out, or remove the file (and "
             f"{journal_path(path) if path.suffix != '.jsonl' else path}) to start again")
 
 
