@@ -244,6 +244,8 @@ def run_uncertainty(scene: Scene | str | Path | None = None, *,
 
     sc = as_scene(scene, overrides)
     table = check_uncertainty(sc)
+    # the folder run() would choose for the scene with its overrides (sc has them applied)
+    out = out if out is not None else default_out_dir(sc.name, overrides)
     nominal = run(sc, out=out, plots=plots, vtk=vtk, overwrite=overwrite)
     assert nominal.out_dir is not None
     files = list(nominal.files)

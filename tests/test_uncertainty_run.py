@@ -193,3 +193,15 @@ def test_a_run_leaves_no_earlier_runs_files_beside_its_own(tmp_path) -> None:
             overwrite=True)
     left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
     assert left == ["notes.txt", "result.h5", "scene.json", "summary.json"]
+
+
+def test_run_uncertainty_with_overrides_writes_to_their_folder(tmp_path, monkeypatch) -> None:
+    """Without ``out``, the overrides' own folder (``out/SCENE+KEY=VALUE``), as ``run``
+    chooses: it wrote into the plain scene's ``out/SCENE`` (review finding)."""
+    from rom import api
+
+    monkeypatch.chdir(tmp_path)
+    done = api.run_uncertainty("discharge-60bar", overrides={"run.duration_s": 0.002},
+                               plots=False)
+    assert done.nominal.out_dir == Path("out") / "discharge-60bar+run.duration_s=0.002"
+    assert not (tmp_path / "out" / "discharge-60bar").exists()
