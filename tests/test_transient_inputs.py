@@ -160,6 +160,19 @@ def test_too_many_reed_modes_names_the_key() -> None:
     assert asm.structure.n_reed_modes == n_max
 
 
+def test_too_many_retainer_modes_names_the_key() -> None:
+    """The message named no key ("n_modes=500: allowed 1..48", review finding)."""
+    with pytest.raises(SceneError, match=r"fidelity.retainer_modes = 500: .*retainer.elements "
+                                         r"= 24.*allowed 0 \(all\) or 1 to \d+") as err:
+        check_scene_resources(load_scene(None, {"fidelity.retainer_modes": 500}))
+    n_max = int(re.search(r"1 to (\d+)", str(err.value)).group(1))
+    asm = assemble(load_scene(None, {"fidelity.retainer_modes": n_max}))
+    assert asm.structure.n_retainer_modes == n_max
+    # a rigid retainer has no modes to check
+    check_scene_resources(load_scene(None, {"fidelity.retainer_modes": 500,
+                                            "fidelity.retainer": "rigid"}))
+
+
 # ---------------------------------------------------------------------------
 # the kernel gets the shared parameters
 # ---------------------------------------------------------------------------

@@ -151,7 +151,8 @@ def retainer_thickness(scene: Scene) -> float:
     return float((12.0 * inertia / ret.width_m) ** (1.0 / 3.0))
 
 
-def retainer_body(scene: Scene, n_modes: int | None) -> BeamBody:
+def retainer_mesh(scene: Scene) -> tuple[BeamMesh, np.ndarray]:
+    """The retainer's beam mesh and its clamped DOFs."""
     ret, r = scene.retainer, scene.reed
     t = retainer_thickness(scene)
     s_b = r.free_length_m - 0.5 * r.head_diameter_m
@@ -159,8 +160,12 @@ def retainer_body(scene: Scene, n_modes: int | None) -> BeamBody:
     ei = ret.youngs_modulus_pa * ret.width_m * t**3 / 12.0
     mu = ret.density_kg_m3 * ret.width_m * t
     mesh = BeamMesh(nodes, lambda s: ei + 0.0 * s, lambda s: mu + 0.0 * s)
+    return mesh, clamped_dofs(mesh, ret.land_length_m)
+
+
+def retainer_body(scene: Scene, n_modes: int | None) -> BeamBody:
+    mesh, fixed = retainer_mesh(scene)
     k, m = mesh.matrices()
-    fixed = clamped_dofs(mesh, ret.land_length_m)
     return BeamBody(mesh, k, m, fixed, solve_modes(k, m, fixed, n_modes))
 
 

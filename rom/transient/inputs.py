@@ -21,7 +21,7 @@ from rom.scene import Scene, SceneError
 from rom.sources.arrays import max_source_pressure_pa
 from rom.sources.prescribed import prescribed_csv_path, read_pressure_csv
 from rom.sources.rig import test_pressure_abs_pa
-from rom.structure.bodies import reed_system
+from rom.structure.bodies import reed_system, retainer_mesh
 from rom.tables.table_file import LookupTable, read_table
 
 if TYPE_CHECKING:  # CoolProp and numba come with it: imported only when tables are built
@@ -159,6 +159,20 @@ def _check_reed_modes(scene: Scene) -> None:
             f"or 1 to {n_free}, or more reed.elements")
 
 
+def _check_retainer_modes(scene: Scene) -> None:
+    """Refuse more retainer modes than a flexible retainer's mesh has free DOFs."""
+    n = scene.fidelity.retainer_modes
+    if not scene.retainer.present or scene.fidelity.retainer == "rigid" or n == 0:
+        return
+    mesh, fixed = retainer_mesh(scene)
+    n_free = mesh.n_dof - len(fixed)
+    if n > n_free:
+        raise SceneError(
+            f"fidelity.retainer_modes = {n}: the retainer mesh (retainer.elements = "
+            f"{scene.retainer.elements}) has {n_free} free degrees of freedom; allowed 0 "
+            f"(all) or 1 to {n_free}, or more retainer.elements")
+
+
 def _check_source_range(scene: Scene, table: LookupTable, eos_p_max_pa: float) -> None:
     """Refuse a known source pressure beyond the table's dp levels or the EOS.
 
@@ -201,10 +215,10 @@ def _check_source_range(scene: Scene, table: LookupTable, eos_p_max_pa: float) -
 def check_scene_resources(scene: Scene) -> SceneResources:
     """Check everything a run of the scene reads from outside the scene file.
 
-    The fluid and temperature against CoolProp, ``fidelity.reed_modes`` against
-    the reed mesh, the table against the scene (:func:`load_scene_table`), and a
-    prescribed or surge source against the table's dp range and the equation of
-    state. Builds nothing expensive; call it before announcing a run.
+    The fluid and temperature against CoolProp, ``fidelity.reed_modes`` and
+    ``retainer_modes`` against the meshes, the table against the scene
+    (:func:`load_scene_table`), and a prescribed or surge source against the table's dp
+    range and the equation of state. Builds nothing expensive; call it before announcing a run.
 
     Returns
     -------
@@ -218,6 +232,7 @@ def check_scene_resources(scene: Scene) -> SceneResources:
     """
     eos_p_max_pa = _check_fluid(scene)
     _check_reed_modes(scene)
+    _check_retainer_modes(scene)
     table = load_scene_table(scene)
     _check_source_range(scene, table, eos_p_max_pa)
     return SceneResources(table, tuple(table_scene_mismatches(scene, table)))
