@@ -17,14 +17,13 @@ def _mean(rows: list[dict[str, Any]], key: str) -> float:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from rom.sweeps.runner import check_jobs, plan_sweep, run_rows
+    from rom.sweeps.runner import check_jobs, check_rows, plan_sweep, run_rows
     from rom.sweeps.table import check_out_file
-    from rom.transient.inputs import check_scene_resources
 
     out, _ = check_out_file(args.out)
     jobs = check_jobs(args.jobs)
     rows = plan_sweep(args.scene, grid=args.grid, list_file=args.list)
-    check_scene_resources(rows[0].scene)
+    check_rows(rows)
     if args.scheduler:
         where = f"on the Dask cluster at {args.scheduler}"
         if args.jobs is not None:

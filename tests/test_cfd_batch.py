@@ -970,3 +970,27 @@ def test_a_resumed_batch_refuses_results_of_another_geometry_or_gas(tmp_path, mo
     del record["identity"]  # as written before the field existed
     f.write_text(json.dumps(record))
     run_batch(valve(6e-3), [1e-4], [3e4], tmp_path, progress=False)
+
+
+def test_a_result_renamed_away_during_a_save_is_left_to_the_next_save(tmp_path, monkeypatch):
+    """The table's save also copies the mesh-study folders while their batches run: a
+    study retry renaming its case between the listing and the copy aborted the whole save
+    round with FileNotFoundError (review finding); that one file is left out now, and a
+    save that cannot write still fails."""
+    import rom.cfd.batch.persist as persist
+
+    FakeFoam().install(monkeypatch)
+    run_batch(_case, [1e-4], [3e4, 6e4], tmp_path / "a", progress=False)
+    listed = persist._result_files
+
+    def listing_then_rename(folder):
+        ok, bad = listed(folder)
+        shutil.move(tmp_path / "a" / "L00_dp01", tmp_path / "a" / "L00_dp01.unconverged")
+        return ok, bad
+
+    monkeypatch.setattr(persist, "_result_files", listing_then_rename)
+    assert persist.save_results(tmp_path / "a", tmp_path / "saved") == 1
+    monkeypatch.setattr(persist, "_result_files", listed)
+    (tmp_path / "full").write_text("a file where the saved folder should be")
+    with pytest.raises(OSError):
+        persist.save_results(tmp_path / "a", tmp_path / "full")

@@ -121,6 +121,9 @@ def test_the_same_scene_twice_is_refused() -> None:
                                   "allowed keys in [reed]"]),
     (["run.rtol=1e-5,0.5"], ["sweep row 1", "run.rtol = 0.5", "allowed <= 0.1"]),
     (["fidelity.model=modal,3d"], ["sweep row 1", "fidelity.model = '3d'", "modal | 1d"]),
+    # a resource check (the mesh's modes) past the first row: it ran and failed there
+    (["fidelity.reed_modes=4,500"], ["sweep row 1", "fidelity.reed_modes = 500",
+                                     "allowed 0 (all) or 1 to"]),
 ])
 def test_a_bad_key_or_value_fails_before_anything_runs(tmp_path, grid, words) -> None:
     out = tmp_path / "s.h5"

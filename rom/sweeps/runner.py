@@ -106,6 +106,29 @@ def check_jobs(jobs: int | None) -> int:
     return jobs
 
 
+def check_rows(rows: Sequence[SweepRow]) -> None:
+    """What ``rom.api.check_scene`` checks (table, fluid, modes, source range), for every
+    row before anything runs, cached over rows whose inputs for it are equal: a bad row
+    past the first ran and became a failed row (review finding).
+
+    Raises
+    ------
+    SceneError, rom.tables.TableError
+        ``sweep row N: ...`` with the check's message (key, value, what is allowed).
+    """
+    from rom.scene import SceneError
+    from rom.sweeps.setup_cache import SetupCache
+    from rom.tables.schema import TableError
+
+    cache = SetupCache()
+    for row in rows:
+        try:
+            cache.check(row.scene)
+        except (SceneError, TableError) as exc:
+            raise type(exc)(f"sweep row {row.index} ({row.scene_ref}, overrides "
+                            f"{row.overrides_json()}): {exc}") from None
+
+
 def plan_sweep(scene: Scene | str | Path | None = None, *,
                grid: Mapping[str, Sequence[Any]] | Sequence[str] | None = None,
                list_file: str | Path | None = None,
@@ -349,9 +372,6 @@ def sweep(scene: Scene | str | Path | None = None, *,
     check_out_file(out)
     check_jobs(jobs)
     rows = plan_sweep(scene, grid=grid, list_file=list_file, override_sets=override_sets)
-    from rom.transient.inputs import check_scene_resources
-
-    # what rom.api.check_scene checks: a broken base scene fails here, not in every row
-    check_scene_resources(rows[0].scene)
+    check_rows(rows)
     return run_rows(rows, out, jobs=jobs, scheduler=scheduler, progress=progress,
                     rerun_failed=rerun_failed)

@@ -66,7 +66,20 @@ def _result_files(folder: Path) -> tuple[list[Path], list[str]]:
                 ok.append(f)
         except BatchError as exc:
             bad.append(str(exc))
+        except FileNotFoundError:  # a retry renamed its folder meanwhile: the next save
+            pass
     return ok, bad
+
+
+def _copy_present(src: Path, dst: Path) -> bool:
+    """:func:`_copy`, False where ``src`` vanished since it was listed (a study batch
+    beside the table's renamed the case for a retry; the next save takes it)."""
+    try:
+        return _copy(src, dst)
+    except FileNotFoundError:
+        if src.exists():
+            raise
+        return False
 
 
 def _raise_unreadable(bad: list[str], done: str) -> None:
@@ -88,7 +101,7 @@ def save_results(work_dir: Path, dest: Path) -> int:
     if not work_dir.is_dir():
         raise FileNotFoundError(f"batch work folder {work_dir}: not a folder")
     ok, bad = _result_files(work_dir)
-    n = sum(_copy(f, dest / f.relative_to(work_dir)) for f in ok)
+    n = sum(_copy_present(f, dest / f.relative_to(work_dir)) for f in ok)
     _raise_unreadable(bad, f"saved {n} changed result(s) to {dest}")
     return n
 
