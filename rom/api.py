@@ -240,10 +240,17 @@ def run_uncertainty(scene: Scene | str | Path | None = None, *,
     from rom.results.summary import summary
     from rom.results.uncertainty_band import GRID, band_record, run_name
     from rom.tables.perturb import perturbed_table, uncertainty_digest
+    from rom.tables.provenance import completed
     from rom.tables.table_file import write_table
+    from rom.tables.validate import validate_table
 
     sc = as_scene(scene, overrides)
     table = check_uncertainty(sc)
+    # every shifted table is made and checked before any run writes (a shift beyond what
+    # the table allows raised after the nominal run had written its files)
+    shifted = {shift: perturbed_table(table, *shift) for shift in GRID if shift != (0, 0)}
+    for shift, t in shifted.items():  # what write_table checks
+        validate_table(completed(t, Path(f"table_{run_name(shift)}.h5")), allow_unconverged=True)
     # the folder run() would choose for the scene with its overrides (sc has them applied)
     out = out if out is not None else default_out_dir(sc.name, overrides)
     nominal = run(sc, out=out, plots=plots, vtk=vtk, overwrite=overwrite)
@@ -251,11 +258,9 @@ def run_uncertainty(scene: Scene | str | Path | None = None, *,
     files = list(nominal.files)
     summaries = {(0, 0): nominal.summary}
     tables = {"nominal": str(sc.tables_path())}
-    for shift in GRID:
-        if shift == (0, 0):
-            continue
+    for shift, shifted_table in shifted.items():
         path = write_table(nominal.out_dir / "uncertainty" / f"table_{run_name(shift)}.h5",
-                           perturbed_table(table, *shift))
+                           shifted_table)
         files.append(path)
         tables[run_name(shift)] = str(path)
         summaries[shift] = summary(simulate(sc.with_changes({"tables.file": str(path.resolve())})))

@@ -205,3 +205,34 @@ def test_run_uncertainty_with_overrides_writes_to_their_folder(tmp_path, monkeyp
                                plots=False)
     assert done.nominal.out_dir == Path("out") / "discharge-60bar+run.duration_s=0.002"
     assert not (tmp_path / "out" / "discharge-60bar").exists()
+
+
+def test_a_shift_the_table_cannot_take_fails_before_the_nominal_run_writes(tmp_path) -> None:
+    """An uncertainty above alpha at one point makes alpha - U non-physical: the shifted
+    tables were made after the nominal run had written result.h5 and summary.json, so
+    the run exited with an error beside a half-done folder (review finding)."""
+    import dataclasses
+
+    from rom import api
+
+    t = read_table(SHIPPED)
+    u = t.uncertainty
+    ua = np.array(u.u["alpha"])
+    ua[12, 7] = 1.5 * t.alpha[12, 7]
+    big = write_table(tmp_path / "big.h5", dataclasses.replace(
+        t, uncertainty=dataclasses.replace(u, u={"alpha": ua, "c_pv": u.u["c_pv"]}),
+        path=None, file_sha256=None))
+    with pytest.raises(TableError, match="not > 0"):
+        api.run_uncertainty(overrides={"tables.file": str(big), "run.duration_s": 0.002},
+                            out=tmp_path / "o", plots=False)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_shifted_table_is_stamped_as_a_new_file(tmp_path) -> None:
+    """The shifted tables carried their source's creation time and code revision as
+    their own (review finding); they keep them as source_*, as a trimmed table does."""
+    src = read_table(SHIPPED)
+    path = write_table(tmp_path / "s.h5", perturbed_table(src, 1, -1))
+    shifted = read_table(path)
+    assert shifted.attrs["source_created_utc"] == src.attrs["created_utc"]
+    assert shifted.attrs["created_utc"] != src.attrs["created_utc"]

@@ -139,6 +139,10 @@ def perturbed_table(table: LookupTable, s_alpha: float, s_c_pv: float) -> Lookup
                            f"of {table.path.name if table.path else 'an in-memory table'} "
                            f"(sha256 {table.file_sha256 or '?'}); "
                            f"{attrs.get('provenance', '')}")
+    # a new table: the writer stamps its own creation time and revision (as trim does)
+    for key in ("created_utc", "project_revision"):
+        if key in attrs:
+            attrs[f"source_{key}"] = attrs.pop(key)
     return replace(table, alpha=scaled["alpha"], mdot_kg_s=scaled["mdot_kg_s"],
                    c_pv=scaled["c_pv"], force_n=scaled["force_n"], attrs=attrs,
                    uncertainty=None, path=None, file_sha256=None)
