@@ -105,6 +105,32 @@ def test_alpha_in_wrong_units_is_refused(tmp_path: Path) -> None:
     assert "'alpha'" in msg and "non-physical" in msg and "choked-flux ceiling" in msg
 
 
+@pytest.mark.parametrize("edit, words", [
+    # the raw values in other units than the coefficients (review finding: a table with
+    # its mass flow and force in g/s and mN read as valid, and the run used them)
+    ({"force_n": 1e3}, "c_pv is not force_n / (A_bore dp)"),
+    ({"mdot_kg_s": 1e3}, "a mass flow in other units?"),
+    ({"mdot_kg_s": 1e3, "force_n": 1e3}, "c_pv is not force_n / (A_bore dp)"),
+])
+def test_raw_values_that_disagree_with_the_coefficients_are_refused(
+        tmp_path: Path, edit: dict[str, float], words: str) -> None:
+    path = write_table(tmp_path / "t.h5", reference())
+    with h5py.File(path, "r+") as f:
+        for name, factor in edit.items():
+            f[name][...] = factor * f[name][()]
+    assert words in refused(path, allow_unconverged=True)
+
+
+def test_one_mass_flow_off_its_alpha_is_refused(tmp_path: Path) -> None:
+    """alpha and mdot of one point 1 % apart: the upstream density they imply differs from
+    that of the other lifts of its dp level (one upstream state)."""
+    ref = reference()
+    i, j = 5, 3
+    path = edited_copy(tmp_path, "mdot_kg_s", (i, j), 1.01 * float(ref.mdot_kg_s[i, j]))
+    msg = refused(path, allow_unconverged=True)
+    assert "imply upstream densities" in msg and f"dp={ref.dp_pa[j]:.6g} Pa" in msg, msg
+
+
 def test_non_finite_names_the_point(tmp_path: Path) -> None:
     path = edited_copy(tmp_path, "mdot_kg_s", (1, 2), np.nan)
     msg = refused(path)

@@ -41,9 +41,11 @@ def flux_scale(rho_up: float, rho_ref: float) -> float:
     the flux scales as ``sqrt(rho_up / rho_ref)``, the square root of the ratio of
     the actual upstream density to that at ``(p_up, T_ref)``: exact for an ideal gas
     (``G = sqrt(p_up rho_up) f(p_down / p_up, kappa)``), and for nitrogen within
-    2.5 % of CoolProp's isentropic nozzle at the rig's states (150-400 K, up to 120
-    bar; ``tests/test_physics_rig.py``), where the ideal-gas ``sqrt(T_ref / T_up)``
-    is 20 % off at 50 bar and 150 K.
+    2.5 % of CoolProp's isentropic nozzle at the states of
+    ``tests/test_physics_rig.py`` (120 bar at 250-293 K, 80 bar at 200 K, 50 bar and
+    less at 150-400 K: the states a blowdown from room temperature passes), where the
+    ideal-gas ``sqrt(T_ref / T_up)`` is 20 % off at 50 bar and 150 K. Not a bound off
+    that path: at 120 bar it is 5 % off at 200 K and 35 % at 150 K.
     """
     return np.sqrt(rho_up / rho_ref)
 

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from rom.tables.consistency import check_consistency
 from rom.tables.schema import (
     DEFINITIONS,
     FIELD_ATTRS,
@@ -392,6 +393,7 @@ def validate_table(table: LookupTable, *, allow_unconverged: bool = False) -> No
     _check_attrs(table)
     _check_arrays(table)
     _check_physics(table)
+    check_consistency(table)
     _check_uncertainty(table)
     if not allow_unconverged:
         _check_converged(table)
