@@ -36,6 +36,24 @@ def test_a_shifted_curve_gives_its_shift_as_timing_error() -> None:
     assert c.peak_lift_error_rel == pytest.approx(0.0, abs=1e-12)
 
 
+def test_timing_errors_are_undefined_where_the_window_cuts_the_open_period() -> None:
+    """Open at the window's first sample (a reference from mid-surge, --from) or at its
+    last: no opening or closing crossing there. Both sides gave the window's edge and a
+    timing error of exactly 0 that proved nothing (review finding)."""
+    t = np.arange(0.0, 0.12, DT)
+    late = t >= 0.05  # from mid-surge to past the closing
+    c = compare(t[late], _bump(t[late], 0.007, 0.1005), np.zeros(late.sum()),
+                _ref(t[late], _bump(t[late])), open_threshold_m=6e-6)
+    assert np.isnan(c.opening_time_error_s)
+    assert c.closing_time_error_s == pytest.approx(0.5e-3, abs=DT)
+    assert c.window_s == (t[late][0], t[late][-1])
+    early = t <= 0.05
+    c = compare(t[early], _bump(t[early], 0.0065), np.zeros(early.sum()),
+                _ref(t[early], _bump(t[early])), open_threshold_m=6e-6)
+    assert np.isnan(c.closing_time_error_s)
+    assert c.opening_time_error_s == pytest.approx(0.5e-3, abs=DT)
+
+
 def test_rms_of_a_known_offset_and_peak_error() -> None:
     t = np.arange(0.0, 0.12, DT)
     x = _bump(t)
@@ -126,8 +144,11 @@ def test_compare_command_against_a_run_of_the_same_scene(tmp_path, capsys) -> No
     assert rc == 0
     got = json.loads((tmp_path / "c.json").read_text())
     for key in ("peak_lift_error_rel", "lift_rms_error_rel", "opening_time_error_s",
-                "closing_time_error_s", "mass_error_rel"):
+                "mass_error_rel"):
         assert abs(got[key]) < 1e-12, key
+    # 20 ms: the valve is still open at the window's end, so there is no closing to compare
+    # (it was 0 for any run that ends open: both sides gave the last sample)
+    assert got["closing_time_error_s"] is None or np.isnan(got["closing_time_error_s"])
     assert sorted(p.name for p in (tmp_path / "cmp").iterdir()) == [
         "compare_frequency.png", "compare_lift.png", "compare_spectrogram.png"]
     assert main(["compare", "--reference", "no-such-reference"]) == 2

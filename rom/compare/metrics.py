@@ -1,12 +1,16 @@
 """How far a ROM run is from a reference: lift, timing, oscillation frequency, mass.
 
-Every figure compares the two on the reference's time span (the common window):
+Every figure compares the two on the common window: the reference's times within the
+run's span (``window_s``; a run shorter than the reference is compared over its own span
+only, and ``reference_span_s`` says what the reference covers):
 
 * ``peak_lift_error_rel``: (ROM max lift - reference max lift) / reference max lift;
 * ``lift_rms_error_rel``: RMS of the lift difference (ROM interpolated onto the
   reference's times) over the reference's maximum lift;
 * ``opening_time_error_s`` / ``closing_time_error_s``: the difference of the first /
   last time the lift exceeds the open threshold (1 % of the maximum mechanical lift);
+  NaN where either series is open at the window's first (opening) or last (closing)
+  sample: that is no crossing, and both sides would give the window's edge;
 * ``interval_frequency_error_rel``: RMS of the relative difference of the oscillation
   frequency per interval (:func:`rom.results.oscillation.oscillation_intervals`, the
   run summary's analysis), each reference interval against the ROM interval nearest in
@@ -61,13 +65,19 @@ class Comparison:
     damping_ratio_reference: float = float("nan")
     damping_ratio_error: float = float("nan")
     force_rms_error_rel: float = float("nan")
+    window_s: tuple[float, float] = (float("nan"), float("nan"))
+    reference_span_s: tuple[float, float] = (float("nan"), float("nan"))
 
 
 def _crossings(t: np.ndarray, x: np.ndarray, threshold: float) -> tuple[float, float]:
+    """First and last time above the threshold; NaN where the window starts (opening) or
+    ends (closing) above it: the valve opened before or closes after the window."""
     above = np.flatnonzero(x > threshold)
     if above.size == 0:
         return float("nan"), float("nan")
-    return float(t[above[0]]), float(t[above[-1]])
+    first = float(t[above[0]]) if above[0] > 0 else float("nan")
+    last = float(t[above[-1]]) if above[-1] < x.size - 1 else float("nan")
+    return first, last
 
 
 def matched_frequency_error(rom: Intervals, ref: Intervals) -> float:
@@ -140,5 +150,6 @@ def compare(t_s: np.ndarray, lift_m: np.ndarray, mdot_kg_s: np.ndarray, referenc
         frequency_error_rel=osc_m.frequency_hz / osc_r.frequency_hz - 1.0,
         damping_ratio_rom=osc_m.damping_ratio, damping_ratio_reference=osc_r.damping_ratio,
         damping_ratio_error=osc_m.damping_ratio - osc_r.damping_ratio,
-        force_rms_error_rel=force_err)
+        force_rms_error_rel=force_err, window_s=(float(tr[0]), float(tr[-1])),
+        reference_span_s=(float(ref.t_s[0]), float(ref.t_s[-1])))
 
