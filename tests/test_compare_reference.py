@@ -100,6 +100,27 @@ def test_csv_round_trip_with_units_and_scale(tmp_path) -> None:
     assert ref.retainer_lift_m is None and ref.lift_scale == 0.83
 
 
+def test_a_units_option_against_a_declared_unit_is_refused(tmp_path) -> None:
+    """The file's unit won over a contradicting --units silently (review finding)."""
+    p = tmp_path / "m.csv"
+    p.write_text("t [s],lift [mm]\n0,1\n1,2\n")
+    with pytest.raises(ReferenceError, match="declares unit 'mm', --units gives 'um'"):
+        read_reference(p, units={"lift": "um"})
+    assert read_reference(p, units={"lift": "mm"}).lift_m[-1] == pytest.approx(2e-3)
+
+
+def test_hdf5_units_stored_as_fixed_length_bytes(tmp_path) -> None:
+    """h5py writes np.bytes_ attributes as fixed-length strings; they were refused as
+    "unknown unit b's'" (review finding)."""
+    p = tmp_path / "b.h5"
+    with h5py.File(p, "w") as f:
+        f["t"] = np.array([0.0, 1.0])
+        f["t"].attrs["units"] = np.bytes_("s")
+        f["lift"] = np.array([0.0, 0.1])
+        f["lift"].attrs["units"] = np.bytes_("mm")
+    assert read_reference(p).lift_m[-1] == pytest.approx(1e-4)
+
+
 def test_hdf5_reference_with_units_attributes(tmp_path) -> None:
     p = tmp_path / "fsi.h5"
     with h5py.File(p, "w") as f:
@@ -120,6 +141,8 @@ def test_hdf5_reference_with_units_attributes(tmp_path) -> None:
     ("t [s],lift [mm]\n0,1\n1,nan\n", "NaN or inf"),
     ("t [s],lift\n0,1\n1,2\n", "has no unit"),
     ("t [s],lift [mm],speed [m/s]\n0,1,1\n1,2,1\n", "unknown column 'speed'"),
+    # the last of two columns was kept silently (review finding)
+    ("t [s],lift [mm],lift [um]\n0,1,1\n1,2,2\n", "column 'lift' appears twice"),
 ])
 def test_bad_reference_files_are_clear_errors(tmp_path, text, message) -> None:
     p = tmp_path / "bad.csv"

@@ -108,6 +108,11 @@ def _read_csv(path: Path) -> dict[str, tuple[np.ndarray, str | None]]:
         if not m:
             raise ReferenceError(f"{path}: header cell {cell!r}: expected 'NAME [UNIT]'")
         names.append((m.group(1), m.group(2)))
+    seen = [n for n, _ in names]
+    twice = sorted({n for n in seen if seen.count(n) > 1})
+    if twice:
+        raise ReferenceError(f"{path}: column {twice[0]!r} appears twice in the header; "
+                             "allowed once")
     try:
         data = np.array([[float(x) for x in r] for r in rows[1:]], dtype=float)
     except ValueError as exc:
@@ -126,6 +131,8 @@ def _read_hdf5(path: Path) -> tuple[dict[str, tuple[np.ndarray, str | None]], fl
             for name, ds in f.items():
                 if isinstance(ds, h5py.Dataset):
                     unit = ds.attrs.get("units")
+                    if isinstance(unit, bytes | np.bytes_):  # fixed-length strings
+                        unit = unit.decode()
                     out[name] = (np.asarray(ds[()], dtype=float).ravel(),
                                  None if unit is None else str(unit))
             wall = f.attrs.get("wall_time_s")
@@ -181,6 +188,10 @@ def read_reference(path: str | Path, *, units: Mapping[str, str] | None = None,
                 raise ReferenceError(f"{p}: missing column {q!r} (required: t, lift)")
             continue
         values, unit = cols[q]
+        if unit and q in units and units[q] != unit:
+            raise ReferenceError(f"{p}: column {q!r} declares unit {unit!r}, --units gives "
+                                 f"{units[q]!r}; allowed --units only for a column that "
+                                 "declares none")
         if values.shape != cols["t"][0].shape:
             raise ReferenceError(f"{p}: column {q!r} has {values.size} values, 't' has "
                                  f"{cols['t'][0].size}; allowed the same length")
