@@ -21,13 +21,21 @@ def small_table(*, with_y: bool = False) -> LookupTable:
     rng = np.random.default_rng(1)
     n, m, k, n_y = 3, 2, 4, 2
     p_shape = (n, m, k, n_y) if with_y else (n, m, k)
+    lift, dp, d_bore = np.array([0.1e-3, 0.2e-3, 0.4e-3]), np.array([1.0e5, 2.0e5]), 6e-3
+    alpha = rng.uniform(0.4, 0.7, (n, m))  # below the choked-flux ceiling (0.79 at 2 bar)
+    c_pv = rng.uniform(0.9, 1.2, (n, m))
+    # the raw values the coefficients' definitions give (rom.tables.consistency): the
+    # ideal nitrogen's upstream density at (p1 + dp, 293.15 K)
+    a_bore = 0.25 * np.pi * d_bore**2
+    rho0 = (101325.0 + dp) * 28.0134e-3 / (8.314462618 * 293.15)
+    a_flow = np.minimum(np.pi * d_bore * lift, a_bore)[:, None]
     return LookupTable(
-        lift_m=np.array([0.1e-3, 0.2e-3, 0.4e-3]),
-        dp_pa=np.array([1.0e5, 2.0e5]),
-        alpha=rng.uniform(0.4, 0.7, (n, m)),  # below the choked-flux ceiling (0.79 at 2 bar)
-        c_pv=rng.uniform(0.9, 1.2, (n, m)),
-        mdot_kg_s=rng.uniform(1e-3, 1e-2, (n, m)),
-        force_n=rng.uniform(1.0, 10.0, (n, m)),
+        lift_m=lift,
+        dp_pa=dp,
+        alpha=alpha,
+        c_pv=c_pv,
+        mdot_kg_s=alpha * a_flow * np.sqrt(2.0 * dp * rho0),
+        force_n=c_pv * a_bore * dp,
         converged=np.ones((n, m), dtype=bool),
         pressure_star=rng.uniform(-0.1, 1.0, p_shape),
         s_m=np.linspace(0.0, 4e-3, k),
@@ -239,7 +247,10 @@ def test_atomic_write_keeps_existing_table(tmp_path: Path, monkeypatch: pytest.M
         return original(self, name, *args, **kwargs)
 
     monkeypatch.setattr(h5py.Group, "create_dataset", failing)
-    changed = LookupTable(**{**vars(small_table()), "force_n": np.full((3, 2), 42.0)})
+    good = small_table()
+    # another valid table: force and c_pv twice the first's
+    changed = LookupTable(**{**vars(good), "force_n": 2.0 * good.force_n,
+                             "c_pv": 2.0 * good.c_pv})
     with pytest.raises(RuntimeError, match="simulated crash"):
         write_table(target, changed)
     monkeypatch.undo()
@@ -247,7 +258,7 @@ def test_atomic_write_keeps_existing_table(tmp_path: Path, monkeypatch: pytest.M
     assert opened and all(Path(p).parent == tmp_path and p != str(target) for p in opened)
     assert target.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["table.h5"]
-    assert read_table(target).force_n.max() < 42.0
+    np.testing.assert_array_equal(read_table(target).force_n, good.force_n)  # the old one
 
 
 # --------------------------------------------------------------------------- shipped table
@@ -332,11 +343,16 @@ def test_trim_restates_the_time_averaged_points_in_the_kept_grid(tmp_path: Path)
     averaged = [[0, 1], [1, 0], [2, 0], [2, 1]]
     windows = [[1, 0, 1e-4, 3e-4], [2, 1, 1e-4, 5e-4]]
     attrs = {**table.attrs, "time_averaged_points": json.dumps(averaged),
-             "time_average_windows": json.dumps(windows)}
+             "time_average_windows": json.dumps(windows),
+             "time_averaging": "time average 0.0001-0.0003 s; windows continued: "
+                               "[1, 0] 0.0001-0.0003 s, [2, 1] 0.0001-0.0005 s"}
     trimmed = trim_table(replace(table, converged=conv, attrs=attrs))
     assert trimmed.lift_m.tolist() == [table.lift_m[0], table.lift_m[2]]
     assert json.loads(trimmed.attrs["time_averaged_points"]) == [[0, 1], [1, 0], [1, 1]]
     assert json.loads(trimmed.attrs["time_average_windows"]) == [[1, 1, 1e-4, 5e-4]]
+    # the note's text names them by index too: it named the wrong lift after a trim
+    assert trimmed.attrs["time_averaging"].endswith(
+        "[dropped] 0.0001-0.0003 s, [1, 1] 0.0001-0.0005 s")
     back = read_table(write_table(tmp_path / "trim.h5", trimmed))
     assert "of which time-averaged: 3 " in table_summary(back)
 
@@ -359,8 +375,8 @@ def test_compare_tables_tool(tmp_path: Path) -> None:
     conv[3, 2] = False  # one more point unconverged in B
     # B: alpha 10 % higher, c_pv 5 % lower, the first lift row missing
     b = dataclasses.replace(a, lift_m=a.lift_m[1:], alpha=a.alpha[1:] * 1.1,
-                            c_pv=a.c_pv[1:] * 0.95, mdot_kg_s=a.mdot_kg_s[1:],
-                            force_n=a.force_n[1:], converged=conv[1:],
+                            c_pv=a.c_pv[1:] * 0.95, mdot_kg_s=a.mdot_kg_s[1:] * 1.1,
+                            force_n=a.force_n[1:] * 0.95, converged=conv[1:],
                             pressure_star=a.pressure_star[1:], uncertainty=None)
     rows = tool.compare(a, b)
     assert len(rows) == (a.lift_m.size - 1) * a.dp_pa.size

@@ -10,6 +10,7 @@ user can run the ROM on what the batch did converge while the rest is being fixe
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -33,6 +34,19 @@ def _remap_points(text: str, rows: np.ndarray, cols: np.ndarray) -> str:
     kept = [[row_at[p[0]], col_at[p[1]], *p[2:]] for p in json.loads(text)
             if p[0] in row_at and p[1] in col_at]
     return json.dumps(kept)
+
+
+def _remap_text(text: str, rows: np.ndarray, cols: np.ndarray) -> str:
+    """``[i, j]`` points named in a text (the ``time_averaging`` note) restated in the
+    kept grid's indices, ``[dropped]`` where the point left the table."""
+    row_at = {int(r): k for k, r in enumerate(rows)}
+    col_at = {int(c): k for k, c in enumerate(cols)}
+
+    def sub(m: re.Match[str]) -> str:
+        i, j = int(m.group(1)), int(m.group(2))
+        return f"[{row_at[i]}, {col_at[j]}]" if i in row_at and j in col_at else "[dropped]"
+
+    return re.sub(r"\[(\d+), (\d+)\]", sub, text)
 
 
 def converged_subgrid(converged: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -100,6 +114,8 @@ def trim_table(table: LookupTable) -> LookupTable:
     for key in POINT_LIST_ATTRS:
         if key in attrs:
             attrs[key] = _remap_points(str(attrs[key]), rows, cols)
+    if "time_averaging" in attrs:  # its text names points by index too
+        attrs["time_averaging"] = _remap_text(str(attrs["time_averaging"]), rows, cols)
     # a new file: its own creation time and revision (the source's stay in the provenance)
     for key in ("created_utc", "project_revision"):
         if key in attrs:
