@@ -278,20 +278,33 @@ def test_a_changed_grid_with_the_same_out_is_refused(done) -> None:
 
 @pytest.mark.slow
 def test_a_failing_scene_is_a_failed_row_and_exit_1(tmp_path, capsys) -> None:
-    # the second row's valve is not the one the table was built for: its resource check
-    # (done up front for the first row only) fails in the worker, a failed row
+    # the second row runs out of its step budget (the first 12 ms take about 4300 steps):
+    # a failure no check before the run can see, so a failed row (a row whose resources
+    # are wrong is refused before anything runs: test_a_bad_key_or_value_fails_before...)
     out = tmp_path / "s.h5"
-    rc = main(["sweep", "--grid", SHORT, "--grid", "valve.bore_diameter_m=3.8e-3,3.5e-3",
+    rc = main(["sweep", "--grid", SHORT, "--grid", "run.max_steps=0,1000",
                "--jobs", "1", "--out", str(out), "--no-progress"])
     assert rc == 1
     text = capsys.readouterr().out
     assert "1 of 2 scenes failed" in text
     _, rows = read_table_rows(out)
     good, bad = rows
-    assert bad["status"] == "failed" and "valve.bore_diameter_m" in bad["error"]
-    assert "accept_mismatch" in bad["error"]
+    assert bad["status"] == "failed" and "step budget" in bad["error"]
+    assert "run.max_steps" in bad["error"]
     assert math.isnan(bad["max_lift_m"]) and bad["n_steps"] == -1
     assert good["status"] == "ok" and good["max_lift_m"] > 0.3e-3
+
+
+def test_a_row_of_another_valve_is_refused_before_anything_runs(tmp_path, capsys) -> None:
+    """Its table was built for another bore: only row 0's resources were checked, so it
+    ran and became a failed row (review finding); now the sweep is refused, exit 2."""
+    out = tmp_path / "s.h5"
+    rc = main(["sweep", "--grid", SHORT, "--grid", "valve.bore_diameter_m=3.8e-3,3.5e-3",
+               "--jobs", "1", "--out", str(out), "--no-progress"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "sweep row 1" in err and "valve.bore_diameter_m = 0.0035" in err
+    assert "accept_mismatch" in err and not out.exists()
 
 
 @pytest.mark.slow
