@@ -42,3 +42,37 @@ def test_stop_request_replaces_the_file_whole(tmp_path: Path) -> None:
     assert cd["application"] == "rhoSimpleFoam"
     assert cd["endTime"] == 2000
     assert sorted(p.name for p in system.iterdir()) == ["controlDict"]
+
+
+FV_SOLUTION = """FoamFile
+{
+    version     2.0;
+    format      ascii;
+    class       dictionary;
+    location    "system";
+    object      fvSolution;
+}
+PIMPLE
+{
+    nCorrectors 2;
+    maxCo 0.2;
+}
+"""
+
+
+def test_the_courant_switch_replaces_fvsolution_whole(tmp_path: Path) -> None:
+    # The cold start's Courant number goes back to the case's while the solver runs: the
+    # edit was made in place (truncate, write), the race the stop request had crashed on
+    # (a review finding); now by rename, as the stop request.
+    from rom.cfd.commands import set_max_co
+
+    system = tmp_path / "system"
+    system.mkdir()
+    path = system / "fvSolution"
+    path.write_text(FV_SOLUTION)
+    inode_before = os.stat(path).st_ino
+    set_max_co(SimpleNamespace(path=tmp_path), 0.5)
+    assert os.stat(path).st_ino != inode_before
+    fv = FoamFile(path)
+    assert fv["PIMPLE", "maxCo"] == 0.5 and fv["PIMPLE", "nCorrectors"] == 2
+    assert sorted(p.name for p in system.iterdir()) == ["fvSolution"]

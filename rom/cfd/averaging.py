@@ -163,9 +163,10 @@ class TimeAverage:
     mean_dt_s : float
         Mean time step in the window [s].
     mdot_in_kg_s, mdot_out_kg_s : float
-        Mean mass flow through inlet and outlet (positive, for the modelled sector).
+        Mean mass flow through inlet and outlet (positive): the modelled sector's times
+        the run's ``force_scale`` (the full valve where the caller passes the case's).
     force_n : float
-        Mean reed force component (the case's ``force_component``, sector value).
+        Mean reed force component (the case's ``force_component``), scaled the same way.
     mdot_in_rel_sd, force_rel_sd : float
         Time-weighted standard deviation in the window over the mean.
     mdot_in_rel_drift, force_rel_drift : float

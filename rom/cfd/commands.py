@@ -25,6 +25,7 @@ __all__ = [
     "reconstruct_latest",
     "run_step",
     "run_steps",
+    "set_max_co",
     "set_stop_now",
     "write_decompose_dict",
 ]
@@ -123,6 +124,19 @@ def set_stop_now(foam: Any) -> None:
         shutil.copyfile(path, tmp)
         with FoamFile(tmp) as cd:
             cd["stopAt"] = "writeNow"
+
+
+def set_max_co(foam: Any, max_co: float) -> None:
+    """Set ``PIMPLE maxCo`` in the case's fvSolution for a running solver, as
+    :func:`set_stop_now` edits the controlDict: on a copy renamed over the file (an edit
+    in place lets the solver re-read a half-written file and crash)."""
+    from foamlib import FoamFile
+
+    path = Path(foam.path) / "system" / "fvSolution"
+    with atomic_path(path) as tmp:
+        shutil.copyfile(path, tmp)
+        with FoamFile(tmp) as fv:
+            fv["PIMPLE", "maxCo"] = max_co
 
 
 def descendants(pid: int) -> list[int]:

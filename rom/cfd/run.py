@@ -36,6 +36,7 @@ from rom.cfd.commands import (
     reconstruct_latest,
     run_step,
     run_steps,
+    set_max_co,
     set_stop_now,
     write_decompose_dict,
 )
@@ -273,8 +274,7 @@ async def run_case_async(
                 kill_own_processes_in(case_dir, signal.SIGTERM)
                 killed_at = now
             elif case_co is not None and _iterations_done(case_dir) >= COLD_START_ITERATIONS:
-                with foam.fv_solution as fv:  # re-read by the solver (runTimeModifiable)
-                    fv["PIMPLE", "maxCo"] = case_co
+                set_max_co(foam, case_co)  # re-read by the solver (runTimeModifiable)
                 case_co = None
             elif not stopped and (
                 (stop_when_converged and live_converged(case_dir,
