@@ -8,7 +8,7 @@ valve lift and one pressure difference, rendered from the OpenFOAM v1912 templat
 Geometry (SI; x = radius r, y = axial coordinate z, valve-plate face at z = 0)::
 
       z
-      ^            outlet (ambient total pressure p1, T0)
+      ^            outlet (ambient static pressure p1, T0)
       |  +-----------------------------------------------+  z = plenum_height
       |  |                                               |
       |  |   above the reed                              | outlet
