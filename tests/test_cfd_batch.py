@@ -994,3 +994,28 @@ def test_a_result_renamed_away_during_a_save_is_left_to_the_next_save(tmp_path, 
     (tmp_path / "full").write_text("a file where the saved folder should be")
     with pytest.raises(OSError):
         persist.save_results(tmp_path / "a", tmp_path / "full")
+
+
+def test_an_lts_mean_of_another_rule_is_not_reused(monkeypatch) -> None:
+    """A point the LTS-mean rule accepted at spread 0.01 was reused by a batch at 0.001 or
+    without the rule (review finding): the rule is recorded and compared; a point
+    recorded before it is reused as before."""
+    import dataclasses
+
+    import rom.cfd.lts_mean as lm
+    from rom.cfd.batch.case_run import lts_mean_result
+    from rom.cfd.batch.records import check_result
+
+    case = _case(1e-4, 3e4)
+    res = CaseResult(lift_m=1e-4, dp_pa=3e4, converged=False, reason="force not flat",
+                     mdot_kg_s=1e-3, mdot_in_kg_s=1e-3, mdot_out_kg_s=1e-3, force_n=1.0,
+                     pressure_star=[], n_cells=1, wall_time_s=1.0)
+    post = SimpleNamespace(mdot_in_tail_kg_s=1.1e-3, force_tail_n=1.2)
+    monkeypatch.setattr(lm, "reason", lambda post, rule, why: f"LTS mean (rule {rule:g})")
+    kept = lts_mean_result(res, post, 0.01)
+    assert kept.lts_rule == "spread <= 0.01"
+    check_result(kept, case, Path("L00_dp00"), "", 0.01)
+    for other in (0.001, None):
+        with pytest.raises(BatchError, match="an LTS mean at spread <= 0.01, this batch"):
+            check_result(kept, case, Path("L00_dp00"), "", other)
+    check_result(dataclasses.replace(kept, lts_rule=""), case, Path("L00_dp00"), "", 0.001)

@@ -32,6 +32,7 @@ from rom.cfd.batch.records import (
     CaseStatus,
     case_provenance,
     log_tail,
+    lts_rule_text,
     no_result,
     start_name,
     wants_average,
@@ -159,6 +160,7 @@ def lts_mean_result(res: CaseResult, post: Any, max_spread: float) -> CaseResult
     the inlet flow and force are their means over the flatness window (the table takes
     the inlet's, as for a time average: the outlet's carries the plenum's storage)."""
     return replace(res, converged=True, lts_mean=True, status=CaseStatus.LTS_MEAN,
+                   lts_rule=lts_rule_text(max_spread),
                    mdot_kg_s=post.mdot_in_tail_kg_s, mdot_in_kg_s=post.mdot_in_tail_kg_s,
                    force_n=post.force_tail_n, log_tail="",
                    reason=lts_mean.reason(post, max_spread, res.reason))

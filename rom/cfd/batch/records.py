@@ -45,7 +45,7 @@ __all__ = [
     "keep_dirs",
     "legacy_status",
     "legacy_window",
-    "log_tail",
+    "log_tail", "lts_rule_text",
     "no_result",
     "read_result",
     "start_case",
@@ -176,6 +176,7 @@ class CaseResult:
     """The point's values are its steady run's means (:data:`CaseStatus.LTS_MEAN`)."""
     identity: str = ""
     """Geometry and gas (:func:`rom.cfd.batch.identity.case_identity`); "" before it existed."""
+    lts_rule: str = ""  # an LTS mean's rule (lts_rule_text); "" before it was recorded
 
     def __post_init__(self) -> None:
         if self.status is None:
@@ -320,14 +321,20 @@ def current_provenance(provenance: str) -> str:
     return provenance
 
 
+def lts_rule_text(max_spread: float | None) -> str:
+    """The LTS-mean rule as recorded with a point it accepted ("" without a rule)."""
+    return "" if max_spread is None else f"spread <= {max_spread:g}"
+
+
 def check_result(res: CaseResult, case: CfdCase, case_dir: Path,
-                 averaging_label: str = "") -> None:
+                 averaging_label: str = "", lts_max_spread: float | None = None) -> None:
     """Refuse to reuse the finished case ``res`` (in ``case_dir``) for ``case`` where it
     belongs to a different batch: BatchError if lift, dp, case kind, numerical settings
     (provenance, read in today's wording by :func:`current_provenance`), geometry and gas
     (``identity``) or the time average (``averaging_label``,
-    :meth:`rom.cfd.averaging.TimeAveraging.label`, "" without) differ. What a result
-    recorded before a field existed lacks is not checked."""
+    :meth:`rom.cfd.averaging.TimeAveraging.label`, "" without) differ, or an LTS mean's
+    rule is not this batch's (``lts_max_spread``). What a result recorded before a field
+    existed lacks is not checked."""
     problems = []
     if not math.isclose(res.lift_m, case.lift_m, rel_tol=1e-9):
         problems.append(f"lift {res.lift_m!r} m, this batch {case.lift_m!r} m")
@@ -341,6 +348,9 @@ def check_result(res: CaseResult, case: CfdCase, case_dir: Path,
         problems.append(f"settings {res.provenance!r}, this batch {ours!r}")
     if res.identity and (ident := case_identity(case)) and res.identity != ident:
         problems.append(f"geometry or gas {res.identity}, this batch {ident}")
+    if res.lts_mean and res.lts_rule and res.lts_rule != lts_rule_text(lts_max_spread):
+        problems.append(f"an LTS mean at {res.lts_rule}, this batch "
+                        f"{lts_rule_text(lts_max_spread) or 'no LTS-mean rule'}")
     if res.averaging and res.averaging != averaging_label:
         problems.append(f"{res.averaging!r}, this batch {averaging_label or 'no time average'!r}")
     if problems:

@@ -217,6 +217,7 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
     n, m = len(lifts_m), len(dps_pa)
     results: list[list[CaseResult | None]] = [[None] * m for _ in range(n)]
     label = averaging.label() if averaging is not None else ""
+    lts_spread = averaging.lts_mean_max_spread if averaging is not None else None
 
     def recorded() -> None:
         if on_result is not None:
@@ -274,7 +275,7 @@ async def _run_batch_async(make_case: CaseFactory, lifts_m: list[float],
             counted = res is not None and not reworked(res)
             if res is not None:
                 # a folder of another batch is refused before anything clears it
-                check_result(res, case, d, label)
+                check_result(res, case, d, label, lts_spread)
             if res is not None and (clears(res) or pending_without_case(res, d)):
                 res = None  # run_one_async clears the folder
             if res is not None:
