@@ -153,7 +153,7 @@ def run(scene: Scene | str | Path | None = None, *,
     if out_dir is None:
         return RunOutput(sc, res, s, None, ())
     out_dir.mkdir(parents=True, exist_ok=True)
-    clear_run_outputs(out_dir)
+    clear_run_outputs(out_dir, keep=[sc.tables_path()])
     files = [write_result(out_dir / "result.h5", res, s),
              write_json(out_dir / "summary.json", s)]
     files.append(write_json(out_dir / SCENE_RECORD, scene_record(sc)))

@@ -225,10 +225,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     print(f"ROM against reference {done.reference.name}")
     (w0, w1), (r0, r1) = c.window_s, c.reference_span_s
+    cut = [w for w, c in (("start", w0 > r0), ("end", w1 < r1)) if c]
     print(f"  compared over            {w0 * 1e3:.3f}-{w1 * 1e3:.3f} ms"
-          + ("" if (w0, w1) == (r0, r1) else
-             f" of the reference's {r0 * 1e3:.3f}-{r1 * 1e3:.3f} ms (the run is shorter: "
-             "the figures and the reference's wall time are not for the same span)"))
+          + ("" if not cut else
+             f" of the reference's {r0 * 1e3:.3f}-{r1 * 1e3:.3f} ms (the run does not cover "
+             f"its {' and '.join(cut)}: the figures and the reference's wall time are not "
+             "for the same span)"))
     print(f"  peak lift error          {pct(c.peak_lift_error_rel)}")
     print(f"  lift RMS error / max     {pct(c.lift_rms_error_rel)}")
     print(f"  opening, closing time    {ms(c.opening_time_error_s)}, {ms(c.closing_time_error_s)}")

@@ -66,16 +66,21 @@ RUN_OUTPUTS = ("result.h5", "summary.json", SCENE_RECORD, "uncertainty.json",
 ``rom.results.vtk.write_vtk_series``, ``rom.api.run_uncertainty``), as glob patterns."""
 
 
-def clear_run_outputs(out_dir: Path) -> list[Path]:
+def clear_run_outputs(out_dir: Path, keep: Sequence[Path] = ()) -> list[Path]:
     """Remove the files of :data:`RUN_OUTPUTS` from ``out_dir`` (and their emptied
-    sub-folders); returns them. Called once a run has succeeded, before it writes: the
-    folder then holds this run's files only, never another scene's plots or uncertainty
-    band beside them (``--overwrite``), nor a band of an earlier run whose shifted runs
-    this one did not finish. Other files are left alone."""
+    sub-folders) where an earlier run wrote there (its ``scene.json``); returns them.
+    Called once a run has succeeded, before it writes: the folder then holds this run's
+    files only, never another scene's plots or uncertainty band beside them
+    (``--overwrite``), nor a band of an earlier run whose shifted runs this one did not
+    finish. Other files, and the ``keep`` files (the scene's own inputs, such as a table
+    in ``uncertainty/``), are left alone."""
+    if not (out_dir / SCENE_RECORD).is_file():
+        return []
+    kept = {Path(k).resolve() for k in keep}
     gone = []
     for pattern in RUN_OUTPUTS:
         for f in sorted(out_dir.glob(pattern)):
-            if f.is_file():
+            if f.is_file() and f.resolve() not in kept:
                 f.unlink()
                 gone.append(f)
     for sub in ("uncertainty", "deflection"):

@@ -1019,3 +1019,22 @@ def test_an_lts_mean_of_another_rule_is_not_reused(monkeypatch) -> None:
         with pytest.raises(BatchError, match="an LTS mean at spread <= 0.01, this batch"):
             check_result(kept, case, Path("L00_dp00"), "", other)
     check_result(dataclasses.replace(kept, lts_rule=""), case, Path("L00_dp00"), "", 0.001)
+
+
+def test_the_identity_holds_the_3d_reeds_shape_to_a_tenth_of_a_nanometre() -> None:
+    """The 3D reed's bent shape depends on the retainer and the reed's structure, which
+    the geometry does not hold: a retainer change kept the identity (a final-read
+    finding). Round-off far below 0.1 nm leaves it unchanged (another machine)."""
+    from rom.cfd.batch.identity import case_identity
+    from rom.cfd.flapper3d.case import Flapper3DCase
+    from rom.cfd.flapper3d.geometry import Flapper3DGeometry
+
+    xb = Flapper3DGeometry().bore_axis_s_m
+    s = (0.0, 0.5 * xb, xb, 2 * xb)
+
+    def case(w):
+        return Flapper3DCase(lift_m=1e-4, dp_pa=3e4, shape_s_m=s, shape_w_m=w)
+
+    base = case((0.0, 0.5e-4, 1e-4, 2e-4))
+    assert case_identity(base) == case_identity(case((0.0, 0.5e-4 + 1e-16, 1e-4, 2e-4)))
+    assert case_identity(base) != case_identity(case((0.0, 0.5e-4 + 2.9e-6, 1e-4, 2e-4)))

@@ -128,7 +128,8 @@ def test_one_mass_flow_off_its_alpha_is_refused(tmp_path: Path) -> None:
     i, j = 5, 3
     path = edited_copy(tmp_path, "mdot_kg_s", (i, j), 1.01 * float(ref.mdot_kg_s[i, j]))
     msg = refused(path, allow_unconverged=True)
-    assert "imply upstream densities" in msg and f"dp={ref.dp_pa[j]:.6g} Pa" in msg, msg
+    assert "imply an upstream density" in msg, msg
+    assert f"lift={ref.lift_m[i]:.6g} m, dp={ref.dp_pa[j]:.6g} Pa" in msg, msg
 
 
 def test_non_finite_names_the_point(tmp_path: Path) -> None:

@@ -236,3 +236,24 @@ def test_a_shifted_table_is_stamped_as_a_new_file(tmp_path) -> None:
     shifted = read_table(path)
     assert shifted.attrs["source_created_utc"] == src.attrs["created_utc"]
     assert shifted.attrs["created_utc"] != src.attrs["created_utc"]
+
+
+def test_clearing_leaves_a_folder_without_a_run_and_the_scenes_own_table(tmp_path) -> None:
+    """Only a folder an earlier run wrote (its scene.json) is cleared, and never a file
+    the scene reads: a table kept in uncertainty/ and used by the scene was deleted (a
+    final-read finding)."""
+    import shutil
+
+    from rom import api
+
+    out = tmp_path / "o"
+    (out / "uncertainty").mkdir(parents=True)
+    (out / "frequency.png").write_bytes(b"a user's own file")
+    api.run("discharge-60bar", overrides={"run.duration_s": 0.002}, out=out, plots=False)
+    assert (out / "frequency.png").read_bytes() == b"a user's own file"  # no run before
+    table = out / "uncertainty" / "table_alpha+U_c_pv+U.h5"
+    shutil.copy(SHIPPED, table)
+    api.run("discharge-10bar", overrides={"run.duration_s": 0.002,
+                                          "tables.file": str(table)},
+            out=out, plots=False, overwrite=True)
+    assert table.is_file() and not (out / "frequency.png").exists()

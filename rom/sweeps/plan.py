@@ -200,11 +200,11 @@ def input_file_hashes(scene: Scene) -> dict[str, str]:
         files["source.csv"] = prescribed_csv_path(scene)
     out = {}
     for key, path in files.items():
-        try:
+        try:  # not a readable file: the row's checks refuse it with its key named
             st = path.stat()
+            out[key] = _file_sha256(str(path.resolve()), st.st_mtime_ns, st.st_size)
         except OSError:
             continue
-        out[key] = _file_sha256(str(path.resolve()), st.st_mtime_ns, st.st_size)
     return out
 
 

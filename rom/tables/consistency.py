@@ -73,10 +73,15 @@ def check_consistency(table: LookupTable) -> None:
     for j in range(dp.shape[1]):
         col = rho0[use[:, j], j]
         if col.size > 1 and not (col.max() - col.min() <= IDENTITY_RTOL * col.mean()):
-            raise _first(table, use & (np.arange(dp.shape[1]) == j)[np.newaxis, :],
-                         f"alpha and mdot_kg_s imply upstream densities {col.min():.6g} to "
-                         f"{col.max():.6g} kg/m^3 at one dp level (one upstream state: "
-                         f"allowed equal to {IDENTITY_RTOL:g})")
+            mid = float(np.median(col))
+            n_off = int(np.sum(use[:, j] & ~(np.abs(rho0[:, j] / mid - 1.0) <= IDENTITY_RTOL)))
+            i = int(np.argmax(np.where(use[:, j], np.abs(rho0[:, j] - mid), -1.0)))
+            raise TableError(
+                f"{table.where}: alpha and mdot_kg_s imply an upstream density of "
+                f"{float(rho0[i, j]):.6g} kg/m^3 at lift={table.lift_m[i]:.6g} m, "
+                f"dp={table.dp_pa[j]:.6g} Pa, against its dp level's median {mid:.6g} (one "
+                f"upstream state: allowed equal to {IDENTITY_RTOL:g}; {n_off} point(s) of "
+                "the level off it)")
     molar = MOLAR_MASS_KG_MOL.get(str(table.gas))
     if molar is None or not use.any():
         return

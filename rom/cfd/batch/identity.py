@@ -7,9 +7,11 @@ reed thickness or ambient pressure (the default work folder is named after the s
 which such an override does not change) reused the other valve's results. The identity
 is a short hash of those inputs, recorded in each result (``CaseResult.identity``) and
 compared on resume; a result recorded before it existed has none and is checked as
-before. The reed's bent shape at the case's lift is left out: it follows from the
-geometry, and its floats could differ in the last bits between machines, which would
-refuse a batch's own results on the next machine.
+before. The 3D case's bent reed shape (``shape_s_m``, ``shape_w_m``) is in it too: it
+depends on the retainer and the reed's structure, which the geometry does not hold. It
+is rounded to 0.1 nm, far below any change of those inputs (a retainer 0.1 mm higher
+moves it by microns) and far above the last bits a static solve may differ by between
+machines, so a batch's own results keep their identity on the next machine.
 """
 
 from __future__ import annotations
@@ -41,5 +43,8 @@ def case_identity(case: Any) -> str:
         return ""
     data = {"geometry": geometry, "fluid": getattr(case, "fluid", ""),
             "T0_K": getattr(case, "T0_K", None), "p1_pa": getattr(case, "p1_pa", None)}
+    for name in ("shape_s_m", "shape_w_m"):
+        if getattr(case, name, None) is not None:
+            data[name] = [round(float(v), 10) + 0.0 for v in getattr(case, name)]
     text = json.dumps(data, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
