@@ -147,16 +147,20 @@ def _check_fluid(scene: Scene) -> float:
     return lim.p_max_pa
 
 
-def _check_reed_modes(scene: Scene) -> None:
-    """Refuse more reed modes than the mounted reed's mesh has free DOFs."""
-    n = scene.fidelity.reed_modes
-    mesh, _, _, fixed = reed_system(scene, mounted=True)
-    n_free = mesh.n_dof - len(fixed)
+def _refuse_modes(body: str, n: int, n_free: int, elements: int) -> None:
+    """Refuse ``fidelity.<body>_modes = n`` above the mesh's free DOFs, naming the keys."""
     if n > n_free:
         raise SceneError(
-            f"fidelity.reed_modes = {n}: the reed mesh (reed.elements = "
-            f"{scene.reed.elements}) has {n_free} free degrees of freedom; allowed 0 (all) "
-            f"or 1 to {n_free}, or more reed.elements")
+            f"fidelity.{body}_modes = {n}: the {body} mesh ({body}.elements = {elements}) "
+            f"has {n_free} free degrees of freedom; allowed 0 (all) or 1 to {n_free}, or "
+            f"more {body}.elements")
+
+
+def _check_reed_modes(scene: Scene) -> None:
+    """Refuse more reed modes than the mounted reed's mesh has free DOFs."""
+    mesh, _, _, fixed = reed_system(scene, mounted=True)
+    _refuse_modes("reed", scene.fidelity.reed_modes, mesh.n_dof - len(fixed),
+                  scene.reed.elements)
 
 
 def _check_retainer_modes(scene: Scene) -> None:
@@ -165,12 +169,7 @@ def _check_retainer_modes(scene: Scene) -> None:
     if not scene.retainer.present or scene.fidelity.retainer == "rigid" or n == 0:
         return
     mesh, fixed = retainer_mesh(scene)
-    n_free = mesh.n_dof - len(fixed)
-    if n > n_free:
-        raise SceneError(
-            f"fidelity.retainer_modes = {n}: the retainer mesh (retainer.elements = "
-            f"{scene.retainer.elements}) has {n_free} free degrees of freedom; allowed 0 "
-            f"(all) or 1 to {n_free}, or more retainer.elements")
+    _refuse_modes("retainer", n, mesh.n_dof - len(fixed), scene.retainer.elements)
 
 
 def _check_source_range(scene: Scene, table: LookupTable, eos_p_max_pa: float) -> None:
