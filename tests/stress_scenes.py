@@ -170,7 +170,12 @@ def _run(draw: st.DrawFn, s: dict[str, Any], duration_s: float, max_samples: int
     s["run.duration_s"] = duration_s
     lo = max(1e-8, duration_s / max_samples)
     # tiny (down to the 1e-8 s floor where the run is short enough) to large (the whole run)
-    s["run.output_interval_s"] = draw(log_uniform(lo, duration_s))
+    # the interval must divide the duration (rom.scene.model): the nearest whole number
+    # of intervals at or above the drawn one's, unless that falls below the key's floor
+    n = math.ceil(duration_s / draw(log_uniform(lo, duration_s)))
+    if duration_s / n < 1e-8:
+        n -= 1
+    s["run.output_interval_s"] = duration_s / n
     # rtol and rtol / 10 both run: rtol / 10 stays within the key's 1e-12 floor
     s["run.rtol"] = draw(log_uniform(1e-9, 1e-2))
     if draw(st.booleans()):

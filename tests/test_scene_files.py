@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -77,9 +78,22 @@ def test_literal_choices_are_the_allowed_values() -> None:
 def test_output_that_cannot_fit_in_memory_is_refused_naming_the_key() -> None:
     total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     # 24+ doubles per sample: this many samples need more than the whole memory
-    n = total / 8 / 24
+    n = math.ceil(total / 8 / 24)
     with pytest.raises(SceneError, match=r"run.output_interval_s = .*allowed >= "):
         load_scene(None, {"run.duration_s": 10.0, "run.output_interval_s": 10.0 / n})
+
+
+def test_output_interval_that_does_not_divide_the_duration_is_refused() -> None:
+    """0.18 s in steps of 7 us is 25,714.29 intervals: the series would end 2 us before
+    the run's end, which the summary's figures would not say. The error names the key,
+    the value and the two nearest allowed intervals, which are accepted."""
+    with pytest.raises(SceneError, match=r"run.output_interval_s = 7e-06 does not divide "
+                       r"run.duration_s = 0.18 \(25714.28571 intervals\).*allowed "
+                       r"run.duration_s / n .* 7.000077779e-06 or 6.999805561e-06"):
+        load_scene(None, {"run.duration_s": 0.18, "run.output_interval_s": 7e-6})
+    for ok in (0.18 / 25714, 0.18 / 25715, 0.18 / 3):
+        assert load_scene(None, {"run.duration_s": 0.18,
+                                 "run.output_interval_s": ok}).run.output_interval_s == ok
 
 
 def test_scene_folder_instead_of_file_is_a_clear_error(tmp_path: Path) -> None:

@@ -241,6 +241,27 @@ def output_bytes_estimate(sc: Scene) -> float:
     return 8.0 * per_sample * n_samples
 
 
+#: how far duration / interval may lie from a whole number (relative): the slack of
+#: rom.baseline.sampling.output_times, whose last sample must be the run's end
+INTERVAL_DIVIDES_RTOL = 1e-9
+
+
+def _check_interval_divides(duration_s: float, interval_s: float) -> None:
+    """The samples must end at the run's end: an interval that does not divide the
+    duration would end the series up to an interval early, silently."""
+    ratio = duration_s / interval_s
+    n = round(ratio)
+    if n >= 1 and abs(ratio - n) <= INTERVAL_DIVIDES_RTOL * ratio:
+        return
+    lo, hi = max(math.floor(ratio), 1), math.ceil(ratio)
+    options = sorted({duration_s / k for k in (lo, hi) if k >= 1}, reverse=True)
+    raise SceneError(
+        f"run.output_interval_s = {interval_s!r} does not divide run.duration_s = "
+        f"{duration_s!r} ({ratio:.10g} intervals): the last sample would not be the run's "
+        f"end; allowed run.duration_s / n for a whole n, e.g. "
+        + " or ".join(f"{x:.10g}" for x in options))
+
+
 def _check_memory(sc: Scene) -> None:
     total = _physical_memory_bytes()
     need = output_bytes_estimate(sc)
@@ -328,6 +349,7 @@ def _check_consistency(sc: Scene) -> None:
             f"run.output_interval_s = {run.output_interval_s!r}: allowed <= run.duration_s = "
             f"{run.duration_s!r}"
         )
+    _check_interval_divides(run.duration_s, run.output_interval_s)
     if run.max_steps > 0 and run.duration_s / run.max_step_s > run.max_steps:
         raise SceneError(
             f"run.max_steps = {run.max_steps}: run.duration_s / run.max_step_s = "

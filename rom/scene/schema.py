@@ -205,7 +205,7 @@ class RunSection:
         "nothing, and each costs a load evaluation and a row of output (about 33 us: 1e-8 s "
         "over the first 12 ms of discharge-60bar took 40 s of integration against 0.16 s at "
         "1e-5 s; the scene is also refused when the samples would not fit in half the "
-        "memory)", lo=1e-8)
+        "memory). It must divide run.duration_s (the last sample is the run's end)", lo=1e-8)
     rtol: float = _f(
         1e-5, "integrator relative tolerance. Within 1e-12 ... 0.1: 1e-12 takes 95 times the "
         "default's steps (first 12 ms of discharge-60bar: 408k against 4.3k at 1e-5), "
