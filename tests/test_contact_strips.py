@@ -3,8 +3,9 @@ discretisation error that falls as points are added.
 
 Each contact point stands for a strip of the reed; its widths are the strip's means.
 The totals over all strips are then integrals of the planform, known in closed form:
-the reed's area from the clamp to the tip, and the bore's area (the bore lies wholly
-under the reed's head: the plate part of the width misses exactly the bore's chord).
+the reed's area from the clamp to the tip, and the seat land's annulus (the seat's
+circle lies wholly under the reed's head, so the land part of the width is the seat's
+chord less the bore's: its integral is the annulus, pi/4 (d_s^2 - d_b^2)).
 """
 
 from __future__ import annotations
@@ -35,18 +36,21 @@ def reed_area_m2(pf: ReedPlanform, clamp_end_s_m: float) -> float:
 
 
 @pytest.mark.parametrize("n_points", [12, 37, 96])
-def test_strip_totals_are_the_reed_and_bore_areas(n_points: int) -> None:
+def test_strip_totals_are_the_reed_and_land_areas(n_points: int) -> None:
     sc = load_scene().with_changes({"fidelity.contact_points": n_points})
     st = build_structure(sc)
     ds = st.contact_ds_m
     assert np.sum(st.contact_width_m * ds) == pytest.approx(
         reed_area_m2(st.planform, st.clamp_end_s_m), rel=RTOL_TOTAL)
-    bore = 0.25 * np.pi * sc.valve.bore_diameter_m**2
-    assert np.sum((st.contact_width_m - st.seat_film_width_m) * ds) == pytest.approx(
-        bore, rel=RTOL_TOTAL)
-    # The plate fraction's total is the plate part's share: with the neck at 1 and the
-    # bore's chord taken out of the head; its width-weighted total is the film's area.
-    assert np.all((st.plate_fraction > 0.0) & (st.plate_fraction <= 1.0 + 1e-13))
+    land = 0.25 * np.pi * (sc.valve.seat_outer_diameter_m**2 - sc.valve.bore_diameter_m**2)
+    assert np.sum(st.seat_film_width_m * ds) == pytest.approx(land, rel=RTOL_TOTAL)
+    # Outside the seat's circle the plate is recessed: no seat (fraction exactly 0);
+    # the strips that reach into the circle have some land, none more than their width.
+    ax, rs = st.planform.bore_axis_s_m, 0.5 * sc.valve.seat_outer_diameter_m
+    reach = np.abs(st.contact_s_m - ax) < rs + 0.5 * ds
+    assert np.all(st.plate_fraction[~reach] == 0.0)
+    assert np.all(st.plate_fraction[reach] > 0.0)
+    assert np.all(st.plate_fraction <= 1.0 + 1e-13)
 
 
 def test_strip_totals_do_not_depend_on_the_points() -> None:
@@ -67,9 +71,11 @@ def test_strip_totals_do_not_depend_on_the_points() -> None:
 def test_strip_means_refuses_bad_strips() -> None:
     pf = ReedPlanform(0.02, 5e-3, 9e-3)
     with pytest.raises(ValueError, match="lengths > 0"):
-        strip_means(np.array([1e-3, 2e-3]), np.array([1e-3, 0.0]), pf, 3.8e-3, 8e-3)
+        strip_means(np.array([1e-3, 2e-3]), np.array([1e-3, 0.0]), pf, 3.8e-3, 5e-3, 8e-3)
     with pytest.raises(ValueError, match="must match"):
-        strip_means(np.array([1e-3, 2e-3]), np.array([1e-3]), pf, 3.8e-3, 8e-3)
+        strip_means(np.array([1e-3, 2e-3]), np.array([1e-3]), pf, 3.8e-3, 5e-3, 8e-3)
+    with pytest.raises(ValueError, match="seat_outer_diameter_m = 0.0038 must exceed"):
+        strip_means(np.array([1e-3, 2e-3]), np.array([1e-3, 1e-3]), pf, 3.8e-3, 3.8e-3, 8e-3)
 
 
 def test_lift_converges_as_contact_points_are_added() -> None:

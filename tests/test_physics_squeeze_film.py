@@ -229,9 +229,10 @@ def _neck(st) -> np.ndarray:
 
 
 def test_assembled_coefficients_are_long_strip_reynolds(default_asm) -> None:
-    """On the neck every strip lies wholly on the plate (one strip of the reed width)
-    and under the retainer (overlap = min of both widths): the assembled
-    coefficients must be Reynolds' mu B^3 L there, the areas B L."""
+    """On the neck every strip lies under the retainer (overlap = min of both widths):
+    the assembled retainer coefficients must be Reynolds' mu B^3 L there, the areas
+    B L. The neck lies outside the seat's circle, where the plate is recessed: no seat
+    film there at all."""
     st = default_asm.structure
     mu = default_asm.gas.mu_pa_s
     c_seat, c_ret, area_seat, area_ret = (default_asm.st[12], default_asm.st[13],
@@ -239,9 +240,8 @@ def test_assembled_coefficients_are_long_strip_reynolds(default_asm) -> None:
     neck = _neck(st)
     assert neck.sum() >= 10
     b = st.planform.neck_width_m
+    assert np.all(c_seat[neck] == 0.0) and np.all(area_seat[neck] == 0.0)
     # Gauss weights sum to 1 to rounding: 1e-13 relative.
-    np.testing.assert_allclose(c_seat[neck], mu * b**3 * st.contact_ds_m[neck], rtol=1e-13)
-    np.testing.assert_allclose(area_seat[neck], b * st.contact_ds_m[neck], rtol=1e-13)
     overlap = min(b, st.retainer_width_m)
     np.testing.assert_allclose(c_ret[neck], mu * overlap**3 * st.contact_ds_m[neck],
                                rtol=1e-13)
@@ -254,7 +254,7 @@ def test_bore_strips_are_two_lands(default_asm) -> None:
     averaged over the strip. The reference is an independent quadrature of the same
     integrand (20,000 midpoints per strip, error about 1e-7 relative on a smooth
     piece: 1e-5 allowed)."""
-    from rom.structure.geometry import bore_chord_fraction
+    from rom.structure.geometry import seat_land_fraction
 
     st = default_asm.structure
     mu = default_asm.gas.mu_pa_s
@@ -265,9 +265,35 @@ def test_bore_strips_are_two_lands(default_asm) -> None:
     for i in np.flatnonzero(inside):
         s = lo[i] + (np.arange(20000) + 0.5) / 20000 * st.contact_ds_m[i]
         w = pf.width_m(s)
-        b = bore_chord_fraction(s, w, pf.bore_axis_s_m, st.seat.bore_diameter_m) * w
+        b = seat_land_fraction(s, w, pf.bore_axis_s_m, st.seat.bore_diameter_m,
+                               st.seat.seat_outer_diameter_m) * w
         expected = mu * np.mean(2.0 * (0.5 * b) ** 3) * st.contact_ds_m[i]
         assert default_asm.st[12][i] == pytest.approx(expected, rel=1e-5)
+
+
+def test_land_strips_beside_the_bore_are_one_land(default_asm) -> None:
+    """Between the bore's and the seat's circles (along the reed) the land is one piece
+    across the reed, the seat's chord c_s (the head is wider), venting at both ends:
+    Reynolds gives mu c_s^3 L, averaged over the strip. Beyond the seat's circle there
+    is no film. The reference is an independent midpoint quadrature (20,000 per strip:
+    1e-5 allowed, as above)."""
+    st = default_asm.structure
+    mu = default_asm.gas.mu_pa_s
+    pf = st.planform
+    rb, rs = 0.5 * st.seat.bore_diameter_m, 0.5 * st.seat.seat_outer_diameter_m
+    lo, hi = st.contact_s_m - 0.5 * st.contact_ds_m, st.contact_s_m + 0.5 * st.contact_ds_m
+    d_lo, d_hi = lo - pf.bore_axis_s_m, hi - pf.bore_axis_s_m
+    one_land = ((d_lo > rb) & (d_hi < rs)) | ((d_hi < -rb) & (d_lo > -rs))
+    assert one_land.sum() >= 2
+    for i in np.flatnonzero(one_land):
+        d = d_lo[i] + (np.arange(20000) + 0.5) / 20000 * st.contact_ds_m[i]
+        seat_chord = 2.0 * np.sqrt(rs**2 - d**2)
+        assert np.all(pf.width_m(pf.bore_axis_s_m + d) > seat_chord)
+        expected = mu * np.mean(seat_chord**3) * st.contact_ds_m[i]
+        assert default_asm.st[12][i] == pytest.approx(expected, rel=1e-5)
+    beyond = (d_lo >= rs) | (d_hi <= -rs)
+    assert beyond.sum() >= 10
+    assert np.all(default_asm.st[12][beyond] == 0.0)
 
 
 def test_film_floor_and_relaxation_bound_come_from_the_scene(default_asm) -> None:

@@ -313,22 +313,24 @@ def test_contact_geometry_consistent(scene) -> None:
     assert st.contact_s_m[0] - 0.5 * st.contact_ds_m[0] == pytest.approx(st.clamp_end_s_m)
     assert st.contact_s_m[-1] + 0.5 * st.contact_ds_m[-1] == pytest.approx(
         scene.reed.free_length_m)
-    # Over the bore axis the strip's plate fraction is the strip's mean of the part of
-    # the reed's width outside the bore's chord, 1 - chord / width: between the chord at
-    # the bore axis and at the strip's far edge (the point lies within ds/2 of the
-    # axis); on the neck, far from the seat, entirely plate (fraction 1, to the Gauss
-    # weights' rounding).
+    # Over the bore axis the strip's plate fraction is the strip's mean of the seat
+    # land's part of the reed's width, (seat chord - bore chord) / width (the head is
+    # wider than the seat there). The land's part (cs - cb)(d) grows with the distance d
+    # from the axis while |d| < r_b, and the width shrinks, so the mean lies between the
+    # values at the axis and at the strip's far edge (the point lies within ds/2 of the
+    # axis). On the neck, outside the seat's circle, the plate is recessed: fraction 0.
     axis = np.argmin(np.abs(st.contact_s_m - st.planform.bore_axis_s_m))
-    r_b = 0.5 * scene.valve.bore_diameter_m
+    r_b, r_s = 0.5 * scene.valve.bore_diameter_m, 0.5 * scene.valve.seat_outer_diameter_m
     off = abs(st.contact_s_m[axis] - st.planform.bore_axis_s_m)
-    width = st.planform.width_m(st.contact_s_m[axis])
+    far = off + 0.5 * st.contact_ds_m[axis]
+    assert far < r_b
 
-    def chord(d: float) -> float:
-        return 2.0 * np.sqrt(max(r_b**2 - d**2, 0.0))
+    def land_share(d: float) -> float:
+        width = st.planform.width_m(np.array([st.planform.bore_axis_s_m + d]))[0]
+        return 2.0 * (np.sqrt(r_s**2 - d**2) - np.sqrt(r_b**2 - d**2)) / width
 
-    hi = 1.0 - chord(off + 0.5 * st.contact_ds_m[axis]) / width
-    assert 1.0 - chord(0.0) / width - 1e-12 <= st.plate_fraction[axis] <= hi + 1e-12
-    assert st.plate_fraction[0] == pytest.approx(1.0, rel=0, abs=1e-13)
+    assert land_share(0.0) - 1e-12 <= st.plate_fraction[axis] <= land_share(far) + 1e-12
+    assert st.plate_fraction[0] == 0.0
     # The retainer gap at the point nearest the bore axis is close to lift_at_bore
     # (quadratic profile, point offset by < ds/2 from the axis).
     ds = st.contact_ds_m[0]

@@ -77,8 +77,9 @@ class Structure:
     contact_s_m : (nc,) contact stations along the reed
     contact_ds_m : (nc,) reed length represented by each contact point
     contact_width_m : (nc,) reed width, the mean over each point's strip
-    plate_fraction : (nc,) share of that width resting on the valve plate (rest is
-        bore), the strip's mean (:mod:`rom.structure.strips`)
+    plate_fraction : (nc,) share of that width resting on the seat land (the rest is
+        over the bore or the plate's recess), the strip's mean
+        (:mod:`rom.structure.strips`)
     seat_film_width_m, seat_film_width3_m3 : (nc,) strip means of the seat film's width
         ``p w`` and of its ``lands (p w)^3``
     retainer_film_width_m, retainer_film_width3_m3 : (nc,) strip means of the overlap of
@@ -220,7 +221,8 @@ def build_structure(scene: Scene) -> Structure:
     nc = fid.contact_points
     ds = (r.free_length_m - clamp) / nc
     sc = clamp + (np.arange(nc) + 0.5) * ds
-    strips = strip_means(sc, np.full(nc, ds), pf, v.bore_diameter_m, ret.width_m)
+    strips = strip_means(sc, np.full(nc, ds), pf, v.bore_diameter_m,
+                         v.seat_outer_diameter_m, ret.width_m)
     phi_c = reed.rows(sc) @ reed.modes.phi
     phi_b = (reed.rows(np.array([pf.bore_axis_s_m])) @ reed.modes.phi)[0]
     phi_t = (reed.rows(np.array([r.free_length_m])) @ reed.modes.phi)[0]

@@ -93,12 +93,22 @@ class RetainerProfile:
         return self.lift_at_bore_m * u**self.exponent
 
 
-def bore_chord_fraction(
-    s_m: np.ndarray, width_m: np.ndarray, bore_axis_s_m: float, bore_diameter_m: float
+def seat_land_fraction(
+    s_m: np.ndarray, width_m: np.ndarray, bore_axis_s_m: float, bore_diameter_m: float,
+    seat_outer_diameter_m: float,
 ) -> np.ndarray:
-    """Fraction of the reed strip at ``s`` that lies over the valve plate (not the bore)."""
-    rb = 0.5 * bore_diameter_m
+    """Fraction of the reed strip at ``s`` that lies over the seat land.
+
+    The land is the annulus between the bore's circle and the seat's outer circle; the
+    valve plate is recessed outside it (as in both CFD cases behind the tables,
+    :mod:`rom.cfd.axisymmetric` and :mod:`rom.cfd.flapper3d`), so only the land seats
+    the reed and squeezes a film. Across the reed the land's part is the seat circle's
+    chord, capped by the reed width, less the bore's chord.
+    """
+    rb, rs = 0.5 * bore_diameter_m, 0.5 * seat_outer_diameter_m
     d = np.asarray(s_m, dtype=float) - bore_axis_s_m
-    chord = 2.0 * np.sqrt(np.maximum(rb * rb - d * d, 0.0))
+    bore_chord = 2.0 * np.sqrt(np.maximum(rb * rb - d * d, 0.0))
+    seat_chord = 2.0 * np.sqrt(np.maximum(rs * rs - d * d, 0.0))
     w = np.asarray(width_m, dtype=float)
-    return np.clip(1.0 - chord / np.maximum(w, 1e-30), 0.0, 1.0)
+    land = np.minimum(w, seat_chord) - np.minimum(w, bore_chord)
+    return np.clip(land / np.maximum(w, 1e-30), 0.0, 1.0)

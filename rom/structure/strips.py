@@ -3,8 +3,10 @@
 Every contact point stands for a strip of the reed of length ``ds``. The widths that
 enter its seat contact and squeeze film (the part of the reed width on the valve
 plate, the film's ``W^3``, the overlap with the retainer) are not smooth along the
-reed: the plate part drops with a square-root edge where the bore begins, the film's
-``W^3`` jumps by 4 there (one strip becomes two lands of half the width,
+reed: the seat land's part rises and drops with square-root edges at the seat's and
+the bore's circles (the plate is recessed outside the land,
+:func:`rom.structure.geometry.seat_land_fraction`), the film's ``W^3`` jumps by 4
+where the bore begins (one strip becomes two lands of half the width,
 :func:`rom.transient.contact.squeeze_film_coefficients`), and the planform has a
 corner where the neck meets the head. Sampled at each strip's centre, such a jump
 counts as a whole strip or not at all depending on where the points fall, so the
@@ -23,14 +25,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rom.structure.geometry import ReedPlanform, bore_chord_fraction
+from rom.structure.geometry import ReedPlanform, seat_land_fraction
 
 # Gauss-Legendre points per piece, in the angle theta of s = lo + (hi - lo)(1 - cos
 # theta) / 2: the pieces between break points are smooth except for square-root ends
 # at the bore's and the head's edges, which the angle makes smooth (sqrt(s - lo) ~
 # sin(theta / 2)), so the rule converges spectrally instead of as n^-1.5.
 _GAUSS_POINTS = 16
-# Land factor of a strip the bore cuts: two lands of half the plate part's width
+# Land factor of a strip the bore cuts: two lands of half the land part's width
 # (Reynolds' 2 mu (b/2)^3 = mu b^3 / 4; rom.transient.contact).
 SPLIT_LANDS_FACTOR = 0.25
 
@@ -42,9 +44,11 @@ class StripMeans:
     Attributes
     ----------
     width_m : mean reed width.
-    plate_fraction : mean share of the reed width that lies on the valve plate,
-        ``mean(p)`` with ``p = 1 - bore chord / width`` (the seat contact's share).
-    seat_film_width_m : mean plate part of the width, ``mean(p w)`` (the film's area
+    plate_fraction : mean share of the reed width that lies on the seat land,
+        ``mean(p)`` with ``p = (min(w, seat chord) - min(w, bore chord)) / w`` (the
+        seat contact's share; 0 outside the seat's circle, where the plate is
+        recessed).
+    seat_film_width_m : mean land part of the width, ``mean(p w)`` (the film's area
         per length).
     seat_film_width3_m3 : mean of the seat film's ``lands (p w)^3`` (lands 1/4 where
         the bore cuts the strip, else 1).
@@ -61,14 +65,18 @@ class StripMeans:
 
 
 def break_points_m(planform: ReedPlanform, bore_diameter_m: float,
-                   retainer_width_m: float) -> np.ndarray:
-    """Stations where the strip widths are not smooth: the bore's edges, the head's
-    start and its join with the neck, the bore axis (the planform's ``where``), and
-    where the head is as wide as the retainer (the overlap's corner)."""
+                   seat_outer_diameter_m: float, retainer_width_m: float) -> np.ndarray:
+    """Stations where the strip widths are not smooth: the bore's and the seat's edges,
+    the head's start and its join with the neck, the bore axis (the planform's
+    ``where``), where the neck is as wide as the seat's chord, and where the head is as
+    wide as the retainer (the overlap's corner)."""
     ax, rb, rh = planform.bore_axis_s_m, 0.5 * bore_diameter_m, 0.5 * planform.head_diameter_m
+    rs = 0.5 * seat_outer_diameter_m
     half_neck = 0.5 * planform.neck_width_m
     join = ax - np.sqrt(max(rh * rh - half_neck * half_neck, 0.0))
-    points = [ax - rh, join, ax - rb, ax, ax + rb]
+    points = [ax - rh, join, ax - rs, ax - rb, ax, ax + rb, ax + rs]
+    if half_neck < rs:
+        points.append(ax - np.sqrt(rs * rs - half_neck * half_neck))
     half_ret = 0.5 * retainer_width_m
     if half_ret < rh:
         d = np.sqrt(rh * rh - half_ret * half_ret)
@@ -77,17 +85,21 @@ def break_points_m(planform: ReedPlanform, bore_diameter_m: float,
 
 
 def _widths(s: np.ndarray, planform: ReedPlanform, bore_diameter_m: float,
-            retainer_width_m: float) -> tuple[np.ndarray, ...]:
+            seat_outer_diameter_m: float, retainer_width_m: float
+            ) -> tuple[np.ndarray, ...]:
     w = planform.width_m(s)
-    p = bore_chord_fraction(s, w, planform.bore_axis_s_m, bore_diameter_m)
-    lands = np.where((p > 0.0) & (p < 1.0), SPLIT_LANDS_FACTOR, 1.0)
+    p = seat_land_fraction(s, w, planform.bore_axis_s_m, bore_diameter_m,
+                           seat_outer_diameter_m)
+    cut = np.abs(s - planform.bore_axis_s_m) < 0.5 * bore_diameter_m
+    lands = np.where((p > 0.0) & cut, SPLIT_LANDS_FACTOR, 1.0)
     pw = p * w
     overlap = np.minimum(w, retainer_width_m)
     return w, p, pw, lands * pw**3, overlap, overlap**3
 
 
 def strip_means(centres_m: np.ndarray, ds_m: np.ndarray, planform: ReedPlanform,
-                bore_diameter_m: float, retainer_width_m: float) -> StripMeans:
+                bore_diameter_m: float, seat_outer_diameter_m: float,
+                retainer_width_m: float) -> StripMeans:
     """Each strip's widths averaged over its length (module docstring).
 
     Parameters
@@ -95,7 +107,8 @@ def strip_means(centres_m: np.ndarray, ds_m: np.ndarray, planform: ReedPlanform,
     centres_m, ds_m : numpy.ndarray
         Strip centres along the reed and their lengths [m] (strips must not overlap).
     planform : ReedPlanform
-    bore_diameter_m : float
+    bore_diameter_m, seat_outer_diameter_m : float
+        The bore's and the seat land's outer diameter [m].
     retainer_width_m : float
         Width of the retainer (``inf``: the overlap is the reed width).
 
@@ -110,7 +123,11 @@ def strip_means(centres_m: np.ndarray, ds_m: np.ndarray, planform: ReedPlanform,
                          "match, lengths > 0")
     x, wq = np.polynomial.legendre.leggauss(_GAUSS_POINTS)
     theta = 0.5 * np.pi * (x + 1.0)
-    kinks = break_points_m(planform, bore_diameter_m, retainer_width_m)
+    if not seat_outer_diameter_m > bore_diameter_m:
+        raise ValueError(f"strip_means: seat_outer_diameter_m = {seat_outer_diameter_m!r} "
+                         f"must exceed bore_diameter_m = {bore_diameter_m!r}")
+    kinks = break_points_m(planform, bore_diameter_m, seat_outer_diameter_m,
+                           retainer_width_m)
     sums = np.zeros((6, centres.size))
     for i, (c, h) in enumerate(zip(centres, ds, strict=True)):
         a, b = c - 0.5 * h, c + 0.5 * h
@@ -118,7 +135,8 @@ def strip_means(centres_m: np.ndarray, ds_m: np.ndarray, planform: ReedPlanform,
         for lo, hi in zip(edges[:-1], edges[1:], strict=True):
             s = lo + 0.5 * (hi - lo) * (1.0 - np.cos(theta))
             jac = 0.5 * (hi - lo) * np.sin(theta) * (0.5 * np.pi) * wq
-            vals = _widths(s, planform, bore_diameter_m, retainer_width_m)
+            vals = _widths(s, planform, bore_diameter_m, seat_outer_diameter_m,
+                           retainer_width_m)
             for k, v in enumerate(vals):
                 sums[k, i] += float(jac @ v)
     means = sums / ds

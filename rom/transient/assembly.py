@@ -93,7 +93,7 @@ def initial_modal_state(structure: Structure, lift_m: float, velocity_m_s: float
 def check_initial_state(scene: Scene, structure: Structure) -> None:
     """Refuse an initial state inside a contact (:mod:`rom.transient.initial_contact`):
     the static shape of :func:`initial_modal_state` in the kept modes, at the contact
-    points that have a seat (``contact.seat``, on the valve plate) or a retainer."""
+    points that have a seat (``contact.seat``, on the seat land) or a retainer."""
     shape = structure.phi_contact @ initial_modal_state(structure, 1.0, 0.0)[0]
     seat = structure.plate_fraction * (1.0 if scene.contact.seat else 0.0)
     has_ret = np.isfinite(structure.retainer_gap_m)

@@ -259,11 +259,11 @@ def squeeze_film_coefficients(structure: Structure, mu_pa_s: float, seat: bool
 
     A long strip of width b at gap h moving at v carries a force per length of
     ``mu b^3 v / h^3``; per contact point the coefficient is ``mu b^3 ds`` (force
-    = coefficient x v / h^3), with b the part of the reed width on the valve plate
-    (seat) or under the retainer. Where the bore splits the plate part into two
-    lands, each is such a strip of width b/2. ``b^3`` is the mean over each point's
-    strip (:mod:`rom.structure.strips`): exact strip totals, whatever the points'
-    positions against the bore's edges.
+    = coefficient x v / h^3), with b the part of the reed width on the seat land
+    (outside it the plate is recessed: no film) or under the retainer. Where the bore
+    splits the land part into two lands, each is such a strip of width b/2. ``b^3`` is
+    the mean over each point's strip (:mod:`rom.structure.strips`): exact strip totals,
+    whatever the points' positions against the bore's and the seat's edges.
 
     Parameters
     ----------
@@ -293,8 +293,8 @@ def squeeze_film_coefficients(structure: Structure, mu_pa_s: float, seat: bool
 def squeeze_film_areas(structure: Structure, seat: bool) -> tuple[np.ndarray, np.ndarray]:
     """Film areas ``A = W L`` of the contact strips at seat and retainer [m^2].
 
-    The same widths as :func:`squeeze_film_coefficients` (the plate part of the reed
-    width, its overlap with the retainer), times ``ds``; 0 where there is no film.
+    The same widths as :func:`squeeze_film_coefficients` (the seat land's part of the
+    reed width, its overlap with the retainer), times ``ds``; 0 where there is no film.
     """
     st = structure
     a_seat = (st.seat_film_width_m * st.contact_ds_m if seat
