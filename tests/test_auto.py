@@ -121,9 +121,11 @@ def test_a_posteriori_check_rejects_a_choice_made_too_coarse():
     assert check_window_s(sc) == pytest.approx(0.016, rel=1e-12)
     own = own_settings(sc)
     coarse = {**own, "fidelity.reed_modes": 1, "fidelity.retainer": "rigid"}
-    used, checks = check_ladder(sc, [coarse, own], 0.01)
+    # one mode on a rigid retainer differs from the scene's own model by 0.84 % of max
+    # lift over the window (land-only seat; 2.5 % before): a 0.2 % tolerance rejects it
+    used, checks = check_ladder(sc, [coarse, own], 0.002)
     assert used == own and len(checks) == 1 and not checks[0]["passed"]
-    assert checks[0]["lift_rms_error_rel"] > 0.01
+    assert checks[0]["lift_rms_error_rel"] > 0.002
     # the same model on both rungs: identical runs, a difference of exactly 0
     used, checks = check_ladder(sc, [own, own], 0.01)
     assert used == own and checks[0]["passed"] and checks[0]["lift_rms_error_rel"] == 0.0

@@ -1,17 +1,20 @@
-"""Discretisation convergence of the default scene's opening (modes and contact points).
+"""Discretisation convergence of the surge's opening (modes and contact points).
 
 Independent criterion: a consistent discretisation converges, so the change of an
 output between successive refinement levels must shrink (Roache, Verification and
 Validation in Computational Science and Engineering: the basis of the grid
-convergence index). Outputs: the maximum bore lift and the frequency of the first
-opening interval (first interval between lift maxima, ``interval_frequencies_hz[0]``
-of the summary), over the opening (0.03 s: surge at 6 ms, first retainer contacts).
+convergence index). Outputs, over the opening (0.03 s: surge at 6 ms): the maximum bore
+lift of the default scene (60 bar: the reed pressed onto the retainer, where modes and
+contact points matter most), and the frequency of the first opening interval (first
+interval between lift maxima, ``interval_frequencies_hz[0]`` of the summary) of the
+10 bar scene, whose reed oscillates all through its opening (since the seat acts on
+its land only, the 60 bar reed reaches the retainer in one swing: no opening interval).
 
 Noise floor: below it a difference is integrator noise, not discretisation error,
 and need not shrink further. Each run reports its own global lift error estimate e
 (``integrator_error_estimate_m``, the summed embedded error of the bore lift); two runs
 differ by up to 2 e in lift. In frequency, a lift error dx shifts a maximum by about
-dx / (omega A) (A ~ 0.1 mm the first oscillation's amplitude, omega = 2 pi f), and the
+dx / (omega A) (A the first oscillation's amplitude, omega = 2 pi f), and the
 interval frequency by f^2 * 2 dt: floor 2 f^2 * 2 (2 e) / (omega A).
 """
 
@@ -27,19 +30,21 @@ DURATION = 0.03
 # (4/6/8/12/16 before) a converging sequence can show a growing change only because a
 # step refines more than the one before it.
 REED_MODES = [4, 8, 16, 32]
-# From the default's 48 up, at ratio 2. With the squeeze film growing down to 10 um the
-# first opening interval is not in the asymptotic range below 96 points: 24 and 48 points
-# both lie about 3 Hz above the 96/192 points' value (measured below), so levels from 24
-# see a change growing from 24->48 to 48->96.
+# From the default's 48 up, at ratio 2 (before the land-only seat, the 60 bar first
+# opening interval was not in the asymptotic range below 96 points).
 CONTACT_POINTS = [48, 96, 192]
-FIRST_AMPLITUDE_M = 1e-4  # of the first opening oscillation (the lift plot's zoom panel)
+FIRST_AMPLITUDE_M = 5e-5  # of the 10 bar first opening oscillation (lift plot, zoom)
 
 
 def _outputs(overrides: dict) -> tuple[float, float, float]:
-    sc = load_scene(None, {"run.duration_s": DURATION, **overrides})
-    s = summary(simulate(sc))
-    assert s["interval_frequencies_hz"], "the reed must oscillate during the opening"
-    return s["max_lift_m"], s["interval_frequencies_hz"][0], s["integrator_error_estimate_m"]
+    """Max lift of the default scene, first opening interval frequency of the 10 bar
+    scene, and the larger of the two runs' lift error estimates."""
+    s60 = summary(simulate(load_scene(None, {"run.duration_s": DURATION, **overrides})))
+    s10 = summary(simulate(load_scene("discharge-10bar",
+                                      {"run.duration_s": DURATION, **overrides})))
+    assert s10["interval_frequencies_hz"], "the 10 bar reed must oscillate while opening"
+    e = max(s60["integrator_error_estimate_m"], s10["integrator_error_estimate_m"])
+    return s60["max_lift_m"], s10["interval_frequencies_hz"][0], e
 
 
 def _floors(out: list[tuple[float, float, float]]) -> tuple[float, float]:
@@ -60,11 +65,10 @@ def _assert_shrinking(values: list[float], floor: float, what: str) -> None:
 
 @pytest.mark.slow
 def test_converges_with_reed_modes() -> None:
-    """Measured (modes 4/8/16/32, 48 contact points, with the squeeze film), first
-    interval 1877.7/1848.9/1843.9/1843.9 Hz (changes 28.8, 5.0, 0.004 Hz, the last below
-    the noise floor): with the compliant clamp the default 8 modes leave the first opening
-    interval 0.3 % high (the reed held on the retainer next to the land edge bends
-    locally); max lift 659.73/661.04/661.04/661.04 um (changes 1.3, 0.009, 0.0004 um)."""
+    """Measured (modes 4/8/16/32, 48 contact points, land-only seat): max lift at 60 bar
+    641.521/641.726/641.714/641.714 um (changes 0.20, 0.011, 0.0001 um); first interval
+    at 10 bar 788.96/788.97/788.97/788.98 Hz (changes at most 0.01 Hz, below the noise
+    floor of about 0.1 Hz: off the retainer the first mode alone sets it)."""
     out = [_outputs({"fidelity.reed_modes": n}) for n in REED_MODES]
     floor_lift, floor_freq = _floors(out)
     _assert_shrinking([o[0] for o in out], floor_lift, "max lift vs reed modes")
@@ -73,15 +77,11 @@ def test_converges_with_reed_modes() -> None:
 
 @pytest.mark.slow
 def test_converges_with_contact_points() -> None:
-    """Measured (points 24/48/96/192/384, 30 ms of the default scene, rig of the base
-    scene): max lift 660.889/661.035/660.992/660.995/660.995 um (changes 0.15, 0.044,
-    0.003, 0.0005 um); first interval 1849.30/1848.89/1846.14/1846.17/1847.24 Hz
-    (changes 0.41, 2.75, 0.03, 1.07 Hz; at a 2.5 us output interval, before the rig's
-    refit, 24-192: 1848.91/1849.15/1846.15/1846.17 Hz, so not the peak interpolation).
-    Levels from the default's 48 up to 192: both outputs shrink.
-    Not covered: at 384 points the first interval moves by 1.07 Hz (0.06 %), above this
-    test's integrator-noise floor (0.2 Hz): the frequency of the first interval wanders
-    by about 1 Hz at the finest point spacing (ds 55 um, ten points per reed element)."""
+    """Measured (points 48/96/192, land-only seat): max lift at 60 bar
+    641.726/641.735/641.737 um (changes 0.009, 0.002 um); first interval at 10 bar
+    788.97/788.89/788.87 Hz (changes 0.08, 0.02 Hz). Levels from the default's 48 up to
+    192: both outputs shrink. For the record, the 10 bar first interval at 24 and 384
+    points: 789.16 and 788.86 Hz."""
     out = [_outputs({"fidelity.contact_points": n}) for n in CONTACT_POINTS]
     floor_lift, floor_freq = _floors(out)
     _assert_shrinking([o[0] for o in out], floor_lift, "max lift vs contact points")

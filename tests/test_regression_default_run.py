@@ -38,7 +38,13 @@ forces' local error at the seat lift-off, 4-6 times the embedded estimate, is se
 rom.transient.expint): n_steps 10748 -> 12031, the printed figures unchanged (error
 estimate 0.017 -> 0.068 um). The table's 0.0503 mm row, complete since its 9 bar time
 average was accepted on a longer window (13 lifts, 104 points): n_steps 12031 -> 11835,
-the printed figures unchanged.
+the printed figures unchanged. The seat contact and squeeze film on the seat land only
+(the plate is recessed outside the seat circle, as in the CFD cases behind the tables;
+before, the whole plate seated the reed): time of max lift 26.92 -> 26.98 ms, retainer
+deflection 0.0061 -> 0.0040 mm, max dp 3.400 -> 3.399 bar (the rig's fit target 3.4 bar
+held to 0.03 %, not refitted), peak mass flow 7.131 -> 7.129 g/s, open 173.11 -> 173.53
+ms, n_steps 11835 -> 10808; the two opening intervals (912-2287 Hz) are gone: the reed
+reaches the retainer in one swing.
 """
 
 from __future__ import annotations
@@ -53,13 +59,13 @@ def test_default_run_figures_are_unchanged() -> None:
     s = summary(simulate(load_scene("discharge-60bar")))
     # half a unit of the last printed digit
     assert s["max_lift_m"] == pytest.approx(0.6417e-3, abs=0.5e-7)
-    assert s["time_of_max_lift_s"] == pytest.approx(26.92e-3, abs=0.5e-5)
-    assert s["max_retainer_deflection_m"] == pytest.approx(0.0061e-3, abs=0.5e-7)
-    assert s["max_dp_pa"] == pytest.approx(3.400e5, abs=50.0)
-    assert s["peak_mdot_kg_s"] == pytest.approx(7.131e-3, abs=0.5e-6)
+    assert s["time_of_max_lift_s"] == pytest.approx(26.98e-3, abs=0.5e-5)
+    assert s["max_retainer_deflection_m"] == pytest.approx(0.0040e-3, abs=0.5e-7)
+    assert s["max_dp_pa"] == pytest.approx(3.399e5, abs=50.0)
+    assert s["peak_mdot_kg_s"] == pytest.approx(7.129e-3, abs=0.5e-6)
     assert s["mass_kg"] == pytest.approx(0.6526e-3, abs=0.5e-7)
-    assert s["open_duration_s"] == pytest.approx(173.11e-3, abs=0.5e-5)
+    assert s["open_duration_s"] == pytest.approx(173.53e-3, abs=0.5e-5)
     # the 180 ms run ends with the reed at 6-18 um, above the open threshold (6.4 um):
     # the duration is the time open within the run, and the summary says so
     assert s["open_at_end"]
-    assert s["n_steps"] == 11835
+    assert s["n_steps"] == 10808

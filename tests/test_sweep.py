@@ -29,6 +29,20 @@ TIMING = {"core_s", "setup_s", "summary_s", "wall_s", "cpu_s", "compile_s", "war
           "worker"}
 
 
+def _equal(x: object, y: object) -> bool:
+    """Equality with NaN equal to NaN (a row's 'no such figure', e.g. no interval)."""
+    if isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y):
+        return True
+    return x == y
+
+
+def _same_row(a: dict, b: dict) -> None:
+    """Two rows agree in every column, NaN where both have no figure."""
+    assert a.keys() == b.keys()
+    for k in a:
+        assert _equal(a[k], b[k]), (k, a[k], b[k])
+
+
 def _same_figures(a: dict, b: dict) -> None:
     """Two rows of the same scene agree exactly, but for their timing (deterministic run)."""
     for k in a:
@@ -197,9 +211,9 @@ def test_rows_are_what_a_single_run_of_the_scene_gives(done) -> None:
         for k in ("max_lift_m", "max_dp_pa", "peak_mdot_kg_s", "mass_kg", "impacts",
                   "n_steps", "time_of_max_lift_s", "energy_residual_rel"):
             assert r[k] == s[k], k
-        f = s["interval_frequencies_hz"]
-        assert r["first_interval_frequency_hz"] == f[0]
-        assert r["last_interval_frequency_hz"] == f[-1]
+        f = s["interval_frequencies_hz"] or [math.nan]
+        assert _equal(r["first_interval_frequency_hz"], f[0])
+        assert _equal(r["last_interval_frequency_hz"], f[-1])
         assert r["phases"] == ",".join(p["name"] for p in s["phases"])
         assert r["open_at_end"] == int(s["open_at_end"])
 
@@ -209,7 +223,7 @@ def test_rerun_of_a_finished_sweep_runs_nothing(done) -> None:
     again = rom.sweep(grid=GRID, out=done.out, jobs=1, progress=False)
     assert again.n_ran == 0 and again.n_resumed == 4
     for a, b in zip(done.rows, again.rows, strict=True):
-        assert a == b
+        _same_row(a, b)
 
 
 @pytest.mark.slow
@@ -236,7 +250,8 @@ def test_resume_after_a_partial_file_runs_only_the_rest(done, tmp_path) -> None:
     assert [json.loads(x)["index"] for x in lines[1:]] == [2, 1]
     again = rom.sweep(grid=GRID, out=out, jobs=1, progress=False)
     assert again.n_resumed == 3 and again.n_ran == 1
-    assert again.rows[0] == done.rows[0] and again.rows[2] == done.rows[2]  # not rerun
+    _same_row(again.rows[0], done.rows[0])  # not rerun
+    _same_row(again.rows[2], done.rows[2])
     for a, b in zip(done.rows, again.rows, strict=True):
         _same_figures(a, b)
     assert not journal_path(out).exists()
@@ -318,7 +333,9 @@ def test_parquet_table_holds_the_same_rows(done, tmp_path) -> None:
     t.write(final=True)
     _, a = read_table_rows(done.out)
     _, b = read_table_rows(out)
-    assert a == b
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        _same_row(x, y)
 
 
 @pytest.mark.slow

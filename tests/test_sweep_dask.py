@@ -6,6 +6,7 @@ those of the same sweep run in this process.
 
 from __future__ import annotations
 
+import math
 import os
 import socket
 
@@ -42,8 +43,11 @@ def test_sweep_through_a_local_dask_cluster_gives_the_local_rows(tmp_path, capsy
     assert here not in {r["worker"] for r in rows}  # the cluster's processes ran them
     local = rom.sweep(grid=GRID, out=tmp_path / "local.h5", jobs=1, progress=False)
     for a, b in zip(local.rows, rows, strict=True):
-        assert {k: v for k, v in a.items() if k not in TIMING} == \
-            {k: v for k, v in b.items() if k not in TIMING}
+        assert a.keys() == b.keys()
+        for k in a.keys() - TIMING:  # NaN where both rows have no such figure
+            x, y = a[k], b[k]
+            assert (x == y or (isinstance(x, float) and isinstance(y, float)
+                               and math.isnan(x) and math.isnan(y))), (k, x, y)
 
 
 def test_an_address_without_a_scheduler_is_a_clear_error(tmp_path, monkeypatch) -> None:
