@@ -62,6 +62,25 @@ def test_rms_of_a_known_offset_and_peak_error() -> None:
     assert c.peak_lift_error_rel == pytest.approx(0.01, rel=1e-9)
 
 
+def test_rms_weighs_time_not_samples() -> None:
+    """A reference sampled 100 times more densely over its first half (as an adaptive
+    FSI is around its impacts) and a ROM off by 6 um over the second half only: the RMS
+    is the time average, sqrt(6e-6^2 / 2), not the sample average (which would give
+    about a tenth of it). The trapezoid's ramp across the one interval where the offset
+    starts is the only deviation: under 1e-3 relative here."""
+    dense = np.arange(0.0, 0.06, DT / 100)
+    sparse = np.arange(0.06, 0.12 + DT / 2, DT)
+    tr = np.concatenate([dense, sparse])
+    xr = _bump(tr)
+    t = np.arange(0.0, 0.12 + DT / 2, DT / 100)
+    x = _bump(t) + np.where(t >= 0.06, 6e-6, 0.0)
+    c = compare(t, x, np.zeros_like(t), _ref(tr, xr), open_threshold_m=6e-6)
+    expected = 6e-6 / np.sqrt(2.0) / xr.max()
+    assert c.lift_rms_error_rel == pytest.approx(expected, rel=1e-3)
+    by_samples = 6e-6 * np.sqrt(sparse.size / tr.size) / xr.max()
+    assert by_samples < 0.2 * expected
+
+
 def test_chirp_interval_frequencies_and_their_error() -> None:
     """A chirp on a lift: the interval analysis follows its frequency; a ROM 2 % faster
     in time has 2 % higher frequencies per interval."""

@@ -6,7 +6,9 @@ only, and ``reference_span_s`` says what the reference covers):
 
 * ``peak_lift_error_rel``: (ROM max lift - reference max lift) / reference max lift;
 * ``lift_rms_error_rel``: RMS of the lift difference (ROM interpolated onto the
-  reference's times) over the reference's maximum lift;
+  reference's times) over the reference's maximum lift; the RMS is the time average
+  (trapezoidal, :func:`time_rms`), so a reference sampled densely around its impacts and
+  sparsely elsewhere (an adaptive FSI's time steps) weighs each time alike;
 * ``opening_time_error_s`` / ``closing_time_error_s``: the difference of the first /
   last time the lift exceeds the open threshold (1 % of the maximum mechanical lift);
   NaN where either series is open at the window's first (opening) or last (closing)
@@ -24,7 +26,8 @@ only, and ``reference_span_s`` says what the reference covers):
   decrement of the swings between successive extrema), ``frequency_error_rel`` and
   ``damping_ratio_error`` (ROM minus reference, absolute) between them;
 * ``force_rms_error_rel``: RMS of the difference of the fluid force on the valve over
-  the reference's mean force (needs the reference's force and the ROM's; NaN without).
+  the reference's mean force, both time averages (needs the reference's force and the
+  ROM's; NaN without).
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ from rom.results.oscillation import (
 )
 
 __all__ = ["Comparison", "DampedOscillation", "compare", "damped_oscillation",
-           "matched_frequency_error", "turning_points"]
+           "matched_frequency_error", "time_rms", "turning_points"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +70,16 @@ class Comparison:
     force_rms_error_rel: float = float("nan")
     window_s: tuple[float, float] = (float("nan"), float("nan"))
     reference_span_s: tuple[float, float] = (float("nan"), float("nan"))
+
+
+def time_rms(t_s: np.ndarray, x: np.ndarray) -> float:
+    """Root of the time average of ``x^2`` over ``t_s`` (trapezoidal rule): the RMS of a
+    series whatever its sampling (two samples at least, times increasing)."""
+    return float(np.sqrt(np.trapezoid(np.square(x), t_s) / (t_s[-1] - t_s[0])))
+
+
+def _time_mean(t_s: np.ndarray, x: np.ndarray) -> float:
+    return float(np.trapezoid(x, t_s) / (t_s[-1] - t_s[0]))
 
 
 def _crossings(t: np.ndarray, x: np.ndarray, threshold: float) -> tuple[float, float]:
@@ -137,12 +150,12 @@ def compare(t_s: np.ndarray, lift_m: np.ndarray, mdot_kg_s: np.ndarray, referenc
     if ref.force_n is not None and force_n is not None:
         f_ref = ref.force_n[window]
         df = np.interp(tr, t_s, force_n) - f_ref
-        force_err = float(np.sqrt(np.mean(df**2)) / abs(np.mean(f_ref)))
+        force_err = time_rms(tr, df) / abs(_time_mean(tr, f_ref))
     osc_m = damped_oscillation(t_s[in_run], lift_m[in_run])
     osc_r = damped_oscillation(tr, xr)
     return Comparison(
         peak_lift_error_rel=(peak - peak_ref) / peak_ref,
-        lift_rms_error_rel=float(np.sqrt(np.mean((xm - xr) ** 2))) / peak_ref,
+        lift_rms_error_rel=time_rms(tr, xm - xr) / peak_ref,
         opening_time_error_s=open_m - open_r, closing_time_error_s=close_m - close_r,
         interval_frequency_error_rel=f_err, mass_error_rel=mass_err, rom_wall_s=rom_wall_s,
         reference_wall_s=float("nan") if ref.wall_time_s is None else ref.wall_time_s,
