@@ -134,11 +134,50 @@ def test_bench_json_has_the_keys(tmp_path) -> None:
     assert {"default", "1D model (Radau)", "reed modes 2"} <= names
     for p in d["points"]:
         for key in ("settings", "wall_s", "lift_rms_error_rel", "peak_lift_error_rel",
-                    "interval_frequency_error_rel", "mass_error_rel", "on_front"):
+                    "interval_frequency_error_rel", "mass_error_rel", "on_front",
+                    "retainer_deflection_error_rel"):
             assert key in p, key
         assert p["wall_s"] > 0
     assert d["rom_wall_s"] == out.point("default").wall_s
     assert (tmp_path / "b.png").stat().st_size > 0
+
+
+def test_pareto_front_over_several_errors() -> None:
+    """A point cheaper and better in RMS lift but worse in another figure does not
+    dominate; a column NaN everywhere is no figure; a NaN in a kept column is off."""
+    from rom.compare.bench import pareto_front
+
+    cost = [1.0, 0.8, 2.0]
+    assert pareto_front(cost, [0.5, 0.4, 0.3]) == [False, True, True]  # one figure
+    errs = [(0.5, 0.0, 0.01), (0.4, 0.3, 0.02), (0.3, 0.0, 0.01)]
+    assert pareto_front(cost, errs) == [True, True, True]
+    errs = [(0.5, 0.0, 0.03), (0.4, 0.0, 0.02), (0.3, 0.0, 0.01)]
+    assert pareto_front(cost, errs) == [False, True, True]
+    nan = float("nan")
+    errs = [(0.5, 0.1, nan), (0.4, 0.05, nan), (0.3, 0.2, nan)]
+    assert pareto_front(cost, errs) == [False, True, True]  # the NaN column is dropped
+    errs = [(0.5, 0.1, 0.1), (0.4, 0.05, nan), (0.3, 0.2, 0.1)]
+    assert pareto_front(cost, errs) == [True, False, True]
+
+
+def test_retainer_deflection_error_is_relative_and_absent_when_untouched() -> None:
+    from rom.compare.bench import RETAINER_FIGURE_SHARE, retainer_deflection_error_rel
+    from rom.compare.reference import Reference
+
+    t = np.linspace(0.0, 0.01, 101)
+    lift = 6e-4 * np.sin(np.pi * t / 0.01)
+    ret = 2e-5 * np.sin(np.pi * t / 0.01) ** 2
+    ref = Reference(name="r", t_s=t, lift_m=lift, retainer_lift_m=ret)
+    assert retainer_deflection_error_rel(t, 0.98 * ret, ref) == pytest.approx(-0.02, rel=1e-12)
+    # the run covers only the first half: its window's maxima are compared
+    half = t <= 0.005
+    assert retainer_deflection_error_rel(t[half], 1.1 * ret[half], ref) == pytest.approx(
+        0.1, rel=1e-12)
+    small = Reference(name="r", t_s=t, lift_m=lift,
+                      retainer_lift_m=0.99 * RETAINER_FIGURE_SHARE * 6e-4 * np.ones_like(t))
+    assert np.isnan(retainer_deflection_error_rel(t, ret, small))
+    assert np.isnan(retainer_deflection_error_rel(t, ret, Reference(name="r", t_s=t,
+                                                                        lift_m=lift)))
 
 
 @pytest.mark.parametrize("name", SHIPPED)

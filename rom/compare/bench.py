@@ -7,7 +7,14 @@ full-order reference (:mod:`rom.compare.full_order`) by
 :func:`rom.compare.metrics.compare`. The reference is the shipped file for the
 scene when its provenance matches the scene and the code, else it is computed here
 (minutes); the output says which. A point is on the front when no other point is
-both faster and closer to the reference in lift (RMS lift error over max lift).
+faster (CPU time) and at least as close to the reference in each of the figures an
+engineer reads off a run: the lift (RMS lift error over max lift), the peak lift, and
+the retainer's largest deflection (``retainer_deflection_error_rel``, relative to the
+reference's; not counted where the reference's retainer deflects by less than
+:data:`RETAINER_FIGURE_SHARE` of its max lift). The RMS lift alone does not see a
+retainer with too few modes: one retainer mode matches the default's RMS lift at 60
+and 120 bar (by cancelling errors, 0.98 and 0.85 x) but its deflection is 2.3 and 1.7 %
+low and its peak lift 13 and 30 times further off (session 13).
 
 "Faster" is by CPU time, printed beside the wall time: the kernels are single-threaded,
 so on an idle machine their CPU time is their wall time, while on a shared one the wall
@@ -45,6 +52,11 @@ from rom.compare.reference import Reference, read_reference
 from rom.results.oscillation import open_threshold_m
 from rom.scene import Scene
 
+#: a reference retainer deflection below this share of the reference's max lift gives no
+#: retainer figure (NaN): the retainer is barely touched, and a relative error of a
+#: deflection under 0.1 % of the lift says nothing a valve engineer reads
+RETAINER_FIGURE_SHARE = 1e-3
+
 #: the fidelities besides the scene's own: (name, scene overrides)
 POINTS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("reed modes 2", {"fidelity.reed_modes": 2}),
@@ -80,6 +92,12 @@ class BenchPoint:
     mass_error_rel: float
     n_steps: int = 0
     on_front: bool = False
+    retainer_deflection_error_rel: float = math.nan
+
+    def errors(self) -> tuple[float, float, float]:
+        """The figures the front compares: RMS lift, |peak lift|, |retainer deflection|."""
+        return (self.lift_rms_error_rel, abs(self.peak_lift_error_rel),
+                abs(self.retainer_deflection_error_rel))
 
 
 @dataclass(frozen=True)
@@ -109,6 +127,7 @@ class BenchOutput:
             "rom_peak_lift_error_rel": d.peak_lift_error_rel,
             "rom_interval_frequency_error_rel": d.interval_frequency_error_rel,
             "rom_mass_error_rel": d.mass_error_rel,
+            "rom_retainer_deflection_error_rel": d.retainer_deflection_error_rel,
             "full_order_over_rom_wall": self.full_order_wall_s / d.wall_s,
             "reference_source": self.reference_source,
             "default_position": self.default_position,
@@ -156,15 +175,45 @@ def _timed(scene: Scene, repeat: int) -> tuple[Any, float, float]:
     return res, best, cpu
 
 
-def pareto_front(wall_s: Sequence[float], error: Sequence[float]) -> list[bool]:
-    """True for each point that no other point beats in both wall time and error."""
+def pareto_front(wall_s: Sequence[float], error: Sequence[Any]) -> list[bool]:
+    """True for each point that no other point beats in time and every error.
+
+    ``error`` holds one error per point, or a tuple of errors per point (one column per
+    figure). A column that is NaN for every point is no figure and is left out; a point
+    with a NaN in a kept column (or a NaN first column) is not on the front. Point j
+    dominates point i when it costs no more, is no worse in any kept column, and is
+    strictly better in cost or in one of them.
+    """
     w = np.asarray(wall_s, dtype=float)
-    e = np.asarray(error, dtype=float)
+    e = np.asarray(error, dtype=float).reshape(w.size, -1)
+    kept = ~np.all(np.isnan(e), axis=0)
+    kept[0] = True
+    e = e[:, kept]
     out = []
     for i in range(w.size):
-        dominated = np.any((w <= w[i]) & (e <= e[i]) & ((w < w[i]) | (e < e[i])))
-        out.append(bool(np.isfinite(e[i]) and not dominated))
+        no_worse = (w <= w[i]) & np.all(e <= e[i], axis=1)
+        better = (w < w[i]) | np.any(e < e[i], axis=1)
+        dominated = np.any(no_worse & better)
+        out.append(bool(np.all(np.isfinite(e[i])) and not dominated))
     return out
+
+
+def retainer_deflection_error_rel(t_s: np.ndarray, retainer_m: np.ndarray,
+                                  ref: Reference) -> float:
+    """(max retainer deflection - the reference's) / the reference's, over the run's span
+    within the reference's; NaN without a reference retainer series or where it deflects
+    by less than :data:`RETAINER_FIGURE_SHARE` of the reference's max lift."""
+    if ref.retainer_lift_m is None:
+        return math.nan
+    window = (ref.t_s >= t_s[0]) & (ref.t_s <= t_s[-1])
+    if window.sum() < 2:
+        return math.nan
+    ref_max = float(np.max(ref.retainer_lift_m[window]))
+    if ref_max < RETAINER_FIGURE_SHARE * float(np.max(ref.lift_m[window])):
+        return math.nan
+    tw = ref.t_s[window]
+    rom_max = float(np.max(retainer_m[(t_s >= tw[0]) & (t_s <= tw[-1])]))
+    return (rom_max - ref_max) / ref_max
 
 
 def bench_reference(scene: Scene, settings: FullOrderSettings = DEFAULT_SETTINGS,
@@ -240,17 +289,20 @@ def run_bench(scene: Scene, repeat: int = 1, *, json_file: str | Path | None = N
         c = compare(res.t_s, res.lift_m, res.mdot_kg_s, ref, open_threshold_m=thr)
         rows.append(BenchPoint(name, _settings(sc), wall, cpu, c.lift_rms_error_rel,
                                c.peak_lift_error_rel, c.interval_frequency_error_rel,
-                               c.mass_error_rel, int(res.stats.get("n_steps", 0))))
-    front = pareto_front([p.cpu_s for p in rows], [p.lift_rms_error_rel for p in rows])
+                               c.mass_error_rel, int(res.stats.get("n_steps", 0)),
+                               retainer_deflection_error_rel=retainer_deflection_error_rel(
+                                   res.t_s, res.retainer_deflection_m, ref)))
+    front = pareto_front([p.cpu_s for p in rows], [p.errors() for p in rows])
     pts = tuple(dataclasses.replace(p, on_front=f) for p, f in zip(rows, front, strict=True))
     position = default_position(pts)
     files: list[Path] = []
     out = BenchOutput(scene.name, pts, ref_wall, ref_cpu, source, position, ())
     say(f"  {'fidelity':20s} {'wall/s':>8s} {'CPU/s':>7s} {'RMS lift':>9s} {'peak':>8s} "
-        f"{'freq':>8s} {'mass':>8s} front")
+        f"{'x_ret':>8s} {'freq':>8s} {'mass':>8s} front")
     for p in pts:
         say(f"  {p.name:20s} {p.wall_s:8.3f} {p.cpu_s:7.3f} {_pct(p.lift_rms_error_rel)} "
-            f"{_pct(p.peak_lift_error_rel)} {_pct(p.interval_frequency_error_rel)} "
+            f"{_pct(p.peak_lift_error_rel)} {_pct(p.retainer_deflection_error_rel)} "
+            f"{_pct(p.interval_frequency_error_rel)} "
             f"{_pct(p.mass_error_rel)} {'*' if p.on_front else ''}")
     d = out.point("default")
     say(f"  full order {ref_wall:.1f} s = {ref_wall / d.wall_s:.0f} x the default ROM's "
@@ -280,10 +332,14 @@ def default_position(points: Sequence[BenchPoint]) -> str:
     d = next(p for p in points if p.name == "default")
     if d.on_front:
         faster = [p.name for p in points if p.on_front and p.cpu_s < d.cpu_s]
-        return ("on the front (no fidelity is both faster in CPU time and more accurate); "
-                f"faster points on the front: {', '.join(faster) or 'none'}")
-    better = [f"{p.name} ({p.lift_rms_error_rel / d.lift_rms_error_rel:.2f} x the error, "
-              f"{p.cpu_s / d.cpu_s:.2f} x the CPU time)" for p in points
-              if p.cpu_s <= d.cpu_s and p.lift_rms_error_rel <= d.lift_rms_error_rel
-              and p is not d]
+        return ("on the front (no fidelity is both faster in CPU time and at least as "
+                "accurate in RMS lift, peak lift and retainer deflection); faster points on "
+                f"the front: {', '.join(faster) or 'none'}")
+    idx = {id(p): i for i, p in enumerate(points)}
+    cost = [p.cpu_s for p in points]
+    errs = [p.errors() for p in points]
+    better = [f"{p.name} ({p.lift_rms_error_rel / d.lift_rms_error_rel:.2f} x the RMS lift "
+              f"error, {p.cpu_s / d.cpu_s:.2f} x the CPU time)" for p in points
+              if p is not d and not pareto_front([cost[idx[id(p)]], d.cpu_s],
+                                                 [errs[idx[id(p)]], d.errors()])[1]]
     return f"off the front: dominated by {', '.join(better)}"
