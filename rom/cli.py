@@ -107,6 +107,12 @@ def _print_band(band: dict[str, Any]) -> None:
                   f"{r['low_hz']:.0f} .. {r['high_hz']:.0f} Hz{seen}")
 
 
+def _start_work(args: argparse.Namespace) -> None:
+    """Mark that the input checks are done and the work starts: an error after this is
+    no input error (exit 1, not 2; :func:`main`)."""
+    args.work_started = True
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from rom import api, output_paths
     from rom.scene import SceneError, load_scene
@@ -127,6 +133,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         api.check_global_error(scene)
     if args.uncertainty:
         api.check_uncertainty(scene)
+        _start_work(args)
         print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} "
               "ms) on its table and on the table shifted by its mesh uncertainty (9 runs) ...",
               flush=True)
@@ -134,6 +141,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                                    overwrite=args.overwrite)
         ran = done.nominal
     else:
+        _start_work(args)
         print(f"running {scene.name} ({scene.fidelity.model}, {scene.run.duration_s * 1e3:g} "
               "ms) ...", flush=True)
         ran = api.run(scene, out=out, plots=plots, vtk=args.vtk, overwrite=args.overwrite,
@@ -365,12 +373,18 @@ def main(argv: list[str] | None = None) -> int:
     """Run the ``flapper`` command line; returns the exit code.
 
     0: done; 1: the work ran but did not succeed (a failed solve, unconverged table
-    points); 2: bad input (scene key, file, option), nothing was run.
+    points, an error raised after the input checks, such as an output file that cannot
+    be written once the run is done); 2: bad input (scene key, file, option), nothing
+    was run.
     """
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
     except (ValueError, OSError) as exc:
+        if getattr(args, "work_started", False):
+            print(f"flapper: error during the run (its input checks had passed): {exc}",
+                  file=sys.stderr)
+            return 1
         # every input error of rom is a ValueError subclass naming the key or file;
         # OSError: a path the user gave that cannot be read or written
         print(f"flapper: error: {exc}", file=sys.stderr)

@@ -75,6 +75,23 @@ def test_bad_set_is_a_clear_error(capsys):
     assert "reed.thickness_m" in err and "-1" in err and "allowed" in err
 
 
+def test_an_error_after_the_input_checks_exits_1_not_2(capsys, monkeypatch, tmp_path):
+    """Exit code 2 says 'bad input, nothing was run': an OSError or ValueError raised once
+    the run has started (here: the result file cannot be written) is no input error."""
+    from rom import api
+
+    def fails(*a, **k):
+        raise OSError(28, "No space left on device", str(tmp_path / "result.h5"))
+
+    monkeypatch.setattr(api, "run", fails)
+    rc = main(["run", "--set", "run.duration_s=0.001", "--no-plots", "--out",
+               str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 1
+    assert "error during the run (its input checks had passed)" in err
+    assert "No space left on device" in err
+
+
 def test_unknown_scene_lists_shipped(capsys):
     assert main(["modes", "no-such-scene"]) == 2
     assert "discharge-60bar" in capsys.readouterr().err
