@@ -108,8 +108,7 @@ def _print_band(band: dict[str, Any]) -> None:
 
 
 def _start_work(args: argparse.Namespace) -> None:
-    """Mark that the input checks are done and the work starts: an error after this is
-    no input error (exit 1, not 2; :func:`main`)."""
+    """The input checks are done: an error after this exits 1, not 2 (:func:`main`)."""
     args.work_started = True
 
 
@@ -208,6 +207,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     png = Path(args.png) if args.png else Path("out") / f"bench-{scene.name}.png"
     check_file_target(png, "--png")
     api.check_scene(scene)
+    _start_work(args)
     run_bench(scene, repeat=args.repeat, json_file=args.json, png=png)
     return 0
 
@@ -270,6 +270,7 @@ def cmd_retainer_error(args: argparse.Namespace) -> int:
         from rom.output_paths import check_file_target
 
         check_file_target(args.json, "--json")
+    _start_work(args)
     rows = retainer_error_table(models=args.models)
     print("error of neglecting the retainer deflection (flexible against rigid retainer)")
     print(f"  {'test p / bar':>12s} {'model':>6s} {'x_ret,max / mm':>15s} "
@@ -372,11 +373,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run the ``flapper`` command line; returns the exit code.
 
-    0: done; 1: the work ran but did not succeed (a failed solve, unconverged table
-    points, an error raised after the input checks, such as an output file that cannot
-    be written once the run is done); 2: bad input (scene key, file, option), nothing
-    was run.
-    """
+    0: done; 1: the work failed (a failed solve, unconverged table points; for run, bench
+    and retainer-error any error after their input checks); 2: bad input, nothing run."""
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))

@@ -1,9 +1,9 @@
 """Scenes the stress campaigns found failing, pinned as ``@example`` of
 tests/test_stress.py (each with its cause and fix).
 
-Since run.output_interval_s must divide run.duration_s (rom.scene.model), the intervals
-of seven examples are their drawn ones moved to the nearest dividing value (within 4 %
-at most, except AMPLIFIED_THROWN_REED's two-sample run)."""
+Since run.output_interval_s must divide run.duration_s (rom.scene.model), seven
+examples keep their drawn interval and end at their last whole interval (duration =
+floor(duration / interval) x interval): the samples they had, the same sample times."""
 
 from __future__ import annotations
 
@@ -30,8 +30,8 @@ RESTITUTION_SUBNORMAL: dict[str, Any] = {'base': 'discharge-surge',
          'source.surge_hold_s': 0.0006766687034171227,
          'source.surge_fall_s': 0.00013577153788682728,
          'initial.bore_lift_m': -0.0001060883098932357,
-         'run.duration_s': 0.001,
-         'run.output_interval_s': 7.575757575757576e-06,
+         'run.duration_s': 0.0009984748317285988,
+         'run.output_interval_s': 7.621945280370983e-06,
          'run.rtol': 0.001,
          'run.max_step_s': 7.621945280370983e-06,
          'fidelity.reed_modes': 9,
@@ -59,8 +59,8 @@ RESTING_NOISE_ENERGY: dict[str, Any] = {'base': 'discharge-surge',
          'source.surge_rise_s': 0.01,
          'source.surge_hold_s': 5.960464477539063e-08,
          'source.surge_fall_s': 0.0021986811964240633,
-         'run.duration_s': 0.028928068660924428,
-         'run.output_interval_s': 0.0012577421156923663,
+         'run.duration_s': 0.02865682291167959,
+         'run.output_interval_s': 0.0013025828596217996,
          'run.rtol': 1.7391499537278184e-09,
          'run.atol_lift_m': 2.0904986901585758e-10,
          'run.max_step_s': 0.0005473865290283706,
@@ -91,8 +91,8 @@ HEAVY_DAMPING_LONG_STEPS: dict[str, Any] = {'base': 'free-oscillation',
          'contact.penetration_tolerance_m': 3.994773093452261e-05,
          'tables.extrapolate': False,
          'initial.bore_velocity_m_s': -3.391465900321353e-98,
-         'run.duration_s': 0.001,
-         'run.output_interval_s': 2.9411764705882354e-05,
+         'run.duration_s': 0.0009804445577872775,
+         'run.output_interval_s': 2.9710441145069017e-05,
          'run.rtol': 4.146115419016624e-05,
          'run.max_step_s': 0.0008796118479365953,
          'fidelity.contact_points': 71},
@@ -115,8 +115,8 @@ CLAMP_TINY: dict[str, Any] = {'base': 'discharge-surge',
          'source.surge_hold_s': 0.003469130414618805,
          'source.surge_fall_s': 0.00425031736692043,
          'initial.bore_lift_m': 0.00021427089027356377,
-         'run.duration_s': 0.005432243930716968,
-         'run.output_interval_s': 6.624687720386546e-05,
+         'run.duration_s': 0.005391698331702434,
+         'run.output_interval_s': 6.656417693459795e-05,
          'run.rtol': 0.0007207530325040256,
          'run.atol_lift_m': 7.31531903912318e-13,
          'run.max_step_s': 1.6158589608779116e-06,
@@ -206,8 +206,8 @@ STATIC_CONTACT_CYCLES: dict[str, Any] = {'base': 'discharge-surge',
          'source.surge_rise_s': 0.0001,
          'source.surge_hold_s': 0.0,
          'source.surge_fall_s': 0.0001,
-         'run.duration_s': 0.0003870443363935891,
-         'run.output_interval_s': 1.0000112039933576e-08,
+         'run.duration_s': 0.00038704,
+         'run.output_interval_s': 1e-08,
          'run.rtol': 1e-09,
          'run.atol_lift_m': 1e-13,
          'fidelity.model': '1d'},
@@ -256,7 +256,7 @@ SPARSE_SAMPLES_1D: dict[str, Any] = {'base': 'discharge-surge',
  'csv': None}
 
 # An undamped reed thrown at 32 m/s against a rigid retainer 0.128 mm away, sampled every
-# 12 ms (8.7 ms since the interval must divide the duration): its sampled max lifts at
+# 12 ms (the run now ends at its second sample, 12.2 ms): its sampled max lifts at
 # rtol and rtol/10 differed by 2.34e-9 m, 9 % beyond the sum of the runs' local estimates
 # (2.15e-9 m); the impacts amplify errors (propagated estimate 2.8e-4 m). Now judged
 # against the propagated estimates (test_stress, 'Convergence').
@@ -285,8 +285,8 @@ AMPLIFIED_THROWN_REED: dict[str, Any] = {'base': 'discharge-60bar',
          'source.chamber_volume_m3': 1.0862594851855726e-06,
          'source.solenoid_area_m2': 1e-05,
          'initial.bore_velocity_m_s': 32.17744303773881,
-         'run.duration_s': 0.01735644770657345,
-         'run.output_interval_s': 0.008678223853286725,
+         'run.duration_s': 0.012155987316287637,
+         'run.output_interval_s': 0.012155987316287637,
          'run.rtol': 9.205009760924198e-05,
          'run.atol_lift_m': 3.4678236747379715e-13,
          'fidelity.contact_points': 36,
@@ -318,8 +318,8 @@ ONE_STEP_1D: dict[str, Any] = {'base': 'discharge-60bar',
          'tables.extrapolate': False,
          'source.test_pressure_bar': 1.0000957216208812,
          'source.solenoid_open_s': 0.0,
-         'run.duration_s': 0.00013081931266258824,
-         'run.output_interval_s': 1.0000711922833747e-08,
+         'run.duration_s': 0.00013081,
+         'run.output_interval_s': 1e-08,
          'run.rtol': 1e-09,
          'fidelity.model': '1d'},
  'csv': None}

@@ -103,13 +103,19 @@ def test_1d_film_is_the_damping_of_b_at_slow_motion() -> None:
 def test_1d_damping_has_the_published_shape() -> None:
     """valve_facts.md: b(x) has local maxima near the seat (x/x_max ~ 0) and the retainer
     (~ 1), the seat one smaller. With the films growing to the contact tolerance both
-    ends rise above the middle (a qualitative check of the published shape)."""
+    ends rise above the middle: falling away from the seat, rising towards the retainer
+    (a qualitative check of the published shape; no factor is published). Measured with
+    the seat film on the land: 0.091 N s/m at the seat, 0.027 at 0.1 x_max, 0.030 at
+    0.3-0.5, 34-102 at 0.99-1 (with the whole plate's film the seat end was 10 times
+    the middle and more)."""
     prm = one_dof_parameters(load_scene())
     r = prm.lift_m / prm.x_max_m
     b = prm.damping_n_s_m
     middle = b[(r > 0.3) & (r < 0.5)].max()
     seat, ret = b[r < 0.01].max(), b[r > 0.99].max()
-    assert seat > 10 * middle and ret > 10 * middle
+    near_seat = b[(r > 0.05) & (r < 0.15)].max()
+    assert seat > near_seat > 0.0 and seat > middle
+    assert ret > middle
     assert seat < ret
 
 

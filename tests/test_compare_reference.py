@@ -81,6 +81,15 @@ def test_rms_weighs_time_not_samples() -> None:
     assert by_samples < 0.2 * expected
 
 
+def test_time_rms_needs_two_increasing_times() -> None:
+    from rom.compare.metrics import time_rms
+
+    assert time_rms(np.array([0.0, 2.0]), np.array([3.0, 3.0])) == pytest.approx(3.0)
+    for t in (np.array([1.0]), np.array([0.0, 0.0])):
+        with pytest.raises(ValueError, match="two strictly increasing times"):
+            time_rms(t, np.ones(t.size))
+
+
 def test_chirp_interval_frequencies_and_their_error() -> None:
     """A chirp on a lift: the interval analysis follows its frequency; a ROM 2 % faster
     in time has 2 % higher frequencies per interval."""

@@ -78,15 +78,22 @@ def test_strip_means_refuses_bad_strips() -> None:
         strip_means(np.array([1e-3, 2e-3]), np.array([1e-3, 1e-3]), pf, 3.8e-3, 3.8e-3, 8e-3)
 
 
+@pytest.mark.slow
 def test_lift_converges_as_contact_points_are_added() -> None:
-    """The 10 bar opening (12 ms: the reed peels off the seat through its squeeze film)
-    with 24, 48, 96 and 192 contact points against 384. Strips of piecewise-constant
-    gap approximate the contact and film forces to at least first order in the strip
-    length, so each doubling must lower the lift error and three doublings must lower
-    it by at least 2^3 (measured: 1.3e-3, 5.1e-4, 1.5e-4, 5.9e-5 of the maximum lift, 23
-    times). Sampled at the strips' centres it did not converge (48 points 4.7 times the
-    error of 24 over the whole 10 bar run)."""
-    base = load_scene("discharge-10bar").with_changes({"run.duration_s": 0.012})
+    """The 10 bar opening (12 ms: the reed peels off the seat land through its squeeze
+    film) with 24, 48, 96 and 192 contact points against 384. Strips of
+    piecewise-constant gap approximate the contact and film forces to at least first
+    order in the strip length, so each doubling must lower the lift error and three
+    doublings must lower it by at least 2^3. With the film on the seat land only the
+    errors are small (1e-5 of the maximum lift at 24 points), so the integrator runs at
+    rtol 1e-8, atol 1e-12 m, where its own global estimate (4e-8 of the lift) lies ten
+    times below the smallest difference (measured: 1.03e-5, 2.66e-6, 6.2e-7, 4.4e-7 of the
+    maximum lift, 23 times; at the default tolerances the last two, 7.9e-7 and 1.5e-6,
+    are in the integrator's noise of 1e-5). Sampled at the strips' centres it did not
+    converge (48 points 4.7 times the error of 24 over the whole 10 bar run, whole-plate
+    seat)."""
+    base = load_scene("discharge-10bar").with_changes(
+        {"run.duration_s": 0.012, "run.rtol": 1e-8, "run.atol_lift_m": 1e-12})
 
     def lift(n: int) -> np.ndarray:
         return rom.simulate(base.with_changes({"fidelity.contact_points": n})).lift_m

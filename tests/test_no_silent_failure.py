@@ -140,6 +140,27 @@ def test_a_last_interval_short_by_round_off_is_sampled_at_the_end() -> None:
     assert res.lift_m[-1] != 0.0 and abs(res.lift_m[-1]) <= 1.01e-5
 
 
+def test_the_scene_check_the_kernel_and_the_1d_sampler_count_intervals_alike() -> None:
+    """1 ms in intervals of 1 ms / (1000 - 5e-7): 5e-7 of an interval short of 1000,
+    within the relative slack (1e-9 of the ratio, rom.baseline.sampling.whole_intervals),
+    so the scene accepts it. The kernel counted floor(r + 1e-9) = 999 intervals then and
+    dropped the run's last sample (review finding); the scene check, the modal kernel and
+    the 1D model's sampler now count 1000 alike, the last sample at the run's end."""
+    from rom.baseline.sampling import output_times
+    from rom.scene.intervals import whole_intervals
+
+    d = 1e-3
+    dt = d / (1000.0 - 5e-7)
+    assert whole_intervals(d, dt) == 1000
+    assert whole_intervals(0.18, 1e-5) == 18000 and whole_intervals(0.18, 7e-6) is None
+    t = output_times(d, dt)
+    assert t.size == 1001 and t[-1] == d
+    over = {"initial.bore_lift_m": 1e-5, "run.duration_s": d, "run.output_interval_s": dt}
+    for model in ("modal", "1d"):
+        res = simulate(load_scene("free-oscillation", {**over, "fidelity.model": model}))
+        assert res.t_s.size == 1001 and res.t_s[-1] == d, model
+
+
 def test_non_finite_loads_say_so() -> None:
     asm = assemble(load_scene(None, {"run.duration_s": 0.002}))
     with pytest.raises(SolveFailed) as exc:

@@ -221,7 +221,7 @@ def default_asm():
 
 
 def _neck(st) -> np.ndarray:
-    """Strips wholly on the neck: constant width, wholly on the plate."""
+    """Strips wholly on the neck: constant width, outside the seat's circle."""
     pf = st.planform
     rh, half_neck = 0.5 * pf.head_diameter_m, 0.5 * pf.neck_width_m
     join = pf.bore_axis_s_m - np.sqrt(rh**2 - half_neck**2)
@@ -248,52 +248,64 @@ def test_assembled_coefficients_are_long_strip_reynolds(default_asm) -> None:
     np.testing.assert_allclose(area_ret[neck], overlap * st.contact_ds_m[neck], rtol=1e-13)
 
 
-def test_bore_strips_are_two_lands(default_asm) -> None:
-    """Over the bore the plate part of a strip is two lands of width B/2, one each side of
-    the bore, each venting into the bore and outwards: Reynolds gives 2 mu (B/2)^3 L,
-    averaged over the strip. The reference is an independent quadrature of the same
-    integrand (20,000 midpoints per strip, error about 1e-7 relative on a smooth
-    piece: 1e-5 allowed)."""
-    from rom.structure.geometry import seat_land_fraction
+def _annulus_force_fd(ri: float, ro: float, n: int) -> float:
+    """F h^3 / (mu v) of an annular squeeze film from a second-order finite-difference
+    solution of (1/r) d/dr (r dp/dr) = -12 mu v / h^3, p(ri) = p(ro) = 0 (mu v / h^3 = 1),
+    integrated 2 pi r p dr by the trapezoidal rule: independent of the closed form."""
+    r = np.linspace(ri, ro, n + 1)
+    h = r[1] - r[0]
+    rp, rm = r[1:-1] + 0.5 * h, r[1:-1] - 0.5 * h
+    a = np.zeros((n - 1, n - 1))
+    idx = np.arange(n - 1)
+    a[idx, idx] = -(rp + rm) / (h * h * r[1:-1])
+    a[idx[:-1], idx[:-1] + 1] = rp[:-1] / (h * h * r[1:-1][:-1])
+    a[idx[1:], idx[1:] - 1] = rm[1:] / (h * h * r[1:-1][1:])
+    p = np.zeros(n + 1)
+    p[1:-1] = np.linalg.solve(a, np.full(n - 1, -12.0))
+    return float(np.trapezoid(2.0 * np.pi * r * p, r))
+
+
+def test_land_film_factor_is_the_annular_reynolds_solution() -> None:
+    """The closed form behind the seat film (rom.structure.geometry.
+    land_squeeze_area_factor_m2) against an independent finite-difference solution of
+    the axisymmetric Reynolds equation: second order, so at 800 and 1600 cells the error
+    falls about fourfold and is below 1e-5 at 1600; and a narrow land tends to a long
+    strip of the land's width, K -> delta^2 (relative difference of order delta / r)."""
+    from rom.structure.geometry import land_squeeze_area_factor_m2
+
+    ri, ro = 1.9e-3, 2.5335e-3
+    k = land_squeeze_area_factor_m2(2 * ri, 2 * ro)
+    exact = k * np.pi * (ro**2 - ri**2)
+    e1 = abs(_annulus_force_fd(ri, ro, 800) / exact - 1.0)
+    e2 = abs(_annulus_force_fd(ri, ro, 1600) / exact - 1.0)
+    assert e2 < 1e-5 and 3.0 < e1 / e2 < 5.0
+    for width in (1e-4, 1e-5):
+        delta_ratio = land_squeeze_area_factor_m2(2e-3, 2e-3 + 2 * width) / width**2 - 1.0
+        assert abs(delta_ratio) < width / 1e-3
+    with pytest.raises(ValueError, match="need 0 < bore_diameter_m"):
+        land_squeeze_area_factor_m2(5e-3, 3.8e-3)
+
+
+def test_seat_film_is_the_land_annulus_shared_by_area(default_asm) -> None:
+    """The seat land's film is one annular film: its mean pressure is the same over the
+    land, so every strip's coefficient is mu K times its land area (exactly, the same
+    strip means), the strips' total is mu K pi (r_s^2 - r_b^2) (the land's area, exact to
+    the strip quadrature's 1e-11), and strips beyond the seat's circle carry none."""
+    from rom.structure.geometry import land_squeeze_area_factor_m2
 
     st = default_asm.structure
     mu = default_asm.gas.mu_pa_s
-    pf, rb = st.planform, 0.5 * st.seat.bore_diameter_m
-    lo, hi = st.contact_s_m - 0.5 * st.contact_ds_m, st.contact_s_m + 0.5 * st.contact_ds_m
-    inside = (lo > pf.bore_axis_s_m - rb) & (hi < pf.bore_axis_s_m + rb)
-    assert inside.sum() >= 5
-    for i in np.flatnonzero(inside):
-        s = lo[i] + (np.arange(20000) + 0.5) / 20000 * st.contact_ds_m[i]
-        w = pf.width_m(s)
-        b = seat_land_fraction(s, w, pf.bore_axis_s_m, st.seat.bore_diameter_m,
-                               st.seat.seat_outer_diameter_m) * w
-        expected = mu * np.mean(2.0 * (0.5 * b) ** 3) * st.contact_ds_m[i]
-        assert default_asm.st[12][i] == pytest.approx(expected, rel=1e-5)
-
-
-def test_land_strips_beside_the_bore_are_one_land(default_asm) -> None:
-    """Between the bore's and the seat's circles (along the reed) the land is one piece
-    across the reed, the seat's chord c_s (the head is wider), venting at both ends:
-    Reynolds gives mu c_s^3 L, averaged over the strip. Beyond the seat's circle there
-    is no film. The reference is an independent midpoint quadrature (20,000 per strip:
-    1e-5 allowed, as above)."""
-    st = default_asm.structure
-    mu = default_asm.gas.mu_pa_s
-    pf = st.planform
+    c_seat, area_seat = default_asm.st[12], default_asm.st[16]
     rb, rs = 0.5 * st.seat.bore_diameter_m, 0.5 * st.seat.seat_outer_diameter_m
-    lo, hi = st.contact_s_m - 0.5 * st.contact_ds_m, st.contact_s_m + 0.5 * st.contact_ds_m
-    d_lo, d_hi = lo - pf.bore_axis_s_m, hi - pf.bore_axis_s_m
-    one_land = ((d_lo > rb) & (d_hi < rs)) | ((d_hi < -rb) & (d_lo > -rs))
-    assert one_land.sum() >= 2
-    for i in np.flatnonzero(one_land):
-        d = d_lo[i] + (np.arange(20000) + 0.5) / 20000 * st.contact_ds_m[i]
-        seat_chord = 2.0 * np.sqrt(rs**2 - d**2)
-        assert np.all(pf.width_m(pf.bore_axis_s_m + d) > seat_chord)
-        expected = mu * np.mean(seat_chord**3) * st.contact_ds_m[i]
-        assert default_asm.st[12][i] == pytest.approx(expected, rel=1e-5)
-    beyond = (d_lo >= rs) | (d_hi <= -rs)
+    k = land_squeeze_area_factor_m2(2 * rb, 2 * rs)
+    on = area_seat > 0.0
+    assert on.sum() >= 10
+    np.testing.assert_allclose(c_seat[on], mu * k * area_seat[on], rtol=1e-14)
+    assert np.sum(c_seat) == pytest.approx(mu * k * np.pi * (rs**2 - rb**2), rel=1e-11)
+    d = st.contact_s_m - st.planform.bore_axis_s_m
+    beyond = np.abs(d) >= rs + 0.5 * st.contact_ds_m
     assert beyond.sum() >= 10
-    assert np.all(default_asm.st[12][beyond] == 0.0)
+    assert np.all(c_seat[beyond] == 0.0)
 
 
 def test_film_floor_and_relaxation_bound_come_from_the_scene(default_asm) -> None:

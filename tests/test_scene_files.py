@@ -89,9 +89,10 @@ def test_output_interval_that_does_not_divide_the_duration_is_refused() -> None:
     the value and the two nearest allowed intervals, which are accepted."""
     with pytest.raises(SceneError, match=r"run.output_interval_s = 7e-06 does not divide "
                        r"run.duration_s = 0.18 \(25714.28571 intervals\).*allowed "
-                       r"run.duration_s / n .* 7.000077779e-06 or 6.999805561e-06"):
+                       r"run.duration_s / n .* 7.000077778641985e-06 or "
+                       r"6.99980556095664e-06"):
         load_scene(None, {"run.duration_s": 0.18, "run.output_interval_s": 7e-6})
-    for ok in (0.18 / 25714, 0.18 / 25715, 0.18 / 3):
+    for ok in (7.000077778641985e-06, 6.99980556095664e-06, 0.18 / 3):  # the suggestions
         assert load_scene(None, {"run.duration_s": 0.18,
                                  "run.output_interval_s": ok}).run.output_interval_s == ok
 

@@ -10,26 +10,31 @@ from __future__ import annotations
 
 import numpy as np
 
+from rom.scene.intervals import whole_intervals
+
 
 def output_times(duration_s: float, interval_s: float) -> np.ndarray:
-    """Sample times ``0, interval, ...`` up to ``duration_s`` (1e-9 of a sample's slack).
+    """Sample times ``0, interval, ...`` up to ``duration_s``, the last at ``duration_s``.
 
     Parameters
     ----------
     duration_s : float
         End of the run [s], > 0.
     interval_s : float
-        Output interval [s], > 0 and <= ``duration_s`` (the scene checks both).
+        Output interval [s], > 0, dividing ``duration_s``
+        (:func:`rom.scene.intervals.whole_intervals`; the
+        scene checks it). One that does not divide it gives the samples up to the last
+        whole interval (``floor``).
 
     Returns
     -------
     numpy.ndarray
-        ``interval_s * arange(n)`` with ``n = floor(duration_s / interval_s + 1e-9) + 1``;
-        its last element exceeds ``duration_s`` by at most round-off, so it is set to
-        ``duration_s`` where it is within 1e-9 of an interval of it.
+        ``interval_s * arange(n + 1)`` for ``n`` whole intervals, its last element set
+        to ``duration_s`` (it differs by round-off only).
     """
-    n = int(np.floor(duration_s / interval_s + 1e-9)) + 1
-    t = interval_s * np.arange(n)
-    if abs(t[-1] - duration_s) <= 1e-9 * interval_s:
-        t[-1] = duration_s  # the integrators' t_eval must lie within (0, duration)
+    n = whole_intervals(duration_s, interval_s)
+    if n is None:
+        return interval_s * np.arange(int(np.floor(duration_s / interval_s)) + 1)
+    t = interval_s * np.arange(n + 1)
+    t[-1] = duration_s  # the integrators' t_eval must lie within (0, duration)
     return t

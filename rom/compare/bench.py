@@ -6,8 +6,9 @@ best of ``repeat``; setup and JIT compilation excluded) and compared with the
 full-order reference (:mod:`rom.compare.full_order`) by
 :func:`rom.compare.metrics.compare`. The reference is the shipped file for the
 scene when its provenance matches the scene and the code, else it is computed here
-(minutes); the output says which. A point is on the front when no other point is
-faster (CPU time) and at least as close to the reference in each of the figures an
+(minutes); the output says which. A point is on the front when no other point costs
+no more CPU time and is at least as close to the reference (and better in one, or
+cheaper) in each of the figures an
 engineer reads off a run: the lift (RMS lift error over max lift), the peak lift, and
 the retainer's largest deflection (``retainer_deflection_error_rel``, relative to the
 reference's; not counted where the reference's retainer deflects by less than
@@ -209,7 +210,7 @@ def retainer_deflection_error_rel(t_s: np.ndarray, retainer_m: np.ndarray,
     if window.sum() < 2:
         return math.nan
     ref_max = float(np.max(ref.retainer_lift_m[window]))
-    if ref_max < RETAINER_FIGURE_SHARE * float(np.max(ref.lift_m[window])):
+    if ref_max <= RETAINER_FIGURE_SHARE * float(np.max(ref.lift_m[window])):
         return math.nan
     tw = ref.t_s[window]
     rom_max = float(np.max(retainer_m[(t_s >= tw[0]) & (t_s <= tw[-1])]))
@@ -332,9 +333,11 @@ def default_position(points: Sequence[BenchPoint]) -> str:
     d = next(p for p in points if p.name == "default")
     if d.on_front:
         faster = [p.name for p in points if p.on_front and p.cpu_s < d.cpu_s]
-        return ("on the front (no fidelity is both faster in CPU time and at least as "
-                "accurate in RMS lift, peak lift and retainer deflection); faster points on "
-                f"the front: {', '.join(faster) or 'none'}")
+        figures = "RMS lift, peak lift" + (
+            " and retainer deflection" if math.isfinite(d.retainer_deflection_error_rel)
+            else " (the retainer barely deflects: no retainer figure)")
+        return (f"on the front (no fidelity is as cheap in CPU time and no worse in "
+                f"{figures}); faster points on the front: {', '.join(faster) or 'none'}")
     idx = {id(p): i for i, p in enumerate(points)}
     cost = [p.cpu_s for p in points]
     errs = [p.errors() for p in points]

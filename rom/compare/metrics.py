@@ -75,7 +75,11 @@ class Comparison:
 def time_rms(t_s: np.ndarray, x: np.ndarray) -> float:
     """Root of the time average of ``x^2`` over ``t_s`` (trapezoidal rule): the RMS of a
     series whatever its sampling (two samples at least, times increasing)."""
-    return float(np.sqrt(np.trapezoid(np.square(x), t_s) / (t_s[-1] - t_s[0])))
+    t = np.asarray(t_s, dtype=float)
+    if t.size < 2 or not np.all(np.diff(t) > 0.0):
+        raise ValueError(f"time_rms: need at least two strictly increasing times, got "
+                         f"{t.size} sample(s)")
+    return float(np.sqrt(np.trapezoid(np.square(x), t) / (t[-1] - t[0])))
 
 
 def _time_mean(t_s: np.ndarray, x: np.ndarray) -> float:

@@ -96,9 +96,12 @@ def plot_work_precision(points: Sequence[Any], path: Path, *, title: str) -> Pat
     """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 6))
-    front = sorted((p for p in points if p.on_front), key=lambda p: p.cpu_s)
-    ax.plot([p.cpu_s for p in front], [p.lift_rms_error_rel for p in front], "-",
-            color="0.7", label="front (no point faster and more accurate)")
+    # the front is over several figures (rom.compare.bench.pareto_front), so its points
+    # need not be monotone in this plane: marked, not joined
+    front = [p for p in points if p.on_front]
+    ax.plot([p.cpu_s for p in front], [p.lift_rms_error_rel for p in front], "o", ms=11,
+            mfc="none", color="0.4", label="on the front (no point as cheap and no worse "
+            "in RMS lift, peak lift and retainer deflection)")
     for p in points:
         is_default = p.name == "default"
         ax.plot(p.cpu_s, p.lift_rms_error_rel, "*" if is_default else "o",

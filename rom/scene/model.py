@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Literal, get_args, get_origin, get_type_hints
 
 from rom.resources import tables_dir
+from rom.scene.intervals import whole_intervals
 from rom.scene.schema import (
     SECTIONS,
     ContactSection,
@@ -241,25 +242,19 @@ def output_bytes_estimate(sc: Scene) -> float:
     return 8.0 * per_sample * n_samples
 
 
-#: how far duration / interval may lie from a whole number (relative): the slack of
-#: rom.baseline.sampling.output_times, whose last sample must be the run's end
-INTERVAL_DIVIDES_RTOL = 1e-9
-
-
 def _check_interval_divides(duration_s: float, interval_s: float) -> None:
     """The samples must end at the run's end: an interval that does not divide the
-    duration would end the series up to an interval early, silently."""
-    ratio = duration_s / interval_s
-    n = round(ratio)
-    if n >= 1 and abs(ratio - n) <= INTERVAL_DIVIDES_RTOL * ratio:
+    duration would end the series up to an interval early, silently (the rule:
+    :func:`rom.scene.intervals.whole_intervals`)."""
+    if whole_intervals(duration_s, interval_s) is not None:
         return
-    lo, hi = max(math.floor(ratio), 1), math.ceil(ratio)
-    options = sorted({duration_s / k for k in (lo, hi) if k >= 1}, reverse=True)
+    ratio = duration_s / interval_s
+    options = [duration_s / k for k in sorted({max(math.floor(ratio), 1), math.ceil(ratio)})]
     raise SceneError(
         f"run.output_interval_s = {interval_s!r} does not divide run.duration_s = "
         f"{duration_s!r} ({ratio:.10g} intervals): the last sample would not be the run's "
         f"end; allowed run.duration_s / n for a whole n, e.g. "
-        + " or ".join(f"{x:.10g}" for x in options))
+        + " or ".join(repr(x) for x in options))
 
 
 def _check_memory(sc: Scene) -> None:

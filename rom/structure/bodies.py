@@ -81,7 +81,8 @@ class Structure:
         over the bore or the plate's recess), the strip's mean
         (:mod:`rom.structure.strips`)
     seat_film_width_m, seat_film_width3_m3 : (nc,) strip means of the seat film's width
-        ``p w`` and of its ``lands (p w)^3``
+        ``p w``, and its Reynolds coefficient over ``mu`` per length, ``K p w``
+        (:class:`rom.structure.strips.StripMeans`)
     retainer_film_width_m, retainer_film_width3_m3 : (nc,) strip means of the overlap of
         reed and retainer widths and of its cube
     retainer_gap_m : (nc,) retainer gap at rest (inf where there is no retainer)

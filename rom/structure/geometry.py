@@ -6,6 +6,7 @@ length ``s`` measured along the reed from its clamp (the valve-plate clamp edge)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,3 +113,32 @@ def seat_land_fraction(
     w = np.asarray(width_m, dtype=float)
     land = np.minimum(w, seat_chord) - np.minimum(w, bore_chord)
     return np.clip(land / np.maximum(w, 1e-30), 0.0, 1.0)
+
+
+def land_squeeze_area_factor_m2(bore_diameter_m: float, seat_outer_diameter_m: float
+                                ) -> float:
+    """Squeeze-film coefficient of the seat land per unit land area, over ``mu`` [m^2].
+
+    The land is an annulus r_i = d_b / 2 .. r_o = d_s / 2 under a parallel plate at gap h,
+    vented to ambient at both edges (into the bore and into the recess). The
+    axisymmetric Reynolds equation ``(1/r) d/dr (r dp/dr) = -12 mu v / h^3`` with
+    ``p(r_i) = p(r_o) = 0`` integrates to the closed form (checked against a finite-
+    difference solution in tests/test_physics_squeeze_film.py)
+
+        F = 3 pi mu v / (2 h^3) [r_o^4 - r_i^4 - (r_o^2 - r_i^2)^2 / ln(r_o / r_i)],
+
+    and this returns that bracket times ``3 pi / 2`` over the land's area
+    ``pi (r_o^2 - r_i^2)``: the film's mean pressure is this times ``mu v / h^3``, the same
+    over the whole land, so a strip's share is this times its land area. For a narrow
+    land (width delta = r_o - r_i << r_i) it tends to ``delta^2`` (a long strip of width
+    delta venting on both sides: mu delta^3 v / h^3 per length).
+    """
+    ri, ro = 0.5 * bore_diameter_m, 0.5 * seat_outer_diameter_m
+    if not 0.0 < ri < ro:
+        raise ValueError(f"land_squeeze_area_factor_m2: need 0 < bore_diameter_m = "
+                         f"{bore_diameter_m!r} < seat_outer_diameter_m = "
+                         f"{seat_outer_diameter_m!r}")
+    a2 = ro * ro - ri * ri
+    bracket = ro**4 - ri**4 - a2 * a2 / math.log(ro / ri)
+    return 1.5 * math.pi * bracket / (math.pi * a2)
+

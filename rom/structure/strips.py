@@ -5,10 +5,8 @@ enter its seat contact and squeeze film (the part of the reed width on the valve
 plate, the film's ``W^3``, the overlap with the retainer) are not smooth along the
 reed: the seat land's part rises and drops with square-root edges at the seat's and
 the bore's circles (the plate is recessed outside the land,
-:func:`rom.structure.geometry.seat_land_fraction`), the film's ``W^3`` jumps by 4
-where the bore begins (one strip becomes two lands of half the width,
-:func:`rom.transient.contact.squeeze_film_coefficients`), and the planform has a
-corner where the neck meets the head. Sampled at each strip's centre, such a jump
+:func:`rom.structure.geometry.seat_land_fraction`), and the planform has a corner
+where the neck meets the head. Sampled at each strip's centre, such a jump
 counts as a whole strip or not at all depending on where the points fall, so the
 discretisation error jumps around as the number of points changes (measured on the
 3.8 mm valve at 10 bar: lift RMS against 384 points 8e-4, 4e-3, 1e-3, 5e-3, 5e-3 of the
@@ -25,16 +23,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rom.structure.geometry import ReedPlanform, seat_land_fraction
+from rom.structure.geometry import (
+    ReedPlanform,
+    land_squeeze_area_factor_m2,
+    seat_land_fraction,
+)
 
 # Gauss-Legendre points per piece, in the angle theta of s = lo + (hi - lo)(1 - cos
 # theta) / 2: the pieces between break points are smooth except for square-root ends
-# at the bore's and the head's edges, which the angle makes smooth (sqrt(s - lo) ~
+# at the bore's, the seat's and the head's edges, which the angle makes smooth (sqrt(s - lo) ~
 # sin(theta / 2)), so the rule converges spectrally instead of as n^-1.5.
 _GAUSS_POINTS = 16
-# Land factor of a strip the bore cuts: two lands of half the land part's width
-# (Reynolds' 2 mu (b/2)^3 = mu b^3 / 4; rom.transient.contact).
-SPLIT_LANDS_FACTOR = 0.25
 
 
 @dataclass(frozen=True)
@@ -50,8 +49,13 @@ class StripMeans:
         recessed).
     seat_film_width_m : mean land part of the width, ``mean(p w)`` (the film's area
         per length).
-    seat_film_width3_m3 : mean of the seat film's ``lands (p w)^3`` (lands 1/4 where
-        the bore cuts the strip, else 1).
+    seat_film_width3_m3 : the seat film's Reynolds coefficient over ``mu`` per length,
+        ``K mean(p w)``: the land is an annulus that vents radially into the bore and
+        the recess, whose film pressure is the same over its whole area
+        (:func:`rom.structure.geometry.land_squeeze_area_factor_m2`, K ~ the land's
+        width squared), so each strip carries its share of the land's area. (A strip
+        of the reed across the land is not a long strip venting across the reed: where
+        the land runs across the reed, beyond the bore, it vents along it.)
     retainer_film_width_m : mean overlap of reed and retainer widths.
     retainer_film_width3_m3 : mean cube of that overlap.
     """
@@ -90,11 +94,9 @@ def _widths(s: np.ndarray, planform: ReedPlanform, bore_diameter_m: float,
     w = planform.width_m(s)
     p = seat_land_fraction(s, w, planform.bore_axis_s_m, bore_diameter_m,
                            seat_outer_diameter_m)
-    cut = np.abs(s - planform.bore_axis_s_m) < 0.5 * bore_diameter_m
-    lands = np.where((p > 0.0) & cut, SPLIT_LANDS_FACTOR, 1.0)
     pw = p * w
     overlap = np.minimum(w, retainer_width_m)
-    return w, p, pw, lands * pw**3, overlap, overlap**3
+    return w, p, pw, overlap, overlap**3
 
 
 def strip_means(centres_m: np.ndarray, ds_m: np.ndarray, planform: ReedPlanform,
@@ -128,7 +130,7 @@ def strip_means(centres_m: np.ndarray, ds_m: np.ndarray, planform: ReedPlanform,
                          f"must exceed bore_diameter_m = {bore_diameter_m!r}")
     kinks = break_points_m(planform, bore_diameter_m, seat_outer_diameter_m,
                            retainer_width_m)
-    sums = np.zeros((6, centres.size))
+    sums = np.zeros((5, centres.size))
     for i, (c, h) in enumerate(zip(centres, ds, strict=True)):
         a, b = c - 0.5 * h, c + 0.5 * h
         edges = np.concatenate(([a], np.sort(kinks[(kinks > a) & (kinks < b)]), [b]))
@@ -140,6 +142,7 @@ def strip_means(centres_m: np.ndarray, ds_m: np.ndarray, planform: ReedPlanform,
             for k, v in enumerate(vals):
                 sums[k, i] += float(jac @ v)
     means = sums / ds
+    k_land = land_squeeze_area_factor_m2(bore_diameter_m, seat_outer_diameter_m)
     return StripMeans(width_m=means[0], plate_fraction=means[1], seat_film_width_m=means[2],
-                      seat_film_width3_m3=means[3], retainer_film_width_m=means[4],
-                      retainer_film_width3_m3=means[5])
+                      seat_film_width3_m3=k_land * means[2], retainer_film_width_m=means[3],
+                      retainer_film_width3_m3=means[4])

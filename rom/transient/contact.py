@@ -257,13 +257,16 @@ def squeeze_film_coefficients(structure: Structure, mu_pa_s: float, seat: bool
                               ) -> tuple[np.ndarray, np.ndarray]:
     """Squeeze-film coefficients of the contact strips at seat and retainer.
 
-    A long strip of width b at gap h moving at v carries a force per length of
-    ``mu b^3 v / h^3``; per contact point the coefficient is ``mu b^3 ds`` (force
-    = coefficient x v / h^3), with b the part of the reed width on the seat land
-    (outside it the plate is recessed: no film) or under the retainer. Where the bore
-    splits the land part into two lands, each is such a strip of width b/2. ``b^3`` is
-    the mean over each point's strip (:mod:`rom.structure.strips`): exact strip totals,
-    whatever the points' positions against the bore's and the seat's edges.
+    Per contact point the coefficient c gives the force ``c v / h^3`` at gap h and
+    closing speed v. Retainer: a long strip of width b (the overlap of reed and
+    retainer widths) venting across the reed carries ``mu b^3 v / h^3`` per length, so
+    ``c = mu b^3 ds``. Seat: the land is an annulus venting radially into the bore and
+    the recess (outside it the plate is recessed: no film); its film pressure is the
+    same over its area, ``mu K v / h^3`` with K of
+    :func:`rom.structure.geometry.land_squeeze_area_factor_m2`, so ``c = mu K A`` with A
+    the strip's land area. Both come as means over each point's strip
+    (:mod:`rom.structure.strips`): exact strip totals, whatever the points' positions
+    against the bore's and the seat's edges.
 
     Parameters
     ----------
@@ -281,8 +284,6 @@ def squeeze_film_coefficients(structure: Structure, mu_pa_s: float, seat: bool
         Per contact point [N s m] (0 where there is no seat / retainer).
     """
     st = structure
-    # The strips' widths are means over each strip (rom.structure.strips), so the lands
-    # factor of the strips the bore cuts is already inside seat_film_width3_m3.
     on = np.isfinite(st.retainer_gap_m)
     c_seat = (mu_pa_s * st.seat_film_width3_m3 * st.contact_ds_m if seat
               else np.zeros_like(st.contact_ds_m))

@@ -180,10 +180,15 @@ def integrate(y0, t0, t1, dt_out, rtol, atol, h_max, fixed_step,
                         np.zeros((2, nc)))
     gsq = gradient_norms(par, st)
     lamz, wq, wv, vq, vv, cmap, kc, cc, cfb, fz, zb, dz, excb = basis_arrays(nm, nc)
-    n_out = int(np.floor((t1 - t0) / dt_out + 1e-9)) + 1
+    # whole intervals by rom.scene.intervals' rule; the last sample at t1 (one past it by
+    # round-off lies where no step reaches and would stay zeros)
+    r_out = (t1 - t0) / dt_out
+    n_whole = np.round(r_out)
+    if n_whole >= 1.0 and abs(r_out - n_whole) <= 1e-9 * max(1.0, r_out):
+        n_out = int(n_whole) + 1
+    else:
+        n_out = int(np.floor(r_out)) + 1
     t_out = t0 + dt_out * np.arange(n_out)
-    # n_out counts a last interval short of dt_out by round-off (1e-9 of one) as whole: that
-    # sample would lie past t1, where no step reaches, and stay zeros; it is taken at t1
     t_out[n_out - 1] = min(t_out[n_out - 1], t1)
     y_out = np.zeros((n_out, ny))
     aux_out = np.zeros((n_out, ly.N_AUX))
