@@ -44,7 +44,9 @@ before, the whole plate seated the reed): time of max lift 26.92 -> 26.98 ms, re
 deflection 0.0061 -> 0.0040 mm, max dp 3.400 -> 3.399 bar (the rig's fit target 3.4 bar
 held to 0.03 %, not refitted), peak mass flow 7.131 -> 7.129 g/s, open 173.11 -> 173.53
 ms, n_steps 11835 -> 10808; the two opening intervals (912-2287 Hz) are gone: the reed
-reaches the retainer in one swing.
+reaches the retainer in one swing. The seat film as one annular film on the land (it was
+a long strip across the reed per strip, about 7 times too strong): open 173.53 -> 173.55
+ms, n_steps 10808 -> 10758, the other printed figures unchanged.
 """
 
 from __future__ import annotations
@@ -64,8 +66,8 @@ def test_default_run_figures_are_unchanged() -> None:
     assert s["max_dp_pa"] == pytest.approx(3.399e5, abs=50.0)
     assert s["peak_mdot_kg_s"] == pytest.approx(7.129e-3, abs=0.5e-6)
     assert s["mass_kg"] == pytest.approx(0.6526e-3, abs=0.5e-7)
-    assert s["open_duration_s"] == pytest.approx(173.53e-3, abs=0.5e-5)
+    assert s["open_duration_s"] == pytest.approx(173.55e-3, abs=0.5e-5)
     # the 180 ms run ends with the reed at 6-18 um, above the open threshold (6.4 um):
     # the duration is the time open within the run, and the summary says so
     assert s["open_at_end"]
-    assert s["n_steps"] == 10808
+    assert s["n_steps"] == 10758
