@@ -302,6 +302,27 @@ def test_a_reed_pressed_into_the_seat_at_dp_0_is_no_table_extrapolation() -> Non
     assert np.all(res.dp_pa == 0.0)
 
 
+def test_an_open_valve_below_the_lowest_dp_level_is_noted() -> None:
+    """Below the table's lowest dp level the coefficients are held there, which the
+    extrapolation record does not count (rom.transient.lookup.table_excess), although
+    the CFD's discharge coefficient still falls with dp there: the note says how long
+    the open valve ran below it. Synthetic: 10 samples of 1 ms, open in 6 of them, 4 of
+    those at 0 < |dp| < 0.3 bar (one of them backflow), one closed and one at dp = 0."""
+    from rom.transient.extrapolation import low_dp_note
+
+    t = np.arange(10) * 1e-3
+    lift = np.array([0, 1e-5, 2e-5, 2e-5, 2e-5, 1e-5, 1e-5, 0, 0, 0])
+    dp = np.array([1e4, 1e4, 2e4, 5e4, -1e4, 0.0, 2.9e4, 1e4, 0, 0])
+    note = low_dp_note(t, lift, dp, np.array([3e4, 6e4]))
+    assert len(note) == 1 and "0.3 bar" in note[0] and "(4 output samples)" in note[0]
+    assert "about 4 ms" in note[0]
+    assert low_dp_note(t, lift, 10 * dp + 3e4 * np.sign(dp), np.array([3e4, 6e4])) == []
+    # a real surge: the 60 bar scene's opening and closing pass below 0.3 bar while open
+    res = simulate(load_scene(None, {"run.duration_s": 0.012}))
+    assert any("below the table's lowest dp level" in n
+               for n in res.stats["extrapolation_notes"])
+
+
 # ---------------------------------------------------------------------------
 # the random-scene campaign's other findings, on the exponential core
 # ---------------------------------------------------------------------------

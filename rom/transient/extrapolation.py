@@ -11,9 +11,12 @@ with only the bounds that were exceeded (empty: no extrapolation). ``count`` is
 accepted integrator steps (modal ROM) or output samples (1D model);
 ``max_excess`` is the largest distance beyond ``table_limit`` (the grid's first
 lift, last lift, last dp level). What counts is :func:`rom.transient.lookup.table_excess`,
-for both models: below the lowest dp level is not extrapolation (the
-coefficients are dp-independent there), and neither is a lift below a lowest
-row at lift 0 (the closed valve: a seat penetration is still closed).
+for both models: a lift below a lowest row at lift 0 is not extrapolation (the closed
+valve: a seat penetration is still closed), and neither, in this record, is |dp| below
+the lowest dp level, where the coefficients are held at that level too. That one is
+not dp-independent (the CFD's discharge coefficient still falls with dp there,
+docs/cfd_tables.md), so :func:`low_dp_note` reports, apart, how long the open valve
+ran below it.
 """
 
 from __future__ import annotations
@@ -73,6 +76,30 @@ def extrapolation_notes(record: dict[str, dict[str, Any]], counted: str) -> list
     return [f"{_BOUND_TEXT[name]} {r['table_limit']:.6g} {r['unit']} by up to "
             f"{r['max_excess']:.3g} {r['unit']} ({counted}: {r['count']}; coefficients "
             "held at the table edge)" for name, r in record.items()]
+
+
+def low_dp_note(t_s: np.ndarray, lift_m: np.ndarray, dp_pa: np.ndarray,
+                dp_grid_pa: np.ndarray) -> list[str]:
+    """A sentence when the open valve (lift > 0) ran with 0 < |dp| below the table's lowest
+    dp level, from the output samples (each counts one output interval); else none.
+
+    The coefficients are held at the lowest level there. The CFD tables show the
+    discharge coefficient still falling towards low dp at that level (the disk table:
+    0.394 at 0.3 bar against 0.507 at 0.6 bar at 0.02 mm), so the mass flow there is
+    likely overstated; a lower CFD level would settle it (docs/cfd_tables.md).
+    """
+    t = np.asarray(t_s, dtype=float)
+    adp = np.abs(np.asarray(dp_pa, dtype=float))
+    low = float(dp_grid_pa[0])
+    held = (np.asarray(lift_m, dtype=float) > 0.0) & (adp > 0.0) & (adp < low)
+    n = int(held.sum())
+    if n == 0 or t.size < 2:
+        return []
+    dt = float(t[1] - t[0])
+    return [f"|dp| below the table's lowest dp level {low / 1e5:.3g} bar while the valve "
+            f"is open, for about {n * dt * 1e3:.3g} ms ({n} output samples): coefficients "
+            f"held at that level, where the CFD's discharge coefficient still falls with dp "
+            f"(docs/cfd_tables.md): the mass flow there is likely overstated"]
 
 
 def refuse_unallowed(record: dict[str, dict[str, Any]], *, extrapolate: bool, source_kind: str,

@@ -50,8 +50,9 @@ def table_excess(lift: float, adp: float, lift_grid: np.ndarray, dp_grid: np.nda
     """How far (lift, |dp|) lies outside the table: below the lowest lift, above the
     highest lift, above the highest dp level (0 inside).
 
-    Below the lowest dp level is no extrapolation (the coefficients are
-    dp-independent there), and neither is a lift below a lowest row at lift 0:
+    Below the lowest dp level is not counted here (the coefficients are held at that
+    level; :func:`rom.transient.extrapolation.low_dp_note` reports it apart, since they
+    are not dp-independent there), and neither is a lift below a lowest row at lift 0:
     that row is the closed valve, which a seat penetration (lift < 0) still is,
     with zero flow area; only a lowest row above 0 makes a lower lift an
     extrapolation.
