@@ -233,7 +233,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     print(f"ROM against reference {done.reference.name}")
     (w0, w1), (r0, r1) = c.window_s, c.reference_span_s
-    cut = [w for w, c in (("start", w0 > r0), ("end", w1 < r1)) if c]
+    cut = [end for end, short in (("start", w0 > r0), ("end", w1 < r1)) if short]
     print(f"  compared over            {w0 * 1e3:.3f}-{w1 * 1e3:.3f} ms"
           + ("" if not cut else
              f" of the reference's {r0 * 1e3:.3f}-{r1 * 1e3:.3f} ms (the run does not cover "

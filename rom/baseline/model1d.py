@@ -55,10 +55,9 @@ from rom.transient.contact import (
     squeeze_film_coefficients,
 )
 from rom.transient.extrapolation import (
-    extrapolation_notes,
-    low_dp_note,
     refuse_unallowed,
     sampled_extrapolation,
+    table_notes,
 )
 from rom.transient.initial_contact import check_initial_lift_1d
 from rom.transient.inputs import check_scene_resources, scene_gas_tables
@@ -386,8 +385,8 @@ def simulate_1d(scene: Scene) -> Result:
                "max_seat_penetration_m": float(max(0.0, -col("x").min())) if seat else 0.0,
                "max_retainer_penetration_m": float(max(0.0, col("x").max() - prm.x_max_m)),
                "extrapolation": extrapolation,
-               "extrapolation_notes": [*extrapolation_notes(extrapolation, "output samples"),
-                                       *low_dp_note(t_eval, col("x"), col("dp"), dg)],
+               "extrapolation_notes": table_notes(extrapolation, "output samples", t_eval,
+                                                  col("x"), col("dp"), dg),
                "table_mismatches": list(resources.table_mismatches),
                "energy_notes": energy_note(energy, f"the 1D model ({scene.name})")},
         table_sha256=table.file_sha256 or "", wall_time_s=wall, energy=energy,

@@ -36,11 +36,7 @@ from rom.sources.arrays import source_arrays
 from rom.sources.codes import SourceCode
 from rom.structure.area import flow_area_m2
 from rom.structure.bodies import build_structure
-from rom.transient.extrapolation import (
-    extrapolation_notes,
-    low_dp_note,
-    sampled_extrapolation,
-)
+from rom.transient.extrapolation import sampled_extrapolation, table_notes
 from rom.transient.inputs import check_scene_resources, scene_gas_tables
 from rom.transient.lookup import bilinear_lookup
 
@@ -173,8 +169,8 @@ def simulate_rigid_disk(scene: Scene) -> Result:
                "success": True,
                "setup_time_s": setup, "max_velocity_m_s": float(np.abs(v).max()),
                "extrapolation": extrapolation,
-               "extrapolation_notes": [*extrapolation_notes(extrapolation, "output samples"),
-                                       *low_dp_note(sol.t, x, dp, dg)],
+               "extrapolation_notes": table_notes(extrapolation, "output samples", sol.t, x,
+                                                  dp, dg),
                "table_mismatches": list(resources.table_mismatches),
                "energy_notes": energy_note(energy, where)},
         table_sha256=table.file_sha256 or "", wall_time_s=wall, energy=energy,

@@ -338,11 +338,9 @@ def default_position(points: Sequence[BenchPoint]) -> str:
             else " (the retainer barely deflects: no retainer figure)")
         return (f"on the front (no fidelity is as cheap in CPU time and no worse in "
                 f"{figures}); faster points on the front: {', '.join(faster) or 'none'}")
-    idx = {id(p): i for i, p in enumerate(points)}
-    cost = [p.cpu_s for p in points]
-    errs = [p.errors() for p in points]
+    # p dominates d where d is off the front of the pair
     better = [f"{p.name} ({p.lift_rms_error_rel / d.lift_rms_error_rel:.2f} x the RMS lift "
               f"error, {p.cpu_s / d.cpu_s:.2f} x the CPU time)" for p in points
-              if p is not d and not pareto_front([cost[idx[id(p)]], d.cpu_s],
-                                                 [errs[idx[id(p)]], d.errors()])[1]]
+              if p is not d and not pareto_front([p.cpu_s, d.cpu_s],
+                                                 [p.errors(), d.errors()])[1]]
     return f"off the front: dominated by {', '.join(better)}"

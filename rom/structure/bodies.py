@@ -19,7 +19,12 @@ import numpy as np
 
 from rom.scene import Scene
 from rom.structure.beam import BeamMesh, Modes, clamped_dofs, clamped_system, solve_modes
-from rom.structure.geometry import ReedPlanform, RetainerProfile, SeatGeometry
+from rom.structure.geometry import (
+    ReedPlanform,
+    RetainerProfile,
+    SeatGeometry,
+    land_squeeze_area_factor_m2,
+)
 from rom.structure.strips import strip_means
 
 
@@ -80,9 +85,9 @@ class Structure:
     plate_fraction : (nc,) share of that width resting on the seat land (the rest is
         over the bore or the plate's recess), the strip's mean
         (:mod:`rom.structure.strips`)
-    seat_film_width_m, seat_film_width3_m3 : (nc,) strip means of the seat film's width
-        ``p w``, and its Reynolds coefficient over ``mu`` per length, ``K p w``
-        (:class:`rom.structure.strips.StripMeans`)
+    seat_film_width_m : (nc,) strip means of the seat film's width ``p w`` (its
+        Reynolds coefficient over ``mu`` per length, ``K p w``, is the property
+        ``seat_film_width3_m3``)
     retainer_film_width_m, retainer_film_width3_m3 : (nc,) strip means of the overlap of
         reed and retainer widths and of its cube
     retainer_gap_m : (nc,) retainer gap at rest (inf where there is no retainer)
@@ -103,7 +108,6 @@ class Structure:
     contact_width_m: np.ndarray
     plate_fraction: np.ndarray
     seat_film_width_m: np.ndarray
-    seat_film_width3_m3: np.ndarray
     retainer_film_width_m: np.ndarray
     retainer_film_width3_m3: np.ndarray
     retainer_gap_m: np.ndarray
@@ -114,6 +118,14 @@ class Structure:
     psi_contact: np.ndarray
     psi_bore: np.ndarray
     retainer_thickness_m: float
+
+    @property
+    def seat_film_width3_m3(self) -> np.ndarray:
+        """The seat film's Reynolds coefficient over ``mu`` per length [m^3]: the land's
+        annular factor K times each strip's land width (:class:`StripMeans`)."""
+        return land_squeeze_area_factor_m2(self.seat.bore_diameter_m,
+                                           self.seat.seat_outer_diameter_m) \
+            * self.seat_film_width_m
 
     @property
     def n_reed_modes(self) -> int:
@@ -248,7 +260,6 @@ def build_structure(scene: Scene) -> Structure:
         retainer_profile=profile, clamp_end_s_m=clamp, contact_s_m=sc,
         contact_ds_m=np.full(nc, ds), contact_width_m=strips.width_m,
         plate_fraction=strips.plate_fraction, seat_film_width_m=strips.seat_film_width_m,
-        seat_film_width3_m3=strips.seat_film_width3_m3,
         retainer_film_width_m=strips.retainer_film_width_m,
         retainer_film_width3_m3=strips.retainer_film_width3_m3,
         retainer_gap_m=gap, retainer_width_m=ret.width_m, phi_contact=phi_c,

@@ -23,11 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rom.structure.geometry import (
-    ReedPlanform,
-    land_squeeze_area_factor_m2,
-    seat_land_fraction,
-)
+from rom.structure.geometry import ReedPlanform, seat_land_fraction
 
 # Gauss-Legendre points per piece, in the angle theta of s = lo + (hi - lo)(1 - cos
 # theta) / 2: the pieces between break points are smooth except for square-root ends
@@ -48,14 +44,13 @@ class StripMeans:
         seat contact's share; 0 outside the seat's circle, where the plate is
         recessed).
     seat_film_width_m : mean land part of the width, ``mean(p w)`` (the film's area
-        per length).
-    seat_film_width3_m3 : the seat film's Reynolds coefficient over ``mu`` per length,
-        ``K mean(p w)``: the land is an annulus that vents radially into the bore and
-        the recess, whose film pressure is the same over its whole area
-        (:func:`rom.structure.geometry.land_squeeze_area_factor_m2`, K ~ the land's
-        width squared), so each strip carries its share of the land's area. (A strip
-        of the reed across the land is not a long strip venting across the reed: where
-        the land runs across the reed, beyond the bore, it vents along it.)
+        per length). The land is an annulus venting radially into the bore and the
+        recess, whose film pressure is the same over its whole area, so a strip's film
+        coefficient is this times the land's annular factor
+        (:func:`rom.structure.geometry.land_squeeze_area_factor_m2`;
+        ``Structure.seat_film_width3_m3``). (A strip of the reed across the land is not a
+        long strip venting across the reed: where the land runs across the reed, beyond
+        the bore, it vents along it.)
     retainer_film_width_m : mean overlap of reed and retainer widths.
     retainer_film_width3_m3 : mean cube of that overlap.
     """
@@ -63,7 +58,6 @@ class StripMeans:
     width_m: np.ndarray
     plate_fraction: np.ndarray
     seat_film_width_m: np.ndarray
-    seat_film_width3_m3: np.ndarray
     retainer_film_width_m: np.ndarray
     retainer_film_width3_m3: np.ndarray
 
@@ -142,7 +136,5 @@ def strip_means(centres_m: np.ndarray, ds_m: np.ndarray, planform: ReedPlanform,
             for k, v in enumerate(vals):
                 sums[k, i] += float(jac @ v)
     means = sums / ds
-    k_land = land_squeeze_area_factor_m2(bore_diameter_m, seat_outer_diameter_m)
     return StripMeans(width_m=means[0], plate_fraction=means[1], seat_film_width_m=means[2],
-                      seat_film_width3_m3=k_land * means[2], retainer_film_width_m=means[3],
-                      retainer_film_width3_m3=means[4])
+                      retainer_film_width_m=means[3], retainer_film_width3_m3=means[4])

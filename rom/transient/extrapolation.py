@@ -102,6 +102,13 @@ def low_dp_note(t_s: np.ndarray, lift_m: np.ndarray, dp_pa: np.ndarray,
             f"(docs/cfd_tables.md): the mass flow there is likely overstated"]
 
 
+def table_notes(record: dict[str, dict[str, Any]], counted: str, t_s: np.ndarray,
+                lift_m: np.ndarray, dp_pa: np.ndarray, dp_grid_pa: np.ndarray) -> list[str]:
+    """A run's ``extrapolation_notes``: :func:`extrapolation_notes` of its record, then
+    :func:`low_dp_note` of its output samples."""
+    return [*extrapolation_notes(record, counted), *low_dp_note(t_s, lift_m, dp_pa, dp_grid_pa)]
+
+
 def refuse_unallowed(record: dict[str, dict[str, Any]], *, extrapolate: bool, source_kind: str,
                      where: str) -> None:
     """Raise SolveFailed where a test-rig run went beyond the table's dp range although

@@ -28,10 +28,9 @@ from rom.transient.budget import (
     lift_bound_m,
 )
 from rom.transient.extrapolation import (
-    extrapolation_notes,
     extrapolation_record,
-    low_dp_note,
     refuse_unallowed,
+    table_notes,
 )
 
 _KEYS_TO_CHANGE = ("run.rtol or run.atol_lift_m (the tolerances), run.max_step_s (a smaller "
@@ -291,9 +290,8 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
             "impacts_retainer": int(stats[ly.S_IMP_RET]),
             "table_out_of_range_steps": int(stats[ly.S_OOR]),
             "extrapolation": extrapolation,
-            "extrapolation_notes": [
-                *extrapolation_notes(extrapolation, "accepted steps"),
-                *low_dp_note(t, aux[:, ly.A_LIFT], aux[:, ly.A_DP], dp_grid)],
+            "extrapolation_notes": table_notes(extrapolation, "accepted steps", t,
+                                               aux[:, ly.A_LIFT], aux[:, ly.A_DP], dp_grid),
             "table_mismatches": list(asm.table_mismatches),
             "energy_notes": energy_note(energy, f"modal ROM ({sc.name})"),
             # a failed run raised above: "failed" is always False in a Result
