@@ -22,6 +22,7 @@ _EXPORTS = {
     "run": "rom.api", "RunOutput": "rom.api", "run_uncertainty": "rom.api",
     "UncertaintyOutput": "rom.api", "read_result": "rom.api", "modes": "rom.api",
     "write_modes": "rom.api", "show_table": "rom.api", "trim_table": "rom.api",
+    "merge_tables": "rom.api",
     "build_table": "rom.api", "check_scene": "rom.api", "OutputError": "rom.output_paths",
     "Scene": "rom.scene", "SceneError": "rom.scene", "load_scene": "rom.scene",
     "list_scenes": "rom.scene",

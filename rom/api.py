@@ -19,6 +19,7 @@ from rom.api_modes import modes, modes_dict, write_modes  # noqa: F401 - re-expo
 # the tables commands' functions are part of this API (rom.api.build_table, ...)
 from rom.api_tables import (  # noqa: F401 - re-exported
     build_table,
+    merge_tables,
     resolve_table_path,
     show_table,
     trim_table,

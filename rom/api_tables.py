@@ -16,7 +16,7 @@ if TYPE_CHECKING:
     from rom.cfd.batch.build import BuiltTable
     from rom.tables.schema import LookupTable
 
-__all__ = ["build_table", "resolve_table_path", "show_table", "trim_table"]
+__all__ = ["build_table", "merge_tables", "resolve_table_path", "show_table", "trim_table"]
 
 
 def show_table(path: str | Path, png: str | Path | None = None) -> tuple[str, Path]:
@@ -70,6 +70,43 @@ def trim_table(path: str | Path, out: str | Path) -> tuple[LookupTable, Path]:
     if target.resolve() == src_path.resolve():
         raise TableError(f"--out {target}: must differ from the source table (it is kept)")
     table = _trim(read_table(src_path, allow_unconverged=True))
+    return table, write_table(target, table)
+
+
+def merge_tables(first: str | Path, second: str | Path, out: str | Path
+                 ) -> tuple[LookupTable, Path]:
+    """Join two tables of the same case and lifts along dp (``flapper tables merge``).
+
+    Parameters
+    ----------
+    first, second : str or Path
+        The source tables (kept; ``@tables/NAME.h5`` names a shipped one); disjoint dp
+        levels (:func:`rom.tables.merge.merge_dp_levels` says what else must agree).
+    out : str or Path
+        The merged table file; must differ from both sources.
+
+    Returns
+    -------
+    (LookupTable, Path)
+        The merged table and where it was written.
+
+    Raises
+    ------
+    rom.tables.schema.TableError
+        The tables cannot be joined (the message names what differs), or ``out`` is a
+        source.
+    """
+    from rom.output_paths import check_file_target
+    from rom.tables.merge import merge_dp_levels
+    from rom.tables.schema import TableError
+    from rom.tables.table_file import read_table, write_table
+
+    srcs = [resolve_table_path(first), resolve_table_path(second)]
+    target = check_file_target(out, "--out")
+    if any(target.resolve() == s.resolve() for s in srcs):
+        raise TableError(f"--out {target}: must differ from both source tables (they are kept)")
+    a, b = (read_table(s, allow_unconverged=True) for s in srcs)
+    table = merge_dp_levels(a, b)
     return table, write_table(target, table)
 
 

@@ -41,6 +41,18 @@ def cmd_tables_trim(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_tables_merge(args: argparse.Namespace) -> int:
+    from rom.api import merge_tables
+
+    table, out = merge_tables(args.first, args.second, args.out)
+    print(f"wrote {out}: {table.lift_m.size} lifts x {table.dp_pa.size} dp levels "
+          f"{[round(float(x) / 1e5, 4) for x in table.dp_pa]} bar, "
+          f"{int(table.converged.sum())} of "
+          f"{table.converged.size} points converged"
+          f"{', mesh uncertainty kept' if table.uncertainty is not None else ''}")
+    return 0
+
+
 def cmd_tables_build(args: argparse.Namespace) -> int:
     from rom.api import build_table
 
@@ -206,8 +218,8 @@ def _tables_build_args(t: argparse.ArgumentParser) -> None:
 
 
 def add_tables_commands(sub: Any) -> None:
-    """Add ``tables show|trim|build`` to the ``flapper`` subcommands ``sub``."""
-    p = sub.add_parser("tables", help="lookup tables: build from a CFD batch, show, trim")
+    """Add ``tables show|trim|merge|build`` to the ``flapper`` subcommands ``sub``."""
+    p = sub.add_parser("tables", help="lookup tables: build from a CFD batch, show, trim, merge")
     tsub = p.add_subparsers(dest="tables_cmd", required=True)
     t = tsub.add_parser("show", help="print a summary of a table and write a PNG")
     t.add_argument("file", help="table file (HDF5); @tables/NAME.h5 = a shipped table")
@@ -218,5 +230,11 @@ def add_tables_commands(sub: Any) -> None:
     t.add_argument("file", help="source table (HDF5, may hold unconverged points)")
     t.add_argument("--out", required=True, help="trimmed table file")
     t.set_defaults(func=cmd_tables_trim)
+    t = tsub.add_parser("merge", help="join two tables of the same case and lifts along dp "
+                                      "(e.g. a batch of new dp levels into a shipped table)")
+    t.add_argument("first", help="a table (HDF5; @tables/NAME.h5 = a shipped table)")
+    t.add_argument("second", help="a table of the same case and lifts, other dp levels")
+    t.add_argument("--out", required=True, help="merged table file")
+    t.set_defaults(func=cmd_tables_merge)
     _tables_build_args(tsub.add_parser("build",
                                        help="run a steady CFD batch and write a lookup table"))
