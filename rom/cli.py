@@ -6,7 +6,7 @@
     flapper scenes
     flapper bench [SCENE] [--set K=V ...] [--repeat N] [--json FILE] [--png FILE]
                   [--auto [--tol TOL]]
-    flapper tables build|show|trim ...
+    flapper tables build|show|trim|merge ...
     flapper sweep [SCENE] [--grid KEY=V1,V2,... ...] [--list FILE] [--jobs N] --out FILE
                   [--scheduler ADDRESS]
 
