@@ -305,18 +305,29 @@ def test_a_reed_pressed_into_the_seat_at_dp_0_is_no_table_extrapolation() -> Non
 def test_an_open_valve_below_the_lowest_dp_level_is_noted() -> None:
     """Below the table's lowest dp level the coefficients are held there, which the
     extrapolation record does not count (rom.transient.lookup.table_excess), although
-    the CFD's discharge coefficient still falls with dp there: the note says how long
-    the open valve ran below it. Synthetic: 10 samples of 1 ms, open in 6 of them, 4 of
-    those at 0 < |dp| < 0.3 bar (one of them backflow), one closed and one at dp = 0."""
+    the CFD's coefficients still change with dp there: the note says how long the open
+    valve ran below it, and which way the table's own trend between its two lowest
+    levels says the held value errs at the lifts held. Synthetic: 10 samples of 1 ms,
+    open in 6 of them, 4 of those at 0 < |dp| < 0.3 bar (one of them backflow), one
+    closed and one at dp = 0; lifts 10-20 um."""
     from rom.transient.extrapolation import low_dp_note
 
     t = np.arange(10) * 1e-3
     lift = np.array([0, 1e-5, 2e-5, 2e-5, 2e-5, 1e-5, 1e-5, 0, 0, 0])
     dp = np.array([1e4, 1e4, 2e4, 5e4, -1e4, 0.0, 2.9e4, 1e4, 0, 0])
-    note = low_dp_note(t, lift, dp, np.array([3e4, 6e4]))
+    dpg, lg = np.array([3e4, 6e4]), np.array([0.0, 1e-5, 2e-5, 1e-4])
+    falling = np.array([[0.4, 0.5]] * 4)  # lower at the lowest level: falls towards low dp
+    note = low_dp_note(t, lift, dp, dpg, lg, falling)
     assert len(note) == 1 and "0.3 bar" in note[0] and "(4 output samples)" in note[0]
-    assert "about 4 ms" in note[0]
-    assert low_dp_note(t, lift, 10 * dp + 3e4 * np.sign(dp), np.array([3e4, 6e4])) == []
+    assert "about 4 ms" in note[0] and "-20.0 to -20.0 %" in note[0]
+    assert "likely overstated" in note[0]
+    rising = falling[:, ::-1]
+    assert "likely understated" in low_dp_note(t, lift, dp, dpg, lg, rising)[0]
+    # falling at 10 um, rising from 20 um: 2 of the 4 held samples each way
+    mixed = np.array([[0.4, 0.5], [0.4, 0.5], [0.6, 0.5], [0.6, 0.5]])
+    m = low_dp_note(t, lift, dp, dpg, lg, mixed)[0]
+    assert "falls towards low dp at 50 % of those samples" in m and "by lift" in m
+    assert low_dp_note(t, lift, 10 * dp + 3e4 * np.sign(dp), dpg, lg, falling) == []
     # a real surge: the 60 bar scene's opening and closing pass below 0.3 bar while open
     res = simulate(load_scene(None, {"run.duration_s": 0.012}))
     assert any("below the table's lowest dp level" in n

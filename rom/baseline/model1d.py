@@ -386,7 +386,7 @@ def simulate_1d(scene: Scene) -> Result:
                "max_retainer_penetration_m": float(max(0.0, col("x").max() - prm.x_max_m)),
                "extrapolation": extrapolation,
                "extrapolation_notes": table_notes(extrapolation, "output samples", t_eval,
-                                                  col("x"), col("dp"), dg),
+                                                  col("x"), col("dp"), dg, lg, coef_tab),
                "table_mismatches": list(resources.table_mismatches),
                "energy_notes": energy_note(energy, f"the 1D model ({scene.name})")},
         table_sha256=table.file_sha256 or "", wall_time_s=wall, energy=energy,

@@ -170,7 +170,7 @@ def simulate_rigid_disk(scene: Scene) -> Result:
                "setup_time_s": setup, "max_velocity_m_s": float(np.abs(v).max()),
                "extrapolation": extrapolation,
                "extrapolation_notes": table_notes(extrapolation, "output samples", sol.t, x,
-                                                  dp, dg),
+                                                  dp, dg, lg, coef_tab),
                "table_mismatches": list(resources.table_mismatches),
                "energy_notes": energy_note(energy, where)},
         table_sha256=table.file_sha256 or "", wall_time_s=wall, energy=energy,

@@ -14,9 +14,9 @@ lift, last lift, last dp level). What counts is :func:`rom.transient.lookup.tabl
 for both models: a lift below a lowest row at lift 0 is not extrapolation (the closed
 valve: a seat penetration is still closed), and neither, in this record, is |dp| below
 the lowest dp level, where the coefficients are held at that level too. That one is
-not dp-independent (the CFD's discharge coefficient still falls with dp there,
+not dp-independent (the CFD's coefficients still change with dp there,
 docs/cfd_tables.md), so :func:`low_dp_note` reports, apart, how long the open valve
-ran below it.
+ran below it and which way the table's trend says the held value errs.
 """
 
 from __future__ import annotations
@@ -79,34 +79,59 @@ def extrapolation_notes(record: dict[str, dict[str, Any]], counted: str) -> list
 
 
 def low_dp_note(t_s: np.ndarray, lift_m: np.ndarray, dp_pa: np.ndarray,
-                dp_grid_pa: np.ndarray) -> list[str]:
+                dp_grid_pa: np.ndarray, lift_grid_m: np.ndarray, coef: np.ndarray
+                ) -> list[str]:
     """A sentence when the open valve (lift > 0) ran with 0 < |dp| below the table's lowest
     dp level, from the output samples (each counts one output interval); else none.
 
-    The coefficients are held at the lowest level there. The CFD tables show the
-    discharge coefficient still falling towards low dp at that level (the disk table:
-    0.394 at 0.3 bar against 0.507 at 0.6 bar at 0.02 mm), so the mass flow there is
-    likely overstated; a lower CFD level would settle it (docs/cfd_tables.md).
+    The coefficients are held at the lowest level there. Which way that errs is the
+    table's own trend between its two lowest levels at the lifts the run held, read from
+    ``coef`` (the mass-flow coefficient the run used, ``(lift, dp)`` on ``lift_grid_m`` x
+    ``dp_grid_pa``): where it falls towards low dp the held value is too high and the mass
+    flow there is likely overstated; where it rises, understated (the disk table falls
+    there at 0.02 mm, friction over the seat land, and rises above 0.1 mm, the orifice).
     """
     t = np.asarray(t_s, dtype=float)
     adp = np.abs(np.asarray(dp_pa, dtype=float))
     low = float(dp_grid_pa[0])
-    held = (np.asarray(lift_m, dtype=float) > 0.0) & (adp > 0.0) & (adp < low)
+    lift = np.asarray(lift_m, dtype=float)
+    held = (lift > 0.0) & (adp > 0.0) & (adp < low)
     n = int(held.sum())
     if n == 0 or t.size < 2:
         return []
     dt = float(t[1] - t[0])
-    return [f"|dp| below the table's lowest dp level {low / 1e5:.3g} bar while the valve "
-            f"is open, for about {n * dt * 1e3:.3g} ms ({n} output samples): coefficients "
-            f"held at that level, where the CFD's discharge coefficient still falls with dp "
-            f"(docs/cfd_tables.md): the mass flow there is likely overstated"]
+    text = (f"|dp| below the table's lowest dp level {low / 1e5:.3g} bar while the valve is "
+            f"open, for about {n * dt * 1e3:.3g} ms ({n} output samples): coefficients held "
+            "at that level")
+    c = np.asarray(coef, dtype=float)
+    if c.ndim != 2 or c.shape[1] < 2:
+        return [f"{text} (one dp level: no trend to say which way that errs)"]
+    lg = np.asarray(lift_grid_m, dtype=float)
+    c0 = np.interp(lift[held], lg, c[:, 0])
+    c1 = np.interp(lift[held], lg, c[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        change = c0 / c1 - 1.0  # the lowest level against the next, at each held lift
+    falls = int(np.sum(change < 0.0))
+    span = (f"the table's coefficient at {low / 1e5:.3g} bar is {100 * np.nanmin(change):+.1f}"
+            f" to {100 * np.nanmax(change):+.1f} % of that at {float(dp_grid_pa[1]) / 1e5:.3g} "
+            "bar at the lifts held")
+    if falls == n:
+        verdict = "it falls towards low dp there, so the mass flow there is likely overstated"
+    elif falls == 0:
+        verdict = "it rises towards low dp there, so the mass flow there is likely understated"
+    else:
+        verdict = (f"it falls towards low dp at {100 * falls / n:.0f} % of those samples and "
+                   "rises at the rest, so the mass flow there is over- or understated by lift")
+    return [f"{text}; {span}: {verdict} (docs/cfd_tables.md)"]
 
 
 def table_notes(record: dict[str, dict[str, Any]], counted: str, t_s: np.ndarray,
-                lift_m: np.ndarray, dp_pa: np.ndarray, dp_grid_pa: np.ndarray) -> list[str]:
+                lift_m: np.ndarray, dp_pa: np.ndarray, dp_grid_pa: np.ndarray,
+                lift_grid_m: np.ndarray, coef: np.ndarray) -> list[str]:
     """A run's ``extrapolation_notes``: :func:`extrapolation_notes` of its record, then
-    :func:`low_dp_note` of its output samples."""
-    return [*extrapolation_notes(record, counted), *low_dp_note(t_s, lift_m, dp_pa, dp_grid_pa)]
+    :func:`low_dp_note` of its output samples (``coef``: its mass-flow coefficient grid)."""
+    return [*extrapolation_notes(record, counted),
+            *low_dp_note(t_s, lift_m, dp_pa, dp_grid_pa, lift_grid_m, coef)]
 
 
 def refuse_unallowed(record: dict[str, dict[str, Any]], *, extrapolate: bool, source_kind: str,
