@@ -142,6 +142,17 @@ def test_case_settings_is_the_provenance_after_the_work_folder() -> None:
     assert case_settings(replace(t, attrs={**t.attrs, "provenance": "unit test"})) == "unit test"
 
 
+def test_a_merged_table_merges_again() -> None:
+    t = wide_table()
+    ab = merge_dp_levels(columns(t, [0]), columns(t, [2]))
+    assert case_settings(ab) == "solver settings S"
+    assert_same_points(merge_dp_levels(ab, columns(t, [1, 3])), t)
+    bad = columns(t, [1, 3])
+    bad = replace(bad, attrs={**bad.attrs, "provenance": "CFD batch 'axisymmetric' (/v): T"})
+    with pytest.raises(TableError, match="case settings differs"):
+        merge_dp_levels(ab, bad)
+
+
 def test_cli_merges_and_refuses_to_overwrite_a_source(tmp_path: Path) -> None:
     t = wide_table()
     pa = write_table(tmp_path / "a.h5", completed(columns(t, [0, 1]), tmp_path / "a.h5"))

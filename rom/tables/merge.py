@@ -28,12 +28,25 @@ __all__ = ["case_settings", "merge_dp_levels"]
 _LIFT_RTOL = 1e-9
 
 
-def case_settings(table: LookupTable) -> str:
-    """The case and solver settings of a batch's provenance (the text after its work
-    folder, ``CFD batch 'KIND' (FOLDER): SETTINGS``); the whole provenance otherwise."""
-    text = str(table.attrs.get("provenance", ""))
+_MERGED = "dp levels of two batches merged (flapper tables merge): "
+
+
+def _settings_of(text: str) -> str:
+    if text.startswith(_MERGED):  # a merged table: its first source's (both agree)
+        depth, start = 0, text.find("[")
+        for k in range(start, len(text)):
+            depth += {"[": 1, "]": -1}.get(text[k], 0)
+            if depth == 0:
+                return _settings_of(text[start + 1:k])
     head, sep, rest = text.partition("): ")
     return rest if sep and head.startswith("CFD batch") else text
+
+
+def case_settings(table: LookupTable) -> str:
+    """The case and solver settings of a batch's provenance (the text after its work
+    folder, ``CFD batch 'KIND' (FOLDER): SETTINGS``; of a merged table, its sources'); the
+    whole provenance otherwise."""
+    return _settings_of(str(table.attrs.get("provenance", "")))
 
 
 def _mm(x: np.ndarray) -> list[float]:
@@ -148,8 +161,7 @@ def merge_dp_levels(a: LookupTable, b: LookupTable) -> LookupTable:
     def label(t: LookupTable) -> str:
         return f"{t.where} (sha256 {t.file_sha256[:12]})" if t.file_sha256 else t.where
 
-    attrs["provenance"] = (f"dp levels of two batches merged (flapper tables merge): {label(a)}"
-                           f" [{a.attrs.get('provenance', '')}] and {label(b)} "
+    attrs["provenance"] = (f"{_MERGED}{label(a)} [{a.attrs.get('provenance', '')}] and {label(b)} "
                            f"[{b.attrs.get('provenance', '')}]")
     for key in ("created_utc", "project_revision"):  # a new file's own (the writer's)
         if key in attrs:
