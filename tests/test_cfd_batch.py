@@ -149,9 +149,12 @@ def test_shipped_cfd_table_is_physical():
     # Above 0.1 mm the gap behaves as an orifice (alpha 0.4..1). Below it, the flow over
     # the 0.63 mm seat land is friction-dominated (gap Reynolds number ~60; a Poiseuille
     # estimate bounds alpha near 0.3 at 0.02 mm), so only 0.2..1 is required there.
+    # Below 0.3 bar the land's viscous flow scales as dp, so its alpha (mdot over
+    # sqrt(dp)) as sqrt(dp): the 0.2 scales by sqrt(dp / 0.3 bar) there (0.082 at 0.05 bar).
     big = ok & (t.lift_m[:, None] >= 1e-4)
     assert np.all((t.alpha[big] > 0.4) & (t.alpha[big] < 1.0))
-    assert np.all((t.alpha[ok] > 0.2) & (t.alpha[ok] < 1.0))
+    floor = 0.2 * np.sqrt(np.minimum(t.dp_pa / 3e4, 1.0))[None, :]
+    assert np.all((t.alpha > floor)[ok] & (t.alpha[ok] < 1.0))
     assert np.all((t.c_pv[ok] > 0.7) & (t.c_pv[ok] < 2.0))
     np.testing.assert_allclose(t.pressure_star[ok][:, 0], 1.0, atol=0.02)
 

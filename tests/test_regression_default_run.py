@@ -46,7 +46,11 @@ held to 0.03 %, not refitted), peak mass flow 7.131 -> 7.129 g/s, open 173.11 ->
 ms, n_steps 11835 -> 10808; the two opening intervals (912-2287 Hz) are gone: the reed
 reaches the retainer in one swing. The seat film as one annular film on the land (it was
 a long strip across the reed per strip, about 7 times too strong): open 173.53 -> 173.55
-ms, n_steps 10808 -> 10758, the other printed figures unchanged.
+ms, n_steps 10808 -> 10758, the other printed figures unchanged. The table's 0.05, 0.1
+and 0.2 bar levels (a second batch merged in; below 0.3 bar the coefficients were held) and
+the run 220 ms (was 180) for the slower drain: mass 0.6526 -> 0.6527 g, open duration
+173.55 -> 213.55 ms (the run's end: still open), phase vi 171.2 -> 196.3 ms, n_steps
+10758 -> 12726, the other printed figures unchanged.
 """
 
 from __future__ import annotations
@@ -65,9 +69,9 @@ def test_default_run_figures_are_unchanged() -> None:
     assert s["max_retainer_deflection_m"] == pytest.approx(0.0040e-3, abs=0.5e-7)
     assert s["max_dp_pa"] == pytest.approx(3.399e5, abs=50.0)
     assert s["peak_mdot_kg_s"] == pytest.approx(7.129e-3, abs=0.5e-6)
-    assert s["mass_kg"] == pytest.approx(0.6526e-3, abs=0.5e-7)
-    assert s["open_duration_s"] == pytest.approx(173.55e-3, abs=0.5e-5)
-    # the 180 ms run ends with the reed at 6-18 um, above the open threshold (6.4 um):
+    assert s["mass_kg"] == pytest.approx(0.6527e-3, abs=0.5e-7)
+    assert s["open_duration_s"] == pytest.approx(213.55e-3, abs=0.5e-5)
+    # the 220 ms run ends with the reed above the open threshold (6.4 um):
     # the duration is the time open within the run, and the summary says so
     assert s["open_at_end"]
-    assert s["n_steps"] == 10758
+    assert s["n_steps"] == 12726

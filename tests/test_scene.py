@@ -149,7 +149,7 @@ def test_with_changes_returns_new_scene(scene) -> None:
     new = scene.with_changes({"reed.thickness_m": 0.3e-3, "run.duration_s": 0.01})
     assert new is not scene
     assert new.reed.thickness_m == 0.3e-3 and new.run.duration_s == 0.01
-    assert scene.reed.thickness_m == 0.25e-3 and scene.run.duration_s == 0.18
+    assert scene.reed.thickness_m == 0.25e-3 and scene.run.duration_s == 0.22
     assert scene.to_dict() == before
     # Untouched keys carry over, and integers given for floats become floats.
     assert new.retainer == scene.retainer
