@@ -30,14 +30,14 @@ from rom.transient.simulate import expected_steps, run_assembled, step_budget
 
 
 def test_a_run_past_its_step_budget_fails_naming_the_keys() -> None:
-    # The first 12 ms of the default scene take 4305 steps (lift-off and the first
-    # retainer impact); a budget of 1000 (above the 600 of free flight at 2e-5 s, which
+    # The first 12 ms of the default scene take 976 steps (lift-off and the first
+    # retainer impact); a budget of 800 (above the 600 of free flight at 2e-5 s, which
     # the scene check asks for) stops it.
-    sc = load_scene(None, {"run.duration_s": 0.012, "run.max_steps": 1000})
+    sc = load_scene(None, {"run.duration_s": 0.012, "run.max_steps": 800})
     with pytest.raises(SolveFailed) as exc:
         simulate(sc)
     msg = str(exc.value)
-    assert "stopped at its step budget: 1000 steps" in msg
+    assert "stopped at its step budget: 800 steps" in msg
     for key in ("run.max_steps", "run.max_step_s", "contact.stiffness_n_m25", "run.rtol"):
         assert key in msg
     t_reached = float(msg.split("reached t = ")[1].split(" s")[0])
@@ -48,7 +48,7 @@ def test_the_cli_exits_1_and_writes_nothing_when_the_budget_is_used_up(tmp_path,
                                                                          ) -> None:
     out = tmp_path / "out"
     rc = main(["run", "--out", str(out), "--no-plots", "--set", "run.duration_s=0.012",
-               "--set", "run.max_steps=1000"])
+               "--set", "run.max_steps=800"])
     assert rc == 1
     assert "step budget" in capsys.readouterr().err
     # nothing half-written: no result, no summary, no scene record (not even the folder)
@@ -95,7 +95,7 @@ def test_the_1d_automatic_budget_is_ten_times_its_expected_steps() -> None:
 
 
 def test_a_budget_below_the_free_flight_steps_is_refused() -> None:
-    with pytest.raises(SceneError, match=re.escape("allowed 0 (automatic) or >= 9000")):
+    with pytest.raises(SceneError, match=re.escape("allowed 0 (automatic) or >= 11000")):
         load_scene(None, {"run.max_steps": 100})
 
 

@@ -86,8 +86,8 @@ def ramp_csv(tmp_path_factory):
 
 
 def _lift_interp(fluid, table: np.ndarray, lift: float) -> float:
-    """The kernel's interpolation at |dp| below the lowest dp level (clamped column 0)."""
-    assert DP < fluid.dp_grid_pa[0]
+    """The kernel's interpolation at |dp| at or below the lowest dp level (column 0)."""
+    assert DP <= fluid.dp_grid_pa[0]
     return float(np.interp(lift, fluid.lift_grid_m, table[:, 0]))
 
 

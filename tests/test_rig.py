@@ -47,7 +47,7 @@ def test_open_period_grows_with_test_pressure():
     # both runs last until the valve has closed: a duration cut by the run's end would
     # compare the runs' lengths, not the surges
     d = [summary(simulate(load_scene(f"discharge-{p}bar", {"run.output_interval_s": 5e-5,
-                                                            "run.duration_s": 0.3})))
+                                                            "run.duration_s": 0.45})))
          for p in (10, 60)]
     assert not d[0]["open_at_end"] and not d[1]["open_at_end"]
     assert d[1]["open_duration_s"] > d[0]["open_duration_s"]

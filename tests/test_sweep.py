@@ -297,7 +297,7 @@ def test_a_failing_scene_is_a_failed_row_and_exit_1(tmp_path, capsys) -> None:
     # a failure no check before the run can see, so a failed row (a row whose resources
     # are wrong is refused before anything runs: test_a_bad_key_or_value_fails_before...)
     out = tmp_path / "s.h5"
-    rc = main(["sweep", "--grid", SHORT, "--grid", "run.max_steps=0,1000",
+    rc = main(["sweep", "--grid", SHORT, "--grid", "run.max_steps=0,800",
                "--jobs", "1", "--out", str(out), "--no-progress"])
     assert rc == 1
     text = capsys.readouterr().out
