@@ -6,7 +6,7 @@ kept apart so that each module does one job.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -60,17 +60,9 @@ def trim_table(path: str | Path, out: str | Path) -> tuple[LookupTable, Path]:
     (LookupTable, Path)
         The trimmed table and where it was written.
     """
-    from rom.output_paths import check_file_target
-    from rom.tables.schema import TableError
-    from rom.tables.table_file import read_table, write_table
     from rom.tables.trim import trim_table as _trim
 
-    src_path = resolve_table_path(path)
-    target = check_file_target(out, "--out")
-    if target.resolve() == src_path.resolve():
-        raise TableError(f"--out {target}: must differ from the source table (it is kept)")
-    table = _trim(read_table(src_path, allow_unconverged=True))
-    return table, write_table(target, table)
+    return _derived_table([path], out, _trim)
 
 
 def merge_tables(first: str | Path, second: str | Path, out: str | Path
@@ -96,17 +88,25 @@ def merge_tables(first: str | Path, second: str | Path, out: str | Path
         The tables cannot be joined (the message names what differs), or ``out`` is a
         source.
     """
-    from rom.output_paths import check_file_target
     from rom.tables.merge import merge_dp_levels
+
+    return _derived_table([first, second], out, merge_dp_levels)
+
+
+def _derived_table(sources: Sequence[str | Path], out: str | Path,
+                   make: Callable[..., LookupTable]) -> tuple[LookupTable, Path]:
+    """``make`` of the source tables (read as they are, unconverged points too), written to
+    ``out``, which must be none of the sources (they are kept)."""
+    from rom.output_paths import check_file_target
     from rom.tables.schema import TableError
     from rom.tables.table_file import read_table, write_table
 
-    srcs = [resolve_table_path(first), resolve_table_path(second)]
+    paths = [resolve_table_path(s) for s in sources]
     target = check_file_target(out, "--out")
-    if any(target.resolve() == s.resolve() for s in srcs):
-        raise TableError(f"--out {target}: must differ from both source tables (they are kept)")
-    a, b = (read_table(s, allow_unconverged=True) for s in srcs)
-    table = merge_dp_levels(a, b)
+    if any(target.resolve() == p.resolve() for p in paths):
+        which = "the source table (it is" if len(paths) == 1 else "both source tables (they are"
+        raise TableError(f"--out {target}: must differ from {which} kept)")
+    table = make(*(read_table(p, allow_unconverged=True) for p in paths))
     return table, write_table(target, table)
 
 

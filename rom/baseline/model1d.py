@@ -227,7 +227,7 @@ def simulate_1d(scene: Scene) -> Result:
     superpose = (scene.fidelity.retainer_superposition and scene.retainer.present
                  and scene.fidelity.retainer == "flexible")
     form = scene.fidelity.mass_flow
-    coef_tab = fluid.cd_nozzle if form == "nozzle" else fluid.alpha
+    coef_tab = fluid.mass_flow_coefficient(form)
     lg, dg = fluid.lift_grid_m, fluid.dp_grid_pa
     k_linear = float((prm.spring_force_n[1] - prm.spring_force_n[0])
                      / (prm.lift_m[1] - prm.lift_m[0]))  # the spring's slope at x = 0

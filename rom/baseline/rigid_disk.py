@@ -82,7 +82,7 @@ def simulate_rigid_disk(scene: Scene) -> Result:
     t_ref = scene.gas.temperature_k
     d_bore, a_bore = st.seat.bore_diameter_m, st.seat.bore_area_m2
     form = scene.fidelity.mass_flow
-    coef_tab = fluid.cd_nozzle if form == "nozzle" else fluid.alpha
+    coef_tab = fluid.mass_flow_coefficient(form)
     lg, dg = fluid.lift_grid_m, fluid.dp_grid_pa
 
     def loads(t: float, x: float) -> tuple[float, float, float]:

@@ -55,6 +55,11 @@ class FluidGrids:
     alpha: np.ndarray
     projection_scale: np.ndarray
 
+    def mass_flow_coefficient(self, form: str) -> np.ndarray:
+        """The coefficient grid of ``fidelity.mass_flow`` = ``form`` ("nozzle": cd_nozzle,
+        "published": alpha)."""
+        return self.cd_nozzle if form == "nozzle" else self.alpha
+
 
 def closed_valve_pressure(r_m: np.ndarray, bore_d_m: float, seat_d_m: float) -> np.ndarray:
     """p* of a reed resting on its seat: 1 over the bore, linear to 0 across the land."""

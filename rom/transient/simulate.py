@@ -292,8 +292,7 @@ def run_assembled(asm: Assembled, *, fixed_step_s: float = 0.0,
             "extrapolation": extrapolation,
             "extrapolation_notes": table_notes(
                 extrapolation, "accepted steps", t, aux[:, ly.A_LIFT], aux[:, ly.A_DP], dp_grid,
-                lift_grid, asm.fluid.cd_nozzle if sc.fidelity.mass_flow == "nozzle"
-                else asm.fluid.alpha),
+                lift_grid, asm.fluid.mass_flow_coefficient(sc.fidelity.mass_flow)),
             "table_mismatches": list(asm.table_mismatches),
             "energy_notes": energy_note(energy, f"modal ROM ({sc.name})"),
             # a failed run raised above: "failed" is always False in a Result
